@@ -1,0 +1,52 @@
+cmake_minimum_required(VERSION 3.25)
+project(envrecon VERSION 0.1.0 LANGUAGES CXX)
+
+# Never force a build type; say which one is used.
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  message(STATUS "envrecon: no CMAKE_BUILD_TYPE given (use -DCMAKE_BUILD_TYPE=Release for speed)")
+endif()
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+option(ENVRECON_TESTS "Build the GoogleTest suites" ON)
+option(ENVRECON_BENCH "Build the Google Benchmark programs" ON)
+option(ENVRECON_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(ENVRECON_FUZZ "Build the libFuzzer targets (needs clang)" OFF)
+
+find_program(CCACHE_PROGRAM ccache)
+if(CCACHE_PROGRAM)
+  set(CMAKE_CXX_COMPILER_LAUNCHER "${CCACHE_PROGRAM}")
+endif()
+
+include(cmake/EnvreconTarget.cmake)
+
+# Every dependency is a Debian 12 package (scripts/install-deps); REQUIRED so a
+# missing one fails the configure step loudly.
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(yaml-cpp REQUIRED)
+find_package(embree 3 REQUIRED)
+find_package(Threads REQUIRED)
+find_package(CLI11 REQUIRED)
+
+add_subdirectory(recon)
+add_subdirectory(sim)
+add_subdirectory(hw)
+add_subdirectory(eval)
+add_subdirectory(app)
+
+if(ENVRECON_TESTS)
+  find_package(GTest REQUIRED)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(ENVRECON_BENCH)
+  find_package(benchmark REQUIRED)
+  add_subdirectory(bench)
+endif()
+if(ENVRECON_FUZZ)
+  add_subdirectory(fuzz)
+endif()

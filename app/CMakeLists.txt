@@ -1,0 +1,17 @@
+# app: the command line, the only place that reads flags and config files.
+execute_process(COMMAND git rev-parse --short HEAD WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}
+                OUTPUT_VARIABLE ENVRECON_GIT_COMMIT OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
+if(NOT ENVRECON_GIT_COMMIT)
+  set(ENVRECON_GIT_COMMIT "unknown")
+endif()
+
+envrecon_library(envrecon_app
+  SOURCES config.cpp commands.cpp
+  DEPS envrecon_recon envrecon_sim envrecon_eval envrecon_hw
+  PRIVATE_DEPS yaml-cpp embree)
+target_compile_definitions(envrecon_app PRIVATE ENVRECON_VERSION="${PROJECT_VERSION}"
+                                                ENVRECON_GIT_COMMIT="${ENVRECON_GIT_COMMIT}")
+
+add_executable(envrecon main.cpp)
+envrecon_target_settings(envrecon)
+target_link_libraries(envrecon PRIVATE envrecon_app CLI11::CLI11)

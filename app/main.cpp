@@ -1,0 +1,99 @@
+// envrecon: the command line. The only place that parses flags.
+#include <CLI/CLI.hpp>
+#include <cstdio>
+#include <iostream>
+
+#include "app/commands.h"
+#include "app/config.h"
+#include "recon/error.h"
+#include "recon/log.h"
+
+namespace {
+
+using envrecon::app::CommonSimArgs;
+
+void AddSimArgs(CLI::App* cmd, CommonSimArgs& a, bool scene_required) {
+  auto* scene = cmd->add_option("scene", a.scene, scene_required ? "scene file (scenes/*.yaml)"
+                                                                  : "scene file (default: the embedded cartif corridor)");
+  if (scene_required) scene->required();
+  cmd->add_option("--seed", a.seed, "seed of every random draw (noise, dropouts, encoder)")->capture_default_str();
+  cmd->add_option("--set", a.settings, "KEY=VALUE setting, repeatable (keys listed below)")->take_all();
+  cmd->add_option("--config", a.config_file, "YAML file of settings (nested keys); --set overrides it")->check(CLI::ExistingFile);
+  cmd->add_flag("-q,--quiet", a.quiet, "no progress display");
+  cmd->footer(envrecon::app::ConfigKeysHelp());
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  envrecon::SetLogSink([](envrecon::LogLevel level, const std::string& msg) {
+    if (level >= envrecon::LogLevel::kWarning) std::fprintf(stderr, "envrecon: %s\n", msg.c_str());
+  });
+  CLI::App app{"envrecon: textured 3D models of indoor environments from a tilting 2D laser scanner.\n"
+               "Simulation-first: virtual SICK LMS2xx on a tilt platform, datasets with ground truth."};
+  app.require_subcommand(1);
+  app.set_version_flag("--version", envrecon::app::VersionString());
+
+  CommonSimArgs sim_args;
+  auto* simulate = app.add_subcommand("simulate", "scan a scene with the virtual tilting SICK and write a dataset");
+  AddSimArgs(simulate, sim_args, true);
+  simulate->add_option("-o,--output", sim_args.out, "dataset directory to write")->required();
+
+  CommonSimArgs run_args;
+  auto* run = app.add_subcommand("run", "the reference experiment: simulate a scene and report against its ground truth");
+  AddSimArgs(run, run_args, false);
+  std::string run_out;
+  run->add_option("-o,--output", run_out, "results directory (default: results/runs/<scene name>)");
+
+  auto* scene = app.add_subcommand("scene", "scene tools");
+  scene->require_subcommand(1);
+  envrecon::sim::CorridorSpec spec;
+  uint64_t gen_seed = 1;
+  std::string gen_out;
+  auto* generate = scene->add_subcommand("generate", "write a random corridor scene for sweeps");
+  generate->add_option("--seed", gen_seed, "seed of the random layout")->required();
+  generate->add_option("-o,--output", gen_out, "scene file to write")->required();
+  generate->add_option("--length", spec.length_m, "corridor length, m")->capture_default_str();
+  generate->add_option("--width", spec.width_m, "corridor width, m")->capture_default_str();
+  generate->add_option("--height", spec.height_m, "corridor height, m")->capture_default_str();
+  generate->add_option("--doors", spec.doors, "door recesses")->capture_default_str();
+  generate->add_option("--pillars", spec.pillars, "pillars standing out of the walls")->capture_default_str();
+  generate->add_option("--clutter", spec.clutter, "free-form objects along the walls")->capture_default_str();
+  generate->add_option("--door-width", spec.door_width_m, "door width, m")->capture_default_str();
+  generate->add_option("--door-height", spec.door_height_m, "door height, m")->capture_default_str();
+  generate->add_option("--recess-depth", spec.recess_depth_m, "door recess depth, m")->capture_default_str();
+  generate->add_option("--station-spacing", spec.station_spacing_m, "distance between the two stations, m (0: one)")
+      ->capture_default_str();
+  std::string check_path;
+  auto* check = scene->add_subcommand("check", "read a scene and list its ground-truth planes");
+  check->add_option("scene", check_path, "scene file (default: the embedded cartif corridor)");
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  }
+  try {
+    if (simulate->parsed()) return envrecon::app::RunSimulate(sim_args);
+    if (run->parsed()) {
+      if (run_out.empty()) {
+        const std::string name = envrecon::app::LoadSceneArg(run_args.scene).name;
+        run_out = "results/runs/" + name;
+      }
+      run_args.out = run_out;
+      return envrecon::app::RunExperiment(run_args);
+    }
+    if (generate->parsed()) return envrecon::app::RunSceneGenerate(spec, gen_seed, gen_out);
+    if (check->parsed()) return envrecon::app::RunSceneCheck(check_path);
+  } catch (const envrecon::InputError& e) {
+    std::fprintf(stderr, "envrecon: error: %s\n", e.what());
+    return 1;
+  } catch (const envrecon::OptionError& e) {
+    std::fprintf(stderr, "envrecon: error: %s\n", e.what());
+    return 2;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "envrecon: error: %s\n", e.what());
+    return 1;
+  }
+  return 0;
+}

@@ -1,0 +1,20 @@
+# Common settings for envrecon's own targets: warnings as errors, sanitizers.
+set(ENVRECON_SANITIZER_FLAGS -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all)
+
+function(envrecon_target_settings target)
+  # -Wno-restrict: GCC 12 false positive inside std::string at -O3 (GCC bug 105651).
+  target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic -Wshadow -Wfloat-conversion -Werror -Wno-restrict)
+  target_include_directories(${target} PUBLIC ${PROJECT_SOURCE_DIR})
+  if(ENVRECON_SANITIZE)
+    target_compile_options(${target} PRIVATE ${ENVRECON_SANITIZER_FLAGS})
+    target_link_options(${target} PUBLIC ${ENVRECON_SANITIZER_FLAGS})
+  endif()
+endfunction()
+
+# envrecon_library(NAME SOURCES... DEPS ...): one library per module.
+function(envrecon_library name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;DEPS;PRIVATE_DEPS" ${ARGN})
+  add_library(${name} STATIC ${ARG_SOURCES})
+  envrecon_target_settings(${name})
+  target_link_libraries(${name} PUBLIC ${ARG_DEPS} PRIVATE ${ARG_PRIVATE_DEPS})
+endfunction()

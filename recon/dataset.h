@@ -1,0 +1,106 @@
+// The dataset: the one contract between sim, hw and recon (docs/dataset.md).
+//
+// A directory holding manifest.json (format version, rig, stations, file
+// names), one scan file per station (scans/NAME.scan: per scan line the
+// timestamp, the tilt angle commanded and measured, and the raw LMS2xx
+// range words with their flag bits) and, for simulated data, ground truth
+// (ground_truth/: the scene, planes.json and per-return truth files).
+#pragma once
+
+#include <Eigen/Geometry>
+#include <cstdint>
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "recon/rig.h"
+
+namespace envrecon {
+
+inline constexpr int kDatasetFormatVersion = 1;
+
+struct ScanLine {
+  uint32_t index = 0;                  // 0, 1, 2, ... within its station
+  double t_s = 0.0;                    // time of beam 0 of the line's first revolution
+  double tilt_commanded_rad = 0.0;     // what the host asked the stepper for
+  double tilt_measured_start_rad = 0.0;  // encoder reading at t_s
+  double tilt_measured_end_rad = 0.0;    // encoder reading at t_s + LineDuration()
+  std::vector<uint16_t> raw;           // one LMS2xx word per beam (recon/range_word.h)
+};
+
+enum class PoseSource { kGroundTruth, kOdometry, kManual };
+std::string ToString(PoseSource source);
+
+struct Station {
+  std::string name;                    // [A-Za-z0-9_-]+, names the scan file
+  Eigen::Isometry3d world_from_robot = Eigen::Isometry3d::Identity();  // pose the pipeline starts from
+  PoseSource pose_source = PoseSource::kManual;
+  std::vector<ScanLine> lines;
+};
+
+// Ground truth of one scan line: the true tilt and, per beam, what was hit.
+struct TruthLine {
+  double tilt_true_start_rad = 0.0;
+  double tilt_true_end_rad = 0.0;
+  std::vector<int32_t> surface;   // dominant surface id per beam, -1 where nothing was hit
+  std::vector<float> range_m;     // noise-free range of the return (0 where none)
+  std::vector<uint8_t> mixed;     // 1 where the beam's sub-rays met more than one surface
+};
+
+struct StationTruth {
+  Eigen::Isometry3d world_from_robot = Eigen::Isometry3d::Identity();
+  std::vector<TruthLine> lines;
+};
+
+struct SurfaceTruth {
+  int id = 0;
+  std::string name;          // object name, with ".face" for box faces
+  bool planar = false;
+  int plane_id = -1;         // -1 for free-form surfaces
+  std::string material;
+};
+
+struct PlaneTruth {
+  int id = 0;
+  std::string name;                      // name of its first surface
+  Eigen::Vector3d normal = Eigen::Vector3d::UnitZ();  // unit; n . x = d
+  double d = 0.0;
+  std::vector<int> surfaces;
+  std::vector<std::vector<Eigen::Vector3d>> polygons;  // world-frame pieces
+};
+
+struct GroundTruth {
+  std::string scene_file;                // relative to the dataset directory
+  std::vector<SurfaceTruth> surfaces;    // index == id
+  std::vector<PlaneTruth> planes;        // index == id
+  std::vector<StationTruth> stations;    // parallel to Dataset::stations
+};
+
+struct Dataset {
+  int format_version = kDatasetFormatVersion;
+  std::string created_by;                // program and version that wrote it
+  Rig rig;
+  std::vector<Station> stations;
+  std::optional<GroundTruth> truth;
+};
+
+// Writes `dataset` into `dir` (created if needed). The manifest is written
+// last and atomically, so a reader never sees a manifest without its files.
+void WriteDataset(const Dataset& dataset, const std::filesystem::path& dir);
+
+// Reads and checks a dataset: a missing, truncated or inconsistent part
+// raises InputError naming the file and the line or field.
+Dataset ReadDataset(const std::filesystem::path& dir);
+
+// Throws InputError (naming `where`) if the dataset's parts disagree:
+// beam counts, line indices, truth sizes, surface and plane ids.
+void CheckDataset(const Dataset& dataset, const std::string& where);
+
+// Scan-file text (exposed for tests and fuzzing).
+std::string FormatScanFile(const Station& station);
+std::vector<ScanLine> ParseScanFile(std::string_view text, const std::string& file, int beams);
+std::string FormatTruthFile(const StationTruth& truth);
+std::vector<TruthLine> ParseTruthFile(std::string_view text, const std::string& file, int beams);
+
+}  // namespace envrecon

@@ -1,0 +1,12 @@
+# sim: scene model and loader, the Embree ray caster, the virtual SICK, the tilt.
+# The reference corridor is compiled in so `envrecon run` works from anywhere.
+set(ENVRECON_EMBEDDED_SCENE ${PROJECT_SOURCE_DIR}/scenes/cartif_corridor.yaml)
+set_property(DIRECTORY APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS ${ENVRECON_EMBEDDED_SCENE})
+file(READ ${ENVRECON_EMBEDDED_SCENE} ENVRECON_SCENE_TEXT)
+configure_file(embedded_scene.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/embedded_scene.cpp @ONLY)
+
+envrecon_library(envrecon_sim
+  SOURCES scene.cpp scene_io.cpp scene_yaml_write.cpp scene_generate.cpp analytic.cpp raycaster.cpp
+          laser.cpp tilt.cpp simulate.cpp ${CMAKE_CURRENT_BINARY_DIR}/embedded_scene.cpp
+  DEPS envrecon_recon
+  PRIVATE_DEPS yaml-cpp embree Threads::Threads)

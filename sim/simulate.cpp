@@ -1,0 +1,219 @@
+#include "sim/simulate.h"
+
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <thread>
+
+#include "recon/error.h"
+#include "sim/raycaster.h"
+
+namespace envrecon::sim {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double Seconds(Clock::duration d) { return std::chrono::duration<double>(d).count(); }
+
+// SplitMix64: independent per-line streams from one seed.
+uint64_t Mix(uint64_t x) {
+  x += 0x9E3779B97F4A7C15ull;
+  x = (x ^ (x >> 30)) * 0xBF58476D1CE4E5B9ull;
+  x = (x ^ (x >> 27)) * 0x94D049BB133111EBull;
+  return x ^ (x >> 31);
+}
+
+// What the sequential tilt pass hands to the parallel ray casting.
+struct LinePlan {
+  ScanLine line;           // timestamps and tilt readings; raw filled later
+  std::vector<double> beam_tilt;  // true tilt angle at each beam's time
+};
+
+std::vector<LinePlan> PlanSweep(const SimOptions& o, const ScannerInfo& scanner, uint64_t seed) {
+  auto tilt = MakeTilt(o.tilt, seed);
+  const int beams = scanner.Beams();
+  std::vector<LinePlan> plan(static_cast<size_t>(o.tilt.steps));
+  std::vector<double> offsets(static_cast<size_t>(beams));
+  for (int j = 0; j < beams; ++j) offsets[j] = scanner.BeamTimeOffset(j);
+  const double period = scanner.revolution_period_s, duration = scanner.LineDuration();
+  tilt->Reset(o.tilt.start_rad, 0.0);
+  const bool continuous = o.tilt.mode == TiltMode::kContinuous;
+  const double rate = o.tilt.continuous_rate_rad_s > 0 ? o.tilt.continuous_rate_rad_s : o.tilt.step_rad / duration;
+  if (continuous) tilt->Sweep(rate, 0.0);
+  double t = 0.0;
+  for (int k = 0; k < o.tilt.steps; ++k) {
+    LinePlan& p = plan[k];
+    const double commanded = o.tilt.start_rad + k * o.tilt.step_rad;
+    double t_line;
+    if (continuous) {
+      t_line = k * duration;
+    } else {
+      const double settled = k == 0 ? 0.0 : tilt->MoveTo(commanded, t);
+      // The mirror turns all the time: the line starts at the next revolution.
+      t_line = std::ceil(settled / period - 1e-9) * period;
+    }
+    p.line.index = static_cast<uint32_t>(k);
+    p.line.t_s = t_line;
+    p.line.tilt_commanded_rad = continuous ? o.tilt.start_rad + rate * t_line : commanded;
+    p.beam_tilt.resize(static_cast<size_t>(beams));
+    for (int j = 0; j < beams; ++j) p.beam_tilt[j] = tilt->TrueAngle(t_line + offsets[j]);
+    p.line.tilt_measured_start_rad = tilt->ReadEncoder(t_line);
+    p.line.tilt_measured_end_rad = tilt->ReadEncoder(t_line + duration);
+    t = t_line + duration;
+  }
+  return plan;
+}
+
+struct ThreadTally {
+  SimStats s;
+};
+
+void Count(SimStats& s, const BeamResult& r) {
+  ++s.beams;
+  using O = BeamResult::Outcome;
+  switch (r.outcome) {
+    case O::kReturn: ++s.returns; break;
+    case O::kNoHit: ++s.no_hit; break;
+    case O::kWeakEcho: ++s.weak; break;
+    case O::kGrazing: ++s.grazing; break;
+    case O::kTooClose: ++s.too_close; break;
+    case O::kOverRange: ++s.over_range; break;
+    case O::kRandomDropout: ++s.random_dropouts; break;
+  }
+  if (r.mixed && r.outcome == O::kReturn) ++s.mixed;
+}
+
+}  // namespace
+
+void MountOptions::Check() const {
+  if (!tilt_position_m.allFinite() || !scanner_offset_m.allFinite()) throw OptionError("mount positions must be finite");
+  if (!tilt_axis.allFinite() || tilt_axis.norm() < 1e-9) throw OptionError("mount.tilt_axis must be a non-zero vector");
+}
+
+TiltInfo MountOptions::Tilt(double step_rad) const {
+  TiltInfo t;
+  t.axis_in_tilt = tilt_axis.normalized();
+  t.robot_from_tilt = Eigen::Isometry3d::Identity();
+  t.robot_from_tilt.translation() = tilt_position_m;
+  t.tilt_from_scanner = Eigen::Isometry3d::Identity();
+  t.tilt_from_scanner.translation() = scanner_offset_m;
+  t.step_rad = step_rad;
+  return t;
+}
+
+void SimOptions::Check() const {
+  laser.Check();
+  tilt.Check();
+  mount.Check();
+  if (threads < 0 || threads > 256) throw OptionError("threads must be in [0, 256]");
+}
+
+SimResult Simulate(const Scene& scene, const SimOptions& o, uint64_t seed, const ProgressFn& progress) {
+  o.Check();
+  const auto t_start = Clock::now();
+  SimResult result;
+  Dataset& ds = result.dataset;
+  ds.rig.scanner = o.laser.Scanner();
+  ds.rig.tilt = o.mount.Tilt(o.tilt.step_rad);
+  ds.truth = SceneGroundTruth(scene);
+  const RayCaster caster(scene);
+  const ScannerInfo& scanner = ds.rig.scanner;
+  const int beams = scanner.Beams();
+  const std::vector<Eigen::Vector3d> pattern = SubRayPattern(o.laser);
+  const int n_sub = static_cast<int>(pattern.size());
+  // One device: its systematic-error phase is fixed by the seed.
+  std::mt19937_64 device_rng(Mix(seed ^ 0x5157A7E3ull));
+  const double phase = std::uniform_real_distribution<double>(0, 2 * 3.14159265358979323846)(device_rng);
+  const int threads = o.threads > 0 ? o.threads : std::max(1u, std::thread::hardware_concurrency());
+  result.stats.threads = threads;
+  const long long total_lines = static_cast<long long>(scene.stations.size()) * o.tilt.steps;
+  std::atomic<long long> lines_done{0};
+
+  for (size_t si = 0; si < scene.stations.size(); ++si) {
+    const StationSpec& spec = scene.stations[si];
+    const uint64_t station_seed = Mix(seed + 0x1000 * (si + 1));
+    std::vector<LinePlan> plan = PlanSweep(o, scanner, station_seed);
+    StationTruth st_truth;
+    st_truth.world_from_robot = spec.world_from_robot;
+    st_truth.lines.resize(plan.size());
+    std::atomic<size_t> next{0};
+    std::vector<ThreadTally> tallies(static_cast<size_t>(threads));
+    auto worker = [&](int tid) {
+      SimStats& s = tallies[tid].s;
+      std::vector<float> org(3 * static_cast<size_t>(beams * n_sub)), dir(org.size());
+      std::vector<Eigen::Vector3d> dirs_world(static_cast<size_t>(beams * n_sub));
+      std::vector<RayHit> hits(static_cast<size_t>(beams * n_sub));
+      for (size_t k; (k = next.fetch_add(1)) < plan.size();) {
+        LinePlan& p = plan[k];
+        // Every beam's pose at its own time: a moving tilt skews the line.
+        for (int j = 0; j < beams; ++j) {
+          const Eigen::Isometry3d world_from_scanner =
+              spec.world_from_robot * RobotFromScanner(ds.rig.tilt, p.beam_tilt[j]);
+          const double a = scanner.BeamAngle(j);
+          const Eigen::Matrix3d beam_rot =
+              world_from_scanner.linear() * Eigen::AngleAxisd(a, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+          const Eigen::Vector3d origin = world_from_scanner.translation();
+          for (int m = 0; m < n_sub; ++m) {
+            const size_t idx = static_cast<size_t>(j * n_sub + m);
+            const Eigen::Vector3d d = beam_rot * pattern[m];
+            dirs_world[idx] = d;
+            for (int c = 0; c < 3; ++c) {
+              org[3 * idx + c] = static_cast<float>(origin[c]);
+              dir[3 * idx + c] = static_cast<float>(d[c]);
+            }
+          }
+        }
+        const auto c0 = Clock::now();
+        caster.CastMany(org.data(), dir.data(), hits.size(), 100.0, hits.data());
+        s.cast_cpu_s += Seconds(Clock::now() - c0);
+        s.rays += static_cast<long long>(hits.size());
+        std::mt19937_64 rng(Mix(station_seed ^ (k * 0x9E3779B97F4A7C15ull)));
+        TruthLine& tl = st_truth.lines[k];
+        tl.tilt_true_start_rad = p.beam_tilt.front();
+        tl.tilt_true_end_rad = p.beam_tilt.back();
+        tl.surface.resize(static_cast<size_t>(beams));
+        tl.range_m.resize(static_cast<size_t>(beams));
+        tl.mixed.resize(static_cast<size_t>(beams));
+        p.line.raw.resize(static_cast<size_t>(beams));
+        for (int j = 0; j < beams; ++j) {
+          const size_t base = static_cast<size_t>(j * n_sub);
+          const BeamResult r = MeasureBeam(&hits[base], &dirs_world[base], n_sub, o.laser, phase, rng);
+          p.line.raw[j] = r.raw;
+          tl.surface[j] = r.surface;
+          tl.range_m[j] = r.true_range_m;
+          tl.mixed[j] = r.mixed ? 1 : 0;
+          Count(s, r);
+        }
+        const long long done = ++lines_done;
+        if (tid == 0 && progress) progress("simulate " + spec.name, done, total_lines);
+      }
+    };
+    std::vector<std::thread> pool;
+    for (int t = 1; t < threads; ++t) pool.emplace_back(worker, t);
+    worker(0);
+    for (auto& th : pool) th.join();
+    double slowest = 0;
+    for (const auto& tally : tallies) {
+      const SimStats& s = tally.s;
+      SimStats& a = result.stats;
+      a.beams += s.beams; a.returns += s.returns; a.no_hit += s.no_hit; a.weak += s.weak; a.grazing += s.grazing;
+      a.too_close += s.too_close; a.over_range += s.over_range; a.random_dropouts += s.random_dropouts;
+      a.mixed += s.mixed; a.rays += s.rays; a.cast_cpu_s += s.cast_cpu_s;
+      slowest = std::max(slowest, s.cast_cpu_s);
+    }
+    result.stats.cast_wall_s += slowest;
+    Station st;
+    st.name = spec.name;
+    st.world_from_robot = spec.world_from_robot;
+    st.pose_source = PoseSource::kGroundTruth;
+    st.lines.reserve(plan.size());
+    for (auto& p : plan) st.lines.push_back(std::move(p.line));
+    ds.stations.push_back(std::move(st));
+    ds.truth->stations.push_back(std::move(st_truth));
+  }
+  if (progress) progress("simulate", total_lines, total_lines);
+  result.stats.total_wall_s = Seconds(Clock::now() - t_start);
+  return result;
+}
+
+}  // namespace envrecon::sim
