@@ -62,7 +62,7 @@ ConfigKey Integer(std::string key, std::string help, Get member) {
 template <typename Get>
 ConfigKey Vector(std::string key, std::string help, Get member) {
   return {key, std::move(help), [=](SimOptions& o, const std::string& v) { member(o) = ParseVec3(key, v); },
-          [=](const SimOptions& o) { return Vec3ToJson(member(o)); }};
+          [=](const SimOptions& o) { const Eigen::Vector3d v = member(o); return nlohmann::json::array({v.x(), v.y(), v.z()}); }};
 }
 
 std::vector<ConfigKey> BuildKeys() {
@@ -88,7 +88,7 @@ std::vector<ConfigKey> BuildKeys() {
   k.push_back(Scaled("laser.dropout_probability", "extra random dropout probability per beam", M(laser.dropout_probability), 1.0));
   k.push_back(Scaled("laser.field_a_m", "field-A flag radius, m (0: off)", M(laser.field_a_m), 1.0));
   k.push_back(Scaled("laser.field_b_m", "field-B flag radius, m (0: off)", M(laser.field_b_m), 1.0));
-  k.push_back(Scaled("laser.mixed_spread_m", "sub-ray depth spread marking a mixed pixel in the truth, m", M(laser.mixed_spread_m), 1.0));
+  k.push_back(Scaled("laser.mixed_offset_m", "return displaced this far from its dominant surface is a mixed pixel in the truth, m", M(laser.mixed_offset_m), 1.0));
   k.push_back(Scaled("laser.revolution_period_ms", "mirror revolution period, ms", M(laser.revolution_period_s), 1e-3));
   k.push_back(Integer("tilt.steps", "scan lines (tilt positions) per sweep", M(tilt.steps)));
   k.push_back(Scaled("tilt.start_deg", "tilt angle of the first line, deg (+ pitches the scan plane down)", M(tilt.start_rad), kDeg));

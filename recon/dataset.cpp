@@ -9,7 +9,7 @@
 
 namespace envrecon {
 namespace fs = std::filesystem;
-using nlohmann::json;
+using json = nlohmann::ordered_json;
 
 namespace {
 
@@ -357,7 +357,7 @@ void WriteDataset(const Dataset& ds, const fs::path& dir) {
 Dataset ReadDataset(const fs::path& dir) {
   const fs::path manifest_path = dir / kManifest;
   if (!fs::is_directory(dir)) throw InputError(dir.string() + ": not a dataset directory");
-  const json manifest = ReadJsonFile(manifest_path);
+  const nlohmann::json manifest = ReadJsonFile(manifest_path);
   JsonIn m(manifest, manifest_path.string());
   if (m["format"].Str() != "envrecon-dataset") m["format"].Fail("expected \"envrecon-dataset\"");
   Dataset ds;
@@ -396,7 +396,7 @@ Dataset ReadDataset(const fs::path& dir) {
     if (!fs::exists(dir / gt.scene_file)) g["scene"].Fail("file " + (dir / gt.scene_file).string() + " does not exist");
     const std::string planes = g["planes"].Str();
     const fs::path planes_path = dir / planes;
-    const json pj = ReadJsonFile(planes_path);
+    const nlohmann::json pj = ReadJsonFile(planes_path);
     PlanesFromJson(JsonIn(pj, planes_path.string()), gt);
     JsonIn gs = g["stations"];
     if (gs.Size() != ds.stations.size()) gs.Fail("count disagrees with stations");

@@ -78,14 +78,14 @@ void JsonIn::Fail(const std::string& message) const {
   throw InputError::AtField(file_, path_.empty() ? "(document)" : path_, message);
 }
 
-nlohmann::json Vec3ToJson(const Eigen::Vector3d& v) { return nlohmann::json::array({v.x(), v.y(), v.z()}); }
+nlohmann::ordered_json Vec3ToJson(const Eigen::Vector3d& v) { return nlohmann::ordered_json::array({v.x(), v.y(), v.z()}); }
 
-nlohmann::json PoseToJson(const Eigen::Isometry3d& pose) {
+nlohmann::ordered_json PoseToJson(const Eigen::Isometry3d& pose) {
   Eigen::Quaterniond q(pose.linear());
   q.normalize();
   if (q.w() < 0) q.coeffs() = -q.coeffs();
   return {{"translation_m", Vec3ToJson(pose.translation())},
-          {"rotation_xyzw", nlohmann::json::array({q.x(), q.y(), q.z(), q.w()})}};
+          {"rotation_xyzw", nlohmann::ordered_json::array({q.x(), q.y(), q.z(), q.w()})}};
 }
 
 std::string ReadWholeFile(const std::filesystem::path& path) {

@@ -38,8 +38,9 @@ class JsonIn {
   std::string path_;
 };
 
-nlohmann::json PoseToJson(const Eigen::Isometry3d& pose);
-nlohmann::json Vec3ToJson(const Eigen::Vector3d& v);
+// Writers keep keys in the order given (manifests read top-down).
+nlohmann::ordered_json PoseToJson(const Eigen::Isometry3d& pose);
+nlohmann::ordered_json Vec3ToJson(const Eigen::Vector3d& v);
 
 // Parses a JSON file; syntax errors name the file and byte.
 nlohmann::json ReadJsonFile(const std::filesystem::path& path);

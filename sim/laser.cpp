@@ -22,7 +22,7 @@ void LaserOptions::Check() const {
   nonneg(min_range_m, "laser.min_range_m");
   nonneg(field_a_m, "laser.field_a_m");
   nonneg(field_b_m, "laser.field_b_m");
-  nonneg(mixed_spread_m, "laser.mixed_spread_m");
+  nonneg(mixed_offset_m, "laser.mixed_offset_m");
   if (!(systematic_period_m > 0)) throw OptionError("laser.systematic_period_m must be positive");
   if (sub_rays < 1 || sub_rays > 64) throw OptionError("laser.sub_rays must be in [1, 64]");
   if (!(range_at_10pct_m > 0)) throw OptionError("laser.range_at_10pct_m must be positive");
@@ -70,9 +70,9 @@ BeamResult MeasureBeam(const RayHit* hits, const Eigen::Vector3d* dirs, int n, c
   // Echo energy of each sub-ray: remission * cos(incidence) / r^2; grazing
   // sub-rays and misses send nothing back.
   const double cos_max = std::cos(o.max_incidence_rad);
-  double energy = 0, weighted_range = 0, r_min = 1e300, r_max = -1e300;
+  double energy = 0, weighted_range = 0;
   bool any_hit = false, any_grazing = false;
-  std::map<int, double> per_surface;
+  std::map<int, std::pair<double, double>> per_surface;  // energy, energy-weighted range
   for (int i = 0; i < n; ++i) {
     if (!hits[i].hit) continue;
     any_hit = true;
@@ -85,9 +85,9 @@ BeamResult MeasureBeam(const RayHit* hits, const Eigen::Vector3d* dirs, int n, c
     const double e = hits[i].reflectivity * cos_inc / (r * r);
     energy += e;
     weighted_range += e * hits[i].t;
-    per_surface[hits[i].surface] += e;
-    r_min = std::min(r_min, hits[i].t);
-    r_max = std::max(r_max, hits[i].t);
+    auto& acc = per_surface[hits[i].surface];
+    acc.first += e;
+    acc.second += e * hits[i].t;
   }
   if (!any_hit) return out;
   if (energy <= 0) {
@@ -95,13 +95,15 @@ BeamResult MeasureBeam(const RayHit* hits, const Eigen::Vector3d* dirs, int n, c
     return out;
   }
   int dominant = -1;
-  double best = -1;
-  for (const auto& [sid, e] : per_surface)
-    if (e > best) best = e, dominant = sid;
+  double best = -1, dominant_range = 0;
+  for (const auto& [sid, acc] : per_surface)
+    if (acc.first > best) best = acc.first, dominant = sid, dominant_range = acc.second / acc.first;
   out.surface = dominant;
   const double range = weighted_range / energy;
   out.true_range_m = static_cast<float>(range);
-  out.mixed = (r_max - r_min) > o.mixed_spread_m;
+  // A mixed pixel: echoes from several surfaces pull the range off the
+  // dominant one (a depth edge). A wide spot on one oblique wall is not one.
+  out.mixed = std::abs(range - dominant_range) > o.mixed_offset_m;
   // Detection threshold: the mean echo of the spot against a 10% target at range_at_10pct_m.
   const double threshold = 0.1 / (o.range_at_10pct_m * o.range_at_10pct_m);
   if (energy / n < threshold) {

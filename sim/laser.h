@@ -32,7 +32,7 @@ struct LaserOptions {
   double dropout_probability = 0.0;                        // extra random dropouts per beam
   double field_a_m = 0.5;                                  // field-A flag for returns closer than this (0: off)
   double field_b_m = 1.0;                                  // field-B flag likewise
-  double mixed_spread_m = 0.05;                            // sub-ray depth spread that marks a mixed pixel
+  double mixed_offset_m = 0.02;                            // return this far off its dominant surface: a mixed pixel
   double revolution_period_s = 1.0 / 75.0;                 // 13.33 ms (75 Hz)
 
   void Check() const;                                      // throws OptionError

@@ -11,3 +11,13 @@ function(envrecon_test name)
     ENVRECON_BINARY="$<TARGET_FILE:envrecon>")
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 endfunction()
+
+envrecon_test(test_recon
+  SOURCES recon/test_range_word.cpp recon/test_rig.cpp recon/test_dataset.cpp
+  DEPS envrecon_recon envrecon_sim)
+envrecon_test(test_sim
+  SOURCES sim/test_raycast.cpp sim/test_laser.cpp sim/test_scene_io.cpp
+  DEPS envrecon_sim)
+envrecon_test(test_hw SOURCES hw/test_lms2xx_frame.cpp DEPS envrecon_hw envrecon_sim)
+envrecon_test(test_app SOURCES app/test_cli.cpp DEPS envrecon_app)
+add_dependencies(test_app envrecon)

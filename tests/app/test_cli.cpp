@@ -1,0 +1,162 @@
+// End to end through the real envrecon binary.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <array>
+#include <cstdio>
+#include <nlohmann/json.hpp>
+
+#include "app/config.h"
+#include "recon/dataset.h"
+#include "recon/error.h"
+#include "tests/support/test_support.h"
+
+namespace envrecon {
+namespace {
+
+using test::ReadFile;
+using test::TempDir;
+using test::WriteFile;
+
+struct Result {
+  int code;
+  std::string out;  // stdout and stderr together
+};
+
+Result RunCli(const std::string& args) {
+  const std::string cmd = std::string(ENVRECON_BINARY) + " " + args + " 2>&1";
+  FILE* p = popen(cmd.c_str(), "r");
+  std::string out;
+  std::array<char, 4096> buf;
+  size_t n;
+  while ((n = fread(buf.data(), 1, buf.size(), p)) > 0) out.append(buf.data(), n);
+  const int status = pclose(p);
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
+}
+
+const std::string kSmallScene =
+    "envrecon_scene: 1\nname: small\nmaterials:\n  - {name: m, reflectivity: 0.6}\nobjects:\n"
+    "  - {type: polygon, name: floor, material: m, vertices: [[-1, -2, 0], [6, -2, 0], [6, 2, 0], [-1, 2, 0]]}\n"
+    "  - {type: polygon, name: front, material: m, vertices: [[5, -2, 0], [5, 2, 0], [5, 2, 3], [5, -2, 3]]}\n"
+    "  - {type: cylinder, name: post, material: m, base: [3, 1, 0], radius: 0.1, height: 1.5}\n"
+    "stations:\n  - {name: a, position: [0, 0, 0]}\n  - {name: b, position: [1, 0, 0], yaw_deg: 10}\n";
+
+TEST(Cli, SimulateWritesADatasetThatReadsBackWithItsProvenance) {
+  TempDir tmp;
+  WriteFile(tmp / "small.yaml", kSmallScene);
+  const Result r = RunCli("simulate " + (tmp / "small.yaml").string() + " -o " + (tmp / "ds").string() +
+                       " --seed 5 --set tilt.steps=120 --set laser.fov_deg=100 --quiet");
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("wrote"), std::string::npos);
+  const Dataset ds = ReadDataset(tmp / "ds");
+  ASSERT_EQ(ds.stations.size(), 2u);
+  EXPECT_EQ(ds.stations[0].lines.size(), 120u);
+  EXPECT_EQ(ds.rig.scanner.Beams(), 201);
+  ASSERT_TRUE(ds.truth.has_value());
+  EXPECT_EQ(ds.truth->planes.size(), 2u);
+  EXPECT_TRUE(std::filesystem::exists(tmp / "ds" / ds.truth->scene_file));
+  const auto run = nlohmann::json::parse(ReadFile(tmp / "ds" / "run.json"));
+  EXPECT_EQ(run["seed"], 5);
+  EXPECT_EQ(run["config"]["tilt.steps"], 120);
+  EXPECT_DOUBLE_EQ(run["config"]["laser.fov_deg"].get<double>(), 100.0);
+  EXPECT_EQ(run["versions"]["embree"], "3.13.5");
+  // Same seed, same bytes.
+  ASSERT_EQ(RunCli("simulate " + (tmp / "small.yaml").string() + " -o " + (tmp / "ds2").string() +
+                " --seed 5 --set tilt.steps=120 --set laser.fov_deg=100 --quiet").code, 0);
+  EXPECT_EQ(ReadFile(tmp / "ds/scans/a.scan"), ReadFile(tmp / "ds2/scans/a.scan"));
+}
+
+TEST(Cli, BadInputGetsOneClearLineAndANonzeroExit) {
+  TempDir tmp;
+  WriteFile(tmp / "bad.yaml", "envrecon_scene: 1\nname: x\nmaterials: []\nobjects:\n  - {type: box, name: b}\n");
+  Result r = RunCli("simulate " + (tmp / "bad.yaml").string() + " -o " + (tmp / "o").string());
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find("bad.yaml:5:"), std::string::npos) << r.out;
+  EXPECT_FALSE(std::filesystem::exists(tmp / "o" / "manifest.json"));
+
+  WriteFile(tmp / "ok.yaml", kSmallScene);
+  r = RunCli("simulate " + (tmp / "ok.yaml").string() + " -o " + (tmp / "o").string() + " --set laser.fov_deg=90");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.out.find("field of view must be 180 or 100"), std::string::npos) << r.out;
+  r = RunCli("simulate " + (tmp / "ok.yaml").string() + " -o " + (tmp / "o").string() + " --set laser.nosuch=1");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.out.find("unknown key 'laser.nosuch'"), std::string::npos) << r.out;
+  r = RunCli("simulate " + (tmp / "ok.yaml").string() + " -o " + (tmp / "o").string() + " --set tilt.steps=many");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.out.find("tilt.steps: expected an integer"), std::string::npos) << r.out;
+  r = RunCli("simulate " + (tmp / "missing.yaml").string() + " -o " + (tmp / "o").string());
+  EXPECT_NE(r.code, 0);
+
+  // A folder with someone else's files is never written into.
+  WriteFile(tmp / "theirs" / "notes.txt", "keep me");
+  r = RunCli("simulate " + (tmp / "ok.yaml").string() + " -o " + (tmp / "theirs").string() + " --set tilt.steps=5 -q");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find("not written by envrecon"), std::string::npos) << r.out;
+  EXPECT_EQ(ReadFile(tmp / "theirs" / "notes.txt"), "keep me");
+
+  WriteFile(tmp / "cfg.yaml", "laser:\n  fov_deg: 100\n  typo_key: 3\n");
+  r = RunCli("simulate " + (tmp / "ok.yaml").string() + " -o " + (tmp / "o").string() + " --config " + (tmp / "cfg.yaml").string());
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find("cfg.yaml:3: unknown setting 'laser.typo_key'"), std::string::npos) << r.out;
+}
+
+TEST(Cli, HelpExplainsEveryCommandAndSetting) {
+  Result r = RunCli("--help");
+  EXPECT_EQ(r.code, 0);
+  for (const char* cmd : {"simulate", "run", "scene"}) EXPECT_NE(r.out.find(cmd), std::string::npos) << cmd;
+  r = RunCli("simulate --help");
+  EXPECT_EQ(r.code, 0);
+  for (const auto& key : app::SimConfigKeys()) EXPECT_NE(r.out.find(key.key), std::string::npos) << key.key;
+  EXPECT_NE(RunCli("scene generate --help").out.find("--clutter"), std::string::npos);
+  EXPECT_NE(RunCli("").code, 0);
+}
+
+TEST(Cli, SceneGenerateWritesAScenethatSimulates) {
+  TempDir tmp;
+  Result r = RunCli("scene generate --seed 3 --doors 2 --pillars 1 --clutter 2 -o " + (tmp / "c.yaml").string());
+  ASSERT_EQ(r.code, 0) << r.out;
+  r = RunCli("scene check " + (tmp / "c.yaml").string());
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("plane"), std::string::npos);
+  r = RunCli("simulate " + (tmp / "c.yaml").string() + " -o " + (tmp / "ds").string() + " --set tilt.steps=20 -q");
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_EQ(ReadDataset(tmp / "ds").stations.size(), 2u);
+}
+
+TEST(Cli, RunWritesAReportBesideTheDataset) {
+  TempDir tmp;
+  const Result r = RunCli("run -o " + (tmp / "out").string() + " --set tilt.steps=100 -q");
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("results: "), std::string::npos);
+  const std::string report = ReadFile(tmp / "out" / "report.md");
+  EXPECT_NE(report.find("cartif_corridor"), std::string::npos);
+  const auto m = nlohmann::json::parse(ReadFile(tmp / "out" / "metrics.json"));
+  EXPECT_GT(m["scan"]["returns"].get<long>(), 10000);
+  EXPECT_EQ(ReadDataset(tmp / "out").stations.size(), 2u);
+  // Running again replaces our own earlier output.
+  EXPECT_EQ(RunCli("run -o " + (tmp / "out").string() + " --set tilt.steps=10 -q").code, 0);
+  EXPECT_EQ(ReadDataset(tmp / "out").stations[0].lines.size(), 10u);
+}
+
+TEST(Config, KeysConvertUserUnitsIntoTheOptionStructs) {
+  sim::SimOptions o;
+  app::ApplySetting(o, "laser.fov_deg=100");
+  app::ApplySetting(o, "laser.noise_sigma_mm=3");
+  app::ApplySetting(o, "tilt.mode=continuous");
+  app::ApplySetting(o, "mount.tilt_axis=1,0,0");
+  EXPECT_NEAR(o.laser.fov_rad, 100 * 3.14159265358979323846 / 180, 1e-15);
+  EXPECT_DOUBLE_EQ(o.laser.noise_sigma_m, 0.003);
+  EXPECT_EQ(o.tilt.mode, sim::TiltMode::kContinuous);
+  EXPECT_EQ(o.mount.tilt_axis, Eigen::Vector3d::UnitX());
+  EXPECT_THROW(app::ApplySetting(o, "mount.tilt_axis=1,0"), OptionError);
+  EXPECT_THROW(app::ApplySetting(o, "tilt.mode=sideways"), OptionError);
+  EXPECT_THROW(app::ApplySetting(o, "laser.fov_deg"), OptionError);
+  // Every key reads back what it set.
+  const auto cfg = app::EffectiveConfig(o);
+  EXPECT_NEAR(cfg["laser.fov_deg"].get<double>(), 100.0, 1e-12);
+  EXPECT_NEAR(cfg["laser.noise_sigma_mm"].get<double>(), 3.0, 1e-12);
+  EXPECT_EQ(cfg.size(), app::SimConfigKeys().size());
+}
+
+}  // namespace
+}  // namespace envrecon

@@ -1,0 +1,231 @@
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "recon/dataset.h"
+#include "recon/error.h"
+#include "tests/support/test_support.h"
+
+namespace envrecon {
+namespace {
+
+using test::ReadFile;
+using test::TempDir;
+using test::WriteFile;
+
+// A dataset with every field set to seeded random values.
+Dataset RandomDataset(uint64_t seed, bool with_truth) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(-1, 1);
+  Dataset ds;
+  ds.created_by = "test " + std::to_string(seed);
+  ds.rig.scanner.fov_rad = 100 * 3.14159265358979323846 / 180;
+  ds.rig.scanner.resolution_rad = 0.25 * 3.14159265358979323846 / 180;
+  ds.rig.scanner.interlace = 4;
+  ds.rig.scanner.units = RangeUnits::kCentimetre;
+  ds.rig.scanner.revolution_period_s = 0.0133 + 1e-5 * u(rng);
+  ds.rig.tilt.axis_in_tilt = Eigen::Vector3d(u(rng), u(rng), u(rng)).normalized();
+  ds.rig.tilt.robot_from_tilt = MakePose({u(rng), u(rng), u(rng)}, u(rng), u(rng), u(rng));
+  ds.rig.tilt.tilt_from_scanner = MakePose({u(rng), u(rng), u(rng)}, u(rng), u(rng), u(rng));
+  ds.rig.tilt.step_rad = 0.001 + 1e-4 * u(rng);
+  const int beams = ds.rig.scanner.Beams();
+  GroundTruth gt;
+  gt.scene_file = "ground_truth/scene/x.yaml";
+  for (int s = 0; s < 3; ++s) gt.surfaces.push_back({s, "surf" + std::to_string(s), s < 2, s < 2 ? s : -1, "m"});
+  for (int p = 0; p < 2; ++p)
+    gt.planes.push_back({p, "plane" + std::to_string(p), Eigen::Vector3d(u(rng), u(rng), u(rng)).normalized(), u(rng),
+                         {p}, {{{u(rng), u(rng), u(rng)}, {u(rng), u(rng), u(rng)}, {u(rng), u(rng), u(rng)}}}});
+  for (int s = 0; s < 2; ++s) {
+    Station st;
+    st.name = "st_" + std::to_string(s);
+    st.world_from_robot = MakePose({10 * u(rng), 10 * u(rng), u(rng)}, 3 * u(rng));
+    st.pose_source = s == 0 ? PoseSource::kGroundTruth : PoseSource::kOdometry;
+    StationTruth truth;
+    truth.world_from_robot = MakePose({u(rng), u(rng), u(rng)}, u(rng));
+    double t = 100 * std::abs(u(rng));
+    for (uint32_t k = 0; k < 7; ++k) {
+      ScanLine line;
+      line.index = k;
+      line.t_s = t += 0.05 * std::abs(u(rng));
+      line.tilt_commanded_rad = u(rng);
+      line.tilt_measured_start_rad = u(rng);
+      line.tilt_measured_end_rad = u(rng);
+      TruthLine tl;
+      tl.tilt_true_start_rad = u(rng);
+      tl.tilt_true_end_rad = u(rng);
+      for (int j = 0; j < beams; ++j) {
+        line.raw.push_back(static_cast<uint16_t>(rng() & 0xFFFF));
+        tl.surface.push_back(static_cast<int32_t>(rng() % 4) - 1);
+        tl.range_m.push_back(static_cast<float>(40 * std::abs(u(rng))));
+        tl.mixed.push_back(static_cast<uint8_t>(rng() & 1));
+      }
+      st.lines.push_back(std::move(line));
+      truth.lines.push_back(std::move(tl));
+    }
+    ds.stations.push_back(std::move(st));
+    gt.stations.push_back(std::move(truth));
+  }
+  if (with_truth) ds.truth = std::move(gt);
+  return ds;
+}
+
+void ExpectPoseEq(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) {
+  EXPECT_LT((a.matrix() - b.matrix()).cwiseAbs().maxCoeff(), 1e-14);
+}
+
+void WriteWithScene(const Dataset& ds, const std::filesystem::path& dir) {
+  if (ds.truth) WriteFile(dir / ds.truth->scene_file, "scene");
+  WriteDataset(ds, dir);
+}
+
+TEST(Dataset, RoundTripsEveryField) {
+  for (uint64_t seed : {1u, 2u, 3u}) {
+    TempDir tmp;
+    const Dataset in = RandomDataset(seed, true);
+    WriteWithScene(in, tmp.path());
+    const Dataset out = ReadDataset(tmp.path());
+    EXPECT_EQ(out.format_version, kDatasetFormatVersion);
+    EXPECT_EQ(out.created_by, in.created_by);
+    EXPECT_EQ(out.rig.scanner.model, in.rig.scanner.model);
+    EXPECT_EQ(out.rig.scanner.fov_rad, in.rig.scanner.fov_rad);
+    EXPECT_EQ(out.rig.scanner.resolution_rad, in.rig.scanner.resolution_rad);
+    EXPECT_EQ(out.rig.scanner.units, in.rig.scanner.units);
+    EXPECT_EQ(out.rig.scanner.revolution_period_s, in.rig.scanner.revolution_period_s);
+    EXPECT_EQ(out.rig.scanner.interlace, in.rig.scanner.interlace);
+    EXPECT_LT((out.rig.tilt.axis_in_tilt - in.rig.tilt.axis_in_tilt).norm(), 1e-15);
+    ExpectPoseEq(out.rig.tilt.robot_from_tilt, in.rig.tilt.robot_from_tilt);
+    ExpectPoseEq(out.rig.tilt.tilt_from_scanner, in.rig.tilt.tilt_from_scanner);
+    EXPECT_EQ(out.rig.tilt.step_rad, in.rig.tilt.step_rad);
+    ASSERT_EQ(out.stations.size(), in.stations.size());
+    for (size_t s = 0; s < in.stations.size(); ++s) {
+      const Station &a = in.stations[s], &b = out.stations[s];
+      EXPECT_EQ(a.name, b.name);
+      EXPECT_EQ(a.pose_source, b.pose_source);
+      ExpectPoseEq(a.world_from_robot, b.world_from_robot);
+      ASSERT_EQ(a.lines.size(), b.lines.size());
+      for (size_t k = 0; k < a.lines.size(); ++k) {
+        EXPECT_EQ(a.lines[k].index, b.lines[k].index);
+        EXPECT_EQ(a.lines[k].t_s, b.lines[k].t_s);  // exact: shortest round-trip text
+        EXPECT_EQ(a.lines[k].tilt_commanded_rad, b.lines[k].tilt_commanded_rad);
+        EXPECT_EQ(a.lines[k].tilt_measured_start_rad, b.lines[k].tilt_measured_start_rad);
+        EXPECT_EQ(a.lines[k].tilt_measured_end_rad, b.lines[k].tilt_measured_end_rad);
+        EXPECT_EQ(a.lines[k].raw, b.lines[k].raw);
+      }
+      const StationTruth &ta = in.truth->stations[s], &tb = out.truth->stations[s];
+      ExpectPoseEq(ta.world_from_robot, tb.world_from_robot);
+      for (size_t k = 0; k < ta.lines.size(); ++k) {
+        EXPECT_EQ(ta.lines[k].tilt_true_start_rad, tb.lines[k].tilt_true_start_rad);
+        EXPECT_EQ(ta.lines[k].tilt_true_end_rad, tb.lines[k].tilt_true_end_rad);
+        EXPECT_EQ(ta.lines[k].surface, tb.lines[k].surface);
+        EXPECT_EQ(ta.lines[k].range_m, tb.lines[k].range_m);
+        EXPECT_EQ(ta.lines[k].mixed, tb.lines[k].mixed);
+      }
+    }
+    const GroundTruth &ga = *in.truth, &gb = *out.truth;
+    EXPECT_EQ(ga.scene_file, gb.scene_file);
+    ASSERT_EQ(ga.surfaces.size(), gb.surfaces.size());
+    for (size_t i = 0; i < ga.surfaces.size(); ++i) {
+      EXPECT_EQ(ga.surfaces[i].name, gb.surfaces[i].name);
+      EXPECT_EQ(ga.surfaces[i].planar, gb.surfaces[i].planar);
+      EXPECT_EQ(ga.surfaces[i].plane_id, gb.surfaces[i].plane_id);
+      EXPECT_EQ(ga.surfaces[i].material, gb.surfaces[i].material);
+    }
+    ASSERT_EQ(ga.planes.size(), gb.planes.size());
+    for (size_t i = 0; i < ga.planes.size(); ++i) {
+      EXPECT_EQ(ga.planes[i].name, gb.planes[i].name);
+      EXPECT_EQ(ga.planes[i].normal, gb.planes[i].normal);
+      EXPECT_EQ(ga.planes[i].d, gb.planes[i].d);
+      EXPECT_EQ(ga.planes[i].surfaces, gb.planes[i].surfaces);
+      EXPECT_EQ(ga.planes[i].polygons, gb.planes[i].polygons);
+    }
+  }
+}
+
+TEST(Dataset, WithoutTruthReadsBackWithoutTruth) {
+  TempDir tmp;
+  WriteWithScene(RandomDataset(7, false), tmp.path());
+  EXPECT_FALSE(ReadDataset(tmp.path()).truth.has_value());
+}
+
+// Writes a valid dataset, lets `corrupt` damage it, expects an error naming `where`.
+void ExpectRejected(const std::function<void(const std::filesystem::path&)>& corrupt, const std::string& where,
+                    const std::string& what) {
+  TempDir tmp;
+  WriteWithScene(RandomDataset(11, true), tmp.path());
+  corrupt(tmp.path());
+  try {
+    ReadDataset(tmp.path());
+    ADD_FAILURE() << "accepted a dataset that should fail at " << where;
+  } catch (const InputError& e) {
+    const std::string msg = e.what();
+    EXPECT_NE(msg.find(where), std::string::npos) << msg;
+    EXPECT_NE(msg.find(what), std::string::npos) << msg;
+  }
+}
+
+void Replace(const std::filesystem::path& p, const std::string& from, const std::string& to) {
+  std::string s = ReadFile(p);
+  const size_t at = s.find(from);
+  ASSERT_NE(at, std::string::npos) << from;
+  s.replace(at, from.size(), to);
+  WriteFile(p, s);
+}
+
+TEST(Dataset, RejectsATruncatedScanFileNamingTheLine) {
+  ExpectRejected(
+      [](const std::filesystem::path& d) {
+        std::string s = ReadFile(d / "scans/st_0.scan");
+        WriteFile(d / "scans/st_0.scan", s.substr(0, s.size() - 500));
+      },
+      "scans/st_0.scan:9:", "truncated");
+}
+
+TEST(Dataset, RejectsInconsistentParts) {
+  ExpectRejected([](const auto& d) { Replace(d / "manifest.json", "\"fov_rad\"", "\"fov_radx\""); },
+                 "manifest.json: rig.scanner.fov_rad", "missing");
+  ExpectRejected([](const auto& d) { Replace(d / "manifest.json", "\"version\": 1", "\"version\": 2"); },
+                 "manifest.json: version", "format version 2");
+  ExpectRejected([](const auto& d) { Replace(d / "manifest.json", "\"lines\": 7", "\"lines\": 8"); },
+                 "manifest.json: stations[0].lines", "manifest says 8 lines");
+  ExpectRejected([](const auto& d) { Replace(d / "manifest.json", "\"beams\": 401", "\"beams\": 400"); },
+                 "rig.scanner.beams", "disagrees");
+  ExpectRejected([](const auto& d) { Replace(d / "manifest.json", "\"range_units\": \"cm\"", "\"range_units\": \"in\""); },
+                 "rig.scanner.range_units", "expected \"mm\" or \"cm\"");
+  ExpectRejected([](const auto& d) { Replace(d / "scans/st_1.scan", "\n3 ", "\n4 "); }, "scans/st_1.scan:6:",
+                 "out of sequence");
+  ExpectRejected([](const auto& d) { Replace(d / "scans/st_1.scan", " 401 ", " 400 "); }, "scans/st_1.scan:3:",
+                 "disagrees with the manifest's 401 beams");
+  ExpectRejected([](const auto& d) { Replace(d / "scans/st_0.scan", "envrecon-scan 1", "envrecon-scan 9"); },
+                 "scans/st_0.scan:1:", "format version 9");
+  ExpectRejected([](const auto& d) { std::filesystem::remove(d / "ground_truth/st_1.truth"); },
+                 "ground_truth/st_1.truth", "cannot open");
+  ExpectRejected([](const auto& d) { Replace(d / "ground_truth/planes.json", "\"plane_id\": 1", "\"plane_id\": 0"); },
+                 "planes.json: planes[1].surfaces[0]", "does not name this plane");
+  ExpectRejected([](const auto& d) { Replace(d / "manifest.json", "\"translation_m\": [", "\"translation_m\": [\"x\", "); },
+                 "rig.tilt.robot_from_tilt.translation_m", "expected 3 numbers");
+  ExpectRejected([](const auto& d) { WriteFile(d / "manifest.json", "{\"format\": \"envrecon-dataset\", "); },
+                 "manifest.json: byte", "invalid JSON");
+}
+
+TEST(Dataset, RejectsARangeWordThatIsNotANumber) {
+  ExpectRejected(
+      [](const auto& d) {
+        std::string s = ReadFile(d / "scans/st_0.scan");
+        const size_t line3 = s.find("\n2 ");
+        const size_t last_space = s.find('\n', line3 + 1);
+        s.insert(last_space, "x");
+        WriteFile(d / "scans/st_0.scan", s);
+      },
+      "scans/st_0.scan:5:", "expected range word");
+}
+
+TEST(Dataset, RefusesToWriteAnInconsistentDataset) {
+  Dataset ds = RandomDataset(5, true);
+  ds.stations[1].lines[2].raw.pop_back();
+  TempDir tmp;
+  EXPECT_THROW(WriteDataset(ds, tmp.path()), InputError);
+  EXPECT_FALSE(std::filesystem::exists(tmp / "manifest.json"));
+}
+
+}  // namespace
+}  // namespace envrecon

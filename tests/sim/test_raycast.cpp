@@ -1,0 +1,131 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "sim/analytic.h"
+#include "sim/raycaster.h"
+#include "tests/support/test_support.h"
+
+namespace envrecon::sim {
+namespace {
+
+using test::OneStation;
+using test::SceneFromYaml;
+using test::SceneHeader;
+using test::WallAt;
+
+constexpr double kDeg = 3.14159265358979323846 / 180.0;
+
+TEST(RayCast, PlaneDistanceIsDOverCosineUpToGrazing) {
+  const Scene scene = SceneFromYaml(SceneHeader() + WallAt(3.0, "wall", 2000.0) + OneStation());
+  const RayCaster caster(scene);
+  for (double deg : {0.0, 10.0, 30.0, 45.0, 60.0, 75.0, 85.0, 88.0, 89.0}) {
+    const Eigen::Vector3d dir(std::cos(deg * kDeg), std::sin(deg * kDeg), 0.0);
+    const RayHit h = caster.Cast(Eigen::Vector3d::Zero(), dir, 1000.0);
+    ASSERT_TRUE(h.hit) << deg;
+    const double expected = 3.0 / std::cos(deg * kDeg);
+    EXPECT_NEAR(h.t, expected, 2e-7 * expected + 1e-6) << deg;  // Embree works in float
+    EXPECT_EQ(h.surface, 0);
+    EXPECT_NEAR(h.normal.x(), -1.0, 1e-6);  // faces the ray origin
+    EXPECT_FLOAT_EQ(h.reflectivity, 0.5f);
+  }
+  // Parallel to the wall: no hit; away from it: none either.
+  EXPECT_FALSE(caster.Cast(Eigen::Vector3d::Zero(), Eigen::Vector3d::UnitY(), 1000.0).hit);
+  EXPECT_FALSE(caster.Cast(Eigen::Vector3d::Zero(), -Eigen::Vector3d::UnitX(), 1000.0).hit);
+  EXPECT_FALSE(caster.Cast(Eigen::Vector3d::Zero(), Eigen::Vector3d::UnitX(), 2.9).hit);  // beyond t_max
+}
+
+TEST(RayCast, BoxFacesHaveTheirOwnSurfaceIds) {
+  const Scene scene = SceneFromYaml(SceneHeader() +
+                                    "  - {type: box, name: b, material: m, center: [5, 0, 0], size: [2, 4, 6], yaw_deg: 0}\n" +
+                                    OneStation());
+  const RayCaster caster(scene);
+  // -x face at x = 4 (surface 0), from inside the +z face at z = 3 (surface 5).
+  RayHit h = caster.Cast(Eigen::Vector3d::Zero(), Eigen::Vector3d::UnitX(), 100.0);
+  ASSERT_TRUE(h.hit);
+  EXPECT_NEAR(h.t, 4.0, 1e-6);
+  EXPECT_EQ(h.surface, 0);
+  h = caster.Cast({5, 0, 0}, Eigen::Vector3d::UnitZ(), 100.0);
+  ASSERT_TRUE(h.hit);
+  EXPECT_NEAR(h.t, 3.0, 1e-6);
+  EXPECT_EQ(h.surface, 5);
+  // A rotated box: yaw 90 deg swaps its x and y extents.
+  const Scene rotated = SceneFromYaml(SceneHeader() +
+                                      "  - {type: box, name: b, material: m, center: [5, 0, 0], size: [2, 4, 6], yaw_deg: 90}\n" +
+                                      OneStation());
+  EXPECT_NEAR(RayCaster(rotated).Cast(Eigen::Vector3d::Zero(), Eigen::Vector3d::UnitX(), 100.0).t, 3.0, 1e-6);
+}
+
+TEST(RayCast, CylinderDistancesIncludingNearTangentRays) {
+  const double D = 4.0, r = 0.25;
+  const Scene scene = SceneFromYaml(SceneHeader() +
+                                    "  - {type: cylinder, name: c, material: m, base: [4, 0, -1], axis: [0, 0, 1], radius: 0.25, height: 2}\n" +
+                                    OneStation());
+  const RayCaster caster(scene);
+  // A ray along x offset by b from the axis meets the surface at D - sqrt(r^2 - b^2).
+  for (double b : {0.0, 0.1, 0.2, 0.24, 0.249, 0.2499}) {
+    const RayHit h = caster.Cast({0, b, 0}, Eigen::Vector3d::UnitX(), 100.0);
+    ASSERT_TRUE(h.hit) << b;
+    EXPECT_NEAR(h.t, D - std::sqrt(r * r - b * b), 1e-5) << b;
+    EXPECT_EQ(h.surface, 0);
+    EXPECT_NEAR(h.normal.norm(), 1.0, 1e-6);
+    EXPECT_NEAR(h.normal.y(), b / r, 1e-4);
+  }
+  EXPECT_FALSE(caster.Cast({0, 0.2501, 0}, Eigen::Vector3d::UnitX(), 100.0).hit);
+  // Above its top cap (z = 1) the ray misses; down the axis it meets the cap.
+  EXPECT_FALSE(caster.Cast({0, 0, 1.01}, Eigen::Vector3d::UnitX(), 100.0).hit);
+  const RayHit cap = caster.Cast({4, 0.1, 5}, -Eigen::Vector3d::UnitZ(), 100.0);
+  ASSERT_TRUE(cap.hit);
+  EXPECT_NEAR(cap.t, 4.0, 1e-5);
+  EXPECT_NEAR(cap.normal.z(), 1.0, 1e-6);
+}
+
+TEST(RayCast, SphereAndCapsuleAnalyticDistances) {
+  const Scene scene = SceneFromYaml(SceneHeader() +
+                                    "  - {type: sphere, name: s, material: m, center: [3, 0, 0], radius: 0.5}\n"
+                                    "  - {type: capsule, name: c, material: m, p0: [0, 5, -1], p1: [0, 5, 1], radius: 0.3}\n" +
+                                    OneStation());
+  const RayCaster caster(scene);
+  RayHit h = caster.Cast({0, 0.3, 0}, Eigen::Vector3d::UnitX(), 100.0);
+  ASSERT_TRUE(h.hit);
+  EXPECT_NEAR(h.t, 3.0 - std::sqrt(0.25 - 0.09), 1e-5);
+  EXPECT_EQ(h.surface, 0);
+  h = caster.Cast({0, 0, 0}, Eigen::Vector3d::UnitY(), 100.0);  // the tube
+  ASSERT_TRUE(h.hit);
+  EXPECT_NEAR(h.t, 4.7, 1e-5);
+  EXPECT_EQ(h.surface, 1);
+  h = caster.Cast({0, 5, 3}, -Eigen::Vector3d::UnitZ(), 100.0);  // the top hemisphere
+  ASSERT_TRUE(h.hit);
+  EXPECT_NEAR(h.t, 3.0 - 1.0 - 0.3, 1e-5);
+}
+
+TEST(RayCast, SphereHitsFromRandomRaysLieOnTheSphere) {
+  // Seeded random rays from outside a unit sphere: the hit point lies on it.
+  std::mt19937_64 rng(3);
+  std::normal_distribution<double> g(0, 1);
+  const SphereShape s{{1, 2, 3}, 0.7};
+  int hits = 0;
+  for (int i = 0; i < 1000; ++i) {
+    const Eigen::Vector3d o = s.center + 3.0 * Eigen::Vector3d(g(rng), g(rng), g(rng)).normalized();
+    const Eigen::Vector3d d = (s.center + 0.8 * Eigen::Vector3d(g(rng), g(rng), g(rng)).normalized() - o).normalized();
+    auto h = IntersectSphere(s, o, d, 0, 100);
+    if (!h) continue;
+    ++hits;
+    EXPECT_NEAR(((o + h->t * d) - s.center).norm(), 0.7, 1e-12);
+  }
+  EXPECT_GT(hits, 400);
+}
+
+TEST(Triangulate, ConcavePolygonCoversItsArea) {
+  // A "U" (concave, 8 vertices): area 3*3 - 1*2 = 7.
+  const std::vector<Eigen::Vector3d> u = {{0, 0, 0}, {3, 0, 0}, {3, 3, 0}, {2, 3, 0},
+                                          {2, 1, 0}, {1, 1, 0}, {1, 3, 0}, {0, 3, 0}};
+  const auto tris = TriangulatePolygon(u);
+  ASSERT_EQ(tris.size(), 6u);
+  double area = 0;
+  for (const auto& t : tris) area += 0.5 * (u[t[1]] - u[t[0]]).cross(u[t[2]] - u[t[0]]).norm();
+  EXPECT_NEAR(area, 7.0, 1e-12);
+}
+
+}  // namespace
+}  // namespace envrecon::sim
