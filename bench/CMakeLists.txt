@@ -1,0 +1,4 @@
+# Google Benchmark programs; figures go to docs/benchmarks.md with the machine.
+add_executable(bench_sim bench_sim.cpp)
+envrecon_target_settings(bench_sim)
+target_link_libraries(bench_sim PRIVATE envrecon_sim benchmark::benchmark)

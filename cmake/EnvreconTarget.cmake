@@ -2,9 +2,17 @@
 set(ENVRECON_SANITIZER_FLAGS -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all)
 
 function(envrecon_target_settings target)
-  # -Wno-restrict: GCC 12 false positive inside std::string at -O3 (GCC bug 105651).
-  target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic -Wshadow -Wfloat-conversion -Werror -Wno-restrict)
+  target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic -Wshadow -Wfloat-conversion -Werror)
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+    # GCC 12 false positive inside std::string at -O3 (GCC bug 105651).
+    target_compile_options(${target} PRIVATE -Wno-restrict)
+  endif()
   target_include_directories(${target} PUBLIC ${PROJECT_SOURCE_DIR})
+  if(ENVRECON_FUZZ)
+    # Coverage for libFuzzer in every library the targets call, plus ASan/UBSan.
+    target_compile_options(${target} PRIVATE -fsanitize=fuzzer-no-link,address,undefined)
+    target_link_options(${target} PUBLIC -fsanitize=address,undefined)
+  endif()
   if(ENVRECON_SANITIZE)
     target_compile_options(${target} PRIVATE ${ENVRECON_SANITIZER_FLAGS})
     target_link_options(${target} PUBLIC ${ENVRECON_SANITIZER_FLAGS})

@@ -355,10 +355,16 @@ void WriteDataset(const Dataset& ds, const fs::path& dir) {
 }
 
 Dataset ReadDataset(const fs::path& dir) {
-  const fs::path manifest_path = dir / kManifest;
   if (!fs::is_directory(dir)) throw InputError(dir.string() + ": not a dataset directory");
-  const nlohmann::json manifest = ReadJsonFile(manifest_path);
-  JsonIn m(manifest, manifest_path.string());
+  return ReadDatasetFrom([&](const std::string& rel) { return ReadWholeFile(dir / rel); }, dir.string());
+}
+
+Dataset ReadDatasetFrom(const DatasetFileSource& read, const std::string& where) {
+  auto name = [&](const std::string& rel) { return (fs::path(where) / rel).string(); };
+  auto parse_json = [&](const std::string& rel) { return ParseJson(read(rel), name(rel)); };
+  const std::string manifest_name = name(kManifest);
+  const nlohmann::json manifest = parse_json(kManifest);
+  JsonIn m(manifest, manifest_name);
   if (m["format"].Str() != "envrecon-dataset") m["format"].Fail("expected \"envrecon-dataset\"");
   Dataset ds;
   ds.format_version = static_cast<int>(m["version"].Int(0, 1000000));
@@ -381,7 +387,7 @@ Dataset ReadDataset(const fs::path& dir) {
     st.pose_source = *src;
     const std::string scans = sj["scans"].Str();
     if (scans != ScanPath(st)) sj["scans"].Fail("expected \"" + ScanPath(st) + "\"");
-    st.lines = ParseScanFile(ReadWholeFile(dir / scans), (dir / scans).string(), beams);
+    st.lines = ParseScanFile(read(scans), name(scans), beams);
     long long declared = sj["lines"].Int(0, 1ll << 31);
     if (declared != static_cast<long long>(st.lines.size()))
       sj["lines"].Fail("manifest says " + std::to_string(declared) + " lines, " + scans + " has " +
@@ -393,11 +399,10 @@ Dataset ReadDataset(const fs::path& dir) {
     JsonIn g = m["ground_truth"];
     GroundTruth gt;
     gt.scene_file = g["scene"].Str();
-    if (!fs::exists(dir / gt.scene_file)) g["scene"].Fail("file " + (dir / gt.scene_file).string() + " does not exist");
+    read(gt.scene_file);  // must exist and be readable
     const std::string planes = g["planes"].Str();
-    const fs::path planes_path = dir / planes;
-    const nlohmann::json pj = ReadJsonFile(planes_path);
-    PlanesFromJson(JsonIn(pj, planes_path.string()), gt);
+    const nlohmann::json pj = parse_json(planes);
+    PlanesFromJson(JsonIn(pj, name(planes)), gt);
     JsonIn gs = g["stations"];
     if (gs.Size() != ds.stations.size()) gs.Fail("count disagrees with stations");
     for (size_t i = 0; i < gs.Size(); ++i) {
@@ -406,7 +411,7 @@ Dataset ReadDataset(const fs::path& dir) {
       StationTruth st;
       st.world_from_robot = sj["world_from_robot"].Pose();
       const std::string returns = sj["returns"].Str();
-      st.lines = ParseTruthFile(ReadWholeFile(dir / returns), (dir / returns).string(), beams);
+      st.lines = ParseTruthFile(read(returns), name(returns), beams);
       if (st.lines.size() != ds.stations[i].lines.size())
         sj["returns"].Fail(returns + " has " + std::to_string(st.lines.size()) + " lines, the scans " +
                            std::to_string(ds.stations[i].lines.size()));
@@ -414,7 +419,7 @@ Dataset ReadDataset(const fs::path& dir) {
     }
     ds.truth = std::move(gt);
   }
-  CheckDataset(ds, manifest_path.string());
+  CheckDataset(ds, manifest_name);
   return ds;
 }
 

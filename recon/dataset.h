@@ -10,6 +10,7 @@
 #include <Eigen/Geometry>
 #include <cstdint>
 #include <filesystem>
+#include <functional>
 #include <optional>
 #include <string>
 #include <vector>
@@ -92,6 +93,12 @@ void WriteDataset(const Dataset& dataset, const std::filesystem::path& dir);
 // Reads and checks a dataset: a missing, truncated or inconsistent part
 // raises InputError naming the file and the line or field.
 Dataset ReadDataset(const std::filesystem::path& dir);
+
+// The same, reading each part by its path relative to the dataset through
+// `read` (which throws InputError when a part is missing); `where` prefixes
+// the file names in messages. ReadDataset is this over a directory.
+using DatasetFileSource = std::function<std::string(const std::string& relative_path)>;
+Dataset ReadDatasetFrom(const DatasetFileSource& read, const std::string& where);
 
 // Throws InputError (naming `where`) if the dataset's parts disagree:
 // beam counts, line indices, truth sizes, surface and plane ids.

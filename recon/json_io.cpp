@@ -99,11 +99,17 @@ std::string ReadWholeFile(const std::filesystem::path& path) {
 
 nlohmann::json ReadJsonFile(const std::filesystem::path& path) {
   const std::string text = ReadWholeFile(path);
+  return ParseJson(text, path.string());
+}
+
+nlohmann::json ParseJson(const std::string& text, const std::string& file) {
   try {
     return nlohmann::json::parse(text);
   } catch (const nlohmann::json::parse_error& e) {
-    throw InputError::AtByte(path.string(), static_cast<long long>(e.byte),
-                             std::string("invalid JSON: ") + e.what());
+    throw InputError::AtByte(file, static_cast<long long>(e.byte), std::string("invalid JSON: ") + e.what());
+  } catch (const nlohmann::json::exception& e) {
+    // e.g. out_of_range 406: a number too large for a double.
+    throw InputError(file + ": invalid JSON: " + e.what());
   }
 }
 

@@ -42,8 +42,10 @@ class JsonIn {
 nlohmann::ordered_json PoseToJson(const Eigen::Isometry3d& pose);
 nlohmann::ordered_json Vec3ToJson(const Eigen::Vector3d& v);
 
-// Parses a JSON file; syntax errors name the file and byte.
+// Parses a JSON file or text; every parse failure is an InputError naming the
+// file (and the byte, for syntax errors).
 nlohmann::json ReadJsonFile(const std::filesystem::path& path);
+nlohmann::json ParseJson(const std::string& text, const std::string& file);
 // Reads a whole file; a missing or unreadable file is an InputError naming it.
 std::string ReadWholeFile(const std::filesystem::path& path);
 // Writes a file atomically: a temporary beside it, fsync, rename.

@@ -1,7 +1,6 @@
 #include "sim/laser.h"
 
 #include <cmath>
-#include <map>
 
 #include "recon/error.h"
 
@@ -72,7 +71,13 @@ BeamResult MeasureBeam(const RayHit* hits, const Eigen::Vector3d* dirs, int n, c
   const double cos_max = std::cos(o.max_incidence_rad);
   double energy = 0, weighted_range = 0;
   bool any_hit = false, any_grazing = false;
-  std::map<int, std::pair<double, double>> per_surface;  // energy, energy-weighted range
+  // Energy and energy-weighted range per surface met (at most one per sub-ray).
+  struct Acc {
+    int surface;
+    double energy, range;
+  };
+  Acc per_surface[64];
+  int n_surfaces = 0;
   for (int i = 0; i < n; ++i) {
     if (!hits[i].hit) continue;
     any_hit = true;
@@ -85,9 +90,11 @@ BeamResult MeasureBeam(const RayHit* hits, const Eigen::Vector3d* dirs, int n, c
     const double e = hits[i].reflectivity * cos_inc / (r * r);
     energy += e;
     weighted_range += e * hits[i].t;
-    auto& acc = per_surface[hits[i].surface];
-    acc.first += e;
-    acc.second += e * hits[i].t;
+    int slot = 0;
+    while (slot < n_surfaces && per_surface[slot].surface != hits[i].surface) ++slot;
+    if (slot == n_surfaces) per_surface[n_surfaces++] = {hits[i].surface, 0.0, 0.0};
+    per_surface[slot].energy += e;
+    per_surface[slot].range += e * hits[i].t;
   }
   if (!any_hit) return out;
   if (energy <= 0) {
@@ -96,8 +103,9 @@ BeamResult MeasureBeam(const RayHit* hits, const Eigen::Vector3d* dirs, int n, c
   }
   int dominant = -1;
   double best = -1, dominant_range = 0;
-  for (const auto& [sid, acc] : per_surface)
-    if (acc.first > best) best = acc.first, dominant = sid, dominant_range = acc.second / acc.first;
+  for (int k = 0; k < n_surfaces; ++k)
+    if (per_surface[k].energy > best)
+      best = per_surface[k].energy, dominant = per_surface[k].surface, dominant_range = per_surface[k].range / best;
   out.surface = dominant;
   const double range = weighted_range / energy;
   out.true_range_m = static_cast<float>(range);

@@ -2,6 +2,7 @@
 
 #include <embree3/rtcore.h>
 
+#include <algorithm>
 #include <stdexcept>
 #include <string>
 #include <variant>
@@ -211,20 +212,47 @@ RayHit RayCaster::Cast(const Eigen::Vector3d& origin, const Eigen::Vector3d& dir
 }
 
 void RayCaster::CastMany(const float* origins, const float* dirs, size_t n, double t_max, RayHit* out) const {
+  // Packets of 16: the sub-rays of neighbouring beams are coherent, and
+  // Embree traverses them together (rtcIntersect16).
   RTCIntersectContext ctx;
   rtcInitIntersectContext(&ctx);
   ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
-  for (size_t i = 0; i < n; ++i) {
-    RTCRayHit rh{};
-    rh.ray.org_x = origins[3 * i]; rh.ray.org_y = origins[3 * i + 1]; rh.ray.org_z = origins[3 * i + 2];
-    rh.ray.dir_x = dirs[3 * i]; rh.ray.dir_y = dirs[3 * i + 1]; rh.ray.dir_z = dirs[3 * i + 2];
-    rh.ray.tnear = 1e-6f;
-    rh.ray.tfar = static_cast<float>(t_max);
-    rh.ray.mask = 0xFFFFFFFFu;
-    rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
-    rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
-    rtcIntersect1(impl_->scene, &ctx, &rh);
-    FillHit(rh, *impl_, surface_reflectivity_, 1.0, out[i]);
+  alignas(64) RTCRayHit16 rh;
+  alignas(64) int valid[16];
+  for (size_t base = 0; base < n; base += 16) {
+    const size_t m = std::min<size_t>(16, n - base);
+    for (size_t k = 0; k < 16; ++k) {
+      const size_t i = base + std::min(k, m - 1);  // pad with a copy of the last ray
+      valid[k] = k < m ? -1 : 0;
+      rh.ray.org_x[k] = origins[3 * i];
+      rh.ray.org_y[k] = origins[3 * i + 1];
+      rh.ray.org_z[k] = origins[3 * i + 2];
+      rh.ray.dir_x[k] = dirs[3 * i];
+      rh.ray.dir_y[k] = dirs[3 * i + 1];
+      rh.ray.dir_z[k] = dirs[3 * i + 2];
+      rh.ray.tnear[k] = 1e-6f;
+      rh.ray.tfar[k] = static_cast<float>(t_max);
+      rh.ray.time[k] = 0.0f;
+      rh.ray.mask[k] = 0xFFFFFFFFu;
+      rh.ray.id[k] = static_cast<unsigned>(k);
+      rh.ray.flags[k] = 0;
+      rh.hit.geomID[k] = RTC_INVALID_GEOMETRY_ID;
+      rh.hit.instID[0][k] = RTC_INVALID_GEOMETRY_ID;
+    }
+    rtcIntersect16(valid, impl_->scene, &ctx, &rh);
+    for (size_t k = 0; k < m; ++k) {
+      RTCRayHit one{};
+      one.ray.dir_x = rh.ray.dir_x[k];
+      one.ray.dir_y = rh.ray.dir_y[k];
+      one.ray.dir_z = rh.ray.dir_z[k];
+      one.ray.tfar = rh.ray.tfar[k];
+      one.hit.geomID = rh.hit.geomID[k];
+      one.hit.primID = rh.hit.primID[k];
+      one.hit.Ng_x = rh.hit.Ng_x[k];
+      one.hit.Ng_y = rh.hit.Ng_y[k];
+      one.hit.Ng_z = rh.hit.Ng_z[k];
+      FillHit(one, *impl_, surface_reflectivity_, 1.0, out[base + k]);
+    }
   }
 }
 

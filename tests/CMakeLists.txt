@@ -13,7 +13,7 @@ function(envrecon_test name)
 endfunction()
 
 envrecon_test(test_recon
-  SOURCES recon/test_range_word.cpp recon/test_rig.cpp recon/test_dataset.cpp
+  SOURCES recon/test_range_word.cpp recon/test_rig.cpp recon/test_dataset.cpp recon/test_json_regressions.cpp
   DEPS envrecon_recon envrecon_sim)
 envrecon_test(test_sim
   SOURCES sim/test_raycast.cpp sim/test_laser.cpp sim/test_scene_io.cpp

@@ -229,3 +229,35 @@ TEST(Dataset, RefusesToWriteAnInconsistentDataset) {
 
 }  // namespace
 }  // namespace envrecon
+
+namespace envrecon {
+namespace {
+
+// docs/dataset.md's worked example writes a dataset by hand; it must read
+// back, and its points (by the documented beam geometry) lie on its wall.
+TEST(DatasetDocs, TheHandWrittenExampleReadsBackOntoItsWall) {
+  test::TempDir tmp;
+  const std::string cmd =
+      "python3 " + std::string(ENVRECON_SOURCE_DIR) + "/docs/examples/make_dataset.py " + (tmp / "ds").string();
+  ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
+  const Dataset ds = ReadDataset(tmp / "ds");
+  ASSERT_EQ(ds.stations.size(), 1u);
+  ASSERT_EQ(ds.stations[0].lines.size(), 3u);
+  const ScannerInfo& sc = ds.rig.scanner;
+  EXPECT_EQ(sc.Beams(), 101);
+  int points = 0;
+  for (const ScanLine& line : ds.stations[0].lines) {
+    const Eigen::Isometry3d w = ds.stations[0].world_from_robot * RobotFromScanner(ds.rig.tilt, line.tilt_measured_start_rad);
+    for (int j = 0; j < sc.Beams(); ++j) {
+      const DecodedRange r = DecodeRange(line.raw[j], sc.units);
+      ASSERT_TRUE(r.valid);
+      const Eigen::Vector3d p = w * (r.range_m * BeamDirectionInScanner(sc.BeamAngle(j)));
+      EXPECT_NEAR(p.x(), 2.0, 0.0005 + 1e-9);
+      ++points;
+    }
+  }
+  EXPECT_EQ(points, 303);
+}
+
+}  // namespace
+}  // namespace envrecon
