@@ -54,6 +54,10 @@ TEST(SceneIo, RejectsMalformedScenesWithTheirLineNumbers) {
   ExpectSceneError(SceneHeader() + WallAt(1) + "stations: []\n", "7", "at least one station");
   ExpectSceneError("envrecon_scene: 1\nname: t\nmaterials:\n  - {name: m, reflectivity: 1.5}\n", "4", "must be in (0, 1]");
   ExpectSceneError("envrecon_scene: 2\nname: t\n", "1", "scene format version must be 1");
+  ExpectSceneError("envrecon_scene: 1\nname: t\nmaterials:\n  - name: m\n    texture: {image: none.png, u: [1, 0, 0], v: [0, 0, 1], size_m: [1, 1]}\n",
+                   "5", "texture image");
+  ExpectSceneError("envrecon_scene: 1\nname: t\nmaterials:\n  - name: m\n    texture: {image: " ENVRECON_SOURCE_DIR "/scenes/cartif_corridor.yaml, u: [1, 0, 0], v: [1, 0, 1], size_m: [1, 1]}\n",
+                   "5", "must be perpendicular to u");
   ExpectSceneError("envrecon_scene: 1\nname: [unclosed\n", "3", "invalid YAML");
   ExpectSceneError(SceneHeader() + WallAt(1) + kStations + "extra_key: 1\n", "9", "unknown key 'extra_key'");
 }
