@@ -1,5 +1,12 @@
 # One test binary per area; tests mirror the source tree.
 include(GoogleTest)
+# The real reference data (SICK telegrams, Tsai calibration sets) live in the
+# project's shared/ folder beside the repository; CI lays it there too.
+set(ENVRECON_SHARED_DATA "${PROJECT_SOURCE_DIR}/../shared/data" CACHE PATH "shared reference data (sick/, tsai/)")
+if(NOT EXISTS "${ENVRECON_SHARED_DATA}/sick/lms2xx_telegrams.json")
+  message(FATAL_ERROR "shared reference data not found at ${ENVRECON_SHARED_DATA}: "
+                      "the tests need it (pass -DENVRECON_SHARED_DATA=/path/to/shared/data)")
+endif()
 function(envrecon_test name)
   cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
@@ -7,7 +14,7 @@ function(envrecon_test name)
   target_link_libraries(${name} PRIVATE ${ARG_DEPS} GTest::gtest GTest::gtest_main)
   target_compile_definitions(${name} PRIVATE
     ENVRECON_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-    ENVRECON_SHARED_DATA="${PROJECT_SOURCE_DIR}/../shared/data"
+    ENVRECON_SHARED_DATA="${ENVRECON_SHARED_DATA}"
     ENVRECON_BINARY="$<TARGET_FILE:envrecon>")
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 endfunction()

@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <fstream>
 #include <random>
+#include <stdexcept>
 #include <string>
 
 #include "sim/scene_io.h"
@@ -36,8 +37,10 @@ inline void WriteFile(const std::filesystem::path& p, const std::string& text) {
   std::ofstream(p, std::ios::binary) << text;
 }
 
+// Reads a whole file; a missing one is an error, never an empty string.
 inline std::string ReadFile(const std::filesystem::path& p) {
   std::ifstream in(p, std::ios::binary);
+  if (!in) throw std::runtime_error("test data missing: cannot open " + p.string());
   return std::string(std::istreambuf_iterator<char>(in), {});
 }
 

@@ -1,0 +1,142 @@
+#include "recon/normals.h"
+
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <cmath>
+#include <nanoflann.hpp>
+#include <thread>
+
+#include "recon/error.h"
+
+namespace envrecon {
+namespace {
+
+// Eq. (3)-(4): sums of the neighbours relative to the centre point c (for
+// precision), then the space variance matrix E[(X - E X)(X - E X)^T].
+struct Moments {
+  Eigen::Vector3d s = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d ss = Eigen::Matrix3d::Zero();
+  int n = 0;
+  void Add(const Eigen::Vector3d& d) {
+    s += d;
+    ss.noalias() += d * d.transpose();
+    ++n;
+  }
+};
+
+void Finish(const Moments& m, const Eigen::Vector3d& view_dir, int min_n, Normals& out, size_t i) {
+  if (m.n < min_n) {
+    out.valid[i] = 0;
+    return;
+  }
+  const Eigen::Vector3d mean = m.s / m.n;
+  const Eigen::Matrix3d cov = m.ss / m.n - mean * mean.transpose();
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig;
+  eig.computeDirect(cov);  // closed form for 3x3; eigenvalues ascending
+  Eigen::Vector3d n = eig.eigenvectors().col(0);
+  if (n.dot(view_dir) < 0) n = -n;  // face the sensor
+  const Eigen::Vector3d l = eig.eigenvalues().cwiseMax(0.0);
+  const double sum = l.sum();
+  out.normal[i] = n.cast<float>();
+  out.eigenvalues[i] = l.cast<float>();
+  out.curvature[i] = sum > 0 ? static_cast<float>(l[0] / sum) : 0.0f;
+  out.valid[i] = 1;
+}
+
+void OrganisedRange(const Cloud& cloud, const NormalOptions& o, size_t begin, size_t end, Normals& out) {
+  for (size_t i = begin; i < end; ++i) {
+    const Grid& g = cloud.grids[cloud.grid_id[i]];
+    const Eigen::Vector3d& c = cloud.points[i];
+    const Eigen::Vector3d view = cloud.viewpoint[i] - c;
+    const double range = view.norm();
+    // Equal angular steps along both axes: stride the denser one.
+    const double step = std::max(g.row_step_rad, g.col_step_rad);
+    const int rs = std::max(1, static_cast<int>(std::lround(step / g.row_step_rad)));
+    const int cs = std::max(1, static_cast<int>(std::lround(step / g.col_step_rad)));
+    const double gate = std::max(o.min_gate_m, o.gate_factor * o.half_window * range * step);
+    const double gate2 = gate * gate;
+    Moments m;
+    const int r0 = cloud.row[i], c0 = cloud.col[i];
+    for (int dr = -o.half_window; dr <= o.half_window; ++dr) {
+      const int r = r0 + dr * rs;
+      if (r < 0 || r >= g.rows) continue;
+      for (int dc = -o.half_window; dc <= o.half_window; ++dc) {
+        const int cc = c0 + dc * cs;
+        if (cc < 0 || cc >= g.cols) continue;
+        const int32_t j = g.At(r, cc);
+        if (j < 0) continue;
+        const Eigen::Vector3d d = cloud.points[j] - c;
+        if (d.squaredNorm() <= gate2) m.Add(d);
+      }
+    }
+    Finish(m, view, o.min_neighbours, out, i);
+  }
+}
+
+struct CloudAdaptor {
+  const std::vector<Eigen::Vector3d>& pts;
+  size_t kdtree_get_point_count() const { return pts.size(); }
+  double kdtree_get_pt(size_t i, size_t dim) const { return pts[i][static_cast<Eigen::Index>(dim)]; }
+  template <class Box>
+  bool kdtree_get_bbox(Box&) const { return false; }
+};
+using KdTree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, CloudAdaptor>, CloudAdaptor, 3>;
+
+void UnorganisedRange(const Cloud& cloud, const KdTree& tree, const NormalOptions& o, size_t begin, size_t end,
+                      Normals& out) {
+  std::vector<size_t> idx(static_cast<size_t>(o.knn));
+  std::vector<double> dist2(static_cast<size_t>(o.knn));
+  const double r2 = o.knn_max_radius_m * o.knn_max_radius_m;
+  for (size_t i = begin; i < end; ++i) {
+    const Eigen::Vector3d& c = cloud.points[i];
+    const size_t found = tree.knnSearch(c.data(), static_cast<size_t>(o.knn), idx.data(), dist2.data());
+    Moments m;
+    for (size_t k = 0; k < found; ++k)
+      if (dist2[k] <= r2) m.Add(cloud.points[idx[k]] - c);
+    const Eigen::Vector3d view = cloud.viewpoint.empty() ? Eigen::Vector3d(-c) : Eigen::Vector3d(cloud.viewpoint[i] - c);
+    Finish(m, view, o.min_neighbours, out, i);
+  }
+}
+
+template <typename F>
+void ParallelFor(size_t n, int threads, F f) {
+  threads = std::max(1, std::min<int>(threads, static_cast<int>(n / 1024) + 1));
+  std::vector<std::thread> pool;
+  for (int t = 0; t < threads; ++t) {
+    const size_t b = n * t / threads, e = n * (t + 1) / threads;
+    if (t + 1 == threads) f(b, e);
+    else pool.emplace_back(f, b, e);
+  }
+  for (auto& th : pool) th.join();
+}
+
+}  // namespace
+
+void NormalOptions::Check() const {
+  if (half_window < 1 || half_window > 10) throw OptionError("normals.half_window must be in [1, 10]");
+  if (!(gate_factor > 0) || !(min_gate_m > 0)) throw OptionError("normals.gate_factor and normals.min_gate_m must be positive");
+  if (min_neighbours < 3) throw OptionError("normals.min_neighbours must be at least 3");
+  if (knn < 3 || knn > 1000) throw OptionError("normals.knn must be in [3, 1000]");
+  if (!(knn_max_radius_m > 0)) throw OptionError("normals.knn_max_radius_m must be positive");
+}
+
+Normals ComputeNormals(const Cloud& cloud, const NormalOptions& o, int threads) {
+  o.Check();
+  Normals out;
+  const size_t n = cloud.size();
+  out.normal.assign(n, Eigen::Vector3f::Zero());
+  out.eigenvalues.assign(n, Eigen::Vector3f::Zero());
+  out.curvature.assign(n, 1.0f);
+  out.valid.assign(n, 0);
+  if (cloud.organised()) {
+    ParallelFor(n, threads, [&](size_t b, size_t e) { OrganisedRange(cloud, o, b, e, out); });
+  } else {
+    CloudAdaptor adaptor{cloud.points};
+    KdTree tree(3, adaptor, nanoflann::KDTreeSingleIndexAdaptorParams(16));
+    tree.buildIndex();
+    ParallelFor(n, threads, [&](size_t b, size_t e) { UnorganisedRange(cloud, tree, o, b, e, out); });
+  }
+  return out;
+}
+
+}  // namespace envrecon

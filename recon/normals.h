@@ -1,0 +1,38 @@
+// Local normals (the paper's eq. 3-4): the smallest-variance direction of the
+// points in a size-adaptive box around each point, with the eigenvalues of
+// the space variance matrix kept as a planarity measure.
+#pragma once
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <vector>
+
+#include "recon/cloud.h"
+
+namespace envrecon {
+
+struct NormalOptions {
+  // Organised clouds: a (2 * half_window + 1)^2 lattice of grid cells, strided
+  // so its rows and columns are equally spaced in angle; the box therefore
+  // grows with range (size-adaptive).
+  int half_window = 3;
+  // Neighbours farther than gate_factor * half_window * (range * angular step)
+  // (and at least min_gate_m) are left out: they lie across a depth edge.
+  double gate_factor = 4.0;
+  double min_gate_m = 0.03;
+  int min_neighbours = 8;          // fewer: no normal
+  int knn = 24;                    // unorganised clouds: nearest neighbours (k-d tree)
+  double knn_max_radius_m = 0.15;  // ... within this radius
+  void Check() const;              // throws OptionError
+};
+
+struct Normals {
+  std::vector<Eigen::Vector3f> normal;       // unit, turned toward the point's viewpoint
+  std::vector<Eigen::Vector3f> eigenvalues;  // lambda3 <= lambda2 <= lambda1 (smallest first)
+  std::vector<float> curvature;              // surface variation lambda3 / (l1 + l2 + l3): 0 on a plane
+  std::vector<uint8_t> valid;                // 0 where too few neighbours
+};
+
+Normals ComputeNormals(const Cloud& cloud, const NormalOptions& options, int threads = 1);
+
+}  // namespace envrecon
