@@ -12,6 +12,10 @@
 
 #include "app/config.h"
 #include "eval/scan_metrics.h"
+#include "eval/segmentation_metrics.h"
+#include "recon/cloud.h"
+#include "recon/ply.h"
+#include "recon/reconstruct.h"
 #include "recon/error.h"
 #include "recon/json_io.h"
 #include "recon/text_io.h"
@@ -115,35 +119,114 @@ json StatsJson(const sim::SimStats& s) {
 
 struct SimOutput {
   sim::SimResult result;
-  sim::SimOptions options;
+  Options options;
   sim::Scene scene;
+  json run;  // run.json so far
 };
 
-SimOutput SimulateTo(const CommonSimArgs& args, const std::string& command) {
+SimOutput SimulateTo(const CommonArgs& args, const std::string& command, unsigned scope) {
   SimOutput out;
-  out.scene = LoadSceneArg(args.scene);
-  out.options = BuildSimOptions(args);
-  out.options.Check();
+  out.scene = LoadSceneArg(args.input);
+  out.options = BuildOptions(args, scope);
+  out.options.sim.Check();
+  out.options.recon.Check();
   PrepareOutputDir(args.out);
-  out.result = sim::Simulate(out.scene, out.options, args.seed, MakeProgress(args.quiet));
+  out.result = sim::Simulate(out.scene, out.options.sim, args.seed, MakeProgress(args.quiet));
   Dataset& ds = out.result.dataset;
   ds.created_by = "envrecon " + std::string(ENVRECON_VERSION) + " " + command;
   ds.truth->scene_file = CopyScene(out.scene, args.out);
   const auto t0 = std::chrono::steady_clock::now();
   WriteDataset(ds, args.out);
   const double write_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  json run = {{"command", command},
-              {"utc", UtcNow()},
-              {"seed", args.seed},
-              {"scene", args.scene.empty() ? std::string("(embedded) cartif_corridor") : args.scene},
-              {"config_file", args.config_file},
-              {"settings", args.settings},
-              {"config", EffectiveConfig(out.options)},
-              {"versions", Versions()},
-              {"simulation", StatsJson(out.result.stats)},
-              {"dataset_write_s", write_s}};
-  WriteFileAtomic(args.out / kRunFile, run.dump(2) + "\n");
+  out.run = {{"command", command},
+             {"utc", UtcNow()},
+             {"seed", args.seed},
+             {"scene", args.input.empty() ? std::string("(embedded) cartif_corridor") : args.input},
+             {"config_file", args.config_file},
+             {"settings", args.settings},
+             {"config", EffectiveConfig(out.options, scope)},
+             {"versions", Versions()},
+             {"simulation", StatsJson(out.result.stats)},
+             {"dataset_write_s", write_s}};
+  WriteFileAtomic(args.out / kRunFile, out.run.dump(2) + "\n");
   return out;
+}
+
+// What reconstruct writes: labels.ply, planes.json, stats.json.
+struct ReconOutput {
+  Cloud cloud;
+  ReconResult result;
+  double assemble_s = 0, write_s = 0;
+};
+
+json TableI(const Segmentation& seg) {
+  const SegmentStats& s = seg.stats;
+  const double n = static_cast<double>(std::max<long long>(1, s.points));
+  return {{"scene_points", s.points},
+          {"initial_planes", s.initial_planes},
+          {"initial_discarded", s.initial_discarded},
+          {"initial_discarded_fraction", s.initial_discarded / n},
+          {"vicinity_planes", s.vicinity_planes},
+          {"occupation_planes", s.occupation_planes},
+          {"final_planes", s.final_planes},
+          {"final_discarded", s.final_discarded},
+          {"final_discarded_fraction", s.final_discarded / n}};
+}
+
+ReconOutput ReconstructTo(const Dataset& ds, const ReconOptions& options, const fs::path& out_dir) {
+  using Clock = std::chrono::steady_clock;
+  ReconOutput r;
+  auto t = Clock::now();
+  r.cloud = AssembleCloud(ds);
+  r.assemble_s = std::chrono::duration<double>(Clock::now() - t).count();
+  r.result = Reconstruct(r.cloud, options);
+  const Segmentation& seg = r.result.segmentation;
+  if (!seg.success) throw InputError("reconstruction failed: " + seg.message);
+  t = Clock::now();
+  WriteLabelsPly(out_dir / "labels.ply", r.cloud.points, seg.label);
+  json planes = json::array();
+  for (size_t i = 0; i < seg.planes.size(); ++i) {
+    const Plane& p = seg.planes[i];
+    planes.push_back({{"id", i}, {"normal", {p.normal.x(), p.normal.y(), p.normal.z()}}, {"d", p.d},
+                      {"point_count", p.count}, {"area_m2", seg.area_m2[i]}, {"rms_m", p.rms_m},
+                      {"centroid", {p.centroid.x(), p.centroid.y(), p.centroid.z()}}});
+  }
+  WriteFileAtomic(out_dir / "planes.json",
+                  json{{"format", "envrecon-recon-planes"}, {"version", 1}, {"planes", planes}}.dump(1) + "\n");
+  r.write_s = std::chrono::duration<double>(Clock::now() - t).count();
+  const SegmentStats& s = seg.stats;
+  json stats = {{"table_i", TableI(seg)},
+                {"times_s",
+                 {{"assemble", r.assemble_s}, {"normals", r.result.normals_s}, {"grow", s.grow_s},
+                  {"vicinity", s.vicinity_s}, {"occupation", s.occupation_s}, {"final", s.final_s},
+                  {"write", r.write_s}}}};
+  WriteFileAtomic(out_dir / "stats.json", stats.dump(2) + "\n");
+  return r;
+}
+
+json ScoreJson(const eval::HooverScore& h) {
+  constexpr double kRadToDeg = 180.0 / 3.14159265358979323846;
+  json matches = json::array();
+  for (const auto& m : h.matches)
+    matches.push_back({{"true_plane", m.true_plane}, {"plane", m.est_plane}, {"true_points", m.true_points},
+                       {"points", m.est_points}, {"overlap", m.overlap}, {"normal_error_deg", m.normal_error_rad * kRadToDeg},
+                       {"offset_error_m", m.offset_error_m}});
+  const double on = static_cast<double>(std::max<long long>(1, h.on_true_planes));
+  const double ff = static_cast<double>(std::max<long long>(1, h.free_form));
+  return {{"tolerance", h.tolerance}, {"min_true_points", h.min_true_points},
+          {"true_planes_scored", h.true_regions}, {"planes_found", h.est_regions},
+          {"correct", h.correct}, {"over_segmented", h.over}, {"under_segmented", h.under},
+          {"missed", h.missed}, {"noise", h.noise}, {"missed_planes", h.missed_planes},
+          {"located_fraction", h.located_fraction()},
+          {"mean_normal_error_deg", h.mean_normal_error_rad * kRadToDeg},
+          {"max_normal_error_deg", h.max_normal_error_rad * kRadToDeg},
+          {"mean_offset_error_m", h.mean_offset_error_m}, {"max_offset_error_m", h.max_offset_error_m},
+          {"returns", h.returns}, {"discarded", h.discarded},
+          {"discarded_fraction", static_cast<double>(h.discarded) / std::max<long long>(1, h.returns)},
+          {"returns_on_true_planes", h.on_true_planes},
+          {"on_plane_discarded_fraction", h.on_true_planes_discarded / on},
+          {"free_form_returns", h.free_form}, {"free_form_on_planes_fraction", h.free_form_on_planes / ff},
+          {"correct_detections", matches}};
 }
 
 std::string Pct(double num, double den) {
@@ -165,15 +248,15 @@ sim::Scene LoadSceneArg(const std::string& path) {
   return sim::LoadScene(path);
 }
 
-sim::SimOptions BuildSimOptions(const CommonSimArgs& args) {
-  sim::SimOptions o;
-  if (!args.config_file.empty()) ApplyConfigFile(o, args.config_file);
-  for (const std::string& s : args.settings) ApplySetting(o, s);
+Options BuildOptions(const CommonArgs& args, unsigned scope) {
+  Options o;
+  if (!args.config_file.empty()) ApplyConfigFile(o, args.config_file, scope);
+  for (const std::string& s : args.settings) ApplySetting(o, s, scope);
   return o;
 }
 
-int RunSimulate(const CommonSimArgs& args) {
-  SimOutput out = SimulateTo(args, "simulate");
+int RunSimulate(const CommonArgs& args) {
+  SimOutput out = SimulateTo(args, "simulate", kSimulation);
   const sim::SimStats& s = out.result.stats;
   std::printf("wrote %s: %zu stations, %lld beams, %s returns; ray casting %.3f s (%.1f M rays/s per core)\n",
               args.out.string().c_str(), out.result.dataset.stations.size(), s.beams, Pct(double(s.returns), double(s.beams)).c_str(),
@@ -181,8 +264,63 @@ int RunSimulate(const CommonSimArgs& args) {
   return 0;
 }
 
-int RunExperiment(const CommonSimArgs& args) {
-  SimOutput out = SimulateTo(args, "run");
+int RunReconstruct(const CommonArgs& args) {
+  const Options options = BuildOptions(args, kReconstruction);
+  options.recon.Check();
+  const Dataset ds = ReadDataset(args.input);
+  PrepareOutputDir(args.out);
+  const ReconOutput r = ReconstructTo(ds, options.recon, args.out);
+  const json run = {{"command", "reconstruct"}, {"utc", UtcNow()}, {"input", args.input},
+                    {"config_file", args.config_file}, {"settings", args.settings},
+                    {"config", EffectiveConfig(options, kReconstruction)}, {"versions", Versions()}};
+  WriteFileAtomic(args.out / kRunFile, run.dump(2) + "\n");
+  const SegmentStats& s = r.result.segmentation.stats;
+  std::printf("wrote %s: %lld points, planes %lld initial -> %lld vicinity -> %lld occupation -> %lld final, "
+              "%lld discarded (%s); normals %.3f s, grouping %.3f s\n",
+              args.out.string().c_str(), s.points, s.initial_planes, s.vicinity_planes, s.occupation_planes,
+              s.final_planes, s.final_discarded, Pct(double(s.final_discarded), double(s.points)).c_str(),
+              r.result.normals_s, r.result.segment_s);
+  return 0;
+}
+
+// Reads what reconstruct wrote and scores it against the dataset's truth.
+eval::HooverScore EvaluateDirs(const Dataset& ds, const fs::path& recon_dir) {
+  if (!ds.truth) throw InputError("dataset has no ground truth: evaluate needs a simulated dataset");
+  const PlyPoints labels = ReadPly(recon_dir / "labels.ply");
+  const std::vector<int32_t> truth = TruthSurfaces(ds);
+  if (labels.plane.size() != truth.size() || labels.points.size() != truth.size())
+    throw InputError((recon_dir / "labels.ply").string() + ": has " + std::to_string(labels.points.size()) +
+                     " points with plane labels, the dataset " + std::to_string(truth.size()) + " returns");
+  const fs::path planes_path = recon_dir / "planes.json";
+  const nlohmann::json pj = ReadJsonFile(planes_path);
+  JsonIn in(pj, planes_path.string());
+  std::vector<Plane> planes;
+  for (size_t i = 0; i < in["planes"].Size(); ++i) {
+    JsonIn p = in["planes"].At(i);
+    Plane pl;
+    pl.normal = p["normal"].Vec3();
+    pl.d = p["d"].Num();
+    planes.push_back(pl);
+  }
+  for (int32_t l : labels.plane)
+    if (l < -1 || l >= static_cast<int32_t>(planes.size()))
+      throw InputError((recon_dir / "labels.ply").string() + ": plane label " + std::to_string(l) + " is not in planes.json");
+  return eval::ScoreSegmentation(*ds.truth, truth, labels.points, labels.plane, planes);
+}
+
+int RunEvaluate(const std::string& dataset, const std::string& recon_dir, const fs::path& out) {
+  const Dataset ds = ReadDataset(dataset);
+  const eval::HooverScore h = EvaluateDirs(ds, recon_dir);
+  fs::create_directories(out);
+  WriteFileAtomic(out / "metrics.json", json{{"planes", ScoreJson(h)}}.dump(2) + "\n");
+  std::printf("wrote %s: %d of %d true planes correct (T = %.1f), %d over, %d under, %d missed, %d noise\n",
+              (out / "metrics.json").string().c_str(), h.correct, h.true_regions, h.tolerance, h.over, h.under, h.missed,
+              h.noise);
+  return 0;
+}
+
+int RunExperiment(const CommonArgs& args) {
+  SimOutput out = SimulateTo(args, "run", kSimulation | kReconstruction);
   const Dataset& ds = out.result.dataset;
   const sim::SimStats& s = out.result.stats;
   const eval::ScanMetrics m = eval::EvaluateScans(ds);
@@ -192,6 +330,12 @@ int RunExperiment(const CommonSimArgs& args) {
                     {"range_error_mean_m", m.range_error_mean_m}, {"range_error_sigma_m", m.range_error_sigma_m},
                     {"range_error_max_abs_m", m.range_error_max_abs_m}}},
                   {"simulation", StatsJson(s)}};
+  const fs::path recon_dir = args.out / "recon";
+  fs::create_directories(recon_dir);
+  const ReconOutput rec = ReconstructTo(ds, out.options.recon, recon_dir);
+  const eval::HooverScore score = EvaluateDirs(ds, recon_dir);
+  metrics["planes"] = ScoreJson(score);
+  metrics["table_i"] = TableI(rec.result.segmentation);
   WriteFileAtomic(args.out / "metrics.json", metrics.dump(2) + "\n");
   const GroundTruth& gt = *ds.truth;
   // Returns per true plane, to say which planes the sweep really saw.
@@ -214,7 +358,7 @@ int RunExperiment(const CommonSimArgs& args) {
   r += "## Acquisition\n\n";
   r += "| | this run | the paper (section IV) |\n|---|---|---|\n";
   r += "| stations | " + std::to_string(ds.stations.size()) + " (" + Fixed((ds.stations.back().world_from_robot.translation() - ds.stations.front().world_from_robot.translation()).norm(), 2) + " m apart) | 2 (4 m apart) |\n";
-  r += "| tilt steps per sweep | " + std::to_string(out.options.tilt.steps) + " x " + Fixed(out.options.tilt.step_rad * 180 / 3.14159265358979323846, 3) + " deg | 1000 x 0.09 deg |\n";
+  r += "| tilt steps per sweep | " + std::to_string(out.options.sim.tilt.steps) + " x " + Fixed(out.options.sim.tilt.step_rad * 180 / 3.14159265358979323846, 3) + " deg | 1000 x 0.09 deg |\n";
   r += "| beams per line | " + std::to_string(ds.rig.scanner.Beams()) + " (" + Fixed(ds.rig.scanner.fov_rad * 180 / 3.14159265358979323846, 0) + " deg, " + Fixed(ds.rig.scanner.resolution_rad * 180 / 3.14159265358979323846, 2) + " deg, " + ToString(ds.rig.scanner.units) + ") | 180 deg field of view |\n";
   r += "| returns | " + std::to_string(m.returns) + " of " + std::to_string(m.beams) + " beams (" + Pct(double(m.returns), double(m.beams)) + ") | 32400 scene points |\n";
   r += "| true planes in the scene | " + std::to_string(gt.planes.size()) + ", " + std::to_string(seen300) + " with at least 300 returns | 18 planes |\n";
@@ -225,16 +369,41 @@ int RunExperiment(const CommonSimArgs& args) {
   r += "## Range accuracy against the ground truth\n\n";
   r += "Over the " + std::to_string(m.returns - m.mixed_returns) + " returns that are not mixed pixels: mean error " +
        Fixed(m.range_error_mean_m * 1000, 2) + " mm, sigma " + Fixed(m.range_error_sigma_m * 1000, 2) + " mm, largest " +
-       Fixed(m.range_error_max_abs_m * 1000, 1) + " mm (model: " + Fixed(out.options.laser.noise_sigma_m * 1000, 1) +
-       " mm random, up to " + Fixed(out.options.laser.systematic_amplitude_m * 1000, 1) + " mm systematic, " +
+       Fixed(m.range_error_max_abs_m * 1000, 1) + " mm (model: " + Fixed(out.options.sim.laser.noise_sigma_m * 1000, 1) +
+       " mm random, up to " + Fixed(out.options.sim.laser.systematic_amplitude_m * 1000, 1) + " mm systematic, " +
        ToString(ds.rig.scanner.units) + " quantisation). " + std::to_string(m.mixed_returns) +
        " returns are mixed pixels at depth edges; " + std::to_string(m.flagged_returns) + " carry field flag bits.\n\n";
   r += "## Timing\n\n";
   r += "Ray casting " + Fixed(s.cast_wall_s, 3) + " s wall on " + std::to_string(s.threads) + " threads for " +
        std::to_string(s.rays) + " rays (" + Fixed(s.cast_cpu_s > 0 ? s.rays / s.cast_cpu_s / 1e6 : 0, 2) +
        " M rays/s per core); whole simulation " + Fixed(s.total_wall_s, 3) + " s.\n\n";
-  r += "## Not in this run yet\n\nPlane extraction (the paper's Table I), texture and their scores are not part of `envrecon run` in this version; "
-       "this report covers the simulated acquisition and its ground truth.\n";
+  const SegmentStats& ts = rec.result.segmentation.stats;
+  const double pts = static_cast<double>(std::max<long long>(1, ts.points));
+  r += "## Planes: the paper's Table I\n\n";
+  r += "| stage | parameter | the paper | this run |\n|---|---|---|---|\n";
+  r += "| initial | scene points | 32400 | " + std::to_string(ts.points) + " |\n";
+  r += "| | initial planes | 56 | " + std::to_string(ts.initial_planes) + " |\n";
+  r += "| | discarded points | 6510 (40%) | " + std::to_string(ts.initial_discarded) + " (" + Pct(double(ts.initial_discarded), pts) + ") |\n";
+  r += "| simplification | vicinity | 18 planes | " + std::to_string(ts.vicinity_planes) + " planes |\n";
+  r += "| | occupation | 15 planes | " + std::to_string(ts.occupation_planes) + " planes |\n";
+  r += "| final result | located planes | 14 | " + std::to_string(ts.final_planes) + " |\n";
+  r += "| | discarded points | 4120 (25.4%) | " + std::to_string(ts.final_discarded) + " (" + Pct(double(ts.final_discarded), pts) + ") |\n\n";
+  constexpr double kRadToDeg = 180.0 / 3.14159265358979323846;
+  r += "## Planes against the ground truth (Hoover et al. 1996, T = " + Fixed(score.tolerance, 1) + ")\n\n";
+  r += "| | this run | the paper | floor |\n|---|---|---|---|\n";
+  r += "| true planes with at least " + std::to_string(score.min_true_points) + " returns | " + std::to_string(score.true_regions) + " | 18 in the scene | |\n";
+  r += "| correctly detected | " + std::to_string(score.correct) + " (" + Pct(score.correct, score.true_regions) + ") | about 80% located | at least 95% |\n";
+  r += "| over- / under-segmented, missed, noise | " + std::to_string(score.over) + " / " + std::to_string(score.under) + ", " +
+       std::to_string(score.missed) + ", " + std::to_string(score.noise) + " | | |\n";
+  r += "| mean normal error | " + Fixed(score.mean_normal_error_rad * kRadToDeg, 3) + " deg (max " + Fixed(score.max_normal_error_rad * kRadToDeg, 3) + ") | | at most 0.5 deg |\n";
+  r += "| mean offset error | " + Fixed(score.mean_offset_error_m * 1000, 1) + " mm (max " + Fixed(score.max_offset_error_m * 1000, 1) + ") | | at most 10 mm |\n";
+  r += "| returns on true planes discarded | " + Pct(double(score.on_true_planes_discarded), double(score.on_true_planes)) + " | | at most 10% |\n";
+  r += "| free-form returns put on planes | " + Pct(double(score.free_form_on_planes), double(score.free_form)) + " | | at most 10% |\n\n";
+  r += "Reconstruction timing: assembly " + Fixed(rec.assemble_s, 3) + " s, normals " + Fixed(rec.result.normals_s, 3) +
+       " s, grouping " + Fixed(rec.result.segment_s, 3) + " s (growing " + Fixed(ts.grow_s, 3) + ", vicinity " + Fixed(ts.vicinity_s, 3) +
+       ", occupation " + Fixed(ts.occupation_s, 3) + ", final " + Fixed(ts.final_s, 3) + "), writing " + Fixed(rec.write_s, 3) +
+       " s. Outputs: `recon/labels.ply`, `recon/planes.json`, `recon/stats.json`.\n\n";
+  r += "Not in this version yet: plane regions and contours (2D Delaunay), the dimension error, and the VRML model.\n";
   WriteFileAtomic(args.out / "report.md", r);
   std::printf("results: %s (report.md, metrics.json, run.json; dataset manifest.json)\n", args.out.string().c_str());
   return 0;

@@ -8,12 +8,13 @@
 
 #include "sim/scene.h"
 #include "sim/scene_generate.h"
+#include "app/config.h"
 #include "sim/simulate.h"
 
 namespace envrecon::app {
 
-struct CommonSimArgs {
-  std::string scene;                 // path, or empty for the embedded cartif corridor
+struct CommonArgs {
+  std::string input;                 // scene file (empty: the embedded corridor) or dataset directory
   std::filesystem::path out;
   uint64_t seed = 1;
   std::vector<std::string> settings; // --set key=value, in order
@@ -24,11 +25,14 @@ struct CommonSimArgs {
 // Loads a scene file, or the embedded corridor when `path` is empty.
 sim::Scene LoadSceneArg(const std::string& path);
 
-// Options from defaults, then the config file, then --set (later wins).
-sim::SimOptions BuildSimOptions(const CommonSimArgs& args);
+// Options from defaults, then the config file, then --set (later wins);
+// only settings of `scope` (app/config.h) are accepted.
+Options BuildOptions(const CommonArgs& args, unsigned scope);
 
-int RunSimulate(const CommonSimArgs& args);
-int RunExperiment(const CommonSimArgs& args);   // `envrecon run`
+int RunSimulate(const CommonArgs& args);
+int RunReconstruct(const CommonArgs& args);     // input: a dataset directory
+int RunEvaluate(const std::string& dataset, const std::string& recon_dir, const std::filesystem::path& out);
+int RunExperiment(const CommonArgs& args);      // `envrecon run`: simulate, reconstruct, evaluate, report
 int RunSceneGenerate(const sim::CorridorSpec& spec, uint64_t seed, const std::filesystem::path& out);
 int RunSceneCheck(const std::string& path);
 

@@ -13,7 +13,6 @@ namespace envrecon::app {
 namespace {
 
 constexpr double kDeg = 3.14159265358979323846 / 180.0;
-using sim::SimOptions;
 
 double ParseNumber(const std::string& key, const std::string& text) {
   double v = 0;
@@ -48,35 +47,35 @@ Eigen::Vector3d ParseVec3(const std::string& key, const std::string& text) {
 // Scaled: the user's value times `scale` is stored (deg -> rad, mm -> m).
 template <typename Get>
 ConfigKey Scaled(std::string key, std::string help, Get member, double scale) {
-  return {key, std::move(help),
-          [=](SimOptions& o, const std::string& v) { member(o) = ParseNumber(key, v) * scale; },
-          [=](const SimOptions& o) { return nlohmann::json(member(o) / scale); }};
+  return {key, std::move(help), 0,
+          [=](Options& o, const std::string& v) { member(o) = ParseNumber(key, v) * scale; },
+          [=](const Options& o) { return nlohmann::json(member(o) / scale); }};
 }
 
 template <typename Get>
 ConfigKey Integer(std::string key, std::string help, Get member) {
-  return {key, std::move(help), [=](SimOptions& o, const std::string& v) { member(o) = ParseInt(key, v); },
-          [=](const SimOptions& o) { return nlohmann::json(member(o)); }};
+  return {key, std::move(help), 0, [=](Options& o, const std::string& v) { member(o) = ParseInt(key, v); },
+          [=](const Options& o) { return nlohmann::json(member(o)); }};
 }
 
 template <typename Get>
 ConfigKey Vector(std::string key, std::string help, Get member) {
-  return {key, std::move(help), [=](SimOptions& o, const std::string& v) { member(o) = ParseVec3(key, v); },
-          [=](const SimOptions& o) { const Eigen::Vector3d v = member(o); return nlohmann::json::array({v.x(), v.y(), v.z()}); }};
+  return {key, std::move(help), 0, [=](Options& o, const std::string& v) { member(o) = ParseVec3(key, v); },
+          [=](const Options& o) { const Eigen::Vector3d v = member(o); return nlohmann::json::array({v.x(), v.y(), v.z()}); }};
 }
 
 std::vector<ConfigKey> BuildKeys() {
   std::vector<ConfigKey> k;
-#define M(path) [](auto& o) -> auto& { return o.path; }
+#define M(path) [](auto& o) -> auto& { return o.sim.path; }
   k.push_back(Scaled("laser.fov_deg", "field of view, deg (180 or 100)", M(laser.fov_rad), kDeg));
   k.push_back(Scaled("laser.resolution_deg", "angular resolution, deg (1, 0.5; 0.25 at 100 deg fov)", M(laser.resolution_rad), kDeg));
-  k.push_back({"laser.units", "range units: mm (8.191 m max) or cm (81.91 m max)",
-               [](SimOptions& o, const std::string& v) {
+  k.push_back({"laser.units", "range units: mm (8.191 m max) or cm (81.91 m max)", 0,
+               [](Options& o, const std::string& v) {
                  auto u = ParseRangeUnits(v);
                  if (!u) throw OptionError("laser.units: expected mm or cm, got '" + v + "'");
-                 o.laser.units = *u;
+                 o.sim.laser.units = *u;
                },
-               [](const SimOptions& o) { return nlohmann::json(ToString(o.laser.units)); }});
+               [](const Options& o) { return nlohmann::json(ToString(o.sim.laser.units)); }});
   k.push_back(Scaled("laser.noise_sigma_mm", "random range error, 1 sigma, mm", M(laser.noise_sigma_m), 1e-3));
   k.push_back(Scaled("laser.systematic_mm", "systematic range error amplitude, mm", M(laser.systematic_amplitude_m), 1e-3));
   k.push_back(Scaled("laser.systematic_period_m", "range period of the systematic error, m", M(laser.systematic_period_m), 1.0));
@@ -93,14 +92,14 @@ std::vector<ConfigKey> BuildKeys() {
   k.push_back(Integer("tilt.steps", "scan lines (tilt positions) per sweep", M(tilt.steps)));
   k.push_back(Scaled("tilt.start_deg", "tilt angle of the first line, deg (+ pitches the scan plane down)", M(tilt.start_rad), kDeg));
   k.push_back(Scaled("tilt.step_deg", "stepper step, deg", M(tilt.step_rad), kDeg));
-  k.push_back({"tilt.mode", "stop_and_go or continuous",
-               [](SimOptions& o, const std::string& v) {
-                 if (v == "stop_and_go") o.tilt.mode = sim::TiltMode::kStopAndGo;
-                 else if (v == "continuous") o.tilt.mode = sim::TiltMode::kContinuous;
+  k.push_back({"tilt.mode", "stop_and_go or continuous", 0,
+               [](Options& o, const std::string& v) {
+                 if (v == "stop_and_go") o.sim.tilt.mode = sim::TiltMode::kStopAndGo;
+                 else if (v == "continuous") o.sim.tilt.mode = sim::TiltMode::kContinuous;
                  else throw OptionError("tilt.mode: expected stop_and_go or continuous, got '" + v + "'");
                },
-               [](const SimOptions& o) {
-                 return nlohmann::json(o.tilt.mode == sim::TiltMode::kStopAndGo ? "stop_and_go" : "continuous");
+               [](const Options& o) {
+                 return nlohmann::json(o.sim.tilt.mode == sim::TiltMode::kStopAndGo ? "stop_and_go" : "continuous");
                }});
   k.push_back(Scaled("tilt.settle_s", "stop-and-go settle wait after each step, s", M(tilt.settle_s), 1.0));
   k.push_back(Scaled("tilt.max_rate_deg_s", "slew rate of a move, deg/s", M(tilt.max_rate_rad_s), kDeg));
@@ -109,27 +108,64 @@ std::vector<ConfigKey> BuildKeys() {
   k.push_back(Vector("mount.tilt_position_m", "tilt axis origin in the robot frame, x,y,z m", M(mount.tilt_position_m)));
   k.push_back(Vector("mount.tilt_axis", "tilt axis direction in the robot frame, x,y,z", M(mount.tilt_axis)));
   k.push_back(Vector("mount.scanner_offset_m", "scanner origin in the tilt frame, x,y,z m", M(mount.scanner_offset_m)));
-  k.push_back(Integer("threads", "worker threads (0: all cores)", M(threads)));
+  k.push_back(Integer("threads", "simulation worker threads (0: all cores)", M(threads)));
+  for (auto& key : k) key.scope = kSimulation;
+#undef M
+#define M(path) [](auto& o) -> auto& { return o.recon.path; }
+  const size_t first_recon = k.size();
+  k.push_back(Integer("normals.half_window", "normal box: (2k+1)^2 grid cells, equal steps in angle", M(normals.half_window)));
+  k.push_back(Scaled("normals.min_half_extent_m", "smallest half-size of the normal box, m", M(normals.min_half_extent_m), 1.0));
+  k.push_back(Scaled("normals.gate_factor", "neighbours beyond this many box half-widths are across a depth edge", M(normals.gate_factor), 1.0));
+  k.push_back(Scaled("normals.min_gate_m", "smallest depth-edge gate, m", M(normals.min_gate_m), 1.0));
+  k.push_back(Integer("normals.min_neighbours", "fewer neighbours: no normal", M(normals.min_neighbours)));
+  k.push_back(Scaled("normals.min_spread_ratio", "lambda2/lambda1 below this is a line, not a plane: no normal", M(normals.min_spread_ratio), 1.0));
+  k.push_back(Integer("normals.knn", "unorganised clouds: neighbours from the k-d tree", M(normals.knn)));
+  k.push_back(Scaled("normals.knn_max_radius_m", "unorganised clouds: neighbour radius, m", M(normals.knn_max_radius_m), 1.0));
+  k.push_back(Scaled("segment.seed_max_flatness", "lambda3/lambda2 of a region seed", M(segment.seed_max_flatness), 1.0));
+  k.push_back(Scaled("segment.grow_max_flatness", "lambda3/lambda2 of a point that joins a region", M(segment.grow_max_flatness), 1.0));
+  k.push_back(Scaled("segment.grow_angle_deg", "normal agreement to join a region, deg", M(segment.grow_angle_rad), kDeg));
+  k.push_back(Scaled("segment.grow_distance_m", "distance to the region's plane to join it, m", M(segment.grow_distance_m), 1.0));
+  k.push_back(Integer("segment.min_region_points", "smallest initial plane", M(segment.min_region_points)));
+  k.push_back(Scaled("segment.max_region_curvature", "a region whose normals turn faster than this (1/m) is curved, not a plane", M(segment.max_region_curvature), 1.0));
+  k.push_back(Scaled("segment.merge_angle_deg", "vicinity: planes within this angle merge, deg", M(segment.merge_angle_rad), kDeg));
+  k.push_back(Scaled("segment.merge_offset_m", "vicinity: ... and this offset, m", M(segment.merge_offset_m), 1.0));
+  k.push_back(Scaled("segment.merge_max_rms_m", "vicinity: a merged plane's rms must stay below, m", M(segment.merge_max_rms_m), 1.0));
+  k.push_back(Integer("segment.min_plane_points", "occupation: fewest points of a plane", M(segment.min_plane_points)));
+  k.push_back(Scaled("segment.occupation_cell_m", "occupation: cell of the covered-area grid, m", M(segment.occupation_cell_m), 1.0));
+  k.push_back(Scaled("segment.min_area_m2", "occupation: least covered area of a plane, m^2", M(segment.min_area_m2), 1.0));
+  k.push_back(Scaled("segment.reassign_distance_m", "final: discarded points this close to a neighbouring plane join it, m", M(segment.reassign_distance_m), 1.0));
+  k.push_back(Integer("segment.knn", "unorganised clouds: neighbours of the growth graph", M(segment.knn)));
+  k.push_back(Integer("recon.threads", "reconstruction worker threads (0: all cores)", M(threads)));
+  for (size_t i = first_recon; i < k.size(); ++i) k[i].scope = kReconstruction;
 #undef M
   return k;
 }
 
 const ConfigKey* FindKey(const std::string& key) {
-  for (const ConfigKey& k : SimConfigKeys())
+  for (const ConfigKey& k : ConfigKeys())
     if (k.key == key) return &k;
   return nullptr;
 }
 
-void ApplyYaml(SimOptions& o, const YAML::Node& node, const std::string& prefix, const std::string& file) {
+std::string ScopeNames(unsigned scope) {
+  std::string s;
+  if (scope & kSimulation) s += "simulation";
+  if (scope & kReconstruction) s += std::string(s.empty() ? "" : " or ") + "reconstruction";
+  return s;
+}
+
+void ApplyYaml(Options& o, const YAML::Node& node, const std::string& prefix, const std::string& file, unsigned scope) {
   for (auto it = node.begin(); it != node.end(); ++it) {
     const std::string name = prefix.empty() ? it->first.as<std::string>() : prefix + "." + it->first.as<std::string>();
     const long line = it->first.Mark().line + 1;
     if (it->second.IsMap()) {
-      ApplyYaml(o, it->second, name, file);
+      ApplyYaml(o, it->second, name, file, scope);
       continue;
     }
     const ConfigKey* key = FindKey(name);
-    if (!key) throw InputError::AtLine(file, line, "unknown setting '" + name + "' (see envrecon simulate --help)");
+    if (!key) throw InputError::AtLine(file, line, "unknown setting '" + name + "' (see the command's --help)");
+    if (!(key->scope & scope))
+      throw InputError::AtLine(file, line, "'" + name + "' is a " + ScopeNames(key->scope) + " setting, not one of this command");
     std::string value;
     if (it->second.IsSequence()) {
       for (size_t i = 0; i < it->second.size(); ++i) value += (i ? "," : "") + it->second[i].as<std::string>();
@@ -148,21 +184,23 @@ void ApplyYaml(SimOptions& o, const YAML::Node& node, const std::string& prefix,
 
 }  // namespace
 
-const std::vector<ConfigKey>& SimConfigKeys() {
+const std::vector<ConfigKey>& ConfigKeys() {
   static const std::vector<ConfigKey> keys = BuildKeys();
   return keys;
 }
 
-void ApplySetting(SimOptions& o, const std::string& kv) {
+void ApplySetting(Options& o, const std::string& kv, unsigned scope) {
   const size_t eq = kv.find('=');
   if (eq == std::string::npos || eq == 0) throw OptionError("--set expects key=value, got '" + kv + "'");
   const std::string key = kv.substr(0, eq), value = kv.substr(eq + 1);
   const ConfigKey* k = FindKey(key);
-  if (!k) throw OptionError("--set: unknown key '" + key + "' (see envrecon simulate --help for the list)");
+  if (!k) throw OptionError("--set: unknown key '" + key + "' (the command's --help lists them)");
+  if (!(k->scope & scope))
+    throw OptionError("--set: '" + key + "' is a " + ScopeNames(k->scope) + " setting, not one of this command");
   k->set(o, value);
 }
 
-void ApplyConfigFile(SimOptions& o, const std::filesystem::path& path) {
+void ApplyConfigFile(Options& o, const std::filesystem::path& path, unsigned scope) {
   const std::string text = ReadWholeFile(path);
   YAML::Node root;
   try {
@@ -172,19 +210,21 @@ void ApplyConfigFile(SimOptions& o, const std::filesystem::path& path) {
   }
   if (root.IsNull()) return;
   if (!root.IsMap()) throw InputError::AtLine(path.string(), 1, "a config file is a mapping of settings");
-  ApplyYaml(o, root, "", path.string());
+  ApplyYaml(o, root, "", path.string(), scope);
 }
 
-nlohmann::json EffectiveConfig(const SimOptions& o) {
+nlohmann::json EffectiveConfig(const Options& o, unsigned scope) {
   nlohmann::json j = nlohmann::json::object();
-  for (const ConfigKey& k : SimConfigKeys()) j[k.key] = k.get(o);
+  for (const ConfigKey& k : ConfigKeys())
+    if (k.scope & scope) j[k.key] = k.get(o);
   return j;
 }
 
-std::string ConfigKeysHelp() {
-  const SimOptions defaults;
+std::string ConfigKeysHelp(unsigned scope) {
+  const Options defaults;
   std::string out = "Settings (--set KEY=VALUE, or nested in a --config YAML file):\n";
-  for (const ConfigKey& k : SimConfigKeys()) {
+  for (const ConfigKey& k : ConfigKeys()) {
+    if (!(k.scope & scope)) continue;
     std::string def = k.get(defaults).dump();
     out += "  " + k.key + std::string(k.key.size() < 28 ? 28 - k.key.size() : 1, ' ') + k.help + " [" + def + "]\n";
   }

@@ -9,29 +9,41 @@
 #include <string>
 #include <vector>
 
+#include "recon/reconstruct.h"
 #include "sim/simulate.h"
 
 namespace envrecon::app {
 
+// Every option a command line can set, simulation and reconstruction.
+struct Options {
+  sim::SimOptions sim;
+  ReconOptions recon;
+};
+
+// Which commands a key belongs to.
+enum Scope : unsigned { kSimulation = 1, kReconstruction = 2 };
+
 struct ConfigKey {
   std::string key;    // "laser.fov_deg"
   std::string help;   // one line, with the unit
-  std::function<void(sim::SimOptions&, const std::string&)> set;  // throws OptionError
-  std::function<nlohmann::json(const sim::SimOptions&)> get;
+  unsigned scope;     // Scope bits
+  std::function<void(Options&, const std::string&)> set;  // throws OptionError
+  std::function<nlohmann::json(const Options&)> get;
 };
 
-const std::vector<ConfigKey>& SimConfigKeys();
+const std::vector<ConfigKey>& ConfigKeys();
 
-// "key=value"; throws OptionError naming the key and what was expected.
-void ApplySetting(sim::SimOptions& options, const std::string& key_equals_value);
+// "key=value" for a command whose settings are `scope`; throws OptionError
+// naming the key and what was expected.
+void ApplySetting(Options& options, const std::string& key_equals_value, unsigned scope);
 
 // A YAML file of nested maps (laser: {fov_deg: 100}); throws InputError with line numbers.
-void ApplyConfigFile(sim::SimOptions& options, const std::filesystem::path& path);
+void ApplyConfigFile(Options& options, const std::filesystem::path& path, unsigned scope);
 
-// Every key with its effective value.
-nlohmann::json EffectiveConfig(const sim::SimOptions& options);
+// Every key of `scope` with its effective value.
+nlohmann::json EffectiveConfig(const Options& options, unsigned scope);
 
-// The help text that lists every key with its default.
-std::string ConfigKeysHelp();
+// The help text that lists every key of `scope` with its default.
+std::string ConfigKeysHelp(unsigned scope);
 
 }  // namespace envrecon::app

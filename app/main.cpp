@@ -10,17 +10,16 @@
 
 namespace {
 
-using envrecon::app::CommonSimArgs;
+using envrecon::app::CommonArgs;
 
-void AddSimArgs(CLI::App* cmd, CommonSimArgs& a, bool scene_required) {
-  auto* scene = cmd->add_option("scene", a.scene, scene_required ? "scene file (scenes/*.yaml)"
-                                                                  : "scene file (default: the embedded cartif corridor)");
-  if (scene_required) scene->required();
-  cmd->add_option("--seed", a.seed, "seed of every random draw (noise, dropouts, encoder)")->capture_default_str();
+// The options every pipeline command shares; `scope` picks the settings it takes.
+void AddCommonArgs(CLI::App* cmd, CommonArgs& a, unsigned scope) {
+  if (scope & envrecon::app::kSimulation)
+    cmd->add_option("--seed", a.seed, "seed of every random draw (noise, dropouts, encoder)")->capture_default_str();
   cmd->add_option("--set", a.settings, "KEY=VALUE setting, repeatable (keys listed below)")->take_all();
   cmd->add_option("--config", a.config_file, "YAML file of settings (nested keys); --set overrides it")->check(CLI::ExistingFile);
   cmd->add_flag("-q,--quiet", a.quiet, "no progress display");
-  cmd->footer(envrecon::app::ConfigKeysHelp());
+  cmd->footer(envrecon::app::ConfigKeysHelp(scope));
 }
 
 }  // namespace
@@ -34,14 +33,30 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   app.set_version_flag("--version", envrecon::app::VersionString());
 
-  CommonSimArgs sim_args;
+  using envrecon::app::kReconstruction;
+  using envrecon::app::kSimulation;
+  CommonArgs sim_args;
   auto* simulate = app.add_subcommand("simulate", "scan a scene with the virtual tilting SICK and write a dataset");
-  AddSimArgs(simulate, sim_args, true);
+  simulate->add_option("scene", sim_args.input, "scene file (scenes/*.yaml)")->required();
+  AddCommonArgs(simulate, sim_args, kSimulation);
   simulate->add_option("-o,--output", sim_args.out, "dataset directory to write")->required();
 
-  CommonSimArgs run_args;
-  auto* run = app.add_subcommand("run", "the reference experiment: simulate a scene and report against its ground truth");
-  AddSimArgs(run, run_args, false);
+  CommonArgs rec_args;
+  auto* reconstruct = app.add_subcommand("reconstruct", "find the planes of a dataset: labels.ply, planes.json, stats.json");
+  reconstruct->add_option("input", rec_args.input, "dataset directory")->required()->check(CLI::ExistingDirectory);
+  AddCommonArgs(reconstruct, rec_args, kReconstruction);
+  reconstruct->add_option("-o,--output", rec_args.out, "output directory")->required();
+
+  std::string eval_dataset, eval_recon, eval_out;
+  auto* evaluate = app.add_subcommand("evaluate", "score a reconstruction against its dataset's ground truth: metrics.json");
+  evaluate->add_option("dataset", eval_dataset, "simulated dataset directory")->required()->check(CLI::ExistingDirectory);
+  evaluate->add_option("recon", eval_recon, "directory written by envrecon reconstruct")->required()->check(CLI::ExistingDirectory);
+  evaluate->add_option("-o,--output", eval_out, "output directory")->required();
+
+  CommonArgs run_args;
+  auto* run = app.add_subcommand("run", "the reference experiment: simulate, reconstruct, evaluate and report");
+  run->add_option("scene", run_args.input, "scene file (default: the embedded cartif corridor)");
+  AddCommonArgs(run, run_args, kSimulation | kReconstruction);
   std::string run_out;
   run->add_option("-o,--output", run_out, "results directory (default: results/runs/<scene name>)");
 
@@ -75,9 +90,11 @@ int main(int argc, char** argv) {
   }
   try {
     if (simulate->parsed()) return envrecon::app::RunSimulate(sim_args);
+    if (reconstruct->parsed()) return envrecon::app::RunReconstruct(rec_args);
+    if (evaluate->parsed()) return envrecon::app::RunEvaluate(eval_dataset, eval_recon, eval_out);
     if (run->parsed()) {
       if (run_out.empty()) {
-        const std::string name = envrecon::app::LoadSceneArg(run_args.scene).name;
+        const std::string name = envrecon::app::LoadSceneArg(run_args.input).name;
         run_out = "results/runs/" + name;
       }
       run_args.out = run_out;

@@ -3,10 +3,10 @@
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
-#include <nanoflann.hpp>
 #include <thread>
 
 #include "recon/error.h"
+#include "recon/kdtree.h"
 
 namespace envrecon {
 namespace {
@@ -24,7 +24,8 @@ struct Moments {
   }
 };
 
-void Finish(const Moments& m, const Eigen::Vector3d& view_dir, int min_n, Normals& out, size_t i) {
+void Finish(const Moments& m, const Eigen::Vector3d& view_dir, const NormalOptions& o, Normals& out, size_t i) {
+  const int min_n = o.min_neighbours;
   if (m.n < min_n) {
     out.valid[i] = 0;
     return;
@@ -36,10 +37,13 @@ void Finish(const Moments& m, const Eigen::Vector3d& view_dir, int min_n, Normal
   Eigen::Vector3d n = eig.eigenvectors().col(0);
   if (n.dot(view_dir) < 0) n = -n;  // face the sensor
   const Eigen::Vector3d l = eig.eigenvalues().cwiseMax(0.0);
-  const double sum = l.sum();
+  if (!(l[1] >= o.min_spread_ratio * l[2])) {
+    out.valid[i] = 0;
+    return;
+  }
   out.normal[i] = n.cast<float>();
   out.eigenvalues[i] = l.cast<float>();
-  out.curvature[i] = sum > 0 ? static_cast<float>(l[0] / sum) : 0.0f;
+  out.flatness[i] = l[1] > 0 ? static_cast<float>(l[0] / l[1]) : 1.0f;
   out.valid[i] = 1;
 }
 
@@ -49,8 +53,10 @@ void OrganisedRange(const Cloud& cloud, const NormalOptions& o, size_t begin, si
     const Eigen::Vector3d& c = cloud.points[i];
     const Eigen::Vector3d view = cloud.viewpoint[i] - c;
     const double range = view.norm();
-    // Equal angular steps along both axes: stride the denser one.
-    const double step = std::max(g.row_step_rad, g.col_step_rad);
+    // Equal angular steps along both axes (stride the denser one), widened
+    // near the sensor so the box spans at least min_half_extent_m.
+    const double step = std::max({g.row_step_rad, g.col_step_rad,
+                                  o.min_half_extent_m / (o.half_window * std::max(range, 1e-3))});
     const int rs = std::max(1, static_cast<int>(std::lround(step / g.row_step_rad)));
     const int cs = std::max(1, static_cast<int>(std::lround(step / g.col_step_rad)));
     const double gate = std::max(o.min_gate_m, o.gate_factor * o.half_window * range * step);
@@ -69,22 +75,13 @@ void OrganisedRange(const Cloud& cloud, const NormalOptions& o, size_t begin, si
         if (d.squaredNorm() <= gate2) m.Add(d);
       }
     }
-    Finish(m, view, o.min_neighbours, out, i);
+    Finish(m, view, o, out, i);
   }
 }
 
-struct CloudAdaptor {
-  const std::vector<Eigen::Vector3d>& pts;
-  size_t kdtree_get_point_count() const { return pts.size(); }
-  double kdtree_get_pt(size_t i, size_t dim) const { return pts[i][static_cast<Eigen::Index>(dim)]; }
-  template <class Box>
-  bool kdtree_get_bbox(Box&) const { return false; }
-};
-using KdTree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, CloudAdaptor>, CloudAdaptor, 3>;
-
 void UnorganisedRange(const Cloud& cloud, const KdTree& tree, const NormalOptions& o, size_t begin, size_t end,
                       Normals& out) {
-  std::vector<size_t> idx(static_cast<size_t>(o.knn));
+  std::vector<uint32_t> idx(static_cast<size_t>(o.knn));
   std::vector<double> dist2(static_cast<size_t>(o.knn));
   const double r2 = o.knn_max_radius_m * o.knn_max_radius_m;
   for (size_t i = begin; i < end; ++i) {
@@ -94,7 +91,7 @@ void UnorganisedRange(const Cloud& cloud, const KdTree& tree, const NormalOption
     for (size_t k = 0; k < found; ++k)
       if (dist2[k] <= r2) m.Add(cloud.points[idx[k]] - c);
     const Eigen::Vector3d view = cloud.viewpoint.empty() ? Eigen::Vector3d(-c) : Eigen::Vector3d(cloud.viewpoint[i] - c);
-    Finish(m, view, o.min_neighbours, out, i);
+    Finish(m, view, o, out, i);
   }
 }
 
@@ -114,8 +111,10 @@ void ParallelFor(size_t n, int threads, F f) {
 
 void NormalOptions::Check() const {
   if (half_window < 1 || half_window > 10) throw OptionError("normals.half_window must be in [1, 10]");
+  if (!(min_half_extent_m >= 0)) throw OptionError("normals.min_half_extent_m must be >= 0");
   if (!(gate_factor > 0) || !(min_gate_m > 0)) throw OptionError("normals.gate_factor and normals.min_gate_m must be positive");
   if (min_neighbours < 3) throw OptionError("normals.min_neighbours must be at least 3");
+  if (!(min_spread_ratio >= 0 && min_spread_ratio < 1)) throw OptionError("normals.min_spread_ratio must be in [0, 1)");
   if (knn < 3 || knn > 1000) throw OptionError("normals.knn must be in [3, 1000]");
   if (!(knn_max_radius_m > 0)) throw OptionError("normals.knn_max_radius_m must be positive");
 }
@@ -126,12 +125,12 @@ Normals ComputeNormals(const Cloud& cloud, const NormalOptions& o, int threads) 
   const size_t n = cloud.size();
   out.normal.assign(n, Eigen::Vector3f::Zero());
   out.eigenvalues.assign(n, Eigen::Vector3f::Zero());
-  out.curvature.assign(n, 1.0f);
+  out.flatness.assign(n, 1.0f);
   out.valid.assign(n, 0);
   if (cloud.organised()) {
     ParallelFor(n, threads, [&](size_t b, size_t e) { OrganisedRange(cloud, o, b, e, out); });
   } else {
-    CloudAdaptor adaptor{cloud.points};
+    PointsAdaptor adaptor{cloud.points};
     KdTree tree(3, adaptor, nanoflann::KDTreeSingleIndexAdaptorParams(16));
     tree.buildIndex();
     ParallelFor(n, threads, [&](size_t b, size_t e) { UnorganisedRange(cloud, tree, o, b, e, out); });

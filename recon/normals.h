@@ -14,13 +14,20 @@ namespace envrecon {
 struct NormalOptions {
   // Organised clouds: a (2 * half_window + 1)^2 lattice of grid cells, strided
   // so its rows and columns are equally spaced in angle; the box therefore
-  // grows with range (size-adaptive).
+  // grows with range (size-adaptive), and near the sensor the lattice spreads
+  // out so the box is never smaller than min_half_extent_m (noise would
+  // dominate a smaller one).
   int half_window = 3;
+  double min_half_extent_m = 0.06;
   // Neighbours farther than gate_factor * half_window * (range * angular step)
   // (and at least min_gate_m) are left out: they lie across a depth edge.
   double gate_factor = 4.0;
   double min_gate_m = 0.03;
   int min_neighbours = 8;          // fewer: no normal
+  // The neighbours must spread in two directions (the paper: sigma3 << sigma2
+  // <= sigma1): lambda2 / lambda1 below this is a line (one scan line at
+  // grazing incidence), whose smallest-variance direction is meaningless.
+  double min_spread_ratio = 0.01;
   int knn = 24;                    // unorganised clouds: nearest neighbours (k-d tree)
   double knn_max_radius_m = 0.15;  // ... within this radius
   void Check() const;              // throws OptionError
@@ -29,7 +36,10 @@ struct NormalOptions {
 struct Normals {
   std::vector<Eigen::Vector3f> normal;       // unit, turned toward the point's viewpoint
   std::vector<Eigen::Vector3f> eigenvalues;  // lambda3 <= lambda2 <= lambda1 (smallest first)
-  std::vector<float> curvature;              // surface variation lambda3 / (l1 + l2 + l3): 0 on a plane
+  // Flatness lambda3 / lambda2: the paper's sigma3 << sigma2 (0 on a plane;
+  // unlike lambda3 / (l1 + l2 + l3) it does not hide a neighbourhood that is
+  // thin in one direction).
+  std::vector<float> flatness;
   std::vector<uint8_t> valid;                // 0 where too few neighbours
 };
 

@@ -19,9 +19,11 @@ struct LaserOptions {
   RangeUnits units = RangeUnits::kMillimetre;              // mm: 8.191 m max, cm: 81.91 m max
   double noise_sigma_m = 0.005;                            // random range error, 1 sigma (LMS200: 5 mm)
   // Systematic range error: amplitude * sin(2 pi r / period + phase), phase
-  // drawn from the seed once per run (one device). LMS200: up to 15 mm in mm mode.
+  // drawn from the seed once per run (one device). LMS200: up to 15 mm in mm
+  // mode (datasheet). The period is our assumption: twice the 8 m scale, a
+  // slowly varying calibration-like bias rather than a ripple.
   double systematic_amplitude_m = 0.015;
-  double systematic_period_m = 2.0;
+  double systematic_period_m = 16.0;
   double divergence_rad = 0.0044;                          // full beam divergence (assumed, about 0.25 deg)
   int sub_rays = 4;                                        // rays sampled across the beam's spot
   // Detection: a 10%-remission target at normal incidence is seen to this

@@ -91,6 +91,7 @@ TEST(Laser, SystematicErrorFollowsItsModelAndBound) {
   const Scene scene = SceneFromYaml(SceneHeader() + WallAt(3.0) + OneStation());
   SimOptions o = Clean();
   o.laser.systematic_amplitude_m = 0.015;
+  o.laser.systematic_period_m = 2.0;  // short, so a 3-8 m span sweeps most of it
   const SimResult r = Simulate(scene, o, 4);
   double max_abs = 0;
   ForEachReturn(r.dataset, [&](size_t s, size_t k, int j) {

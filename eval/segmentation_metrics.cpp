@@ -1,0 +1,123 @@
+#include "eval/segmentation_metrics.h"
+
+#include <cmath>
+#include <map>
+#include <stdexcept>
+
+namespace envrecon::eval {
+
+HooverScore ScoreSegmentation(const GroundTruth& gt, const std::vector<int32_t>& truth_surface,
+                              const std::vector<Eigen::Vector3d>& points, const std::vector<int32_t>& label,
+                              const std::vector<Plane>& planes, double T, int min_true_points) {
+  if (truth_surface.size() != label.size() || points.size() != label.size())
+    throw std::invalid_argument("ScoreSegmentation: truth, points and labels differ in length");
+  HooverScore h;
+  h.tolerance = T;
+  h.min_true_points = min_true_points;
+  const size_t n_true = gt.planes.size(), n_est = planes.size();
+  std::vector<long long> g(n_true, 0), m(n_est, 0);
+  std::vector<Eigen::Vector3d> g_sum(n_true, Eigen::Vector3d::Zero());
+  std::map<std::pair<int, int>, long long> overlap;  // (true, est) -> points in both
+  for (size_t i = 0; i < label.size(); ++i) {
+    const int s = truth_surface[i];
+    const int t = s >= 0 && gt.surfaces.at(s).planar ? gt.surfaces[s].plane_id : -1;
+    const int e = label[i];
+    ++h.returns;
+    if (e < 0) ++h.discarded;
+    if (e >= 0) ++m.at(e);
+    if (t >= 0) {
+      ++g[t];
+      g_sum[t] += points[i];
+      ++h.on_true_planes;
+      if (e < 0) ++h.on_true_planes_discarded;
+    } else if (s >= 0) {
+      ++h.free_form;
+      if (e >= 0) ++h.free_form_on_planes;
+    }
+    if (t >= 0 && e >= 0) ++overlap[{t, e}];
+  }
+  std::vector<bool> scored(n_true);
+  for (size_t t = 0; t < n_true; ++t) scored[t] = g[t] >= min_true_points;
+  auto O = [&](int t, int e) {
+    auto it = overlap.find({t, e});
+    return it == overlap.end() ? 0ll : it->second;
+  };
+  std::vector<int> t_class(n_true, 0), e_class(n_est, 0);  // 0 unclassified, 1 classified
+  // Correct detections: the overlap is at least T of both regions.
+  for (const auto& [key, o] : overlap) {
+    const auto [t, e] = key;
+    if (!scored[t] || t_class[t] || e_class[e]) continue;
+    if (o >= T * g[t] && o >= T * m[e]) {
+      t_class[t] = e_class[e] = 1;
+      PlaneMatch pm;
+      pm.true_plane = t;
+      pm.est_plane = e;
+      pm.true_points = g[t];
+      pm.est_points = m[e];
+      pm.overlap = o;
+      const PlaneTruth& tp = gt.planes[t];
+      const Plane& ep = planes[e];
+      pm.normal_error_rad = std::acos(std::min(1.0, std::abs(tp.normal.dot(ep.normal))));
+      // Compare the planes where the true region is: its centroid, put on the true plane.
+      Eigen::Vector3d c = g_sum[t] / static_cast<double>(g[t]);
+      c -= (tp.normal.dot(c) - tp.d) * tp.normal;
+      pm.offset_error_m = std::abs(ep.Distance(c));
+      h.matches.push_back(pm);
+      ++h.correct;
+    }
+  }
+  // Over-segmentation: one true region, several estimated ones each mostly inside it.
+  for (size_t t = 0; t < n_true; ++t) {
+    if (!scored[t] || t_class[t]) continue;
+    std::vector<int> parts;
+    long long sum = 0;
+    for (size_t e = 0; e < n_est; ++e)
+      if (!e_class[e] && m[e] > 0 && O(static_cast<int>(t), static_cast<int>(e)) >= T * m[e]) {
+        parts.push_back(static_cast<int>(e));
+        sum += O(static_cast<int>(t), static_cast<int>(e));
+      }
+    if (parts.size() >= 2 && sum >= T * g[t]) {
+      t_class[t] = 1;
+      for (int e : parts) e_class[e] = 1;
+      ++h.over;
+    }
+  }
+  // Under-segmentation: one estimated region covering several true ones.
+  for (size_t e = 0; e < n_est; ++e) {
+    if (e_class[e] || m[e] == 0) continue;
+    std::vector<int> parts;
+    long long sum = 0;
+    for (size_t t = 0; t < n_true; ++t)
+      if (scored[t] && !t_class[t] && O(static_cast<int>(t), static_cast<int>(e)) >= T * g[t]) {
+        parts.push_back(static_cast<int>(t));
+        sum += O(static_cast<int>(t), static_cast<int>(e));
+      }
+    if (parts.size() >= 2 && sum >= T * m[e]) {
+      e_class[e] = 1;
+      for (int t : parts) t_class[t] = 1;
+      ++h.under;
+    }
+  }
+  for (size_t t = 0; t < n_true; ++t)
+    if (scored[t]) {
+      ++h.true_regions;
+      if (!t_class[t]) {
+        ++h.missed;
+        h.missed_planes.push_back(static_cast<int>(t));
+      }
+    }
+  for (size_t e = 0; e < n_est; ++e)
+    if (m[e] > 0) {
+      ++h.est_regions;
+      if (!e_class[e]) ++h.noise;
+    }
+  for (const PlaneMatch& pm : h.matches) {
+    h.mean_normal_error_rad += pm.normal_error_rad / h.matches.size();
+    h.mean_offset_error_m += pm.offset_error_m / h.matches.size();
+    h.max_normal_error_rad = std::max(h.max_normal_error_rad, pm.normal_error_rad);
+    h.max_offset_error_m = std::max(h.max_offset_error_m, pm.offset_error_m);
+  }
+  return h;
+}
+
+}  // namespace envrecon::eval

@@ -1,0 +1,43 @@
+// Plane segmentation against ground truth: the region-level comparison of
+// Hoover et al. (1996), "An experimental comparison of range image
+// segmentation algorithms", IEEE PAMI 18(7), at tolerance T.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "recon/dataset.h"
+#include "recon/plane.h"
+
+namespace envrecon::eval {
+
+struct PlaneMatch {
+  int true_plane = -1;
+  int est_plane = -1;
+  long long true_points = 0, est_points = 0, overlap = 0;
+  double normal_error_rad = 0;   // angle between the normals (either orientation)
+  double offset_error_m = 0;     // distance of the estimated plane from the true one at the true region
+};
+
+struct HooverScore {
+  double tolerance = 0.8;
+  int min_true_points = 300;     // true planes with fewer returns are not scored
+  int true_regions = 0, est_regions = 0;
+  int correct = 0, over = 0, under = 0, missed = 0, noise = 0;
+  std::vector<PlaneMatch> matches;  // the correct detections
+  std::vector<int> missed_planes;   // true plane ids
+  double mean_normal_error_rad = 0, max_normal_error_rad = 0;
+  double mean_offset_error_m = 0, max_offset_error_m = 0;
+  // Point-level fractions.
+  long long returns = 0, on_true_planes = 0, on_true_planes_discarded = 0, free_form = 0, free_form_on_planes = 0,
+            discarded = 0;
+  double located_fraction() const { return true_regions ? static_cast<double>(correct) / true_regions : 0.0; }
+};
+
+// `truth_surface` per point (-1: none), `label` per point (-1: discarded),
+// `points` the cloud the labels belong to, `planes` indexed by label.
+HooverScore ScoreSegmentation(const GroundTruth& gt, const std::vector<int32_t>& truth_surface,
+                              const std::vector<Eigen::Vector3d>& points, const std::vector<int32_t>& label,
+                              const std::vector<Plane>& planes, double tolerance = 0.8, int min_true_points = 300);
+
+}  // namespace envrecon::eval

@@ -1,0 +1,31 @@
+// The reconstruction pipeline over a cloud: normals, then plane grouping.
+// (Regions, contours and the VRML model come next.)
+#pragma once
+
+#include "recon/cloud.h"
+#include "recon/error.h"
+#include "recon/normals.h"
+#include "recon/segment.h"
+
+namespace envrecon {
+
+struct ReconOptions {
+  NormalOptions normals;
+  SegmentOptions segment;
+  int threads = 0;  // 0: all cores (normals are computed in parallel)
+  void Check() const {
+    normals.Check();
+    segment.Check();
+    if (threads < 0 || threads > 256) throw OptionError("recon threads must be in [0, 256]");
+  }
+};
+
+struct ReconResult {
+  Normals normals;
+  Segmentation segmentation;
+  double normals_s = 0, segment_s = 0;
+};
+
+ReconResult Reconstruct(const Cloud& cloud, const ReconOptions& options);
+
+}  // namespace envrecon

@@ -1,0 +1,326 @@
+#include "recon/segment.h"
+
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <numeric>
+#include <unordered_set>
+
+#include "recon/error.h"
+#include "recon/kdtree.h"
+
+namespace envrecon {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double Since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+
+// Neighbours of a point: the 8 grid cells around it, or its k nearest points.
+class Neighbours {
+ public:
+  Neighbours(const Cloud& cloud, int knn) : cloud_(cloud) {
+    if (cloud.organised()) return;
+    PointsAdaptor adaptor{cloud.points};
+    KdTree tree(3, adaptor, nanoflann::KDTreeSingleIndexAdaptorParams(16));
+    tree.buildIndex();
+    k_ = static_cast<size_t>(knn);
+    graph_.resize(cloud.size() * k_);
+    std::vector<uint32_t> idx(k_ + 1);
+    std::vector<double> d2(k_ + 1);
+    for (size_t i = 0; i < cloud.size(); ++i) {
+      const size_t found = tree.knnSearch(cloud.points[i].data(), k_ + 1, idx.data(), d2.data());
+      size_t w = 0;
+      for (size_t f = 0; f < found && w < k_; ++f)
+        if (idx[f] != i) graph_[i * k_ + w++] = static_cast<int32_t>(idx[f]);
+      for (; w < k_; ++w) graph_[i * k_ + w] = -1;
+    }
+  }
+
+  template <typename F>
+  void ForEach(size_t i, F f) const {
+    if (!cloud_.organised()) {
+      for (size_t k = 0; k < k_; ++k)
+        if (graph_[i * k_ + k] >= 0) f(graph_[i * k_ + k]);
+      return;
+    }
+    const Grid& g = cloud_.grids[cloud_.grid_id[i]];
+    const int r0 = cloud_.row[i], c0 = cloud_.col[i];
+    for (int dr = -1; dr <= 1; ++dr) {
+      const int r = r0 + dr;
+      if (r < 0 || r >= g.rows) continue;
+      for (int dc = -1; dc <= 1; ++dc) {
+        const int c = c0 + dc;
+        if ((dr == 0 && dc == 0) || c < 0 || c >= g.cols) continue;
+        const int32_t j = g.At(r, c);
+        if (j >= 0) f(j);
+      }
+    }
+  }
+
+ private:
+  const Cloud& cloud_;
+  size_t k_ = 0;
+  std::vector<int32_t> graph_;
+};
+
+struct Region {
+  PlaneSums sums;
+  Eigen::Vector3d view_sum = Eigen::Vector3d::Zero();
+  Plane plane;
+  Eigen::Vector3d View() const { return view_sum / static_cast<double>(std::max<long long>(1, sums.n)); }
+};
+
+Eigen::Vector3d ViewOf(const Cloud& c, size_t i) { return c.viewpoint.empty() ? Eigen::Vector3d::Zero() : c.viewpoint[i]; }
+
+// How fast the point normals turn across a region (1/m): the slope of each
+// in-plane normal component against position along that direction, the
+// larger of the two in-plane axes. About 1 / radius on a cylinder, 0 on a plane.
+double RegionCurvature(const Cloud& cloud, const Normals& nr, const std::vector<int32_t>& members, const Plane& plane) {
+  Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
+  for (int32_t i : members) {
+    const Eigen::Vector3d q = cloud.points[i] - plane.centroid;
+    scatter.noalias() += q * q.transpose();
+  }
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(scatter);
+  double worst = 0;
+  for (int axis : {1, 2}) {
+    const Eigen::Vector3d e = eig.eigenvectors().col(axis);
+    double su = 0, suu = 0, sa = 0, sua = 0;
+    for (int32_t i : members) {
+      const double u = (cloud.points[i] - plane.centroid).dot(e);
+      const double a = nr.normal[i].cast<double>().dot(e);
+      su += u, suu += u * u, sa += a, sua += u * a;
+    }
+    const double n = static_cast<double>(members.size());
+    const double var = suu - su * su / n;
+    if (var > 0) worst = std::max(worst, std::abs((sua - su * sa / n) / var));
+  }
+  return worst;
+}
+
+// Stage 1: region growing from the flattest seeds.
+std::vector<Region> GrowRegions(const Cloud& cloud, const Normals& nr, const Neighbours& nb, const SegmentOptions& o,
+                                std::vector<int32_t>& label, long long& curved) {
+  const size_t n = cloud.size();
+  // Seeds ordered by flatness: a counting sort into buckets is enough.
+  constexpr int kBuckets = 64;
+  std::vector<std::vector<int32_t>> buckets(kBuckets);
+  for (size_t i = 0; i < n; ++i)
+    if (nr.valid[i] && nr.flatness[i] < o.seed_max_flatness)
+      buckets[std::min(kBuckets - 1, static_cast<int>(nr.flatness[i] / o.seed_max_flatness * kBuckets))].push_back(
+          static_cast<int32_t>(i));
+  const float cos_grow = static_cast<float>(std::cos(o.grow_angle_rad));
+  std::vector<Region> regions;
+  std::vector<int32_t> queue, members;
+  constexpr int32_t kTried = -2;
+  for (const auto& bucket : buckets)
+    for (int32_t seed : bucket) {
+      if (label[seed] != -1) continue;
+      const int32_t id = static_cast<int32_t>(regions.size());
+      Region r;
+      r.plane.normal = nr.normal[seed].cast<double>();
+      r.plane.d = r.plane.normal.dot(cloud.points[seed]);
+      queue.assign(1, seed);
+      members.assign(1, seed);
+      label[seed] = id;
+      r.sums.Add(cloud.points[seed]);
+      r.view_sum += ViewOf(cloud, seed);
+      long long next_fit = 8;
+      for (size_t q = 0; q < queue.size(); ++q) {
+        nb.ForEach(static_cast<size_t>(queue[q]), [&](int32_t j) {
+          if (label[j] != -1 || !nr.valid[j] || nr.flatness[j] > o.grow_max_flatness) return;
+          const Eigen::Vector3d& p = cloud.points[j];
+          if (std::abs(r.plane.Distance(p)) > o.grow_distance_m) return;
+          if (std::abs(nr.normal[j].dot(r.plane.normal.cast<float>())) < cos_grow) return;
+          label[j] = id;
+          queue.push_back(j);
+          members.push_back(j);
+          r.sums.Add(p);
+          r.view_sum += ViewOf(cloud, j);
+          if (r.sums.n >= next_fit) {
+            r.plane = FitPlane(r.sums, r.View());
+            next_fit = r.sums.n + r.sums.n / 2;
+          }
+        });
+      }
+      if (static_cast<int>(members.size()) < o.min_region_points) {
+        for (int32_t m : members) label[m] = kTried;
+        continue;
+      }
+      r.plane = FitPlane(r.sums, r.View());
+      if (RegionCurvature(cloud, nr, members, r.plane) > o.max_region_curvature) {
+        ++curved;
+        for (int32_t m : members) label[m] = kTried;
+        continue;
+      }
+      regions.push_back(std::move(r));
+    }
+  for (auto& l : label)
+    if (l == kTried) l = -1;
+  return regions;
+}
+
+// Stage 2: merge alike planes, largest first; a merge is refitted and must stay flat.
+std::vector<int32_t> MergeByVicinity(std::vector<Region>& regions, const SegmentOptions& o, std::vector<Region>& merged) {
+  std::vector<int32_t> order(regions.size());
+  std::iota(order.begin(), order.end(), 0);
+  std::sort(order.begin(), order.end(), [&](int a, int b) { return regions[a].sums.n > regions[b].sums.n; });
+  std::vector<int32_t> map(regions.size(), -1);
+  const double cos_merge = std::cos(o.merge_angle_rad);
+  for (int32_t r : order) {
+    const Region& cand = regions[r];
+    int32_t into = -1;
+    for (size_t m = 0; m < merged.size() && into < 0; ++m) {
+      const Plane& a = merged[m].plane;
+      const Plane& b = cand.plane;
+      if (a.normal.dot(b.normal) < cos_merge) continue;
+      if (std::abs(a.Distance(b.centroid)) > o.merge_offset_m || std::abs(b.Distance(a.centroid)) > o.merge_offset_m)
+        continue;
+      PlaneSums s = merged[m].sums;
+      s.Merge(cand.sums);
+      const Eigen::Vector3d view = (merged[m].view_sum + cand.view_sum) / static_cast<double>(s.n);
+      const Plane fit = FitPlane(s, view);
+      if (fit.rms_m > o.merge_max_rms_m) continue;
+      merged[m].sums = s;
+      merged[m].view_sum += cand.view_sum;
+      merged[m].plane = fit;
+      into = static_cast<int32_t>(m);
+    }
+    if (into < 0) {
+      into = static_cast<int32_t>(merged.size());
+      merged.push_back(cand);
+    }
+    map[r] = into;
+  }
+  return map;
+}
+
+// Area covered by a plane's points: occupied cells of a grid laid on the plane.
+double CoveredArea(const Cloud& cloud, const std::vector<int32_t>& idx, const Plane& p, double cell) {
+  const Eigen::Vector3d u = p.normal.unitOrthogonal(), v = p.normal.cross(u);
+  std::unordered_set<int64_t> cells;
+  cells.reserve(idx.size() / 4 + 16);
+  for (int32_t i : idx) {
+    const Eigen::Vector3d q = cloud.points[i] - p.centroid;
+    const int64_t a = static_cast<int64_t>(std::floor(u.dot(q) / cell)), b = static_cast<int64_t>(std::floor(v.dot(q) / cell));
+    cells.insert((a << 32) ^ (b & 0xFFFFFFFFll));
+  }
+  return static_cast<double>(cells.size()) * cell * cell;
+}
+
+}  // namespace
+
+void SegmentOptions::Check() const {
+  auto pos = [](double v, const char* name) {
+    if (!(v > 0) || !std::isfinite(v)) throw OptionError(std::string(name) + " must be positive");
+  };
+  pos(seed_max_flatness, "segment.seed_max_flatness");
+  pos(grow_max_flatness, "segment.grow_max_flatness");
+  pos(grow_angle_rad, "segment.grow_angle_deg");
+  pos(grow_distance_m, "segment.grow_distance_m");
+  pos(max_region_curvature, "segment.max_region_curvature");
+  pos(merge_angle_rad, "segment.merge_angle_deg");
+  pos(merge_offset_m, "segment.merge_offset_m");
+  pos(merge_max_rms_m, "segment.merge_max_rms_m");
+  pos(occupation_cell_m, "segment.occupation_cell_m");
+  if (!(min_area_m2 >= 0)) throw OptionError("segment.min_area_m2 must be >= 0");
+  if (!(reassign_distance_m >= 0)) throw OptionError("segment.reassign_distance_m must be >= 0");
+  if (min_region_points < 3 || min_plane_points < 3) throw OptionError("segment.min_*_points must be at least 3");
+  if (knn < 3 || knn > 100) throw OptionError("segment.knn must be in [3, 100]");
+}
+
+Segmentation SegmentPlanes(const Cloud& cloud, const Normals& nr, const SegmentOptions& o) {
+  o.Check();
+  Segmentation out;
+  const size_t n = cloud.size();
+  out.stats.points = static_cast<long long>(n);
+  out.label.assign(n, -1);
+  if (nr.normal.size() != n) throw std::invalid_argument("SegmentPlanes: normals do not match the cloud");
+  if (n < 3) {
+    out.message = "the cloud has fewer than 3 points";
+    return out;
+  }
+  auto t = Clock::now();
+  const Neighbours nb(cloud, o.knn);
+  std::vector<Region> regions = GrowRegions(cloud, nr, nb, o, out.label, out.stats.curved_regions);
+  out.stats.initial_planes = static_cast<long long>(regions.size());
+  out.stats.initial_discarded = std::count(out.label.begin(), out.label.end(), -1);
+  out.stats.grow_s = Since(t);
+
+  t = Clock::now();
+  std::vector<Region> merged;
+  const std::vector<int32_t> map = MergeByVicinity(regions, o, merged);
+  for (auto& l : out.label)
+    if (l >= 0) l = map[l];
+  out.stats.vicinity_planes = static_cast<long long>(merged.size());
+  out.stats.vicinity_s = Since(t);
+
+  // Stage 3: occupation.
+  t = Clock::now();
+  std::vector<std::vector<int32_t>> members(merged.size());
+  for (size_t i = 0; i < n; ++i)
+    if (out.label[i] >= 0) members[out.label[i]].push_back(static_cast<int32_t>(i));
+  std::vector<int32_t> keep(merged.size(), -1);
+  std::vector<double> areas;
+  std::vector<int32_t> kept_order;
+  for (size_t m = 0; m < merged.size(); ++m) {
+    if (static_cast<int>(members[m].size()) < o.min_plane_points) continue;
+    const double area = CoveredArea(cloud, members[m], merged[m].plane, o.occupation_cell_m);
+    if (area < o.min_area_m2) continue;
+    keep[m] = static_cast<int32_t>(kept_order.size());
+    kept_order.push_back(static_cast<int32_t>(m));
+  }
+  for (auto& l : out.label) l = l >= 0 ? keep[l] : -1;
+  std::vector<Region> planes;
+  for (int32_t m : kept_order) planes.push_back(merged[m]);
+  out.stats.occupation_planes = static_cast<long long>(planes.size());
+  out.stats.occupation_s = Since(t);
+
+  // Final: discarded points beside a plane and close to it join it, spreading
+  // breadth first from the planes' points; then every plane is refitted.
+  t = Clock::now();
+  if (o.reassign_distance_m > 0) {
+    std::vector<int32_t> frontier;
+    for (size_t i = 0; i < n; ++i)
+      if (out.label[i] >= 0) frontier.push_back(static_cast<int32_t>(i));
+    for (size_t q = 0; q < frontier.size(); ++q) {
+      const int32_t from = frontier[q];
+      const Plane& plane = planes[out.label[from]].plane;
+      nb.ForEach(static_cast<size_t>(from), [&](int32_t j) {
+        if (out.label[j] != -1 || std::abs(plane.Distance(cloud.points[j])) > o.reassign_distance_m) return;
+        out.label[j] = out.label[from];
+        frontier.push_back(j);
+      });
+    }
+  }
+  std::vector<PlaneSums> sums(planes.size());
+  std::vector<Eigen::Vector3d> views(planes.size(), Eigen::Vector3d::Zero());
+  for (size_t i = 0; i < n; ++i)
+    if (out.label[i] >= 0) {
+      sums[out.label[i]].Add(cloud.points[i]);
+      views[out.label[i]] += ViewOf(cloud, i);
+    }
+  // Ids by decreasing size.
+  std::vector<int32_t> order(planes.size());
+  std::iota(order.begin(), order.end(), 0);
+  std::sort(order.begin(), order.end(), [&](int a, int b) { return sums[a].n > sums[b].n; });
+  std::vector<int32_t> rank(planes.size());
+  for (size_t k = 0; k < order.size(); ++k) rank[order[k]] = static_cast<int32_t>(k);
+  for (auto& l : out.label)
+    if (l >= 0) l = rank[l];
+  members.assign(planes.size(), {});
+  for (size_t i = 0; i < n; ++i)
+    if (out.label[i] >= 0) members[out.label[i]].push_back(static_cast<int32_t>(i));
+  for (int32_t k : order) {
+    out.planes.push_back(FitPlane(sums[k], views[k] / static_cast<double>(std::max<long long>(1, sums[k].n))));
+    out.area_m2.push_back(CoveredArea(cloud, members[out.planes.size() - 1], out.planes.back(), o.occupation_cell_m));
+  }
+  out.stats.final_planes = static_cast<long long>(out.planes.size());
+  out.stats.final_discarded = std::count(out.label.begin(), out.label.end(), -1);
+  out.stats.final_s = Since(t);
+  out.success = true;
+  return out;
+}
+
+}  // namespace envrecon

@@ -1,0 +1,67 @@
+// Grouping points into planes with the paper's stages (section III.A, Table
+// I): initial planes by region growing on the local normals, simplification
+// by vicinity (similar planes merge, pieces of one wall become one plane),
+// by occupation (planes covering too little are dropped), and the final
+// planes with the points left discarded.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "recon/cloud.h"
+#include "recon/normals.h"
+#include "recon/plane.h"
+
+namespace envrecon {
+
+struct SegmentOptions {
+  // Stage 1, initial planes: seeds are the flattest points; a neighbour joins
+  // while its normal and its distance agree with the region's plane.
+  double seed_max_flatness = 0.03;     // lambda3 / lambda2 of a seed
+  double grow_max_flatness = 0.1;      // of any point that joins
+  double grow_angle_rad = 5.0 * 3.14159265358979323846 / 180.0;
+  double grow_distance_m = 0.025;
+  int min_region_points = 30;          // smaller regions go back to the discarded
+  // A curved surface grows into facets that are flat locally, but their point
+  // normals turn steadily across them (by 1 / radius per metre). A region
+  // whose normals turn faster than this (1/m) is not a plane: a radius below
+  // 2 m, a pillar, an extinguisher.
+  double max_region_curvature = 0.5;
+  // Stage 2, vicinity: planes this alike merge (least-squares refit after).
+  double merge_angle_rad = 3.0 * 3.14159265358979323846 / 180.0;
+  double merge_offset_m = 0.04;
+  double merge_max_rms_m = 0.015;      // a merge must still be a plane
+  // Stage 3, occupation: a plane needs this many points and this much covered area.
+  int min_plane_points = 100;
+  double occupation_cell_m = 0.1;
+  double min_area_m2 = 0.05;
+  // Final: discarded points joined to a neighbouring plane they lie this
+  // close to, spreading outwards from the planes (breadth first).
+  double reassign_distance_m = 0.03;
+  int knn = 8;                         // unorganised clouds: graph neighbours
+  void Check() const;                  // throws OptionError
+};
+
+// The paper's Table I, with the time of each stage.
+struct SegmentStats {
+  long long points = 0;
+  long long initial_planes = 0, initial_discarded = 0;
+  long long curved_regions = 0;        // regions grown on curved surfaces, dropped
+  long long vicinity_planes = 0;
+  long long occupation_planes = 0;
+  long long final_planes = 0, final_discarded = 0;
+  double grow_s = 0, vicinity_s = 0, occupation_s = 0, final_s = 0;
+};
+
+struct Segmentation {
+  bool success = false;
+  std::string message;                 // why not, when !success
+  std::vector<int32_t> label;          // plane id per point, -1 discarded
+  std::vector<Plane> planes;           // ids in order of decreasing point count
+  std::vector<double> area_m2;         // covered area per plane (occupation cells)
+  SegmentStats stats;
+};
+
+Segmentation SegmentPlanes(const Cloud& cloud, const Normals& normals, const SegmentOptions& options);
+
+}  // namespace envrecon

@@ -1,0 +1,66 @@
+#include <gtest/gtest.h>
+
+#include <cstring>
+
+#include "recon/error.h"
+#include "recon/ply.h"
+#include "tests/support/test_support.h"
+
+namespace envrecon {
+namespace {
+
+TEST(Ply, LabelsRoundTrip) {
+  test::TempDir tmp;
+  std::vector<Eigen::Vector3d> pts = {{1.5, -2.25, 3}, {0, 0, 0}, {-7, 8.5, 1e-3}};
+  std::vector<int32_t> label = {4, -1, 0};
+  WriteLabelsPly(tmp / "l.ply", pts, label);
+  const PlyPoints back = ReadPly(tmp / "l.ply");
+  ASSERT_EQ(back.points.size(), 3u);
+  for (size_t i = 0; i < 3; ++i) EXPECT_LT((back.points[i] - pts[i]).norm(), 1e-6);
+  EXPECT_EQ(back.plane, label);
+  EXPECT_TRUE(back.scan.empty());
+}
+
+TEST(Ply, AsciiAndBigEndianWithGridAndOtherElements) {
+  const std::string ascii =
+      "ply\nformat ascii 1.0\ncomment test\nelement vertex 2\nproperty double x\nproperty double y\nproperty double z\n"
+      "property int scan\nproperty int beam\nproperty uchar red\nelement face 1\nproperty list uchar int vertex_indices\n"
+      "end_header\n1 2 3 0 5 255\n4 5 6 1 6 0\n3 0 1 1\n";
+  const PlyPoints a = ParsePly(ascii, "a.ply");
+  ASSERT_EQ(a.points.size(), 2u);
+  EXPECT_EQ(a.points[1], Eigen::Vector3d(4, 5, 6));
+  EXPECT_EQ(a.scan, (std::vector<int32_t>{0, 1}));
+  EXPECT_EQ(a.beam, (std::vector<int32_t>{5, 6}));
+  // The same first vertex, big-endian floats.
+  std::string be = "ply\nformat binary_big_endian 1.0\nelement vertex 1\nproperty float x\nproperty float y\nproperty float z\nend_header\n";
+  for (float f : {1.0f, 2.0f, 3.0f}) {
+    uint32_t u;
+    std::memcpy(&u, &f, 4);
+    for (int s = 24; s >= 0; s -= 8) be.push_back(static_cast<char>((u >> s) & 0xFF));
+  }
+  EXPECT_EQ(ParsePly(be, "be.ply").points[0], Eigen::Vector3d(1, 2, 3));
+}
+
+void ExpectPlyError(const std::string& text, const std::string& where) {
+  try {
+    ParsePly(text, "bad.ply");
+    ADD_FAILURE() << "accepted: " << where;
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find(where), std::string::npos) << e.what();
+  }
+}
+
+TEST(Ply, MalformedFilesNameTheLineOrByte) {
+  const std::string head = "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\nproperty float z\nend_header\n";
+  ExpectPlyError("plx\n", "bad.ply:1:");
+  ExpectPlyError("ply\nformat ascii 1.0\nelement vertex 2\nproperty quad x\n", "bad.ply:4: unknown property type");
+  ExpectPlyError(head + "1 2 3\n", "bad.ply:9: file ends after 1 of 2");
+  ExpectPlyError(head + "1 2 3\n4 five 6\n", "bad.ply:9:");
+  ExpectPlyError("ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nend_header\n1\n", "needs x, y and z");
+  ExpectPlyError("ply\nformat binary_little_endian 1.0\nelement vertex 2\nproperty float x\nproperty float y\nproperty float z\nend_header\n" +
+                     std::string(20, '\0'),
+                 "bad.ply: byte 135: file ends inside vertex record 1 of 2 (truncated)");
+}
+
+}  // namespace
+}  // namespace envrecon

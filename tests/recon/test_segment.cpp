@@ -1,0 +1,183 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+#include "eval/segmentation_metrics.h"
+#include "recon/cloud.h"
+#include "recon/reconstruct.h"
+#include "sim/simulate.h"
+#include "tests/support/test_support.h"
+
+namespace envrecon {
+namespace {
+
+constexpr double kDeg = 3.14159265358979323846 / 180.0;
+
+// A simulated sweep of an inline scene, as the pipeline sees it.
+struct Scanned {
+  Dataset ds;
+  Cloud cloud;
+  std::vector<int32_t> truth;
+};
+
+Scanned Scan(const std::string& yaml, double noise_m, int steps = 400, uint64_t seed = 1) {
+  sim::SimOptions o;
+  o.laser.noise_sigma_m = noise_m;
+  o.laser.systematic_amplitude_m = 0;
+  o.tilt.steps = steps;
+  o.tilt.step_rad = 90.0 * kDeg / steps;
+  Scanned s;
+  s.ds = sim::Simulate(test::SceneFromYaml(yaml), o, seed).dataset;
+  s.cloud = AssembleCloud(s.ds);
+  s.truth = TruthSurfaces(s.ds);
+  return s;
+}
+
+const std::string kBoxRoom =
+    "envrecon_scene: 1\nname: room\nmaterials:\n  - {name: m, reflectivity: 0.6}\nobjects:\n"
+    "  - {type: polygon, name: floor, material: m, vertices: [[-1, -2, 0], [5, -2, 0], [5, 2, 0], [-1, 2, 0]]}\n"
+    "  - {type: polygon, name: ceiling, material: m, vertices: [[-1, -2, 2.5], [-1, 2, 2.5], [5, 2, 2.5], [5, -2, 2.5]]}\n"
+    "  - {type: polygon, name: left, material: m, vertices: [[-1, 2, 0], [5, 2, 0], [5, 2, 2.5], [-1, 2, 2.5]]}\n"
+    "  - {type: polygon, name: right, material: m, vertices: [[-1, -2, 0], [-1, -2, 2.5], [5, -2, 2.5], [5, -2, 0]]}\n"
+    "  - {type: polygon, name: front, material: m, vertices: [[5, -2, 0], [5, -2, 2.5], [5, 2, 2.5], [5, 2, 0]]}\n"
+    "stations:\n  - {name: s0, position: [0, 0, 0]}\n";
+
+TEST(Normals, OnANoiseFreeRoomTheyAreTheWallNormalsFacingTheSensor) {
+  const Scanned s = Scan(kBoxRoom, 0.0);
+  const Normals n = ComputeNormals(s.cloud, NormalOptions{}, 2);
+  const std::vector<Eigen::Vector3d> truth_normal = {{0, 0, 1}, {0, 0, -1}, {0, -1, 0}, {0, 1, 0}, {-1, 0, 0}};
+  // No noise, but 1 mm range quantisation (about 0.3 mm rms): a fraction of a degree.
+  long checked = 0, over_1deg = 0;
+  double sum = 0;
+  for (size_t i = 0; i < s.cloud.size(); ++i) {
+    if (!n.valid[i] || n.flatness[i] > 0.01 || s.truth[i] < 0) continue;  // flat interior points
+    const double err = std::acos(std::min(1.0, double(n.normal[i].cast<double>().dot(truth_normal[s.truth[i]]))));
+    sum += err;
+    over_1deg += err > 1 * kDeg;
+    ++checked;
+  }
+  EXPECT_GT(checked, 0.5 * s.cloud.size());
+  EXPECT_LT(sum / checked, 0.1 * kDeg);
+  EXPECT_LT(over_1deg, 0.01 * checked);
+  for (size_t i = 0; i < s.cloud.size(); ++i) {
+    if (n.valid[i]) {
+      EXPECT_NEAR(n.normal[i].norm(), 1.0f, 1e-5f);
+    }
+  }
+}
+
+TEST(Normals, UnorganisedCloudsUseTheKdTreeAndAgree) {
+  Scanned s = Scan(kBoxRoom, 0.0, 200);
+  Cloud flat;
+  flat.points = s.cloud.points;
+  flat.viewpoint = s.cloud.viewpoint;
+  const Normals n = ComputeNormals(flat, NormalOptions{}, 2);
+  long good = 0, valid = 0;
+  const std::vector<Eigen::Vector3d> truth_normal = {{0, 0, 1}, {0, 0, -1}, {0, -1, 0}, {0, 1, 0}, {-1, 0, 0}};
+  for (size_t i = 0; i < flat.size(); ++i) {
+    if (!n.valid[i] || s.truth[i] < 0) continue;
+    ++valid;
+    good += n.normal[i].cast<double>().dot(truth_normal[s.truth[i]]) > std::cos(2 * kDeg);
+  }
+  EXPECT_GT(valid, 0.9 * flat.size());
+  EXPECT_GT(good, 0.9 * valid);
+}
+
+TEST(Segment, ABoxRoomBecomesItsFivePlanesWithTheRightParameters) {
+  const Scanned s = Scan(kBoxRoom, 0.005);
+  const ReconResult r = Reconstruct(s.cloud, ReconOptions{});
+  ASSERT_TRUE(r.segmentation.success);
+  const GroundTruth& gt = *s.ds.truth;
+  const eval::HooverScore h = eval::ScoreSegmentation(gt, s.truth, s.cloud.points, r.segmentation.label, r.segmentation.planes);
+  EXPECT_EQ(h.true_regions, 5);
+  EXPECT_EQ(h.correct, 5);
+  EXPECT_EQ(h.noise, 0);
+  EXPECT_LT(h.mean_normal_error_rad, 0.1 * kDeg);
+  EXPECT_LT(h.mean_offset_error_m, 0.002);
+  EXPECT_LT(double(h.discarded) / h.returns, 0.03);
+  EXPECT_EQ(r.segmentation.stats.final_planes, 5);
+  // Table I bookkeeping: the stages only ever drop planes.
+  const SegmentStats& st = r.segmentation.stats;
+  EXPECT_GE(st.initial_planes, st.vicinity_planes);
+  EXPECT_GE(st.vicinity_planes, st.occupation_planes);
+  EXPECT_EQ(st.occupation_planes, st.final_planes);
+  EXPECT_LE(st.final_discarded, st.initial_discarded);
+}
+
+TEST(Segment, TwoCoplanarPiecesAreOnePlaneAndACylinderIsNone) {
+  const std::string yaml =
+      "envrecon_scene: 1\nname: t\nmaterials:\n  - {name: m, reflectivity: 0.6}\nobjects:\n"
+      "  - {type: polygon, name: a, material: m, vertices: [[3, -3, -1], [3, -0.6, -1], [3, -0.6, 2], [3, -3, 2]]}\n"
+      "  - {type: polygon, name: b, material: m, vertices: [[3, 0.6, -1], [3, 3, -1], [3, 3, 2], [3, 0.6, 2]]}\n"
+      "  - {type: cylinder, name: c, material: m, base: [2, 0, -1], radius: 0.25, height: 3}\n"
+      "stations:\n  - {name: s0, position: [0, 0, 0]}\n";
+  const Scanned s = Scan(yaml, 0.005);
+  ASSERT_EQ(s.ds.truth->planes.size(), 1u);  // the two pieces share the plane x = 3
+  const ReconResult r = Reconstruct(s.cloud, ReconOptions{});
+  const eval::HooverScore h =
+      eval::ScoreSegmentation(*s.ds.truth, s.truth, s.cloud.points, r.segmentation.label, r.segmentation.planes);
+  EXPECT_EQ(h.correct, 1);
+  EXPECT_EQ(r.segmentation.planes.size(), 1u);
+  EXPECT_GT(h.free_form, 1000);
+  EXPECT_LT(double(h.free_form_on_planes) / h.free_form, 0.02);
+}
+
+TEST(Segment, EmptyAndTinyCloudsFailHonestly) {
+  Cloud empty;
+  const Normals n = ComputeNormals(empty, NormalOptions{});
+  const Segmentation s = SegmentPlanes(empty, n, SegmentOptions{});
+  EXPECT_FALSE(s.success);
+  EXPECT_FALSE(s.message.empty());
+  SegmentOptions bad;
+  bad.grow_angle_rad = -1;
+  EXPECT_THROW(SegmentPlanes(empty, n, bad), OptionError);
+}
+
+// Hoover et al.'s categories on label sets made by hand.
+TEST(Hoover, HandMadeLabelSetsScoreAsDefined) {
+  GroundTruth gt;
+  for (int p = 0; p < 3; ++p) {
+    gt.surfaces.push_back({p, "s" + std::to_string(p), true, p, "m"});
+    gt.planes.push_back({p, "p" + std::to_string(p), Eigen::Vector3d::UnitZ(), double(p), {p}, {}});
+  }
+  gt.surfaces.push_back({3, "free", false, -1, "m"});
+  // 1000 points on each true plane (z = plane id), 100 free-form points.
+  std::vector<int32_t> truth;
+  std::vector<Eigen::Vector3d> pts;
+  for (int p = 0; p < 3; ++p)
+    for (int i = 0; i < 1000; ++i) truth.push_back(p), pts.emplace_back(i * 0.01, 0, p);
+  for (int i = 0; i < 100; ++i) truth.push_back(3), pts.emplace_back(0, 1, 0.5);
+  std::vector<Plane> planes(4);
+  for (int k = 0; k < 4; ++k) planes[k].normal = Eigen::Vector3d::UnitZ();
+  planes[0].d = 0.01;                                              // 1 cm above true plane 0
+  planes[1].normal = Eigen::Vector3d(std::sin(kDeg), 0, std::cos(kDeg));  // 1 deg off
+  // Plane 0 detected (90% overlap), plane 1 split in two halves (over-segmentation),
+  // plane 2 missed (its points discarded), free-form points become a noise region.
+  std::vector<int32_t> label(truth.size(), -1);
+  for (int i = 0; i < 900; ++i) label[i] = 0;
+  for (int i = 0; i < 500; ++i) label[1000 + i] = 1;
+  for (int i = 500; i < 1000; ++i) label[1000 + i] = 2;
+  for (int i = 0; i < 100; ++i) label[3000 + i] = 3;
+  const eval::HooverScore h = eval::ScoreSegmentation(gt, truth, pts, label, planes, 0.8, 300);
+  EXPECT_EQ(h.true_regions, 3);
+  EXPECT_EQ(h.correct, 1);
+  EXPECT_EQ(h.over, 1);
+  EXPECT_EQ(h.under, 0);
+  EXPECT_EQ(h.missed, 1);
+  EXPECT_EQ(h.noise, 1);
+  ASSERT_EQ(h.matches.size(), 1u);
+  EXPECT_NEAR(h.matches[0].offset_error_m, 0.01, 1e-12);
+  EXPECT_NEAR(h.matches[0].normal_error_rad, 0.0, 1e-12);
+  EXPECT_EQ(h.on_true_planes_discarded, 100 + 1000);
+  EXPECT_EQ(h.free_form_on_planes, 100);
+  // Merge planes 1 and 2 into one label: under-segmentation.
+  for (int i = 0; i < 1000; ++i) label[1000 + i] = 1, label[2000 + i] = 1;
+  const eval::HooverScore u = eval::ScoreSegmentation(gt, truth, pts, label, planes, 0.8, 300);
+  EXPECT_EQ(u.under, 1);
+  EXPECT_EQ(u.correct, 1);
+  EXPECT_EQ(u.missed, 0);
+}
+
+}  // namespace
+}  // namespace envrecon
