@@ -119,6 +119,10 @@ std::vector<ConfigKey> BuildKeys() {
   k.push_back(Scaled("normals.min_gate_m", "smallest depth-edge gate, m", M(normals.min_gate_m), 1.0));
   k.push_back(Integer("normals.min_neighbours", "fewer neighbours: no normal", M(normals.min_neighbours)));
   k.push_back(Scaled("normals.min_spread_ratio", "lambda2/lambda1 below this is a line, not a plane: no normal", M(normals.min_spread_ratio), 1.0));
+  k.push_back(Scaled("normals.refine_flatness", "refit without the far side of a crease above this lambda3/lambda2", M(normals.refine_flatness), 1.0));
+  k.push_back(Scaled("normals.refine_min_gate_m", "crease refit: smallest distance gate, m", M(normals.refine_min_gate_m), 1.0));
+  k.push_back(Scaled("normals.refine_sigmas", "crease refit: gate in sqrt(lambda3)", M(normals.refine_sigmas), 1.0));
+  k.push_back(Integer("normals.refine_iterations", "crease refit: at most this many refits (0: off)", M(normals.refine_iterations)));
   k.push_back(Integer("normals.knn", "unorganised clouds: neighbours from the k-d tree", M(normals.knn)));
   k.push_back(Scaled("normals.knn_max_radius_m", "unorganised clouds: neighbour radius, m", M(normals.knn_max_radius_m), 1.0));
   k.push_back(Scaled("segment.seed_max_flatness", "lambda3/lambda2 of a region seed", M(segment.seed_max_flatness), 1.0));

@@ -14,6 +14,13 @@ Cloud AssembleCloud(const Dataset& ds) {
     dir[j] = BeamDirectionInScanner(sc.BeamAngle(j));
     frac[j] = sc.BeamTimeOffset(j) / duration;
   }
+  size_t total = 0;
+  for (const Station& st : ds.stations) total += st.lines.size() * static_cast<size_t>(beams);
+  cloud.points.reserve(total);
+  cloud.viewpoint.reserve(total);
+  cloud.grid_id.reserve(total);
+  cloud.row.reserve(total);
+  cloud.col.reserve(total);
   for (size_t s = 0; s < ds.stations.size(); ++s) {
     const Station& st = ds.stations[s];
     Grid grid;

@@ -24,26 +24,51 @@ struct Moments {
   }
 };
 
-void Finish(const Moments& m, const Eigen::Vector3d& view_dir, const NormalOptions& o, Normals& out, size_t i) {
-  const int min_n = o.min_neighbours;
-  if (m.n < min_n) {
-    out.valid[i] = 0;
-    return;
-  }
-  const Eigen::Vector3d mean = m.s / m.n;
-  const Eigen::Matrix3d cov = m.ss / m.n - mean * mean.transpose();
+struct Fit {
+  Eigen::Vector3d mean, normal, lambda;  // lambda ascending
+  bool ok = false;
+};
+
+Fit Solve(const Moments& m) {
+  Fit f;
+  if (m.n < 3) return f;
+  f.mean = m.s / m.n;
+  const Eigen::Matrix3d cov = m.ss / m.n - f.mean * f.mean.transpose();
   Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig;
   eig.computeDirect(cov);  // closed form for 3x3; eigenvalues ascending
-  Eigen::Vector3d n = eig.eigenvectors().col(0);
-  if (n.dot(view_dir) < 0) n = -n;  // face the sensor
-  const Eigen::Vector3d l = eig.eigenvalues().cwiseMax(0.0);
-  if (!(l[1] >= o.min_spread_ratio * l[2])) {
+  f.normal = eig.eigenvectors().col(0);
+  f.lambda = eig.eigenvalues().cwiseMax(0.0);
+  f.ok = true;
+  return f;
+}
+
+// Fits the neighbours (offsets from the centre); refits without the far side
+// of a crease when the first fit is not flat.
+void FitNeighbours(const Eigen::Vector3d* d, int count, const Eigen::Vector3d& view_dir, const NormalOptions& o,
+                   Normals& out, size_t i) {
+  Moments m;
+  for (int k = 0; k < count; ++k) m.Add(d[k]);
+  Fit f = Solve(m);
+  for (int it = 0; it < o.refine_iterations && f.ok && f.lambda[1] > 0 && f.lambda[0] > o.refine_flatness * f.lambda[1]; ++it) {
+    const double gate = std::max(o.refine_min_gate_m, o.refine_sigmas * std::sqrt(f.lambda[0]));
+    Moments kept;
+    for (int k = 0; k < count; ++k)
+      if (std::abs(f.normal.dot(d[k] - f.mean)) <= gate) kept.Add(d[k]);
+    if (kept.n < o.min_neighbours || kept.n == m.n) break;
+    const Fit g = Solve(kept);
+    if (!g.ok) break;
+    f = g;
+    m = kept;
+  }
+  if (m.n < o.min_neighbours || !f.ok || !(f.lambda[1] >= o.min_spread_ratio * f.lambda[2])) {
     out.valid[i] = 0;
     return;
   }
+  Eigen::Vector3d n = f.normal;
+  if (n.dot(view_dir) < 0) n = -n;  // face the sensor
   out.normal[i] = n.cast<float>();
-  out.eigenvalues[i] = l.cast<float>();
-  out.flatness[i] = l[1] > 0 ? static_cast<float>(l[0] / l[1]) : 1.0f;
+  out.eigenvalues[i] = f.lambda.cast<float>();
+  out.flatness[i] = f.lambda[1] > 0 ? static_cast<float>(f.lambda[0] / f.lambda[1]) : 1.0f;
   out.valid[i] = 1;
 }
 
@@ -61,7 +86,8 @@ void OrganisedRange(const Cloud& cloud, const NormalOptions& o, size_t begin, si
     const int cs = std::max(1, static_cast<int>(std::lround(step / g.col_step_rad)));
     const double gate = std::max(o.min_gate_m, o.gate_factor * o.half_window * range * step);
     const double gate2 = gate * gate;
-    Moments m;
+    Eigen::Vector3d d[441];  // (2 * 10 + 1)^2, the largest half_window
+    int count = 0;
     const int r0 = cloud.row[i], c0 = cloud.col[i];
     for (int dr = -o.half_window; dr <= o.half_window; ++dr) {
       const int r = r0 + dr * rs;
@@ -71,11 +97,11 @@ void OrganisedRange(const Cloud& cloud, const NormalOptions& o, size_t begin, si
         if (cc < 0 || cc >= g.cols) continue;
         const int32_t j = g.At(r, cc);
         if (j < 0) continue;
-        const Eigen::Vector3d d = cloud.points[j] - c;
-        if (d.squaredNorm() <= gate2) m.Add(d);
+        const Eigen::Vector3d q = cloud.points[j] - c;
+        if (q.squaredNorm() <= gate2) d[count++] = q;
       }
     }
-    Finish(m, view, o, out, i);
+    FitNeighbours(d, count, view, o, out, i);
   }
 }
 
@@ -84,14 +110,15 @@ void UnorganisedRange(const Cloud& cloud, const KdTree& tree, const NormalOption
   std::vector<uint32_t> idx(static_cast<size_t>(o.knn));
   std::vector<double> dist2(static_cast<size_t>(o.knn));
   const double r2 = o.knn_max_radius_m * o.knn_max_radius_m;
+  std::vector<Eigen::Vector3d> d(static_cast<size_t>(o.knn));
   for (size_t i = begin; i < end; ++i) {
     const Eigen::Vector3d& c = cloud.points[i];
     const size_t found = tree.knnSearch(c.data(), static_cast<size_t>(o.knn), idx.data(), dist2.data());
-    Moments m;
+    int count = 0;
     for (size_t k = 0; k < found; ++k)
-      if (dist2[k] <= r2) m.Add(cloud.points[idx[k]] - c);
+      if (dist2[k] <= r2) d[count++] = cloud.points[idx[k]] - c;
     const Eigen::Vector3d view = cloud.viewpoint.empty() ? Eigen::Vector3d(-c) : Eigen::Vector3d(cloud.viewpoint[i] - c);
-    Finish(m, view, o, out, i);
+    FitNeighbours(d.data(), count, view, o, out, i);
   }
 }
 
@@ -115,6 +142,9 @@ void NormalOptions::Check() const {
   if (!(gate_factor > 0) || !(min_gate_m > 0)) throw OptionError("normals.gate_factor and normals.min_gate_m must be positive");
   if (min_neighbours < 3) throw OptionError("normals.min_neighbours must be at least 3");
   if (!(min_spread_ratio >= 0 && min_spread_ratio < 1)) throw OptionError("normals.min_spread_ratio must be in [0, 1)");
+  if (!(refine_flatness >= 0) || !(refine_min_gate_m >= 0) || !(refine_sigmas > 0) || refine_iterations < 0 ||
+      refine_iterations > 10)
+    throw OptionError("normals.refine_*: flatness and gate >= 0, sigmas > 0, iterations in [0, 10]");
   if (knn < 3 || knn > 1000) throw OptionError("normals.knn must be in [3, 1000]");
   if (!(knn_max_radius_m > 0)) throw OptionError("normals.knn_max_radius_m must be positive");
 }

@@ -17,7 +17,7 @@ struct NormalOptions {
   // grows with range (size-adaptive), and near the sensor the lattice spreads
   // out so the box is never smaller than min_half_extent_m (noise would
   // dominate a smaller one).
-  int half_window = 3;
+  int half_window = 2;
   double min_half_extent_m = 0.06;
   // Neighbours farther than gate_factor * half_window * (range * angular step)
   // (and at least min_gate_m) are left out: they lie across a depth edge.
@@ -28,6 +28,14 @@ struct NormalOptions {
   // <= sigma1): lambda2 / lambda1 below this is a line (one scan line at
   // grazing incidence), whose smallest-variance direction is meaningless.
   double min_spread_ratio = 0.01;
+  // Near a crease the box straddles two planes. Where the first fit is not
+  // flat (lambda3 / lambda2 above refine_flatness), neighbours farther than
+  // max(refine_min_gate_m, refine_sigmas * sqrt(lambda3)) from it (the other
+  // plane) are dropped and the fit repeated, up to refine_iterations times.
+  double refine_flatness = 0.02;
+  double refine_min_gate_m = 0.008;
+  double refine_sigmas = 1.5;
+  int refine_iterations = 2;
   int knn = 24;                    // unorganised clouds: nearest neighbours (k-d tree)
   double knn_max_radius_m = 0.15;  // ... within this radius
   void Check() const;              // throws OptionError

@@ -75,8 +75,17 @@ Eigen::Vector3d ViewOf(const Cloud& c, size_t i) { return c.viewpoint.empty() ? 
 
 // How fast the point normals turn across a region (1/m): the slope of each
 // in-plane normal component against position along that direction, the
-// larger of the two in-plane axes. About 1 / radius on a cylinder, 0 on a plane.
-double RegionCurvature(const Cloud& cloud, const Normals& nr, const std::vector<int32_t>& members, const Plane& plane) {
+// larger of the two in-plane axes. About 1 / radius on a cylinder, 0 on a
+// plane. Only points whose own neighbourhood is flat (seed quality) count: near
+// a crease a box straddles the next plane and tilts the normal, which on a
+// narrow plane (a door jamb) would look like curvature; a cylinder's facets
+// are flat at every point, so they still count there.
+double RegionCurvature(const Cloud& cloud, const Normals& nr, const std::vector<int32_t>& all_members,
+                       const Plane& plane, float flat) {
+  std::vector<int32_t> members;
+  for (int32_t i : all_members)
+    if (nr.flatness[i] <= flat) members.push_back(i);
+  if (members.size() < 10) members = all_members;
   Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
   for (int32_t i : members) {
     const Eigen::Vector3d q = cloud.points[i] - plane.centroid;
@@ -149,7 +158,7 @@ std::vector<Region> GrowRegions(const Cloud& cloud, const Normals& nr, const Nei
         continue;
       }
       r.plane = FitPlane(r.sums, r.View());
-      if (RegionCurvature(cloud, nr, members, r.plane) > o.max_region_curvature) {
+      if (RegionCurvature(cloud, nr, members, r.plane, static_cast<float>(o.seed_max_flatness)) > o.max_region_curvature) {
         ++curved;
         for (int32_t m : members) label[m] = kTried;
         continue;
