@@ -16,6 +16,7 @@
 #include "recon/cloud.h"
 #include "recon/ply.h"
 #include "recon/reconstruct.h"
+#include "recon/vrml.h"
 #include "recon/error.h"
 #include "recon/json_io.h"
 #include "recon/text_io.h"
@@ -184,13 +185,26 @@ ReconOutput ReconstructTo(const Dataset& ds, const ReconOptions& options, const 
   if (!seg.success) throw InputError("reconstruction failed: " + seg.message);
   t = Clock::now();
   WriteLabelsPly(out_dir / "labels.ply", r.cloud.points, seg.label);
+  auto ring_json = [](const std::vector<Eigen::Vector3d>& ring) {
+    json pts = json::array();
+    for (const auto& v : ring) pts.push_back({v.x(), v.y(), v.z()});
+    return pts;
+  };
   json planes = json::array();
   for (size_t i = 0; i < seg.planes.size(); ++i) {
     const Plane& p = seg.planes[i];
+    json regions = json::array();
+    for (const PlaneRegion& reg : r.result.regions[i].regions) {
+      json holes = json::array();
+      for (const auto& h : reg.holes) holes.push_back(ring_json(h));
+      regions.push_back({{"area_m2", reg.area_m2}, {"outer", ring_json(reg.outer)}, {"holes", holes}});
+    }
     planes.push_back({{"id", i}, {"normal", {p.normal.x(), p.normal.y(), p.normal.z()}}, {"d", p.d},
-                      {"point_count", p.count}, {"area_m2", seg.area_m2[i]}, {"rms_m", p.rms_m},
-                      {"centroid", {p.centroid.x(), p.centroid.y(), p.centroid.z()}}});
+                      {"point_count", p.count}, {"area_m2", r.result.regions[i].area_m2}, {"rms_m", p.rms_m},
+                      {"centroid", {p.centroid.x(), p.centroid.y(), p.centroid.z()}},
+                      {"edge_limit_m", r.result.regions[i].edge_limit_m}, {"regions", regions}});
   }
+  WriteVrml(out_dir / "model.wrl", r.result.regions);
   WriteFileAtomic(out_dir / "planes.json",
                   json{{"format", "envrecon-recon-planes"}, {"version", 1}, {"planes", planes}}.dump(1) + "\n");
   r.write_s = std::chrono::duration<double>(Clock::now() - t).count();
@@ -199,7 +213,7 @@ ReconOutput ReconstructTo(const Dataset& ds, const ReconOptions& options, const 
                 {"times_s",
                  {{"assemble", r.assemble_s}, {"normals", r.result.normals_s}, {"grow", s.grow_s},
                   {"vicinity", s.vicinity_s}, {"occupation", s.occupation_s}, {"final", s.final_s},
-                  {"write", r.write_s}}}};
+                  {"regions", r.result.regions_s}, {"write", r.write_s}}}};
   WriteFileAtomic(out_dir / "stats.json", stats.dump(2) + "\n");
   return r;
 }
@@ -275,11 +289,13 @@ int RunReconstruct(const CommonArgs& args) {
                     {"config", EffectiveConfig(options, kReconstruction)}, {"versions", Versions()}};
   WriteFileAtomic(args.out / kRunFile, run.dump(2) + "\n");
   const SegmentStats& s = r.result.segmentation.stats;
-  std::printf("wrote %s: %lld points, planes %lld initial -> %lld vicinity -> %lld occupation -> %lld final, "
-              "%lld discarded (%s); normals %.3f s, grouping %.3f s\n",
+  size_t regions = 0;
+  for (const auto& pr : r.result.regions) regions += pr.regions.size();
+  std::printf("wrote %s: %lld points, planes %lld initial -> %lld vicinity -> %lld occupation -> %lld final "
+              "(%zu regions), %lld discarded (%s); normals %.3f s, grouping %.3f s, regions %.3f s\n",
               args.out.string().c_str(), s.points, s.initial_planes, s.vicinity_planes, s.occupation_planes,
-              s.final_planes, s.final_discarded, Pct(double(s.final_discarded), double(s.points)).c_str(),
-              r.result.normals_s, r.result.segment_s);
+              s.final_planes, regions, s.final_discarded, Pct(double(s.final_discarded), double(s.points)).c_str(),
+              r.result.normals_s, r.result.segment_s, r.result.regions_s);
   return 0;
 }
 
@@ -401,9 +417,11 @@ int RunExperiment(const CommonArgs& args) {
   r += "| free-form returns put on planes | " + Pct(double(score.free_form_on_planes), double(score.free_form)) + " | | at most 10% |\n\n";
   r += "Reconstruction timing: assembly " + Fixed(rec.assemble_s, 3) + " s, normals " + Fixed(rec.result.normals_s, 3) +
        " s, grouping " + Fixed(rec.result.segment_s, 3) + " s (growing " + Fixed(ts.grow_s, 3) + ", vicinity " + Fixed(ts.vicinity_s, 3) +
-       ", occupation " + Fixed(ts.occupation_s, 3) + ", final " + Fixed(ts.final_s, 3) + "), writing " + Fixed(rec.write_s, 3) +
-       " s. Outputs: `recon/labels.ply`, `recon/planes.json`, `recon/stats.json`.\n\n";
-  r += "Not in this version yet: plane regions and contours (2D Delaunay), the dimension error, and the VRML model.\n";
+       ", occupation " + Fixed(ts.occupation_s, 3) + ", final " + Fixed(ts.final_s, 3) + "), regions and contours " +
+       Fixed(rec.result.regions_s, 3) + " s, writing " + Fixed(rec.write_s, 3) +
+       " s. Outputs: `recon/labels.ply`, `recon/planes.json` (planes with their region polygons), `recon/model.wrl` "
+       "(VRML 2.0), `recon/stats.json`.\n\n";
+  r += "Not in this version yet: the polygon dimension error against the scene's true extents.\n";
   WriteFileAtomic(args.out / "report.md", r);
   std::printf("results: %s (report.md, metrics.json, run.json; dataset manifest.json)\n", args.out.string().c_str());
   return 0;

@@ -42,7 +42,7 @@ int main(int argc, char** argv) {
   simulate->add_option("-o,--output", sim_args.out, "dataset directory to write")->required();
 
   CommonArgs rec_args;
-  auto* reconstruct = app.add_subcommand("reconstruct", "find the planes of a dataset: labels.ply, planes.json, stats.json");
+  auto* reconstruct = app.add_subcommand("reconstruct", "find the planes of a dataset: labels.ply, planes.json, model.wrl, stats.json");
   reconstruct->add_option("input", rec_args.input, "dataset directory")->required()->check(CLI::ExistingDirectory);
   AddCommonArgs(reconstruct, rec_args, kReconstruction);
   reconstruct->add_option("-o,--output", rec_args.out, "output directory")->required();

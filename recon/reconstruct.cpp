@@ -18,6 +18,10 @@ ReconResult Reconstruct(const Cloud& cloud, const ReconOptions& o) {
   t = Clock::now();
   r.segmentation = SegmentPlanes(cloud, r.normals, o.segment);
   r.segment_s = std::chrono::duration<double>(Clock::now() - t).count();
+  if (!r.segmentation.success) return r;
+  t = Clock::now();
+  r.regions = ExtractRegions(cloud, r.segmentation.label, r.segmentation.planes, o.regions);
+  r.regions_s = std::chrono::duration<double>(Clock::now() - t).count();
   return r;
 }
 

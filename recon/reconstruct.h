@@ -1,10 +1,11 @@
-// The reconstruction pipeline over a cloud: normals, then plane grouping.
-// (Regions, contours and the VRML model come next.)
+// The reconstruction pipeline over a cloud: normals, plane grouping, then
+// the plane regions with their contours.
 #pragma once
 
 #include "recon/cloud.h"
 #include "recon/error.h"
 #include "recon/normals.h"
+#include "recon/regions.h"
 #include "recon/segment.h"
 
 namespace envrecon {
@@ -12,10 +13,12 @@ namespace envrecon {
 struct ReconOptions {
   NormalOptions normals;
   SegmentOptions segment;
+  RegionOptions regions;
   int threads = 0;  // 0: all cores (normals are computed in parallel)
   void Check() const {
     normals.Check();
     segment.Check();
+    regions.Check();
     if (threads < 0 || threads > 256) throw OptionError("recon threads must be in [0, 256]");
   }
 };
@@ -23,7 +26,8 @@ struct ReconOptions {
 struct ReconResult {
   Normals normals;
   Segmentation segmentation;
-  double normals_s = 0, segment_s = 0;
+  std::vector<PlaneRegions> regions;  // per plane
+  double normals_s = 0, segment_s = 0, regions_s = 0;
 };
 
 ReconResult Reconstruct(const Cloud& cloud, const ReconOptions& options);
