@@ -224,7 +224,8 @@ json ScoreJson(const eval::HooverScore& h) {
   for (const auto& m : h.matches)
     matches.push_back({{"true_plane", m.true_plane}, {"plane", m.est_plane}, {"true_points", m.true_points},
                        {"points", m.est_points}, {"overlap", m.overlap}, {"normal_error_deg", m.normal_error_rad * kRadToDeg},
-                       {"offset_error_m", m.offset_error_m}});
+                       {"offset_error_m", m.offset_error_m}, {"dimensions_measured", m.dimensions_measured},
+                       {"dimension_error_m", m.dimension_error_m}});
   const double on = static_cast<double>(std::max<long long>(1, h.on_true_planes));
   const double ff = static_cast<double>(std::max<long long>(1, h.free_form));
   return {{"tolerance", h.tolerance}, {"min_true_points", h.min_true_points},
@@ -235,6 +236,7 @@ json ScoreJson(const eval::HooverScore& h) {
           {"mean_normal_error_deg", h.mean_normal_error_rad * kRadToDeg},
           {"max_normal_error_deg", h.max_normal_error_rad * kRadToDeg},
           {"mean_offset_error_m", h.mean_offset_error_m}, {"max_offset_error_m", h.max_offset_error_m},
+          {"mean_dimension_error_m", h.mean_dimension_error_m}, {"max_dimension_error_m", h.max_dimension_error_m},
           {"returns", h.returns}, {"discarded", h.discarded},
           {"discarded_fraction", static_cast<double>(h.discarded) / std::max<long long>(1, h.returns)},
           {"returns_on_true_planes", h.on_true_planes},
@@ -321,7 +323,10 @@ eval::HooverScore EvaluateDirs(const Dataset& ds, const fs::path& recon_dir) {
   for (int32_t l : labels.plane)
     if (l < -1 || l >= static_cast<int32_t>(planes.size()))
       throw InputError((recon_dir / "labels.ply").string() + ": plane label " + std::to_string(l) + " is not in planes.json");
-  return eval::ScoreSegmentation(*ds.truth, truth, labels.points, labels.plane, planes);
+  eval::HooverScore score = eval::ScoreSegmentation(*ds.truth, truth, labels.points, labels.plane, planes);
+  const Cloud cloud = AssembleCloud(ds);
+  eval::ScoreDimensions(score, *ds.truth, truth, TruthPoints(ds, cloud), labels.points, labels.plane);
+  return score;
 }
 
 int RunEvaluate(const std::string& dataset, const std::string& recon_dir, const fs::path& out) {
@@ -413,6 +418,7 @@ int RunExperiment(const CommonArgs& args) {
        std::to_string(score.missed) + ", " + std::to_string(score.noise) + " | | |\n";
   r += "| mean normal error | " + Fixed(score.mean_normal_error_rad * kRadToDeg, 3) + " deg (max " + Fixed(score.max_normal_error_rad * kRadToDeg, 3) + ") | | at most 0.5 deg |\n";
   r += "| mean offset error | " + Fixed(score.mean_offset_error_m * 1000, 1) + " mm (max " + Fixed(score.max_offset_error_m * 1000, 1) + ") | | at most 10 mm |\n";
+  r += "| mean dimension error (true extents of the pieces seen whole) | " + Fixed(score.mean_dimension_error_m * 1000, 1) + " mm (max " + Fixed(score.max_dimension_error_m * 1000, 1) + ") | under 4 cm | at most 20 mm |\n";
   r += "| returns on true planes discarded | " + Pct(double(score.on_true_planes_discarded), double(score.on_true_planes)) + " | | at most 10% |\n";
   r += "| free-form returns put on planes | " + Pct(double(score.free_form_on_planes), double(score.free_form)) + " | | at most 10% |\n\n";
   r += "Reconstruction timing: assembly " + Fixed(rec.assemble_s, 3) + " s, normals " + Fixed(rec.result.normals_s, 3) +
@@ -421,7 +427,6 @@ int RunExperiment(const CommonArgs& args) {
        Fixed(rec.result.regions_s, 3) + " s, writing " + Fixed(rec.write_s, 3) +
        " s. Outputs: `recon/labels.ply`, `recon/planes.json` (planes with their region polygons), `recon/model.wrl` "
        "(VRML 2.0), `recon/stats.json`.\n\n";
-  r += "Not in this version yet: the polygon dimension error against the scene's true extents.\n";
   WriteFileAtomic(args.out / "report.md", r);
   std::printf("results: %s (report.md, metrics.json, run.json; dataset manifest.json)\n", args.out.string().c_str());
   return 0;

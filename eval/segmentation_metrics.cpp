@@ -1,6 +1,8 @@
 #include "eval/segmentation_metrics.h"
 
 #include <cmath>
+#include <array>
+#include <limits>
 #include <map>
 #include <stdexcept>
 
@@ -118,6 +120,83 @@ HooverScore ScoreSegmentation(const GroundTruth& gt, const std::vector<int32_t>&
     h.max_offset_error_m = std::max(h.max_offset_error_m, pm.offset_error_m);
   }
   return h;
+}
+
+void ScoreDimensions(HooverScore& h, const GroundTruth& gt, const std::vector<int32_t>& truth_surface,
+                     const std::vector<Eigen::Vector3d>& true_points, const std::vector<Eigen::Vector3d>& points,
+                     const std::vector<int32_t>& label, double margin) {
+  if (true_points.size() != truth_surface.size() || points.size() != truth_surface.size() || label.size() != points.size())
+    throw std::invalid_argument("ScoreDimensions: truth, points and labels differ in length");
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  struct Piece {
+    int match = -1;             // index into h.matches
+    Eigen::Vector3d axis[2];    // the polygon's longest edge direction and the perpendicular in-plane
+    double poly[2][2];          // true polygon extent (min, max) per axis
+    double seen[2][2];          // true points seen
+    double labelled[2][2];      // measured points on the matched plane
+  };
+  std::map<int, Piece> pieces;  // by surface id
+  for (size_t m = 0; m < h.matches.size(); ++m) {
+    const PlaneTruth& tp = gt.planes[h.matches[m].true_plane];
+    for (size_t k = 0; k < tp.surfaces.size() && k < tp.polygons.size(); ++k) {
+      const auto& poly = tp.polygons[k];
+      Piece pc;
+      pc.match = static_cast<int>(m);
+      Eigen::Vector3d a = tp.normal.unitOrthogonal();
+      double best = -1;
+      for (size_t v = 0; v < poly.size(); ++v) {
+        const Eigen::Vector3d e = poly[(v + 1) % poly.size()] - poly[v];
+        if (e.norm() > best) best = e.norm(), a = e.normalized();
+      }
+      pc.axis[0] = (a - a.dot(tp.normal) * tp.normal).normalized();
+      pc.axis[1] = tp.normal.cross(pc.axis[0]);
+      for (int ax = 0; ax < 2; ++ax) {
+        pc.poly[ax][0] = pc.seen[ax][0] = pc.labelled[ax][0] = kInf;
+        pc.poly[ax][1] = pc.seen[ax][1] = pc.labelled[ax][1] = -kInf;
+        for (const auto& v : poly) {
+          pc.poly[ax][0] = std::min(pc.poly[ax][0], pc.axis[ax].dot(v));
+          pc.poly[ax][1] = std::max(pc.poly[ax][1], pc.axis[ax].dot(v));
+        }
+      }
+      pieces[tp.surfaces[k]] = pc;
+    }
+  }
+  for (size_t i = 0; i < truth_surface.size(); ++i) {
+    auto it = pieces.find(truth_surface[i]);
+    if (it == pieces.end()) continue;
+    Piece& pc = it->second;
+    const bool on_match = label[i] == h.matches[pc.match].est_plane;
+    for (int ax = 0; ax < 2; ++ax) {
+      const double t = pc.axis[ax].dot(true_points[i]);
+      pc.seen[ax][0] = std::min(pc.seen[ax][0], t), pc.seen[ax][1] = std::max(pc.seen[ax][1], t);
+      if (!on_match) continue;
+      const double q = pc.axis[ax].dot(points[i]);
+      pc.labelled[ax][0] = std::min(pc.labelled[ax][0], q), pc.labelled[ax][1] = std::max(pc.labelled[ax][1], q);
+    }
+  }
+  std::vector<double> sum(h.matches.size(), 0.0);
+  std::vector<int> count(h.matches.size(), 0);
+  for (const auto& [sid, pc] : pieces)
+    for (int ax = 0; ax < 2; ++ax) {
+      const bool whole = pc.seen[ax][0] <= pc.poly[ax][0] + margin && pc.seen[ax][1] >= pc.poly[ax][1] - margin;
+      if (!whole || pc.labelled[ax][1] < pc.labelled[ax][0]) continue;
+      sum[pc.match] += std::abs((pc.poly[ax][1] - pc.poly[ax][0]) - (pc.labelled[ax][1] - pc.labelled[ax][0]));
+      ++count[pc.match];
+    }
+  double total = 0, worst = 0;
+  int n = 0;
+  for (size_t m = 0; m < h.matches.size(); ++m) {
+    h.matches[m].dimensions_measured = count[m];
+    if (count[m] == 0) continue;
+    h.matches[m].dimension_error_m = sum[m] / count[m];
+    total += h.matches[m].dimension_error_m;
+    worst = std::max(worst, h.matches[m].dimension_error_m);
+    ++n;
+  }
+  if (n > 0) {
+    h.mean_dimension_error_m = total / n;
+    h.max_dimension_error_m = worst;
+  }
 }
 
 }  // namespace envrecon::eval

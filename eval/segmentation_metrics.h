@@ -17,6 +17,13 @@ struct PlaneMatch {
   long long true_points = 0, est_points = 0, overlap = 0;
   double normal_error_rad = 0;   // angle between the normals (either orientation)
   double offset_error_m = 0;     // distance of the estimated plane from the true one at the true region
+  // Dimension error: for each true piece (surface polygon) of the plane and
+  // each of its two axes (its longest edge and the perpendicular) along which
+  // the scan saw it whole (true points within 5 cm of both ends), the
+  // difference between the piece's true extent and the extent of the points
+  // labelled with this plane on it; the mean over those measured dimensions.
+  int dimensions_measured = 0;
+  double dimension_error_m = -1;  // -1: not measured (no region polygons)
 };
 
 struct HooverScore {
@@ -28,6 +35,7 @@ struct HooverScore {
   std::vector<int> missed_planes;   // true plane ids
   double mean_normal_error_rad = 0, max_normal_error_rad = 0;
   double mean_offset_error_m = 0, max_offset_error_m = 0;
+  double mean_dimension_error_m = -1, max_dimension_error_m = -1;  // -1: not measured
   // Point-level fractions.
   long long returns = 0, on_true_planes = 0, on_true_planes_discarded = 0, free_form = 0, free_form_on_planes = 0,
             discarded = 0;
@@ -39,5 +47,12 @@ struct HooverScore {
 HooverScore ScoreSegmentation(const GroundTruth& gt, const std::vector<int32_t>& truth_surface,
                               const std::vector<Eigen::Vector3d>& points, const std::vector<int32_t>& label,
                               const std::vector<Plane>& planes, double tolerance = 0.8, int min_true_points = 300);
+
+// Adds the dimension errors of the correct detections (see PlaneMatch):
+// `true_points` are the noise-free points (recon's TruthPoints), `points` and
+// `label` the measured cloud and its plane labels.
+void ScoreDimensions(HooverScore& score, const GroundTruth& gt, const std::vector<int32_t>& truth_surface,
+                     const std::vector<Eigen::Vector3d>& true_points, const std::vector<Eigen::Vector3d>& points,
+                     const std::vector<int32_t>& label, double seen_margin_m = 0.05);
 
 }  // namespace envrecon::eval

@@ -69,3 +69,26 @@ std::vector<int32_t> TruthSurfaces(const Dataset& ds) {
 }
 
 }  // namespace envrecon
+
+namespace envrecon {
+
+std::vector<Eigen::Vector3d> TruthPoints(const Dataset& ds, const Cloud& cloud) {
+  std::vector<Eigen::Vector3d> out;
+  if (!ds.truth) return out;
+  out.reserve(cloud.size());
+  const RangeUnits units = ds.rig.scanner.units;
+  size_t i = 0;
+  for (size_t s = 0; s < ds.stations.size(); ++s)
+    for (size_t k = 0; k < ds.stations[s].lines.size(); ++k)
+      for (size_t j = 0; j < ds.stations[s].lines[k].raw.size(); ++j) {
+        const DecodedRange r = DecodeRange(ds.stations[s].lines[k].raw[j], units);
+        if (!r.valid) continue;
+        const double truth = ds.truth->stations[s].lines[k].range_m[j];
+        const Eigen::Vector3d& o = cloud.viewpoint[i];
+        out.push_back(o + (cloud.points[i] - o) * (truth / r.range_m));
+        ++i;
+      }
+  return out;
+}
+
+}  // namespace envrecon

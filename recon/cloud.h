@@ -37,4 +37,8 @@ Cloud AssembleCloud(const Dataset& dataset);
 // For a dataset cloud: the ground-truth surface of each point (-1: none).
 std::vector<int32_t> TruthSurfaces(const Dataset& dataset);
 
+// For a dataset cloud: each point moved to its noise-free range along its
+// own ray (the true point the beam measured), in AssembleCloud's order.
+std::vector<Eigen::Vector3d> TruthPoints(const Dataset& dataset, const Cloud& cloud);
+
 }  // namespace envrecon

@@ -181,3 +181,35 @@ TEST(Hoover, HandMadeLabelSetsScoreAsDefined) {
 
 }  // namespace
 }  // namespace envrecon
+
+namespace envrecon {
+namespace {
+
+// A 2 m x 1 m piece seen whole; the plane's labelled points cover 1.9 m x 1 m:
+// dimension error (0.1 + 0) / 2 = 0.05 m. A second piece seen only in part
+// is not measured along the axis it was cut on.
+TEST(Hoover, DimensionErrorCountsOnlyWhatWasSeenWhole) {
+  GroundTruth gt;
+  gt.surfaces = {{0, "whole", true, 0, "m"}, {1, "cut", true, 0, "m"}};
+  PlaneTruth p{0, "p", Eigen::Vector3d::UnitZ(), 0.0, {0, 1},
+               {{{0, 0, 0}, {2, 0, 0}, {2, 1, 0}, {0, 1, 0}}, {{5, 0, 0}, {9, 0, 0}, {9, 1, 0}, {5, 1, 0}}}};
+  gt.planes = {p};
+  std::vector<int32_t> truth, label;
+  std::vector<Eigen::Vector3d> pts;
+  for (int i = 0; i <= 20; ++i)
+    for (int j = 0; j <= 10; ++j) {
+      truth.push_back(0), pts.emplace_back(0.1 * i, 0.1 * j, 0), label.push_back(i <= 19 ? 0 : -1);
+      truth.push_back(1), pts.emplace_back(5 + 0.1 * i, 0.1 * j, 0), label.push_back(0);  // x only up to 7 of 9
+    }
+  std::vector<Plane> planes(1);
+  eval::HooverScore h = eval::ScoreSegmentation(gt, truth, pts, label, planes, 0.8, 10);
+  ASSERT_EQ(h.matches.size(), 1u);
+  eval::ScoreDimensions(h, gt, truth, pts, pts, label);
+  // whole: x 2.0 vs 1.9, y 1.0 vs 1.0; cut: only y (1.0 vs 1.0).
+  EXPECT_EQ(h.matches[0].dimensions_measured, 3);
+  EXPECT_NEAR(h.matches[0].dimension_error_m, 0.1 / 3, 1e-9);
+  EXPECT_NEAR(h.mean_dimension_error_m, 0.1 / 3, 1e-9);
+}
+
+}  // namespace
+}  // namespace envrecon
