@@ -14,6 +14,7 @@
 #include "eval/scan_metrics.h"
 #include "eval/segmentation_metrics.h"
 #include "recon/cloud.h"
+#include "recon/cloud_io.h"
 #include "recon/ply.h"
 #include "recon/reconstruct.h"
 #include "recon/vrml.h"
@@ -174,16 +175,13 @@ json TableI(const Segmentation& seg) {
           {"final_discarded_fraction", s.final_discarded / n}};
 }
 
-ReconOutput ReconstructTo(const Dataset& ds, const ReconOptions& options, const fs::path& out_dir) {
+// Reconstructs r.cloud (already loaded) into out_dir.
+void ReconstructCloud(ReconOutput& r, const ReconOptions& options, const fs::path& out_dir) {
   using Clock = std::chrono::steady_clock;
-  ReconOutput r;
-  auto t = Clock::now();
-  r.cloud = AssembleCloud(ds);
-  r.assemble_s = std::chrono::duration<double>(Clock::now() - t).count();
   r.result = Reconstruct(r.cloud, options);
   const Segmentation& seg = r.result.segmentation;
   if (!seg.success) throw InputError("reconstruction failed: " + seg.message);
-  t = Clock::now();
+  auto t = Clock::now();
   WriteLabelsPly(out_dir / "labels.ply", r.cloud.points, seg.label);
   auto ring_json = [](const std::vector<Eigen::Vector3d>& ring) {
     json pts = json::array();
@@ -215,6 +213,14 @@ ReconOutput ReconstructTo(const Dataset& ds, const ReconOptions& options, const 
                   {"vicinity", s.vicinity_s}, {"occupation", s.occupation_s}, {"final", s.final_s},
                   {"regions", r.result.regions_s}, {"write", r.write_s}}}};
   WriteFileAtomic(out_dir / "stats.json", stats.dump(2) + "\n");
+}
+
+ReconOutput ReconstructTo(const Dataset& ds, const ReconOptions& options, const fs::path& out_dir) {
+  ReconOutput r;
+  const auto t = std::chrono::steady_clock::now();
+  r.cloud = AssembleCloud(ds);
+  r.assemble_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
+  ReconstructCloud(r, options, out_dir);
   return r;
 }
 
@@ -283,9 +289,18 @@ int RunSimulate(const CommonArgs& args) {
 int RunReconstruct(const CommonArgs& args) {
   const Options options = BuildOptions(args, kReconstruction);
   options.recon.Check();
-  const Dataset ds = ReadDataset(args.input);
-  PrepareOutputDir(args.out);
-  const ReconOutput r = ReconstructTo(ds, options.recon, args.out);
+  ReconOutput r;
+  if (fs::is_directory(args.input)) {
+    const Dataset ds = ReadDataset(args.input);
+    PrepareOutputDir(args.out);
+    r = ReconstructTo(ds, options.recon, args.out);
+  } else {
+    const auto t = std::chrono::steady_clock::now();
+    r.cloud = ReadCloudFile(args.input);
+    r.assemble_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
+    PrepareOutputDir(args.out);
+    ReconstructCloud(r, options.recon, args.out);
+  }
   const json run = {{"command", "reconstruct"}, {"utc", UtcNow()}, {"input", args.input},
                     {"config_file", args.config_file}, {"settings", args.settings},
                     {"config", EffectiveConfig(options, kReconstruction)}, {"versions", Versions()}};

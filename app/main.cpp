@@ -43,7 +43,9 @@ int main(int argc, char** argv) {
 
   CommonArgs rec_args;
   auto* reconstruct = app.add_subcommand("reconstruct", "find the planes of a dataset: labels.ply, planes.json, model.wrl, stats.json");
-  reconstruct->add_option("input", rec_args.input, "dataset directory")->required()->check(CLI::ExistingDirectory);
+  reconstruct->add_option("input", rec_args.input, "dataset directory, or a point cloud (.ply, .pcd, .xyz)")
+      ->required()
+      ->check(CLI::ExistingPath);
   AddCommonArgs(reconstruct, rec_args, kReconstruction);
   reconstruct->add_option("-o,--output", rec_args.out, "output directory")->required();
 

@@ -155,9 +155,11 @@ PlyPoints ParsePly(std::string_view bytes, const std::string& file) {
       if (found_vertex) throw InputError(file + ": more than one vertex element");
       found_vertex = true;
       if (ix < 0 || iy < 0 || iz < 0) throw InputError(file + ": the vertex element needs x, y and z properties");
-      out.points.reserve(static_cast<size_t>(e.count));
-      if (iscan >= 0 && ibeam >= 0) out.scan.reserve(e.count), out.beam.reserve(e.count);
-      if (iplane >= 0) out.plane.reserve(e.count);
+      // Reserve no more than the bytes left can hold (a header may lie).
+      const size_t can = std::min<size_t>(static_cast<size_t>(e.count), (bytes.size() - pos) / 2 + 1);
+      out.points.reserve(can);
+      if (iscan >= 0 && ibeam >= 0) out.scan.reserve(can), out.beam.reserve(can);
+      if (iplane >= 0) out.plane.reserve(can);
     }
     std::vector<double> v(e.props.size());
     for (long long r = 0; r < e.count; ++r) {

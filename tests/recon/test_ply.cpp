@@ -57,6 +57,8 @@ TEST(Ply, MalformedFilesNameTheLineOrByte) {
   ExpectPlyError(head + "1 2 3\n", "bad.ply:9: file ends after 1 of 2");
   ExpectPlyError(head + "1 2 3\n4 five 6\n", "bad.ply:9:");
   ExpectPlyError("ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nend_header\n1\n", "needs x, y and z");
+  ExpectPlyError("ply\nformat binary_little_endian 1.0\nelement vertex 17179869184\nproperty float x\nproperty float y\n"
+                 "property float z\nend_header\n" + std::string(12, '\0'), "(truncated)");
   ExpectPlyError("ply\nformat binary_little_endian 1.0\nelement vertex 2\nproperty float x\nproperty float y\nproperty float z\nend_header\n" +
                      std::string(20, '\0'),
                  "bad.ply: byte 135: file ends inside vertex record 1 of 2 (truncated)");

@@ -1,0 +1,197 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+
+#include "eval/segmentation_metrics.h"
+#include "recon/cloud_io.h"
+#include "recon/error.h"
+#include "recon/reconstruct.h"
+#include "sim/simulate.h"
+#include "tests/support/test_support.h"
+
+namespace envrecon {
+namespace {
+
+// A small LZF compressor for the tests: literal runs, plus back references
+// where the next bytes repeat ones 1, 4 or 8 back (the format's two forms).
+std::string LzfCompress(const std::string& in) {
+  std::string out, lit;
+  auto flush = [&]() {
+    for (size_t k = 0; k < lit.size(); k += 32) {
+      const size_t n = std::min<size_t>(32, lit.size() - k);
+      out.push_back(static_cast<char>(n - 1));
+      out.append(lit, k, n);
+    }
+    lit.clear();
+  };
+  size_t i = 0;
+  while (i < in.size()) {
+    size_t best_len = 0, best_back = 0;
+    for (size_t back : {1u, 4u, 8u}) {
+      if (back > i) continue;
+      size_t len = 0;
+      while (i + len < in.size() && len < 264 && in[i + len] == in[i + len - back]) ++len;
+      if (len > best_len) best_len = len, best_back = back;
+    }
+    if (best_len >= 3) {
+      flush();
+      const size_t len = best_len - 2, off = best_back - 1;
+      if (len < 7) {
+        out.push_back(static_cast<char>((len << 5) | (off >> 8)));
+      } else {
+        out.push_back(static_cast<char>((7 << 5) | (off >> 8)));
+        out.push_back(static_cast<char>(len - 7));
+      }
+      out.push_back(static_cast<char>(off & 0xFF));
+      i += best_len;
+    } else {
+      lit.push_back(in[i++]);
+    }
+  }
+  flush();
+  return out;
+}
+
+std::string Header(int w, int h, const std::string& data) {
+  return "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z intensity\nSIZE 4 4 4 4\nTYPE F F F F\nCOUNT 1 1 1 1\nWIDTH " +
+         std::to_string(w) + "\nHEIGHT " + std::to_string(h) + "\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS " + std::to_string(w * h) +
+         "\nDATA " + data + "\n";
+}
+
+// An organised PCD of a sweep's grid (NaN where the beam returned nothing).
+std::string ToPcd(const Cloud& c, const std::string& data) {
+  const Grid& g = c.grids.at(0);
+  const size_t n = static_cast<size_t>(g.rows) * g.cols;
+  std::vector<float> f(n * 4, std::nanf(""));
+  for (size_t k = 0; k < n; ++k) {
+    const int32_t i = g.cell[k];
+    if (i < 0) continue;
+    for (int a = 0; a < 3; ++a) f[k * 4 + a] = static_cast<float>(c.points[i][a]);
+    f[k * 4 + 3] = 1.0f;
+  }
+  std::string out = Header(g.cols, g.rows, data);
+  if (data == "ascii") {
+    for (size_t k = 0; k < n; ++k) {
+      for (int a = 0; a < 4; ++a) out += (a ? " " : "") + (std::isnan(f[k * 4 + a]) ? std::string("nan") : std::to_string(f[k * 4 + a]));
+      out += "\n";
+    }
+  } else if (data == "binary") {
+    out.append(reinterpret_cast<const char*>(f.data()), f.size() * 4);
+  } else {  // binary_compressed: field-major, LZF
+    std::string soa(n * 16, '\0');
+    for (size_t k = 0; k < n; ++k)
+      for (int a = 0; a < 4; ++a) std::memcpy(&soa[a * n * 4 + k * 4], &f[k * 4 + a], 4);
+    const std::string z = LzfCompress(soa);
+    const uint32_t sizes[2] = {static_cast<uint32_t>(z.size()), static_cast<uint32_t>(soa.size())};
+    out.append(reinterpret_cast<const char*>(sizes), 8);
+    out += z;
+  }
+  return out;
+}
+
+struct Room {
+  Dataset ds;
+  Cloud cloud;
+};
+
+Room ScanRoom() {
+  const std::string yaml =
+      "envrecon_scene: 1\nname: room\nmaterials:\n  - {name: m, reflectivity: 0.6}\nobjects:\n"
+      "  - {type: polygon, name: floor, material: m, vertices: [[-1, -2, 0], [5, -2, 0], [5, 2, 0], [-1, 2, 0]]}\n"
+      "  - {type: polygon, name: left, material: m, vertices: [[-1, 2, 0], [5, 2, 0], [5, 2, 2.5], [-1, 2, 2.5]]}\n"
+      "  - {type: polygon, name: front, material: m, vertices: [[5, -2, 0], [5, -2, 2.5], [5, 2, 2.5], [5, 2, 0]]}\n"
+      "stations:\n  - {name: s0, position: [0, 0, 0]}\n";
+  sim::SimOptions o;
+  o.tilt.steps = 300;
+  o.tilt.step_rad = 0.3 * 3.14159265358979323846 / 180;
+  o.laser.systematic_amplitude_m = 0;
+  Room r;
+  r.ds = sim::Simulate(test::SceneFromYaml(yaml), o, 3).dataset;
+  r.cloud = AssembleCloud(r.ds);
+  return r;
+}
+
+TEST(CloudIo, LzfRoundTripsWithLiteralsAndReferences) {
+  std::string data;
+  for (int i = 0; i < 5000; ++i) data.push_back(static_cast<char>(i % 300 < 17 ? i * 31 : 'a' + (i / 300) % 3));
+  const std::string z = LzfCompress(data);
+  int references = 0;  // walk the stream: control bytes of 32 and up are back references
+  for (size_t ip = 0; ip < z.size();) {
+    const unsigned ctrl = static_cast<unsigned char>(z[ip]);
+    if (ctrl < 32) ip += ctrl + 2;
+    else ++references, ip += (ctrl >> 5) == 7 ? 3 : 2;
+  }
+  EXPECT_GT(references, 10);
+  EXPECT_LT(z.size(), data.size() / 4);
+  EXPECT_EQ(LzfDecompress(z, data.size(), "t", 0), data);
+  EXPECT_THROW(LzfDecompress(z, data.size() + 1, "t", 0), InputError);
+  std::string bad = z;
+  bad[0] = static_cast<char>(0xE0);  // a reference before any output
+  EXPECT_THROW(LzfDecompress(bad, data.size(), "t", 0), InputError);
+}
+
+TEST(CloudIo, OrganisedPcdInEveryEncodingReadsBackTheSweep) {
+  const Room room = ScanRoom();
+  for (const char* data : {"ascii", "binary", "binary_compressed"}) {
+    const Cloud c = ParsePcd(ToPcd(room.cloud, data), std::string("room_") + data + ".pcd");
+    ASSERT_EQ(c.size(), room.cloud.size()) << data;
+    ASSERT_TRUE(c.organised()) << data;
+    EXPECT_EQ(c.grids[0].rows, room.cloud.grids[0].rows);
+    EXPECT_EQ(c.grids[0].cols, room.cloud.grids[0].cols);
+    for (size_t i = 0; i < c.size(); i += 97) EXPECT_LT((c.points[i] - room.cloud.points[i]).norm(), 2e-5) << data;
+    // Angular steps estimated from the points: 0.5 deg between beams; between
+    // rows the tilt step (0.3 deg) times |cos beam angle|, so the typical one is smaller.
+    constexpr double kDeg = 3.14159265358979323846 / 180;
+    EXPECT_NEAR(c.grids[0].col_step_rad, 0.5 * kDeg, 0.1 * kDeg) << data;
+    EXPECT_GT(c.grids[0].row_step_rad, 0.05 * kDeg) << data;
+    EXPECT_LT(c.grids[0].row_step_rad, 0.35 * kDeg) << data;
+  }
+}
+
+TEST(CloudIo, AnOrganisedPcdReconstructsToTheRoomsPlanes) {
+  const Room room = ScanRoom();
+  const Cloud c = ParsePcd(ToPcd(room.cloud, "binary_compressed"), "room.pcd");
+  const ReconResult r = Reconstruct(c, ReconOptions{});
+  const eval::HooverScore h = eval::ScoreSegmentation(*room.ds.truth, TruthSurfaces(room.ds), c.points,
+                                                      r.segmentation.label, r.segmentation.planes);
+  EXPECT_EQ(h.true_regions, 3);
+  EXPECT_EQ(h.correct, 3);
+}
+
+void ExpectCloudError(const std::string& text, const std::string& where) {
+  try {
+    ParsePcd(text, "bad.pcd");
+    ADD_FAILURE() << "accepted: " << where;
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find(where), std::string::npos) << e.what();
+  }
+}
+
+TEST(CloudIo, MalformedPcdAndXyzNameTheLineOrByte) {
+  ExpectCloudError("VERSION 0.7\nFIELDS x y\nSIZE 4 4\nTYPE F F\nWIDTH 1\nDATA ascii\n1 2\n", "bad.pcd:6: FIELDS must include x, y and z");
+  ExpectCloudError("VERSION 0.7\nFIELDS x y z\nSIZE 4 4\nTYPE F F F\nWIDTH 1\nDATA ascii\n", "one entry per field");
+  ExpectCloudError("FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 2\nHEIGHT 1\nDATA ascii\n1 2 3\n", "file ends after 1 of 2 points");
+  ExpectCloudError("FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 2\nDATA binary\n" + std::string(20, '\0'),
+                   "binary data ends after 1 of 2 points (truncated)");
+  ExpectCloudError("FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 1\nDATA binary_compressed\n" + std::string("\x05\0\0\0\x0c\0\0\0", 8) + "\x01",
+                   "compressed data truncated");
+  ExpectCloudError("FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 1\nDATA zip\n", "unknown DATA 'zip'");
+  // A header that claims far more points than the file holds fails before allocating them.
+  ExpectCloudError("FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 4000000000\nDATA ascii\n1 2 3\n", "cannot fit");
+  ExpectCloudError("FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 4000000000\nDATA binary\n", "(truncated)");
+  EXPECT_THROW(ParseXyz("1 2 3\n4 5\n", "bad.xyz"), InputError);
+  try {
+    ParseXyz("1 2 3\n4 five 6\n", "bad.xyz");
+    ADD_FAILURE();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("bad.xyz:2:"), std::string::npos) << e.what();
+  }
+  const Cloud xyz = ParseXyz("# x y z intensity\n1 2 3 0.5\n4 5 6 0.7\n", "ok.xyz");
+  ASSERT_EQ(xyz.size(), 2u);
+  EXPECT_EQ(xyz.points[1], Eigen::Vector3d(4, 5, 6));
+  EXPECT_FALSE(xyz.organised());
+}
+
+}  // namespace
+}  // namespace envrecon
