@@ -8,9 +8,14 @@
 #include "sim/scene_io.h"
 #include "sim/simulate.h"
 
+namespace envrecon::bench {
+const Cloud& SweepCloud();
+}
+
 namespace {
 
 using namespace envrecon;
+using envrecon::bench::SweepCloud;
 
 const Dataset& Sweep() {
   static const Dataset ds = [] {
@@ -21,10 +26,16 @@ const Dataset& Sweep() {
   return ds;
 }
 
-const Cloud& SweepCloud() {
+
+}  // namespace
+
+// Shared with bench_cgal_reference.cpp: the same sweep for both.
+const envrecon::Cloud& envrecon::bench::SweepCloud() {
   static const Cloud cloud = AssembleCloud(Sweep());
   return cloud;
 }
+
+namespace {
 
 void BM_Assemble(benchmark::State& state) {
   for (auto _ : state) benchmark::DoNotOptimize(AssembleCloud(Sweep()).points.data());
