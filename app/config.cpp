@@ -123,6 +123,8 @@ std::vector<ConfigKey> BuildKeys() {
   k.push_back(Scaled("normals.refine_min_gate_m", "crease refit: smallest distance gate, m", M(normals.refine_min_gate_m), 1.0));
   k.push_back(Scaled("normals.refine_sigmas", "crease refit: gate in sqrt(lambda3)", M(normals.refine_sigmas), 1.0));
   k.push_back(Integer("normals.refine_iterations", "crease refit: at most this many refits (0: off)", M(normals.refine_iterations)));
+  k.push_back(Integer("normals.row_subsample", "evaluate every n-th row of grids twice as dense along rows (1: all)", M(normals.row_subsample)));
+  k.push_back(Scaled("normals.copy_max_m", "rows between take an evaluated neighbour's normal within this distance, m", M(normals.copy_max_m), 1.0));
   k.push_back(Integer("normals.knn", "unorganised clouds: neighbours from the k-d tree", M(normals.knn)));
   k.push_back(Scaled("normals.knn_max_radius_m", "unorganised clouds: neighbour radius, m", M(normals.knn_max_radius_m), 1.0));
   k.push_back(Scaled("segment.seed_max_flatness", "lambda3/lambda2 of a region seed", M(segment.seed_max_flatness), 1.0));

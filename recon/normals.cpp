@@ -14,12 +14,12 @@ namespace {
 // Eq. (3)-(4): sums of the neighbours relative to the centre point c (for
 // precision), then the space variance matrix E[(X - E X)(X - E X)^T].
 struct Moments {
-  Eigen::Vector3d s = Eigen::Vector3d::Zero();
-  Eigen::Matrix3d ss = Eigen::Matrix3d::Zero();
+  double sx = 0, sy = 0, sz = 0, xx = 0, xy = 0, xz = 0, yy = 0, yz = 0, zz = 0;  // the 6 unique second moments
   int n = 0;
   void Add(const Eigen::Vector3d& d) {
-    s += d;
-    ss.noalias() += d * d.transpose();
+    const double x = d.x(), y = d.y(), z = d.z();
+    sx += x, sy += y, sz += z;
+    xx += x * x, xy += x * y, xz += x * z, yy += y * y, yz += y * z, zz += z * z;
     ++n;
   }
 };
@@ -32,8 +32,16 @@ struct Fit {
 Fit Solve(const Moments& m) {
   Fit f;
   if (m.n < 3) return f;
-  f.mean = m.s / m.n;
-  const Eigen::Matrix3d cov = m.ss / m.n - f.mean * f.mean.transpose();
+  const double inv = 1.0 / m.n;
+  f.mean = Eigen::Vector3d(m.sx, m.sy, m.sz) * inv;
+  const Eigen::Vector3d& c = f.mean;
+  Eigen::Matrix3d cov;
+  cov(0, 0) = m.xx * inv - c.x() * c.x();
+  cov(1, 1) = m.yy * inv - c.y() * c.y();
+  cov(2, 2) = m.zz * inv - c.z() * c.z();
+  cov(0, 1) = cov(1, 0) = m.xy * inv - c.x() * c.y();
+  cov(0, 2) = cov(2, 0) = m.xz * inv - c.x() * c.z();
+  cov(1, 2) = cov(2, 1) = m.yz * inv - c.y() * c.z();
   Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig;
   eig.computeDirect(cov);  // closed form for 3x3; eigenvalues ascending
   f.normal = eig.eigenvectors().col(0);
@@ -72,8 +80,8 @@ void FitNeighbours(const Eigen::Vector3d* d, int count, const Eigen::Vector3d& v
   out.valid[i] = 1;
 }
 
-void OrganisedRange(const Cloud& cloud, const NormalOptions& o, size_t begin, size_t end, Normals& out) {
-  for (size_t i = begin; i < end; ++i) {
+void OrganisedPoint(const Cloud& cloud, const NormalOptions& o, size_t i, Normals& out) {
+  {
     const Grid& g = cloud.grids[cloud.grid_id[i]];
     const Eigen::Vector3d& c = cloud.points[i];
     const Eigen::Vector3d view = cloud.viewpoint[i] - c;
@@ -102,6 +110,43 @@ void OrganisedRange(const Cloud& cloud, const NormalOptions& o, size_t begin, si
       }
     }
     FitNeighbours(d, count, view, o, out, i);
+  }
+}
+
+// Rows between evaluated ones (sub-lattice), or 1 where every row is.
+int RowSubsample(const Grid& g, const NormalOptions& o) {
+  return o.row_subsample > 1 && g.col_step_rad >= 2 * g.row_step_rad ? o.row_subsample : 1;
+}
+
+void OrganisedRange(const Cloud& cloud, const NormalOptions& o, size_t begin, size_t end, bool evaluated, Normals& out) {
+  for (size_t i = begin; i < end; ++i) {
+    const Grid& g = cloud.grids[cloud.grid_id[i]];
+    const int sub = RowSubsample(g, o);
+    const int r = cloud.row[i];
+    if ((r % sub == 0) != evaluated) continue;
+    if (evaluated) {
+      OrganisedPoint(cloud, o, i, out);
+      continue;
+    }
+    // Between evaluated rows: the nearer evaluated neighbour in this column.
+    const int below = r - r % sub, above = below + sub;
+    int32_t best = -1;
+    double best_d = o.copy_max_m;
+    for (int rr : {below, above}) {
+      if (rr >= g.rows) continue;
+      const int32_t j = g.At(rr, cloud.col[i]);
+      if (j < 0 || !out.valid[j]) continue;
+      const double dist = (cloud.points[j] - cloud.points[i]).norm();
+      if (dist <= best_d) best_d = dist, best = j;
+    }
+    if (best < 0) {
+      OrganisedPoint(cloud, o, i, out);
+      continue;
+    }
+    out.normal[i] = out.normal[best];
+    out.eigenvalues[i] = out.eigenvalues[best];
+    out.flatness[i] = out.flatness[best];
+    out.valid[i] = 1;
   }
 }
 
@@ -145,6 +190,8 @@ void NormalOptions::Check() const {
   if (!(refine_flatness >= 0) || !(refine_min_gate_m >= 0) || !(refine_sigmas > 0) || refine_iterations < 0 ||
       refine_iterations > 10)
     throw OptionError("normals.refine_*: flatness and gate >= 0, sigmas > 0, iterations in [0, 10]");
+  if (row_subsample < 1 || row_subsample > 16 || !(copy_max_m >= 0))
+    throw OptionError("normals.row_subsample must be in [1, 16] and normals.copy_max_m >= 0");
   if (knn < 3 || knn > 1000) throw OptionError("normals.knn must be in [3, 1000]");
   if (!(knn_max_radius_m > 0)) throw OptionError("normals.knn_max_radius_m must be positive");
 }
@@ -158,7 +205,9 @@ Normals ComputeNormals(const Cloud& cloud, const NormalOptions& o, int threads) 
   out.flatness.assign(n, 1.0f);
   out.valid.assign(n, 0);
   if (cloud.organised()) {
-    ParallelFor(n, threads, [&](size_t b, size_t e) { OrganisedRange(cloud, o, b, e, out); });
+    // Evaluated rows first; the rows between then copy from them.
+    ParallelFor(n, threads, [&](size_t b, size_t e) { OrganisedRange(cloud, o, b, e, true, out); });
+    ParallelFor(n, threads, [&](size_t b, size_t e) { OrganisedRange(cloud, o, b, e, false, out); });
   } else {
     PointsAdaptor adaptor{cloud.points};
     KdTree tree(3, adaptor, nanoflann::KDTreeSingleIndexAdaptorParams(16));

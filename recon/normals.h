@@ -36,6 +36,14 @@ struct NormalOptions {
   double refine_min_gate_m = 0.008;
   double refine_sigmas = 1.5;
   int refine_iterations = 2;
+  // Organised grids sampled much more densely along one axis (the tilt rows
+  // of a stepper sweep: 0.09 deg against 0.5 deg beams) are evaluated on a
+  // sub-lattice: every row_subsample-th row when the rows are at least twice
+  // as dense as the columns; a point between takes the normal of the nearer
+  // evaluated neighbour in its column (within copy_max_m), else its own fit.
+  // 1 evaluates every point.
+  int row_subsample = 2;
+  double copy_max_m = 0.05;
   int knn = 24;                    // unorganised clouds: nearest neighbours (k-d tree)
   double knn_max_radius_m = 0.15;  // ... within this radius
   void Check() const;              // throws OptionError
