@@ -141,6 +141,13 @@ std::vector<ConfigKey> BuildKeys() {
   k.push_back(Scaled("segment.min_area_m2", "occupation: least covered area of a plane, m^2", M(segment.min_area_m2), 1.0));
   k.push_back(Scaled("segment.reassign_distance_m", "final: discarded points this close to a neighbouring plane join it, m", M(segment.reassign_distance_m), 1.0));
   k.push_back(Integer("segment.knn", "unorganised clouds: neighbours of the growth graph", M(segment.knn)));
+  k.push_back(Scaled("regions.cell_m", "points thinned to one per cell of this size before triangulating, m", M(regions.cell_m), 1.0));
+  k.push_back(Scaled("regions.edge_factor", "triangles longer than this x the median edge are removed...", M(regions.edge_factor), 1.0));
+  k.push_back(Scaled("regions.spacing_factor", "... and longer than this x the sensor's sampling distance there", M(regions.spacing_factor), 1.0));
+  k.push_back(Scaled("regions.max_grazing_stretch", "cap of 1/|cos incidence| in that sampling distance", M(regions.max_grazing_stretch), 1.0));
+  k.push_back(Scaled("regions.min_edge_m", "the edge limit is never below this, m", M(regions.min_edge_m), 1.0));
+  k.push_back(Scaled("regions.simplify_m", "Douglas-Peucker tolerance of the contours, m", M(regions.simplify_m), 1.0));
+  k.push_back(Scaled("regions.min_region_area_m2", "smaller regions (and holes) are dropped, m^2", M(regions.min_region_area_m2), 1.0));
   k.push_back(Integer("recon.threads", "reconstruction worker threads (0: all cores)", M(threads)));
   for (size_t i = first_recon; i < k.size(); ++i) k[i].scope = kReconstruction;
 #undef M

@@ -6,6 +6,7 @@
 #include "eval/segmentation_metrics.h"
 #include "recon/cloud.h"
 #include "recon/reconstruct.h"
+#include "recon/vrml.h"
 #include "sim/simulate.h"
 #include "tests/support/test_support.h"
 
@@ -209,6 +210,52 @@ TEST(Hoover, DimensionErrorCountsOnlyWhatWasSeenWhole) {
   EXPECT_EQ(h.matches[0].dimensions_measured, 3);
   EXPECT_NEAR(h.matches[0].dimension_error_m, 0.1 / 3, 1e-9);
   EXPECT_NEAR(h.mean_dimension_error_m, 0.1 / 3, 1e-9);
+}
+
+}  // namespace
+}  // namespace envrecon
+
+namespace envrecon {
+namespace {
+
+// A wall at x = 3 with a 1 m x 1 m window (four pieces around it), noisy:
+// one plane, one region, one hole of about the window's size; the model file
+// is VRML 2.0 with a face set and a line set.
+TEST(Regions, ANoisyWallWithAWindowIsOneRegionWithOneHole) {
+  const std::string yaml =
+      "envrecon_scene: 1\nname: t\nmaterials:\n  - {name: m, reflectivity: 0.6}\nobjects:\n"
+      "  - {type: polygon, name: below, material: m, vertices: [[3, -2, -0.6], [3, 2, -0.6], [3, 2, 0], [3, -2, 0]]}\n"
+      "  - {type: polygon, name: above, material: m, vertices: [[3, -2, 1], [3, 2, 1], [3, 2, 1.6], [3, -2, 1.6]]}\n"
+      "  - {type: polygon, name: left, material: m, vertices: [[3, 0.5, 0], [3, 2, 0], [3, 2, 1], [3, 0.5, 1]]}\n"
+      "  - {type: polygon, name: right, material: m, vertices: [[3, -2, 0], [3, -0.5, 0], [3, -0.5, 1], [3, -2, 1]]}\n"
+      "stations:\n  - {name: s0, position: [0, 0, 0]}\n";
+  const Scanned s = Scan(yaml, 0.005, 500);
+  ASSERT_EQ(s.ds.truth->planes.size(), 1u);
+  const ReconResult r = Reconstruct(s.cloud, ReconOptions{});
+  ASSERT_EQ(r.segmentation.planes.size(), 1u);
+  ASSERT_EQ(r.regions.size(), 1u);
+  ASSERT_EQ(r.regions[0].regions.size(), 1u);
+  const PlaneRegion& reg = r.regions[0].regions[0];
+  ASSERT_EQ(reg.holes.size(), 1u);
+  // The hole's extent: the window, within a few cm of point spacing and simplification.
+  double ymin = 1e9, ymax = -1e9, zmin = 1e9, zmax = -1e9;
+  for (const auto& v : reg.holes[0]) {
+    EXPECT_NEAR(v.x(), 3.0, 0.01);
+    ymin = std::min(ymin, v.y()), ymax = std::max(ymax, v.y()), zmin = std::min(zmin, v.z()), zmax = std::max(zmax, v.z());
+  }
+  EXPECT_NEAR(ymax - ymin, 1.0, 0.08);
+  EXPECT_NEAR(zmax - zmin, 1.0, 0.08);
+  EXPECT_NEAR(0.5 * (ymin + ymax), 0.0, 0.04);
+  EXPECT_NEAR(0.5 * (zmin + zmax), 0.5, 0.04);
+  // Region area: the seen wall minus the window, the mesh covers the same.
+  double mesh_area = 0;
+  for (const auto& t : reg.mesh_triangles)
+    mesh_area += 0.5 * (reg.mesh_vertices[t[1]] - reg.mesh_vertices[t[0]]).cross(reg.mesh_vertices[t[2]] - reg.mesh_vertices[t[0]]).norm();
+  EXPECT_NEAR(mesh_area, reg.area_m2, 0.05 * reg.area_m2);
+  const std::string wrl = ModelToVrml(r.regions);
+  EXPECT_EQ(wrl.rfind("#VRML V2.0 utf8\n", 0), 0u);
+  EXPECT_NE(wrl.find("IndexedFaceSet"), std::string::npos);
+  EXPECT_NE(wrl.find("IndexedLineSet"), std::string::npos);
 }
 
 }  // namespace
