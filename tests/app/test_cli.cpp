@@ -9,6 +9,7 @@
 #include "app/config.h"
 #include "recon/dataset.h"
 #include "recon/error.h"
+#include "recon/ply.h"
 #include "tests/support/test_support.h"
 
 namespace envrecon {
@@ -164,6 +165,46 @@ TEST(Config, KeysConvertUserUnitsIntoTheOptionStructs) {
   EXPECT_NEAR(cfg["laser.noise_sigma_mm"].get<double>(), 3.0, 1e-12);
   EXPECT_NEAR(cfg["segment.grow_angle_deg"].get<double>(), 4.0, 1e-12);
   EXPECT_EQ(cfg.size(), app::ConfigKeys().size());
+}
+
+}  // namespace
+}  // namespace envrecon
+
+namespace envrecon {
+namespace {
+
+TEST(Cli, ReconstructAndEvaluateADatasetAndACloudFile) {
+  TempDir tmp;
+  WriteFile(tmp / "small.yaml", kSmallScene);
+  ASSERT_EQ(RunCli("simulate " + (tmp / "small.yaml").string() + " -o " + (tmp / "ds").string() + " --set tilt.steps=300 --set tilt.step_deg=0.3 -q").code, 0);
+  Result r = RunCli("reconstruct " + (tmp / "ds").string() + " -o " + (tmp / "rec").string() + " -q");
+  ASSERT_EQ(r.code, 0) << r.out;
+  for (const char* f : {"labels.ply", "planes.json", "model.wrl", "stats.json", "run.json"})
+    EXPECT_TRUE(std::filesystem::exists(tmp / "rec" / f)) << f;
+  const auto stats = nlohmann::json::parse(ReadFile(tmp / "rec" / "stats.json"));
+  EXPECT_GE(stats["table_i"]["final_planes"].get<int>(), 2);
+  r = RunCli("evaluate " + (tmp / "ds").string() + " " + (tmp / "rec").string() + " -o " + (tmp / "ev").string());
+  ASSERT_EQ(r.code, 0) << r.out;
+  const auto m = nlohmann::json::parse(ReadFile(tmp / "ev" / "metrics.json"))["planes"];
+  EXPECT_EQ(m["correct"], m["true_planes_scored"]);  // floor and front wall
+  EXPECT_LT(m["mean_normal_error_deg"].get<double>(), 0.5);
+  // The same points as a plain cloud file: labels come back in input order.
+  const PlyPoints labels = ReadPly(tmp / "rec" / "labels.ply");
+  std::string xyz;
+  for (const auto& p : labels.points) xyz += std::to_string(p.x()) + " " + std::to_string(p.y()) + " " + std::to_string(p.z()) + "\n";
+  WriteFile(tmp / "cloud.xyz", xyz);
+  r = RunCli("reconstruct " + (tmp / "cloud.xyz").string() + " -o " + (tmp / "rec2").string() + " -q");
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_EQ(ReadPly(tmp / "rec2" / "labels.ply").points.size(), labels.points.size());
+  // A broken cloud: one line, the file and line named, nonzero exit.
+  WriteFile(tmp / "bad.xyz", "1 2 3\n4 x 6\n");
+  r = RunCli("reconstruct " + (tmp / "bad.xyz").string() + " -o " + (tmp / "rec3").string());
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find("bad.xyz:2:"), std::string::npos) << r.out;
+  // Evaluating a directory that is not a reconstruction fails clearly.
+  r = RunCli("evaluate " + (tmp / "ds").string() + " " + (tmp / "ds").string() + " -o " + (tmp / "ev2").string());
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find("labels.ply"), std::string::npos) << r.out;
 }
 
 }  // namespace
