@@ -66,7 +66,10 @@ void PrepareOutputDir(const fs::path& dir) {
     if (!empty && !fs::exists(dir / kRunFile))
       throw InputError(dir.string() + ": folder is not empty and was not written by envrecon; choose another -o");
     if (!empty)
-      for (const char* part : {"scans", "ground_truth", "manifest.json", kRunFile, "report.md"}) fs::remove_all(dir / part);
+      // Everything an earlier envrecon command wrote here, so nothing stale stays beside new results.
+      for (const char* part : {"scans", "ground_truth", "manifest.json", kRunFile, "report.md", "metrics.json", "recon",
+                               "labels.ply", "planes.json", "model.wrl", "stats.json"})
+        fs::remove_all(dir / part);
   }
   fs::create_directories(dir);
 }

@@ -137,9 +137,12 @@ TEST(Cli, RunWritesAReportBesideTheDataset) {
   const auto m = nlohmann::json::parse(ReadFile(tmp / "out" / "metrics.json"));
   EXPECT_GT(m["scan"]["returns"].get<long>(), 10000);
   EXPECT_EQ(ReadDataset(tmp / "out").stations.size(), 2u);
-  // Running again replaces our own earlier output.
+  // Running again replaces our own earlier output, leaving nothing stale.
+  WriteFile(tmp / "out" / "recon" / "stale.txt", "from an earlier run");
   EXPECT_EQ(RunCli("run -o " + (tmp / "out").string() + " --set tilt.steps=10 -q").code, 0);
   EXPECT_EQ(ReadDataset(tmp / "out").stations[0].lines.size(), 10u);
+  EXPECT_FALSE(std::filesystem::exists(tmp / "out" / "recon" / "stale.txt"));
+  EXPECT_TRUE(std::filesystem::exists(tmp / "out" / "recon" / "model.wrl"));
 }
 
 TEST(Config, KeysConvertUserUnitsIntoTheOptionStructs) {
