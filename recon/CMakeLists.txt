@@ -1,4 +1,4 @@
-# recon: the data model and its I/O, and (later) the reconstruction pipeline.
+# recon: the data model and its I/O, and the reconstruction pipeline.
 # It must never see sim/ or hw/: its link list below is the check.
 envrecon_library(envrecon_recon
   SOURCES error.cpp log.cpp range_word.cpp rig.cpp text_io.cpp json_io.cpp dataset.cpp

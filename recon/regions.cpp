@@ -185,14 +185,12 @@ std::vector<PlaneRegions> ExtractRegions(const Cloud& cloud, const std::vector<i
     std::nth_element(lens.begin(), lens.begin() + static_cast<long>(lens.size() / 2), lens.end());
     const double limit = std::max(o.min_edge_m, o.edge_factor * lens[lens.size() / 2]);
     out[p].edge_limit_m = limit;
-    int faces = 0;
     for (auto f = dt.finite_faces_begin(); f != dt.finite_faces_end(); ++f) {
       double local = limit;
       for (int i = 0; i < 3; ++i) local = std::max(local, o.spacing_factor * spacing[f->vertex(i)->info()]);
       bool keep = true;
       for (int i = 0; i < 3; ++i) keep = keep && dt.segment(f, i).squared_length() <= local * local;
       f->info() = keep ? -1 : -2;  // -1: kept, unassigned; -2: removed
-      faces += keep;
     }
     for (auto f = dt.all_faces_begin(); f != dt.all_faces_end(); ++f)
       if (dt.is_infinite(f)) f->info() = -2;
@@ -224,7 +222,6 @@ std::vector<PlaneRegions> ExtractRegions(const Cloud& cloud, const std::vector<i
         if (f->neighbor(i)->info() != r)
           edges[r].emplace(f->vertex(Delaunay::ccw(i))->info(), f->vertex(Delaunay::cw(i))->info());
     }
-    (void)faces;
     for (int r = 0; r < n_regions; ++r) {
       if (area[r] < o.min_region_area_m2) continue;
       // Chain the half-edges into rings; at a vertex shared by two rings,

@@ -28,7 +28,9 @@ struct RegionOptions {
 };
 
 struct PlaneRegion {
-  std::vector<Eigen::Vector3d> outer;              // counter-clockwise seen against the normal... (3D, on the plane)
+  // On the plane, in 3D. The outer ring runs counter-clockwise and the holes
+  // clockwise, seen from the side the plane's normal points to.
+  std::vector<Eigen::Vector3d> outer;
   std::vector<std::vector<Eigen::Vector3d>> holes;
   double area_m2 = 0;                              // of the triangulated region
   // A light triangulation of the simplified polygon (outer minus holes), for models.

@@ -177,11 +177,11 @@ RayCaster::RayCaster(const Scene& scene) : impl_(std::make_unique<Impl>()) {
 RayCaster::~RayCaster() = default;
 
 namespace {
-void FillHit(const RTCRayHit& rh, const RayCaster::Impl& m, const std::vector<float>& refl, double scale, RayHit& out) {
+void FillHit(const RTCRayHit& rh, const RayCaster::Impl& m, const std::vector<float>& refl, RayHit& out) {
   out = RayHit{};
   if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return;
   out.hit = true;
-  out.t = rh.ray.tfar * scale;
+  out.t = rh.ray.tfar;
   out.surface = rh.hit.geomID == m.tri_geom ? m.tri_surface[rh.hit.primID] : m.prims[rh.hit.primID].surface;
   Eigen::Vector3d n(rh.hit.Ng_x, rh.hit.Ng_y, rh.hit.Ng_z);
   n.normalize();
@@ -207,7 +207,7 @@ RayHit RayCaster::Cast(const Eigen::Vector3d& origin, const Eigen::Vector3d& dir
   rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
   rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
   rtcIntersect1(impl_->scene, &ctx, &rh);
-  FillHit(rh, *impl_, surface_reflectivity_, 1.0, out);
+  FillHit(rh, *impl_, surface_reflectivity_, out);
   return out;
 }
 
@@ -251,7 +251,7 @@ void RayCaster::CastMany(const float* origins, const float* dirs, size_t n, doub
       one.hit.Ng_x = rh.hit.Ng_x[k];
       one.hit.Ng_y = rh.hit.Ng_y[k];
       one.hit.Ng_z = rh.hit.Ng_z[k];
-      FillHit(one, *impl_, surface_reflectivity_, 1.0, out[base + k]);
+      FillHit(one, *impl_, surface_reflectivity_, out[base + k]);
     }
   }
 }

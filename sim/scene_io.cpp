@@ -107,7 +107,7 @@ Eigen::Matrix3d Rotation(const Node& n) {
   return MakePose(Eigen::Vector3d::Zero(), yaw, pitch, roll).linear();
 }
 
-Material ParseMaterial(const Node& n, const std::string& file, const fs::path& base, Scene& scene) {
+Material ParseMaterial(const Node& n, const fs::path& base, Scene& scene) {
   n.OnlyKeys({"name", "reflectivity", "color", "texture"});
   Material m;
   m.name = n["name"].Str();
@@ -134,7 +134,6 @@ Material ParseMaterial(const Node& n, const std::string& file, const fs::path& b
     scene.asset_files.push_back(tex.image);
     m.texture = tex;
   }
-  (void)file;
   return m;
 }
 
@@ -299,7 +298,7 @@ Scene ParseScene(std::string_view yaml_text, const std::string& file, const fs::
     scene.name = r["name"].Str();
     if (r.Has("description")) scene.description = r["description"].Str();
     for (const Node& m : r["materials"].Items()) {
-      Material mat = ParseMaterial(m, file, base_dir, scene);
+      Material mat = ParseMaterial(m, base_dir, scene);
       for (const auto& other : scene.materials)
         if (other.name == mat.name) m["name"].Fail("duplicate material '" + mat.name + "'");
       scene.materials.push_back(std::move(mat));

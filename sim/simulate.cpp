@@ -64,10 +64,6 @@ std::vector<LinePlan> PlanSweep(const SimOptions& o, const ScannerInfo& scanner,
   return plan;
 }
 
-struct ThreadTally {
-  SimStats s;
-};
-
 void Count(SimStats& s, const BeamResult& r) {
   ++s.beams;
   using O = BeamResult::Outcome;
@@ -84,6 +80,12 @@ void Count(SimStats& s, const BeamResult& r) {
 }
 
 }  // namespace
+
+void SimStats::Add(const SimStats& o) {
+  beams += o.beams, returns += o.returns, no_hit += o.no_hit, weak += o.weak, grazing += o.grazing;
+  too_close += o.too_close, over_range += o.over_range, random_dropouts += o.random_dropouts;
+  mixed += o.mixed, rays += o.rays, cast_cpu_s += o.cast_cpu_s;
+}
 
 void MountOptions::Check() const {
   if (!tilt_position_m.allFinite() || !scanner_offset_m.allFinite()) throw OptionError("mount positions must be finite");
@@ -137,9 +139,9 @@ SimResult Simulate(const Scene& scene, const SimOptions& o, uint64_t seed, const
     st_truth.world_from_robot = spec.world_from_robot;
     st_truth.lines.resize(plan.size());
     std::atomic<size_t> next{0};
-    std::vector<ThreadTally> tallies(static_cast<size_t>(threads));
+    std::vector<SimStats> tallies(static_cast<size_t>(threads));
     auto worker = [&](int tid) {
-      SimStats& s = tallies[tid].s;
+      SimStats& s = tallies[tid];
       std::vector<float> org(3 * static_cast<size_t>(beams * n_sub)), dir(org.size());
       std::vector<Eigen::Vector3d> dirs_world(static_cast<size_t>(beams * n_sub));
       std::vector<RayHit> hits(static_cast<size_t>(beams * n_sub));
@@ -193,12 +195,8 @@ SimResult Simulate(const Scene& scene, const SimOptions& o, uint64_t seed, const
     worker(0);
     for (auto& th : pool) th.join();
     double slowest = 0;
-    for (const auto& tally : tallies) {
-      const SimStats& s = tally.s;
-      SimStats& a = result.stats;
-      a.beams += s.beams; a.returns += s.returns; a.no_hit += s.no_hit; a.weak += s.weak; a.grazing += s.grazing;
-      a.too_close += s.too_close; a.over_range += s.over_range; a.random_dropouts += s.random_dropouts;
-      a.mixed += s.mixed; a.rays += s.rays; a.cast_cpu_s += s.cast_cpu_s;
+    for (const SimStats& s : tallies) {
+      result.stats.Add(s);
       slowest = std::max(slowest, s.cast_cpu_s);
     }
     result.stats.cast_wall_s += slowest;

@@ -38,6 +38,8 @@ struct SimStats {
   double cast_wall_s = 0;       // ray casting, wall clock (the slowest thread)
   double total_wall_s = 0;      // the whole simulation
   int threads = 1;
+  // Adds another tally's counts and times (cast_wall_s excepted: the caller takes the slowest thread).
+  void Add(const SimStats& o);
 };
 
 struct SimResult {

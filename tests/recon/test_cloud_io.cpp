@@ -160,12 +160,7 @@ TEST(CloudIo, AnOrganisedPcdReconstructsToTheRoomsPlanes) {
 }
 
 void ExpectCloudError(const std::string& text, const std::string& where) {
-  try {
-    ParsePcd(text, "bad.pcd");
-    ADD_FAILURE() << "accepted: " << where;
-  } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find(where), std::string::npos) << e.what();
-  }
+  test::ExpectInputError([&] { ParsePcd(text, "bad.pcd"); }, where);
 }
 
 TEST(CloudIo, MalformedPcdAndXyzNameTheLineOrByte) {
@@ -180,13 +175,8 @@ TEST(CloudIo, MalformedPcdAndXyzNameTheLineOrByte) {
   // A header that claims far more points than the file holds fails before allocating them.
   ExpectCloudError("FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 4000000000\nDATA ascii\n1 2 3\n", "cannot fit");
   ExpectCloudError("FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 4000000000\nDATA binary\n", "(truncated)");
-  EXPECT_THROW(ParseXyz("1 2 3\n4 5\n", "bad.xyz"), InputError);
-  try {
-    ParseXyz("1 2 3\n4 five 6\n", "bad.xyz");
-    ADD_FAILURE();
-  } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find("bad.xyz:2:"), std::string::npos) << e.what();
-  }
+  test::ExpectInputError([] { ParseXyz("1 2 3\n4 5\n", "bad.xyz"); }, "bad.xyz:2:");
+  test::ExpectInputError([] { ParseXyz("1 2 3\n4 five 6\n", "bad.xyz"); }, "bad.xyz:2:");
   const Cloud xyz = ParseXyz("# x y z intensity\n1 2 3 0.5\n4 5 6 0.7\n", "ok.xyz");
   ASSERT_EQ(xyz.size(), 2u);
   EXPECT_EQ(xyz.points[1], Eigen::Vector3d(4, 5, 6));

@@ -42,12 +42,7 @@ TEST(Ply, AsciiAndBigEndianWithGridAndOtherElements) {
 }
 
 void ExpectPlyError(const std::string& text, const std::string& where) {
-  try {
-    ParsePly(text, "bad.ply");
-    ADD_FAILURE() << "accepted: " << where;
-  } catch (const InputError& e) {
-    EXPECT_NE(std::string(e.what()).find(where), std::string::npos) << e.what();
-  }
+  test::ExpectInputError([&] { ParsePly(text, "bad.ply"); }, where);
 }
 
 TEST(Ply, MalformedFilesNameTheLineOrByte) {

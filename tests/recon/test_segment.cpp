@@ -237,6 +237,14 @@ TEST(Regions, ANoisyWallWithAWindowIsOneRegionWithOneHole) {
   ASSERT_EQ(r.regions[0].regions.size(), 1u);
   const PlaneRegion& reg = r.regions[0].regions[0];
   ASSERT_EQ(reg.holes.size(), 1u);
+  // Orientation, seen from the side the normal points to: outer counter-clockwise, holes clockwise.
+  auto signed_area = [&](const std::vector<Eigen::Vector3d>& ring) {
+    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+    for (size_t k = 0; k < ring.size(); ++k) sum += ring[k].cross(ring[(k + 1) % ring.size()]);
+    return 0.5 * sum.dot(r.segmentation.planes[0].normal);
+  };
+  EXPECT_GT(signed_area(reg.outer), 0.0);
+  EXPECT_LT(signed_area(reg.holes[0]), 0.0);
   // The hole's extent: the window, within a few cm of point spacing and simplification.
   double ymin = 1e9, ymax = -1e9, zmin = 1e9, zmax = -1e9;
   for (const auto& v : reg.holes[0]) {

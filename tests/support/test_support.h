@@ -9,6 +9,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "recon/error.h"
 #include "sim/scene_io.h"
 
 namespace envrecon::test {
@@ -42,6 +43,17 @@ inline std::string ReadFile(const std::filesystem::path& p) {
   std::ifstream in(p, std::ios::binary);
   if (!in) throw std::runtime_error("test data missing: cannot open " + p.string());
   return std::string(std::istreambuf_iterator<char>(in), {});
+}
+
+// Expects `parse()` to throw InputError whose message contains `where`.
+template <typename F>
+void ExpectInputError(F parse, const std::string& where) {
+  try {
+    parse();
+    ADD_FAILURE() << "accepted input that should fail with: " << where;
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find(where), std::string::npos) << e.what();
+  }
 }
 
 // A scene from YAML text written inline in a test.
