@@ -51,9 +51,15 @@ Fit Solve(const Moments& m) {
 }
 
 // Fits the neighbours (offsets from the centre); refits without the far side
-// of a crease when the first fit is not flat.
-void FitNeighbours(const Eigen::Vector3d* d, int count, const Eigen::Vector3d& view_dir, const NormalOptions& o,
-                   Normals& out, size_t i) {
+// of a crease when the first fit is not flat. ok is false where the
+// neighbours are too few or lie on a line.
+struct NeighbourFit {
+  Fit fit;
+  int count = 0;
+  bool ok = false;
+};
+
+NeighbourFit FitNeighbours(const Eigen::Vector3d* d, int count, const NormalOptions& o) {
   Moments m;
   for (int k = 0; k < count; ++k) m.Add(d[k]);
   Fit f = Solve(m);
@@ -68,16 +74,52 @@ void FitNeighbours(const Eigen::Vector3d* d, int count, const Eigen::Vector3d& v
     f = g;
     m = kept;
   }
-  if (m.n < o.min_neighbours || !f.ok || !(f.lambda[1] >= o.min_spread_ratio * f.lambda[2])) {
+  NeighbourFit r;
+  r.fit = f;
+  r.count = m.n;
+  r.ok = m.n >= o.min_neighbours && f.ok && f.lambda[1] >= o.min_spread_ratio * f.lambda[2];
+  return r;
+}
+
+void Store(const NeighbourFit& r, const Eigen::Vector3d& view_dir, Normals& out, size_t i) {
+  if (!r.ok) {
     out.valid[i] = 0;
     return;
   }
+  const Fit& f = r.fit;
   Eigen::Vector3d n = f.normal;
   if (n.dot(view_dir) < 0) n = -n;  // face the sensor
   out.normal[i] = n.cast<float>();
   out.eigenvalues[i] = f.lambda.cast<float>();
   out.flatness[i] = f.lambda[1] > 0 ? static_cast<float>(f.lambda[0] / f.lambda[1]) : 1.0f;
   out.valid[i] = 1;
+}
+
+// Angle between neighbouring grid cells along (dr, dc) at point i, measured
+// from the ray directions of the cells `span` steps away (on either side) so
+// range noise does not enter; `fallback` where neither cell has a return.
+// A tilting 2D scanner needs it: its scan lines converge at the tilt axis
+// (beams pointing along the axis hardly move as the platform tilts), so there
+// the rows lie far closer in angle than the nominal tilt step.
+double LocalStep(const Cloud& cloud, const Grid& g, size_t i, const Eigen::Vector3d& u, int dr, int dc, int span,
+                 double fallback) {
+  const int r0 = cloud.row[i], c0 = cloud.col[i];
+  for (int side : {1, -1}) {
+    const int r = r0 + side * dr * span, c = c0 + side * dc * span;
+    if (r < 0 || r >= g.rows || c < 0 || c >= g.cols) continue;
+    const int32_t j = g.At(r, c);
+    if (j < 0) continue;
+    const Eigen::Vector3d v = (cloud.points[j] - cloud.viewpoint[j]).normalized();
+    return std::atan2(u.cross(v).norm(), u.dot(v)) / span;
+  }
+  return fallback;
+}
+
+// Lattice stride that makes one lattice step span `step` radians, given the
+// local angle per cell; at most `max_stride`.
+int Stride(double step, double per_cell, int max_stride) {
+  if (!(per_cell > 0)) return max_stride;
+  return std::clamp(static_cast<int>(std::lround(step / per_cell)), 1, std::max(1, max_stride));
 }
 
 void OrganisedPoint(const Cloud& cloud, const NormalOptions& o, size_t i, Normals& out) {
@@ -87,29 +129,66 @@ void OrganisedPoint(const Cloud& cloud, const NormalOptions& o, size_t i, Normal
     const Eigen::Vector3d view = cloud.viewpoint[i] - c;
     const double range = view.norm();
     // Equal angular steps along both axes (stride the denser one), widened
-    // near the sensor so the box spans at least min_half_extent_m.
+    // near the sensor so the box spans at least min_half_extent_m; the
+    // strides come from the local angular spacing of the grid.
     const double step = std::max({g.row_step_rad, g.col_step_rad,
                                   o.min_half_extent_m / (o.half_window * std::max(range, 1e-3))});
-    const int rs = std::max(1, static_cast<int>(std::lround(step / g.row_step_rad)));
-    const int cs = std::max(1, static_cast<int>(std::lround(step / g.col_step_rad)));
+    const Eigen::Vector3d u = -view / std::max(range, 1e-12);
+    const int nominal_rs = std::max(1, static_cast<int>(std::lround(step / g.row_step_rad)));
+    const int nominal_cs = std::max(1, static_cast<int>(std::lround(step / g.col_step_rad)));
+    const int rs = Stride(step, LocalStep(cloud, g, i, u, 1, 0, nominal_rs * o.half_window, g.row_step_rad),
+                          (g.rows - 1) / (2 * o.half_window));
+    const int cs = Stride(step, LocalStep(cloud, g, i, u, 0, 1, nominal_cs * o.half_window, g.col_step_rad),
+                          (g.cols - 1) / (2 * o.half_window));
     const double gate = std::max(o.min_gate_m, o.gate_factor * o.half_window * range * step);
-    const double gate2 = gate * gate;
-    Eigen::Vector3d d[441];  // (2 * 10 + 1)^2, the largest half_window
-    int count = 0;
     const int r0 = cloud.row[i], c0 = cloud.col[i];
-    for (int dr = -o.half_window; dr <= o.half_window; ++dr) {
-      const int r = r0 + dr * rs;
-      if (r < 0 || r >= g.rows) continue;
-      for (int dc = -o.half_window; dc <= o.half_window; ++dc) {
-        const int cc = c0 + dc * cs;
-        if (cc < 0 || cc >= g.cols) continue;
-        const int32_t j = g.At(r, cc);
-        if (j < 0) continue;
-        const Eigen::Vector3d q = cloud.points[j] - c;
-        if (q.squaredNorm() <= gate2) d[count++] = q;
+    // The cells (r0 + dr, c0 + dc * cs) for dr in [r_lo * rs, r_hi * rs]
+    // every row_every rows, dc in [c_lo, c_hi], within the depth-edge gate
+    // (scaled with the reach).
+    constexpr int kMaxCells = 1024;
+    Eigen::Vector3d d[kMaxCells];
+    auto window = [&](int r_lo, int r_hi, int c_lo, int c_hi, int row_every) {
+      const int reach = std::max({-r_lo, r_hi, -c_lo, c_hi});
+      const double g2 = gate * gate * reach * reach / (o.half_window * o.half_window);
+      const int row_cells = (r_hi - r_lo) * rs + 1, col_cells = c_hi - c_lo + 1;
+      row_every = std::max(row_every, (row_cells * col_cells + kMaxCells - 1) / kMaxCells);
+      int count = 0;
+      for (int dr = r_lo * rs; dr <= r_hi * rs; dr += row_every) {
+        const int r = r0 + dr;
+        if (r < 0 || r >= g.rows) continue;
+        for (int dc = c_lo; dc <= c_hi; ++dc) {
+          const int cc = c0 + dc * cs;
+          if (cc < 0 || cc >= g.cols) continue;
+          const int32_t j = g.At(r, cc);
+          if (j < 0) continue;
+          const Eigen::Vector3d q = cloud.points[j] - c;
+          if (q.squaredNorm() <= g2) d[count++] = q;
+        }
+      }
+      return FitNeighbours(d, count, o);
+    };
+    const int h = o.half_window;
+    NeighbourFit best = window(-h, h, -h, h, rs);
+    const double shift2 = o.shift_rms_m * o.shift_rms_m;
+    if (o.shift_rms_m > 0 && (!best.ok || best.fit.lambda[0] > shift2)) {
+      // Not a plane within the noise: the box may straddle a crease or lie
+      // across a surface narrower than itself (a door jamb a few beams
+      // wide). Try boxes with the point on their edge, and thin ones two
+      // cells wide and twice as long, and keep the one that fits a plane
+      // best (the smallest lambda3) among those through the point.
+      const int t = 2 * h;
+      const int kDense = 3;
+      const int candidates[8][4] = {{-h, h, -t, 0}, {-h, h, 0, t}, {-t, 0, -h, h}, {0, t, -h, h},
+                                    {-t, t, -1, 0}, {-t, t, 0, 1}, {-1, 0, -t, t}, {0, 1, -t, t}};
+      for (const auto& w : candidates) {
+        const NeighbourFit f = window(w[0], w[1], w[2], w[3], std::max(1, rs / kDense));
+        // The plane must pass through the point itself (the origin of the
+        // offsets): a box on the neighbouring surface fits that surface.
+        const bool through = std::abs(f.fit.normal.dot(f.fit.mean)) <= o.shift_rms_m;
+        if (f.ok && through && (!best.ok || f.fit.lambda[0] < best.fit.lambda[0])) best = f;
       }
     }
-    FitNeighbours(d, count, view, o, out, i);
+    Store(best, view, out, i);
   }
 }
 
@@ -163,7 +242,7 @@ void UnorganisedRange(const Cloud& cloud, const KdTree& tree, const NormalOption
     for (size_t k = 0; k < found; ++k)
       if (dist2[k] <= r2) d[count++] = cloud.points[idx[k]] - c;
     const Eigen::Vector3d view = cloud.viewpoint.empty() ? Eigen::Vector3d(-c) : Eigen::Vector3d(cloud.viewpoint[i] - c);
-    FitNeighbours(d.data(), count, view, o, out, i);
+    Store(FitNeighbours(d.data(), count, o), view, out, i);
   }
 }
 
@@ -192,6 +271,7 @@ void NormalOptions::Check() const {
     throw OptionError("normals.refine_*: flatness and gate >= 0, sigmas > 0, iterations in [0, 10]");
   if (row_subsample < 1 || row_subsample > 16 || !(copy_max_m >= 0))
     throw OptionError("normals.row_subsample must be in [1, 16] and normals.copy_max_m >= 0");
+  if (!(shift_rms_m >= 0)) throw OptionError("normals.shift_rms_m must be >= 0");
   if (knn < 3 || knn > 1000) throw OptionError("normals.knn must be in [3, 1000]");
   if (!(knn_max_radius_m > 0)) throw OptionError("normals.knn_max_radius_m must be positive");
 }

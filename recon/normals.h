@@ -36,6 +36,13 @@ struct NormalOptions {
   double refine_min_gate_m = 0.008;
   double refine_sigmas = 1.5;
   int refine_iterations = 2;
+  // Organised clouds: where the centred box does not fit a plane within
+  // shift_rms_m (sqrt(lambda3) above it, about the range noise), boxes with
+  // the point on their edge and thin boxes two cells wide are tried too, and
+  // the flattest kept: near a crease, or on a surface narrower than the box
+  // (a door jamb a few beams wide), one of them lies on the point's own
+  // plane. 0: off.
+  double shift_rms_m = 0.006;
   // Organised grids sampled much more densely along one axis (the tilt rows
   // of a stepper sweep: 0.09 deg against 0.5 deg beams) are evaluated on a
   // sub-lattice: every row_subsample-th row when the rows are at least twice

@@ -48,17 +48,25 @@ TEST(Normals, OnANoiseFreeRoomTheyAreTheWallNormalsFacingTheSensor) {
   const Scanned s = Scan(kBoxRoom, 0.0);
   const Normals n = ComputeNormals(s.cloud, NormalOptions{}, 2);
   const std::vector<Eigen::Vector3d> truth_normal = {{0, 0, 1}, {0, 0, -1}, {0, -1, 0}, {0, 1, 0}, {-1, 0, 0}};
-  // No noise, but 1 mm range quantisation (about 0.3 mm rms): a fraction of a degree.
+  // No noise, but 1 mm range quantisation (about 0.3 mm rms): a fraction of
+  // a degree on points at least 10 cm from the room's edges (nearer, the
+  // box may reach the next wall).
+  auto interior = [](const Eigen::Vector3d& p) {
+    const double lo[3] = {-1, -2, 0}, hi[3] = {5, 2, 2.5};
+    int near_faces = 0;
+    for (int a = 0; a < 3; ++a) near_faces += (p[a] - lo[a] < 0.1) + (hi[a] - p[a] < 0.1);
+    return near_faces <= 1;  // on its own face only
+  };
   long checked = 0, over_1deg = 0;
   double sum = 0;
   for (size_t i = 0; i < s.cloud.size(); ++i) {
-    if (!n.valid[i] || n.flatness[i] > 0.01 || s.truth[i] < 0) continue;  // flat interior points
+    if (!n.valid[i] || s.truth[i] < 0 || !interior(s.cloud.points[i])) continue;
     const double err = std::acos(std::min(1.0, double(n.normal[i].cast<double>().dot(truth_normal[s.truth[i]]))));
     sum += err;
     over_1deg += err > 1 * kDeg;
     ++checked;
   }
-  EXPECT_GT(checked, 0.5 * s.cloud.size());
+  EXPECT_GT(checked, 0.8 * s.cloud.size());
   EXPECT_LT(sum / checked, 0.1 * kDeg);
   EXPECT_LT(over_1deg, 0.01 * checked);
   for (size_t i = 0; i < s.cloud.size(); ++i) {
