@@ -123,6 +123,7 @@ std::vector<ConfigKey> BuildKeys() {
   k.push_back(Scaled("normals.refine_min_gate_m", "crease refit: smallest distance gate, m", M(normals.refine_min_gate_m), 1.0));
   k.push_back(Scaled("normals.refine_sigmas", "crease refit: gate in sqrt(lambda3)", M(normals.refine_sigmas), 1.0));
   k.push_back(Integer("normals.refine_iterations", "crease refit: at most this many refits (0: off)", M(normals.refine_iterations)));
+  k.push_back(Scaled("normals.shift_rms_m", "box fit worse than this rms (m): also try shifted and thin boxes, keep the flattest (0: off)", M(normals.shift_rms_m), 1.0));
   k.push_back(Integer("normals.row_subsample", "evaluate every n-th row of grids twice as dense along rows (1: all)", M(normals.row_subsample)));
   k.push_back(Scaled("normals.copy_max_m", "rows between take an evaluated neighbour's normal within this distance, m", M(normals.copy_max_m), 1.0));
   k.push_back(Integer("normals.knn", "unorganised clouds: neighbours from the k-d tree", M(normals.knn)));
@@ -140,6 +141,7 @@ std::vector<ConfigKey> BuildKeys() {
   k.push_back(Scaled("segment.occupation_cell_m", "occupation: cell of the covered-area grid, m", M(segment.occupation_cell_m), 1.0));
   k.push_back(Scaled("segment.min_area_m2", "occupation: least covered area of a plane, m^2", M(segment.min_area_m2), 1.0));
   k.push_back(Scaled("segment.reassign_distance_m", "final: discarded points this close to a neighbouring plane join it, m", M(segment.reassign_distance_m), 1.0));
+  k.push_back(Integer("segment.boundary_passes", "final: passes moving points beside another plane to the closer plane (0: off)", M(segment.boundary_passes)));
   k.push_back(Integer("segment.knn", "unorganised clouds: neighbours of the growth graph", M(segment.knn)));
   k.push_back(Scaled("regions.cell_m", "points thinned to one per cell of this size before triangulating, m", M(regions.cell_m), 1.0));
   k.push_back(Scaled("regions.edge_factor", "triangles longer than this x the median edge are removed...", M(regions.edge_factor), 1.0));

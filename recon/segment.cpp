@@ -82,9 +82,13 @@ Eigen::Vector3d ViewOf(const Cloud& c, size_t i) { return c.viewpoint.empty() ? 
 // are flat at every point, so they still count there.
 double RegionCurvature(const Cloud& cloud, const Normals& nr, const std::vector<int32_t>& all_members,
                        const Plane& plane, float flat) {
+  // Normals far from the plane's (beyond 25 deg) are not part of a steady
+  // turn but of a box that reached across a crease: they are left out too.
+  const float cos_max = static_cast<float>(std::cos(25.0 * 3.14159265358979323846 / 180.0));
+  const Eigen::Vector3f pn = plane.normal.cast<float>();
   std::vector<int32_t> members;
   for (int32_t i : all_members)
-    if (nr.flatness[i] <= flat) members.push_back(i);
+    if (nr.flatness[i] <= flat && std::abs(nr.normal[i].dot(pn)) >= cos_max) members.push_back(i);
   if (members.size() < 10) members = all_members;
   Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
   for (int32_t i : members) {
@@ -158,7 +162,7 @@ std::vector<Region> GrowRegions(const Cloud& cloud, const Normals& nr, const Nei
         continue;
       }
       r.plane = FitPlane(r.sums, r.View());
-      if (RegionCurvature(cloud, nr, members, r.plane, static_cast<float>(o.seed_max_flatness)) > o.max_region_curvature) {
+      if (RegionCurvature(cloud, nr, members, r.plane, static_cast<float>(o.grow_max_flatness)) > o.max_region_curvature) {
         ++curved;
         for (int32_t m : members) label[m] = kTried;
         continue;
@@ -218,6 +222,54 @@ double CoveredArea(const Cloud& cloud, const std::vector<int32_t>& idx, const Pl
   return static_cast<double>(cells.size()) * cell * cell;
 }
 
+// Final, boundaries: where two planes meet, the growth of the one that got
+// there first has taken points of the other (near a crease both fit within
+// the growth distance). A point beside another plane's points that lies
+// closer to that plane moves to it; the boundary moves at most one
+// neighbour per pass, so a few passes settle it at the crease. Each pass
+// decides from the labels of the pass before (the result does not depend
+// on the visiting order) and revisits only the neighbours of what moved.
+void SettleBoundaries(const Cloud& cloud, const Neighbours& nb, const std::vector<Region>& planes,
+                      const SegmentOptions& o, std::vector<int32_t>& label) {
+  const size_t n = cloud.size();
+  std::vector<int32_t> todo, next, moved;
+  std::vector<int32_t> to;
+  std::vector<uint8_t> queued(n, 0);
+  todo.reserve(n / 8);
+  for (size_t i = 0; i < n; ++i) {
+    if (label[i] < 0) continue;
+    bool edge = false;
+    nb.ForEach(i, [&](int32_t j) { edge |= label[j] >= 0 && label[j] != label[i]; });
+    if (edge) todo.push_back(static_cast<int32_t>(i));
+  }
+  for (int pass = 0; pass < o.boundary_passes && !todo.empty(); ++pass) {
+    moved.clear();
+    to.clear();
+    for (int32_t i : todo) {
+      const int32_t a = label[i];
+      if (a < 0) continue;
+      const Eigen::Vector3d& p = cloud.points[i];
+      int32_t best = a;
+      double best_d = std::abs(planes[a].plane.Distance(p));
+      nb.ForEach(static_cast<size_t>(i), [&](int32_t j) {
+        const int32_t b = label[j];
+        if (b < 0 || b == best) return;
+        const double d = std::abs(planes[b].plane.Distance(p));
+        if (d < best_d && d <= o.reassign_distance_m) best = b, best_d = d;
+      });
+      if (best != a) moved.push_back(i), to.push_back(best);
+    }
+    for (size_t k = 0; k < moved.size(); ++k) label[moved[k]] = to[k];
+    next.clear();
+    for (int32_t i : moved)
+      nb.ForEach(static_cast<size_t>(i), [&](int32_t j) {
+        if (label[j] >= 0 && !queued[j]) queued[j] = 1, next.push_back(j);
+      });
+    for (int32_t j : next) queued[j] = 0;
+    todo.swap(next);
+  }
+}
+
 }  // namespace
 
 void SegmentOptions::Check() const {
@@ -237,6 +289,7 @@ void SegmentOptions::Check() const {
   if (!(reassign_distance_m >= 0)) throw OptionError("segment.reassign_distance_m must be >= 0");
   if (min_region_points < 3 || min_plane_points < 3) throw OptionError("segment.min_*_points must be at least 3");
   if (knn < 3 || knn > 100) throw OptionError("segment.knn must be in [3, 100]");
+  if (boundary_passes < 0 || boundary_passes > 100) throw OptionError("segment.boundary_passes must be in [0, 100]");
 }
 
 Segmentation SegmentPlanes(const Cloud& cloud, const Normals& nr, const SegmentOptions& o) {
@@ -302,6 +355,29 @@ Segmentation SegmentPlanes(const Cloud& cloud, const Normals& nr, const SegmentO
         frontier.push_back(j);
       });
     }
+  }
+  if (o.boundary_passes > 0 && planes.size() > 1) SettleBoundaries(cloud, nb, planes, o, out.label);
+  {
+    // A curved surface can pass as a plane until here: facets too narrow to
+    // show their curvature (a strip along a cylinder's axis) merge by
+    // vicinity, and only the points joined since make the turn of the
+    // normals measurable. Such a plane is dropped, its points discarded.
+    members.assign(planes.size(), {});
+    for (size_t i = 0; i < n; ++i)
+      if (out.label[i] >= 0) members[out.label[i]].push_back(static_cast<int32_t>(i));
+    std::vector<int32_t> remap(planes.size(), -1);
+    std::vector<Region> flat;
+    for (size_t m = 0; m < planes.size(); ++m) {
+      if (RegionCurvature(cloud, nr, members[m], planes[m].plane, static_cast<float>(o.seed_max_flatness)) >
+          o.max_region_curvature) {
+        ++out.stats.curved_regions;
+        continue;
+      }
+      remap[m] = static_cast<int32_t>(flat.size());
+      flat.push_back(std::move(planes[m]));
+    }
+    for (auto& l : out.label) l = l >= 0 ? remap[l] : -1;
+    planes = std::move(flat);
   }
   std::vector<PlaneSums> sums(planes.size());
   std::vector<Eigen::Vector3d> views(planes.size(), Eigen::Vector3d::Zero());

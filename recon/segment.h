@@ -19,7 +19,7 @@ struct SegmentOptions {
   // while its normal and its distance agree with the region's plane.
   double seed_max_flatness = 0.03;     // lambda3 / lambda2 of a seed
   double grow_max_flatness = 0.1;      // of any point that joins
-  double grow_angle_rad = 5.0 * 3.14159265358979323846 / 180.0;
+  double grow_angle_rad = 8.0 * 3.14159265358979323846 / 180.0;
   double grow_distance_m = 0.025;
   int min_region_points = 30;          // smaller regions go back to the discarded
   // A curved surface grows into facets that are flat locally, but their point
@@ -38,6 +38,10 @@ struct SegmentOptions {
   // Final: discarded points joined to a neighbouring plane they lie this
   // close to, spreading outwards from the planes (breadth first).
   double reassign_distance_m = 0.03;
+  // ... then, where two planes meet, points move to the neighbouring plane
+  // they lie closer to (within reassign_distance_m), for at most this many
+  // passes (one neighbour per pass; 0: off).
+  int boundary_passes = 4;
   int knn = 8;                         // unorganised clouds: graph neighbours
   void Check() const;                  // throws OptionError
 };
