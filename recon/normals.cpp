@@ -42,6 +42,33 @@ Fit Solve(const Moments& m) {
   cov(0, 1) = cov(1, 0) = m.xy * inv - c.x() * c.y();
   cov(0, 2) = cov(2, 0) = m.xz * inv - c.x() * c.z();
   cov(1, 2) = cov(2, 1) = m.yz * inv - c.y() * c.z();
+  // Eigenvalues in closed form (O. K. Smith, "Eigenvalues of a symmetric
+  // 3 x 3 matrix", Comm. ACM 4(4):168, 1961), the smallest one's eigenvector
+  // as the largest cross product of two rows of cov - lambda I (they are
+  // all orthogonal to it). Where that is ill-conditioned (the two smallest
+  // eigenvalues nearly equal: no plane) Eigen's solver decides.
+  const double q = cov.trace() / 3.0;
+  const double p1 = cov(0, 1) * cov(0, 1) + cov(0, 2) * cov(0, 2) + cov(1, 2) * cov(1, 2);
+  const double p2 = (cov(0, 0) - q) * (cov(0, 0) - q) + (cov(1, 1) - q) * (cov(1, 1) - q) +
+                    (cov(2, 2) - q) * (cov(2, 2) - q) + 2.0 * p1;
+  const double p = std::sqrt(p2 / 6.0);
+  if (p > 1e-12 * std::max(q, 1e-300)) {
+    const Eigen::Matrix3d b = (cov - q * Eigen::Matrix3d::Identity()) / p;
+    const double phi = std::acos(std::clamp(b.determinant() / 2.0, -1.0, 1.0)) / 3.0;
+    const double l2 = q + 2.0 * p * std::cos(phi);
+    const double l0 = q + 2.0 * p * std::cos(phi + 2.0 * 3.14159265358979323846 / 3.0);
+    const double l1 = 3.0 * q - l2 - l0;
+    const Eigen::Matrix3d a = cov - l0 * Eigen::Matrix3d::Identity();
+    const Eigen::Vector3d c01 = a.row(0).cross(a.row(1)), c02 = a.row(0).cross(a.row(2)), c12 = a.row(1).cross(a.row(2));
+    const double n01 = c01.squaredNorm(), n02 = c02.squaredNorm(), n12 = c12.squaredNorm();
+    const double best = std::max({n01, n02, n12});
+    if (l1 - l0 > 1e-6 * (l2 - l0) && best > 0) {
+      f.normal = (best == n01 ? c01 : best == n02 ? c02 : c12) / std::sqrt(best);
+      f.lambda = Eigen::Vector3d(l0, l1, l2).cwiseMax(0.0);
+      f.ok = true;
+      return f;
+    }
+  }
   Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig;
   eig.computeDirect(cov);  // closed form for 3x3; eigenvalues ascending
   f.normal = eig.eigenvectors().col(0);
@@ -110,7 +137,8 @@ double LocalStep(const Cloud& cloud, const Grid& g, size_t i, const Eigen::Vecto
     const int32_t j = g.At(r, c);
     if (j < 0) continue;
     const Eigen::Vector3d v = (cloud.points[j] - cloud.viewpoint[j]).normalized();
-    return std::atan2(u.cross(v).norm(), u.dot(v)) / span;
+    // The chord between unit vectors: the angle to 1e-4 (relative) below 2 deg.
+    return (u - v).norm() / span;
   }
   return fallback;
 }
@@ -194,7 +222,9 @@ void OrganisedPoint(const Cloud& cloud, const NormalOptions& o, size_t i, Normal
 
 // Rows between evaluated ones (sub-lattice), or 1 where every row is.
 int RowSubsample(const Grid& g, const NormalOptions& o) {
-  return o.row_subsample > 1 && g.col_step_rad >= 2 * g.row_step_rad ? o.row_subsample : 1;
+  // Never sparser than the columns: at most col_step / row_step rows.
+  const double ratio = g.row_step_rad > 0 ? g.col_step_rad / g.row_step_rad : 1.0;
+  return std::max(1, std::min(o.row_subsample, static_cast<int>(std::floor(ratio))));
 }
 
 void OrganisedRange(const Cloud& cloud, const NormalOptions& o, size_t begin, size_t end, bool evaluated, Normals& out) {

@@ -5,7 +5,8 @@
 #include <chrono>
 #include <cmath>
 #include <numeric>
-#include <unordered_set>
+#include <climits>
+#include <cstdint>
 
 #include "recon/error.h"
 #include "recon/kdtree.h"
@@ -86,10 +87,17 @@ double RegionCurvature(const Cloud& cloud, const Normals& nr, const std::vector<
   // turn but of a box that reached across a crease: they are left out too.
   const float cos_max = static_cast<float>(std::cos(25.0 * 3.14159265358979323846 / 180.0));
   const Eigen::Vector3f pn = plane.normal.cast<float>();
+  // A slope is well estimated from a few thousand points: large planes are
+  // sampled evenly.
+  constexpr size_t kSample = 8192;
+  const size_t stride = std::max<size_t>(1, all_members.size() / kSample);
   std::vector<int32_t> members;
-  for (int32_t i : all_members)
+  for (size_t k = 0; k < all_members.size(); k += stride) {
+    const int32_t i = all_members[k];
     if (nr.flatness[i] <= flat && std::abs(nr.normal[i].dot(pn)) >= cos_max) members.push_back(i);
-  if (members.size() < 10) members = all_members;
+  }
+  if (members.size() < 10)
+    for (size_t k = 0; k < all_members.size(); k += stride) members.push_back(all_members[k]);
   Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
   for (int32_t i : members) {
     const Eigen::Vector3d q = cloud.points[i] - plane.centroid;
@@ -162,7 +170,7 @@ std::vector<Region> GrowRegions(const Cloud& cloud, const Normals& nr, const Nei
         continue;
       }
       r.plane = FitPlane(r.sums, r.View());
-      if (RegionCurvature(cloud, nr, members, r.plane, static_cast<float>(o.grow_max_flatness)) > o.max_region_curvature) {
+      if (RegionCurvature(cloud, nr, members, r.plane, static_cast<float>(o.seed_max_flatness)) > o.max_region_curvature) {
         ++curved;
         for (int32_t m : members) label[m] = kTried;
         continue;
@@ -211,15 +219,30 @@ std::vector<int32_t> MergeByVicinity(std::vector<Region>& regions, const Segment
 
 // Area covered by a plane's points: occupied cells of a grid laid on the plane.
 double CoveredArea(const Cloud& cloud, const std::vector<int32_t>& idx, const Plane& p, double cell) {
+  if (idx.empty()) return 0.0;
   const Eigen::Vector3d u = p.normal.unitOrthogonal(), v = p.normal.cross(u);
-  std::unordered_set<int64_t> cells;
-  cells.reserve(idx.size() / 4 + 16);
-  for (int32_t i : idx) {
-    const Eigen::Vector3d q = cloud.points[i] - p.centroid;
+  std::vector<std::pair<int64_t, int64_t>> ab(idx.size());
+  int64_t a_lo = INT64_MAX, a_hi = INT64_MIN, b_lo = INT64_MAX, b_hi = INT64_MIN;
+  for (size_t k = 0; k < idx.size(); ++k) {
+    const Eigen::Vector3d q = cloud.points[idx[k]] - p.centroid;
     const int64_t a = static_cast<int64_t>(std::floor(u.dot(q) / cell)), b = static_cast<int64_t>(std::floor(v.dot(q) / cell));
-    cells.insert((a << 32) ^ (b & 0xFFFFFFFFll));
+    ab[k] = {a, b};
+    a_lo = std::min(a_lo, a), a_hi = std::max(a_hi, a), b_lo = std::min(b_lo, b), b_hi = std::max(b_hi, b);
   }
-  return static_cast<double>(cells.size()) * cell * cell;
+  size_t occupied = 0;
+  const uint64_t wa = static_cast<uint64_t>(a_hi - a_lo) + 1, wb = static_cast<uint64_t>(b_hi - b_lo) + 1;
+  if (wa * wb <= (uint64_t{1} << 26)) {  // a bitmap over the bounding box (at most 8 MB)
+    std::vector<uint8_t> seen(wa * wb, 0);
+    for (const auto& [a, b] : ab) {
+      uint8_t& c = seen[static_cast<uint64_t>(a - a_lo) * wb + static_cast<uint64_t>(b - b_lo)];
+      occupied += !c;
+      c = 1;
+    }
+  } else {
+    std::sort(ab.begin(), ab.end());
+    occupied = static_cast<size_t>(std::unique(ab.begin(), ab.end()) - ab.begin());
+  }
+  return static_cast<double>(occupied) * cell * cell;
 }
 
 // Final, boundaries: where two planes meet, the growth of the one that got
@@ -344,8 +367,22 @@ Segmentation SegmentPlanes(const Cloud& cloud, const Normals& nr, const SegmentO
   t = Clock::now();
   if (o.reassign_distance_m > 0) {
     std::vector<int32_t> frontier;
-    for (size_t i = 0; i < n; ++i)
-      if (out.label[i] >= 0) frontier.push_back(static_cast<int32_t>(i));
+    if (cloud.organised()) {
+      // The grid neighbourhood is symmetric: only planes' points beside a
+      // discarded point can spread (the same points in the same order as
+      // scanning them all, at a fraction of the cost).
+      std::vector<uint8_t> in(n, 0);
+      for (size_t i = 0; i < n; ++i)
+        if (out.label[i] == -1)
+          nb.ForEach(i, [&](int32_t j) {
+            if (out.label[j] >= 0) in[j] = 1;
+          });
+      for (size_t i = 0; i < n; ++i)
+        if (in[i]) frontier.push_back(static_cast<int32_t>(i));
+    } else {
+      for (size_t i = 0; i < n; ++i)
+        if (out.label[i] >= 0) frontier.push_back(static_cast<int32_t>(i));
+    }
     for (size_t q = 0; q < frontier.size(); ++q) {
       const int32_t from = frontier[q];
       const Plane& plane = planes[out.label[from]].plane;
