@@ -203,17 +203,19 @@ void OrganisedPoint(const Cloud& cloud, const NormalOptions& o, size_t i, Normal
       // across a surface narrower than itself (a door jamb a few beams
       // wide). Try boxes with the point on their edge, and thin ones two
       // cells wide and twice as long, and keep the one that fits a plane
-      // best (the smallest lambda3) among those through the point.
+      // best (the smallest lambda3) among those through the point, stopping
+      // at the first within the noise (the wide shifted boxes come first:
+      // more points, a steadier normal).
       const int t = 2 * h;
-      const int kDense = 3;
       const int candidates[8][4] = {{-h, h, -t, 0}, {-h, h, 0, t}, {-t, 0, -h, h}, {0, t, -h, h},
                                     {-t, t, -1, 0}, {-t, t, 0, 1}, {-1, 0, -t, t}, {0, 1, -t, t}};
       for (const auto& w : candidates) {
-        const NeighbourFit f = window(w[0], w[1], w[2], w[3], std::max(1, rs / kDense));
+        const NeighbourFit f = window(w[0], w[1], w[2], w[3], rs);
         // The plane must pass through the point itself (the origin of the
         // offsets): a box on the neighbouring surface fits that surface.
         const bool through = std::abs(f.fit.normal.dot(f.fit.mean)) <= o.shift_rms_m;
         if (f.ok && through && (!best.ok || f.fit.lambda[0] < best.fit.lambda[0])) best = f;
+        if (best.ok && best.fit.lambda[0] <= shift2) break;  // a plane within the noise: good enough
       }
     }
     Store(best, view, out, i);

@@ -195,7 +195,9 @@ std::vector<int32_t> MergeByVicinity(std::vector<Region>& regions, const Segment
     for (size_t m = 0; m < merged.size() && into < 0; ++m) {
       const Plane& a = merged[m].plane;
       const Plane& b = cand.plane;
-      if (a.normal.dot(b.normal) < cos_merge) continue;
+      // Unoriented: a viewpoint on or near the plane (a cloud file's
+      // default origin on the floor) leaves its side undecided.
+      if (std::abs(a.normal.dot(b.normal)) < cos_merge) continue;
       if (std::abs(a.Distance(b.centroid)) > o.merge_offset_m || std::abs(b.Distance(a.centroid)) > o.merge_offset_m)
         continue;
       PlaneSums s = merged[m].sums;
@@ -416,13 +418,24 @@ Segmentation SegmentPlanes(const Cloud& cloud, const Normals& nr, const SegmentO
     for (auto& l : out.label) l = l >= 0 ? remap[l] : -1;
     planes = std::move(flat);
   }
-  std::vector<PlaneSums> sums(planes.size());
-  std::vector<Eigen::Vector3d> views(planes.size(), Eigen::Vector3d::Zero());
+  // Refit on the final members, and merge once more by vicinity: a piece
+  // whose first fit was tilted (grown from a narrow strip) may only now be
+  // seen to lie on its neighbour's plane.
+  for (Region& r : planes) r.sums = PlaneSums{}, r.view_sum.setZero();
   for (size_t i = 0; i < n; ++i)
     if (out.label[i] >= 0) {
-      sums[out.label[i]].Add(cloud.points[i]);
-      views[out.label[i]] += ViewOf(cloud, i);
+      planes[out.label[i]].sums.Add(cloud.points[i]);
+      planes[out.label[i]].view_sum += ViewOf(cloud, i);
     }
+  for (Region& r : planes) r.plane = FitPlane(r.sums, r.View());
+  std::vector<Region> remerged;
+  const std::vector<int32_t> final_map = MergeByVicinity(planes, o, remerged);
+  for (auto& l : out.label)
+    if (l >= 0) l = final_map[l];
+  planes = std::move(remerged);
+  std::vector<PlaneSums> sums(planes.size());
+  std::vector<Eigen::Vector3d> views(planes.size(), Eigen::Vector3d::Zero());
+  for (size_t k = 0; k < planes.size(); ++k) sums[k] = planes[k].sums, views[k] = planes[k].view_sum;
   // Ids by decreasing size.
   std::vector<int32_t> order(planes.size());
   std::iota(order.begin(), order.end(), 0);

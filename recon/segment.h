@@ -17,7 +17,7 @@ namespace envrecon {
 struct SegmentOptions {
   // Stage 1, initial planes: seeds are the flattest points; a neighbour joins
   // while its normal and its distance agree with the region's plane.
-  double seed_max_flatness = 0.03;     // lambda3 / lambda2 of a seed
+  double seed_max_flatness = 0.05;     // lambda3 / lambda2 of a seed
   double grow_max_flatness = 0.1;      // of any point that joins
   double grow_angle_rad = 8.0 * 3.14159265358979323846 / 180.0;
   double grow_distance_m = 0.025;

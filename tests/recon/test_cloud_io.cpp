@@ -156,7 +156,8 @@ TEST(CloudIo, AnOrganisedPcdReconstructsToTheRoomsPlanes) {
   const eval::HooverScore h = eval::ScoreSegmentation(*room.ds.truth, TruthSurfaces(room.ds), c.points,
                                                       r.segmentation.label, r.segmentation.planes);
   EXPECT_EQ(h.true_regions, 3);
-  EXPECT_EQ(h.correct, 3);
+  EXPECT_EQ(h.correct, 3) << "over " << h.over << " under " << h.under << " missed " << h.missed << " noise " << h.noise
+                          << " discarded " << h.discarded << " of " << h.returns;
 }
 
 void ExpectCloudError(const std::string& text, const std::string& where) {
