@@ -45,12 +45,12 @@ struct NormalOptions {
   double shift_rms_m = 0.006;
   // Organised grids sampled much more densely along one axis (the tilt rows
   // of a stepper sweep: 0.09 deg against 0.5 deg beams) are evaluated on a
-  // sub-lattice: every n-th row, n = row_subsample but never more than the
-  // column step over the row step (so evaluated rows are never farther apart
-  // than the columns); a point between takes the normal of the nearer
-  // evaluated neighbour in its column (within copy_max_m), else its own fit.
-  // 1 evaluates every point.
-  int row_subsample = 4;
+  // sub-lattice: every n-th row, n the column step over the row step
+  // (rounded down: evaluated rows are never farther apart than the columns;
+  // 5 for that sweep) but at most row_subsample; a point between takes the
+  // normal of the nearer evaluated neighbour in its column (within
+  // copy_max_m), else its own fit. 1 evaluates every point.
+  int row_subsample = 8;
   double copy_max_m = 0.05;
   int knn = 24;                    // unorganised clouds: nearest neighbours (k-d tree)
   double knn_max_radius_m = 0.15;  // ... within this radius
