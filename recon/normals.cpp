@@ -150,17 +150,30 @@ int Stride(double step, double per_cell, int max_stride) {
   return std::clamp(static_cast<int>(std::lround(step / per_cell)), 1, std::max(1, max_stride));
 }
 
+// The angular step of point i's lattice: equal along both axes (the denser
+// one strided), widened near the sensor so the box spans at least
+// min_half_extent_m.
+double BoxStep(const Grid& g, const NormalOptions& o, double range) {
+  return std::max({g.row_step_rad, g.col_step_rad, o.min_half_extent_m / (o.half_window * std::max(range, 1e-3))});
+}
+
+// Rows are fitted every EvaluateEvery rows: as many rows as one lattice step
+// of the point's box spans (so the rows between are never farther from a
+// fitted row than the box's own cells), at most row_subsample.
+int EvaluateEvery(const Cloud& cloud, const Grid& g, const NormalOptions& o, size_t i) {
+  if (o.row_subsample <= 1 || !(g.row_step_rad > 0)) return 1;
+  const double step = BoxStep(g, o, (cloud.viewpoint[i] - cloud.points[i]).norm());
+  return std::clamp(static_cast<int>(std::floor(step / g.row_step_rad + 1e-9)), 1, o.row_subsample);
+}
+
 void OrganisedPoint(const Cloud& cloud, const NormalOptions& o, size_t i, Normals& out) {
   {
     const Grid& g = cloud.grids[cloud.grid_id[i]];
     const Eigen::Vector3d& c = cloud.points[i];
     const Eigen::Vector3d view = cloud.viewpoint[i] - c;
     const double range = view.norm();
-    // Equal angular steps along both axes (stride the denser one), widened
-    // near the sensor so the box spans at least min_half_extent_m; the
-    // strides come from the local angular spacing of the grid.
-    const double step = std::max({g.row_step_rad, g.col_step_rad,
-                                  o.min_half_extent_m / (o.half_window * std::max(range, 1e-3))});
+    // The strides come from the local angular spacing of the grid.
+    const double step = BoxStep(g, o, range);
     const Eigen::Vector3d u = -view / std::max(range, 1e-12);
     const int nominal_rs = std::max(1, static_cast<int>(std::lround(step / g.row_step_rad)));
     const int nominal_cs = std::max(1, static_cast<int>(std::lround(step / g.col_step_rad)));
@@ -222,33 +235,34 @@ void OrganisedPoint(const Cloud& cloud, const NormalOptions& o, size_t i, Normal
   }
 }
 
-// Rows between evaluated ones (sub-lattice), or 1 where every row is.
-int RowSubsample(const Grid& g, const NormalOptions& o) {
-  // Never sparser than the columns: at most col_step / row_step rows.
-  const double ratio = g.row_step_rad > 0 ? g.col_step_rad / g.row_step_rad : 1.0;
-  return std::max(1, std::min(o.row_subsample, static_cast<int>(std::floor(ratio))));
-}
-
-void OrganisedRange(const Cloud& cloud, const NormalOptions& o, size_t begin, size_t end, bool evaluated, Normals& out) {
+void OrganisedRange(const Cloud& cloud, const NormalOptions& o, size_t begin, size_t end, bool evaluated,
+                    std::vector<uint8_t>& fitted, Normals& out) {
   for (size_t i = begin; i < end; ++i) {
     const Grid& g = cloud.grids[cloud.grid_id[i]];
-    const int sub = RowSubsample(g, o);
     const int r = cloud.row[i];
-    if ((r % sub == 0) != evaluated) continue;
     if (evaluated) {
+      if (r % EvaluateEvery(cloud, g, o, i) != 0) continue;
       OrganisedPoint(cloud, o, i, out);
+      fitted[i] = 1;
       continue;
     }
-    // Between evaluated rows: the nearer evaluated neighbour in this column.
-    const int below = r - r % sub, above = below + sub;
+    if (fitted[i]) continue;
+    // Between fitted rows: the nearer of the nearest fitted neighbours above
+    // and below in this column.
     int32_t best = -1;
     double best_d = o.copy_max_m;
-    for (int rr : {below, above}) {
-      if (rr >= g.rows) continue;
-      const int32_t j = g.At(rr, cloud.col[i]);
-      if (j < 0 || !out.valid[j]) continue;
-      const double dist = (cloud.points[j] - cloud.points[i]).norm();
-      if (dist <= best_d) best_d = dist, best = j;
+    for (int dir : {-1, 1}) {
+      for (int k = 1; k <= o.row_subsample; ++k) {
+        const int rr = r + dir * k;
+        if (rr < 0 || rr >= g.rows) break;
+        const int32_t j = g.At(rr, cloud.col[i]);
+        if (j < 0 || !fitted[j]) continue;
+        if (out.valid[j]) {
+          const double dist = (cloud.points[j] - cloud.points[i]).norm();
+          if (dist <= best_d) best_d = dist, best = j;
+        }
+        break;
+      }
     }
     if (best < 0) {
       OrganisedPoint(cloud, o, i, out);
@@ -318,8 +332,9 @@ Normals ComputeNormals(const Cloud& cloud, const NormalOptions& o, int threads) 
   out.valid.assign(n, 0);
   if (cloud.organised()) {
     // Evaluated rows first; the rows between then copy from them.
-    ParallelFor(n, threads, [&](size_t b, size_t e) { OrganisedRange(cloud, o, b, e, true, out); });
-    ParallelFor(n, threads, [&](size_t b, size_t e) { OrganisedRange(cloud, o, b, e, false, out); });
+    std::vector<uint8_t> fitted(n, 0);
+    ParallelFor(n, threads, [&](size_t b, size_t e) { OrganisedRange(cloud, o, b, e, true, fitted, out); });
+    ParallelFor(n, threads, [&](size_t b, size_t e) { OrganisedRange(cloud, o, b, e, false, fitted, out); });
   } else {
     PointsAdaptor adaptor{cloud.points};
     KdTree tree(3, adaptor, nanoflann::KDTreeSingleIndexAdaptorParams(16));

@@ -132,6 +132,7 @@ std::vector<Region> GrowRegions(const Cloud& cloud, const Normals& nr, const Nei
       buckets[std::min(kBuckets - 1, static_cast<int>(nr.flatness[i] / o.seed_max_flatness * kBuckets))].push_back(
           static_cast<int32_t>(i));
   const float cos_grow = static_cast<float>(std::cos(o.grow_angle_rad));
+  const double max_normal_se = std::tan(o.grow_angle_rad / 4);
   std::vector<Region> regions;
   std::vector<int32_t> queue, members;
   constexpr int32_t kTried = -2;
@@ -160,7 +161,20 @@ std::vector<Region> GrowRegions(const Cloud& cloud, const Normals& nr, const Nei
           r.sums.Add(p);
           r.view_sum += ViewOf(cloud, j);
           if (r.sums.n >= next_fit) {
-            r.plane = FitPlane(r.sums, r.View());
+            // Refit, but keep the seed's normal while the points cannot yet
+            // tell it better: the first few neighbours on a grid whose rows
+            // are 0.09 deg apart lie nearly on a line, and a plane through a
+            // line turns freely about it (the growth would stall in a
+            // wrong plane). The normal's standard error is about
+            // sqrt(lambda3 / (lambda2 n)).
+            const Plane fit = FitPlane(r.sums, r.View());
+            const double se = std::sqrt(fit.eigenvalues[0] / (fit.eigenvalues[1] * static_cast<double>(fit.count)));
+            if (se <= max_normal_se) {
+              r.plane = fit;
+            } else {
+              r.plane.centroid = fit.centroid;
+              r.plane.d = r.plane.normal.dot(fit.centroid);
+            }
             next_fit = r.sums.n + r.sums.n / 2;
           }
         });
