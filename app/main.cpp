@@ -7,6 +7,7 @@
 #include "app/config.h"
 #include "recon/error.h"
 #include "recon/log.h"
+#include "recon/memory.h"
 
 namespace {
 
@@ -25,6 +26,7 @@ void AddCommonArgs(CLI::App* cmd, CommonArgs& a, unsigned scope) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  envrecon::KeepFreedMemoryForReuse();
   envrecon::SetLogSink([](envrecon::LogLevel level, const std::string& msg) {
     if (level >= envrecon::LogLevel::kWarning) std::fprintf(stderr, "envrecon: %s\n", msg.c_str());
   });

@@ -4,6 +4,7 @@
 #include <benchmark/benchmark.h>
 
 #include "recon/cloud.h"
+#include "recon/memory.h"
 #include "recon/reconstruct.h"
 #include "sim/scene_io.h"
 #include "sim/simulate.h"
@@ -75,4 +76,12 @@ BENCHMARK(BM_WholeReconstruct)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->U
 
 }  // namespace
 
-BENCHMARK_MAIN();
+// The allocator settings of the envrecon executable (recon/memory.h).
+int main(int argc, char** argv) {
+  envrecon::KeepFreedMemoryForReuse();
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}

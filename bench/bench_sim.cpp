@@ -8,6 +8,7 @@
 #include <random>
 
 #include "recon/dataset.h"
+#include "recon/memory.h"
 #include "sim/raycaster.h"
 #include "sim/scene_io.h"
 #include "sim/simulate.h"
@@ -97,4 +98,12 @@ BENCHMARK(BM_DatasetWriteRead)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 
-BENCHMARK_MAIN();
+// The allocator settings of the envrecon executable (recon/memory.h).
+int main(int argc, char** argv) {
+  envrecon::KeepFreedMemoryForReuse();
+  benchmark::Initialize(&argc, argv);
+  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}

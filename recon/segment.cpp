@@ -133,8 +133,12 @@ std::vector<Region> GrowRegions(const Cloud& cloud, const Normals& nr, const Nei
           static_cast<int32_t>(i));
   const float cos_grow = static_cast<float>(std::cos(o.grow_angle_rad));
   const double max_normal_se = std::tan(o.grow_angle_rad / 4);
+  // Points that may join a region (a valid, flat enough normal), in one array.
+  std::vector<uint8_t> eligible(n);
+  for (size_t i = 0; i < n; ++i) eligible[i] = nr.valid[i] && nr.flatness[i] <= o.grow_max_flatness;
   std::vector<Region> regions;
   std::vector<int32_t> queue, members;
+  queue.reserve(n / 4), members.reserve(n / 4);
   constexpr int32_t kTried = -2;
   for (const auto& bucket : buckets)
     for (int32_t seed : bucket) {
@@ -151,7 +155,7 @@ std::vector<Region> GrowRegions(const Cloud& cloud, const Normals& nr, const Nei
       long long next_fit = 8;
       for (size_t q = 0; q < queue.size(); ++q) {
         nb.ForEach(static_cast<size_t>(queue[q]), [&](int32_t j) {
-          if (label[j] != -1 || !nr.valid[j] || nr.flatness[j] > o.grow_max_flatness) return;
+          if (label[j] != -1 || !eligible[j]) return;
           const Eigen::Vector3d& p = cloud.points[j];
           if (std::abs(r.plane.Distance(p)) > o.grow_distance_m) return;
           if (std::abs(nr.normal[j].dot(r.plane.normal.cast<float>())) < cos_grow) return;
@@ -275,11 +279,31 @@ void SettleBoundaries(const Cloud& cloud, const Neighbours& nb, const std::vecto
   std::vector<int32_t> to;
   std::vector<uint8_t> queued(n, 0);
   todo.reserve(n / 8);
-  for (size_t i = 0; i < n; ++i) {
-    if (label[i] < 0) continue;
-    bool edge = false;
-    nb.ForEach(i, [&](int32_t j) { edge |= label[j] >= 0 && label[j] != label[i]; });
-    if (edge) todo.push_back(static_cast<int32_t>(i));
+  if (cloud.organised()) {
+    // Each grid edge once (right, down and the two diagonals below): both
+    // ends of an edge between two planes are on the boundary.
+    std::vector<uint8_t> edge(n, 0);
+    for (const Grid& g : cloud.grids)
+      for (int r = 0; r < g.rows; ++r)
+        for (int c = 0; c < g.cols; ++c) {
+          const int32_t i = g.At(r, c);
+          if (i < 0 || label[i] < 0) continue;
+          auto pair = [&](int rr, int cc) {
+            if (rr >= g.rows || cc < 0 || cc >= g.cols) return;
+            const int32_t j = g.At(rr, cc);
+            if (j >= 0 && label[j] >= 0 && label[j] != label[i]) edge[i] = edge[j] = 1;
+          };
+          pair(r, c + 1), pair(r + 1, c - 1), pair(r + 1, c), pair(r + 1, c + 1);
+        }
+    for (size_t i = 0; i < n; ++i)
+      if (edge[i]) todo.push_back(static_cast<int32_t>(i));
+  } else {
+    for (size_t i = 0; i < n; ++i) {
+      if (label[i] < 0) continue;
+      bool edge = false;
+      nb.ForEach(i, [&](int32_t j) { edge |= label[j] >= 0 && label[j] != label[i]; });
+      if (edge) todo.push_back(static_cast<int32_t>(i));
+    }
   }
   for (int pass = 0; pass < o.boundary_passes && !todo.empty(); ++pass) {
     moved.clear();
