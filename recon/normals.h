@@ -52,7 +52,7 @@ struct NormalOptions {
   // copy_max_m), else its own fit. 1 evaluates every point.
   int row_subsample = 8;
   double copy_max_m = 0.05;
-  int knn = 24;                    // unorganised clouds: nearest neighbours (k-d tree)
+  int knn = 16;                    // unorganised clouds: nearest neighbours (k-d tree)
   double knn_max_radius_m = 0.15;  // ... within this radius
   void Check() const;              // throws OptionError
 };

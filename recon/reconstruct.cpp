@@ -13,10 +13,30 @@ ReconResult Reconstruct(const Cloud& cloud, const ReconOptions& o) {
   ReconResult r;
   const int threads = o.threads > 0 ? o.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   auto t = Clock::now();
-  r.normals = ComputeNormals(cloud, o.normals, threads);
-  r.normals_s = std::chrono::duration<double>(Clock::now() - t).count();
-  t = Clock::now();
-  r.segmentation = SegmentPlanes(cloud, r.normals, o.segment);
+  if (!cloud.organised() && o.segment.voxel_m > 0 && cloud.size() > 0) {
+    // Unorganised: normals and grouping on voxel centroids, carried back.
+    const VoxelCloud voxels = ReduceToVoxels(cloud, o.segment.voxel_m);
+    const Normals vn = ComputeNormals(voxels.cloud, o.normals, threads);
+    r.normals.normal.resize(cloud.size());
+    r.normals.eigenvalues.resize(cloud.size());
+    r.normals.flatness.resize(cloud.size());
+    r.normals.valid.resize(cloud.size());
+    for (size_t i = 0; i < cloud.size(); ++i) {
+      const int32_t v = voxels.voxel_of[i];
+      r.normals.normal[i] = vn.normal[v];
+      r.normals.eigenvalues[i] = vn.eigenvalues[v];
+      r.normals.flatness[i] = vn.flatness[v];
+      r.normals.valid[i] = vn.valid[v];
+    }
+    r.normals_s = std::chrono::duration<double>(Clock::now() - t).count();
+    t = Clock::now();
+    r.segmentation = CarryToPoints(cloud, voxels, SegmentPlanes(voxels.cloud, vn, o.segment), o.segment);
+  } else {
+    r.normals = ComputeNormals(cloud, o.normals, threads);
+    r.normals_s = std::chrono::duration<double>(Clock::now() - t).count();
+    t = Clock::now();
+    r.segmentation = SegmentPlanes(cloud, r.normals, o.segment);
+  }
   r.segment_s = std::chrono::duration<double>(Clock::now() - t).count();
   if (!r.segmentation.success) return r;
   t = Clock::now();

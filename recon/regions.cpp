@@ -182,6 +182,22 @@ std::vector<PlaneRegions> ExtractRegions(const Cloud& cloud, const std::vector<i
     for (auto e = dt.finite_edges_begin(); e != dt.finite_edges_end(); ++e)
       lens.push_back(std::sqrt(dt.segment(*e).squared_length()));
     if (lens.empty()) continue;
+    if (step <= 0) {
+      // No sensor grid to tell the sampling (an unorganised cloud): the
+      // local spacing at a vertex is the median of its Delaunay edges, so
+      // sparsely sampled parts (far, grazing) are not cut into pieces.
+      std::vector<double> around;
+      for (auto vtx = dt.finite_vertices_begin(); vtx != dt.finite_vertices_end(); ++vtx) {
+        around.clear();
+        auto e = dt.incident_edges(vtx), end = e;
+        do {
+          if (!dt.is_infinite(e)) around.push_back(std::sqrt(dt.segment(*e).squared_length()));
+        } while (++e != end);
+        if (around.empty()) continue;
+        std::nth_element(around.begin(), around.begin() + static_cast<long>(around.size() / 2), around.end());
+        spacing[vtx->info()] = around[around.size() / 2];
+      }
+    }
     std::nth_element(lens.begin(), lens.begin() + static_cast<long>(lens.size() / 2), lens.end());
     const double limit = std::max(o.min_edge_m, o.edge_factor * lens[lens.size() / 2]);
     out[p].edge_limit_m = limit;

@@ -2,10 +2,14 @@
 
 #include <Eigen/Eigenvalues>
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <numeric>
 #include <climits>
+#include <limits>
+#include <stdexcept>
+#include <string>
 #include <cstdint>
 
 #include "recon/error.h"
@@ -352,6 +356,7 @@ void SegmentOptions::Check() const {
   if (!(reassign_distance_m >= 0)) throw OptionError("segment.reassign_distance_m must be >= 0");
   if (min_region_points < 3 || min_plane_points < 3) throw OptionError("segment.min_*_points must be at least 3");
   if (knn < 3 || knn > 100) throw OptionError("segment.knn must be in [3, 100]");
+  if (!(voxel_m >= 0) || !std::isfinite(voxel_m)) throw OptionError("segment.voxel_m must be >= 0");
   if (boundary_passes < 0 || boundary_passes > 100) throw OptionError("segment.boundary_passes must be in [0, 100]");
 }
 
@@ -371,6 +376,7 @@ Segmentation SegmentPlanes(const Cloud& cloud, const Normals& nr, const SegmentO
   std::vector<Region> regions = GrowRegions(cloud, nr, nb, o, out.label, out.stats.curved_regions);
   out.stats.initial_planes = static_cast<long long>(regions.size());
   out.stats.initial_discarded = std::count(out.label.begin(), out.label.end(), -1);
+  out.initial_label = out.label;
   out.stats.grow_s = Since(t);
 
   t = Clock::now();
@@ -493,6 +499,157 @@ Segmentation SegmentPlanes(const Cloud& cloud, const Normals& nr, const SegmentO
   out.stats.final_discarded = std::count(out.label.begin(), out.label.end(), -1);
   out.stats.final_s = Since(t);
   out.success = true;
+  return out;
+}
+
+namespace {
+uint64_t VoxelKey(const Eigen::Vector3i& c) {
+  return (static_cast<uint64_t>(c.x()) << 42) | (static_cast<uint64_t>(c.y()) << 21) | static_cast<uint64_t>(c.z());
+}
+}  // namespace
+
+int32_t VoxelCloud::Find(const Eigen::Vector3i& c) const {
+  constexpr int kAxis = 1 << 21;
+  if ((c.array() < 0).any() || (c.array() >= kAxis).any()) return -1;
+  const uint64_t key = VoxelKey(c);
+  const auto it = std::lower_bound(by_key.begin(), by_key.end(), std::make_pair(key, int32_t{-1}));
+  return it != by_key.end() && it->first == key ? it->second : -1;
+}
+
+VoxelCloud ReduceToVoxels(const Cloud& cloud, double voxel_m) {
+  if (!(voxel_m > 0)) throw OptionError("ReduceToVoxels: the voxel size must be positive");
+  const size_t n = cloud.size();
+  VoxelCloud out;
+  out.voxel_of.assign(n, -1);
+  // Voxel keys, 21 bits per axis (2 million voxels per axis: 63 km at 3 cm).
+  std::vector<std::pair<uint64_t, int32_t>> keys(n);
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
+  for (const auto& p : cloud.points) lo = lo.cwiseMin(p);
+  constexpr int64_t kAxis = int64_t{1} << 21;
+  for (size_t i = 0; i < n; ++i) {
+    const Eigen::Vector3d q = (cloud.points[i] - lo) / voxel_m;
+    Eigen::Vector3i c;
+    for (int a = 0; a < 3; ++a) {
+      const int64_t k = static_cast<int64_t>(std::floor(q[a]));
+      if (k < 0 || k >= kAxis) throw InputError("ReduceToVoxels: the cloud spans more than 2^21 voxels of " +
+                                                std::to_string(voxel_m) + " m along an axis");
+      c[a] = static_cast<int>(k);
+    }
+    keys[i] = {VoxelKey(c), static_cast<int32_t>(i)};
+  }
+  std::sort(keys.begin(), keys.end());
+  // Voxels numbered in order of their first point, so the result does not
+  // depend on the key layout.
+  std::vector<std::pair<int32_t, size_t>> first;  // (first point, start in keys)
+  for (size_t k = 0; k < n; ++k)
+    if (k == 0 || keys[k].first != keys[k - 1].first) first.push_back({keys[k].second, k});
+  std::sort(first.begin(), first.end());
+  std::vector<size_t> start(first.size());
+  const bool views = !cloud.viewpoint.empty();
+  for (size_t v = 0; v < first.size(); ++v) {
+    Eigen::Vector3d sum = Eigen::Vector3d::Zero(), view = Eigen::Vector3d::Zero();
+    int32_t count = 0;
+    for (size_t k = first[v].second; k < n && keys[k].first == keys[first[v].second].first; ++k) {
+      const int32_t i = keys[k].second;
+      sum += cloud.points[i];
+      if (views) view += cloud.viewpoint[i];
+      out.voxel_of[i] = static_cast<int32_t>(v);
+      ++count;
+    }
+    out.cloud.points.push_back(sum / count);
+    if (views) out.cloud.viewpoint.push_back(view / count);
+    out.count.push_back(count);
+    const uint64_t key = keys[first[v].second].first;
+    out.cell.emplace_back(static_cast<int>(key >> 42), static_cast<int>((key >> 21) & (kAxis - 1)),
+                          static_cast<int>(key & (kAxis - 1)));
+    out.by_key.push_back({key, static_cast<int32_t>(v)});
+  }
+  std::sort(out.by_key.begin(), out.by_key.end());
+  out.cloud.grid_id.assign(out.cloud.size(), -1);
+  return out;
+}
+
+Segmentation CarryToPoints(const Cloud& cloud, const VoxelCloud& voxels, const Segmentation& vs, const SegmentOptions& o) {
+  o.Check();
+  if (voxels.voxel_of.size() != cloud.size() || vs.label.size() != voxels.cloud.size())
+    throw std::invalid_argument("CarryToPoints: the voxels do not match the cloud or the segmentation");
+  Segmentation out;
+  out.success = vs.success;
+  out.message = vs.message;
+  out.stats = vs.stats;
+  const size_t n = cloud.size();
+  out.stats.points = static_cast<long long>(n);
+  auto points_discarded = [&](const std::vector<int32_t>& voxel_label) {
+    long long d = 0;
+    for (size_t i = 0; i < n; ++i) d += voxel_label.empty() || voxel_label[voxels.voxel_of[i]] < 0;
+    return d;
+  };
+  out.stats.initial_discarded = points_discarded(vs.initial_label);
+  out.initial_label.resize(n);
+  for (size_t i = 0; i < n; ++i)
+    out.initial_label[i] = vs.initial_label.empty() ? -1 : vs.initial_label[voxels.voxel_of[i]];
+  out.label.assign(n, -1);
+  if (!vs.success) return out;
+  auto t = Clock::now();
+  const size_t planes = vs.planes.size();
+  std::vector<PlaneSums> sums(planes);
+  std::vector<Eigen::Vector3d> views(planes, Eigen::Vector3d::Zero());
+  // Per voxel, the planes of it and of the 26 voxels around it.
+  const size_t nv = voxels.cloud.size();
+  std::vector<std::array<int32_t, 4>> near(nv);
+  for (size_t v = 0; v < nv; ++v) {
+    auto& c = near[v];
+    c.fill(-1);
+    int found = 0;
+    auto add = [&](int32_t l) {
+      if (l < 0) return;
+      for (int k = 0; k < found; ++k)
+        if (c[k] == l) return;
+      if (found < 4) c[found++] = l;
+    };
+    add(vs.label[v]);
+    for (int dx = -1; dx <= 1; ++dx)
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dz = -1; dz <= 1; ++dz)
+          if (dx || dy || dz) {
+            const int32_t w = voxels.Find(voxels.cell[v] + Eigen::Vector3i(dx, dy, dz));
+            if (w >= 0) add(vs.label[w]);
+          }
+  }
+  for (size_t i = 0; i < n; ++i) {
+    int32_t best = -1;
+    double best_d = o.reassign_distance_m;
+    for (int32_t l : near[voxels.voxel_of[i]]) {
+      if (l < 0) break;
+      const double d = std::abs(vs.planes[l].Distance(cloud.points[i]));
+      if (d <= best_d) best_d = d, best = l;
+    }
+    if (best < 0) continue;
+    out.label[i] = best;
+    sums[best].Add(cloud.points[i]);
+    views[best] += ViewOf(cloud, i);
+  }
+  // Ids by decreasing point count, as SegmentPlanes gives them; a plane left
+  // without points is dropped.
+  std::vector<int32_t> order;
+  for (size_t k = 0; k < planes; ++k)
+    if (sums[k].n >= 3) order.push_back(static_cast<int32_t>(k));
+  std::sort(order.begin(), order.end(), [&](int a, int b) { return sums[a].n > sums[b].n; });
+  std::vector<int32_t> rank(planes, -1);
+  for (size_t k = 0; k < order.size(); ++k) rank[order[k]] = static_cast<int32_t>(k);
+  for (auto& l : out.label)
+    if (l >= 0) l = rank[l];
+  std::vector<std::vector<int32_t>> members(order.size());
+  for (size_t i = 0; i < n; ++i)
+    if (out.label[i] >= 0) members[out.label[i]].push_back(static_cast<int32_t>(i));
+  for (size_t k = 0; k < order.size(); ++k) {
+    const int32_t m = order[k];
+    out.planes.push_back(FitPlane(sums[m], views[m] / static_cast<double>(std::max<long long>(1, sums[m].n))));
+    out.area_m2.push_back(CoveredArea(cloud, members[k], out.planes.back(), o.occupation_cell_m));
+  }
+  out.stats.final_planes = static_cast<long long>(out.planes.size());
+  out.stats.final_discarded = std::count(out.label.begin(), out.label.end(), -1);
+  out.stats.final_s += Since(t);
   return out;
 }
 

@@ -38,6 +38,11 @@ struct SegmentOptions {
   // Final: discarded points joined to a neighbouring plane they lie this
   // close to, spreading outwards from the planes (breadth first).
   double reassign_distance_m = 0.03;
+  // Unorganised clouds are grouped on the centroids of voxels this large
+  // (uniform density, a growth graph that spans the surfaces rather than
+  // strings along dense scan lines), the labels then carried back to the
+  // points (ReduceToVoxels, CarryToPoints). 0: group the points themselves.
+  double voxel_m = 0.03;
   // ... then, where two planes meet, points move to the neighbouring plane
   // they lie closer to (within reassign_distance_m), for at most this many
   // passes (one neighbour per pass; 0: off).
@@ -61,11 +66,35 @@ struct Segmentation {
   bool success = false;
   std::string message;                 // why not, when !success
   std::vector<int32_t> label;          // plane id per point, -1 discarded
+  std::vector<int32_t> initial_label;  // after stage 1 (initial planes' ids), -1 discarded
   std::vector<Plane> planes;           // ids in order of decreasing point count
   std::vector<double> area_m2;         // covered area per plane (occupation cells)
   SegmentStats stats;
 };
 
 Segmentation SegmentPlanes(const Cloud& cloud, const Normals& normals, const SegmentOptions& options);
+
+// An unorganised cloud reduced to the centroids of its occupied voxels (in
+// order of first occurrence), each with the mean viewpoint of its points.
+struct VoxelCloud {
+  Cloud cloud;                   // the centroids
+  std::vector<int32_t> voxel_of; // per input point: its voxel (index into cloud.points)
+  std::vector<int32_t> count;    // per voxel: its points
+  // Per voxel its integer cell (x, y, z in voxel units), and the voxels
+  // sorted by cell for lookups.
+  std::vector<Eigen::Vector3i> cell;
+  std::vector<std::pair<uint64_t, int32_t>> by_key;
+  int32_t Find(const Eigen::Vector3i& c) const;  // -1 where empty
+};
+VoxelCloud ReduceToVoxels(const Cloud& cloud, double voxel_m);
+
+// A segmentation of the voxels carried back to the points: a point takes
+// the nearest of the planes of its voxel and the 26 around it, when it lies
+// within reassign_distance_m of it (so labels settle at creases and cover
+// voxels that were discarded as a whole); the
+// planes are refitted on their points and the Table I counts given in points
+// (a stage's discarded points: those of its discarded voxels).
+Segmentation CarryToPoints(const Cloud& cloud, const VoxelCloud& voxels, const Segmentation& voxel_segmentation,
+                           const SegmentOptions& options);
 
 }  // namespace envrecon
