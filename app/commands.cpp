@@ -319,14 +319,12 @@ int RunReconstruct(const CommonArgs& args) {
   return 0;
 }
 
-// Reads what reconstruct wrote and scores it against the dataset's truth.
-eval::HooverScore EvaluateDirs(const Dataset& ds, const fs::path& recon_dir) {
-  if (!ds.truth) throw InputError("dataset has no ground truth: evaluate needs a simulated dataset");
+eval::HooverScore ScoreReconstruction(const GroundTruth& gt, const std::vector<int32_t>& truth,
+                                      const std::vector<Eigen::Vector3d>& true_points, const fs::path& recon_dir) {
   const PlyPoints labels = ReadPly(recon_dir / "labels.ply");
-  const std::vector<int32_t> truth = TruthSurfaces(ds);
   if (labels.plane.size() != truth.size() || labels.points.size() != truth.size())
     throw InputError((recon_dir / "labels.ply").string() + ": has " + std::to_string(labels.points.size()) +
-                     " points with plane labels, the dataset " + std::to_string(truth.size()) + " returns");
+                     " points with plane labels, the ground truth " + std::to_string(truth.size()) + " returns");
   const fs::path planes_path = recon_dir / "planes.json";
   const nlohmann::json pj = ReadJsonFile(planes_path);
   JsonIn in(pj, planes_path.string());
@@ -341,10 +339,16 @@ eval::HooverScore EvaluateDirs(const Dataset& ds, const fs::path& recon_dir) {
   for (int32_t l : labels.plane)
     if (l < -1 || l >= static_cast<int32_t>(planes.size()))
       throw InputError((recon_dir / "labels.ply").string() + ": plane label " + std::to_string(l) + " is not in planes.json");
-  eval::HooverScore score = eval::ScoreSegmentation(*ds.truth, truth, labels.points, labels.plane, planes);
-  const Cloud cloud = AssembleCloud(ds);
-  eval::ScoreDimensions(score, *ds.truth, truth, TruthPoints(ds, cloud), labels.points, labels.plane);
+  eval::HooverScore score = eval::ScoreSegmentation(gt, truth, labels.points, labels.plane, planes);
+  eval::ScoreDimensions(score, gt, truth, true_points, labels.points, labels.plane);
   return score;
+}
+
+// Reads what reconstruct wrote and scores it against the dataset's truth.
+eval::HooverScore EvaluateDirs(const Dataset& ds, const fs::path& recon_dir) {
+  if (!ds.truth) throw InputError("dataset has no ground truth: evaluate needs a simulated dataset");
+  const Cloud cloud = AssembleCloud(ds);
+  return ScoreReconstruction(*ds.truth, TruthSurfaces(ds), TruthPoints(ds, cloud), recon_dir);
 }
 
 int RunEvaluate(const std::string& dataset, const std::string& recon_dir, const fs::path& out) {

@@ -6,9 +6,10 @@
 #include <string>
 #include <vector>
 
+#include "app/config.h"
+#include "eval/segmentation_metrics.h"
 #include "sim/scene.h"
 #include "sim/scene_generate.h"
-#include "app/config.h"
 #include "sim/simulate.h"
 
 namespace envrecon::app {
@@ -28,6 +29,13 @@ sim::Scene LoadSceneArg(const std::string& path);
 // Options from defaults, then the config file, then --set (later wins);
 // only settings of `scope` (app/config.h) are accepted.
 Options BuildOptions(const CommonArgs& args, unsigned scope);
+
+// Scores what `reconstruct` wrote in recon_dir (labels.ply, planes.json)
+// against per-point truth given in the order of the reconstructed input:
+// surface ids and noise-free points. InputError if they do not match.
+eval::HooverScore ScoreReconstruction(const GroundTruth& gt, const std::vector<int32_t>& truth_surface,
+                                      const std::vector<Eigen::Vector3d>& true_points,
+                                      const std::filesystem::path& recon_dir);
 
 int RunSimulate(const CommonArgs& args);
 int RunReconstruct(const CommonArgs& args);     // input: a dataset directory

@@ -118,6 +118,10 @@ RayCaster::RayCaster(const Scene& scene) : impl_(std::make_unique<Impl>()) {
   if (!m.device) throw std::runtime_error("Embree: cannot create a device");
   m.scene = rtcNewScene(m.device);
   rtcSetSceneBuildQuality(m.scene, RTC_BUILD_QUALITY_HIGH);
+  // Robust (watertight) triangle tests: without it a ray exactly through an
+  // edge shared by two triangles (a quad's diagonal, met by a depth camera's
+  // pixel grid) can slip between them and return nothing.
+  rtcSetSceneFlags(m.scene, RTC_SCENE_FLAG_ROBUST);
 
   std::vector<Eigen::Vector3f> verts;
   std::vector<Eigen::Vector3i> tris;

@@ -8,86 +8,21 @@
 #include "recon/error.h"
 #include "recon/reconstruct.h"
 #include "sim/simulate.h"
+#include "tests/support/foreign_clouds.h"
 #include "tests/support/test_support.h"
 
 namespace envrecon {
 namespace {
 
-// A small LZF compressor for the tests: literal runs, plus back references
-// where the next bytes repeat ones 1, 4 or 8 back (the format's two forms).
-std::string LzfCompress(const std::string& in) {
-  std::string out, lit;
-  auto flush = [&]() {
-    for (size_t k = 0; k < lit.size(); k += 32) {
-      const size_t n = std::min<size_t>(32, lit.size() - k);
-      out.push_back(static_cast<char>(n - 1));
-      out.append(lit, k, n);
-    }
-    lit.clear();
-  };
-  size_t i = 0;
-  while (i < in.size()) {
-    size_t best_len = 0, best_back = 0;
-    for (size_t back : {1u, 4u, 8u}) {
-      if (back > i) continue;
-      size_t len = 0;
-      while (i + len < in.size() && len < 264 && in[i + len] == in[i + len - back]) ++len;
-      if (len > best_len) best_len = len, best_back = back;
-    }
-    if (best_len >= 3) {
-      flush();
-      const size_t len = best_len - 2, off = best_back - 1;
-      if (len < 7) {
-        out.push_back(static_cast<char>((len << 5) | (off >> 8)));
-      } else {
-        out.push_back(static_cast<char>((7 << 5) | (off >> 8)));
-        out.push_back(static_cast<char>(len - 7));
-      }
-      out.push_back(static_cast<char>(off & 0xFF));
-      i += best_len;
-    } else {
-      lit.push_back(in[i++]);
-    }
-  }
-  flush();
-  return out;
-}
-
-std::string Header(int w, int h, const std::string& data) {
-  return "# .PCD v0.7\nVERSION 0.7\nFIELDS x y z intensity\nSIZE 4 4 4 4\nTYPE F F F F\nCOUNT 1 1 1 1\nWIDTH " +
-         std::to_string(w) + "\nHEIGHT " + std::to_string(h) + "\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS " + std::to_string(w * h) +
-         "\nDATA " + data + "\n";
-}
+using test::LzfCompress;
 
 // An organised PCD of a sweep's grid (NaN where the beam returned nothing).
 std::string ToPcd(const Cloud& c, const std::string& data) {
   const Grid& g = c.grids.at(0);
-  const size_t n = static_cast<size_t>(g.rows) * g.cols;
-  std::vector<float> f(n * 4, std::nanf(""));
-  for (size_t k = 0; k < n; ++k) {
-    const int32_t i = g.cell[k];
-    if (i < 0) continue;
-    for (int a = 0; a < 3; ++a) f[k * 4 + a] = static_cast<float>(c.points[i][a]);
-    f[k * 4 + 3] = 1.0f;
-  }
-  std::string out = Header(g.cols, g.rows, data);
-  if (data == "ascii") {
-    for (size_t k = 0; k < n; ++k) {
-      for (int a = 0; a < 4; ++a) out += (a ? " " : "") + (std::isnan(f[k * 4 + a]) ? std::string("nan") : std::to_string(f[k * 4 + a]));
-      out += "\n";
-    }
-  } else if (data == "binary") {
-    out.append(reinterpret_cast<const char*>(f.data()), f.size() * 4);
-  } else {  // binary_compressed: field-major, LZF
-    std::string soa(n * 16, '\0');
-    for (size_t k = 0; k < n; ++k)
-      for (int a = 0; a < 4; ++a) std::memcpy(&soa[a * n * 4 + k * 4], &f[k * 4 + a], 4);
-    const std::string z = LzfCompress(soa);
-    const uint32_t sizes[2] = {static_cast<uint32_t>(z.size()), static_cast<uint32_t>(soa.size())};
-    out.append(reinterpret_cast<const char*>(sizes), 8);
-    out += z;
-  }
-  return out;
+  std::vector<Eigen::Vector3d> grid(static_cast<size_t>(g.rows) * g.cols, Eigen::Vector3d::Constant(std::nan("")));
+  for (size_t k = 0; k < grid.size(); ++k)
+    if (g.cell[k] >= 0) grid[k] = c.points[g.cell[k]];
+  return test::PcdOfGrid(g.rows, g.cols, grid, data);
 }
 
 struct Room {

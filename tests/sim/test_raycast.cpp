@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "sim/analytic.h"
+#include "sim/range_sensors.h"
 #include "sim/raycaster.h"
 #include "tests/support/test_support.h"
 
@@ -125,6 +126,62 @@ TEST(Triangulate, ConcavePolygonCoversItsArea) {
   double area = 0;
   for (const auto& t : tris) area += 0.5 * (u[t[1]] - u[t[0]]).cross(u[t[2]] - u[t[0]]).norm();
   EXPECT_NEAR(area, 7.0, 1e-12);
+}
+
+
+TEST(RangeSensors, ADepthCameraSeesAWallAtItsDepthThroughItsPinhole) {
+  // A wall at z = 2 m in front of a camera at the origin looking along +z.
+  const Scene scene = test::SceneFromYaml(
+      "envrecon_scene: 1\nname: w\nmaterials:\n  - {name: m, reflectivity: 0.5}\nobjects:\n"
+      "  - {type: polygon, name: wall, material: m, vertices: [[-5, -5, 2], [5, -5, 2], [5, 5, 2], [-5, 5, 2]]}\n"
+      "stations:\n  - {name: s, position: [0, 0, 0]}\n");
+  DepthCameraOptions o;
+  o.noise_scale = 0;
+  const RangeImage img = RenderDepthCamera(scene, Eigen::Isometry3d::Identity(), o, 1);
+  ASSERT_EQ(img.rows, 424);
+  ASSERT_EQ(img.cols, 512);
+  // Every pixel returns: none slips through the edge the quad's two
+  // triangles share (the diagonal, which pixels with |u - cx| = |v - cy| hit).
+  long missing = 0;
+  for (const auto& p : img.points) missing += !p.allFinite();
+  EXPECT_EQ(missing, 0);
+  const double f = 0.5 * o.width / std::tan(0.5 * o.horizontal_fov_deg * 3.14159265358979323846 / 180);
+  for (int r : {0, 211, 423})
+    for (int c : {0, 255, 511}) {
+      const Eigen::Vector3d& p = img.points[static_cast<size_t>(r) * img.cols + c];
+      // Embree's triangles are single precision: 1e-6 m.
+      EXPECT_NEAR(p.z(), 2.0, 1e-6);
+      EXPECT_NEAR(p.x(), 2.0 * (c - 255.5) / f, 1e-6);  // the pinhole: x / z = (u - cx) / f
+      EXPECT_NEAR(p.y(), 2.0 * (r - 211.5) / f, 1e-6);
+      EXPECT_EQ(img.surface[static_cast<size_t>(r) * img.cols + c], 0);
+    }
+  // With noise: depth sigma of the model at 2 m, normal incidence (1.5 - 1 + 1.2 = 1.7 mm).
+  o.noise_scale = 1;
+  const RangeImage noisy = RenderDepthCamera(scene, Eigen::Isometry3d::Identity(), o, 2);
+  double s2 = 0;
+  int n = 0;
+  for (int r = 200; r < 224; ++r)
+    for (int c = 240; c < 272; ++c, ++n) s2 += std::pow(noisy.points[static_cast<size_t>(r) * img.cols + c].z() - 2.0, 2);
+  EXPECT_NEAR(std::sqrt(s2 / n), 1.7e-3, 0.2e-3);
+}
+
+TEST(RangeSensors, ASphericalScanTurnsOnceAndMeasuresTheRoom) {
+  const Scene scene = test::SceneFromYaml(
+      "envrecon_scene: 1\nname: w\nmaterials:\n  - {name: m, reflectivity: 0.5}\nobjects:\n"
+      "  - {type: box, name: room_box, material: m, center: [0, 0, 0], size: [4, 4, 4]}\n"
+      "stations:\n  - {name: s, position: [0, 0, 0]}\n");
+  SphericalScanOptions o;
+  o.noise_sigma_m = 0;
+  const RangeImage img = ScanSpherical(scene, Eigen::Vector3d::Zero(), o, 1);
+  EXPECT_EQ(img.cols, 1440);
+  EXPECT_EQ(img.rows, 581);  // -60 .. 85 deg in 0.25 deg steps
+  long hits = 0;
+  for (const auto& p : img.points) {
+    if (!p.allFinite()) continue;
+    ++hits;
+    EXPECT_NEAR(p.cwiseAbs().maxCoeff(), 2.0, 1e-6);  // on the box, from the inside
+  }
+  EXPECT_EQ(hits, static_cast<long>(img.points.size()));
 }
 
 }  // namespace
