@@ -188,6 +188,89 @@ TEST(Hoover, HandMadeLabelSetsScoreAsDefined) {
   EXPECT_EQ(u.missed, 0);
 }
 
+// Two voxels of 10 cm: centroids, counts, each point's voxel, lookups.
+TEST(Voxels, ReduceToVoxelsAveragesEachCellInOrderOfFirstPoint) {
+  Cloud c;
+  c.points = {{0.01, 0.01, 0.01}, {0.25, 0.05, 0.05}, {0.03, 0.05, 0.09}, {0.29, 0.01, 0.01}};
+  c.viewpoint.assign(4, Eigen::Vector3d(0, 0, 1));
+  c.grid_id.assign(4, -1);
+  const VoxelCloud v = ReduceToVoxels(c, 0.1);
+  ASSERT_EQ(v.cloud.size(), 2u);
+  EXPECT_EQ(v.voxel_of, (std::vector<int32_t>{0, 1, 0, 1}));
+  EXPECT_EQ(v.count, (std::vector<int32_t>{2, 2}));
+  EXPECT_NEAR((v.cloud.points[0] - Eigen::Vector3d(0.02, 0.03, 0.05)).norm(), 0, 1e-12);
+  EXPECT_NEAR((v.cloud.points[1] - Eigen::Vector3d(0.27, 0.03, 0.03)).norm(), 0, 1e-12);
+  EXPECT_EQ(v.Find(v.cell[1]), 1);
+  EXPECT_EQ(v.Find(v.cell[0] + Eigen::Vector3i(1, 0, 0)), -1);  // the empty cell between
+  EXPECT_THROW(ReduceToVoxels(c, 0.0), OptionError);
+}
+
+// Carried back, a point takes the nearest plane among its voxel's and the
+// neighbours', within the reassignment distance.
+TEST(Voxels, CarryToPointsPicksTheNearestPlaneAround) {
+  Cloud c;
+  // Points near x = 0 (plane 0, x = 0) and near z = 0 (plane 1), 5 cm voxels.
+  // Five places, three points each (1 mm apart: one voxel); a plane needs 3 points.
+  const std::vector<Eigen::Vector3d> at = {{0.001, 0.02, 0.30}, {0.004, 0.02, 0.26}, {0.06, 0.02, 0.002},
+                                           {0.30, 0.02, -0.001}, {0.5, 0.5, 0.5}};
+  for (const auto& p : at)
+    for (int k = 0; k < 3; ++k) c.points.push_back(p + Eigen::Vector3d(0, 0.001 * k, 0));
+  c.viewpoint.assign(c.size(), Eigen::Vector3d(1, 0, 1));
+  c.grid_id.assign(c.size(), -1);
+  const VoxelCloud v = ReduceToVoxels(c, 0.05);
+  Segmentation vs;
+  vs.success = true;
+  Plane x0, z0;
+  x0.normal = Eigen::Vector3d::UnitX(), x0.d = 0;
+  z0.normal = Eigen::Vector3d::UnitZ(), z0.d = 0;
+  vs.planes = {x0, z0};
+  vs.label.assign(v.cloud.size(), -1);
+  vs.label[v.voxel_of[0]] = 0, vs.label[v.voxel_of[9]] = 1;
+  vs.label[v.voxel_of[3]] = 1;  // wrongly on z = 0; its points lie on x = 0, beside place 0's voxel
+  vs.label[v.voxel_of[6]] = 1;
+  vs.initial_label = vs.label;
+  SegmentOptions o;
+  const Segmentation s = CarryToPoints(c, v, vs, o);
+  ASSERT_TRUE(s.success);
+  ASSERT_EQ(s.label.size(), c.size());
+  ASSERT_EQ(v.cloud.size(), 5u);
+  EXPECT_EQ(s.label[12], -1);  // far from both planes
+  EXPECT_EQ(s.label[6], s.label[9]);  // both on z = 0
+  EXPECT_EQ(s.label[3], s.label[0]);  // moved to x = 0, the nearer plane around
+  EXPECT_NE(s.label[0], s.label[9]);
+  EXPECT_GE(s.label[0], 0);
+  EXPECT_EQ(s.stats.final_discarded, 3);
+  EXPECT_EQ(s.planes.size(), 2u);
+}
+
+// Where two planes meet, the boundary settles at the crease: a box room's
+// walls get the points that lie on them.
+TEST(Segment, BoundariesSettleAtTheCrease) {
+  const Scanned s = Scan(kBoxRoom, 0.005);
+  ReconOptions with, without;
+  without.segment.boundary_passes = 0;
+  const ReconResult a = Reconstruct(s.cloud, with), b = Reconstruct(s.cloud, without);
+  const GroundTruth& gt = *s.ds.truth;
+  const eval::HooverScore ha = eval::ScoreSegmentation(gt, s.truth, s.cloud.points, a.segmentation.label, a.segmentation.planes);
+  const eval::HooverScore hb = eval::ScoreSegmentation(gt, s.truth, s.cloud.points, b.segmentation.label, b.segmentation.planes);
+  ASSERT_EQ(ha.correct, 5);
+  ASSERT_EQ(hb.correct, 5);
+  // Points on the wrong plane: fewer with the boundaries settled.
+  auto wrong = [&](const eval::HooverScore& h, const std::vector<int32_t>& label) {
+    long w = 0;
+    for (size_t i = 0; i < label.size(); ++i) {
+      if (label[i] < 0 || s.truth[i] < 0) continue;
+      bool ok = false;
+      for (const auto& m : h.matches) ok |= m.est_plane == label[i] && m.true_plane == gt.surfaces[s.truth[i]].plane_id;
+      w += !ok;
+    }
+    return w;
+  };
+  const long wa = wrong(ha, a.segmentation.label), wb = wrong(hb, b.segmentation.label);
+  EXPECT_LT(wa, wb);
+  EXPECT_LT(wa, 0.005 * s.cloud.size());
+}
+
 }  // namespace
 }  // namespace envrecon
 
