@@ -6,9 +6,9 @@ if(NOT ENVRECON_GIT_COMMIT)
 endif()
 
 envrecon_library(envrecon_app
-  SOURCES config.cpp commands.cpp
+  SOURCES config.cpp commands.cpp calibrate.cpp
   DEPS envrecon_recon envrecon_sim envrecon_eval envrecon_hw
-  PRIVATE_DEPS yaml-cpp embree)
+  PRIVATE_DEPS yaml-cpp embree opencv_core)
 target_compile_definitions(envrecon_app PRIVATE ENVRECON_VERSION="${PROJECT_VERSION}"
                                                 ENVRECON_GIT_COMMIT="${ENVRECON_GIT_COMMIT}")
 

@@ -8,6 +8,7 @@
 
 #include "app/config.h"
 #include "eval/segmentation_metrics.h"
+#include "recon/tsai.h"
 #include "sim/scene.h"
 #include "sim/scene_generate.h"
 #include "sim/simulate.h"
@@ -36,6 +37,21 @@ Options BuildOptions(const CommonArgs& args, unsigned scope);
 eval::HooverScore ScoreReconstruction(const GroundTruth& gt, const std::vector<int32_t>& truth_surface,
                                       const std::vector<Eigen::Vector3d>& true_points,
                                       const std::filesystem::path& recon_dir);
+
+struct CalibrateArgs {
+  std::vector<std::string> points;   // control-point files (xw yw zw Xf Yf), one per view
+  std::filesystem::path out;         // CAMERA.yaml
+  std::string method = "tsai";
+  int width = 576, height = 384;     // image size (the defaults: Willson's Photometrics Star I)
+  double sensor[4] = {576, 576, 0.023, 0.023};  // Ncx, Nfx, dx, dy (mm)
+  double center[2] = {0, 0};         // starting principal point, pixels
+  bool center_set = false;           // else the image centre
+  bool quiet = false;
+};
+int RunCalibrate(const CalibrateArgs& args);
+// OpenCV's (k1, k2) closest to a Tsai camera's kappa1 over the image (the
+// two radial models differ); the largest deviation in pixels if asked.
+Eigen::Vector2d FitOpenCvRadial(const TsaiCamera& camera, int width, int height, double* max_error_px = nullptr);
 
 int RunSimulate(const CommonArgs& args);
 int RunReconstruct(const CommonArgs& args);     // input: a dataset directory

@@ -64,6 +64,22 @@ int main(int argc, char** argv) {
   std::string run_out;
   run->add_option("-o,--output", run_out, "results directory (default: results/runs/<scene name>)");
 
+  envrecon::app::CalibrateArgs cal;
+  auto* calibrate = app.add_subcommand("calibrate", "camera calibration (Tsai) from control points: CAMERA.yaml in OpenCV's FileStorage format");
+  calibrate->add_option("points", cal.points, "control-point file: one point a line, xw yw zw Xf Yf (mm, pixels)")
+      ->required()->check(CLI::ExistingFile);
+  calibrate->add_option("-o,--output", cal.out, "camera file to write (YAML)")->required();
+  calibrate->add_option("--method", cal.method, "tsai: Tsai's method (coplanar or not, from the points)")
+      ->check(CLI::IsMember({"tsai"}))->capture_default_str();
+  std::string image_size = "576x384";
+  calibrate->add_option("--image-size", image_size, "image size WxH, pixels")->capture_default_str();
+  std::vector<double> sensor, center;
+  calibrate->add_option("--sensor", sensor, "NCX,NFX,DX,DY: sensor elements, frame pixels per line, element size in mm "
+                                            "(default 576,576,0.023,0.023: Photometrics Star I)")->delimiter(',')->expected(4);
+  calibrate->add_option("--center", center, "CX,CY: starting principal point, pixels (default: the image centre)")
+      ->delimiter(',')->expected(2);
+  calibrate->add_flag("-q,--quiet", cal.quiet, "no summary line");
+
   auto* scene = app.add_subcommand("scene", "scene tools");
   scene->require_subcommand(1);
   envrecon::sim::CorridorSpec spec;
@@ -103,6 +119,13 @@ int main(int argc, char** argv) {
       }
       run_args.out = run_out;
       return envrecon::app::RunExperiment(run_args);
+    }
+    if (calibrate->parsed()) {
+      if (std::sscanf(image_size.c_str(), "%dx%d", &cal.width, &cal.height) != 2)
+        throw envrecon::OptionError("calibrate: --image-size must be WxH, got '" + image_size + "'");
+      for (size_t k = 0; k < sensor.size() && k < 4; ++k) cal.sensor[k] = sensor[k];
+      if (center.size() == 2) cal.center[0] = center[0], cal.center[1] = center[1], cal.center_set = true;
+      return envrecon::app::RunCalibrate(cal);
     }
     if (generate->parsed()) return envrecon::app::RunSceneGenerate(spec, gen_seed, gen_out);
     if (check->parsed()) return envrecon::app::RunSceneCheck(check_path);

@@ -5,11 +5,13 @@
 #include <array>
 #include <cstdio>
 #include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
 
 #include "app/config.h"
 #include "recon/dataset.h"
 #include "recon/error.h"
 #include "recon/ply.h"
+#include "recon/tsai.h"
 #include "tests/support/test_support.h"
 
 namespace envrecon {
@@ -208,6 +210,44 @@ TEST(Cli, ReconstructAndEvaluateADatasetAndACloudFile) {
   r = RunCli("evaluate " + (tmp / "ds").string() + " " + (tmp / "ds").string() + " -o " + (tmp / "ev2").string());
   EXPECT_EQ(r.code, 1);
   EXPECT_NE(r.out.find("labels.ply"), std::string::npos) << r.out;
+}
+
+// Calibration through the CLI, read back the way an OpenCV user would.
+TEST(Cli, CalibrateWritesAnOpenCvCameraFile) {
+  TempDir tmp;
+  const std::string points = std::string(ENVRECON_SHARED_DATA) + "/tsai/ncc_cd.dat";
+  Result r = RunCli("calibrate " + points + " -o " + (tmp / "cam.yaml").string() + " --center 258,204 --image-size 576x384");
+  ASSERT_EQ(r.code, 0) << r.out;
+  cv::FileStorage fs((tmp / "cam.yaml").string(), cv::FileStorage::READ);
+  ASSERT_TRUE(fs.isOpened());
+  cv::Mat k, d;
+  fs["camera_matrix"] >> k;
+  fs["distortion_coefficients"] >> d;
+  ASSERT_EQ(k.rows, 3);
+  ASSERT_EQ(d.cols, 5);
+  EXPECT_EQ(static_cast<int>(fs["image_width"]), 576);
+  EXPECT_EQ(static_cast<int>(fs["image_height"]), 384);
+  // The same camera as the library gives.
+  const TsaiResult lib = CalibrateTsai(ParseControlPoints(ReadFile(points), points), TsaiSensor{}, {258, 204});
+  EXPECT_NEAR(k.at<double>(1, 1), lib.camera.f / 0.023, 1e-6);
+  EXPECT_NEAR(k.at<double>(0, 2), lib.camera.cx, 1e-9);
+  EXPECT_NEAR(k.at<double>(1, 2), lib.camera.cy, 1e-9);
+  EXPECT_NEAR(static_cast<double>(fs["tsai"]["f_mm"]), lib.camera.f, 1e-9);
+  // OpenCV's k1 is about -kappa1 f^2 to first order.
+  EXPECT_NEAR(d.at<double>(0, 0), -lib.camera.kappa1 * lib.camera.f * lib.camera.f, 0.05 * std::abs(d.at<double>(0, 0)));
+  EXPECT_LT(static_cast<double>(fs["distortion_fit_max_error_px"]), 0.1);
+  cv::FileNode views = fs["views"];
+  ASSERT_EQ(views.size(), 1u);
+  cv::Mat tvec;
+  views[0]["tvec"] >> tvec;
+  EXPECT_NEAR(tvec.at<double>(2, 0), lib.camera.T.z(), 1e-9);
+  EXPECT_NEAR(static_cast<double>(fs["reprojection_error_px"]), lib.errors.distorted_px.mean, 1e-12);
+  // Bad input: the line that breaks, and a nonzero exit.
+  WriteFile(tmp / "bad.dat", "1 2 0 3 4\n1 2 0 3\n");
+  r = RunCli("calibrate " + (tmp / "bad.dat").string() + " -o " + (tmp / "cam2.yaml").string());
+  EXPECT_NE(r.code, 0);
+  EXPECT_NE(r.out.find("bad.dat:2"), std::string::npos) << r.out;
+  EXPECT_FALSE(std::filesystem::exists(tmp / "cam2.yaml"));
 }
 
 }  // namespace
