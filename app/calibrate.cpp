@@ -9,6 +9,7 @@
 #include "app/commands.h"
 #include "recon/error.h"
 #include "recon/json_io.h"
+#include "recon/planar_calib.h"
 #include "recon/tsai.h"
 
 namespace envrecon::app {
@@ -48,11 +49,44 @@ Eigen::Vector2d FitOpenCvRadial(const TsaiCamera& cam, int width, int height, do
   return k12;
 }
 
+namespace {
+
+int RunPlanar(const CalibrateArgs& args) {
+  std::vector<std::vector<ControlPoint>> views;
+  for (const auto& file : args.points) views.push_back(ParseControlPoints(ReadWholeFile(file), file));
+  const PlanarCalibration r = CalibratePlanar(views, args.width, args.height);
+  const PinholeCamera& c = r.camera;
+  Eigen::Matrix3d k;
+  k << c.fx, 0, c.cx, 0, c.fy, c.cy, 0, 0, 1;
+  cv::FileStorage fs(".yaml", cv::FileStorage::WRITE | cv::FileStorage::MEMORY | cv::FileStorage::FORMAT_YAML);
+  fs << "calibration_method" << "planar (Zhang, OpenCV calibrateCamera)";
+  fs << "image_width" << args.width << "image_height" << args.height;
+  fs << "camera_matrix" << ToMat(k);
+  fs << "distortion_coefficients" << ToMat((Eigen::Matrix<double, 1, 5>() << c.k1, c.k2, 0, 0, 0).finished());
+  fs << "reprojection_rms_px" << r.rms_px;
+  fs << "views" << "[";
+  for (size_t v = 0; v < views.size(); ++v) {
+    const Eigen::AngleAxisd aa(r.camera_from_target[v].linear());
+    fs << "{" << "points_file" << args.points[v] << "points" << static_cast<int>(views[v].size());
+    fs << "rvec" << ToMat(aa.angle() * aa.axis()) << "tvec" << ToMat(r.camera_from_target[v].translation());
+    fs << "reprojection_rms_px" << r.view_rms_px[v] << "}";
+  }
+  fs << "]";
+  WriteFileAtomic(args.out, fs.releaseAndGetString());
+  if (!args.quiet)
+    std::printf("wrote %s: %zu views, fx %.2f fy %.2f px, centre (%.2f, %.2f) px, k1 %.4f k2 %.4f, reprojection RMS %.4f px\n",
+                args.out.string().c_str(), views.size(), c.fx, c.fy, c.cx, c.cy, c.k1, c.k2, r.rms_px);
+  return 0;
+}
+
+}  // namespace
+
 int RunCalibrate(const CalibrateArgs& args) {
-  if (args.points.size() != 1)
-    throw OptionError("calibrate --method tsai takes one control-point file (one view); got " +
-                      std::to_string(args.points.size()));
   if (args.width <= 0 || args.height <= 0) throw OptionError("calibrate: --image-size must be positive, as WxH");
+  if (args.method == "planar") return RunPlanar(args);
+  if (args.points.size() != 1)
+    throw OptionError("calibrate --method tsai takes one control-point file (one view; several views: --method planar); got " +
+                      std::to_string(args.points.size()));
   const std::string& file = args.points[0];
   const std::vector<ControlPoint> pts = ParseControlPoints(ReadWholeFile(file), file);
   TsaiSensor sensor{args.sensor[0], args.sensor[1], args.sensor[2], args.sensor[3]};

@@ -41,7 +41,7 @@ eval::HooverScore ScoreReconstruction(const GroundTruth& gt, const std::vector<i
 struct CalibrateArgs {
   std::vector<std::string> points;   // control-point files (xw yw zw Xf Yf), one per view
   std::filesystem::path out;         // CAMERA.yaml
-  std::string method = "tsai";
+  std::string method = "tsai";       // tsai (one view) or planar (several views of a flat target)
   int width = 576, height = 384;     // image size (the defaults: Willson's Photometrics Star I)
   double sensor[4] = {576, 576, 0.023, 0.023};  // Ncx, Nfx, dx, dy (mm)
   double center[2] = {0, 0};         // starting principal point, pixels

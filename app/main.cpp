@@ -65,12 +65,13 @@ int main(int argc, char** argv) {
   run->add_option("-o,--output", run_out, "results directory (default: results/runs/<scene name>)");
 
   envrecon::app::CalibrateArgs cal;
-  auto* calibrate = app.add_subcommand("calibrate", "camera calibration (Tsai) from control points: CAMERA.yaml in OpenCV's FileStorage format");
-  calibrate->add_option("points", cal.points, "control-point file: one point a line, xw yw zw Xf Yf (mm, pixels)")
+  auto* calibrate = app.add_subcommand("calibrate", "camera calibration from control points (Tsai; multi-view planar): CAMERA.yaml in OpenCV's FileStorage format");
+  calibrate->add_option("points", cal.points, "control-point files, one per view: one point a line, xw yw zw Xf Yf (mm, pixels)")
       ->required()->check(CLI::ExistingFile);
   calibrate->add_option("-o,--output", cal.out, "camera file to write (YAML)")->required();
-  calibrate->add_option("--method", cal.method, "tsai: Tsai's method (coplanar or not, from the points)")
-      ->check(CLI::IsMember({"tsai"}))->capture_default_str();
+  calibrate->add_option("--method", cal.method, "tsai: Tsai's method on one view (coplanar or not, from the points); "
+                                                "planar: several views of a flat target (zw = 0), Zhang's method")
+      ->check(CLI::IsMember({"tsai", "planar"}))->capture_default_str();
   std::string image_size = "576x384";
   calibrate->add_option("--image-size", image_size, "image size WxH, pixels")->capture_default_str();
   std::vector<double> sensor, center;

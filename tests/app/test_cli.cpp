@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
+#include <Eigen/Geometry>
 #include <array>
 #include <cstdio>
 #include <nlohmann/json.hpp>
@@ -11,6 +12,7 @@
 #include "recon/dataset.h"
 #include "recon/error.h"
 #include "recon/ply.h"
+#include "recon/planar_calib.h"
 #include "recon/tsai.h"
 #include "tests/support/test_support.h"
 
@@ -248,6 +250,45 @@ TEST(Cli, CalibrateWritesAnOpenCvCameraFile) {
   EXPECT_NE(r.code, 0);
   EXPECT_NE(r.out.find("bad.dat:2"), std::string::npos) << r.out;
   EXPECT_FALSE(std::filesystem::exists(tmp / "cam2.yaml"));
+}
+
+TEST(Cli, CalibratePlanarTakesOneFilePerView) {
+  TempDir tmp;
+  PinholeCamera cam;
+  cam.fx = 700, cam.fy = 700, cam.cx = 320, cam.cy = 240, cam.k1 = -0.1, cam.width = 640, cam.height = 480;
+  std::string args = "calibrate --method planar --image-size 640x480 -q -o " + (tmp / "cam.yaml").string();
+  const double angles[6][2] = {{0.3, 0}, {-0.3, 0.1}, {0, 0.35}, {0.1, -0.35}, {0.25, 0.25}, {-0.2, -0.25}};
+  for (int v = 0; v < 6; ++v) {
+    Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
+    t.linear() = (Eigen::AngleAxisd(angles[v][0], Eigen::Vector3d::UnitX()) * Eigen::AngleAxisd(angles[v][1], Eigen::Vector3d::UnitY()))
+                     .toRotationMatrix();
+    t.translation() = Eigen::Vector3d(-100, -60, 450);
+    std::string text;
+    for (int i = 0; i < 8; ++i)
+      for (int j = 0; j < 5; ++j) {
+        const Eigen::Vector3d w(30.0 * i, 30.0 * j, 0);
+        Eigen::Vector2d px;
+        ASSERT_TRUE(cam.Project(t * w, px));
+        text += std::to_string(w.x()) + " " + std::to_string(w.y()) + " 0 " + std::to_string(px.x()) + " " + std::to_string(px.y()) + "\n";
+      }
+    const auto file = tmp / ("view" + std::to_string(v) + ".dat");
+    WriteFile(file, text);
+    args += " " + file.string();
+  }
+  const Result r = RunCli(args);
+  ASSERT_EQ(r.code, 0) << r.out;
+  cv::FileStorage fs((tmp / "cam.yaml").string(), cv::FileStorage::READ);
+  cv::Mat k;
+  fs["camera_matrix"] >> k;
+  EXPECT_NEAR(k.at<double>(0, 0), 700, 0.5);  // noise-free points: only print rounding
+  EXPECT_NEAR(k.at<double>(0, 2), 320, 0.5);
+  EXPECT_EQ(fs["views"].size(), 6u);
+  EXPECT_LT(static_cast<double>(fs["reprojection_rms_px"]), 0.01);
+  // Tsai takes one view only, and says so.
+  const Result two = RunCli("calibrate " + (tmp / "view0.dat").string() + " " + (tmp / "view1.dat").string() + " -o " +
+                            (tmp / "x.yaml").string());
+  EXPECT_NE(two.code, 0);
+  EXPECT_NE(two.out.find("--method planar"), std::string::npos) << two.out;
 }
 
 }  // namespace

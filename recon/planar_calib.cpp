@@ -1,0 +1,68 @@
+#include "recon/planar_calib.h"
+
+#include <opencv2/calib3d.hpp>
+
+#include <cmath>
+
+#include "recon/error.h"
+
+namespace envrecon {
+
+bool PinholeCamera::Project(const Eigen::Vector3d& p, Eigen::Vector2d& pixel) const {
+  if (!(p.z() > 0)) return false;
+  const double x = p.x() / p.z(), y = p.y() / p.z(), r2 = x * x + y * y;
+  const double d = 1 + k1 * r2 + k2 * r2 * r2;
+  pixel = {fx * x * d + cx, fy * y * d + cy};
+  return true;
+}
+
+PlanarCalibration CalibratePlanar(const std::vector<std::vector<ControlPoint>>& views, int width, int height) {
+  if (views.size() < 3) throw OptionError("planar calibration needs at least 3 views of the target, got " + std::to_string(views.size()));
+  if (width <= 0 || height <= 0) throw OptionError("planar calibration: the image size must be positive");
+  std::vector<std::vector<cv::Point3f>> object(views.size());
+  std::vector<std::vector<cv::Point2f>> image(views.size());
+  for (size_t v = 0; v < views.size(); ++v) {
+    if (views[v].size() < 6)
+      throw OptionError("planar calibration: view " + std::to_string(v + 1) + " has " + std::to_string(views[v].size()) +
+                        " points, at least 6 needed");
+    for (const auto& p : views[v]) {
+      if (p.world.z() != 0)
+        throw OptionError("planar calibration: view " + std::to_string(v + 1) +
+                          " has a point off the target plane (zw must be 0)");
+      if (!p.world.allFinite() || !p.frame.allFinite()) throw InputError("planar calibration: a point is not finite");
+      object[v].emplace_back(static_cast<float>(p.world.x()), static_cast<float>(p.world.y()), 0.0f);
+      image[v].emplace_back(static_cast<float>(p.frame.x()), static_cast<float>(p.frame.y()));
+    }
+  }
+  cv::Mat k = cv::Mat::eye(3, 3, CV_64F), dist = cv::Mat::zeros(1, 5, CV_64F);
+  std::vector<cv::Mat> rvecs, tvecs;
+  const int flags = cv::CALIB_ZERO_TANGENT_DIST | cv::CALIB_FIX_K3;  // radial k1, k2 only
+  const cv::TermCriteria stop(cv::TermCriteria::COUNT + cv::TermCriteria::EPS, 200, 1e-12);
+  const double rms = cv::calibrateCamera(object, image, cv::Size(width, height), k, dist, rvecs, tvecs, flags, stop);
+  PlanarCalibration out;
+  out.rms_px = rms;
+  PinholeCamera& c = out.camera;
+  c.fx = k.at<double>(0, 0), c.fy = k.at<double>(1, 1), c.cx = k.at<double>(0, 2), c.cy = k.at<double>(1, 2);
+  c.k1 = dist.at<double>(0, 0), c.k2 = dist.at<double>(0, 1);
+  c.width = width, c.height = height;
+  if (!(c.fx > 0 && c.fy > 0) || !std::isfinite(rms)) throw OptionError("planar calibration: the views determine no camera");
+  for (size_t v = 0; v < views.size(); ++v) {
+    cv::Mat r;
+    cv::Rodrigues(rvecs[v], r);
+    Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
+    for (int i = 0; i < 3; ++i) {
+      for (int j = 0; j < 3; ++j) t.linear()(i, j) = r.at<double>(i, j);
+      t.translation()(i) = tvecs[v].at<double>(i, 0);
+    }
+    out.camera_from_target.push_back(t);
+    double s2 = 0;
+    for (const auto& p : views[v]) {
+      Eigen::Vector2d px;
+      if (c.Project(t * p.world, px)) s2 += (px - p.frame).squaredNorm();
+    }
+    out.view_rms_px.push_back(std::sqrt(s2 / static_cast<double>(views[v].size())));
+  }
+  return out;
+}
+
+}  // namespace envrecon

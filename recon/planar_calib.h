@@ -1,0 +1,40 @@
+// Multi-view planar calibration: a flat target (the paper's black squares on
+// white) seen in several poses, Zhang's method (Z. Zhang, "A flexible new
+// technique for camera calibration", IEEE PAMI 22(11):1330-1334, 2000) as
+// OpenCV's calibrateCamera implements it, with its Levenberg-Marquardt
+// refinement of every parameter.
+//
+// The model is OpenCV's pinhole with radial distortion (docs/camera.md):
+//   x = X / Z, y = Y / Z (camera frame), r^2 = x^2 + y^2,
+//   x' = x (1 + k1 r^2 + k2 r^4), y' likewise, u = fx x' + cx, v = fy y' + cy.
+#pragma once
+
+#include <Eigen/Geometry>
+#include <string>
+#include <vector>
+
+#include "recon/tsai.h"
+
+namespace envrecon {
+
+struct PinholeCamera {
+  double fx = 0, fy = 0, cx = 0, cy = 0;  // pixels
+  double k1 = 0, k2 = 0;                  // radial distortion of normalised coordinates
+  int width = 0, height = 0;
+  // The camera-frame point's pixel; false behind the camera.
+  bool Project(const Eigen::Vector3d& camera_point, Eigen::Vector2d& pixel) const;
+};
+
+struct PlanarCalibration {
+  PinholeCamera camera;
+  std::vector<Eigen::Isometry3d> camera_from_target;  // per view (target units, e.g. mm)
+  std::vector<double> view_rms_px;                    // per view reprojection RMS
+  double rms_px = 0;                                  // over all points
+};
+
+// Each view: control points of the target (zw = 0: the target's plane) and
+// their pixels. OptionError for fewer than 3 views, a view with fewer than 6
+// points or points off the target plane.
+PlanarCalibration CalibratePlanar(const std::vector<std::vector<ControlPoint>>& views, int width, int height);
+
+}  // namespace envrecon

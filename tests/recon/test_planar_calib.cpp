@@ -1,0 +1,88 @@
+// Multi-view planar calibration on targets seen by a camera of our own
+// making: the floors for simulated calibration (f within 0.3%, the
+// principal point within 1 px, reprojection RMS at most 0.3 px).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+#include "recon/error.h"
+#include "recon/planar_calib.h"
+
+namespace envrecon {
+namespace {
+
+constexpr double kDeg = 3.14159265358979323846 / 180.0;
+
+// A 9 x 6 corner grid of 30 mm squares in `n` poses around the camera's axis.
+std::vector<std::vector<ControlPoint>> Views(const PinholeCamera& cam, int n, double noise_px, uint64_t seed,
+                                             std::vector<Eigen::Isometry3d>* poses = nullptr) {
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<double> noise(0.0, noise_px);
+  std::uniform_real_distribution<double> tilt(-45 * kDeg, 45 * kDeg), spin(-30 * kDeg, 30 * kDeg), off(-60, 60);
+  std::vector<std::vector<ControlPoint>> views;
+  while (static_cast<int>(views.size()) < n) {
+    Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
+    t.linear() = (Eigen::AngleAxisd(spin(rng), Eigen::Vector3d::UnitZ()) * Eigen::AngleAxisd(tilt(rng), Eigen::Vector3d::UnitX()) *
+                  Eigen::AngleAxisd(tilt(rng), Eigen::Vector3d::UnitY()))
+                     .toRotationMatrix();
+    t.translation() = Eigen::Vector3d(off(rng) - 120, off(rng) - 75, 480 + off(rng));
+    std::vector<ControlPoint> v;
+    bool inside = true;
+    for (int i = 0; i < 9; ++i)
+      for (int j = 0; j < 6; ++j) {
+        ControlPoint p;
+        p.world = {30.0 * i, 30.0 * j, 0};
+        inside = inside && cam.Project(t * p.world, p.frame) && p.frame.x() > 0 && p.frame.y() > 0 &&
+                 p.frame.x() < cam.width && p.frame.y() < cam.height;
+        p.frame += Eigen::Vector2d(noise(rng), noise(rng));
+        v.push_back(p);
+      }
+    if (!inside) continue;  // the whole target in the image, as a user would take it
+    views.push_back(v);
+    if (poses) poses->push_back(t);
+  }
+  return views;
+}
+
+// Twelve views filling much of the image, 0.1 px of corner noise; six
+// seeds (at 0.7 m, where the target covers a sixth of the image, the
+// principal point wanders by 1.5 px: take the target close).
+TEST(PlanarCalibration, TwelveViewsGiveBackTheCamera) {
+  PinholeCamera truth;
+  truth.fx = 812.0, truth.fy = 810.5, truth.cx = 331.2, truth.cy = 236.8, truth.k1 = -0.21, truth.k2 = 0.08;
+  truth.width = 640, truth.height = 480;
+  for (uint64_t seed = 1; seed <= 6; ++seed) {
+    std::vector<Eigen::Isometry3d> poses;
+    const auto views = Views(truth, 12, 0.1, seed, &poses);
+    const PlanarCalibration r = CalibratePlanar(views, 640, 480);
+    EXPECT_NEAR(r.camera.fx, truth.fx, 0.003 * truth.fx) << seed;
+    EXPECT_NEAR(r.camera.fy, truth.fy, 0.003 * truth.fy) << seed;
+    EXPECT_NEAR(r.camera.cx, truth.cx, 1.0) << seed;
+    EXPECT_NEAR(r.camera.cy, truth.cy, 1.0) << seed;
+    EXPECT_NEAR(r.camera.k1, truth.k1, 0.02) << seed;
+    EXPECT_LE(r.rms_px, 0.3) << seed;
+    EXPECT_NEAR(r.rms_px, 0.1 * std::sqrt(2.0), 0.03) << seed;  // the image noise, both axes
+    ASSERT_EQ(r.camera_from_target.size(), poses.size());
+    for (size_t v = 0; v < poses.size(); ++v) {
+      EXPECT_LT((r.camera_from_target[v].translation() - poses[v].translation()).norm(), 2.0) << seed;  // mm at 0.5 m
+      EXPECT_LT(Eigen::AngleAxisd(r.camera_from_target[v].linear() * poses[v].linear().transpose()).angle(), 0.2 * kDeg);
+      EXPECT_LT(r.view_rms_px[v], 0.3) << seed;
+    }
+  }
+}
+
+TEST(PlanarCalibration, TooFewViewsOrPointsOffThePlaneAreRefused) {
+  PinholeCamera cam;
+  cam.fx = cam.fy = 800, cam.cx = 320, cam.cy = 240, cam.width = 640, cam.height = 480;
+  auto views = Views(cam, 3, 0.1, 1);
+  EXPECT_THROW(CalibratePlanar({views[0], views[1]}, 640, 480), OptionError);
+  views[2][5].world.z() = 1;
+  EXPECT_THROW(CalibratePlanar(views, 640, 480), OptionError);
+  views[2].resize(4);
+  views[2][3].world.z() = 0;
+  EXPECT_THROW(CalibratePlanar(views, 640, 480), OptionError);
+}
+
+}  // namespace
+}  // namespace envrecon
