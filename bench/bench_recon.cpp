@@ -3,8 +3,12 @@
 // pipeline from the dataset to the labelled planes.
 #include <benchmark/benchmark.h>
 
+#include <Eigen/Dense>
+#include <cmath>
+
 #include "recon/cloud.h"
 #include "recon/memory.h"
+#include "recon/mosaic.h"
 #include "recon/reconstruct.h"
 #include "sim/scene_io.h"
 #include "sim/simulate.h"
@@ -27,6 +31,35 @@ const Dataset& Sweep() {
   return ds;
 }
 
+
+// Eq. 11-13: LM alignment of one 640 x 480 pair from a start a few pixels
+// off (a smooth multi-scale texture; B is A under a known homography).
+void BM_AlignPair(benchmark::State& state) {
+  GrayImage a(640, 480), b(640, 480);
+  for (int y = 0; y < 480; ++y)
+    for (int x = 0; x < 640; ++x)
+      a.at(x, y) = static_cast<float>(0.5 + 0.1 * std::sin(0.05 * x + 0.03 * y) + 0.08 * std::sin(0.11 * x - 0.07 * y + 1) +
+                                      0.05 * std::sin(0.013 * x + 0.021 * y + 2));
+  Eigen::Matrix3d truth;
+  truth << 0.98, 0.03, -60.0, -0.02, 1.01, 15.0, 1.5e-5, -1e-5, 1.0;
+  const Eigen::Matrix3d inv = truth.inverse();
+  for (int y = 0; y < 480; ++y)
+    for (int x = 0; x < 640; ++x) {
+      const Eigen::Vector2d p = Apply(inv, {double(x), double(y)});
+      double v = 0;
+      if (SampleBilinear(a, p.x(), p.y(), v)) b.at(x, y) = static_cast<float>(v);
+    }
+  Eigen::Matrix3d start = truth;
+  start(0, 2) += 3, start(1, 2) -= 2, start(0, 1) += 0.004;
+  double corner = 0;
+  for (auto _ : state) {
+    const AlignResult r = AlignImages(a, b, start);
+    corner = (Apply(r.m, {639, 479}) - Apply(truth, {639, 479})).norm();
+    benchmark::DoNotOptimize(r.m.data());
+  }
+  state.counters["corner_error_px"] = corner;
+}
+BENCHMARK(BM_AlignPair)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 

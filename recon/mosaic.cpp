@@ -1,0 +1,196 @@
+#include "recon/mosaic.h"
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
+
+#include "recon/error.h"
+
+namespace envrecon {
+namespace {
+
+GrayImage Half(const GrayImage& in) {
+  GrayImage out(std::max(1, in.width / 2), std::max(1, in.height / 2));
+  for (int y = 0; y < out.height; ++y)
+    for (int x = 0; x < out.width; ++x) {
+      const int x0 = std::min(2 * x, in.width - 1), x1 = std::min(2 * x + 1, in.width - 1);
+      const int y0 = std::min(2 * y, in.height - 1), y1 = std::min(2 * y + 1, in.height - 1);
+      out.at(x, y) = 0.25f * (in.at(x0, y0) + in.at(x1, y0) + in.at(x0, y1) + in.at(x1, y1));
+    }
+  return out;
+}
+
+// Normalised coordinates of level-L pixels: x_n = ((x + 0.5) 2^L - 0.5 - c) / s,
+// c the level-0 centre, s half the level-0 larger side; as an affine 3 x 3.
+Eigen::Matrix3d ToNormalised(int width0, int height0, int level) {
+  const double k = std::ldexp(1.0, level), s = 0.5 * std::max(width0, height0);
+  Eigen::Matrix3d t = Eigen::Matrix3d::Identity();
+  t(0, 0) = t(1, 1) = k / s;
+  t(0, 2) = (0.5 * k - 0.5 - 0.5 * (width0 - 1)) / s;
+  t(1, 2) = (0.5 * k - 0.5 - 0.5 * (height0 - 1)) / s;
+  return t;
+}
+
+struct System {
+  Eigen::Matrix<double, 8, 8> a = Eigen::Matrix<double, 8, 8>::Zero();
+  Eigen::Matrix<double, 8, 1> b = Eigen::Matrix<double, 8, 1>::Zero();
+  double cost = 0;  // mean squared error
+  long n = 0;
+};
+
+// Eq. 11-13 over B's pixels at one pyramid level; `nn` maps normalised B
+// coordinates to normalised A coordinates (the inverse of M).
+System Accumulate(const GrayImage& a, const GrayImage& b, const Eigen::Matrix3d& nn, const Eigen::Matrix3d& ta,
+                  const Eigen::Matrix3d& tb, bool with_jacobian) {
+  System s;
+  const Eigen::Matrix3d ta_inv = ta.inverse();
+  const double to_a_pixels = ta_inv(0, 0);  // level-L A pixels per normalised unit
+  for (int y = 0; y < b.height; ++y)
+    for (int x = 0; x < b.width; ++x) {
+      const double xn = tb(0, 0) * x + tb(0, 2), yn = tb(1, 1) * y + tb(1, 2);
+      const double u = nn(0, 0) * xn + nn(0, 1) * yn + nn(0, 2), v = nn(1, 0) * xn + nn(1, 1) * yn + nn(1, 2);
+      const double d = nn(2, 0) * xn + nn(2, 1) * yn + nn(2, 2);
+      if (!(d > 1e-9)) continue;
+      const double wx = u / d, wy = v / d;
+      const double ax = ta_inv(0, 0) * wx + ta_inv(0, 2), ay = ta_inv(1, 1) * wy + ta_inv(1, 2);
+      double va;
+      Eigen::Vector2d g;
+      if (!SampleBilinear(a, ax, ay, va, with_jacobian ? &g : nullptr)) continue;
+      const double e = va - b.at(x, y);
+      s.cost += e * e;
+      ++s.n;
+      if (!with_jacobian) continue;
+      const double gx = g.x() * to_a_pixels / d, gy = g.y() * to_a_pixels / d;
+      Eigen::Matrix<double, 8, 1> j;
+      j << gx * xn, gx * yn, gx, gy * xn, gy * yn, gy, -(gx * wx + gy * wy) * xn, -(gx * wx + gy * wy) * yn;
+      s.a.selfadjointView<Eigen::Lower>().rankUpdate(j);
+      s.b -= e * j;
+    }
+  if (s.n > 0) {
+    s.a = s.a.selfadjointView<Eigen::Lower>();
+    s.a /= static_cast<double>(s.n), s.b /= static_cast<double>(s.n), s.cost /= static_cast<double>(s.n);
+  }
+  return s;
+}
+
+Eigen::Matrix3d FromParams(const Eigen::Matrix<double, 8, 1>& p) {
+  Eigen::Matrix3d m;
+  m << p(0), p(1), p(2), p(3), p(4), p(5), p(6), p(7), 1.0;
+  return m;
+}
+
+Eigen::Matrix<double, 8, 1> ToParams(Eigen::Matrix3d m) {
+  m /= m(2, 2);
+  Eigen::Matrix<double, 8, 1> p;
+  p << m(0, 0), m(0, 1), m(0, 2), m(1, 0), m(1, 1), m(1, 2), m(2, 0), m(2, 1);
+  return p;
+}
+
+}  // namespace
+
+bool SampleBilinear(const GrayImage& img, double x, double y, double& value, Eigen::Vector2d* gradient) {
+  if (!(x >= 0 && y >= 0 && x <= img.width - 1 && y <= img.height - 1)) return false;
+  const int x0 = std::min(static_cast<int>(x), std::max(0, img.width - 2)), y0 = std::min(static_cast<int>(y), std::max(0, img.height - 2));
+  const int x1 = std::min(x0 + 1, img.width - 1), y1 = std::min(y0 + 1, img.height - 1);
+  const double fx = x - x0, fy = y - y0;
+  const double p00 = img.at(x0, y0), p10 = img.at(x1, y0), p01 = img.at(x0, y1), p11 = img.at(x1, y1);
+  value = (1 - fy) * ((1 - fx) * p00 + fx * p10) + fy * ((1 - fx) * p01 + fx * p11);
+  if (gradient) *gradient = {(1 - fy) * (p10 - p00) + fy * (p11 - p01), (1 - fx) * (p01 - p00) + fx * (p11 - p10)};
+  return true;
+}
+
+Eigen::Vector2d Apply(const Eigen::Matrix3d& m, const Eigen::Vector2d& p) {
+  const Eigen::Vector3d q = m * Eigen::Vector3d(p.x(), p.y(), 1.0);
+  return q.head<2>() / q.z();
+}
+
+Eigen::Matrix3d HomographyFrom4(const std::array<Eigen::Vector2d, 4>& a, const std::array<Eigen::Vector2d, 4>& b) {
+  for (int i = 0; i < 4; ++i)
+    for (int j = i + 1; j < 4; ++j)
+      for (int k = j + 1; k < 4; ++k) {
+        const Eigen::Vector2d u = a[j] - a[i], v = a[k] - a[i], s = b[j] - b[i], t = b[k] - b[i];
+        if (std::abs(u.x() * v.y() - u.y() * v.x()) < 1e-9 * (u.squaredNorm() + v.squaredNorm()) ||
+            std::abs(s.x() * t.y() - s.y() * t.x()) < 1e-9 * (s.squaredNorm() + t.squaredNorm()))
+          throw OptionError("homography: three of the four points are collinear");
+      }
+  Eigen::Matrix<double, 8, 8> m;
+  Eigen::Matrix<double, 8, 1> p;
+  for (int k = 0; k < 4; ++k) {
+    const double x = a[k].x(), y = a[k].y(), xp = b[k].x(), yp = b[k].y();
+    m.row(2 * k) << x, y, 1, 0, 0, 0, -x * xp, -y * xp;
+    m.row(2 * k + 1) << 0, 0, 0, x, y, 1, -x * yp, -y * yp;
+    p(2 * k) = xp, p(2 * k + 1) = yp;
+  }
+  const Eigen::Matrix<double, 8, 1> h = m.jacobiSvd(Eigen::ComputeFullU | Eigen::ComputeFullV).solve(p);
+  return FromParams(h);
+}
+
+AlignResult AlignImages(const GrayImage& a, const GrayImage& b, const Eigen::Matrix3d& initial, const AlignOptions& o) {
+  if (a.width < 2 || a.height < 2 || b.width < 2 || b.height < 2) throw OptionError("align: images must be at least 2 x 2");
+  if (o.levels < 1 || o.levels > 8 || o.max_iterations < 1) throw OptionError("align: levels in [1, 8], iterations >= 1");
+  std::vector<GrayImage> pa{a}, pb{b};
+  for (int l = 1; l < o.levels && pa.back().width >= 32 && pb.back().width >= 32; ++l) pa.push_back(Half(pa.back())), pb.push_back(Half(pb.back()));
+  // The unknown: N = M^-1 in normalised coordinates.
+  const Eigen::Matrix3d ta0 = ToNormalised(a.width, a.height, 0), tb0 = ToNormalised(b.width, b.height, 0);
+  Eigen::Matrix3d nn = ta0 * initial.inverse() * tb0.inverse();
+  nn /= nn(2, 2);
+  AlignResult r;
+  const std::array<Eigen::Vector2d, 4> corners = {Eigen::Vector2d(0, 0), Eigen::Vector2d(b.width - 1.0, 0),
+                                                   Eigen::Vector2d(0, b.height - 1.0), Eigen::Vector2d(b.width - 1.0, b.height - 1.0)};
+  for (int level = static_cast<int>(pa.size()) - 1; level >= 0; --level) {
+    const Eigen::Matrix3d ta = ToNormalised(a.width, a.height, level), tb = ToNormalised(b.width, b.height, level);
+    double lambda = o.lambda0;
+    System s = Accumulate(pa[level], pb[level], nn, ta, tb, true);
+    for (int it = 0; it < o.max_iterations; ++it) {
+      ++r.iterations;
+      if (s.n < o.min_overlap * pb[level].width * pb[level].height) {
+        r.message = "the images overlap too little";
+        r.m = (ta0.inverse() * nn * tb0).inverse();
+        return r;
+      }
+      bool improved = false;
+      for (int tries = 0; tries < 8 && !improved; ++tries) {
+        Eigen::Matrix<double, 8, 8> damped = s.a;
+        damped.diagonal() *= 1.0 + lambda;
+        const Eigen::Matrix<double, 8, 1> step = damped.ldlt().solve(s.b);
+        const Eigen::Matrix3d trial = FromParams(ToParams(nn) + step);
+        const System t = Accumulate(pa[level], pb[level], trial, ta, tb, false);
+        if (t.n > 0 && t.cost < s.cost) {
+          // How far B's corners move in A (level-0 pixels).
+          double moved = 0;
+          for (const auto& c : corners) {
+            const Eigen::Vector2d cn = Apply(tb0, c);
+            moved = std::max(moved, (Apply(ta0.inverse() * trial, cn) - Apply(ta0.inverse() * nn, cn)).norm());
+          }
+          nn = trial;
+          lambda = std::max(1e-9, lambda / 10);
+          improved = true;
+          s = Accumulate(pa[level], pb[level], nn, ta, tb, true);
+          if (moved < o.step_tolerance * std::ldexp(1.0, level)) it = o.max_iterations;  // this level is done
+        } else {
+          lambda *= 10;
+        }
+      }
+      if (!improved) break;  // no step lowers the error: a minimum at this level
+    }
+    if (level == 0) {
+      r.rms = std::sqrt(s.cost);
+      r.overlap = s.n;
+    }
+  }
+  r.m = (ta0.inverse() * nn * tb0).inverse();
+  r.m /= r.m(2, 2);
+  r.converged = r.overlap >= o.min_overlap * b.width * b.height;
+  if (!r.converged && r.message.empty()) r.message = "the images overlap too little";
+  return r;
+}
+
+double PyramidWeight(double x, double y, int width, int height) {
+  if (width < 1 || height < 1) return 0.0;
+  // Eq. 14 on pixel centres: invX in [0, width - 1] maps to [0, 1] at the centre and back.
+  const double wx = width > 1 ? 1 - std::abs(1 - 2 * x / (width - 1)) : 1.0;
+  const double wy = height > 1 ? 1 - std::abs(1 - 2 * y / (height - 1)) : 1.0;
+  return std::max(0.0, wx) * std::max(0.0, wy);
+}
+
+}  // namespace envrecon

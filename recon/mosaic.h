@@ -1,0 +1,65 @@
+// Image mosaics on a plane region (the paper's section III.B.3): the
+// 8-parameter homography from 4 correspondences (eq. 10), fine alignment by
+// Levenberg-Marquardt on the luminance error over the overlap (eq. 11-13),
+// bilinear sampling, and the pyramidal blending weight (eq. 14).
+#pragma once
+
+#include <Eigen/Core>
+#include <array>
+#include <string>
+#include <vector>
+
+namespace envrecon {
+
+// A luminance image (row-major, values in [0, 1]).
+struct GrayImage {
+  int width = 0, height = 0;
+  std::vector<float> pixels;
+  GrayImage() = default;
+  GrayImage(int w, int h, float fill = 0.0f) : width(w), height(h), pixels(static_cast<size_t>(w) * h, fill) {}
+  float& at(int x, int y) { return pixels[static_cast<size_t>(y) * width + x]; }
+  float at(int x, int y) const { return pixels[static_cast<size_t>(y) * width + x]; }
+};
+
+// Bilinear interpolation at (x, y) (pixel centres at integers); false
+// outside [0, w-1] x [0, h-1]. The gradient too when asked.
+bool SampleBilinear(const GrayImage& img, double x, double y, double& value, Eigen::Vector2d* gradient = nullptr);
+
+// The homography M (m8 = 1) with M a_k ~ b_k for four correspondences, from
+// the 8 x 8 system of eq. 10 solved by SVD. (The paper's printed matrix has
+// two typos: the rows are [x y 1 0 0 0 -x x' -y x'] and
+// [0 0 0 x y 1 -x y' -y y'].) OptionError when three points are collinear.
+Eigen::Matrix3d HomographyFrom4(const std::array<Eigen::Vector2d, 4>& a, const std::array<Eigen::Vector2d, 4>& b);
+
+// Maps a point through a homography.
+Eigen::Vector2d Apply(const Eigen::Matrix3d& m, const Eigen::Vector2d& p);
+
+struct AlignOptions {
+  int max_iterations = 30;
+  int levels = 3;                 // coarse-to-fine: image pyramid levels (1: full resolution only)
+  double min_overlap = 0.1;       // of B's pixels; less: failure
+  double step_tolerance = 0.01;   // stop when the corners move less than this (pixels)
+  double lambda0 = 1e-3;          // Levenberg-Marquardt damping, relative to the diagonal
+};
+
+struct AlignResult {
+  Eigen::Matrix3d m = Eigen::Matrix3d::Identity();  // B point = M (A point)
+  bool converged = false;
+  int iterations = 0;
+  double rms = 0;                 // luminance RMS over the overlap at the end
+  long overlap = 0;               // pixels
+  std::string message;
+};
+
+// Refines `initial` (A to B) by minimising eq. 11, sum over B's pixels x in
+// the overlap of [A(M^-1 x) - B(x)]^2, with the Levenberg-Marquardt system
+// of eq. 12 whose coefficients are normalised by the overlap's pixel count
+// (eq. 13; the paper's b_k lacks the factor e_i: b_k = -sum e_i de_i/dm_k / n).
+AlignResult AlignImages(const GrayImage& a, const GrayImage& b, const Eigen::Matrix3d& initial,
+                        const AlignOptions& options = {});
+
+// Eq. 14: the pyramidal weight of a pixel at (x, y) of a width x height
+// source image: 1 at the centre, 0 on the border, linear in between along each axis.
+double PyramidWeight(double x, double y, int width, int height);
+
+}  // namespace envrecon

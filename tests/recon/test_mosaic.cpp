@@ -1,0 +1,121 @@
+// Mosaic building blocks against analytic answers: eq. 10's homography,
+// bilinear sampling, the LM alignment of eq. 11-13 and eq. 14's weight.
+#include <gtest/gtest.h>
+
+#include <Eigen/Dense>
+#include <cmath>
+#include <random>
+
+#include "recon/error.h"
+#include "recon/mosaic.h"
+
+namespace envrecon {
+namespace {
+
+// A smooth texture with detail at several scales (sums of sinusoids).
+GrayImage Texture(int w, int h, uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(0, 1);
+  double fx[6], fy[6], ph[6];
+  for (int k = 0; k < 6; ++k) fx[k] = 0.01 + 0.12 * u(rng), fy[k] = 0.01 + 0.12 * u(rng), ph[k] = 6.28 * u(rng);
+  GrayImage img(w, h);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      double v = 0.5;
+      for (int k = 0; k < 6; ++k) v += 0.07 * std::sin(fx[k] * x + fy[k] * y + ph[k]);
+      img.at(x, y) = static_cast<float>(v);
+    }
+  return img;
+}
+
+// B(x) = A(M^-1 x) by bilinear sampling (0 outside A).
+GrayImage Warp(const GrayImage& a, const Eigen::Matrix3d& m, int w, int h) {
+  GrayImage b(w, h);
+  const Eigen::Matrix3d inv = m.inverse();
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) {
+      const Eigen::Vector2d p = Apply(inv, {double(x), double(y)});
+      double v = 0;
+      if (SampleBilinear(a, p.x(), p.y(), v)) b.at(x, y) = static_cast<float>(v);
+    }
+  return b;
+}
+
+double CornerError(const Eigen::Matrix3d& m, const Eigen::Matrix3d& truth, int w, int h) {
+  double worst = 0;
+  for (const Eigen::Vector2d& c : {Eigen::Vector2d(0, 0), Eigen::Vector2d(w - 1, 0), Eigen::Vector2d(0, h - 1), Eigen::Vector2d(w - 1, h - 1)})
+    worst = std::max(worst, (Apply(m, c) - Apply(truth, c)).norm());
+  return worst;
+}
+
+TEST(Mosaic, FourExactCorrespondencesGiveTheHomography) {
+  Eigen::Matrix3d truth;
+  truth << 1.05, 0.04, 12.5, -0.03, 0.97, -7.25, 2e-5, -4e-5, 1.0;
+  const std::array<Eigen::Vector2d, 4> a = {Eigen::Vector2d(10, 20), Eigen::Vector2d(600, 35), Eigen::Vector2d(580, 450),
+                                           Eigen::Vector2d(25, 470)};
+  std::array<Eigen::Vector2d, 4> b;
+  for (int k = 0; k < 4; ++k) b[k] = Apply(truth, a[k]);
+  const Eigen::Matrix3d m = HomographyFrom4(a, b);
+  EXPECT_LT((m - truth).norm(), 1e-9);
+  EXPECT_LT((Apply(m, {300, 200}) - Apply(truth, {300, 200})).norm(), 1e-8);
+  std::array<Eigen::Vector2d, 4> line = a;
+  line[2] = Eigen::Vector2d(305, 27.5);  // on the line through a[0] and a[1]
+  EXPECT_THROW(HomographyFrom4(line, b), OptionError);
+}
+
+TEST(Mosaic, BilinearSamplingIsExactOnALinearImage) {
+  GrayImage img(20, 10);
+  for (int y = 0; y < 10; ++y)
+    for (int x = 0; x < 20; ++x) img.at(x, y) = static_cast<float>(0.01 * x + 0.02 * y);
+  double v;
+  Eigen::Vector2d g;
+  ASSERT_TRUE(SampleBilinear(img, 3.25, 7.5, v, &g));
+  EXPECT_NEAR(v, 0.01 * 3.25 + 0.02 * 7.5, 1e-6);
+  EXPECT_NEAR(g.x(), 0.01, 1e-6);
+  EXPECT_NEAR(g.y(), 0.02, 1e-6);
+  ASSERT_TRUE(SampleBilinear(img, 19, 9, v));  // the last pixel centre is inside
+  EXPECT_NEAR(v, 0.19 + 0.18, 1e-6);
+  EXPECT_FALSE(SampleBilinear(img, 19.01, 5, v));
+  EXPECT_FALSE(SampleBilinear(img, -0.01, 5, v));
+}
+
+TEST(Mosaic, LevenbergMarquardtRecoversAKnownWarpFromAPerturbedStart) {
+  const GrayImage a = Texture(640, 480, 3);
+  Eigen::Matrix3d truth;
+  truth << 0.98, 0.03, -60.0, -0.02, 1.01, 15.0, 1.5e-5, -1e-5, 1.0;  // B = A shifted by about 60 px, slightly projective
+  const GrayImage b = Warp(a, truth, 640, 480);
+  // A start a few pixels off, as four hand-picked correspondences give.
+  const std::array<Eigen::Vector2d, 4> pa = {Eigen::Vector2d(100, 100), Eigen::Vector2d(500, 90), Eigen::Vector2d(520, 400),
+                                            Eigen::Vector2d(90, 380)};
+  std::array<Eigen::Vector2d, 4> pb;
+  const Eigen::Vector2d off[4] = {{2.5, -1.5}, {-2, 2}, {1.5, 2.5}, {-2.5, -2}};
+  for (int k = 0; k < 4; ++k) pb[k] = Apply(truth, pa[k]) + off[k];
+  const Eigen::Matrix3d start = HomographyFrom4(pa, pb);
+  ASSERT_GT(CornerError(start, truth, 640, 480), 2.0);
+  const AlignResult r = AlignImages(a, b, start);
+  ASSERT_TRUE(r.converged) << r.message;
+  EXPECT_LT(CornerError(r.m, truth, 640, 480), 0.05);  // the floor: 0.3 px
+  EXPECT_LT(r.rms, 1e-3);
+  EXPECT_GT(r.overlap, 0.7 * 640 * 480);
+}
+
+TEST(Mosaic, ImagesThatDoNotOverlapAreReportedNotAligned) {
+  const GrayImage a = Texture(200, 150, 1), b = Texture(200, 150, 2);
+  Eigen::Matrix3d far = Eigen::Matrix3d::Identity();
+  far(0, 2) = 195;  // almost no common area
+  const AlignResult r = AlignImages(a, b, far);
+  EXPECT_FALSE(r.converged);
+  EXPECT_FALSE(r.message.empty());
+}
+
+TEST(Mosaic, PyramidWeightIsOneAtTheCentreAndZeroOnTheBorder) {
+  EXPECT_NEAR(PyramidWeight(319.5, 239.5, 640, 480), 1.0, 1e-12);
+  EXPECT_NEAR(PyramidWeight(0, 239.5, 640, 480), 0.0, 1e-12);
+  EXPECT_NEAR(PyramidWeight(639, 100, 640, 480), 0.0, 1e-12);
+  EXPECT_NEAR(PyramidWeight(319.5 / 2, 239.5, 640, 480), 0.5, 1e-12);
+  EXPECT_NEAR(PyramidWeight(319.5 / 2, 239.5 / 2, 640, 480), 0.25, 1e-12);
+  EXPECT_NEAR(PyramidWeight(100, 50, 640, 480), PyramidWeight(639 - 100, 479 - 50, 640, 480), 1e-12);
+}
+
+}  // namespace
+}  // namespace envrecon
