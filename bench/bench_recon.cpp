@@ -7,7 +7,6 @@
 #include <cmath>
 
 #include "recon/cloud.h"
-#include "recon/memory.h"
 #include "recon/mosaic.h"
 #include "recon/reconstruct.h"
 #include "sim/scene_io.h"
@@ -109,12 +108,4 @@ BENCHMARK(BM_WholeReconstruct)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->U
 
 }  // namespace
 
-// The allocator settings of the envrecon executable (recon/memory.h).
-int main(int argc, char** argv) {
-  envrecon::KeepFreedMemoryForReuse();
-  benchmark::Initialize(&argc, argv);
-  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
-  benchmark::RunSpecifiedBenchmarks();
-  benchmark::Shutdown();
-  return 0;
-}
+// main(): bench_main.cpp.

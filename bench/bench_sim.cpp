@@ -8,7 +8,6 @@
 #include <random>
 
 #include "recon/dataset.h"
-#include "recon/memory.h"
 #include "sim/raycaster.h"
 #include "sim/scene_io.h"
 #include "sim/simulate.h"
@@ -98,12 +97,4 @@ BENCHMARK(BM_DatasetWriteRead)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 
-// The allocator settings of the envrecon executable (recon/memory.h).
-int main(int argc, char** argv) {
-  envrecon::KeepFreedMemoryForReuse();
-  benchmark::Initialize(&argc, argv);
-  if (benchmark::ReportUnrecognizedArguments(argc, argv)) return 1;
-  benchmark::RunSpecifiedBenchmarks();
-  benchmark::Shutdown();
-  return 0;
-}
+// main(): bench_main.cpp.

@@ -183,19 +183,15 @@ void OrganisedPoint(const Cloud& cloud, const NormalOptions& o, size_t i, Normal
                           (g.cols - 1) / (2 * o.half_window));
     const double gate = std::max(o.min_gate_m, o.gate_factor * o.half_window * range * step);
     const int r0 = cloud.row[i], c0 = cloud.col[i];
-    // The cells (r0 + dr, c0 + dc * cs) for dr in [r_lo * rs, r_hi * rs]
-    // every row_every rows, dc in [c_lo, c_hi], within the depth-edge gate
-    // (scaled with the reach).
-    constexpr int kMaxCells = 1024;
-    Eigen::Vector3d d[kMaxCells];
-    auto window = [&](int r_lo, int r_hi, int c_lo, int c_hi, int row_every) {
+    // The lattice cells (r0 + dr * rs, c0 + dc * cs) for dr in [r_lo, r_hi],
+    // dc in [c_lo, c_hi], within the depth-edge gate (scaled with the reach).
+    Eigen::Vector3d d[441];  // (2 * 10 + 1)^2: the largest window (half_window 10)
+    auto window = [&](int r_lo, int r_hi, int c_lo, int c_hi) {
       const int reach = std::max({-r_lo, r_hi, -c_lo, c_hi});
       const double g2 = gate * gate * reach * reach / (o.half_window * o.half_window);
-      const int row_cells = (r_hi - r_lo) * rs + 1, col_cells = c_hi - c_lo + 1;
-      row_every = std::max(row_every, (row_cells * col_cells + kMaxCells - 1) / kMaxCells);
       int count = 0;
-      for (int dr = r_lo * rs; dr <= r_hi * rs; dr += row_every) {
-        const int r = r0 + dr;
+      for (int dr = r_lo; dr <= r_hi; ++dr) {
+        const int r = r0 + dr * rs;
         if (r < 0 || r >= g.rows) continue;
         for (int dc = c_lo; dc <= c_hi; ++dc) {
           const int cc = c0 + dc * cs;
@@ -209,7 +205,7 @@ void OrganisedPoint(const Cloud& cloud, const NormalOptions& o, size_t i, Normal
       return FitNeighbours(d, count, o);
     };
     const int h = o.half_window;
-    NeighbourFit best = window(-h, h, -h, h, rs);
+    NeighbourFit best = window(-h, h, -h, h);
     const double shift2 = o.shift_rms_m * o.shift_rms_m;
     if (o.shift_rms_m > 0 && (!best.ok || best.fit.lambda[0] > shift2)) {
       // Not a plane within the noise: the box may straddle a crease or lie
@@ -223,7 +219,7 @@ void OrganisedPoint(const Cloud& cloud, const NormalOptions& o, size_t i, Normal
       const int candidates[8][4] = {{-h, h, -t, 0}, {-h, h, 0, t}, {-t, 0, -h, h}, {0, t, -h, h},
                                     {-t, t, -1, 0}, {-t, t, 0, 1}, {-1, 0, -t, t}, {0, 1, -t, t}};
       for (const auto& w : candidates) {
-        const NeighbourFit f = window(w[0], w[1], w[2], w[3], rs);
+        const NeighbourFit f = window(w[0], w[1], w[2], w[3]);
         // The plane must pass through the point itself (the origin of the
         // offsets): a box on the neighbouring surface fits that surface.
         const bool through = std::abs(f.fit.normal.dot(f.fit.mean)) <= o.shift_rms_m;

@@ -279,10 +279,10 @@ double CoveredArea(const Cloud& cloud, const std::vector<int32_t>& idx, const Pl
 void SettleBoundaries(const Cloud& cloud, const Neighbours& nb, const std::vector<Region>& planes,
                       const SegmentOptions& o, std::vector<int32_t>& label) {
   const size_t n = cloud.size();
-  std::vector<int32_t> todo, next, moved;
+  std::vector<int32_t> pending, next, moved;
   std::vector<int32_t> to;
   std::vector<uint8_t> queued(n, 0);
-  todo.reserve(n / 8);
+  pending.reserve(n / 8);
   if (cloud.organised()) {
     // Each grid edge once (right, down and the two diagonals below): both
     // ends of an edge between two planes are on the boundary.
@@ -300,19 +300,19 @@ void SettleBoundaries(const Cloud& cloud, const Neighbours& nb, const std::vecto
           pair(r, c + 1), pair(r + 1, c - 1), pair(r + 1, c), pair(r + 1, c + 1);
         }
     for (size_t i = 0; i < n; ++i)
-      if (edge[i]) todo.push_back(static_cast<int32_t>(i));
+      if (edge[i]) pending.push_back(static_cast<int32_t>(i));
   } else {
     for (size_t i = 0; i < n; ++i) {
       if (label[i] < 0) continue;
       bool edge = false;
       nb.ForEach(i, [&](int32_t j) { edge |= label[j] >= 0 && label[j] != label[i]; });
-      if (edge) todo.push_back(static_cast<int32_t>(i));
+      if (edge) pending.push_back(static_cast<int32_t>(i));
     }
   }
-  for (int pass = 0; pass < o.boundary_passes && !todo.empty(); ++pass) {
+  for (int pass = 0; pass < o.boundary_passes && !pending.empty(); ++pass) {
     moved.clear();
     to.clear();
-    for (int32_t i : todo) {
+    for (int32_t i : pending) {
       const int32_t a = label[i];
       if (a < 0) continue;
       const Eigen::Vector3d& p = cloud.points[i];
@@ -333,7 +333,7 @@ void SettleBoundaries(const Cloud& cloud, const Neighbours& nb, const std::vecto
         if (label[j] >= 0 && !queued[j]) queued[j] = 1, next.push_back(j);
       });
     for (int32_t j : next) queued[j] = 0;
-    todo.swap(next);
+    pending.swap(next);
   }
 }
 
