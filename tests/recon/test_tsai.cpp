@@ -3,10 +3,11 @@
 // and against cameras of our own making.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <map>
 #include <random>
-#include <regex>
 #include <sstream>
 
 #include "recon/error.h"
@@ -49,14 +50,25 @@ LogResult FullOptimization(const std::string& log_name) {
   const size_t at = log.find("calibration (full optimization)");
   if (at == std::string::npos) throw std::runtime_error(log_name + ": no full optimization section");
   const std::string sec = log.substr(at, log.find("------", at) - at);
+  // "name = value" tokens (commas are separators); mean, stddev and max come
+  // in three blocks: distorted, undistorted, object space.
+  std::string text = sec;
+  std::replace(text.begin(), text.end(), ',', ' ');
+  std::istringstream in(text);
+  std::vector<std::string> w;
+  for (std::string t; in >> t;) w.push_back(t);
   LogResult r;
-  const std::regex pair(R"(([A-Za-z][A-Za-z0-9]*) = (-?[0-9.]+(?:e[-+][0-9]+)?))");
-  for (std::sregex_iterator it(sec.begin(), sec.end(), pair), end; it != end; ++it)
-    if (!r.v.count((*it)[1])) r.v[(*it)[1]] = std::stod((*it)[2]);
-  const std::regex stats(R"(mean = ([0-9.]+),\s+stddev = ([0-9.]+),\s+max = ([0-9.]+))");
   std::vector<ErrorStats> blocks;
-  for (std::sregex_iterator it(sec.begin(), sec.end(), stats), end; it != end; ++it)
-    blocks.push_back({std::stod((*it)[1]), std::stod((*it)[2]), std::stod((*it)[3]), 0});
+  for (size_t i = 0; i + 2 < w.size(); ++i) {
+    if (w[i + 1] != "=") continue;
+    char* end = nullptr;
+    const double value = std::strtod(w[i + 2].c_str(), &end);
+    if (end == w[i + 2].c_str()) continue;
+    if (w[i] == "mean") blocks.push_back({value, 0, 0, 0});
+    else if (w[i] == "stddev" && !blocks.empty()) blocks.back().stddev = value;
+    else if (w[i] == "max" && !blocks.empty()) blocks.back().max = value;
+    else if (!r.v.count(w[i])) r.v[w[i]] = value;
+  }
   if (blocks.size() != 3) throw std::runtime_error(log_name + ": expected 3 error blocks");
   r.distorted = blocks[0], r.undistorted = blocks[1], r.object = blocks[2];
   return r;
