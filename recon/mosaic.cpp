@@ -154,7 +154,9 @@ AlignResult AlignImages(const GrayImage& a, const GrayImage& b, const Eigen::Mat
         damped.diagonal() *= 1.0 + lambda;
         const Eigen::Matrix<double, 8, 1> step = damped.ldlt().solve(s.b);
         const Eigen::Matrix3d trial = FromParams(ToParams(nn) + step);
-        const System t = Accumulate(pa[level], pb[level], trial, ta, tb, false);
+        // The trial's system is accumulated with its Jacobian: accepted (the
+        // common case), it is the next iteration's, one pass per iteration.
+        System t = Accumulate(pa[level], pb[level], trial, ta, tb, true);
         if (t.n > 0 && t.cost < s.cost) {
           // How far B's corners move in A (level-0 pixels).
           double moved = 0;
@@ -165,7 +167,7 @@ AlignResult AlignImages(const GrayImage& a, const GrayImage& b, const Eigen::Mat
           nn = trial;
           lambda = std::max(1e-9, lambda / 10);
           improved = true;
-          s = Accumulate(pa[level], pb[level], nn, ta, tb, true);
+          s = std::move(t);
           if (moved < o.step_tolerance * std::ldexp(1.0, level)) it = o.max_iterations;  // this level is done
         } else {
           lambda *= 10;
