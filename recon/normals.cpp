@@ -82,7 +82,6 @@ Fit Solve(const Moments& m) {
 // neighbours are too few or lie on a line.
 struct NeighbourFit {
   Fit fit;
-  int count = 0;
   bool ok = false;
 };
 
@@ -103,7 +102,6 @@ NeighbourFit FitNeighbours(const Eigen::Vector3d* d, int count, const NormalOpti
   }
   NeighbourFit r;
   r.fit = f;
-  r.count = m.n;
   r.ok = m.n >= o.min_neighbours && f.ok && f.lambda[1] >= o.min_spread_ratio * f.lambda[2];
   return r;
 }

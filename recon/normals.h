@@ -43,13 +43,13 @@ struct NormalOptions {
   // (a door jamb a few beams wide), one of them lies on the point's own
   // plane. 0: off.
   double shift_rms_m = 0.006;
-  // Organised grids sampled much more densely along one axis (the tilt rows
-  // of a stepper sweep: 0.09 deg against 0.5 deg beams) are evaluated on a
-  // sub-lattice: every n-th row, n the column step over the row step
-  // (rounded down: evaluated rows are never farther apart than the columns;
-  // 5 for that sweep) but at most row_subsample; a point between takes the
-  // normal of the nearer evaluated neighbour in its column (within
-  // copy_max_m), else its own fit. 1 evaluates every point.
+  // Organised grids sampled more densely along their rows than the normal
+  // box needs (the tilt rows of a stepper sweep: 0.09 deg against 0.5 deg
+  // beams, and near the sensor a box widened to min_half_extent_m) are
+  // fitted on a sub-lattice: every n-th row, n the rows one lattice step of
+  // the point's own box spans (5 to 8 on that sweep), at most row_subsample;
+  // a point between takes the normal of the nearest fitted row above or
+  // below in its column (within copy_max_m), else its own fit. 1 fits every point.
   int row_subsample = 8;
   double copy_max_m = 0.05;
   int knn = 16;                    // unorganised clouds: nearest neighbours (k-d tree)

@@ -544,7 +544,6 @@ VoxelCloud ReduceToVoxels(const Cloud& cloud, double voxel_m) {
   for (size_t k = 0; k < n; ++k)
     if (k == 0 || keys[k].first != keys[k - 1].first) first.push_back({keys[k].second, k});
   std::sort(first.begin(), first.end());
-  std::vector<size_t> start(first.size());
   const bool views = !cloud.viewpoint.empty();
   for (size_t v = 0; v < first.size(); ++v) {
     Eigen::Vector3d sum = Eigen::Vector3d::Zero(), view = Eigen::Vector3d::Zero();
@@ -579,15 +578,10 @@ Segmentation CarryToPoints(const Cloud& cloud, const VoxelCloud& voxels, const S
   out.stats = vs.stats;
   const size_t n = cloud.size();
   out.stats.points = static_cast<long long>(n);
-  auto points_discarded = [&](const std::vector<int32_t>& voxel_label) {
-    long long d = 0;
-    for (size_t i = 0; i < n; ++i) d += voxel_label.empty() || voxel_label[voxels.voxel_of[i]] < 0;
-    return d;
-  };
-  out.stats.initial_discarded = points_discarded(vs.initial_label);
   out.initial_label.resize(n);
   for (size_t i = 0; i < n; ++i)
     out.initial_label[i] = vs.initial_label.empty() ? -1 : vs.initial_label[voxels.voxel_of[i]];
+  out.stats.initial_discarded = std::count(out.initial_label.begin(), out.initial_label.end(), -1);
   out.label.assign(n, -1);
   if (!vs.success) return out;
   auto t = Clock::now();
