@@ -320,7 +320,8 @@ int RunReconstruct(const CommonArgs& args) {
 }
 
 eval::HooverScore ScoreReconstruction(const GroundTruth& gt, const std::vector<int32_t>& truth,
-                                      const std::vector<Eigen::Vector3d>& true_points, const fs::path& recon_dir) {
+                                      const std::vector<Eigen::Vector3d>& true_points, const fs::path& recon_dir,
+                                      const std::vector<Eigen::Vector3d>* viewpoints) {
   const PlyPoints labels = ReadPly(recon_dir / "labels.ply");
   if (labels.plane.size() != truth.size() || labels.points.size() != truth.size())
     throw InputError((recon_dir / "labels.ply").string() + ": has " + std::to_string(labels.points.size()) +
@@ -340,7 +341,11 @@ eval::HooverScore ScoreReconstruction(const GroundTruth& gt, const std::vector<i
     if (l < -1 || l >= static_cast<int32_t>(planes.size()))
       throw InputError((recon_dir / "labels.ply").string() + ": plane label " + std::to_string(l) + " is not in planes.json");
   eval::HooverScore score = eval::ScoreSegmentation(gt, truth, labels.points, labels.plane, planes);
-  eval::ScoreDimensions(score, gt, truth, true_points, labels.points, labels.plane);
+  if (viewpoints && viewpoints->size() != labels.points.size())
+    throw InputError((recon_dir / "labels.ply").string() + ": has " + std::to_string(labels.points.size()) +
+                     " points, the cloud " + std::to_string(viewpoints->size()) + " viewpoints");
+  eval::ScoreDimensions(score, gt, truth, true_points, eval::ModelPoints(labels.points, labels.plane, planes, viewpoints),
+                        labels.plane);
   return score;
 }
 
@@ -348,7 +353,7 @@ eval::HooverScore ScoreReconstruction(const GroundTruth& gt, const std::vector<i
 eval::HooverScore EvaluateDirs(const Dataset& ds, const fs::path& recon_dir) {
   if (!ds.truth) throw InputError("dataset has no ground truth: evaluate needs a simulated dataset");
   const Cloud cloud = AssembleCloud(ds);
-  return ScoreReconstruction(*ds.truth, TruthSurfaces(ds), TruthPoints(ds, cloud), recon_dir);
+  return ScoreReconstruction(*ds.truth, TruthSurfaces(ds), TruthPoints(ds, cloud), recon_dir, &cloud.viewpoint);
 }
 
 int RunEvaluate(const std::string& dataset, const std::string& recon_dir, const fs::path& out) {

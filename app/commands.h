@@ -33,10 +33,13 @@ Options BuildOptions(const CommonArgs& args, unsigned scope);
 
 // Scores what `reconstruct` wrote in recon_dir (labels.ply, planes.json)
 // against per-point truth given in the order of the reconstructed input:
-// surface ids and noise-free points. InputError if they do not match.
+// surface ids and noise-free points, and the sensor origin of each point
+// where it is known (the model puts points on their plane along their rays).
+// InputError if they do not match.
 eval::HooverScore ScoreReconstruction(const GroundTruth& gt, const std::vector<int32_t>& truth_surface,
                                       const std::vector<Eigen::Vector3d>& true_points,
-                                      const std::filesystem::path& recon_dir);
+                                      const std::filesystem::path& recon_dir,
+                                      const std::vector<Eigen::Vector3d>* viewpoints = nullptr);
 
 struct CalibrateArgs {
   std::vector<std::string> points;   // control-point files (xw yw zw Xf Yf), one per view

@@ -126,6 +126,7 @@ std::vector<ConfigKey> BuildKeys() {
   k.push_back(Scaled("normals.shift_rms_m", "box fit worse than this rms (m): also try shifted and thin boxes, keep the flattest (0: off)", M(normals.shift_rms_m), 1.0));
   k.push_back(Integer("normals.row_subsample", "evaluate every n-th row of grids twice as dense along rows (1: all)", M(normals.row_subsample)));
   k.push_back(Scaled("normals.copy_max_m", "rows between take an evaluated neighbour's normal within this distance, m", M(normals.copy_max_m), 1.0));
+  k.push_back(Scaled("normals.max_incidence_deg", "surfaces seen at more than this incidence get no normal, deg (90: all)", M(normals.max_incidence_rad), kDeg));
   k.push_back(Integer("normals.knn", "unorganised clouds: neighbours from the k-d tree", M(normals.knn)));
   k.push_back(Scaled("normals.knn_max_radius_m", "unorganised clouds: neighbour radius, m", M(normals.knn_max_radius_m), 1.0));
   k.push_back(Scaled("segment.seed_max_flatness", "lambda3/lambda2 of a region seed", M(segment.seed_max_flatness), 1.0));
@@ -150,6 +151,8 @@ std::vector<ConfigKey> BuildKeys() {
   k.push_back(Scaled("regions.max_grazing_stretch", "cap of 1/|cos incidence| in that sampling distance", M(regions.max_grazing_stretch), 1.0));
   k.push_back(Scaled("regions.min_edge_m", "the edge limit is never below this, m", M(regions.min_edge_m), 1.0));
   k.push_back(Scaled("regions.simplify_m", "Douglas-Peucker tolerance of the contours, m", M(regions.simplify_m), 1.0));
+  k.push_back(Integer("regions.ray_fit_iterations", "planes refitted along the sensor rays (range residuals) before the outlines: iterations (0: off)", M(regions.ray_fit_iterations)));
+  k.push_back(Scaled("regions.ray_fit_bearing_per_range", "... noise model: sigma_bearing / sigma_range, 1/m (0: range noise only)", M(regions.ray_fit_bearing_per_range), 1.0));
   k.push_back(Scaled("regions.min_region_area_m2", "smaller regions (and holes) are dropped, m^2", M(regions.min_region_area_m2), 1.0));
   k.push_back(Integer("recon.threads", "reconstruction worker threads (0: all cores)", M(threads)));
   for (size_t i = first_recon; i < k.size(); ++i) k[i].scope = kReconstruction;

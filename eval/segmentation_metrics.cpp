@@ -122,6 +122,19 @@ HooverScore ScoreSegmentation(const GroundTruth& gt, const std::vector<int32_t>&
   return h;
 }
 
+std::vector<Eigen::Vector3d> ModelPoints(const std::vector<Eigen::Vector3d>& points, const std::vector<int32_t>& label,
+                                         const std::vector<Plane>& planes, const std::vector<Eigen::Vector3d>* viewpoints) {
+  if (label.size() != points.size() || (viewpoints && viewpoints->size() != points.size()))
+    throw std::invalid_argument("ModelPoints: points, labels and viewpoints differ in length");
+  std::vector<Eigen::Vector3d> out(points);
+  for (size_t i = 0; i < points.size(); ++i) {
+    if (label[i] < 0) continue;
+    if (static_cast<size_t>(label[i]) >= planes.size()) throw std::invalid_argument("ModelPoints: a label names no plane");
+    out[i] = OntoPlane(planes[label[i]], points[i], viewpoints ? &(*viewpoints)[i] : nullptr);
+  }
+  return out;
+}
+
 void ScoreDimensions(HooverScore& h, const GroundTruth& gt, const std::vector<int32_t>& truth_surface,
                      const std::vector<Eigen::Vector3d>& true_points, const std::vector<Eigen::Vector3d>& points,
                      const std::vector<int32_t>& label, double margin) {

@@ -21,7 +21,8 @@ struct PlaneMatch {
   // each of its two axes (its longest edge and the perpendicular) along which
   // the scan saw it whole (true points within 5 cm of both ends), the
   // difference between the piece's true extent and the extent of the points
-  // labelled with this plane on it; the mean over those measured dimensions.
+  // labelled with this plane on it, where the model puts them (ModelPoints);
+  // the mean over those measured dimensions.
   int dimensions_measured = 0;
   double dimension_error_m = -1;  // -1: not measured (no region polygons)
 };
@@ -48,9 +49,17 @@ HooverScore ScoreSegmentation(const GroundTruth& gt, const std::vector<int32_t>&
                               const std::vector<Eigen::Vector3d>& points, const std::vector<int32_t>& label,
                               const std::vector<Plane>& planes, double tolerance = 0.8, int min_true_points = 300);
 
+// Where the model puts each labelled point: on its plane, along its sensor
+// ray when `viewpoints` (one per point) are given (recon's OntoPlane, as the
+// region outlines are built); unlabelled points stay where they are.
+std::vector<Eigen::Vector3d> ModelPoints(const std::vector<Eigen::Vector3d>& points, const std::vector<int32_t>& label,
+                                         const std::vector<Plane>& planes,
+                                         const std::vector<Eigen::Vector3d>* viewpoints = nullptr);
+
 // Adds the dimension errors of the correct detections (see PlaneMatch):
-// `true_points` are the noise-free points (recon's TruthPoints), `points` and
-// `label` the measured cloud and its plane labels.
+// `true_points` are the noise-free points (recon's TruthPoints), `points`
+// the labelled points where the model puts them (ModelPoints) and `label`
+// their plane labels.
 void ScoreDimensions(HooverScore& score, const GroundTruth& gt, const std::vector<int32_t>& truth_surface,
                      const std::vector<Eigen::Vector3d>& true_points, const std::vector<Eigen::Vector3d>& points,
                      const std::vector<int32_t>& label, double seen_margin_m = 0.05);

@@ -18,6 +18,7 @@ Cloud AssembleCloud(const Dataset& ds) {
   for (const Station& st : ds.stations) total += st.lines.size() * static_cast<size_t>(beams);
   cloud.points.reserve(total);
   cloud.viewpoint.reserve(total);
+  cloud.viewpoint_measured = true;
   cloud.grid_id.reserve(total);
   cloud.row.reserve(total);
   cloud.col.reserve(total);

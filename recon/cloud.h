@@ -22,6 +22,10 @@ struct Grid {
 struct Cloud {
   std::vector<Eigen::Vector3d> points;     // world frame
   std::vector<Eigen::Vector3d> viewpoint;  // sensor origin each point was seen from (empty if unknown)
+  // Whether `viewpoint` is the real sensor origin (a dataset, a PCD's
+  // VIEWPOINT) rather than a stand-in (PLY and XYZ files carry none): only
+  // then are rays known, along which a range sensor's noise lies.
+  bool viewpoint_measured = false;
   std::vector<int32_t> grid_id;            // per point: which grid (-1: unorganised)
   std::vector<int32_t> row, col;           // per point: grid position
   std::vector<Grid> grids;                 // one per station of an organised cloud

@@ -268,6 +268,7 @@ Cloud ParsePcd(std::string_view bytes, const std::string& file) {
     cloud.points.push_back(all[i]);
   }
   cloud.viewpoint.assign(cloud.size(), vp);
+  cloud.viewpoint_measured = true;  // the file's VIEWPOINT (the format's default: the origin)
   if (height > 1) OrganiseCloud(cloud, static_cast<int>(height), static_cast<int>(width), cell, vp);
   else cloud.grid_id.assign(cloud.size(), -1);
   return cloud;

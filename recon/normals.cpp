@@ -106,8 +106,8 @@ NeighbourFit FitNeighbours(const Eigen::Vector3d* d, int count, const NormalOpti
   return r;
 }
 
-void Store(const NeighbourFit& r, const Eigen::Vector3d& view_dir, Normals& out, size_t i) {
-  if (!r.ok) {
+void Store(const NeighbourFit& r, const Eigen::Vector3d& view_dir, double max_incidence_rad, Normals& out, size_t i) {
+  if (!r.ok || std::abs(r.fit.normal.dot(view_dir)) < std::cos(max_incidence_rad) * view_dir.norm()) {
     out.valid[i] = 0;
     return;
   }
@@ -225,7 +225,7 @@ void OrganisedPoint(const Cloud& cloud, const NormalOptions& o, size_t i, Normal
         if (best.ok && best.fit.lambda[0] <= shift2) break;  // a plane within the noise: good enough
       }
     }
-    Store(best, view, out, i);
+    Store(best, view, o.max_incidence_rad, out, i);
   }
 }
 
@@ -282,7 +282,7 @@ void UnorganisedRange(const Cloud& cloud, const KdTree& tree, const NormalOption
     for (size_t k = 0; k < found; ++k)
       if (dist2[k] <= r2) d[count++] = cloud.points[idx[k]] - c;
     const Eigen::Vector3d view = cloud.viewpoint.empty() ? Eigen::Vector3d(-c) : Eigen::Vector3d(cloud.viewpoint[i] - c);
-    Store(FitNeighbours(d.data(), count, o), view, out, i);
+    Store(FitNeighbours(d.data(), count, o), view, o.max_incidence_rad, out, i);
   }
 }
 
@@ -305,6 +305,8 @@ void NormalOptions::Check() const {
   if (!(min_half_extent_m >= 0)) throw OptionError("normals.min_half_extent_m must be >= 0");
   if (!(gate_factor > 0) || !(min_gate_m > 0)) throw OptionError("normals.gate_factor and normals.min_gate_m must be positive");
   if (min_neighbours < 3) throw OptionError("normals.min_neighbours must be at least 3");
+  if (!(max_incidence_rad > 0 && max_incidence_rad <= 1.5707963267948966))
+    throw OptionError("normals.max_incidence_deg must be in (0, 90]");
   if (!(min_spread_ratio >= 0 && min_spread_ratio < 1)) throw OptionError("normals.min_spread_ratio must be in [0, 1)");
   if (!(refine_flatness >= 0) || !(refine_min_gate_m >= 0) || !(refine_sigmas > 0) || refine_iterations < 0 ||
       refine_iterations > 10)

@@ -54,6 +54,11 @@ struct NormalOptions {
   double copy_max_m = 0.05;
   int knn = 16;                    // unorganised clouds: nearest neighbours (k-d tree)
   double knn_max_radius_m = 0.15;  // ... within this radius
+  // A surface seen at more than this incidence (angle between its normal and
+  // the ray) gives no normal: such returns are smeared along their rays
+  // (a depth camera's noise there reaches decimetres; drivers commonly drop
+  // them as veil points). 90: all kept.
+  double max_incidence_rad = 90.0 * 3.14159265358979323846 / 180.0;
   void Check() const;              // throws OptionError
 };
 

@@ -2,6 +2,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <cstdint>
 #include <vector>
 
 namespace envrecon {
@@ -32,5 +33,29 @@ struct PlaneSums {
 Plane FitPlane(const PlaneSums& sums, const Eigen::Vector3d& orient_toward);
 Plane FitPlane(const std::vector<Eigen::Vector3d>& points, const std::vector<int>& indices,
                const Eigen::Vector3d& orient_toward);
+
+// Where the model puts a point of a plane: a range sensor's error lies along
+// its ray, so the point is moved along the ray from `viewpoint` to the plane
+// (a depth camera's centimetres of depth noise at grazing incidence would
+// otherwise smear the plane's outline by decimetres). Orthogonal projection
+// where the ray is within `min_cos` of grazing (cosine of the incidence) or no
+// viewpoint is given.
+Eigen::Vector3d OntoPlane(const Plane& plane, const Eigen::Vector3d& p, const Eigen::Vector3d* viewpoint = nullptr,
+                          double min_cos = 0.1);
+
+// The plane of `members` (indices into `points`) fitted under a range
+// sensor's noise model: the range error lies along each point's ray u (from
+// its viewpoint), the bearing error across it, so a point's distance from
+// the plane has the standard deviation sigma_r sqrt((n.u)^2 + kappa^2
+// (1 - (n.u)^2)), kappa = range x `bearing_per_range` (sigma_bearing /
+// sigma_range, 1/m). Least squares on plain orthogonal distances is biased
+// when the noise is not orthogonal to the plane: a depth camera's
+// centimetres of depth noise on a window sill seen at 80 deg tilt its
+// fitted normal by 5 deg. Maximum likelihood by Gauss-Newton from `start`,
+// Tukey-weighted; points whose deviation factor is below `min_cos` are left
+// out. Returns `start` unchanged when fewer than 3 points take part.
+Plane FitPlaneAlongRays(const Plane& start, const std::vector<Eigen::Vector3d>& points,
+                        const std::vector<Eigen::Vector3d>& viewpoints, const std::vector<int32_t>& members,
+                        double bearing_per_range, int iterations = 6, double min_cos = 0.05);
 
 }  // namespace envrecon

@@ -40,6 +40,14 @@ ReconResult Reconstruct(const Cloud& cloud, const ReconOptions& o) {
   r.segment_s = std::chrono::duration<double>(Clock::now() - t).count();
   if (!r.segmentation.success) return r;
   t = Clock::now();
+  if (o.regions.ray_fit_iterations > 0 && cloud.viewpoint_measured && cloud.viewpoint.size() == cloud.size()) {
+    std::vector<std::vector<int32_t>> members(r.segmentation.planes.size());
+    for (size_t i = 0; i < cloud.size(); ++i)
+      if (r.segmentation.label[i] >= 0) members[r.segmentation.label[i]].push_back(static_cast<int32_t>(i));
+    for (size_t p = 0; p < members.size(); ++p)
+      r.segmentation.planes[p] = FitPlaneAlongRays(r.segmentation.planes[p], cloud.points, cloud.viewpoint, members[p],
+                                                   o.regions.ray_fit_bearing_per_range, o.regions.ray_fit_iterations);
+  }
   r.regions = ExtractRegions(cloud, r.segmentation.label, r.segmentation.planes, o.regions);
   r.regions_s = std::chrono::duration<double>(Clock::now() - t).count();
   return r;

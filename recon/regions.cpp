@@ -132,9 +132,10 @@ double SensorSpacing(const Cloud& cloud, int32_t i, const Eigen::Vector3d& norma
 
 void RegionOptions::Check() const {
   if (!(cell_m > 0) || !(edge_factor > 1) || !(min_edge_m > 0) || !(simplify_m >= 0) || !(min_region_area_m2 >= 0) ||
-      !(spacing_factor >= 0) || !(max_grazing_stretch >= 1))
+      !(spacing_factor >= 0) || !(max_grazing_stretch >= 1) || ray_fit_iterations < 0 || ray_fit_iterations > 100 ||
+      !(ray_fit_bearing_per_range >= 0))
     throw OptionError("regions: cell_m, min_edge_m > 0; edge_factor > 1; simplify_m, min_region_area_m2, "
-                      "spacing_factor >= 0; max_grazing_stretch >= 1");
+                      "spacing_factor, ray_fit_bearing_per_range >= 0; max_grazing_stretch >= 1; ray_fit_iterations in [0, 100]");
 }
 
 void PlaneBasis(const Eigen::Vector3d& n, Eigen::Vector3d& u, Eigen::Vector3d& v) {
@@ -157,11 +158,13 @@ std::vector<PlaneRegions> ExtractRegions(const Cloud& cloud, const std::vector<i
     const Plane& plane = planes[p];
     Eigen::Vector3d u, v;
     PlaneBasis(plane.normal, u, v);
-    // Project and thin: one point per cell (the first met).
+    // Project (along the sensor ray where it is known: OntoPlane) and thin:
+    // one point per cell (the first met).
     std::unordered_map<int64_t, std::pair<Eigen::Vector2d, int32_t>> cells;
     cells.reserve(members[p].size() / 2 + 16);
+    const bool rays = cloud.viewpoint_measured && cloud.viewpoint.size() == cloud.size();
     for (int32_t i : members[p]) {
-      const Eigen::Vector3d q = cloud.points[i] - plane.centroid;
+      const Eigen::Vector3d q = OntoPlane(plane, cloud.points[i], rays ? &cloud.viewpoint[i] : nullptr) - plane.centroid;
       const Eigen::Vector2d xy(q.dot(u), q.dot(v));
       const int64_t a = static_cast<int64_t>(std::floor(xy.x() / o.cell_m)), b = static_cast<int64_t>(std::floor(xy.y() / o.cell_m));
       cells.emplace((a << 32) ^ (b & 0xFFFFFFFFll), std::make_pair(xy, i));

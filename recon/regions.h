@@ -24,6 +24,14 @@ struct RegionOptions {
   double min_edge_m = 0.05;      // the limit is never below this
   double simplify_m = 0.02;      // Douglas-Peucker tolerance of the contours
   double min_region_area_m2 = 0.01;
+  // Before the outlines, each plane is refitted along the sensor rays where
+  // they are known (FitPlaneAlongRays: Gauss-Newton iterations, 0: off), and
+  // its points are put on it along their rays (OntoPlane).
+  int ray_fit_iterations = 6;
+  // Bearing over range noise (sigma_bearing / sigma_range, 1/m) of that
+  // fit's noise model; 0: range noise only. On the corridor 0 to 0.5 give the
+  // same normals within the seeds' scatter; a depth camera wants 0.
+  double ray_fit_bearing_per_range = 0.0;
   void Check() const;            // throws OptionError
 };
 

@@ -545,6 +545,7 @@ VoxelCloud ReduceToVoxels(const Cloud& cloud, double voxel_m) {
     if (k == 0 || keys[k].first != keys[k - 1].first) first.push_back({keys[k].second, k});
   std::sort(first.begin(), first.end());
   const bool views = !cloud.viewpoint.empty();
+  out.cloud.viewpoint_measured = cloud.viewpoint_measured;
   for (size_t v = 0; v < first.size(); ++v) {
     Eigen::Vector3d sum = Eigen::Vector3d::Zero(), view = Eigen::Vector3d::Zero();
     int32_t count = 0;

@@ -97,7 +97,8 @@ TEST(ForeignClouds, AnOrganisedDepthCameraPcdOfAnOfficeMeetsTheGeometryFloors) {
   test::WriteFile(tmp / "office.pcd", test::PcdOfGrid(img.rows, img.cols, img.points, "binary_compressed", eye));
   std::string out;
   ASSERT_EQ(RunCli("reconstruct " + (tmp / "office.pcd").string() + " -o " + (tmp / "rec").string() + " -q", out), 0) << out;
-  const eval::HooverScore h = app::ScoreReconstruction(gt, t.surface, t.true_points, tmp / "rec");
+  const std::vector<Eigen::Vector3d> views(t.points.size(), eye);
+  const eval::HooverScore h = app::ScoreReconstruction(gt, t.surface, t.true_points, tmp / "rec", &views);
   ExpectGeometryFloors(h, 5);
 }
 
