@@ -84,9 +84,12 @@ TEST(ForeignClouds, AnOrganisedDepthCameraPcdOfAnOfficeMeetsTheGeometryFloors) {
   const sim::Scene scene = sim::LoadScene(std::string(ENVRECON_SOURCE_DIR) + "/scenes/office_room.yaml");
   const GroundTruth gt = sim::SceneGroundTruth(scene);
   // From the south-east corner toward the cabinet and the west wall. Known
-  // gap (issue 3): views that see narrow planes far off at grazing incidence
-  // (the window sill 3.5 m away), where this sensor's noise grows to
-  // centimetres, miss them and exceed the 2 cm dimension floor.
+  // gap (issue 3): over twelve views from around the room, pooled, 72 of 78
+  // planes are correct (92%; floor 95%) and the dimension error is 20.7 mm
+  // (floor 20): narrow faces seen beyond 85 deg incidence (a pillar's side, a
+  // door jamb, a window reveal), where this sensor's depth noise reaches
+  // decimetres along the rays, are missed or merged, and a floor sliver seen
+  // between furniture is discarded.
   const Eigen::Vector3d eye(5.4, 0.5, 1.5);
   const sim::RangeImage img = sim::RenderDepthCamera(scene, LookAt(eye, {1.5, 3.5, 0.9}), {}, 11);
   std::vector<size_t> order(img.points.size());
