@@ -29,14 +29,17 @@ void AppendFloat(std::string& out, float v) {
   out.append(buf, res.ptr);
 }
 
+constexpr int kPartFormatVersion = 1;  // scan files, truth files, planes.json
+
 void ExpectHeader(TextCursor& cur, const char* header) {
   if (!cur.NextLine()) cur.Fail(std::string("empty file, expected header '") + header + " 1'");
   std::string_view word = cur.Word("header");
   if (word != header) cur.Fail(std::string("expected header '") + header + "', found '" + std::string(word) + "'");
+  // Scan and truth files are unchanged since dataset version 1.
   long long version = cur.Int("format version", 0, 1000000);
-  if (version != kDatasetFormatVersion)
+  if (version != kPartFormatVersion)
     cur.Fail("format version " + std::to_string(version) + " is not the one this envrecon reads (" +
-             std::to_string(kDatasetFormatVersion) + ")");
+             std::to_string(kPartFormatVersion) + ")");
   cur.ExpectEndOfLine();
 }
 
@@ -100,6 +103,42 @@ TiltInfo TiltFromJson(const JsonIn& j) {
   return t;
 }
 
+// images/NAME.png with NAME of [A-Za-z0-9_-], 1 to 64 characters.
+bool ValidImagePath(const std::string& f) {
+  constexpr std::string_view kDir = "images/", kExt = ".png";
+  if (f.size() <= kDir.size() + kExt.size() || f.compare(0, kDir.size(), kDir) != 0 ||
+      f.compare(f.size() - kExt.size(), kExt.size(), kExt) != 0)
+    return false;
+  return ValidStationName(f.substr(kDir.size(), f.size() - kDir.size() - kExt.size()));
+}
+
+json CameraToJson(const PanTiltInfo& c) {
+  const PinholeCamera& k = c.camera;
+  return {{"model", "opencv_pinhole_radial"},
+          {"width", k.width}, {"height", k.height},
+          {"fx", k.fx}, {"fy", k.fy}, {"cx", k.cx}, {"cy", k.cy}, {"k1", k.k1}, {"k2", k.k2},
+          {"scanner_from_ptu", PoseToJson(c.scanner_from_ptu)},
+          {"head_from_camera", PoseToJson(c.head_from_camera)}};
+}
+
+PanTiltInfo CameraFromJson(const JsonIn& j) {
+  if (j["model"].Str() != "opencv_pinhole_radial") j["model"].Fail("expected \"opencv_pinhole_radial\"");
+  PanTiltInfo c;
+  PinholeCamera& k = c.camera;
+  k.width = static_cast<int>(j["width"].Int(1, 16384));
+  k.height = static_cast<int>(j["height"].Int(1, 16384));
+  k.fx = j["fx"].Num(), k.fy = j["fy"].Num(), k.cx = j["cx"].Num(), k.cy = j["cy"].Num();
+  k.k1 = j["k1"].Num(), k.k2 = j["k2"].Num();
+  c.scanner_from_ptu = j["scanner_from_ptu"].Pose();
+  c.head_from_camera = j["head_from_camera"].Pose();
+  try {
+    c.Check();
+  } catch (const OptionError& e) {
+    j.Fail(e.what());
+  }
+  return c;
+}
+
 std::optional<PoseSource> ParsePoseSource(const std::string& s) {
   if (s == "ground_truth") return PoseSource::kGroundTruth;
   if (s == "odometry") return PoseSource::kOdometry;
@@ -127,7 +166,7 @@ json PlanesToJson(const GroundTruth& gt) {
     planes.push_back({{"id", p.id}, {"name", p.name}, {"normal", Vec3ToJson(p.normal)}, {"d", p.d},
                       {"surfaces", p.surfaces}, {"polygons", polys}});
   }
-  return {{"format", "envrecon-planes"}, {"version", kDatasetFormatVersion}, {"surfaces", surfaces}, {"planes", planes}};
+  return {{"format", "envrecon-planes"}, {"version", kPartFormatVersion}, {"surfaces", surfaces}, {"planes", planes}};
 }
 
 void PlanesFromJson(const JsonIn& j, GroundTruth& gt) {
@@ -291,7 +330,7 @@ void CheckDataset(const Dataset& ds, const std::string& where) {
     fail("rig", e.what());
   }
   const size_t beams = static_cast<size_t>(ds.rig.scanner.Beams());
-  std::vector<std::string> names;
+  std::vector<std::string> names, images;
   for (size_t s = 0; s < ds.stations.size(); ++s) {
     const Station& st = ds.stations[s];
     const std::string f = "stations[" + std::to_string(s) + "]";
@@ -303,6 +342,16 @@ void CheckDataset(const Dataset& ds, const std::string& where) {
       if (l.index != i) fail(f + ".lines[" + std::to_string(i) + "]", "index out of sequence");
       if (l.raw.size() != beams) fail(f + ".lines[" + std::to_string(i) + "]", "beam count disagrees with the rig");
     }
+    if (!st.shots.empty() && !ds.rig.camera) fail(f + ".shots", "images need rig.camera");
+    for (size_t i = 0; i < st.shots.size(); ++i) {
+      const CameraShot& c = st.shots[i];
+      const std::string g = "images of " + st.name + "[" + std::to_string(i) + "]";
+      if (!ValidImagePath(c.file)) fail(g + ".file", "'" + c.file + "' is not images/NAME.png ([A-Za-z0-9_-])");
+      if (std::find(images.begin(), images.end(), c.file) != images.end()) fail(g + ".file", "duplicate image " + c.file);
+      images.push_back(c.file);
+      if (!std::isfinite(c.t_s) || !std::isfinite(c.pan_rad) || !std::isfinite(c.tilt_rad) || !std::isfinite(c.scanner_tilt_rad))
+        fail(g, "angles and time must be finite");
+    }
   }
   if (!ds.truth) return;
   const GroundTruth& gt = *ds.truth;
@@ -311,6 +360,9 @@ void CheckDataset(const Dataset& ds, const std::string& where) {
   for (size_t s = 0; s < gt.stations.size(); ++s) {
     const std::string f = "ground_truth.stations[" + std::to_string(s) + "]";
     if (gt.stations[s].lines.size() != ds.stations[s].lines.size()) fail(f, "line count disagrees with the scans");
+    if (gt.stations[s].shots.size() != ds.stations[s].shots.size()) fail(f + ".images", "count disagrees with the images");
+    for (const ShotTruth& t : gt.stations[s].shots)
+      if (!(t.gain > 0) || !std::isfinite(t.gain)) fail(f + ".images", "gain must be positive");
     for (const TruthLine& t : gt.stations[s].lines) {
       if (t.surface.size() != beams || t.range_m.size() != beams || t.mixed.size() != beams)
         fail(f, "beam count disagrees with the rig");
@@ -323,8 +375,11 @@ void CheckDataset(const Dataset& ds, const std::string& where) {
 void WriteDataset(const Dataset& ds, const fs::path& dir) {
   CheckDataset(ds, dir.string());
   fs::create_directories(dir / "scans");
-  json stations = json::array();
+  json stations = json::array(), images = json::array();
   for (const Station& st : ds.stations) {
+    for (const CameraShot& c : st.shots)
+      images.push_back({{"file", c.file}, {"station", st.name}, {"t_s", c.t_s}, {"pan_rad", c.pan_rad},
+                        {"tilt_rad", c.tilt_rad}, {"scanner_tilt_rad", c.scanner_tilt_rad}});
     WriteText(dir / ScanPath(st), FormatScanFile(st));
     stations.push_back({{"name", st.name},
                         {"world_from_robot", PoseToJson(st.world_from_robot)},
@@ -337,7 +392,8 @@ void WriteDataset(const Dataset& ds, const fs::path& dir) {
                    {"created_by", ds.created_by},
                    {"rig", {{"scanner", ScannerToJson(ds.rig.scanner)}, {"tilt", TiltToJson(ds.rig.tilt)}}},
                    {"stations", stations},
-                   {"images", json::array()}};
+                   {"images", images}};
+  if (ds.rig.camera) manifest["rig"]["camera"] = CameraToJson(*ds.rig.camera);
   if (ds.truth) {
     const GroundTruth& gt = *ds.truth;
     fs::create_directories(dir / "ground_truth");
@@ -345,11 +401,16 @@ void WriteDataset(const Dataset& ds, const fs::path& dir) {
     json gts = json::array();
     for (size_t s = 0; s < gt.stations.size(); ++s) {
       WriteText(dir / TruthPath(ds.stations[s]), FormatTruthFile(gt.stations[s]));
+      json shots = json::array();
+      for (const ShotTruth& t : gt.stations[s].shots)
+        shots.push_back({{"world_from_camera", PoseToJson(t.world_from_camera)}, {"gain", t.gain}});
       gts.push_back({{"name", ds.stations[s].name},
                      {"world_from_robot", PoseToJson(gt.stations[s].world_from_robot)},
-                     {"returns", TruthPath(ds.stations[s])}});
+                     {"returns", TruthPath(ds.stations[s])},
+                     {"images", shots}});
     }
     manifest["ground_truth"] = {{"scene", gt.scene_file}, {"planes", kPlanesPath}, {"stations", gts}};
+    if (gt.camera) manifest["ground_truth"]["camera"] = CameraToJson(*gt.camera);
   }
   WriteFileAtomic(dir / kManifest, manifest.dump(2) + "\n");
 }
@@ -368,12 +429,13 @@ Dataset ReadDatasetFrom(const DatasetFileSource& read, const std::string& where)
   if (m["format"].Str() != "envrecon-dataset") m["format"].Fail("expected \"envrecon-dataset\"");
   Dataset ds;
   ds.format_version = static_cast<int>(m["version"].Int(0, 1000000));
-  if (ds.format_version != kDatasetFormatVersion)
-    m["version"].Fail("format version " + std::to_string(ds.format_version) + " is not the one this envrecon reads (" +
+  if (ds.format_version < 1 || ds.format_version > kDatasetFormatVersion)
+    m["version"].Fail("format version " + std::to_string(ds.format_version) + " is not one this envrecon reads (1 to " +
                       std::to_string(kDatasetFormatVersion) + ")");
   ds.created_by = m["created_by"].Str();
   ds.rig.scanner = ScannerFromJson(m["rig"]["scanner"]);
   ds.rig.tilt = TiltFromJson(m["rig"]["tilt"]);
+  if (m["rig"].Has("camera")) ds.rig.camera = CameraFromJson(m["rig"]["camera"]);
   const int beams = ds.rig.scanner.Beams();
   JsonIn stations = m["stations"];
   for (size_t i = 0; i < stations.Size(); ++i) {
@@ -394,7 +456,22 @@ Dataset ReadDatasetFrom(const DatasetFileSource& read, const std::string& where)
                        std::to_string(st.lines.size()));
     ds.stations.push_back(std::move(st));
   }
-  if (m["images"].Size() != 0) m["images"].Fail("images are not part of format version 1 yet; must be empty");
+  JsonIn images = m["images"];
+  if (ds.format_version == 1 && images.Size() != 0) images.Fail("format version 1 has no images; must be empty");
+  for (size_t i = 0; i < images.Size(); ++i) {
+    JsonIn ij = images.At(i);
+    CameraShot c;
+    c.file = ij["file"].Str();
+    if (!ValidImagePath(c.file)) ij["file"].Fail("'" + c.file + "' is not images/NAME.png ([A-Za-z0-9_-])");
+    c.t_s = ij["t_s"].Num();
+    c.pan_rad = ij["pan_rad"].Num();
+    c.tilt_rad = ij["tilt_rad"].Num();
+    c.scanner_tilt_rad = ij["scanner_tilt_rad"].Num();
+    const std::string station = ij["station"].Str();
+    auto it = std::find_if(ds.stations.begin(), ds.stations.end(), [&](const Station& s) { return s.name == station; });
+    if (it == ds.stations.end()) ij["station"].Fail("no station '" + station + "'");
+    it->shots.push_back(std::move(c));
+  }
   if (m.Has("ground_truth")) {
     JsonIn g = m["ground_truth"];
     GroundTruth gt;
@@ -412,15 +489,31 @@ Dataset ReadDatasetFrom(const DatasetFileSource& read, const std::string& where)
       st.world_from_robot = sj["world_from_robot"].Pose();
       const std::string returns = sj["returns"].Str();
       st.lines = ParseTruthFile(read(returns), name(returns), beams);
+      if (sj.Has("images")) {
+        JsonIn shots = sj["images"];
+        for (size_t k = 0; k < shots.Size(); ++k) {
+          ShotTruth t;
+          t.world_from_camera = shots.At(k)["world_from_camera"].Pose();
+          t.gain = shots.At(k)["gain"].Num();
+          st.shots.push_back(t);
+        }
+      }
       if (st.lines.size() != ds.stations[i].lines.size())
         sj["returns"].Fail(returns + " has " + std::to_string(st.lines.size()) + " lines, the scans " +
                            std::to_string(ds.stations[i].lines.size()));
       gt.stations.push_back(std::move(st));
     }
+    if (g.Has("camera")) gt.camera = CameraFromJson(g["camera"]);
     ds.truth = std::move(gt);
   }
   CheckDataset(ds, manifest_name);
   return ds;
+}
+
+Eigen::Isometry3d WorldFromCamera(const Rig& rig, const Station& station, const CameraShot& shot) {
+  if (!rig.camera) throw InputError("station " + station.name + ": an image without rig.camera");
+  return station.world_from_robot * RobotFromScanner(rig.tilt, shot.scanner_tilt_rad) *
+         ScannerFromCamera(*rig.camera, shot.pan_rad, shot.tilt_rad);
 }
 
 }  // namespace envrecon

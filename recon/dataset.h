@@ -19,7 +19,9 @@
 
 namespace envrecon {
 
-inline constexpr int kDatasetFormatVersion = 1;
+// Version 2 adds the webcam (rig.camera, images); version 1 datasets are
+// still read (they have no images).
+inline constexpr int kDatasetFormatVersion = 2;
 
 struct ScanLine {
   uint32_t index = 0;                  // 0, 1, 2, ... within its station
@@ -33,12 +35,25 @@ struct ScanLine {
 enum class PoseSource { kGroundTruth, kOdometry, kManual };
 std::string ToString(PoseSource source);
 
+// One photograph of the webcam: taken with the scanner's tilt at rest at
+// scanner_tilt_rad (its encoder reading) and the pan-tilt unit at pan, tilt.
+struct CameraShot {
+  std::string file;                    // images/NAME.png, relative to the dataset
+  double t_s = 0.0;
+  double pan_rad = 0.0, tilt_rad = 0.0;
+  double scanner_tilt_rad = 0.0;
+};
+
 struct Station {
   std::string name;                    // [A-Za-z0-9_-]+, names the scan file
   Eigen::Isometry3d world_from_robot = Eigen::Isometry3d::Identity();  // pose the pipeline starts from
   PoseSource pose_source = PoseSource::kManual;
   std::vector<ScanLine> lines;
+  std::vector<CameraShot> shots;       // needs rig.camera
 };
+
+// world_from_camera of a shot from the station's pose and the rig.
+Eigen::Isometry3d WorldFromCamera(const Rig& rig, const Station& station, const CameraShot& shot);
 
 // Ground truth of one scan line: the true tilt and, per beam, what was hit.
 struct TruthLine {
@@ -49,9 +64,17 @@ struct TruthLine {
   std::vector<uint8_t> mixed;     // 1 where the beam's sub-rays met more than one surface
 };
 
+// Ground truth of one photograph: the true camera pose and the exposure
+// gain the frame was taken with (pixel = gain x albedo before noise).
+struct ShotTruth {
+  Eigen::Isometry3d world_from_camera = Eigen::Isometry3d::Identity();
+  double gain = 1.0;
+};
+
 struct StationTruth {
   Eigen::Isometry3d world_from_robot = Eigen::Isometry3d::Identity();
   std::vector<TruthLine> lines;
+  std::vector<ShotTruth> shots;   // parallel to Station::shots
 };
 
 struct SurfaceTruth {
@@ -73,6 +96,7 @@ struct PlaneTruth {
 
 struct GroundTruth {
   std::string scene_file;                // relative to the dataset directory
+  std::optional<PanTiltInfo> camera;     // the true webcam (the rig's is the calibrated one)
   std::vector<SurfaceTruth> surfaces;    // index == id
   std::vector<PlaneTruth> planes;        // index == id
   std::vector<StationTruth> stations;    // parallel to Dataset::stations

@@ -8,14 +8,6 @@
 
 namespace envrecon {
 
-bool PinholeCamera::Project(const Eigen::Vector3d& p, Eigen::Vector2d& pixel) const {
-  if (!(p.z() > 0)) return false;
-  const double x = p.x() / p.z(), y = p.y() / p.z(), r2 = x * x + y * y;
-  const double d = 1 + k1 * r2 + k2 * r2 * r2;
-  pixel = {fx * x * d + cx, fy * y * d + cy};
-  return true;
-}
-
 PlanarCalibration CalibratePlanar(const std::vector<std::vector<ControlPoint>>& views, int width, int height) {
   if (views.size() < 3) throw OptionError("planar calibration needs at least 3 views of the target, got " + std::to_string(views.size()));
   if (width <= 0 || height <= 0) throw OptionError("planar calibration: the image size must be positive");

@@ -13,17 +13,10 @@
 #include <string>
 #include <vector>
 
+#include "recon/camera.h"
 #include "recon/tsai.h"
 
 namespace envrecon {
-
-struct PinholeCamera {
-  double fx = 0, fy = 0, cx = 0, cy = 0;  // pixels
-  double k1 = 0, k2 = 0;                  // radial distortion of normalised coordinates
-  int width = 0, height = 0;
-  // The camera-frame point's pixel; false behind the camera.
-  bool Project(const Eigen::Vector3d& camera_point, Eigen::Vector2d& pixel) const;
-};
 
 struct PlanarCalibration {
   PinholeCamera camera;

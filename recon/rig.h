@@ -11,6 +11,9 @@
 #include <Eigen/Geometry>
 #include <string>
 
+#include <optional>
+
+#include "recon/camera.h"
 #include "recon/range_word.h"
 
 namespace envrecon {
@@ -49,9 +52,11 @@ struct TiltInfo {
 struct Rig {
   ScannerInfo scanner;
   TiltInfo tilt;
+  std::optional<PanTiltInfo> camera;  // the webcam on its pan-tilt unit, when the rig has one
   void Check() const {
     scanner.Check();
     tilt.Check();
+    if (camera) camera->Check();
   }
 };
 

@@ -28,6 +28,14 @@ Dataset RandomDataset(uint64_t seed, bool with_truth) {
   ds.rig.tilt.robot_from_tilt = MakePose({u(rng), u(rng), u(rng)}, u(rng), u(rng), u(rng));
   ds.rig.tilt.tilt_from_scanner = MakePose({u(rng), u(rng), u(rng)}, u(rng), u(rng), u(rng));
   ds.rig.tilt.step_rad = 0.001 + 1e-4 * u(rng);
+  auto random_camera = [&] {
+    PanTiltInfo c;
+    c.camera = {500 + u(rng), 500 + u(rng), 320 + u(rng), 240 + u(rng), 0.1 * u(rng), 0.01 * u(rng), 640, 480};
+    c.scanner_from_ptu = MakePose({u(rng), u(rng), u(rng)}, u(rng), u(rng), u(rng));
+    c.head_from_camera = MakePose({u(rng), u(rng), u(rng)}, u(rng), u(rng), u(rng));
+    return c;
+  };
+  ds.rig.camera = random_camera();
   const int beams = ds.rig.scanner.Beams();
   GroundTruth gt;
   gt.scene_file = "ground_truth/scene/x.yaml";
@@ -62,9 +70,14 @@ Dataset RandomDataset(uint64_t seed, bool with_truth) {
       st.lines.push_back(std::move(line));
       truth.lines.push_back(std::move(tl));
     }
+    for (int k = 0; k < 3; ++k) {
+      st.shots.push_back({"images/" + st.name + "_" + std::to_string(k) + ".png", t + k, u(rng), u(rng), u(rng)});
+      truth.shots.push_back({MakePose({u(rng), u(rng), u(rng)}, u(rng), u(rng), u(rng)), 1 + 0.5 * u(rng)});
+    }
     ds.stations.push_back(std::move(st));
     gt.stations.push_back(std::move(truth));
   }
+  gt.camera = random_camera();
   if (with_truth) ds.truth = std::move(gt);
   return ds;
 }
@@ -111,8 +124,21 @@ TEST(Dataset, RoundTripsEveryField) {
         EXPECT_EQ(a.lines[k].tilt_measured_end_rad, b.lines[k].tilt_measured_end_rad);
         EXPECT_EQ(a.lines[k].raw, b.lines[k].raw);
       }
+      ASSERT_EQ(a.shots.size(), b.shots.size());
+      for (size_t k = 0; k < a.shots.size(); ++k) {
+        EXPECT_EQ(a.shots[k].file, b.shots[k].file);
+        EXPECT_EQ(a.shots[k].t_s, b.shots[k].t_s);
+        EXPECT_EQ(a.shots[k].pan_rad, b.shots[k].pan_rad);
+        EXPECT_EQ(a.shots[k].tilt_rad, b.shots[k].tilt_rad);
+        EXPECT_EQ(a.shots[k].scanner_tilt_rad, b.shots[k].scanner_tilt_rad);
+      }
       const StationTruth &ta = in.truth->stations[s], &tb = out.truth->stations[s];
       ExpectPoseEq(ta.world_from_robot, tb.world_from_robot);
+      ASSERT_EQ(ta.shots.size(), tb.shots.size());
+      for (size_t k = 0; k < ta.shots.size(); ++k) {
+        ExpectPoseEq(ta.shots[k].world_from_camera, tb.shots[k].world_from_camera);
+        EXPECT_EQ(ta.shots[k].gain, tb.shots[k].gain);
+      }
       for (size_t k = 0; k < ta.lines.size(); ++k) {
         EXPECT_EQ(ta.lines[k].tilt_true_start_rad, tb.lines[k].tilt_true_start_rad);
         EXPECT_EQ(ta.lines[k].tilt_true_end_rad, tb.lines[k].tilt_true_end_rad);
@@ -123,6 +149,14 @@ TEST(Dataset, RoundTripsEveryField) {
     }
     const GroundTruth &ga = *in.truth, &gb = *out.truth;
     EXPECT_EQ(ga.scene_file, gb.scene_file);
+    for (const auto& [x, y] : {std::pair{&*in.rig.camera, &*out.rig.camera}, std::pair{&*ga.camera, &*gb.camera}}) {
+      const PinholeCamera &c = x->camera, &d = y->camera;
+      EXPECT_EQ(std::vector<double>({c.fx, c.fy, c.cx, c.cy, c.k1, c.k2}), std::vector<double>({d.fx, d.fy, d.cx, d.cy, d.k1, d.k2}));
+      EXPECT_EQ(c.width, d.width);
+      EXPECT_EQ(c.height, d.height);
+      ExpectPoseEq(x->scanner_from_ptu, y->scanner_from_ptu);
+      ExpectPoseEq(x->head_from_camera, y->head_from_camera);
+    }
     ASSERT_EQ(ga.surfaces.size(), gb.surfaces.size());
     for (size_t i = 0; i < ga.surfaces.size(); ++i) {
       EXPECT_EQ(ga.surfaces[i].name, gb.surfaces[i].name);
@@ -183,8 +217,16 @@ TEST(Dataset, RejectsATruncatedScanFileNamingTheLine) {
 TEST(Dataset, RejectsInconsistentParts) {
   ExpectRejected([](const auto& d) { Replace(d / "manifest.json", "\"fov_rad\"", "\"fov_radx\""); },
                  "manifest.json: rig.scanner.fov_rad", "missing");
-  ExpectRejected([](const auto& d) { Replace(d / "manifest.json", "\"version\": 1", "\"version\": 2"); },
-                 "manifest.json: version", "format version 2");
+  ExpectRejected([](const auto& d) { Replace(d / "manifest.json", "\"version\": 2", "\"version\": 3"); },
+                 "manifest.json: version", "format version 3");
+  ExpectRejected([](const auto& d) { Replace(d / "manifest.json", "\"version\": 2", "\"version\": 1"); },
+                 "manifest.json: images", "format version 1 has no images");
+  ExpectRejected([](const auto& d) { Replace(d / "manifest.json", "images/st_0_1.png", "images/../x.png"); },
+                 "manifest.json: images[1].file", "is not images/NAME.png");
+  ExpectRejected([](const auto& d) { Replace(d / "manifest.json", "\"station\": \"st_1\"", "\"station\": \"nowhere\""); },
+                 "manifest.json: images[3].station", "no station 'nowhere'");
+  ExpectRejected([](const auto& d) { Replace(d / "manifest.json", "\"model\": \"opencv_pinhole_radial\"", "\"model\": \"fisheye\""); },
+                 "manifest.json: rig.camera.model", "expected");
   ExpectRejected([](const auto& d) { Replace(d / "manifest.json", "\"lines\": 7", "\"lines\": 8"); },
                  "manifest.json: stations[0].lines", "manifest says 8 lines");
   ExpectRejected([](const auto& d) { Replace(d / "manifest.json", "\"beams\": 401", "\"beams\": 400"); },
