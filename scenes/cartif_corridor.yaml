@@ -7,10 +7,26 @@
 envrecon_scene: 1
 name: cartif_corridor
 description: CARTIF corridor of the paper, two stations 4 m apart
+# Textures (for the webcam) are procedural, so the embedded scene needs no
+# files: posters on the long walls, tiles on the floor, plaster overhead.
 materials:
   - {name: wall, reflectivity: 0.6, color: [0.86, 0.84, 0.78]}
-  - {name: floor, reflectivity: 0.3, color: [0.45, 0.45, 0.47]}
-  - {name: ceiling, reflectivity: 0.8, color: [0.95, 0.95, 0.95]}
+  - name: wall_left
+    reflectivity: 0.6
+    color: [0.95, 0.93, 0.88]
+    texture: {pattern: posters, seed: 11, pixels: [1024, 691], origin: [-0.5, 1.1, 2.7], u: [1, 0, 0], v: [0, 0, -1], size_m: [4, 2.7]}
+  - name: wall_right
+    reflectivity: 0.6
+    color: [0.95, 0.93, 0.88]
+    texture: {pattern: posters, seed: 12, pixels: [1024, 691], origin: [-0.5, -1.1, 2.7], u: [1, 0, 0], v: [0, 0, -1], size_m: [4, 2.7]}
+  - name: floor
+    reflectivity: 0.3
+    color: [0.8, 0.8, 0.82]
+    texture: {pattern: tiles, seed: 13, pixels: [768, 768], origin: [-0.5, -1.1, 0], u: [1, 0, 0], v: [0, 1, 0], size_m: [2.4, 2.4]}
+  - name: ceiling
+    reflectivity: 0.8
+    color: [0.95, 0.95, 0.95]
+    texture: {pattern: plaster, seed: 14, pixels: [600, 440], origin: [-0.5, -1.1, 2.7], u: [1, 0, 0], v: [0, 1, 0], size_m: [3, 2.2]}
   - {name: door, reflectivity: 0.25, color: [0.55, 0.36, 0.2]}
   - {name: metal, reflectivity: 0.4, color: [0.5, 0.55, 0.6]}
   - {name: extinguisher_red, reflectivity: 0.35, color: [0.8, 0.1, 0.08]}
@@ -27,28 +43,28 @@ objects:
   # left wall (y = 1.1): coplanar pieces between and above the doors share one plane
   - type: polygon
     name: left_wall_0
-    material: wall
+    material: wall_left
     vertices: [[-0.5, 1.1, 0], [-0.5, 1.1, 2.7], [2.5, 1.1, 2.7], [2.5, 1.1, 0]]
   - type: polygon
     name: left_wall_1
-    material: wall
+    material: wall_left
     vertices: [[3.4, 1.1, 0], [3.4, 1.1, 2.7], [8, 1.1, 2.7], [8, 1.1, 0]]
   - type: polygon
     name: left_wall_2
-    material: wall
+    material: wall_left
     vertices: [[8.9, 1.1, 0], [8.9, 1.1, 2.7], [12, 1.1, 2.7], [12, 1.1, 0]]
   - type: polygon
     name: left_wall_3
-    material: wall
+    material: wall_left
     vertices: [[2.5, 1.1, 2.1], [2.5, 1.1, 2.7], [3.4, 1.1, 2.7], [3.4, 1.1, 2.1]]
   - type: polygon
     name: left_wall_4
-    material: wall
+    material: wall_left
     vertices: [[8, 1.1, 2.1], [8, 1.1, 2.7], [8.9, 1.1, 2.7], [8.9, 1.1, 2.1]]
   # right wall (y = -1.1): one concave polygon around its door
   - type: polygon
     name: right_wall
-    material: wall
+    material: wall_right
     vertices: [[-0.5, -1.1, 0], [6, -1.1, 0], [6, -1.1, 2.1], [6.9, -1.1, 2.1], [6.9, -1.1, 0], [12, -1.1, 0], [12, -1.1, 2.7], [-0.5, -1.1, 2.7]]
   # end walls
   - type: polygon

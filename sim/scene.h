@@ -16,7 +16,10 @@ namespace envrecon::sim {
 // World-space texture mapping for the camera: the image spans size_m metres
 // along u and v from origin and repeats.
 struct TextureMap {
-  std::string image;                       // path as written in the scene
+  std::string image;                       // path as written in the scene (or empty, with a pattern)
+  std::string pattern;                     // procedural: plaster, tiles, posters, wood (sim/texture.h)
+  uint64_t seed = 1;                       // of the pattern
+  Eigen::Vector2i pixels{512, 512};        // the pattern's size
   Eigen::Vector3d origin = Eigen::Vector3d::Zero();
   Eigen::Vector3d u_axis = Eigen::Vector3d::UnitX();
   Eigen::Vector3d v_axis = Eigen::Vector3d::UnitZ();

@@ -1,4 +1,5 @@
 #include "sim/scene_io.h"
+#include "sim/texture.h"
 
 #include <yaml-cpp/yaml.h>
 
@@ -121,17 +122,33 @@ Material ParseMaterial(const Node& n, const fs::path& base, Scene& scene) {
   }
   if (n.Has("texture")) {
     Node t = n["texture"];
-    t.OnlyKeys({"image", "origin", "u", "v", "size_m"});
+    t.OnlyKeys({"image", "pattern", "seed", "pixels", "origin", "u", "v", "size_m"});
     TextureMap tex;
-    tex.image = t["image"].Str();
-    if (!fs::exists(base / tex.image)) t["image"].Fail("texture image '" + (base / tex.image).string() + "' not found");
+    if (t.Has("image") == t.Has("pattern")) t.Fail("a texture needs either an image or a pattern");
+    if (t.Has("image")) {
+      tex.image = t["image"].Str();
+      if (!fs::exists(base / tex.image)) t["image"].Fail("texture image '" + (base / tex.image).string() + "' not found");
+      scene.asset_files.push_back(tex.image);
+    } else {
+      tex.pattern = t["pattern"].Str();
+      if (!IsPatternKind(tex.pattern)) t["pattern"].Fail("expected plaster, tiles, posters or wood");
+      if (t.Has("seed")) {
+        const long long seed = t["seed"].Int();
+        if (seed < 0) t["seed"].Fail("must not be negative");
+        tex.seed = static_cast<uint64_t>(seed);
+      }
+      if (t.Has("pixels")) {
+        const Eigen::Vector2d px = t["pixels"].Vec2();
+        if (px.minCoeff() < 8 || px.maxCoeff() > 8192 || px != px.array().round().matrix()) t["pixels"].Fail("must be whole numbers in [8, 8192]");
+        tex.pixels = px.cast<int>();
+      }
+    }
     tex.origin = t.Has("origin") ? t["origin"].Vec3() : Eigen::Vector3d::Zero();
     tex.u_axis = t["u"].UnitVec3();
     tex.v_axis = t["v"].UnitVec3();
     if (std::abs(tex.u_axis.dot(tex.v_axis)) > 1e-6) t["v"].Fail("must be perpendicular to u");
     tex.size_m = t["size_m"].Vec2();
     if (tex.size_m.minCoeff() <= 0) t["size_m"].Fail("must be positive");
-    scene.asset_files.push_back(tex.image);
     m.texture = tex;
   }
   return m;

@@ -39,7 +39,14 @@ std::string SceneToYaml(const Scene& scene) {
     if (m.texture) {
       const TextureMap& t = *m.texture;
       out << YAML::Key << "texture" << YAML::Value << YAML::BeginMap;
-      out << YAML::Key << "image" << YAML::Value << t.image;
+      if (t.pattern.empty()) {
+        out << YAML::Key << "image" << YAML::Value << t.image;
+      } else {
+        out << YAML::Key << "pattern" << YAML::Value << t.pattern;
+        out << YAML::Key << "seed" << YAML::Value << t.seed;
+        out << YAML::Key << "pixels" << YAML::Value << YAML::Flow << YAML::BeginSeq << t.pixels.x() << t.pixels.y()
+            << YAML::EndSeq;
+      }
       out << YAML::Key << "origin" << YAML::Value;
       EmitVec(out, t.origin);
       out << YAML::Key << "u" << YAML::Value;

@@ -1,0 +1,267 @@
+#include "sim/webcam.h"
+
+#include <GL/osmesa.h>
+#include <GL/gl.h>
+#include <GL/glext.h>
+
+#include <cmath>
+#include <random>
+#include <stdexcept>
+
+#include "recon/error.h"
+#include "sim/analytic.h"
+#include "sim/texture.h"
+
+namespace envrecon::sim {
+namespace {
+
+struct Vertex {
+  Eigen::Vector3f p;
+  Eigen::Vector2f st;
+};
+struct Batch {  // triangles of one material
+  int material = 0;
+  std::vector<Vertex> vertices;  // 3 per triangle
+};
+
+// Free-form shapes as triangle fans and strips (their texture coordinates
+// from the material's world map like any surface).
+void Tessellate(const Shape& shape, std::vector<Eigen::Vector3d>& out) {
+  constexpr int kSeg = 48, kRings = 24;
+  constexpr double kPi = 3.14159265358979323846;
+  auto quad = [&](const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Eigen::Vector3d& c, const Eigen::Vector3d& d) {
+    out.insert(out.end(), {a, b, c, a, c, d});
+  };
+  auto frame = [](const Eigen::Vector3d& axis, Eigen::Vector3d& u, Eigen::Vector3d& v) {
+    u = axis.unitOrthogonal();
+    v = axis.cross(u);
+  };
+  // A surface of revolution about `axis` through `base`: radius r(s), height h(s), s in [0, 1].
+  auto revolve = [&](const Eigen::Vector3d& base, const Eigen::Vector3d& axis, auto profile) {
+    Eigen::Vector3d u, v;
+    frame(axis, u, v);
+    for (int i = 0; i < kRings; ++i)
+      for (int j = 0; j < kSeg; ++j) {
+        auto at = [&](int ii, int jj) {
+          const auto [r, h] = profile(static_cast<double>(ii) / kRings);
+          const double a = 2 * kPi * jj / kSeg;
+          return Eigen::Vector3d(base + h * axis + r * (std::cos(a) * u + std::sin(a) * v));
+        };
+        quad(at(i, j), at(i, j + 1), at(i + 1, j + 1), at(i + 1, j));
+      }
+  };
+  if (auto* s = std::get_if<SphereShape>(&shape)) {
+    revolve(s->center, Eigen::Vector3d::UnitZ(), [&](double t) {
+      const double a = kPi * (t - 0.5);
+      return std::pair{s->radius * std::cos(a), s->radius * std::sin(a)};
+    });
+  } else if (auto* c = std::get_if<CylinderShape>(&shape)) {
+    revolve(c->base, c->axis, [&](double t) {
+      // Cap, wall, cap: the profile runs in from the rim on both ends.
+      if (t < 0.1) return std::pair{c->radius * t / 0.1, 0.0};
+      if (t > 0.9) return std::pair{c->radius * (1 - t) / 0.1, c->height};
+      return std::pair{c->radius, c->height * (t - 0.1) / 0.8};
+    });
+  } else if (auto* k = std::get_if<CapsuleShape>(&shape)) {
+    const Eigen::Vector3d axis = (k->p1 - k->p0).normalized();
+    const double len = (k->p1 - k->p0).norm();
+    revolve(k->p0, axis, [&](double t) {
+      if (t < 0.4) {
+        const double a = kPi / 2 * (t / 0.4 - 1);
+        return std::pair{k->radius * std::cos(a), k->radius * std::sin(a)};
+      }
+      if (t > 0.6) {
+        const double a = kPi / 2 * ((t - 0.6) / 0.4);
+        return std::pair{k->radius * std::cos(a), len + k->radius * std::sin(a)};
+      }
+      return std::pair{k->radius, len * (t - 0.4) / 0.2};
+    });
+  }
+}
+
+}  // namespace
+
+void WebcamNoise::Check() const {
+  if (!(sigma >= 0 && sigma < 1)) throw OptionError("camera.noise_sigma must be in [0, 1)");
+}
+
+struct Webcam::Impl {
+  OSMesaContext ctx = nullptr;
+  int canvas_w = 0, canvas_h = 0, ss = 1;
+  double x0 = 0, y0 = 0, step = 0;            // canvas: normalised undistorted x0 + (col + 0.5) step, likewise y
+  mutable std::vector<float> buffer;          // RGBA float, bottom row first
+  std::vector<Batch> batches;
+  std::vector<GLuint> textures;               // per material, 0 if none
+  std::vector<Eigen::Vector3d> colours;
+  std::vector<Eigen::Vector2f> map;           // per image pixel: its canvas position (pixels, 1x)
+  ~Impl() {
+    if (ctx) OSMesaDestroyContext(ctx);
+  }
+  void MakeCurrent() const {
+    if (!OSMesaMakeCurrent(ctx, buffer.data(), GL_FLOAT, canvas_w * ss, canvas_h * ss))
+      throw std::runtime_error("OSMesa: cannot make the context current");
+  }
+};
+
+Webcam::Webcam(const Scene& scene, const PinholeCamera& camera, int supersample) : camera_(camera), impl_(std::make_unique<Impl>()) {
+  camera_.Check();
+  if (supersample < 1 || supersample > 4) throw OptionError("camera.supersample must be in [1, 4]");
+  Impl& m = *impl_;
+  m.ss = supersample;
+  // The undistorted canvas covers every image pixel's ray, one canvas pixel
+  // per image pixel at the centre.
+  double xmin = 1e9, xmax = -1e9, ymin = 1e9, ymax = -1e9;
+  auto extend = [&](double px, double py) {
+    const Eigen::Vector2d u = camera_.Undistort({(px - camera_.cx) / camera_.fx, (py - camera_.cy) / camera_.fy});
+    xmin = std::min(xmin, u.x()), xmax = std::max(xmax, u.x()), ymin = std::min(ymin, u.y()), ymax = std::max(ymax, u.y());
+  };
+  for (int x = 0; x <= camera_.width; x += 4) extend(x - 0.5, -0.5), extend(x - 0.5, camera_.height - 0.5);
+  for (int y = 0; y <= camera_.height; y += 4) extend(-0.5, y - 0.5), extend(camera_.width - 0.5, y - 0.5);
+  m.step = 1.0 / camera_.fx;
+  m.x0 = xmin - 2 * m.step, m.y0 = ymin - 2 * m.step;
+  m.canvas_w = static_cast<int>(std::ceil((xmax - xmin) / m.step)) + 4;
+  m.canvas_h = static_cast<int>(std::ceil((ymax - ymin) / m.step)) + 4;
+  m.map.resize(static_cast<size_t>(camera_.width) * camera_.height);
+  for (int y = 0; y < camera_.height; ++y)
+    for (int x = 0; x < camera_.width; ++x) {
+      const Eigen::Vector2d u = camera_.Undistort({(x - camera_.cx) / camera_.fx, (y - camera_.cy) / camera_.fy});
+      m.map[static_cast<size_t>(y) * camera_.width + x] =
+          Eigen::Vector2f(static_cast<float>((u.x() - m.x0) / m.step - 0.5), static_cast<float>((u.y() - m.y0) / m.step - 0.5));
+    }
+  m.buffer.assign(static_cast<size_t>(m.canvas_w) * m.ss * m.canvas_h * m.ss * 4, 0.0f);
+  const int attribs[] = {OSMESA_FORMAT, OSMESA_RGBA, OSMESA_DEPTH_BITS, 24, OSMESA_PROFILE, OSMESA_COMPAT_PROFILE,
+                         OSMESA_CONTEXT_MAJOR_VERSION, 3, OSMESA_CONTEXT_MINOR_VERSION, 0, 0};
+  m.ctx = OSMesaCreateContextAttribs(attribs, nullptr);
+  if (!m.ctx) throw std::runtime_error("OSMesa: cannot create an OpenGL 3.0 compatibility context");
+  m.MakeCurrent();
+
+  const SceneTextures textures(scene);
+  m.textures.assign(scene.materials.size(), 0);
+  m.colours.resize(scene.materials.size());
+  for (size_t k = 0; k < scene.materials.size(); ++k) {
+    m.colours[k] = scene.materials[k].color;
+    const ImageF& img = textures.Image(static_cast<int>(k));
+    if (img.empty()) continue;
+    std::vector<float> rgb(static_cast<size_t>(img.width) * img.height * 3);
+    for (int y = 0; y < img.height; ++y)
+      for (int x = 0; x < img.width; ++x)
+        for (int c = 0; c < 3; ++c) rgb[(static_cast<size_t>(y) * img.width + x) * 3 + c] = img.at(x, y, std::min(c, img.channels - 1));
+    glGenTextures(1, &m.textures[k]);
+    glBindTexture(GL_TEXTURE_2D, m.textures[k]);
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_REPEAT);
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, GL_REPEAT);
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_LINEAR_MIPMAP_LINEAR);
+    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
+    glTexImage2D(GL_TEXTURE_2D, 0, GL_RGB32F, img.width, img.height, 0, GL_RGB, GL_FLOAT, rgb.data());
+    auto generate = reinterpret_cast<void (*)(GLenum)>(OSMesaGetProcAddress("glGenerateMipmap"));
+    if (!generate) throw std::runtime_error("OSMesa: no glGenerateMipmap");
+    generate(GL_TEXTURE_2D);
+  }
+  // Geometry by material; texture coordinates from the world map (affine on
+  // each planar face, so OpenGL's perspective-correct interpolation is exact).
+  std::vector<int> batch_of(scene.materials.size(), -1);
+  auto add = [&](int material, const std::vector<Eigen::Vector3d>& tri_vertices) {
+    if (batch_of[material] < 0) batch_of[material] = static_cast<int>(m.batches.size()), m.batches.push_back({material, {}});
+    Batch& b = m.batches[batch_of[material]];
+    for (const auto& p : tri_vertices) {
+      Eigen::Vector2f st = Eigen::Vector2f::Zero();
+      if (scene.materials[material].texture) st = textures.Coordinates(material, p).cast<float>();
+      b.vertices.push_back({p.cast<float>(), st});
+    }
+  };
+  for (const Surface& s : SceneSurfaces(scene)) {
+    const Object& obj = scene.objects[s.object];
+    std::vector<Eigen::Vector3d> tv;
+    if (s.planar) {
+      for (const auto& t : TriangulatePolygon(s.polygon)) tv.insert(tv.end(), {s.polygon[t[0]], s.polygon[t[1]], s.polygon[t[2]]});
+    } else if (auto* mesh = std::get_if<MeshShape>(&obj.shape)) {
+      for (const auto& t : mesh->triangles) tv.insert(tv.end(), {mesh->vertices[t[0]], mesh->vertices[t[1]], mesh->vertices[t[2]]});
+    } else {
+      Tessellate(obj.shape, tv);
+    }
+    add(obj.material, tv);
+  }
+}
+
+Webcam::~Webcam() = default;
+
+ImageF Webcam::Render(const Eigen::Isometry3d& world_from_camera, double gain) const {
+  const Impl& m = *impl_;
+  m.MakeCurrent();
+  const int W = m.canvas_w * m.ss, H = m.canvas_h * m.ss;
+  glViewport(0, 0, W, H);
+  glClearColor(0, 0, 0, 1);
+  glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
+  glEnable(GL_DEPTH_TEST);
+  glDisable(GL_LIGHTING);
+  glDisable(GL_CULL_FACE);
+  glTexEnvi(GL_TEXTURE_ENV, GL_TEXTURE_ENV_MODE, GL_MODULATE);
+  // OpenGL's eye looks down -z with y up: x_gl = x, y_gl = -y, z_gl = -z of
+  // the optical frame. The frustum spans the canvas; its bottom row is y_cv max.
+  const double near = 0.02, far = 200.0;
+  const double x1 = m.x0 + m.canvas_w * m.step, y1 = m.y0 + m.canvas_h * m.step;
+  glMatrixMode(GL_PROJECTION);
+  glLoadIdentity();
+  glFrustum(m.x0 * near, x1 * near, -y1 * near, -m.y0 * near, near, far);
+  Eigen::Matrix4d view = world_from_camera.inverse().matrix();
+  view.row(1) *= -1.0;
+  view.row(2) *= -1.0;
+  glMatrixMode(GL_MODELVIEW);
+  glLoadMatrixd(view.data());  // column-major, as Eigen stores it
+  for (const Batch& b : m.batches) {
+    const GLuint tex = m.textures[b.material];
+    if (tex) glEnable(GL_TEXTURE_2D), glBindTexture(GL_TEXTURE_2D, tex);
+    else glDisable(GL_TEXTURE_2D);
+    const Eigen::Vector3d& c = m.colours[b.material];
+    glColor3d(c.x(), c.y(), c.z());
+    glBegin(GL_TRIANGLES);
+    for (const Vertex& v : b.vertices) {
+      glTexCoord2f(v.st.x(), v.st.y());
+      glVertex3f(v.p.x(), v.p.y(), v.p.z());
+    }
+    glEnd();
+  }
+  glFinish();
+  // Average the supersampled canvas down (rows top first), then resample
+  // through the distortion.
+  std::vector<float> canvas(static_cast<size_t>(m.canvas_w) * m.canvas_h * 3, 0.0f);
+  const float inv = 1.0f / static_cast<float>(m.ss * m.ss);
+  for (int r = 0; r < m.canvas_h; ++r)
+    for (int c = 0; c < m.canvas_w; ++c)
+      for (int k = 0; k < 3; ++k) {
+        float sum = 0;
+        for (int i = 0; i < m.ss; ++i)
+          for (int j = 0; j < m.ss; ++j) sum += m.buffer[(static_cast<size_t>(H - 1 - (r * m.ss + i)) * W + c * m.ss + j) * 4 + k];
+        canvas[(static_cast<size_t>(r) * m.canvas_w + c) * 3 + k] = sum * inv;
+      }
+  ImageF out(camera_.width, camera_.height, 3);
+  const float g = static_cast<float>(gain);
+  for (int y = 0; y < camera_.height; ++y)
+    for (int x = 0; x < camera_.width; ++x) {
+      const Eigen::Vector2f q = m.map[static_cast<size_t>(y) * camera_.width + x];
+      const int qx = static_cast<int>(std::floor(q.x())), qy = static_cast<int>(std::floor(q.y()));
+      const float ax = q.x() - static_cast<float>(qx), ay = q.y() - static_cast<float>(qy);
+      for (int k = 0; k < 3; ++k) {
+        auto at = [&](int cx, int cy) {
+          cx = std::clamp(cx, 0, m.canvas_w - 1), cy = std::clamp(cy, 0, m.canvas_h - 1);
+          return canvas[(static_cast<size_t>(cy) * m.canvas_w + cx) * 3 + k];
+        };
+        const float a = at(qx, qy) + ax * (at(qx + 1, qy) - at(qx, qy));
+        const float b = at(qx, qy + 1) + ax * (at(qx + 1, qy + 1) - at(qx, qy + 1));
+        out.at(x, y, k) = g * (a + ay * (b - a));
+      }
+    }
+  return out;
+}
+
+Image8 Expose(const ImageF& image, const WebcamNoise& noise, uint64_t seed) {
+  noise.Check();
+  std::mt19937_64 rng(seed);
+  std::normal_distribution<float> n(0.0f, static_cast<float>(noise.sigma));
+  ImageF noisy = image;
+  if (noise.sigma > 0)
+    for (float& v : noisy.data) v += n(rng);
+  return ToImage8(noisy);
+}
+
+}  // namespace envrecon::sim

@@ -1,0 +1,46 @@
+// The virtual webcam: the scene rendered offscreen through OSMesa (Mesa's
+// software OpenGL) with its textures, through OpenCV's pinhole model with
+// radial distortion k1, k2 applied exactly as recon/camera.h defines it.
+//
+// Pixel values are linear: gain x albedo (sim/texture.h) with no shading, then
+// sensor noise and 8-bit quantisation (Expose). The scene is drawn once on
+// an undistorted canvas `supersample` times finer than the image, averaged
+// down, and resampled through the distortion map, so the image is what a
+// lens with that distortion forms, anti-aliased.
+#pragma once
+
+#include <Eigen/Geometry>
+#include <memory>
+
+#include "recon/camera.h"
+#include "recon/image_io.h"
+#include "sim/scene.h"
+
+namespace envrecon::sim {
+
+struct WebcamNoise {
+  double sigma = 1.5 / 255.0;   // Gaussian sensor noise, 1 sigma, in [0, 1] units
+  void Check() const;
+};
+
+class Webcam {
+ public:
+  Webcam(const Scene& scene, const PinholeCamera& camera, int supersample = 2);
+  ~Webcam();
+  Webcam(const Webcam&) = delete;
+  Webcam& operator=(const Webcam&) = delete;
+  // gain x albedo as the camera at `world_from_camera` (optical frame: x
+  // right, y down, z forward) sees it, RGB float, noise-free.
+  ImageF Render(const Eigen::Isometry3d& world_from_camera, double gain = 1.0) const;
+  const PinholeCamera& camera() const { return camera_; }
+
+ private:
+  struct Impl;
+  PinholeCamera camera_;
+  std::unique_ptr<Impl> impl_;
+};
+
+// Sensor noise and 8-bit quantisation, seeded.
+Image8 Expose(const ImageF& image, const WebcamNoise& noise, uint64_t seed);
+
+}  // namespace envrecon::sim

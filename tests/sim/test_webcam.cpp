@@ -1,0 +1,153 @@
+// The virtual webcam (sim/webcam.h) and the camera model it renders through
+// (recon/camera.h): rendered pixels against the albedo along each pixel's
+// ray, computed independently of OpenGL.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+
+#include "recon/camera.h"
+#include "recon/error.h"
+#include "recon/rig.h"
+#include "sim/scene_io.h"
+#include "sim/texture.h"
+#include "sim/webcam.h"
+
+namespace envrecon {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+PinholeCamera TestCamera() { return {400, 410, 162.3, 118.7, -0.12, 0.03, 320, 240}; }
+
+// A textured wall x = 2 facing a camera at the origin looking along +x.
+sim::Scene WallScene(const std::string& pattern) {
+  return sim::ParseScene(
+      "envrecon_scene: 1\nname: w\nmaterials:\n"
+      "  - {name: m, reflectivity: 0.5, color: [0.9, 0.8, 1.0], texture: {pattern: " + pattern +
+          ", seed: 4, pixels: [512, 512], origin: [2, 3, 3], u: [0, -1, 0], v: [0, 0, -1], size_m: [2, 2]}}\n"
+      "objects:\n  - {type: polygon, name: wall, material: m, vertices: [[2, 4, -4], [2, -4, -4], [2, -4, 4], [2, 4, 4]]}\n"
+      "stations:\n  - {name: s, position: [0, 0, 0]}\n",
+      "wall.yaml", ".");
+}
+
+Eigen::Isometry3d LookAlongX() {
+  Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
+  t.linear() = PanTiltInfo::DefaultHeadFromCamera().linear();
+  return t;
+}
+
+// Per pixel |rendered - expected| where expected is the albedo (over the
+// pixel's footprint) where `model`'s ray of that pixel meets the wall.
+std::vector<double> Errors(const sim::Scene& scene, const ImageF& img, const PinholeCamera& model, double gain) {
+  const sim::SceneTextures tex(scene);
+  const Eigen::Isometry3d pose = LookAlongX();
+  std::vector<double> err;
+  for (int y = 0; y < img.height; ++y)
+    for (int x = 0; x < img.width; ++x) {
+      const Eigen::Vector3d d = pose.linear() * model.Ray({x, y});
+      const Eigen::Vector3d p = d * (2.0 / d.x());
+      const Eigen::Vector3d a = gain * tex.Albedo(0, p, p.norm() / model.fx);
+      for (int k = 0; k < 3; ++k) err.push_back(std::abs(img.at(x, y, k) - a[k]));
+    }
+  return err;
+}
+
+double Quantile(std::vector<double> v, double q) {
+  std::sort(v.begin(), v.end());
+  return v[static_cast<size_t>(q * (v.size() - 1))];
+}
+
+TEST(Camera, DistortionAndProjectionRoundTrip) {
+  const PinholeCamera c = TestCamera();
+  for (double x = -0.45; x <= 0.45; x += 0.05)
+    for (double y = -0.35; y <= 0.35; y += 0.05) {
+      const Eigen::Vector2d u(x, y);
+      EXPECT_LT((c.Undistort(c.Distort(u)) - u).norm(), 1e-12);
+      Eigen::Vector2d px;
+      ASSERT_TRUE(c.Project(Eigen::Vector3d(x, y, 1) * 3.7, px));
+      EXPECT_LT((c.Ray(px) - Eigen::Vector3d(x, y, 1)).norm(), 1e-12);
+    }
+  Eigen::Vector2d px;
+  EXPECT_FALSE(c.Project({0.1, 0.1, -1}, px));
+}
+
+TEST(Camera, ChecksRejectNonsense) {
+  PinholeCamera c = TestCamera();
+  EXPECT_NO_THROW(c.Check());
+  c.fx = 0;
+  EXPECT_THROW(c.Check(), OptionError);
+  c = TestCamera();
+  c.k1 = -3;  // folds the image corners over
+  EXPECT_THROW(c.Check(), OptionError);
+  c = TestCamera();
+  c.width = 0;
+  EXPECT_THROW(c.Check(), OptionError);
+}
+
+TEST(Camera, PanTiltTurnsTheOpticalAxis) {
+  PanTiltInfo ptu;
+  ptu.camera = TestCamera();
+  ptu.scanner_from_ptu.translation() = Eigen::Vector3d(0.1, 0, 0.2);
+  const Eigen::Vector3d z = Eigen::Vector3d::UnitZ();
+  EXPECT_LT((ScannerFromCamera(ptu, 0, 0).linear() * z - Eigen::Vector3d::UnitX()).norm(), 1e-12);
+  EXPECT_LT((ScannerFromCamera(ptu, kPi / 2, 0).linear() * z - Eigen::Vector3d::UnitY()).norm(), 1e-12);  // pan left
+  EXPECT_LT((ScannerFromCamera(ptu, 0, kPi / 2).linear() * z - Eigen::Vector3d::UnitZ()).norm(), 1e-12);  // tilt up
+  // Image x stays horizontal under pan and tilt (no roll).
+  EXPECT_NEAR((ScannerFromCamera(ptu, 0.7, 0.4).linear() * Eigen::Vector3d::UnitX()).z(), 0.0, 1e-12);
+  EXPECT_LT((ScannerFromCamera(ptu, 0.3, -0.2).translation() - Eigen::Vector3d(0.1, 0, 0.2)).norm(), 1e-12);
+}
+
+TEST(Webcam, RenderedPixelsAreTheAlbedoAlongTheirDistortedRays) {
+  const sim::Scene scene = WallScene("posters");
+  const PinholeCamera cam = TestCamera();
+  const sim::Webcam webcam(scene, cam, 2);
+  const ImageF img = webcam.Render(LookAlongX(), 0.8);
+  ASSERT_EQ(img.width, cam.width);
+  ASSERT_EQ(img.height, cam.height);
+  const std::vector<double> err = Errors(scene, img, cam, 0.8);
+  const double mean = std::accumulate(err.begin(), err.end(), 0.0) / err.size();
+  std::printf("|rendered - albedo|: mean %.4f, median %.4f, 99%% %.4f\n", mean, Quantile(err, 0.5), Quantile(err, 0.99));
+  EXPECT_LT(Quantile(err, 0.5), 0.001);  // flat parts: exact up to float and mipmap filtering
+  EXPECT_LT(mean, 0.003);                 // sheet edges: partial pixels
+  // The same frame scored as if the lens had no distortion is far off: the
+  // renderer bends the rays as the model says.
+  PinholeCamera straight = cam;
+  straight.k1 = straight.k2 = 0;
+  const std::vector<double> wrong = Errors(scene, img, straight, 0.8);
+  EXPECT_GT(std::accumulate(wrong.begin(), wrong.end(), 0.0) / wrong.size(), 3 * mean);
+}
+
+TEST(Webcam, ExposeAddsSeededNoiseOfTheGivenSigmaAndQuantises) {
+  ImageF flat(200, 100, 3, 0.5f);
+  const Image8 a = sim::Expose(flat, {3.0 / 255}, 7), b = sim::Expose(flat, {3.0 / 255}, 7), c = sim::Expose(flat, {3.0 / 255}, 8);
+  EXPECT_EQ(a.data, b.data);
+  EXPECT_NE(a.data, c.data);
+  double sum = 0, sum2 = 0;
+  for (uint8_t v : a.data) sum += v, sum2 += double(v) * v;
+  const double n = static_cast<double>(a.data.size()), mean = sum / n, sd = std::sqrt(sum2 / n - mean * mean);
+  EXPECT_NEAR(mean, 127.5, 0.2);
+  EXPECT_NEAR(sd, std::sqrt(9.0 + 1.0 / 12), 0.1);  // noise plus quantisation
+  EXPECT_EQ(sim::Expose(ImageF(4, 4, 3, 2.0f), {0.0}, 1).data, std::vector<uint8_t>(48, 255));  // saturates
+  EXPECT_THROW(sim::Expose(flat, {-1.0}, 1), OptionError);
+}
+
+TEST(Textures, PatternsAreSeededAndInRange) {
+  for (const std::string kind : {"plaster", "tiles", "posters", "wood"}) {
+    const ImageF a = sim::MakePattern(kind, 3, 64, 48), b = sim::MakePattern(kind, 3, 64, 48), c = sim::MakePattern(kind, 4, 64, 48);
+    EXPECT_EQ(a.data, b.data) << kind;
+    EXPECT_NE(a.data, c.data) << kind;
+    const auto [lo, hi] = std::minmax_element(a.data.begin(), a.data.end());
+    EXPECT_GE(*lo, 0.0f);
+    EXPECT_LE(*hi, 1.0f);
+    EXPECT_GT(*hi - *lo, 0.1f) << kind << " has no contrast";
+  }
+  EXPECT_THROW(sim::MakePattern("marble", 1, 64, 64), OptionError);
+  // Bilinear sampling repeats: s and s + 1 are the same place.
+  const ImageF t = sim::MakePattern("tiles", 1, 32, 32);
+  EXPECT_LT((sim::SampleRepeat(t, 0.3, 0.7) - sim::SampleRepeat(t, 1.3, -0.3)).norm(), 1e-6);
+}
+
+}  // namespace
+}  // namespace envrecon
