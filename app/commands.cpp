@@ -19,6 +19,7 @@
 #include "recon/reconstruct.h"
 #include "recon/vrml.h"
 #include "recon/error.h"
+#include "recon/image_io.h"
 #include "recon/json_io.h"
 #include "recon/text_io.h"
 #include "sim/scene_io.h"
@@ -141,6 +142,8 @@ SimOutput SimulateTo(const CommonArgs& args, const std::string& command, unsigne
   ds.created_by = "envrecon " + std::string(ENVRECON_VERSION) + " " + command;
   ds.truth->scene_file = CopyScene(out.scene, args.out);
   const auto t0 = std::chrono::steady_clock::now();
+  if (!out.result.images.empty()) fs::create_directories(args.out / "images");
+  for (const auto& [file, image] : out.result.images) WriteImage(args.out / file, image);
   WriteDataset(ds, args.out);
   const double write_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   out.run = {{"command", command},
@@ -152,6 +155,7 @@ SimOutput SimulateTo(const CommonArgs& args, const std::string& command, unsigne
              {"config", EffectiveConfig(out.options, scope)},
              {"versions", Versions()},
              {"simulation", StatsJson(out.result.stats)},
+             {"photographs", {{"frames", out.result.images.size()}, {"render_wall_s", out.result.render_wall_s}}},
              {"dataset_write_s", write_s}};
   WriteFileAtomic(args.out / kRunFile, out.run.dump(2) + "\n");
   return out;

@@ -108,6 +108,34 @@ std::vector<ConfigKey> BuildKeys() {
   k.push_back(Vector("mount.tilt_position_m", "tilt axis origin in the robot frame, x,y,z m", M(mount.tilt_position_m)));
   k.push_back(Vector("mount.tilt_axis", "tilt axis direction in the robot frame, x,y,z", M(mount.tilt_axis)));
   k.push_back(Vector("mount.scanner_offset_m", "scanner origin in the tilt frame, x,y,z m", M(mount.scanner_offset_m)));
+  k.push_back({"camera.enabled", "take the webcam's photographs after each sweep: true or false", 0,
+               [](Options& o, const std::string& v) {
+                 if (v == "true") o.sim.camera.enabled = true;
+                 else if (v == "false") o.sim.camera.enabled = false;
+                 else throw OptionError("camera.enabled: expected true or false, got '" + v + "'");
+               },
+               [](const Options& o) { return nlohmann::json(o.sim.camera.enabled); }});
+  k.push_back(Scaled("camera.fx", "focal length along x, pixels", M(camera.camera.fx), 1.0));
+  k.push_back(Scaled("camera.fy", "focal length along y, pixels", M(camera.camera.fy), 1.0));
+  k.push_back(Scaled("camera.cx", "principal point x, pixels (0: centre of the first pixel)", M(camera.camera.cx), 1.0));
+  k.push_back(Scaled("camera.cy", "principal point y, pixels", M(camera.camera.cy), 1.0));
+  k.push_back(Scaled("camera.k1", "radial distortion k1 (OpenCV's, of normalised coordinates)", M(camera.camera.k1), 1.0));
+  k.push_back(Scaled("camera.k2", "radial distortion k2", M(camera.camera.k2), 1.0));
+  k.push_back(Integer("camera.width", "image width, pixels", M(camera.camera.width)));
+  k.push_back(Integer("camera.height", "image height, pixels", M(camera.camera.height)));
+  k.push_back(Vector("camera.ptu_position_m", "pan-tilt unit base in the scanner frame, x,y,z m", M(camera.ptu_position_m)));
+  k.push_back(Scaled("camera.scanner_tilt_deg", "the scanner's tilt while photographing, deg", M(camera.scanner_tilt_rad), kDeg));
+  k.push_back(Scaled("camera.pan_start_deg", "first pan angle, deg (+: left)", M(camera.pan_start_rad), kDeg));
+  k.push_back(Scaled("camera.pan_step_deg", "pan step between shots, deg", M(camera.pan_step_rad), kDeg));
+  k.push_back(Integer("camera.pans", "pan positions per tilt", M(camera.pans)));
+  k.push_back(Scaled("camera.tilt_start_deg", "first tilt angle, deg (+: up)", M(camera.tilt_start_rad), kDeg));
+  k.push_back(Scaled("camera.tilt_step_deg", "tilt step between rows of shots, deg", M(camera.tilt_step_rad), kDeg));
+  k.push_back(Integer("camera.tilts", "tilt positions", M(camera.tilts)));
+  k.push_back(Scaled("camera.shot_interval_s", "time between shots, s", M(camera.shot_interval_s), 1.0));
+  k.push_back(Scaled("camera.gain_mean", "mean exposure gain (pixel = gain x albedo)", M(camera.gain_mean), 1.0));
+  k.push_back(Scaled("camera.gain_log_sigma", "shot-to-shot exposure change: sigma of ln(gain)", M(camera.gain_log_sigma), 1.0));
+  k.push_back(Scaled("camera.noise_sigma", "sensor noise, 1 sigma, in [0, 1] units of the pixel range", M(camera.noise.sigma), 1.0));
+  k.push_back(Integer("camera.supersample", "render this many times finer, then average (anti-aliasing)", M(camera.supersample)));
   k.push_back(Integer("threads", "simulation worker threads (0: all cores)", M(threads)));
   for (auto& key : k) key.scope = kSimulation;
 #undef M

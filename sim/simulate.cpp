@@ -3,6 +3,8 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
+#include <random>
 #include <thread>
 
 #include "recon/error.h"
@@ -103,12 +105,80 @@ TiltInfo MountOptions::Tilt(double step_rad) const {
   return t;
 }
 
+void CameraOptions::Check() const {
+  camera.Check();
+  noise.Check();
+  if (!ptu_position_m.allFinite()) throw OptionError("camera.ptu_position_m must be finite");
+  if (pans < 1 || pans > 360 || tilts < 1 || tilts > 180) throw OptionError("camera.pans in [1, 360], camera.tilts in [1, 180]");
+  for (double v : {scanner_tilt_rad, pan_start_rad, pan_step_rad, tilt_start_rad, tilt_step_rad})
+    if (!std::isfinite(v)) throw OptionError("camera angles must be finite");
+  if (std::abs(tilt_start_rad) > 1.58 || std::abs(tilt_start_rad + (tilts - 1) * tilt_step_rad) > 1.58)
+    throw OptionError("camera tilts must stay within [-90, 90] deg");
+  if (!(shot_interval_s >= 0)) throw OptionError("camera.shot_interval_s must not be negative");
+  if (!(gain_mean > 0) || !(gain_log_sigma >= 0 && gain_log_sigma < 1)) throw OptionError("camera.gain_mean > 0, camera.gain_log_sigma in [0, 1)");
+  if (supersample < 1 || supersample > 4) throw OptionError("camera.supersample must be in [1, 4]");
+}
+
+PanTiltInfo CameraOptions::PanTilt() const {
+  PanTiltInfo p;
+  p.camera = camera;
+  p.scanner_from_ptu.translation() = ptu_position_m;
+  return p;
+}
+
 void SimOptions::Check() const {
   laser.Check();
   tilt.Check();
   mount.Check();
+  camera.Check();
   if (threads < 0 || threads > 256) throw OptionError("threads must be in [0, 256]");
 }
+
+namespace {
+
+// The webcam's shots of every station, after its sweep: a pan x tilt grid,
+// each frame with its own exposure gain (seeded) and sensor noise.
+void TakePhotographs(const Scene& scene, const SimOptions& o, uint64_t seed, SimResult& result, const ProgressFn& progress) {
+  const auto t0 = Clock::now();
+  Dataset& ds = result.dataset;
+  ds.rig.camera = o.camera.PanTilt();
+  ds.truth->camera = ds.rig.camera;
+  const Webcam webcam(scene, o.camera.camera, o.camera.supersample);
+  std::mt19937_64 rng(Mix(seed ^ 0xCA3E7A5ull));
+  std::normal_distribution<double> log_gain(0.0, o.camera.gain_log_sigma);
+  const long long total = static_cast<long long>(ds.stations.size()) * o.camera.pans * o.camera.tilts;
+  long long done = 0;
+  for (size_t si = 0; si < ds.stations.size(); ++si) {
+    Station& st = ds.stations[si];
+    StationTruth& truth = ds.truth->stations[si];
+    double t = st.lines.empty() ? 0.0 : st.lines.back().t_s + 1.0;
+    for (int ti = 0; ti < o.camera.tilts; ++ti)
+      for (int pi = 0; pi < o.camera.pans; ++pi) {
+        CameraShot shot;
+        char name[96];
+        std::snprintf(name, sizeof name, "images/%s_%02d_%02d.png", st.name.c_str(), ti, pi);
+        shot.file = name;
+        shot.t_s = t;
+        t += o.camera.shot_interval_s;
+        shot.pan_rad = o.camera.pan_start_rad + pi * o.camera.pan_step_rad;
+        shot.tilt_rad = o.camera.tilt_start_rad + ti * o.camera.tilt_step_rad;
+        shot.scanner_tilt_rad = o.camera.scanner_tilt_rad;
+        ShotTruth st_truth;
+        Station at_truth = st;
+        at_truth.world_from_robot = truth.world_from_robot;
+        st_truth.world_from_camera = WorldFromCamera(ds.rig, at_truth, shot);
+        st_truth.gain = o.camera.gain_mean * std::exp(log_gain(rng));
+        const ImageF frame = webcam.Render(st_truth.world_from_camera, st_truth.gain);
+        result.images[shot.file] = Expose(frame, o.camera.noise, Mix(seed ^ Mix(0x1A6E + 1000 * si + 37 * ti + pi)));
+        st.shots.push_back(shot);
+        truth.shots.push_back(st_truth);
+        if (progress) progress("photograph", ++done, total);
+      }
+  }
+  result.render_wall_s = Seconds(Clock::now() - t0);
+}
+
+}  // namespace
 
 SimResult Simulate(const Scene& scene, const SimOptions& o, uint64_t seed, const ProgressFn& progress) {
   o.Check();
@@ -210,6 +280,7 @@ SimResult Simulate(const Scene& scene, const SimOptions& o, uint64_t seed, const
     ds.truth->stations.push_back(std::move(st_truth));
   }
   if (progress) progress("simulate", total_lines, total_lines);
+  if (o.camera.enabled) TakePhotographs(scene, o, seed, result, progress);
   result.stats.total_wall_s = Seconds(Clock::now() - t_start);
   return result;
 }

@@ -10,6 +10,9 @@
 #include "sim/laser.h"
 #include "sim/scene.h"
 #include "sim/tilt.h"
+#include "sim/webcam.h"
+
+#include <map>
 
 namespace envrecon::sim {
 
@@ -22,10 +25,36 @@ struct MountOptions {
   TiltInfo Tilt(double step_rad) const;
 };
 
+// The webcam on its pan-tilt unit: after each sweep, with the scanner's
+// tilt at rest, a grid of pan x tilt shots (the paper's unit turns the
+// camera over 180 deg of tilt; ours pans a full turn).
+struct CameraOptions {
+  bool enabled = true;
+  PinholeCamera camera{500.0, 500.0, 319.5, 239.5, -0.10, 0.02, 640, 480};  // a webcam of about 65 deg across
+  Eigen::Vector3d ptu_position_m{0.0, 0.0, 0.12};  // pan-tilt base in the scanner frame
+  double scanner_tilt_rad = 0.0;                   // the scanner's tilt while the shots are taken
+  double pan_start_rad = -165.0 * 3.14159265358979323846 / 180.0;
+  double pan_step_rad = 30.0 * 3.14159265358979323846 / 180.0;
+  int pans = 12;
+  double tilt_start_rad = -40.0 * 3.14159265358979323846 / 180.0;
+  double tilt_step_rad = 40.0 * 3.14159265358979323846 / 180.0;
+  int tilts = 3;
+  double shot_interval_s = 0.5;  // between shots (the unit's move and settle)
+  // Exposure: each shot's gain is gain_mean x exp(N(0, gain_log_sigma)),
+  // so neighbouring frames differ in brightness and blending has work to do.
+  double gain_mean = 0.85;
+  double gain_log_sigma = 0.12;
+  WebcamNoise noise;
+  int supersample = 2;
+  void Check() const;
+  PanTiltInfo PanTilt() const;
+};
+
 struct SimOptions {
   LaserOptions laser;
   TiltOptions tilt;
   MountOptions mount;
+  CameraOptions camera;
   int threads = 0;        // 0: all cores
   void Check() const;     // throws OptionError
 };
@@ -45,6 +74,8 @@ struct SimStats {
 struct SimResult {
   Dataset dataset;
   SimStats stats;
+  std::map<std::string, Image8> images;  // by CameraShot::file
+  double render_wall_s = 0;              // the webcam's frames, rendering and exposure
 };
 
 // Simulates one sweep per scene station. The ground truth's scene_file is
