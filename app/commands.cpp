@@ -9,10 +9,12 @@
 #include <ctime>
 #include <fstream>
 #include <iostream>
+#include <optional>
 
 #include "app/config.h"
 #include "eval/scan_metrics.h"
 #include "eval/segmentation_metrics.h"
+#include "eval/texture_metrics.h"
 #include "recon/cloud.h"
 #include "recon/cloud_io.h"
 #include "recon/ply.h"
@@ -165,8 +167,45 @@ SimOutput SimulateTo(const CommonArgs& args, const std::string& command, unsigne
 struct ReconOutput {
   Cloud cloud;
   ReconResult result;
-  double assemble_s = 0, write_s = 0;
+  std::optional<TextureResult> textures;  // when the input had photographs
+  double assemble_s = 0, write_s = 0, images_read_s = 0;
 };
+
+// The model files: model.wrl (VRML 2.0) and model.obj with model.mtl, with
+// each textured plane's texture in textures/plane_K.png.
+void WriteModel(const ReconOutput& r, const fs::path& out_dir) {
+  std::vector<ModelTexture> textures(r.result.regions.size());
+  if (r.textures) {
+    fs::create_directories(out_dir / "textures");
+    for (const PlaneTexture& t : r.textures->planes) {
+      if (t.texels_seen == 0) continue;
+      const std::string url = "textures/plane_" + std::to_string(t.plane) + ".png";
+      WriteImage(out_dir / url, t.Rgba());
+      textures[t.plane] = {&t, url};
+    }
+  }
+  WriteVrml(out_dir / "model.wrl", r.result.regions, textures);
+  WriteObj(out_dir / "model.obj", r.result.regions, textures);
+}
+
+// The dataset's photographs as texture views, posed by the rig from each
+// station's pose (the pose the pipeline starts from).
+std::vector<Image8> ReadShots(const Dataset& ds, const fs::path& dir, std::vector<TextureView>& views) {
+  std::vector<Image8> images;
+  for (const Station& st : ds.stations)
+    for (const CameraShot& shot : st.shots) images.push_back(ReadImage8(dir / shot.file));
+  size_t k = 0;
+  for (const Station& st : ds.stations)
+    for (const CameraShot& shot : st.shots) {
+      const Image8& img = images[k++];
+      if (img.width != ds.rig.camera->camera.width || img.height != ds.rig.camera->camera.height)
+        throw InputError((dir / shot.file).string() + ": " + std::to_string(img.width) + " x " + std::to_string(img.height) +
+                         " pixels, the rig's camera has " + std::to_string(ds.rig.camera->camera.width) + " x " +
+                         std::to_string(ds.rig.camera->camera.height));
+      views.push_back({&img, ds.rig.camera->camera, WorldFromCamera(ds.rig, st, shot), shot.file});
+    }
+  return images;
+}
 
 json TableI(const Segmentation& seg) {
   const SegmentStats& s = seg.stats;
@@ -183,11 +222,13 @@ json TableI(const Segmentation& seg) {
 }
 
 // Reconstructs r.cloud (already loaded) into out_dir.
-void ReconstructCloud(ReconOutput& r, const ReconOptions& options, const fs::path& out_dir) {
+void ReconstructCloud(ReconOutput& r, const ReconOptions& options, const fs::path& out_dir,
+                      const std::vector<TextureView>& views = {}) {
   using Clock = std::chrono::steady_clock;
   r.result = Reconstruct(r.cloud, options);
   const Segmentation& seg = r.result.segmentation;
   if (!seg.success) throw InputError("reconstruction failed: " + seg.message);
+  if (!views.empty()) r.textures = TexturePlanes(seg.planes, r.result.regions, views, options.texture);
   auto t = Clock::now();
   WriteLabelsPly(out_dir / "labels.ply", r.cloud.points, seg.label);
   auto ring_json = [](const std::vector<Eigen::Vector3d>& ring) {
@@ -195,6 +236,10 @@ void ReconstructCloud(ReconOutput& r, const ReconOptions& options, const fs::pat
     for (const auto& v : ring) pts.push_back({v.x(), v.y(), v.z()});
     return pts;
   };
+  std::vector<const PlaneTexture*> texture_of(seg.planes.size(), nullptr);
+  if (r.textures)
+    for (const PlaneTexture& pt : r.textures->planes)
+      if (pt.texels_seen > 0) texture_of[pt.plane] = &pt;
   json planes = json::array();
   for (size_t i = 0; i < seg.planes.size(); ++i) {
     const Plane& p = seg.planes[i];
@@ -208,8 +253,14 @@ void ReconstructCloud(ReconOutput& r, const ReconOptions& options, const fs::pat
                       {"point_count", p.count}, {"area_m2", r.result.regions[i].area_m2}, {"rms_m", p.rms_m},
                       {"centroid", {p.centroid.x(), p.centroid.y(), p.centroid.z()}},
                       {"edge_limit_m", r.result.regions[i].edge_limit_m}, {"regions", regions}});
+    if (const PlaneTexture* pt = texture_of[i])
+      planes.back()["texture"] = {{"file", "textures/plane_" + std::to_string(i) + ".png"},
+                                  {"origin", {pt->origin.x(), pt->origin.y(), pt->origin.z()}},
+                                  {"u", {pt->u.x(), pt->u.y(), pt->u.z()}}, {"v", {pt->v.x(), pt->v.y(), pt->v.z()}},
+                                  {"pixels_per_m", pt->pixels_per_m}, {"width", pt->rgb.width}, {"height", pt->rgb.height},
+                                  {"texels_seen", pt->texels_seen}};
   }
-  WriteVrml(out_dir / "model.wrl", r.result.regions);
+  WriteModel(r, out_dir);
   WriteFileAtomic(out_dir / "planes.json",
                   json{{"format", "envrecon-recon-planes"}, {"version", 1}, {"planes", planes}}.dump(1) + "\n");
   r.write_s = std::chrono::duration<double>(Clock::now() - t).count();
@@ -219,15 +270,33 @@ void ReconstructCloud(ReconOutput& r, const ReconOptions& options, const fs::pat
                  {{"assemble", r.assemble_s}, {"normals", r.result.normals_s}, {"grow", s.grow_s},
                   {"vicinity", s.vicinity_s}, {"occupation", s.occupation_s}, {"final", s.final_s},
                   {"regions", r.result.regions_s}, {"write", r.write_s}}}};
+  if (r.textures) {
+    json planes_tex = json::array();
+    for (const PlaneTexture& pt : r.textures->planes)
+      planes_tex.push_back({{"plane", pt.plane}, {"width", pt.rgb.width}, {"height", pt.rgb.height},
+                            {"pixels_per_m", pt.pixels_per_m}, {"texels_in_regions", pt.texels_in_regions},
+                            {"texels_seen", pt.texels_seen}});
+    stats["texture"] = {{"views", r.textures->gains.size()}, {"gains", r.textures->gains},
+                        {"overlap_pairs", r.textures->overlap_pairs}, {"planes", planes_tex}};
+    stats["times_s"]["read_images"] = r.images_read_s;
+    stats["times_s"]["texture"] = r.textures->seconds;
+  }
   WriteFileAtomic(out_dir / "stats.json", stats.dump(2) + "\n");
 }
 
-ReconOutput ReconstructTo(const Dataset& ds, const ReconOptions& options, const fs::path& out_dir) {
+ReconOutput ReconstructTo(const Dataset& ds, const fs::path& dataset_dir, const ReconOptions& options, const fs::path& out_dir) {
   ReconOutput r;
-  const auto t = std::chrono::steady_clock::now();
+  auto t = std::chrono::steady_clock::now();
   r.cloud = AssembleCloud(ds);
   r.assemble_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
-  ReconstructCloud(r, options, out_dir);
+  std::vector<TextureView> views;
+  std::vector<Image8> images;
+  if (ds.rig.camera) {
+    t = std::chrono::steady_clock::now();
+    images = ReadShots(ds, dataset_dir, views);
+    r.images_read_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
+  }
+  ReconstructCloud(r, options, out_dir, views);
   return r;
 }
 
@@ -300,7 +369,7 @@ int RunReconstruct(const CommonArgs& args) {
   if (fs::is_directory(args.input)) {
     const Dataset ds = ReadDataset(args.input);
     PrepareOutputDir(args.out);
-    r = ReconstructTo(ds, options.recon, args.out);
+    r = ReconstructTo(ds, args.input, options.recon, args.out);
   } else {
     const auto t = std::chrono::steady_clock::now();
     r.cloud = ReadCloudFile(args.input);
@@ -353,6 +422,49 @@ eval::HooverScore ScoreReconstruction(const GroundTruth& gt, const std::vector<i
   return score;
 }
 
+// The textures reconstruct wrote (planes.json's texture entries and their
+// RGBA files, alpha the mask).
+std::vector<PlaneTexture> ReadTextures(const fs::path& recon_dir) {
+  const fs::path planes_path = recon_dir / "planes.json";
+  const nlohmann::json pj = ReadJsonFile(planes_path);
+  JsonIn in(pj, planes_path.string());
+  std::vector<PlaneTexture> out;
+  for (size_t i = 0; i < in["planes"].Size(); ++i) {
+    JsonIn p = in["planes"].At(i);
+    if (!p.Has("texture")) continue;
+    JsonIn t = p["texture"];
+    PlaneTexture pt;
+    pt.plane = static_cast<int>(i);
+    pt.origin = t["origin"].Vec3(), pt.u = t["u"].Vec3(), pt.v = t["v"].Vec3();
+    pt.pixels_per_m = t["pixels_per_m"].Num();
+    if (!(pt.pixels_per_m > 0)) t["pixels_per_m"].Fail("must be positive");
+    const std::string file = t["file"].Str();
+    const Image8 img = ReadImage8(recon_dir / file);
+    if (img.channels != 4 || img.width != t["width"].Int(1, 1 << 16) || img.height != t["height"].Int(1, 1 << 16))
+      t["file"].Fail(file + " is not the " + std::to_string(t["width"].Int(1, 1 << 16)) + " x " +
+                     std::to_string(t["height"].Int(1, 1 << 16)) + " RGBA texture planes.json describes");
+    pt.rgb = ImageF(img.width, img.height, 3);
+    pt.mask = Image8(img.width, img.height, 1);
+    for (int y = 0; y < img.height; ++y)
+      for (int x = 0; x < img.width; ++x) {
+        for (int k = 0; k < 3; ++k) pt.rgb.at(x, y, k) = img.at(x, y, k) / 255.0f;
+        pt.mask.at(x, y) = img.at(x, y, 3) > 127 ? 255 : 0;
+        pt.texels_seen += pt.mask.at(x, y) ? 1 : 0;
+      }
+    out.push_back(std::move(pt));
+  }
+  return out;
+}
+
+json TextureJson(const eval::TextureScore& t) {
+  json planes = json::array();
+  for (const auto& p : t.planes)
+    planes.push_back({{"plane", p.plane}, {"true_plane", p.true_plane}, {"true_textured", p.true_textured},
+                      {"texels", p.texels}, {"psnr_db", p.psnr_db}, {"ssim", p.ssim}});
+  return {{"brightness_scale", t.scale}, {"textured_texels", t.texels}, {"psnr_db", t.psnr_db}, {"ssim", t.ssim},
+          {"planes", planes}};
+}
+
 // Reads what reconstruct wrote and scores it against the dataset's truth.
 eval::HooverScore EvaluateDirs(const Dataset& ds, const fs::path& recon_dir) {
   if (!ds.truth) throw InputError("dataset has no ground truth: evaluate needs a simulated dataset");
@@ -360,11 +472,40 @@ eval::HooverScore EvaluateDirs(const Dataset& ds, const fs::path& recon_dir) {
   return ScoreReconstruction(*ds.truth, TruthSurfaces(ds), TruthPoints(ds, cloud), recon_dir, &cloud.viewpoint);
 }
 
+// The report's pictures: each scored texture beside the true one.
+void WriteTexturePictures(const eval::TextureScore& score, const std::vector<PlaneTexture>& textures, const fs::path& dir) {
+  fs::create_directories(dir);
+  for (const auto& p : score.planes) {
+    const PlaneTexture* t = nullptr;
+    for (const auto& q : textures)
+      if (q.plane == p.plane) t = &q;
+    if (!t) continue;
+    const int w = t->rgb.width, h = t->rgb.height, gap = 8;
+    Image8 pic(2 * w + gap, h, 3, 255);
+    for (int y = 0; y < h; ++y)
+      for (int x = 0; x < w; ++x)
+        for (int k = 0; k < 3; ++k) {
+          const bool seen = t->mask.at(x, y) != 0;
+          pic.at(x, y, k) = seen ? static_cast<uint8_t>(std::lround(std::clamp(score.scale * t->rgb.at(x, y, k), 0.0, 1.0) * 255)) : 0;
+          pic.at(w + gap + x, y, k) = seen ? static_cast<uint8_t>(std::lround(std::clamp(p.truth.at(x, y, k), 0.0f, 1.0f) * 255)) : 0;
+        }
+    WriteImage(dir / ("plane_" + std::to_string(p.plane) + ".png"), pic);
+  }
+}
+
 int RunEvaluate(const std::string& dataset, const std::string& recon_dir, const fs::path& out) {
   const Dataset ds = ReadDataset(dataset);
   const eval::HooverScore h = EvaluateDirs(ds, recon_dir);
   fs::create_directories(out);
-  WriteFileAtomic(out / "metrics.json", json{{"planes", ScoreJson(h)}}.dump(2) + "\n");
+  json metrics = {{"planes", ScoreJson(h)}};
+  const std::vector<PlaneTexture> textures = ReadTextures(recon_dir);
+  if (!textures.empty()) {
+    const sim::Scene scene = sim::LoadScene(fs::path(dataset) / ds.truth->scene_file);
+    const eval::TextureScore ts = eval::ScoreTextures(scene, *ds.truth, h, textures);
+    metrics["texture"] = TextureJson(ts);
+    std::printf("textures: PSNR %.2f dB, SSIM %.3f over %lld texels of textured true planes\n", ts.psnr_db, ts.ssim, ts.texels);
+  }
+  WriteFileAtomic(out / "metrics.json", metrics.dump(2) + "\n");
   std::printf("wrote %s: %d of %d true planes correct (T = %.1f), %d over, %d under, %d missed, %d noise\n",
               (out / "metrics.json").string().c_str(), h.correct, h.true_regions, h.tolerance, h.over, h.under, h.missed,
               h.noise);
@@ -384,10 +525,16 @@ int RunExperiment(const CommonArgs& args) {
                   {"simulation", StatsJson(s)}};
   const fs::path recon_dir = args.out / "recon";
   fs::create_directories(recon_dir);
-  const ReconOutput rec = ReconstructTo(ds, out.options.recon, recon_dir);
+  const ReconOutput rec = ReconstructTo(ds, args.out, out.options.recon, recon_dir);
   const eval::HooverScore score = EvaluateDirs(ds, recon_dir);
   metrics["planes"] = ScoreJson(score);
   metrics["table_i"] = TableI(rec.result.segmentation);
+  std::optional<eval::TextureScore> tex_score;
+  if (rec.textures) {
+    tex_score = eval::ScoreTextures(out.scene, *ds.truth, score, rec.textures->planes);
+    metrics["texture"] = TextureJson(*tex_score);
+    WriteTexturePictures(*tex_score, rec.textures->planes, args.out / "report");
+  }
   WriteFileAtomic(args.out / "metrics.json", metrics.dump(2) + "\n");
   const GroundTruth& gt = *ds.truth;
   // Returns per true plane, to say which planes the sweep really saw.
@@ -457,7 +604,28 @@ int RunExperiment(const CommonArgs& args) {
        ", occupation " + Fixed(ts.occupation_s, 3) + ", final " + Fixed(ts.final_s, 3) + "), regions and contours " +
        Fixed(rec.result.regions_s, 3) + " s, writing " + Fixed(rec.write_s, 3) +
        " s. Outputs: `recon/labels.ply`, `recon/planes.json` (planes with their region polygons), `recon/model.wrl` "
-       "(VRML 2.0), `recon/stats.json`.\n\n";
+       "(VRML 2.0), `recon/model.obj` (with `model.mtl`), `recon/stats.json`.\n\n";
+  if (tex_score) {
+    const TextureResult& tr = *rec.textures;
+    size_t frames = 0;
+    for (const Station& st : ds.stations) frames += st.shots.size();
+    r += "## Textures against the true textures\n\n";
+    r += std::to_string(frames) + " photographs (" + std::to_string(out.options.sim.camera.camera.width) + " x " +
+         std::to_string(out.options.sim.camera.camera.height) + ", " + std::to_string(out.options.sim.camera.pans) + " pans x " +
+         std::to_string(out.options.sim.camera.tilts) + " tilts per station), rendered in " + Fixed(out.result.render_wall_s, 2) +
+         " s; textures at " + Fixed(out.options.recon.texture.pixels_per_m, 0) + " texels/m, gain-compensated over " +
+         std::to_string(tr.overlap_pairs) + " overlapping pairs and blended (eq. 14) in " + Fixed(tr.seconds, 2) +
+         " s. One brightness scale for the whole model: " + Fixed(tex_score->scale, 3) + ".\n\n";
+    r += "| | this run | floor |\n|---|---|---|\n";
+    r += "| PSNR, textured walls, floor and ceiling | " + Fixed(tex_score->psnr_db, 2) + " dB over " + std::to_string(tex_score->texels) + " texels | at least 28 dB |\n";
+    r += "| SSIM, the same | " + Fixed(tex_score->ssim, 3) + " | at least 0.85 |\n\n";
+    r += "| plane | true plane | texels | PSNR (dB) | SSIM | recovered (left), true (right) |\n|---|---|---|---|---|---|\n";
+    for (const auto& p : tex_score->planes)
+      r += "| " + std::to_string(p.plane) + " | " + gt.planes[p.true_plane].name + (p.true_textured ? "" : " (flat colour)") + " | " +
+           std::to_string(p.texels) + " | " + Fixed(p.psnr_db, 2) + " | " + Fixed(p.ssim, 3) + " | ![plane " + std::to_string(p.plane) +
+           "](report/plane_" + std::to_string(p.plane) + ".png) |\n";
+    r += "\nTextured model: `recon/model.wrl` (ImageTexture), `recon/model.obj` (map_Kd), textures in `recon/textures/`.\n\n";
+  }
   WriteFileAtomic(args.out / "report.md", r);
   std::printf("results: %s (report.md, metrics.json, run.json; dataset manifest.json)\n", args.out.string().c_str());
   return 0;

@@ -181,6 +181,22 @@ std::vector<ConfigKey> BuildKeys() {
   k.push_back(Scaled("regions.simplify_m", "Douglas-Peucker tolerance of the contours, m", M(regions.simplify_m), 1.0));
   k.push_back(Integer("regions.ray_fit_iterations", "planes refitted along the sensor rays (range residuals) before the outlines: iterations (0: off)", M(regions.ray_fit_iterations)));
   k.push_back(Scaled("regions.ray_fit_bearing_per_range", "... noise model: sigma_bearing / sigma_range, 1/m (0: range noise only)", M(regions.ray_fit_bearing_per_range), 1.0));
+  k.push_back(Scaled("texture.pixels_per_m", "texel density of the plane textures, texels/m", M(texture.pixels_per_m), 1.0));
+  k.push_back(Integer("texture.max_side_px", "longest side of a texture, texels (the density drops to fit)", M(texture.max_side_px)));
+  k.push_back(Scaled("texture.max_view_incidence_deg", "photographs that see a plane more obliquely than this are not used, deg",
+                     M(texture.max_view_incidence_rad), kDeg));
+  k.push_back(Scaled("texture.border_px", "pixels this close to a photograph's border are not used", M(texture.border_px), 1.0));
+  k.push_back(Scaled("texture.depth_tolerance_m", "a texel is occluded where the model is this much nearer the camera, m", M(texture.depth_tolerance_m), 1.0));
+  k.push_back(Integer("texture.depth_buffer_divisor", "the occlusion buffer is this many times coarser than the photograph", M(texture.depth_buffer_divisor)));
+  k.push_back({"texture.gain_compensation", "equalise the photographs' exposure gains: true or false", 0,
+               [](Options& o, const std::string& v) {
+                 if (v == "true") o.recon.texture.gain_compensation = true;
+                 else if (v == "false") o.recon.texture.gain_compensation = false;
+                 else throw OptionError("texture.gain_compensation: expected true or false, got '" + v + "'");
+               },
+               [](const Options& o) { return nlohmann::json(o.recon.texture.gain_compensation); }});
+  k.push_back(Scaled("texture.gain_prior_sigma", "gain compensation: how far gains may stray from 1 (Brown and Lowe's sigma_g)", M(texture.gain_prior_sigma), 1.0));
+  k.push_back(Scaled("texture.intensity_sigma", "gain compensation: intensity error expected in overlaps, of the pixel range (sigma_N)", M(texture.intensity_sigma), 1.0));
   k.push_back(Scaled("regions.min_region_area_m2", "smaller regions (and holes) are dropped, m^2", M(regions.min_region_area_m2), 1.0));
   k.push_back(Integer("recon.threads", "reconstruction worker threads (0: all cores)", M(threads)));
   for (size_t i = first_recon; i < k.size(); ++i) k[i].scope = kReconstruction;

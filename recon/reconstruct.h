@@ -7,6 +7,7 @@
 #include "recon/normals.h"
 #include "recon/regions.h"
 #include "recon/segment.h"
+#include "recon/texture.h"
 
 namespace envrecon {
 
@@ -14,11 +15,13 @@ struct ReconOptions {
   NormalOptions normals;
   SegmentOptions segment;
   RegionOptions regions;
+  TextureOptions texture;  // used where the input has photographs (a dataset with images)
   int threads = 0;  // 0: all cores (normals are computed in parallel)
   void Check() const {
     normals.Check();
     segment.Check();
     regions.Check();
+    texture.Check();
     if (threads < 0 || threads > 256) throw OptionError("recon threads must be in [0, 256]");
   }
 };

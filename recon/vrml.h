@@ -7,10 +7,26 @@
 #include <vector>
 
 #include "recon/regions.h"
+#include "recon/texture.h"
 
 namespace envrecon {
 
-std::string ModelToVrml(const std::vector<PlaneRegions>& planes);
-void WriteVrml(const std::filesystem::path& path, const std::vector<PlaneRegions>& planes);
+// Per plane its texture and the texture file's path relative to the model
+// (texture null: the plane keeps its flat colour).
+struct ModelTexture {
+  const PlaneTexture* texture = nullptr;
+  std::string url;
+};
+
+// With `textures` (one per plane, or empty), textured regions get an
+// ImageTexture and a TextureCoordinate per vertex.
+std::string ModelToVrml(const std::vector<PlaneRegions>& planes, const std::vector<ModelTexture>& textures = {});
+void WriteVrml(const std::filesystem::path& path, const std::vector<PlaneRegions>& planes,
+               const std::vector<ModelTexture>& textures = {});
+
+// Wavefront OBJ with its MTL beside it (NAME.mtl): one object per region,
+// texture coordinates and map_Kd where the plane has a texture.
+void WriteObj(const std::filesystem::path& path, const std::vector<PlaneRegions>& planes,
+              const std::vector<ModelTexture>& textures = {});
 
 }  // namespace envrecon
