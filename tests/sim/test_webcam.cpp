@@ -10,6 +10,7 @@
 #include "recon/camera.h"
 #include "recon/error.h"
 #include "recon/rig.h"
+#include "recon/texture.h"
 #include "sim/scene_io.h"
 #include "sim/texture.h"
 #include "sim/webcam.h"
@@ -147,6 +148,74 @@ TEST(Textures, PatternsAreSeededAndInRange) {
   // Bilinear sampling repeats: s and s + 1 are the same place.
   const ImageF t = sim::MakePattern("tiles", 1, 32, 32);
   EXPECT_LT((sim::SampleRepeat(t, 0.3, 0.7) - sim::SampleRepeat(t, 1.3, -0.3)).norm(), 1e-6);
+}
+
+TEST(Texture, ARenderedWallIsTexturedBackToItsSource) {
+  // Three photographs of the wall at different exposures, panned apart so
+  // they overlap; the wall's region textured from them must come back to
+  // the scene's texture up to one brightness scale.
+  const sim::Scene scene = WallScene("posters");
+  const PinholeCamera cam = TestCamera();
+  const sim::Webcam webcam(scene, cam, 2);
+  const std::vector<double> pans = {-0.15, 0.0, 0.15}, gains = {0.7, 0.9, 1.05};
+  std::vector<Image8> images;
+  std::vector<TextureView> views;
+  for (size_t k = 0; k < pans.size(); ++k) {
+    Eigen::Isometry3d pose = LookAlongX();
+    pose.linear() = Eigen::AngleAxisd(pans[k], Eigen::Vector3d::UnitZ()).toRotationMatrix() * pose.linear();
+    images.push_back(sim::Expose(webcam.Render(pose, gains[k]), {1.5 / 255}, 10 + k));
+    views.push_back({nullptr, cam, pose, "view" + std::to_string(k)});
+  }
+  for (size_t k = 0; k < views.size(); ++k) views[k].image = &images[k];
+  Plane wall;
+  wall.normal = -Eigen::Vector3d::UnitX();  // facing the camera
+  wall.d = -2.0;
+  PlaneRegions regions;
+  PlaneRegion r;
+  r.outer = {{2, 0.6, -0.5}, {2, -0.6, -0.5}, {2, -0.6, 0.5}, {2, 0.6, 0.5}};  // counter-clockwise seen from -x
+  r.mesh_vertices = r.outer;
+  r.mesh_triangles = {{0, 1, 2}, {0, 2, 3}};
+  regions.regions.push_back(r);
+  TextureOptions o;
+  const TextureResult res = TexturePlanes({wall}, {regions}, views, o);
+  ASSERT_EQ(res.planes.size(), 1u);
+  const PlaneTexture& t = res.planes[0];
+  EXPECT_EQ(t.rgb.width, 120);
+  EXPECT_EQ(t.rgb.height, 100);
+  EXPECT_EQ(t.texels_seen, t.texels_in_regions);
+  EXPECT_GE(t.texels_in_regions, 120 * 100 - 2 * 220);  // the rectangle, up to its border texels
+  EXPECT_EQ(res.overlap_pairs, 3);
+  // Gains up to a common factor.
+  for (size_t k = 1; k < gains.size(); ++k)
+    EXPECT_NEAR(res.gains[k] / res.gains[0], gains[k] / gains[0], 0.01 * gains[k] / gains[0]) << k;
+  // Against the source, after the least-squares scale.
+  const sim::SceneTextures tex(scene);
+  double num = 0, den = 0, sq = 0;
+  long long n = 0;
+  std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>> pairs;
+  for (int j = 0; j < t.rgb.height; ++j)
+    for (int i = 0; i < t.rgb.width; ++i) {
+      if (!t.mask.at(i, j)) continue;
+      const Eigen::Vector3d truth = tex.Albedo(0, t.Texel(i + 0.5, j + 0.5), 1.0 / t.pixels_per_m);
+      const Eigen::Vector3d got(t.rgb.at(i, j, 0), t.rgb.at(i, j, 1), t.rgb.at(i, j, 2));
+      num += truth.dot(got), den += got.squaredNorm();
+      pairs.push_back({truth, got});
+    }
+  const double scale = num / den;
+  for (const auto& [truth, got] : pairs) sq += (scale * got - truth).squaredNorm(), n += 3;
+  const double psnr = 10 * std::log10(n / sq);
+  std::printf("textured back: PSNR %.2f dB, scale %.4f (1 / mean gain %.4f)\n", psnr, scale, 1 / res.gains[0]);
+  EXPECT_GT(psnr, 40.0);
+}
+
+TEST(Texture, RejectsAnImageThatIsNotTheCamerasSize) {
+  const PinholeCamera cam = TestCamera();
+  const Image8 small(10, 10, 3);
+  Plane wall;
+  EXPECT_THROW(TexturePlanes({wall}, {PlaneRegions{}}, {{&small, cam, Eigen::Isometry3d::Identity(), "small.png"}}, {}), InputError);
+  TextureOptions bad;
+  bad.pixels_per_m = 0;
+  EXPECT_THROW(TexturePlanes({}, {}, {}, bad), OptionError);
 }
 
 }  // namespace
