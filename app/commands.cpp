@@ -228,7 +228,12 @@ void ReconstructCloud(ReconOutput& r, const ReconOptions& options, const fs::pat
   r.result = Reconstruct(r.cloud, options);
   const Segmentation& seg = r.result.segmentation;
   if (!seg.success) throw InputError("reconstruction failed: " + seg.message);
-  if (!views.empty()) r.textures = TexturePlanes(seg.planes, r.result.regions, views, options.texture);
+  if (!views.empty()) {
+    std::vector<Eigen::Vector3d> occluders;
+    for (size_t i = 0; i < seg.label.size(); ++i)
+      if (seg.label[i] < 0) occluders.push_back(r.cloud.points[i]);
+    r.textures = TexturePlanes(seg.planes, r.result.regions, views, options.texture, occluders);
+  }
   auto t = Clock::now();
   WriteLabelsPly(out_dir / "labels.ply", r.cloud.points, seg.label);
   auto ring_json = [](const std::vector<Eigen::Vector3d>& ring) {
@@ -258,7 +263,7 @@ void ReconstructCloud(ReconOutput& r, const ReconOptions& options, const fs::pat
                                   {"origin", {pt->origin.x(), pt->origin.y(), pt->origin.z()}},
                                   {"u", {pt->u.x(), pt->u.y(), pt->u.z()}}, {"v", {pt->v.x(), pt->v.y(), pt->v.z()}},
                                   {"pixels_per_m", pt->pixels_per_m}, {"width", pt->rgb.width}, {"height", pt->rgb.height},
-                                  {"texels_seen", pt->texels_seen}};
+                                  {"texels_seen", pt->texels_seen}, {"photometric_offset_m", pt->offset_m}};
   }
   WriteModel(r, out_dir);
   WriteFileAtomic(out_dir / "planes.json",
@@ -275,7 +280,7 @@ void ReconstructCloud(ReconOutput& r, const ReconOptions& options, const fs::pat
     for (const PlaneTexture& pt : r.textures->planes)
       planes_tex.push_back({{"plane", pt.plane}, {"width", pt.rgb.width}, {"height", pt.rgb.height},
                             {"pixels_per_m", pt.pixels_per_m}, {"texels_in_regions", pt.texels_in_regions},
-                            {"texels_seen", pt.texels_seen}});
+                            {"texels_seen", pt.texels_seen}, {"photometric_offset_m", pt.offset_m}});
     stats["texture"] = {{"views", r.textures->gains.size()}, {"gains", r.textures->gains},
                         {"overlap_pairs", r.textures->overlap_pairs}, {"planes", planes_tex}};
     stats["times_s"]["read_images"] = r.images_read_s;

@@ -31,7 +31,8 @@ constexpr double kNear = 0.05;  // m: geometry nearer than this to the camera is
 
 // Rasterises every region triangle of the model, clipped at z = kNear,
 // depth interpolated as 1/z (linear on a pinhole image).
-DepthBuffer BuildDepth(const std::vector<PlaneRegions>& regions, const TextureView& view, int div) {
+DepthBuffer BuildDepth(const std::vector<PlaneRegions>& regions, const std::vector<Eigen::Vector3d>& occluders,
+                       double occluder_radius, const TextureView& view, int div) {
   const PinholeCamera& cam = view.camera;
   DepthBuffer d;
   double xmin = 1e9, xmax = -1e9, ymin = 1e9, ymax = -1e9;
@@ -84,6 +85,21 @@ DepthBuffer BuildDepth(const std::vector<PlaneRegions>& regions, const TextureVi
             }
         }
       }
+  // Occluding points: discs facing the camera.
+  for (const Eigen::Vector3d& q : occluders) {
+    const Eigen::Vector3d p = camera_from_world * q;
+    if (p.z() < kNear) continue;
+    const double cx = (p.x() / p.z() - d.x0) / d.step, cy = (p.y() / p.z() - d.y0) / d.step;
+    const double rad = occluder_radius / p.z() / d.step;
+    const int x0 = std::max(0, static_cast<int>(std::floor(cx - rad))), x1 = std::min(d.w - 1, static_cast<int>(std::ceil(cx + rad)));
+    const int y0 = std::max(0, static_cast<int>(std::floor(cy - rad))), y1 = std::min(d.h - 1, static_cast<int>(std::ceil(cy + rad)));
+    for (int y = y0; y <= y1; ++y)
+      for (int x = x0; x <= x1; ++x) {
+        if ((x + 0.5 - cx) * (x + 0.5 - cx) + (y + 0.5 - cy) * (y + 0.5 - cy) > (rad + 0.5) * (rad + 0.5)) continue;
+        float& z = d.z[static_cast<size_t>(y) * d.w + x];
+        z = std::min(z, static_cast<float>(p.z()));
+      }
+  }
   return d;
 }
 
@@ -224,12 +240,16 @@ void TextureOptions::Check() const {
     throw OptionError("texture.max_view_incidence_deg must be in (0, 90)");
   if (!(border_px >= 0) || !(depth_tolerance_m >= 0)) throw OptionError("texture.border_px and depth_tolerance_m must be >= 0");
   if (depth_buffer_divisor < 1 || depth_buffer_divisor > 32) throw OptionError("texture.depth_buffer_divisor must be in [1, 32]");
+  if (!(occluder_radius_m >= 0 && occluder_radius_m < 1)) throw OptionError("texture.occluder_radius_m must be in [0, 1)");
+  if (!(offset_search_m >= 0 && offset_search_m <= 0.5) || !(offset_step_m > 0) || offset_search_m / offset_step_m > 200)
+    throw OptionError("texture.offset_search_m in [0, 0.5], texture.offset_step_m > 0, at most 200 steps each way");
   if (!(gain_prior_sigma > 0) || !(intensity_sigma > 0)) throw OptionError("texture gain sigmas must be positive");
   if (threads < 0 || threads > 256) throw OptionError("texture threads must be in [0, 256]");
 }
 
 TextureResult TexturePlanes(const std::vector<Plane>& planes, const std::vector<PlaneRegions>& regions,
-                            const std::vector<TextureView>& views, const TextureOptions& o) {
+                            const std::vector<TextureView>& views, const TextureOptions& o,
+                            const std::vector<Eigen::Vector3d>& occluders) {
   o.Check();
   const auto t0 = std::chrono::steady_clock::now();
   if (planes.size() != regions.size()) throw OptionError("TexturePlanes: planes and regions differ in count");
@@ -246,7 +266,7 @@ TextureResult TexturePlanes(const std::vector<Plane>& planes, const std::vector<
   std::vector<Eigen::Isometry3d> camera_from_world;
   std::vector<DepthBuffer> depth(views.size());
   for (const TextureView& v : views) camera_from_world.push_back(v.world_from_camera.inverse());
-  ParallelRows(n, threads, [&](int k, int) { depth[k] = BuildDepth(regions, views[k], o.depth_buffer_divisor); });
+  ParallelRows(n, threads, [&](int k, int) { depth[k] = BuildDepth(regions, occluders, o.occluder_radius_m, views[k], o.depth_buffer_divisor); });
 
   std::vector<TexelGrid> grids;
   std::vector<std::vector<int>> candidates;  // per grid: views in front of its plane
@@ -314,6 +334,57 @@ TextureResult TexturePlanes(const std::vector<Plane>& planes, const std::vector<
     }
     for (int i = 0; i < n; ++i)
       result.gains[i] = N.row(i).sum() >= kMinOverlap && g(i) > 0.05 && std::isfinite(g(i)) ? 1.0 / g(i) : median;
+  }
+  // Photometric offset: the laser's plane can sit millimetres off (its
+  // systematic range error), and oblique photographs then disagree by a
+  // texel or more (parallax). Sweep the texture plane along its normal and
+  // keep the offset where the gain-compensated views agree best (least
+  // weighted variance across views, over every fourth texel each way; a
+  // plane sweep as in multi-view stereo, Collins 1996), refined by a parabola.
+  if (o.offset_search_m > 0 && n > 1) {
+    const int steps = std::max(1, static_cast<int>(std::lround(o.offset_search_m / o.offset_step_m)));
+    for (size_t g = 0; g < grids.size(); ++g) {
+      PlaneTexture& t = grids[g].tex;
+      std::vector<double> cost(2 * steps + 1, 0.0);
+      std::vector<std::vector<double>> part(threads, std::vector<double>(cost.size(), 0.0));
+      std::vector<std::vector<Sample>> scratch(threads);
+      const int rows = (t.rgb.height + 3) / 4;
+      ParallelRows(rows, threads, [&](int jj, int th) {
+        const int j = 4 * jj;
+        for (int i = 0; i < t.rgb.width; i += 4) {
+          if (!grids[g].inside[static_cast<size_t>(j) * t.rgb.width + i]) continue;
+          const Eigen::Vector3d x = t.Texel(i + 0.5, j + 0.5);
+          for (int k = 0; k <= 2 * steps; ++k) {
+            const Eigen::Vector3d xs = x + ((k - steps) * o.offset_step_m) * grids[g].normal;
+            SamplesAt(xs, grids[g].normal, candidates[g], views, camera_from_world, depth, o, scratch[th]);
+            if (scratch[th].size() < 2) continue;
+            double w = 0, m = 0, m2 = 0;
+            for (const Sample& smp : scratch[th]) {
+              const double l = smp.rgb.mean() / result.gains[smp.view];
+              w += smp.weight, m += smp.weight * l, m2 += smp.weight * l * l;
+            }
+            part[th][k] += m2 / w - (m / w) * (m / w);
+          }
+        }
+      });
+      for (const auto& pc : part)
+        for (size_t k = 0; k < cost.size(); ++k) cost[k] += pc[k];
+      const size_t best = static_cast<size_t>(std::min_element(cost.begin(), cost.end()) - cost.begin());
+      double delta = (static_cast<double>(best) - steps) * o.offset_step_m;
+      if (best > 0 && best + 1 < cost.size()) {
+        const double a = cost[best - 1], b = cost[best], c = cost[best + 1], den = a - 2 * b + c;
+        if (den > 0) delta += 0.5 * (a - c) / den * o.offset_step_m;
+      }
+      // Views from one centre (or too few overlapping) cannot tell the
+      // offset: their disagreement does not grow away from the right plane.
+      // Keep the laser's plane unless the sweep shows a clear valley inside
+      // the range (rising at least 3-fold toward its ends) well below it.
+      const double worst = *std::max_element(cost.begin(), cost.end());
+      const bool valley = best > 0 && best + 1 < cost.size() && worst > 3 * cost[best] && cost[best] < 0.8 * cost[steps];
+      if (!valley) delta = 0;
+      t.offset_m = delta;
+      t.origin += delta * grids[g].normal;
+    }
   }
   // Blend: the weighted mean of the gain-compensated samples.
   for (size_t g = 0; g < grids.size(); ++g) {

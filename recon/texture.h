@@ -26,6 +26,14 @@ struct TextureOptions {
   double border_px = 2.0;            // pixels this close to the image border are not used
   double depth_tolerance_m = 0.05;   // a texel is occluded when the model is this much nearer
   int depth_buffer_divisor = 4;      // the occlusion buffer is this many times coarser than the image
+  // Points on no plane (free-form objects the model leaves out, such as a
+  // fire extinguisher on a wall) occlude too: each a disc of this radius.
+  double occluder_radius_m = 0.03;
+  // The texture plane is swept this far along the normal either side of
+  // the laser's plane, in these steps, for the offset where the photographs
+  // agree best (0: the laser's plane).
+  double offset_search_m = 0.02;  // the LMS200's systematic range error is within 15 mm (datasheet)
+  double offset_step_m = 0.002;
   bool gain_compensation = true;
   // Brown and Lowe's sigma_g (they use 0.1): how far gains may stray from 1. Weak here: the
   // absolute exposure is not observable anyway, only the gains' ratios matter.
@@ -54,6 +62,7 @@ struct PlaneTexture {
   ImageF rgb;                        // 3 channels, linear, gain-compensated
   Image8 mask;
   long long texels_in_regions = 0, texels_seen = 0;
+  double offset_m = 0;               // of the texture plane from the laser's, along the normal (photometric)
   Eigen::Vector3d Texel(double i, double j) const {  // plane point at texel coordinates (centres at .5)
     return origin + (i / pixels_per_m) * u + (j / pixels_per_m) * v;
   }
@@ -73,7 +82,10 @@ struct TextureResult {
   double seconds = 0;
 };
 
+// `occluders`: points of the scan on no plane (they hide what lies behind
+// them in a photograph as the model's regions do).
 TextureResult TexturePlanes(const std::vector<Plane>& planes, const std::vector<PlaneRegions>& regions,
-                            const std::vector<TextureView>& views, const TextureOptions& options);
+                            const std::vector<TextureView>& views, const TextureOptions& options,
+                            const std::vector<Eigen::Vector3d>& occluders = {});
 
 }  // namespace envrecon

@@ -208,6 +208,40 @@ TEST(Texture, ARenderedWallIsTexturedBackToItsSource) {
   EXPECT_GT(psnr, 40.0);
 }
 
+TEST(Texture, ThePhotographsFindTheWallWhereTheLaserPutItTooNear) {
+  // Photographs from three places 0.4 m apart; the plane given 12 mm in
+  // front of the true wall. Parallax makes the views disagree there; the
+  // offset sweep moves the texture plane back to the wall.
+  const sim::Scene scene = WallScene("posters");
+  const PinholeCamera cam = TestCamera();
+  const sim::Webcam webcam(scene, cam, 2);
+  std::vector<Image8> images;
+  std::vector<TextureView> views;
+  for (double y : {-0.4, 0.0, 0.4}) {
+    Eigen::Isometry3d pose = LookAlongX();
+    pose.translation() = Eigen::Vector3d(0, y, 0);
+    images.push_back(sim::Expose(webcam.Render(pose, 0.9), {1.5 / 255}, 20));
+    views.push_back({nullptr, cam, pose, "view"});
+  }
+  for (size_t k = 0; k < views.size(); ++k) views[k].image = &images[k];
+  Plane wall;
+  wall.normal = -Eigen::Vector3d::UnitX();
+  wall.d = -(2.0 - 0.012);
+  PlaneRegions regions;
+  PlaneRegion r;
+  r.outer = {{1.988, 0.6, -0.5}, {1.988, -0.6, -0.5}, {1.988, -0.6, 0.5}, {1.988, 0.6, 0.5}};
+  r.mesh_vertices = r.outer;
+  r.mesh_triangles = {{0, 1, 2}, {0, 2, 3}};
+  regions.regions.push_back(r);
+  TextureOptions o;
+  const TextureResult found = TexturePlanes({wall}, {regions}, views, o);
+  ASSERT_EQ(found.planes.size(), 1u);
+  std::printf("photometric offset %.2f mm (true -12 mm along the normal)\n", 1e3 * found.planes[0].offset_m);
+  EXPECT_NEAR(found.planes[0].offset_m, -0.012, 0.002);
+  o.offset_search_m = 0;
+  EXPECT_EQ(TexturePlanes({wall}, {regions}, views, o).planes[0].offset_m, 0.0);
+}
+
 TEST(Texture, RejectsAnImageThatIsNotTheCamerasSize) {
   const PinholeCamera cam = TestCamera();
   const Image8 small(10, 10, 3);
