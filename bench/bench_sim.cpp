@@ -11,6 +11,7 @@
 #include "sim/raycaster.h"
 #include "sim/scene_io.h"
 #include "sim/simulate.h"
+#include "sim/webcam.h"
 
 namespace {
 
@@ -98,3 +99,25 @@ BENCHMARK(BM_DatasetWriteRead)->Unit(benchmark::kMillisecond);
 }  // namespace
 
 // main(): bench_main.cpp.
+
+namespace {
+
+// One 640 x 480 webcam frame of the corridor (the default camera, 2x
+// supersampled), rendering alone and with noise and 8-bit exposure.
+void BM_WebcamFrame(benchmark::State& state) {
+  const Scene scene = OneStationCorridor();
+  const CameraOptions o;
+  const Webcam webcam(scene, o.camera, o.supersample);
+  const Eigen::Isometry3d pose = scene.stations[0].world_from_robot * RobotFromScanner(MountOptions().Tilt(0.0016), 0.0) *
+                                 ScannerFromCamera(o.PanTilt(), 0.5, 0.0);
+  uint64_t seed = 1;
+  for (auto _ : state) {
+    const ImageF frame = webcam.Render(pose, 0.9);
+    if (state.range(0)) benchmark::DoNotOptimize(Expose(frame, o.noise, seed++));
+    else benchmark::DoNotOptimize(frame.data.data());
+  }
+  state.counters["fps"] = benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
+}
+BENCHMARK(BM_WebcamFrame)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+}  // namespace
