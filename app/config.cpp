@@ -189,6 +189,8 @@ std::vector<ConfigKey> BuildKeys() {
   k.push_back(Scaled("texture.depth_tolerance_m", "a texel is occluded where the model is this much nearer the camera, m", M(texture.depth_tolerance_m), 1.0));
   k.push_back(Integer("texture.depth_buffer_divisor", "the occlusion buffer is this many times coarser than the photograph", M(texture.depth_buffer_divisor)));
   k.push_back(Scaled("texture.occluder_radius_m", "points on no plane occlude as discs of this radius, m (0: points ignored)", M(texture.occluder_radius_m), 1.0));
+  k.push_back(Scaled("texture.offset_search_m", "the texture plane is swept this far either side of the laser's for the photographs' best agreement, m (0: off)", M(texture.offset_search_m), 1.0));
+  k.push_back(Scaled("texture.offset_step_m", "... in steps of, m", M(texture.offset_step_m), 1.0));
   k.push_back({"texture.gain_compensation", "equalise the photographs' exposure gains: true or false", 0,
                [](Options& o, const std::string& v) {
                  if (v == "true") o.recon.texture.gain_compensation = true;
