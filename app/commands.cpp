@@ -19,6 +19,7 @@
 #include "recon/cloud_io.h"
 #include "recon/ply.h"
 #include "recon/reconstruct.h"
+#include "recon/gltf.h"
 #include "recon/vrml.h"
 #include "recon/error.h"
 #include "recon/image_io.h"
@@ -171,8 +172,9 @@ struct ReconOutput {
   double assemble_s = 0, write_s = 0, images_read_s = 0;
 };
 
-// The model files: model.wrl (VRML 2.0) and model.obj with model.mtl, with
-// each textured plane's texture in textures/plane_K.png.
+// The model files: model.wrl (VRML 2.0), model.obj with model.mtl and
+// model.glb (glTF 2.0, textures embedded), with each textured plane's
+// texture in textures/plane_K.png.
 void WriteModel(const ReconOutput& r, const fs::path& out_dir) {
   std::vector<ModelTexture> textures(r.result.regions.size());
   if (r.textures) {
@@ -186,6 +188,7 @@ void WriteModel(const ReconOutput& r, const fs::path& out_dir) {
   }
   WriteVrml(out_dir / "model.wrl", r.result.regions, textures);
   WriteObj(out_dir / "model.obj", r.result.regions, textures);
+  WriteGlb(out_dir / "model.glb", r.result.regions, textures);
 }
 
 // The dataset's photographs as texture views, posed by the rig from each

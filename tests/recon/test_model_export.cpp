@@ -1,0 +1,114 @@
+// The model files with textures: VRML (ImageTexture, TextureCoordinate),
+// OBJ/MTL (vt, map_Kd) and glTF binary, read back by hand (the GLB container
+// of the glTF 2.0 specification, section 4.4) rather than by the writer's
+// own library.
+#include <gtest/gtest.h>
+
+#include <cstring>
+#include <nlohmann/json.hpp>
+
+#include "recon/gltf.h"
+#include "recon/image_io.h"
+#include "recon/vrml.h"
+#include "tests/support/test_support.h"
+
+namespace envrecon {
+namespace {
+
+// A 2 x 1 m wall x = 3 facing -x, one region, its texture 200 x 100 texels.
+struct TexturedWall {
+  std::vector<PlaneRegions> planes{1};
+  PlaneTexture tex;
+  TexturedWall() {
+    PlaneRegion r;
+    r.outer = {{3, 1, 0}, {3, -1, 0}, {3, -1, 1}, {3, 1, 1}};
+    r.mesh_vertices = r.outer;
+    r.mesh_triangles = {{0, 1, 2}, {0, 2, 3}};
+    planes[0].regions.push_back(r);
+    tex.plane = 0;
+    tex.origin = {3, 1, 1};
+    tex.u = {0, -1, 0};
+    tex.v = {0, 0, -1};
+    tex.pixels_per_m = 100;
+    tex.rgb = ImageF(200, 100, 3, 0.5f);
+    tex.mask = Image8(200, 100, 1, 255);
+    tex.texels_seen = 200 * 100;
+  }
+};
+
+uint32_t U32(const std::string& b, size_t at) {
+  uint32_t v;
+  std::memcpy(&v, b.data() + at, 4);
+  return v;  // little-endian machine, as the format
+}
+
+TEST(ModelExport, GlbCarriesTheMeshItsTextureCoordinatesAndTheEmbeddedPng) {
+  test::TempDir tmp;
+  TexturedWall w;
+  std::filesystem::create_directories(tmp / "textures");
+  WriteImage(tmp / "textures/plane_0.png", w.tex.Rgba());
+  WriteGlb(tmp / "model.glb", w.planes, {{&w.tex, "textures/plane_0.png"}});
+  const std::string b = test::ReadFile(tmp / "model.glb");
+  ASSERT_GE(b.size(), 28u);
+  EXPECT_EQ(b.substr(0, 4), "glTF");
+  EXPECT_EQ(U32(b, 4), 2u);
+  EXPECT_EQ(U32(b, 8), b.size());
+  const uint32_t json_len = U32(b, 12);
+  EXPECT_EQ(b.substr(16, 4), "JSON");
+  const nlohmann::json j = nlohmann::json::parse(b.substr(20, json_len));
+  const size_t bin = 20 + json_len;
+  EXPECT_EQ(b.substr(bin + 4, 4), std::string("BIN\0", 4));
+  const size_t data = bin + 8;
+  EXPECT_EQ(j["asset"]["version"], "2.0");
+  ASSERT_EQ(j["meshes"].size(), 1u);
+  const auto& prim = j["meshes"][0]["primitives"][0];
+  auto floats = [&](int accessor) {
+    const auto& a = j["accessors"][accessor];
+    const auto& v = j["bufferViews"][a["bufferView"].get<int>()];
+    const size_t n = a["count"].get<size_t>() * (a["type"] == "VEC3" ? 3 : 2);
+    std::vector<float> out(n);
+    std::memcpy(out.data(), b.data() + data + v.value("byteOffset", 0), n * 4);
+    return out;
+  };
+  const std::vector<float> pos = floats(prim["attributes"]["POSITION"]), uv = floats(prim["attributes"]["TEXCOORD_0"]);
+  ASSERT_EQ(pos.size(), 12u);
+  ASSERT_EQ(uv.size(), 8u);
+  for (size_t k = 0; k < 4; ++k) {
+    const Eigen::Vector3d p(pos[3 * k], pos[3 * k + 1], pos[3 * k + 2]);
+    EXPECT_LT((p - w.planes[0].regions[0].mesh_vertices[k]).norm(), 1e-6);
+    const Eigen::Vector2d st = w.tex.St(p);  // glTF's t runs down the image, as ours
+    EXPECT_NEAR(uv[2 * k], st.x(), 1e-6);
+    EXPECT_NEAR(uv[2 * k + 1], st.y(), 1e-6);
+  }
+  EXPECT_NEAR(uv[0], 0.0, 1e-6);  // the corner at the texture's origin
+  EXPECT_NEAR(uv[1], 1.0, 1e-6);  // (3, 1, 0): the bottom-left texel corner
+  // The embedded image is the PNG file, byte for byte.
+  const auto& img = j["images"][0];
+  EXPECT_EQ(img["mimeType"], "image/png");
+  const auto& iv = j["bufferViews"][img["bufferView"].get<int>()];
+  EXPECT_EQ(b.substr(data + iv.value("byteOffset", 0), iv["byteLength"].get<size_t>()), test::ReadFile(tmp / "textures/plane_0.png"));
+  // z-up to y-up: -90 deg about x at the root.
+  EXPECT_NEAR(j["nodes"].back()["rotation"][0].get<double>(), -std::sqrt(0.5), 1e-12);
+}
+
+TEST(ModelExport, VrmlAndObjMapTheTexture) {
+  test::TempDir tmp;
+  TexturedWall w;
+  const std::vector<ModelTexture> t = {{&w.tex, "textures/plane_0.png"}};
+  const std::string vrml = ModelToVrml(w.planes, t);
+  EXPECT_NE(vrml.find("ImageTexture { url \"textures/plane_0.png\""), std::string::npos);
+  EXPECT_NE(vrml.find("texCoord TextureCoordinate"), std::string::npos);
+  EXPECT_NE(vrml.find("0 0,"), std::string::npos);  // (3, 1, 0): s 0, VRML's t 0 at the image bottom
+  WriteObj(tmp / "model.obj", w.planes, t);
+  const std::string obj = test::ReadFile(tmp / "model.obj"), mtl = test::ReadFile(tmp / "model.mtl");
+  EXPECT_NE(obj.find("mtllib model.mtl"), std::string::npos);
+  EXPECT_NE(obj.find("vt 0 0\n"), std::string::npos);
+  EXPECT_NE(obj.find("f 1/1 2/2 3/3"), std::string::npos);
+  EXPECT_NE(mtl.find("map_Kd textures/plane_0.png"), std::string::npos);
+  // Without textures: flat colours, no texture coordinates.
+  const std::string plain = ModelToVrml(w.planes);
+  EXPECT_EQ(plain.find("ImageTexture"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace envrecon
