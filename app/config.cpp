@@ -64,6 +64,17 @@ ConfigKey Vector(std::string key, std::string help, Get member) {
           [=](const Options& o) { const Eigen::Vector3d v = member(o); return nlohmann::json::array({v.x(), v.y(), v.z()}); }};
 }
 
+template <typename Get>
+ConfigKey Boolean(std::string key, std::string help, Get member) {
+  return {key, std::move(help), 0,
+          [=](Options& o, const std::string& v) {
+            if (v == "true") member(o) = true;
+            else if (v == "false") member(o) = false;
+            else throw OptionError(key + ": expected true or false, got '" + v + "'");
+          },
+          [=](const Options& o) { return nlohmann::json(static_cast<bool>(member(o))); }};
+}
+
 std::vector<ConfigKey> BuildKeys() {
   std::vector<ConfigKey> k;
 #define M(path) [](auto& o) -> auto& { return o.sim.path; }
@@ -108,13 +119,7 @@ std::vector<ConfigKey> BuildKeys() {
   k.push_back(Vector("mount.tilt_position_m", "tilt axis origin in the robot frame, x,y,z m", M(mount.tilt_position_m)));
   k.push_back(Vector("mount.tilt_axis", "tilt axis direction in the robot frame, x,y,z", M(mount.tilt_axis)));
   k.push_back(Vector("mount.scanner_offset_m", "scanner origin in the tilt frame, x,y,z m", M(mount.scanner_offset_m)));
-  k.push_back({"camera.enabled", "take the webcam's photographs after each sweep: true or false", 0,
-               [](Options& o, const std::string& v) {
-                 if (v == "true") o.sim.camera.enabled = true;
-                 else if (v == "false") o.sim.camera.enabled = false;
-                 else throw OptionError("camera.enabled: expected true or false, got '" + v + "'");
-               },
-               [](const Options& o) { return nlohmann::json(o.sim.camera.enabled); }});
+  k.push_back(Boolean("camera.enabled", "take the webcam's photographs after each sweep: true or false", M(camera.enabled)));
   k.push_back(Scaled("camera.fx", "focal length along x, pixels", M(camera.camera.fx), 1.0));
   k.push_back(Scaled("camera.fy", "focal length along y, pixels", M(camera.camera.fy), 1.0));
   k.push_back(Scaled("camera.cx", "principal point x, pixels (0: centre of the first pixel)", M(camera.camera.cx), 1.0));
@@ -191,13 +196,7 @@ std::vector<ConfigKey> BuildKeys() {
   k.push_back(Scaled("texture.occluder_radius_m", "points on no plane occlude as discs of this radius, m (0: points ignored)", M(texture.occluder_radius_m), 1.0));
   k.push_back(Scaled("texture.offset_search_m", "the texture plane is swept this far either side of the laser's for the photographs' best agreement, m (0: off)", M(texture.offset_search_m), 1.0));
   k.push_back(Scaled("texture.offset_step_m", "... in steps of, m", M(texture.offset_step_m), 1.0));
-  k.push_back({"texture.gain_compensation", "equalise the photographs' exposure gains: true or false", 0,
-               [](Options& o, const std::string& v) {
-                 if (v == "true") o.recon.texture.gain_compensation = true;
-                 else if (v == "false") o.recon.texture.gain_compensation = false;
-                 else throw OptionError("texture.gain_compensation: expected true or false, got '" + v + "'");
-               },
-               [](const Options& o) { return nlohmann::json(o.recon.texture.gain_compensation); }});
+  k.push_back(Boolean("texture.gain_compensation", "equalise the photographs' exposure gains: true or false", M(texture.gain_compensation)));
   k.push_back(Scaled("texture.gain_prior_sigma", "gain compensation: how far gains may stray from 1 (Brown and Lowe's sigma_g)", M(texture.gain_prior_sigma), 1.0));
   k.push_back(Scaled("texture.intensity_sigma", "gain compensation: intensity error expected in overlaps, of the pixel range (sigma_N)", M(texture.intensity_sigma), 1.0));
   k.push_back(Scaled("regions.min_region_area_m2", "smaller regions (and holes) are dropped, m^2", M(regions.min_region_area_m2), 1.0));

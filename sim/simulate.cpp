@@ -163,10 +163,9 @@ void TakePhotographs(const Scene& scene, const SimOptions& o, uint64_t seed, Sim
         shot.pan_rad = o.camera.pan_start_rad + pi * o.camera.pan_step_rad;
         shot.tilt_rad = o.camera.tilt_start_rad + ti * o.camera.tilt_step_rad;
         shot.scanner_tilt_rad = o.camera.scanner_tilt_rad;
-        ShotTruth st_truth;
-        Station at_truth = st;
-        at_truth.world_from_robot = truth.world_from_robot;
-        st_truth.world_from_camera = WorldFromCamera(ds.rig, at_truth, shot);
+        ShotTruth st_truth;  // WorldFromCamera's chain, from the true robot pose
+        st_truth.world_from_camera = truth.world_from_robot * RobotFromScanner(ds.rig.tilt, shot.scanner_tilt_rad) *
+                                     ScannerFromCamera(*ds.rig.camera, shot.pan_rad, shot.tilt_rad);
         st_truth.gain = o.camera.gain_mean * std::exp(log_gain(rng));
         const ImageF frame = webcam.Render(st_truth.world_from_camera, st_truth.gain);
         result.images[shot.file] = Expose(frame, o.camera.noise, Mix(seed ^ Mix(0x1A6E + 1000 * si + 37 * ti + pi)));

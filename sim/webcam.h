@@ -23,6 +23,8 @@ struct WebcamNoise {
   void Check() const;
 };
 
+// Holds an OSMesa context with the scene uploaded: build once, render many
+// frames, from one thread at a time.
 class Webcam {
  public:
   Webcam(const Scene& scene, const PinholeCamera& camera, int supersample = 2);

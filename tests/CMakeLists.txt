@@ -16,7 +16,9 @@ function(envrecon_test name)
     ENVRECON_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     ENVRECON_SHARED_DATA="${ENVRECON_SHARED_DATA}"
     ENVRECON_BINARY="$<TARGET_FILE:envrecon>")
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
+  # Mesa's own allocations outlive its contexts: tests/lsan.supp says why.
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600
+                       ENVIRONMENT "LSAN_OPTIONS=suppressions=${PROJECT_SOURCE_DIR}/tests/lsan.supp")
 endfunction()
 
 envrecon_test(test_recon

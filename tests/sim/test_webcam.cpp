@@ -150,6 +150,25 @@ TEST(Textures, PatternsAreSeededAndInRange) {
   EXPECT_LT((sim::SampleRepeat(t, 0.3, 0.7) - sim::SampleRepeat(t, 1.3, -0.3)).norm(), 1e-6);
 }
 
+// The plane x = `x` facing the camera at the origin, and a 1.2 x 1 m region
+// of it (counter-clockwise seen from -x).
+Plane WallPlane(double x) {
+  Plane wall;
+  wall.normal = -Eigen::Vector3d::UnitX();
+  wall.d = -x;
+  return wall;
+}
+
+PlaneRegions WallRegion(double x) {
+  PlaneRegion r;
+  r.outer = {{x, 0.6, -0.5}, {x, -0.6, -0.5}, {x, -0.6, 0.5}, {x, 0.6, 0.5}};
+  r.mesh_vertices = r.outer;
+  r.mesh_triangles = {{0, 1, 2}, {0, 2, 3}};
+  PlaneRegions regions;
+  regions.regions.push_back(r);
+  return regions;
+}
+
 TEST(Texture, ARenderedWallIsTexturedBackToItsSource) {
   // Three photographs of the wall at different exposures, panned apart so
   // they overlap; the wall's region textured from them must come back to
@@ -167,15 +186,8 @@ TEST(Texture, ARenderedWallIsTexturedBackToItsSource) {
     views.push_back({nullptr, cam, pose, "view" + std::to_string(k)});
   }
   for (size_t k = 0; k < views.size(); ++k) views[k].image = &images[k];
-  Plane wall;
-  wall.normal = -Eigen::Vector3d::UnitX();  // facing the camera
-  wall.d = -2.0;
-  PlaneRegions regions;
-  PlaneRegion r;
-  r.outer = {{2, 0.6, -0.5}, {2, -0.6, -0.5}, {2, -0.6, 0.5}, {2, 0.6, 0.5}};  // counter-clockwise seen from -x
-  r.mesh_vertices = r.outer;
-  r.mesh_triangles = {{0, 1, 2}, {0, 2, 3}};
-  regions.regions.push_back(r);
+  const Plane wall = WallPlane(2.0);
+  const PlaneRegions regions = WallRegion(2.0);
   TextureOptions o;
   const TextureResult res = TexturePlanes({wall}, {regions}, views, o);
   ASSERT_EQ(res.planes.size(), 1u);
@@ -224,15 +236,8 @@ TEST(Texture, ThePhotographsFindTheWallWhereTheLaserPutItTooNear) {
     views.push_back({nullptr, cam, pose, "view"});
   }
   for (size_t k = 0; k < views.size(); ++k) views[k].image = &images[k];
-  Plane wall;
-  wall.normal = -Eigen::Vector3d::UnitX();
-  wall.d = -(2.0 - 0.012);
-  PlaneRegions regions;
-  PlaneRegion r;
-  r.outer = {{1.988, 0.6, -0.5}, {1.988, -0.6, -0.5}, {1.988, -0.6, 0.5}, {1.988, 0.6, 0.5}};
-  r.mesh_vertices = r.outer;
-  r.mesh_triangles = {{0, 1, 2}, {0, 2, 3}};
-  regions.regions.push_back(r);
+  const Plane wall = WallPlane(2.0 - 0.012);
+  const PlaneRegions regions = WallRegion(2.0 - 0.012);
   TextureOptions o;
   const TextureResult found = TexturePlanes({wall}, {regions}, views, o);
   ASSERT_EQ(found.planes.size(), 1u);
