@@ -141,6 +141,11 @@ TEST(Cli, RunWritesAReportBesideTheDataset) {
   const auto m = nlohmann::json::parse(ReadFile(tmp / "out" / "metrics.json"));
   EXPECT_GT(m["scan"]["returns"].get<long>(), 10000);
   EXPECT_EQ(ReadDataset(tmp / "out").stations.size(), 2u);
+  // The webcam's photographs textured the model, in every format, and were scored.
+  for (const char* f : {"model.obj", "model.mtl", "model.glb", "textures"})
+    EXPECT_TRUE(std::filesystem::exists(tmp / "out" / "recon" / f)) << f;
+  EXPECT_GT(m["texture"]["textured_texels"].get<long>(), 0);
+  EXPECT_NE(report.find("## Textures against the true textures"), std::string::npos);
   // Running again replaces our own earlier output, leaving nothing stale.
   WriteFile(tmp / "out" / "recon" / "stale.txt", "from an earlier run");
   EXPECT_EQ(RunCli("run -o " + (tmp / "out").string() + " --set tilt.steps=10 -q").code, 0);
@@ -208,6 +213,14 @@ TEST(Cli, ReconstructAndEvaluateADatasetAndACloudFile) {
   r = RunCli("reconstruct " + (tmp / "bad.xyz").string() + " -o " + (tmp / "rec3").string());
   EXPECT_EQ(r.code, 1);
   EXPECT_NE(r.out.find("bad.xyz:2:"), std::string::npos) << r.out;
+  // A truncated photograph: the file named, nonzero exit.
+  std::filesystem::path photo;
+  for (const auto& e : std::filesystem::directory_iterator(tmp / "ds" / "images")) photo = e.path();
+  ASSERT_FALSE(photo.empty());
+  WriteFile(photo, ReadFile(photo).substr(0, 100));
+  r = RunCli("reconstruct " + (tmp / "ds").string() + " -o " + (tmp / "rec4").string());
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find(photo.filename().string()), std::string::npos) << r.out;
   // Evaluating a directory that is not a reconstruction fails clearly.
   r = RunCli("evaluate " + (tmp / "ds").string() + " " + (tmp / "ds").string() + " -o " + (tmp / "ev2").string());
   EXPECT_EQ(r.code, 1);
