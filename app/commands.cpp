@@ -192,7 +192,8 @@ void WriteModel(const ReconOutput& r, const fs::path& out_dir) {
 }
 
 // The dataset's photographs as texture views, posed by the rig from each
-// station's pose (the pose the pipeline starts from).
+// station's pose (the pose the pipeline starts from). The views point into
+// the returned images: keep them alive (moving the vector keeps its buffer).
 std::vector<Image8> ReadShots(const Dataset& ds, const fs::path& dir, std::vector<TextureView>& views) {
   std::vector<Image8> images;
   for (const Station& st : ds.stations)

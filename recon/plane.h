@@ -52,8 +52,9 @@ Eigen::Vector3d OntoPlane(const Plane& plane, const Eigen::Vector3d& p, const Ei
 // when the noise is not orthogonal to the plane: a depth camera's
 // centimetres of depth noise on a window sill seen at 80 deg tilt its
 // fitted normal by 5 deg. Maximum likelihood by Gauss-Newton from `start`,
-// Tukey-weighted; points whose deviation factor is below `min_cos` are left
-// out. Returns `start` unchanged when fewer than 3 points take part.
+// Tukey-weighted; a deviation factor below `min_cos` (a ray nearly in the
+// plane) is taken as `min_cos`, so no point divides by zero. Returns `start`
+// unchanged when fewer than 3 points take part.
 Plane FitPlaneAlongRays(const Plane& start, const std::vector<Eigen::Vector3d>& points,
                         const std::vector<Eigen::Vector3d>& viewpoints, const std::vector<int32_t>& members,
                         double bearing_per_range, int iterations = 6, double min_cos = 0.05);
