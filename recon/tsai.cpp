@@ -3,6 +3,7 @@
 #include <ceres/ceres.h>
 
 #include <Eigen/Dense>
+#include <algorithm>
 #include <cmath>
 
 #include "recon/error.h"
@@ -214,7 +215,8 @@ TsaiErrors CalibrationErrors(const TsaiCamera& cam, const std::vector<ControlPoi
   return {dist.Get(), undist.Get(), obj.Get()};
 }
 
-TsaiResult CalibrateTsai(const std::vector<ControlPoint>& pts, const TsaiSensor& sensor, const Eigen::Vector2d& center) {
+TsaiResult CalibrateTsai(const std::vector<ControlPoint>& pts, const TsaiSensor& sensor, const Eigen::Vector2d& center,
+                         int max_iterations) {
   bool coplanar = true;
   for (const auto& p : pts) {
     if (!p.world.allFinite() || !p.frame.allFinite()) throw InputError("Tsai calibration: a control point is not finite");
@@ -244,7 +246,7 @@ TsaiResult CalibrateTsai(const std::vector<ControlPoint>& pts, const TsaiSensor&
                              nullptr, &f, &kappa1, c, &sx, e, t);
   ceres::Solver::Options opt;
   opt.linear_solver_type = ceres::DENSE_QR;
-  opt.max_num_iterations = 500;
+  opt.max_num_iterations = std::max(1, max_iterations);
   opt.function_tolerance = 1e-15;
   opt.parameter_tolerance = 1e-15;
   opt.gradient_tolerance = 1e-15;

@@ -78,8 +78,10 @@ struct TsaiResult {
 // fixed at 1), else non-coplanar. The principal point starts at
 // `initial_center` (pixels; Willson's Cx, Cy default is the sensor centre).
 // OptionError for fewer than 11 points (coplanar) or 11 (non-coplanar), or
-// points that determine no camera.
+// points that determine no camera. `max_iterations` bounds the
+// Levenberg-Marquardt refinement (500 reaches the optimum on Willson's data
+// with room to spare; the fuzz target uses a few).
 TsaiResult CalibrateTsai(const std::vector<ControlPoint>& points, const TsaiSensor& sensor,
-                         const Eigen::Vector2d& initial_center);
+                         const Eigen::Vector2d& initial_center, int max_iterations = 500);
 
 }  // namespace envrecon

@@ -50,7 +50,7 @@ TEST(Cli, SimulateWritesADatasetThatReadsBackWithItsProvenance) {
   TempDir tmp;
   WriteFile(tmp / "small.yaml", kSmallScene);
   const Result r = RunCli("simulate " + (tmp / "small.yaml").string() + " -o " + (tmp / "ds").string() +
-                       " --seed 5 --set tilt.steps=120 --set laser.fov_deg=100 --quiet");
+                       " --seed 5 --set tilt.steps=120 --set laser.fov_deg=100 --set camera.enabled=false --quiet");
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_NE(r.out.find("wrote"), std::string::npos);
   const Dataset ds = ReadDataset(tmp / "ds");
@@ -67,7 +67,7 @@ TEST(Cli, SimulateWritesADatasetThatReadsBackWithItsProvenance) {
   EXPECT_EQ(run["versions"]["embree"], "3.13.5");
   // Same seed, same bytes.
   ASSERT_EQ(RunCli("simulate " + (tmp / "small.yaml").string() + " -o " + (tmp / "ds2").string() +
-                " --seed 5 --set tilt.steps=120 --set laser.fov_deg=100 --quiet").code, 0);
+                " --seed 5 --set tilt.steps=120 --set laser.fov_deg=100 --set camera.enabled=false --quiet").code, 0);
   EXPECT_EQ(ReadFile(tmp / "ds/scans/a.scan"), ReadFile(tmp / "ds2/scans/a.scan"));
 }
 
@@ -126,14 +126,14 @@ TEST(Cli, SceneGenerateWritesAScenethatSimulates) {
   r = RunCli("scene check " + (tmp / "c.yaml").string());
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_NE(r.out.find("plane"), std::string::npos);
-  r = RunCli("simulate " + (tmp / "c.yaml").string() + " -o " + (tmp / "ds").string() + " --set tilt.steps=20 -q");
+  r = RunCli("simulate " + (tmp / "c.yaml").string() + " -o " + (tmp / "ds").string() + " --set tilt.steps=20 --set camera.enabled=false -q");
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_EQ(ReadDataset(tmp / "ds").stations.size(), 2u);
 }
 
 TEST(Cli, RunWritesAReportBesideTheDataset) {
   TempDir tmp;
-  const Result r = RunCli("run -o " + (tmp / "out").string() + " --set tilt.steps=100 -q");
+  const Result r = RunCli("run -o " + (tmp / "out").string() + " --set tilt.steps=100 --set camera.pans=4 --set camera.tilts=2 -q");
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_NE(r.out.find("results: "), std::string::npos);
   const std::string report = ReadFile(tmp / "out" / "report.md");
@@ -148,7 +148,7 @@ TEST(Cli, RunWritesAReportBesideTheDataset) {
   EXPECT_NE(report.find("## Textures against the true textures"), std::string::npos);
   // Running again replaces our own earlier output, leaving nothing stale.
   WriteFile(tmp / "out" / "recon" / "stale.txt", "from an earlier run");
-  EXPECT_EQ(RunCli("run -o " + (tmp / "out").string() + " --set tilt.steps=10 -q").code, 0);
+  EXPECT_EQ(RunCli("run -o " + (tmp / "out").string() + " --set tilt.steps=10 --set camera.enabled=false -q").code, 0);
   EXPECT_EQ(ReadDataset(tmp / "out").stations[0].lines.size(), 10u);
   EXPECT_FALSE(std::filesystem::exists(tmp / "out" / "recon" / "stale.txt"));
   EXPECT_TRUE(std::filesystem::exists(tmp / "out" / "recon" / "model.wrl"));
@@ -188,7 +188,7 @@ namespace {
 TEST(Cli, ReconstructAndEvaluateADatasetAndACloudFile) {
   TempDir tmp;
   WriteFile(tmp / "small.yaml", kSmallScene);
-  ASSERT_EQ(RunCli("simulate " + (tmp / "small.yaml").string() + " -o " + (tmp / "ds").string() + " --set tilt.steps=300 --set tilt.step_deg=0.3 -q").code, 0);
+  ASSERT_EQ(RunCli("simulate " + (tmp / "small.yaml").string() + " -o " + (tmp / "ds").string() + " --set tilt.steps=300 --set tilt.step_deg=0.3 --set camera.pans=3 --set camera.tilts=1 -q").code, 0);
   Result r = RunCli("reconstruct " + (tmp / "ds").string() + " -o " + (tmp / "rec").string() + " -q");
   ASSERT_EQ(r.code, 0) << r.out;
   for (const char* f : {"labels.ply", "planes.json", "model.wrl", "stats.json", "run.json"})

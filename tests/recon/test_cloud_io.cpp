@@ -41,6 +41,7 @@ Room ScanRoom() {
   o.tilt.steps = 300;
   o.tilt.step_rad = 0.3 * 3.14159265358979323846 / 180;
   o.laser.systematic_amplitude_m = 0;
+  o.camera.enabled = false;  // geometry only: no photographs
   Room r;
   r.ds = sim::Simulate(test::SceneFromYaml(yaml), o, 3).dataset;
   r.cloud = AssembleCloud(r.ds);

@@ -28,6 +28,7 @@ Scanned Scan(const std::string& yaml, double noise_m, int steps = 400, uint64_t 
   o.laser.systematic_amplitude_m = 0;
   o.tilt.steps = steps;
   o.tilt.step_rad = 90.0 * kDeg / steps;
+  o.camera.enabled = false;  // geometry only: no photographs
   Scanned s;
   s.ds = sim::Simulate(test::SceneFromYaml(yaml), o, seed).dataset;
   s.cloud = AssembleCloud(s.ds);

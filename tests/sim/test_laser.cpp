@@ -25,6 +25,7 @@ SimOptions Clean() {
   o.tilt.steps = 60;
   o.tilt.step_rad = 1.5 * kDeg;
   o.threads = 2;
+  o.camera.enabled = false;  // the laser only: no photographs
   return o;
 }
 
@@ -263,6 +264,7 @@ TEST(Simulate, SameSeedSameDataAtAnyThreadCount) {
   SimOptions o;
   o.tilt.steps = 50;
   o.threads = 1;
+  o.camera.enabled = false;
   const SimResult a = Simulate(scene, o, 42);
   o.threads = 2;
   const SimResult b = Simulate(scene, o, 42);
