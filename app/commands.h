@@ -63,6 +63,17 @@ int RunExperiment(const CommonArgs& args);      // `envrecon run`: simulate, rec
 int RunSceneGenerate(const sim::CorridorSpec& spec, uint64_t seed, const std::filesystem::path& out);
 int RunSceneCheck(const std::string& path);
 
+// envrecon decode: the scan lines in a raw device capture as CSV.
+struct DecodeArgs {
+  std::filesystem::path capture;  // bytes read from a port or socket, or a pcapng capture
+  std::string protocol;           // lms2xx, cola-a, cola-b; empty: guessed from the bytes
+  int measuring_mode = 0;         // LMS2xx measuring mode (configuration byte), 0: 8 m, fields A, B, dazzle
+  int fov_deg = 0;                // LMS2xx angular range; 0: from the number of values
+  std::filesystem::path out;      // CSV file; empty: standard output
+  bool quiet = false;
+};
+int RunDecode(const DecodeArgs& args);
+
 std::string VersionString();
 
 }  // namespace envrecon::app

@@ -81,6 +81,20 @@ int main(int argc, char** argv) {
       ->delimiter(',')->expected(2);
   calibrate->add_flag("-q,--quiet", cal.quiet, "no summary line");
 
+  envrecon::app::DecodeArgs dec;
+  auto* decode = app.add_subcommand("decode", "print the scan lines in a raw scanner capture as CSV (one row per scan line)");
+  decode->add_option("capture", dec.capture, "the bytes read from the scanner's port or socket, or a pcapng capture")
+      ->required()->check(CLI::ExistingFile);
+  decode->add_option("--protocol", dec.protocol, "lms2xx (SICK LMS2xx serial telegrams), cola-a or cola-b (SICK CoLa over TCP); "
+                                                 "default: guessed from the bytes")
+      ->check(CLI::IsMember({"lms2xx", "cola-a", "cola-b"}));
+  decode->add_option("--measuring-mode", dec.measuring_mode, "LMS2xx measuring mode (the configuration's byte: 0-2 8 m/80 m, "
+                                                             "3-4 16 m, 5-6 and 15 32 m, 63 reflectivity): which bits are range")
+      ->capture_default_str();
+  decode->add_option("--fov", dec.fov_deg, "LMS2xx angular range, deg (100 or 180; 0: from the number of values)")->capture_default_str();
+  decode->add_option("-o,--output", dec.out, "CSV file to write (default: standard output)");
+  decode->add_flag("-q,--quiet", dec.quiet, "no summary line unless frames were bad");
+
   auto* scene = app.add_subcommand("scene", "scene tools");
   scene->require_subcommand(1);
   envrecon::sim::CorridorSpec spec;
@@ -128,6 +142,7 @@ int main(int argc, char** argv) {
       if (center.size() == 2) cal.center[0] = center[0], cal.center[1] = center[1], cal.center_set = true;
       return envrecon::app::RunCalibrate(cal);
     }
+    if (decode->parsed()) return envrecon::app::RunDecode(dec);
     if (generate->parsed()) return envrecon::app::RunSceneGenerate(spec, gen_seed, gen_out);
     if (check->parsed()) return envrecon::app::RunSceneCheck(check_path);
   } catch (const envrecon::InputError& e) {

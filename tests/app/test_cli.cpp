@@ -4,6 +4,7 @@
 
 #include <Eigen/Geometry>
 #include <array>
+#include <sstream>
 #include <cstdio>
 #include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
@@ -302,6 +303,72 @@ TEST(Cli, CalibratePlanarTakesOneFilePerView) {
                             (tmp / "x.yaml").string());
   EXPECT_NE(two.code, 0);
   EXPECT_NE(two.out.find("--method planar"), std::string::npos) << two.out;
+}
+
+}  // namespace
+}  // namespace envrecon
+
+namespace envrecon {
+namespace {
+
+// Rows of a decode CSV after its header, each split at commas.
+std::vector<std::vector<std::string>> CsvRows(const std::string& csv) {
+  std::vector<std::vector<std::string>> rows;
+  std::istringstream in(csv);
+  std::string line;
+  std::getline(in, line);  // header
+  while (std::getline(in, line)) {
+    std::vector<std::string> cells;
+    std::istringstream l(line);
+    for (std::string c; std::getline(l, c, ',');) cells.push_back(c);
+    rows.push_back(cells);
+  }
+  return rows;
+}
+
+TEST(Cli, DecodePrintsTheScanLinesOfRealCaptures) {
+  TempDir tmp;
+  const std::string sick = std::string(ENVRECON_SHARED_DATA) + "/sick/";
+  // The real CoLa-B capture (pcapng): sixteen TiM scans of 811 values.
+  Result r = RunCli("decode " + sick + "cola_b_lmdscandata.pcapng -o " + (tmp / "tim.csv").string());
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("cola-b, 16 scan lines"), std::string::npos) << r.out;
+  const auto rows = CsvRows(ReadFile(tmp / "tim.csv"));
+  ASSERT_EQ(rows.size(), 16u);
+  for (const auto& row : rows) {
+    ASSERT_EQ(row.size(), 5u + 811u);
+    EXPECT_EQ(row[2], "-45");
+    EXPECT_EQ(row[3], "0.3333");
+    EXPECT_EQ(row[4], "811");
+  }
+  EXPECT_EQ(std::stoul(rows[1][0]), std::stoul(rows[0][0]) + 1);
+  // An LMS2xx serial capture: ACKs, garbage, the real 0xB0 frame twice and a
+  // copy with a flipped bit, which is counted and skipped.
+  std::istringstream hex(ReadFile(sick + "lms2xx_b0_361_mm_frame.txt"));
+  std::string frame;
+  for (std::string t; hex >> t;) frame += static_cast<char>(std::stoul(t, nullptr, 16));
+  std::string bad = frame;
+  bad[400] = static_cast<char>(bad[400] ^ 0x08);
+  WriteFile(tmp / "port.bin", std::string("\x06", 1) + frame + "noise" + bad + std::string("\x06", 1) + frame);
+  r = RunCli("decode " + (tmp / "port.bin").string() + " --protocol lms2xx");
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("lms2xx, 2 scan lines"), std::string::npos) << r.out;
+  EXPECT_EQ(r.out.find(" 0 bad frames"), std::string::npos) << r.out;
+  const size_t csv_at = r.out.find("counter,time_s");
+  ASSERT_NE(csv_at, std::string::npos) << r.out;
+  const auto lms = CsvRows(r.out.substr(csv_at));
+  ASSERT_GE(lms.size(), 2u);
+  EXPECT_EQ(lms[0][2], "-90");
+  EXPECT_EQ(lms[0][3], "0.5");
+  EXPECT_EQ(lms[0][4], "361");
+  EXPECT_EQ(lms[0][5], "2.251");  // 0x08CB mm
+  // Nothing to decode: a clear error and a nonzero exit.
+  WriteFile(tmp / "text.txt", "hello\n");
+  r = RunCli("decode " + (tmp / "text.txt").string());
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find("text.txt: no scan lines found"), std::string::npos) << r.out;
+  r = RunCli("decode " + (tmp / "text.txt").string() + " --measuring-mode 9");
+  EXPECT_EQ(r.code, 2);
 }
 
 }  // namespace

@@ -1,0 +1,252 @@
+#include "hw/capture.h"
+
+#include <algorithm>
+#include <map>
+#include <tuple>
+
+#include "hw/cola.h"
+#include "recon/error.h"
+
+namespace envrecon::hw {
+namespace {
+
+// pcapng block types (pcapng specification, draft-ietf-opsawg-pcapng).
+constexpr uint32_t kSectionHeader = 0x0A0D0D0A, kInterface = 1, kSimplePacket = 3, kEnhancedPacket = 6;
+constexpr uint32_t kByteOrderMagic = 0x1A2B3C4D;
+// Link types (tcpdump.org LINKTYPE_*).
+constexpr uint16_t kEthernet = 1, kRawIp = 101, kLinuxSll = 113;
+
+struct Reader {
+  std::span<const uint8_t> b;
+  bool swap = false;
+  uint32_t U32(size_t at) const {
+    const uint32_t v = uint32_t{b[at]} | (uint32_t{b[at + 1]} << 8) | (uint32_t{b[at + 2]} << 16) | (uint32_t{b[at + 3]} << 24);
+    return swap ? __builtin_bswap32(v) : v;
+  }
+  uint16_t U16(size_t at) const {
+    const uint16_t v = static_cast<uint16_t>(b[at] | (b[at + 1] << 8));
+    return swap ? static_cast<uint16_t>(__builtin_bswap16(v)) : v;
+  }
+};
+
+uint16_t Be16(std::span<const uint8_t> p, size_t at) { return static_cast<uint16_t>((p[at] << 8) | p[at + 1]); }
+uint32_t Be32(std::span<const uint8_t> p, size_t at) {
+  return (uint32_t{p[at]} << 24) | (uint32_t{p[at + 1]} << 16) | (uint32_t{p[at + 2]} << 8) | p[at + 3];
+}
+
+std::string Ip(std::span<const uint8_t> a) {
+  if (a.size() == 4)
+    return std::to_string(a[0]) + "." + std::to_string(a[1]) + "." + std::to_string(a[2]) + "." + std::to_string(a[3]);
+  static const char* const kHex = "0123456789abcdef";
+  std::string s = "[";
+  for (size_t i = 0; i < a.size(); i += 2) {
+    if (i) s += ':';
+    for (size_t j = i; j < i + 2; ++j) s += kHex[a[j] >> 4], s += kHex[a[j] & 15];
+  }
+  return s + "]";
+}
+
+struct Segment {
+  uint32_t seq;
+  std::vector<uint8_t> data;
+  double t;
+};
+
+// The TCP segment of one captured frame, if it holds one with payload.
+bool TcpOf(std::span<const uint8_t> frame, uint16_t link, std::string& from, std::string& to, Segment& seg) {
+  size_t at = 0;
+  uint16_t ethertype = 0;
+  if (link == kEthernet) {
+    if (frame.size() < 14) return false;
+    ethertype = Be16(frame, 12), at = 14;
+    while ((ethertype == 0x8100 || ethertype == 0x88A8) && frame.size() >= at + 4) ethertype = Be16(frame, at + 2), at += 4;
+  } else if (link == kLinuxSll) {
+    if (frame.size() < 16) return false;
+    ethertype = Be16(frame, 14), at = 16;
+  } else if (link == kRawIp) {
+    if (frame.empty()) return false;
+    ethertype = (frame[0] >> 4) == 6 ? 0x86DD : 0x0800;
+  } else {
+    return false;
+  }
+  std::span<const uint8_t> src, dst;
+  size_t tcp = 0, end = 0;
+  if (ethertype == 0x0800) {
+    if (frame.size() < at + 20 || (frame[at] >> 4) != 4 || frame[at + 9] != 6) return false;
+    const size_t ihl = (frame[at] & 15) * 4u, total = Be16(frame, at + 2);
+    if (ihl < 20 || total < ihl || frame.size() < at + total) return false;
+    src = frame.subspan(at + 12, 4), dst = frame.subspan(at + 16, 4);
+    tcp = at + ihl, end = at + total;
+  } else if (ethertype == 0x86DD) {
+    if (frame.size() < at + 40 || frame[at + 6] != 6) return false;  // TCP right after the fixed header only
+    const size_t payload = Be16(frame, at + 4);
+    if (frame.size() < at + 40 + payload) return false;
+    src = frame.subspan(at + 8, 16), dst = frame.subspan(at + 24, 16);
+    tcp = at + 40, end = at + 40 + payload;
+  } else {
+    return false;
+  }
+  if (end < tcp + 20) return false;
+  const size_t off = (frame[tcp + 12] >> 4) * 4u;
+  if (off < 20 || tcp + off > end) return false;
+  from = Ip(src) + ":" + std::to_string(Be16(frame, tcp));
+  to = Ip(dst) + ":" + std::to_string(Be16(frame, tcp + 2));
+  seg.seq = Be32(frame, tcp + 4);
+  seg.data.assign(frame.begin() + static_cast<std::ptrdiff_t>(tcp + off), frame.begin() + static_cast<std::ptrdiff_t>(end));
+  return !seg.data.empty();
+}
+
+}  // namespace
+
+bool LooksLikePcapng(std::span<const uint8_t> f) {
+  return f.size() >= 12 && f[0] == 0x0A && f[1] == 0x0D && f[2] == 0x0D && f[3] == 0x0A;
+}
+
+std::vector<TcpStream> ReadPcapngTcpStreams(std::span<const uint8_t> file, const std::string& where) {
+  if (!LooksLikePcapng(file)) throw InputError::AtByte(where, 0, "not a pcapng file (no section header block)");
+  Reader r{file};
+  std::vector<uint16_t> links;
+  std::map<std::pair<std::string, std::string>, std::vector<Segment>> flows;
+  size_t at = 0;
+  while (at < file.size()) {
+    if (file.size() - at < 12) throw InputError::AtByte(where, static_cast<long long>(at), "truncated block header");
+    if (r.b[at] == 0x0A && r.b[at + 1] == 0x0D && r.b[at + 2] == 0x0D && r.b[at + 3] == 0x0A) {
+      // A new section: its byte-order magic says the endianness of what follows.
+      const uint32_t magic = uint32_t{file[at + 8]} | (uint32_t{file[at + 9]} << 8) | (uint32_t{file[at + 10]} << 16) |
+                             (uint32_t{file[at + 11]} << 24);
+      if (magic == kByteOrderMagic) r.swap = false;
+      else if (magic == __builtin_bswap32(kByteOrderMagic)) r.swap = true;
+      else throw InputError::AtByte(where, static_cast<long long>(at + 8), "section header's byte-order magic is wrong");
+      links.clear();
+    }
+    const uint32_t type = r.U32(at), len = r.U32(at + 4);
+    if (len < 12 || len % 4 != 0 || len > file.size() - at)
+      throw InputError::AtByte(where, static_cast<long long>(at + 4), "block length " + std::to_string(len) + " is impossible here");
+    if (r.U32(at + len - 4) != len)
+      throw InputError::AtByte(where, static_cast<long long>(at + len - 4), "block's trailing length does not match its header");
+    const std::span<const uint8_t> body = file.subspan(at + 8, len - 12);
+    if (type == kSectionHeader) {
+      // handled above
+    } else if (type == kInterface) {
+      if (body.size() < 8) throw InputError::AtByte(where, static_cast<long long>(at), "interface block too short");
+      links.push_back(r.U16(at + 8));
+    } else if (type == kEnhancedPacket || type == kSimplePacket) {
+      const size_t head = type == kEnhancedPacket ? 20 : 4;
+      if (body.size() < head) throw InputError::AtByte(where, static_cast<long long>(at), "packet block too short");
+      const uint32_t iface = type == kEnhancedPacket ? r.U32(at + 8) : 0;
+      const uint32_t cap = type == kEnhancedPacket ? r.U32(at + 20) : std::min<uint32_t>(r.U32(at + 8), static_cast<uint32_t>(body.size() - 4));
+      if (iface >= links.size())
+        throw InputError::AtByte(where, static_cast<long long>(at + 8), "packet on interface " + std::to_string(iface) + ", which no block described");
+      if (cap > body.size() - head) throw InputError::AtByte(where, static_cast<long long>(at + 20), "captured length beyond its block");
+      // Timestamps in microseconds (the default if_tsresol).
+      const double t = type == kEnhancedPacket ? ((uint64_t{r.U32(at + 12)} << 32) | r.U32(at + 16)) * 1e-6 : 0.0;
+      std::string from, to;
+      Segment seg;
+      if (TcpOf(body.subspan(head, cap), links[iface], from, to, seg)) {
+        seg.t = t;
+        flows[{from, to}].push_back(std::move(seg));
+      }
+    }
+    at += len;
+  }
+  std::vector<TcpStream> out;
+  for (auto& [key, segs] : flows) {
+    TcpStream s;
+    s.from = key.first, s.to = key.second;
+    const uint32_t base = segs.front().seq;
+    s.first_time_s = segs.front().t;
+    // Sequence order relative to the first segment (wraps around 2^32).
+    std::stable_sort(segs.begin(), segs.end(),
+                     [&](const Segment& a, const Segment& b) { return a.seq - base < b.seq - base; });
+    uint64_t next = 0;
+    for (const Segment& g : segs) {
+      const uint64_t rel = g.seq - base, end = rel + g.data.size();
+      if (end <= next) continue;  // a retransmission of what we have
+      if (rel > next) s.missing_bytes += rel - next, next = rel;
+      s.bytes.insert(s.bytes.end(), g.data.begin() + static_cast<std::ptrdiff_t>(next - rel), g.data.end());
+      next = end;
+    }
+    out.push_back(std::move(s));
+  }
+  return out;
+}
+
+std::optional<CaptureProtocol> ParseCaptureProtocol(const std::string& n) {
+  if (n == "lms2xx") return CaptureProtocol::kLms2xx;
+  if (n == "cola-a") return CaptureProtocol::kColaA;
+  if (n == "cola-b") return CaptureProtocol::kColaB;
+  return std::nullopt;
+}
+
+std::string ToString(CaptureProtocol p) {
+  switch (p) {
+    case CaptureProtocol::kLms2xx: return "lms2xx";
+    case CaptureProtocol::kColaA: return "cola-a";
+    case CaptureProtocol::kColaB: return "cola-b";
+  }
+  return "?";
+}
+
+CaptureProtocol GuessCaptureProtocol(std::span<const uint8_t> b) {
+  for (size_t i = 0; i + 4 < b.size() && i < 4096; ++i) {
+    if (b[i] != 0x02) continue;
+    if (b[i + 1] == 0x02 && b[i + 2] == 0x02 && b[i + 3] == 0x02) return CaptureProtocol::kColaB;
+    const std::string_view s(reinterpret_cast<const char*>(b.data() + i + 1), std::min<size_t>(4, b.size() - i - 1));
+    if (s == "sRA " || s == "sSN " || s == "sAN " || s == "sEA ") return CaptureProtocol::kColaA;
+  }
+  return CaptureProtocol::kLms2xx;
+}
+
+CaptureReport DecodeCapture(std::span<const uint8_t> bytes, CaptureProtocol protocol, const CaptureDecodeOptions& o) {
+  CaptureReport rep;
+  auto bad = [&](const std::string& msg) {
+    ++rep.bad_frames;
+    if (rep.errors.size() < 5) rep.errors.push_back(msg);
+  };
+  if (protocol == CaptureProtocol::kLms2xx) {
+    Lms2xxStream st;
+    st.Feed(bytes);
+    uint32_t n = 0;
+    while (auto e = st.Next()) {
+      if (e->kind != Lms2xxEvent::Kind::kTelegram) continue;
+      if (e->telegram[4] != 0xB0) {
+        ++rep.other_telegrams;
+        continue;
+      }
+      try {
+        DeviceScan s = DecodeLms2xxMeasuredValues(e->telegram, o.measuring_mode, o.variant);
+        s.counter = n++;
+        rep.scans.push_back(std::move(s));
+      } catch (const InputError& err) {
+        bad("byte " + std::to_string(e->offset) + ": " + err.what());
+      }
+    }
+    rep.telegrams = st.stats().telegrams;
+    rep.bad_frames += st.stats().bad_crc;
+    rep.skipped_bytes = st.stats().skipped_bytes + st.Pending();
+    return rep;
+  }
+  ColaStream st(protocol == CaptureProtocol::kColaA ? ColaFlavour::kA : ColaFlavour::kB);
+  st.Feed(bytes);
+  while (auto t = st.Next()) {
+    const std::string_view text(reinterpret_cast<const char*>(t->payload.data()), t->payload.size());
+    const bool scan = text.size() >= 16 && (text.substr(0, 16) == "sRA LMDscandata " || text.substr(0, 16) == "sSN LMDscandata ");
+    if (!scan) {
+      ++rep.other_telegrams;
+      continue;
+    }
+    try {
+      const std::string where = "telegram at byte " + std::to_string(t->offset);
+      rep.scans.push_back(protocol == CaptureProtocol::kColaA ? ParseColaALmdScanData(text, where).scan
+                                                              : ParseColaBLmdScanData(t->payload, where).scan);
+    } catch (const InputError& err) {
+      bad(err.what());
+    }
+  }
+  rep.telegrams = st.stats().telegrams;
+  rep.bad_frames += st.stats().bad_checksum + st.stats().oversize;
+  rep.skipped_bytes = st.stats().skipped_bytes + st.Pending();
+  return rep;
+}
+
+}  // namespace envrecon::hw
