@@ -8,6 +8,7 @@
 #include <thread>
 
 #include "recon/error.h"
+#include "sim/line_caster.h"
 #include "sim/raycaster.h"
 
 namespace envrecon::sim {
@@ -82,6 +83,12 @@ void Count(SimStats& s, const BeamResult& r) {
 }
 
 }  // namespace
+
+double SystematicPhase(uint64_t seed) {
+  // One device: its systematic-error phase is fixed by the seed.
+  std::mt19937_64 device_rng(Mix(seed ^ 0x5157A7E3ull));
+  return std::uniform_real_distribution<double>(0, 2 * 3.14159265358979323846)(device_rng);
+}
 
 void SimStats::Add(const SimStats& o) {
   beams += o.beams, returns += o.returns, no_hit += o.no_hit, weak += o.weak, grazing += o.grazing;
@@ -190,11 +197,7 @@ SimResult Simulate(const Scene& scene, const SimOptions& o, uint64_t seed, const
   const RayCaster caster(scene);
   const ScannerInfo& scanner = ds.rig.scanner;
   const int beams = scanner.Beams();
-  const std::vector<Eigen::Vector3d> pattern = SubRayPattern(o.laser);
-  const int n_sub = static_cast<int>(pattern.size());
-  // One device: its systematic-error phase is fixed by the seed.
-  std::mt19937_64 device_rng(Mix(seed ^ 0x5157A7E3ull));
-  const double phase = std::uniform_real_distribution<double>(0, 2 * 3.14159265358979323846)(device_rng);
+  const double phase = SystematicPhase(seed);
   const int threads = o.threads > 0 ? o.threads : std::max(1u, std::thread::hardware_concurrency());
   result.stats.threads = threads;
   const long long total_lines = static_cast<long long>(scene.stations.size()) * o.tilt.steps;
@@ -211,45 +214,22 @@ SimResult Simulate(const Scene& scene, const SimOptions& o, uint64_t seed, const
     std::vector<SimStats> tallies(static_cast<size_t>(threads));
     auto worker = [&](int tid) {
       SimStats& s = tallies[tid];
-      std::vector<float> org(3 * static_cast<size_t>(beams * n_sub)), dir(org.size());
-      std::vector<Eigen::Vector3d> dirs_world(static_cast<size_t>(beams * n_sub));
-      std::vector<RayHit> hits(static_cast<size_t>(beams * n_sub));
+      LineCaster line_caster(caster, scanner, ds.rig.tilt, o.laser, phase);
+      LineMeasurement m;
       for (size_t k; (k = next.fetch_add(1)) < plan.size();) {
         LinePlan& p = plan[k];
-        // Every beam's pose at its own time: a moving tilt skews the line.
-        for (int j = 0; j < beams; ++j) {
-          const Eigen::Isometry3d world_from_scanner =
-              spec.world_from_robot * RobotFromScanner(ds.rig.tilt, p.beam_tilt[j]);
-          const double a = scanner.BeamAngle(j);
-          const Eigen::Matrix3d beam_rot =
-              world_from_scanner.linear() * Eigen::AngleAxisd(a, Eigen::Vector3d::UnitZ()).toRotationMatrix();
-          const Eigen::Vector3d origin = world_from_scanner.translation();
-          for (int m = 0; m < n_sub; ++m) {
-            const size_t idx = static_cast<size_t>(j * n_sub + m);
-            const Eigen::Vector3d d = beam_rot * pattern[m];
-            dirs_world[idx] = d;
-            for (int c = 0; c < 3; ++c) {
-              org[3 * idx + c] = static_cast<float>(origin[c]);
-              dir[3 * idx + c] = static_cast<float>(d[c]);
-            }
-          }
-        }
-        const auto c0 = Clock::now();
-        caster.CastMany(org.data(), dir.data(), hits.size(), 100.0, hits.data());
-        s.cast_cpu_s += Seconds(Clock::now() - c0);
-        s.rays += static_cast<long long>(hits.size());
         std::mt19937_64 rng(Mix(station_seed ^ (k * 0x9E3779B97F4A7C15ull)));
+        s.cast_cpu_s += line_caster.Cast(spec.world_from_robot, p.beam_tilt, rng, m);
+        s.rays += static_cast<long long>(line_caster.rays());
         TruthLine& tl = st_truth.lines[k];
         tl.tilt_true_start_rad = p.beam_tilt.front();
         tl.tilt_true_end_rad = p.beam_tilt.back();
         tl.surface.resize(static_cast<size_t>(beams));
         tl.range_m.resize(static_cast<size_t>(beams));
         tl.mixed.resize(static_cast<size_t>(beams));
-        p.line.raw.resize(static_cast<size_t>(beams));
+        p.line.raw = m.raw;
         for (int j = 0; j < beams; ++j) {
-          const size_t base = static_cast<size_t>(j * n_sub);
-          const BeamResult r = MeasureBeam(&hits[base], &dirs_world[base], n_sub, o.laser, phase, rng);
-          p.line.raw[j] = r.raw;
+          const BeamResult& r = m.beams[j];
           tl.surface[j] = r.surface;
           tl.range_m[j] = r.true_range_m;
           tl.mixed[j] = r.mixed ? 1 : 0;

@@ -78,6 +78,10 @@ struct SimResult {
   double render_wall_s = 0;              // the webcam's frames, rendering and exposure
 };
 
+// The phase of the virtual device's systematic range error for a run's seed
+// (one device per seed: the batch simulator and the emulators agree).
+double SystematicPhase(uint64_t seed);
+
 // Simulates one sweep per scene station. The ground truth's scene_file is
 // left for the caller, who copies the scene next to the dataset.
 SimResult Simulate(const Scene& scene, const SimOptions& options, uint64_t seed, const ProgressFn& progress = {});
