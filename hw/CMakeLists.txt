@@ -1,4 +1,8 @@
 # hw: device protocols (pure codecs), later transports, drivers and emulators.
 envrecon_library(envrecon_hw
-  SOURCES lms2xx_frame.cpp lms2xx.cpp cola.cpp tmcl.cpp ptu.cpp capture.cpp
+  SOURCES lms2xx_frame.cpp lms2xx.cpp cola.cpp tmcl.cpp ptu.cpp capture.cpp transport.cpp drivers.cpp
   DEPS envrecon_recon)
+
+# The emulators answer from the simulator: a library of their own, so the
+# drivers (envrecon_hw) never link sim.
+envrecon_library(envrecon_hw_emu SOURCES emulators.cpp DEPS envrecon_hw envrecon_sim)

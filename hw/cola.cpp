@@ -327,7 +327,7 @@ ColaScanData ParseColaBLmdScanData(std::span<const uint8_t> payload, const std::
 }
 
 std::string BuildColaALmdScanData(const ColaScanSpec& s) {
-  std::string t = "sSN LMDscandata 1 1 " + Hex(s.serial_number) + " 0 0 " + Hex(s.telegram_counter) + " " +
+  std::string t = std::string(s.polled ? "sRA" : "sSN") + " LMDscandata 1 1 " + Hex(s.serial_number) + " 0 0 " + Hex(s.telegram_counter) + " " +
                   Hex(s.scan_counter) + " " + Hex(s.time_since_start_us) + " " + Hex(s.transmission_time_us) +
                   " 0 0 0 0 0 " + Hex(s.frequency_centi_hz) + " A2 0 1 DIST1 3F800000 00000000 " +
                   Hex(static_cast<uint32_t>(s.start_angle_tenth_mdeg)) + " " + Hex(s.step_tenth_mdeg) + " " +
@@ -341,7 +341,7 @@ std::string BuildColaALmdScanData(const ColaScanSpec& s) {
 
 std::vector<uint8_t> BuildColaBLmdScanData(const ColaScanSpec& s) {
   std::vector<uint8_t> b;
-  const std::string cmd = "sSN LMDscandata ";
+  const std::string cmd = s.polled ? "sRA LMDscandata " : "sSN LMDscandata ";
   b.insert(b.end(), cmd.begin(), cmd.end());
   auto be = [&](uint64_t v, int n) {
     for (int i = n - 1; i >= 0; --i) b.push_back(static_cast<uint8_t>(v >> (8 * i)));

@@ -101,6 +101,7 @@ struct ColaScanSpec {
   uint16_t step_tenth_mdeg = 3333;
   std::vector<uint16_t> ranges_mm;
   std::string device_name;           // empty: not sent
+  bool polled = true;                // "sRA" (the answer to sRN LMDscandata) or "sSN" (a subscribed event)
 };
 std::string BuildColaALmdScanData(const ColaScanSpec& spec);
 std::vector<uint8_t> BuildColaBLmdScanData(const ColaScanSpec& spec);

@@ -1,0 +1,335 @@
+#include "hw/drivers.h"
+
+#include <chrono>
+#include <cmath>
+#include <thread>
+
+#include "recon/error.h"
+
+namespace envrecon::hw {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+Millis Left(Clock::time_point deadline) {
+  return std::max(Millis(0), std::chrono::duration_cast<Millis>(deadline - Clock::now()));
+}
+
+}  // namespace
+
+void Lms2xxDriverOptions::Check() const {
+  Lms2xxBaudMode(baud);
+  Lms2xxSetVariant(fov_deg, resolution_deg);
+  if (retries < 0 || retries > 100 || recoveries < 0 || recoveries > 10)
+    throw OptionError("LMS2xx driver: retries in [0, 100], recoveries in [0, 10]");
+}
+
+// ---- LMS2xx ----
+
+Lms2xxDriver::Lms2xxDriver(ByteLink& link, Lms2xxDriverOptions options, DriverLog log)
+    : link_(link), o_(options), log_(std::move(log)) {
+  o_.Check();
+}
+
+bool Lms2xxDriver::TryOnce(const std::vector<uint8_t>& request, uint8_t reply_cmd, Millis timeout, Lms2xxReply& out,
+                           std::string& why) {
+  ++c_.requests;
+  link_.Write(request);
+  const Clock::time_point ack_deadline = Clock::now() + o_.ack_timeout, deadline = Clock::now() + timeout;
+  bool acked = false;
+  uint8_t buf[1024];
+  const uint64_t bad_before = in_.stats().bad_crc;
+  for (;;) {
+    while (auto e = in_.Next()) {
+      if (e->kind == Lms2xxEvent::Kind::kRefusal) {
+        why = "NAK";
+        return false;
+      }
+      if (e->kind == Lms2xxEvent::Kind::kAcknowledge) {
+        acked = true;
+        continue;
+      }
+      if (e->telegram[1] < 0x80) continue;  // our own request echoed, or another host's
+      if (e->telegram[4] != reply_cmd) continue;  // a stale reply (continuous output, an earlier request)
+      out = ParseLms2xxReply(e->telegram);
+      return true;
+    }
+    c_.bad_frames += static_cast<long>(in_.stats().bad_crc - bad_before);
+    if (!acked && Clock::now() > ack_deadline && in_.Pending() == 0) {
+      // No ACK: the device did not take the request (garbled, wrong speed, busy).
+      why = "no ACK within " + std::to_string(o_.ack_timeout.count()) + " ms";
+      ++c_.timeouts;
+      return false;
+    }
+    const Millis left = Left(acked ? deadline : std::min(deadline, ack_deadline + Millis(1)));
+    if (left.count() == 0) {
+      why = acked ? "no reply within " + std::to_string(timeout.count()) + " ms" : "no ACK";
+      ++c_.timeouts;
+      in_.GiveUpPartial();
+      return false;
+    }
+    const size_t n = link_.Read(buf, std::min(left, Millis(50)));
+    if (n > 0) in_.Feed(std::span<const uint8_t>(buf, n));
+    else if (in_.Pending() > 0 && Left(deadline).count() == 0) in_.GiveUpPartial();
+  }
+}
+
+Lms2xxReply Lms2xxDriver::Transact(const std::vector<uint8_t>& request, uint8_t reply_cmd, Millis timeout, bool recover) {
+  std::string why;
+  Lms2xxReply r;
+  for (int rec = 0; rec <= (recover ? o_.recoveries : 0); ++rec) {
+    for (int attempt = 0; attempt <= o_.retries; ++attempt) {
+      if (attempt > 0 || rec > 0) ++c_.retries;
+      try {
+        if (TryOnce(request, reply_cmd, timeout, r, why)) return r;
+      } catch (const TransportError& e) {
+        why = e.what();
+        if (log_) log_(link_.Name() + ": " + why + "; reopening");
+        std::this_thread::sleep_for(Millis(100));
+        try {
+          link_.Reopen();
+          ++c_.reconnects;
+        } catch (const TransportError&) {
+        }
+      }
+      link_.DiscardInput();
+      in_ = Lms2xxStream();
+    }
+    if (recover && rec < o_.recoveries) {
+      if (log_) log_(link_.Name() + ": LMS2xx request 0x" + std::to_string(request[4]) + " failed (" + why + "); finding the scanner again");
+      Recover();
+    }
+  }
+  throw DeviceError(link_.Name() + ": LMS2xx gave no answer to request 0x" + [&] {
+    char b[8];
+    std::snprintf(b, sizeof b, "%02X", request[4]);
+    return std::string(b);
+  }() + " after " + std::to_string(o_.retries + 1) + " tries and " + std::to_string(recover ? o_.recoveries : 0) + " recoveries (" + why + ")");
+}
+
+void Lms2xxDriver::Recover() {
+  ++c_.recoveries;
+  Connect();
+}
+
+void Lms2xxDriver::Connect() {
+  // The scanner may be at its power-on 9600 baud, at the working speed
+  // (already set up), or at another: ask for its status at each. A speed
+  // change whose reply was lost may still have taken effect, so after asking
+  // for one the next round looks at the working speed first.
+  std::string why;
+  for (int round = 0; round < 4; ++round) {
+    int found_at = 0;
+    for (int b : {o_.baud, 9600, 38400, 19200, 500000}) {
+      link_.SetBaud(b);
+      link_.DiscardInput();
+      in_ = Lms2xxStream();
+      Lms2xxReply r;
+      for (int attempt = 0; attempt <= std::min(o_.retries, 2) && !found_at; ++attempt)
+        if (TryOnce(Lms2xxRequestStatus(), 0xB1, o_.reply_timeout, r, why)) found_at = b;
+      if (found_at) {
+        if (log_) log_(link_.Name() + ": LMS2xx found at " + std::to_string(b) + " baud (" + DecodeLms2xxStatus(r.status).Describe() + ")");
+        break;
+      }
+    }
+    if (!found_at) break;
+    if (found_at != o_.baud) {
+      Lms2xxReply a;
+      if (TryOnce(Lms2xxSetMode(Lms2xxBaudMode(o_.baud)), 0xA0, o_.mode_timeout, a, why) && (a.data.empty() || a.data[0] != 0x00))
+        throw DeviceError(link_.Name() + ": LMS2xx refused " + std::to_string(o_.baud) + " baud");
+      continue;  // look for it at the working speed
+    }
+    const Lms2xxReply v = Transact(Lms2xxSetVariant(o_.fov_deg, o_.resolution_deg), 0xBB, o_.mode_timeout, false);
+    if (v.data.empty() || v.data[0] != 0x01)
+      throw DeviceError(link_.Name() + ": LMS2xx refused the variant " + std::to_string(o_.fov_deg) + " deg / " +
+                        std::to_string(o_.resolution_deg) + " deg");
+    return;
+  }
+  throw DeviceError(link_.Name() + ": no LMS2xx answers at 9600, 19200, 38400 or 500000 baud (" + why + ")");
+}
+
+DeviceScan Lms2xxDriver::RequestScan() {
+  const Lms2xxReply r = Transact(Lms2xxRequestScan(), 0xB0, o_.reply_timeout);
+  // Rebuild the telegram the reply came from to decode it (address 0x80.., status kept).
+  std::vector<uint8_t> p = {0xB0};
+  p.insert(p.end(), r.data.begin(), r.data.end());
+  p.push_back(r.status);
+  try {
+    return DecodeLms2xxMeasuredValues(BuildLms2xxFrame(r.address, p), o_.measuring_mode, {o_.fov_deg});
+  } catch (const InputError& e) {
+    throw DeviceError(link_.Name() + ": LMS2xx scan reply does not decode: " + e.what());
+  }
+}
+
+Lms2xxStatus Lms2xxDriver::Status() { return DecodeLms2xxStatus(Transact(Lms2xxRequestStatus(), 0xB1, o_.reply_timeout).status); }
+
+// ---- TMCL ----
+
+TmclDriver::TmclDriver(ByteLink& link, TmclDriverOptions options, DriverLog log)
+    : link_(link), o_(options), log_(std::move(log)) {}
+
+TmclReply TmclDriver::Transact(const TmclRequest& q) {
+  const TmclFrame f = EncodeTmcl(q);
+  std::string why;
+  for (int attempt = 0; attempt <= o_.retries; ++attempt) {
+    if (attempt > 0) {
+      ++c_.retries;
+      // Let the module's receiver time out its partial command, drop what came.
+      std::this_thread::sleep_for(Millis(25));
+      link_.DiscardInput();
+    }
+    ++c_.requests;
+    try {
+      link_.Write(f);
+      std::vector<uint8_t> got;
+      const Clock::time_point deadline = Clock::now() + o_.reply_timeout;
+      uint8_t buf[64];
+      while (got.size() < 9 && Left(deadline).count() > 0) {
+        const size_t n = link_.Read(buf, Left(deadline));
+        got.insert(got.end(), buf, buf + n);
+      }
+      if (got.size() < 9) {
+        ++c_.timeouts;
+        why = "no reply within " + std::to_string(o_.reply_timeout.count()) + " ms";
+        continue;
+      }
+      if (got.size() > 9) {  // more than one reply: out of step
+        ++c_.bad_frames;
+        why = "more bytes than a reply";
+        continue;
+      }
+      const TmclReply r = DecodeTmclReply(std::span<const uint8_t, 9>(got.data(), 9));
+      if (r.command != static_cast<uint8_t>(q.command) || r.module_address != q.address) {
+        ++c_.bad_frames;
+        why = "a reply to another command";
+        continue;
+      }
+      if (r.status == 1) {  // the module saw a wrong checksum: our bytes were hit
+        ++c_.bad_frames;
+        why = "the module saw a wrong checksum";
+        continue;
+      }
+      if (!r.ok()) throw DeviceError(link_.Name() + ": TMCL module refused command " + std::to_string(f[1]) + ": " + TmclStatusText(r.status));
+      return r;
+    } catch (const InputError& e) {
+      ++c_.bad_frames;
+      why = e.what();
+    } catch (const TransportError& e) {
+      why = e.what();
+      try {
+        link_.Reopen();
+        ++c_.reconnects;
+      } catch (const TransportError&) {
+      }
+    }
+  }
+  throw DeviceError(link_.Name() + ": TMCL module gave no answer to command " + std::to_string(f[1]) + " after " +
+                    std::to_string(o_.retries + 1) + " tries (" + why + ")");
+}
+
+void TmclDriver::Configure() {
+  Transact(TmclSetMaxSpeed(o_.max_speed, o_.address, o_.motor));
+  Transact(TmclSetMaxAcceleration(o_.max_accel, o_.address, o_.motor));
+}
+
+int32_t TmclDriver::MoveAndWait(int32_t steps) {
+  Transact(TmclMoveTo(steps, o_.address, o_.motor));
+  const Clock::time_point deadline = Clock::now() + o_.move_timeout;
+  while (Transact(TmclGetPositionReached(o_.address, o_.motor)).value == 0) {
+    if (Clock::now() > deadline)
+      throw DeviceError(link_.Name() + ": TMCL move to " + std::to_string(steps) + " not reached within " +
+                        std::to_string(o_.move_timeout.count()) + " ms");
+    std::this_thread::sleep_for(o_.poll_interval);
+  }
+  return ActualPosition();
+}
+
+int32_t TmclDriver::ActualPosition() { return Transact(TmclGetActualPosition(o_.address, o_.motor)).value; }
+
+// ---- PTU ----
+
+PtuDriver::PtuDriver(ByteLink& link, PtuDriverOptions options, DriverLog log)
+    : link_(link), o_(options), log_(std::move(log)) {}
+
+PtuReply PtuDriver::Ask(const std::string& command, Millis timeout) {
+  std::string why;
+  for (int attempt = 0; attempt <= o_.retries; ++attempt) {
+    if (attempt > 0) {
+      ++c_.retries;
+      link_.DiscardInput();
+      lines_ = PtuLines();
+    }
+    ++c_.requests;
+    try {
+      link_.Write(std::span(reinterpret_cast<const uint8_t*>(command.data()), command.size()));
+      const Clock::time_point deadline = Clock::now() + timeout;
+      uint8_t buf[256];
+      for (;;) {
+        if (auto line = lines_.Next()) {
+          try {
+            return ParsePtuReply(*line);
+          } catch (const InputError& e) {
+            ++c_.bad_frames;
+            why = e.what();
+            break;  // a garbled line: ask again
+          }
+        }
+        if (Left(deadline).count() == 0) {
+          ++c_.timeouts;
+          why = "no reply within " + std::to_string(timeout.count()) + " ms";
+          break;
+        }
+        const size_t n = link_.Read(buf, Left(deadline));
+        lines_.Feed(std::string_view(reinterpret_cast<const char*>(buf), n));
+      }
+    } catch (const TransportError& e) {
+      why = e.what();
+      try {
+        link_.Reopen();
+        ++c_.reconnects;
+      } catch (const TransportError&) {
+      }
+    }
+  }
+  throw DeviceError(link_.Name() + ": pan-tilt unit gave no answer to \"" + command + "\" after " + std::to_string(o_.retries + 1) +
+                    " tries (" + why + ")");
+}
+
+void PtuDriver::Connect() {
+  Ask(PtuEchoOff(), o_.reply_timeout);
+  Ask(PtuTerse(), o_.reply_timeout);
+  auto number = [&](const std::string& cmd) {
+    const PtuReply r = Ask(cmd, o_.reply_timeout);
+    if (!r.ok || !r.number) throw DeviceError(link_.Name() + ": pan-tilt unit answered \"" + cmd + "\" with \"" + r.text + "\"");
+    return *r.number;
+  };
+  pan_res_ = PtuRadiansPerPosition(number(PtuQueryResolution(PtuAxis::kPan)));
+  tilt_res_ = PtuRadiansPerPosition(number(PtuQueryResolution(PtuAxis::kTilt)));
+  pan_min_ = std::lround(number(PtuQueryMinimum(PtuAxis::kPan)));
+  pan_max_ = std::lround(number(PtuQueryMaximum(PtuAxis::kPan)));
+  tilt_min_ = std::lround(number(PtuQueryMinimum(PtuAxis::kTilt)));
+  tilt_max_ = std::lround(number(PtuQueryMaximum(PtuAxis::kTilt)));
+  if (!(pan_res_ > 0) || !(tilt_res_ > 0)) throw DeviceError(link_.Name() + ": pan-tilt unit reports a zero resolution");
+}
+
+void PtuDriver::MoveTo(double pan_rad, double tilt_rad) {
+  if (!(pan_res_ > 0)) throw DeviceError(link_.Name() + ": pan-tilt unit not connected");
+  const long p = std::lround(pan_rad / pan_res_), t = std::lround(tilt_rad / tilt_res_);
+  if (p < pan_min_ || p > pan_max_ || t < tilt_min_ || t > tilt_max_)
+    throw DeviceError(link_.Name() + ": pan-tilt pose " + std::to_string(p) + ", " + std::to_string(t) + " is beyond the unit's limits [" +
+                      std::to_string(pan_min_) + ", " + std::to_string(pan_max_) + "] x [" + std::to_string(tilt_min_) + ", " +
+                      std::to_string(tilt_max_) + "]");
+  for (const std::string& cmd : {PtuSetPosition(PtuAxis::kPan, p), PtuSetPosition(PtuAxis::kTilt, t)}) {
+    const PtuReply r = Ask(cmd, o_.reply_timeout);
+    if (!r.ok) throw DeviceError(link_.Name() + ": pan-tilt unit refused \"" + cmd + "\": " + r.text);
+  }
+  Ask(PtuAwait(), o_.move_timeout);
+}
+
+long PtuDriver::Position(PtuAxis axis) {
+  const PtuReply r = Ask(PtuQueryPosition(axis), o_.reply_timeout);
+  if (!r.ok || !r.number) throw DeviceError(link_.Name() + ": pan-tilt unit answered the position query with \"" + r.text + "\"");
+  return std::lround(*r.number);
+}
+
+}  // namespace envrecon::hw

@@ -1,0 +1,130 @@
+// Device drivers over a ByteLink: timeouts, retries and reconnection with the
+// devices' documented timings, and the devices' own status reported.
+//
+// LMS2xx timings (SICK telegram listing, as the public drivers use them):
+// an answer within about 1 s of a request, 3 s for a mode change, 15 s for
+// configuration; ACK or NAK first. The drivers' options carry them so tests
+// against emulators can shorten them.
+#pragma once
+
+#include <functional>
+#include <stdexcept>
+#include <string>
+
+#include "hw/device_scan.h"
+#include "hw/lms2xx.h"
+#include "hw/ptu.h"
+#include "hw/tmcl.h"
+#include "hw/transport.h"
+
+namespace envrecon::hw {
+
+// A device gave no usable answer after every retry and recovery: names the
+// device, the request and what came back.
+class DeviceError : public std::runtime_error {
+ public:
+  explicit DeviceError(const std::string& m) : std::runtime_error(m) {}
+};
+
+struct DriverCounters {
+  long requests = 0, retries = 0, timeouts = 0, bad_frames = 0, recoveries = 0, reconnects = 0;
+};
+
+// What the drivers say while they recover (a log line each); empty: quiet.
+using DriverLog = std::function<void(const std::string&)>;
+
+struct Lms2xxDriverOptions {
+  int baud = 500000;             // the working speed (9600, 19200, 38400 or 500000)
+  int fov_deg = 180;
+  double resolution_deg = 0.5;
+  Lms2xxMeasuringMode measuring_mode = Lms2xxMeasuringMode::k8mFieldsABDazzle;
+  Millis reply_timeout{1000};    // any answer
+  Millis mode_timeout{3000};     // mode changes
+  Millis config_timeout{15000};  // configuration
+  Millis ack_timeout{100};       // the ACK, sent at once (the telegram listing: within 60 ms)
+  int retries = 3;               // per request, before recovering the link
+  int recoveries = 2;            // per request: find the device's speed again and set it up
+  void Check() const;
+};
+
+class Lms2xxDriver {
+ public:
+  Lms2xxDriver(ByteLink& link, Lms2xxDriverOptions options, DriverLog log = {});
+  // Finds the scanner at any of its speeds, switches it to the working one,
+  // sets the variant. DeviceError when nothing answers.
+  void Connect();
+  // One scan (0x30 0x01): the 0xB0 reply decoded.
+  DeviceScan RequestScan();
+  Lms2xxStatus Status();
+  const DriverCounters& counters() const { return c_; }
+
+ private:
+  Lms2xxReply Transact(const std::vector<uint8_t>& request, uint8_t reply_cmd, Millis timeout, bool recover = true);
+  bool TryOnce(const std::vector<uint8_t>& request, uint8_t reply_cmd, Millis timeout, Lms2xxReply& out, std::string& why);
+  void Recover();
+  ByteLink& link_;
+  Lms2xxDriverOptions o_;
+  DriverLog log_;
+  Lms2xxStream in_;
+  DriverCounters c_;
+};
+
+struct TmclDriverOptions {
+  uint8_t address = 1, motor = 0;
+  Millis reply_timeout{200};
+  int retries = 5;
+  int32_t max_speed = 2000;  // microsteps/s
+  int32_t max_accel = 1000;
+  Millis move_timeout{20000};  // a move that never reports "reached"
+  Millis poll_interval{10};
+};
+
+class TmclDriver {
+ public:
+  TmclDriver(ByteLink& link, TmclDriverOptions options, DriverLog log = {});
+  void Configure();  // speed and acceleration
+  // Moves to `microsteps` and waits until the module reports the position
+  // reached; returns the actual position read back.
+  int32_t MoveAndWait(int32_t microsteps);
+  int32_t ActualPosition();
+  const DriverCounters& counters() const { return c_; }
+
+ private:
+  TmclReply Transact(const TmclRequest& q);
+  ByteLink& link_;
+  TmclDriverOptions o_;
+  DriverLog log_;
+  DriverCounters c_;
+};
+
+struct PtuDriverOptions {
+  Millis reply_timeout{1000};
+  Millis move_timeout{15000};  // the await command's answer
+  int retries = 3;
+};
+
+class PtuDriver {
+ public:
+  PtuDriver(ByteLink& link, PtuDriverOptions options, DriverLog log = {});
+  // Terse feedback and no echo; reads resolutions and limits.
+  void Connect();
+  // Moves both axes (radians) and waits for the move to end; DeviceError for
+  // angles beyond the limits.
+  void MoveTo(double pan_rad, double tilt_rad);
+  double pan_rad_per_position() const { return pan_res_; }
+  double tilt_rad_per_position() const { return tilt_res_; }
+  long Position(PtuAxis axis);
+  const DriverCounters& counters() const { return c_; }
+
+ private:
+  PtuReply Ask(const std::string& command, Millis timeout);
+  ByteLink& link_;
+  PtuDriverOptions o_;
+  DriverLog log_;
+  PtuLines lines_;
+  DriverCounters c_;
+  double pan_res_ = 0, tilt_res_ = 0;
+  long pan_min_ = 0, pan_max_ = 0, tilt_min_ = 0, tilt_max_ = 0;
+};
+
+}  // namespace envrecon::hw

@@ -1,0 +1,181 @@
+// The real drivers against the emulators, in process, over pseudo-terminal
+// pairs: the bytes cross a real tty, at the baud rate the driver sets.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <thread>
+
+#include "hw/drivers.h"
+#include "hw/emulators.h"
+#include "hw/transport.h"
+#include "recon/range_word.h"
+#include "sim/simulate.h"
+#include "tests/support/test_support.h"
+
+namespace envrecon::hw {
+namespace {
+
+constexpr double kDeg = 3.14159265358979323846 / 180.0;
+
+// A wall 3 m ahead; the scanner on a tilt whose axis is at the robot's origin.
+struct Bench {
+  sim::Scene scene = envrecon::test::SceneFromYaml(envrecon::test::SceneHeader() + envrecon::test::WallAt(3.0) +
+                                                   envrecon::test::OneStation());
+  sim::MountOptions mount;
+  double rad_per_microstep = 0.09 * kDeg / 16;  // 0.09 deg full steps, 16 microsteps
+  TiltState tilt{rad_per_microstep};
+  std::atomic<bool> stop{false};
+  Lms2xxEmulatorOptions Lms(bool noise) const {
+    Lms2xxEmulatorOptions o;
+    if (!noise) {
+      o.laser.noise_sigma_m = 0, o.laser.systematic_amplitude_m = 0, o.laser.sub_rays = 1;
+      o.laser.field_a_m = o.laser.field_b_m = 0;
+    }
+    o.tilt = mount.Tilt(0.09 * kDeg);
+    o.pace = 0;  // unpaced: the tests do not wait for the wire
+    return o;
+  }
+};
+
+// Runs an emulator on a thread until the object dies.
+class Running {
+ public:
+  template <typename F>
+  Running(std::atomic<bool>& stop, F serve) : stop_(stop), t_(std::move(serve)) {}
+  ~Running() {
+    stop_ = true;
+    t_.join();
+  }
+
+ private:
+  std::atomic<bool>& stop_;
+  std::thread t_;
+};
+
+Lms2xxDriverOptions FastLms() {
+  Lms2xxDriverOptions o;
+  o.reply_timeout = Millis(300), o.mode_timeout = Millis(300), o.ack_timeout = Millis(60);
+  return o;
+}
+
+TEST(Lms2xxDriver, FindsThePowerOnSpeedSwitchesTo500kAndScansTheWall) {
+  Bench b;
+  PtyPair pty;
+  EmulatorStats stats;
+  const Lms2xxEmulatorOptions eo = b.Lms(false);
+  Running emu(b.stop, [&] { ServeLms2xx(pty.master(), b.scene, eo, b.tilt, b.stop, stats); });
+  SerialPort port(pty.slave_path(), 500000);  // the device is at 9600: the driver must find it
+  Lms2xxDriver lms(port, FastLms());
+  lms.Connect();
+  EXPECT_EQ(port.baud(), 500000);
+  const DeviceScan s = lms.RequestScan();
+  ASSERT_EQ(s.ranges_m.size(), 361u);
+  EXPECT_NEAR(s.start_angle_rad, -90 * kDeg, 1e-12);
+  // Beam 180 looks straight ahead from the scanner, 0.06 m above the tilt
+  // axis at tilt 0: the wall is 3 m away; beam at angle a sees it at 3/cos a.
+  for (int j : {120, 180, 240}) {
+    const double a = s.start_angle_rad + j * s.step_rad;
+    EXPECT_NEAR(s.ranges_m[j], 3.0 / std::cos(a), 0.0015) << j;
+  }
+  // Tilted 10 deg down (positive about +y), the straight beam meets the wall farther.
+  b.tilt.Reset(static_cast<int32_t>(std::lround(10 * kDeg / b.rad_per_microstep)));
+  const DeviceScan t = lms.RequestScan();
+  EXPECT_GT(t.ranges_m[180], s.ranges_m[180] + 0.02);
+  EXPECT_EQ(stats.scans, 2);
+  EXPECT_EQ(lms.Status().severity, 0);
+}
+
+TEST(Lms2xxDriver, NoScanIsLostOrCorruptedThroughNoiseStallsAndAReset) {
+  Bench b;
+  PtyPair pty;
+  EmulatorStats stats;
+  Lms2xxEmulatorOptions eo = b.Lms(false);
+  eo.faults.corrupt_fraction = 0.01;  // 1% of the bytes, in bursts of 32
+  eo.faults.stall_probability = 0.05;
+  eo.faults.reset_after = 12;         // the scanner resets after its 12th scan: back to 9600 baud
+  eo.faults.reset_silence_s = 0.2;
+  eo.faults.seed = 5;
+  Running emu(b.stop, [&] { ServeLms2xx(pty.master(), b.scene, eo, b.tilt, b.stop, stats); });
+  SerialPort port(pty.slave_path(), 9600);
+  Lms2xxDriverOptions o = FastLms();
+  o.retries = 6;
+  o.recoveries = 3;
+  Lms2xxDriver lms(port, o);
+  lms.Connect();
+  // Noise-free, at one tilt, every scan is the same: any corruption that got
+  // through would show.
+  const DeviceScan ref = lms.RequestScan();
+  for (int k = 0; k < 40; ++k) {
+    const DeviceScan s = lms.RequestScan();
+    ASSERT_EQ(s.raw, ref.raw) << "scan " << k;
+  }
+  EXPECT_EQ(stats.resets, 1);
+  EXPECT_GE(lms.counters().recoveries, 1);  // it found the reset scanner at 9600 and set it up again
+  EXPECT_GT(lms.counters().retries, 0);
+  EXPECT_EQ(port.baud(), 500000);
+}
+
+TEST(Lms2xxDriver, ASilentDeviceFailsWithItsNameAfterTheRetries) {
+  PtyPair pty;  // nothing serves the master
+  SerialPort port(pty.slave_path(), 9600);
+  Lms2xxDriverOptions o = FastLms();
+  o.reply_timeout = o.mode_timeout = Millis(50);
+  o.ack_timeout = Millis(20);
+  o.retries = 1;
+  Lms2xxDriver lms(port, o);
+  try {
+    lms.Connect();
+    FAIL() << "connected to nothing";
+  } catch (const DeviceError& e) {
+    EXPECT_NE(std::string(e.what()).find(pty.slave_path()), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("no LMS2xx answers"), std::string::npos) << e.what();
+  }
+}
+
+TEST(TmclDriver, MovesTheTiltAndReadsBackThePositionThroughCorruptedBytes) {
+  Bench b;
+  PtyPair pty;
+  EmulatorStats stats;
+  TmclEmulatorOptions eo;
+  eo.pace = 0;
+  eo.settle_s = 0.005;
+  eo.faults.corrupt_fraction = 0.01;
+  eo.faults.burst_bytes = 4;
+  eo.faults.stall_probability = 0.03;
+  Running emu(b.stop, [&] { ServeTmcl(pty.master(), eo, b.tilt, b.stop, stats); });
+  SerialPort port(pty.slave_path(), 9600);
+  TmclDriverOptions o;
+  o.reply_timeout = Millis(60);
+  o.max_speed = 20000;
+  o.retries = 8;
+  TmclDriver tmcl(port, o);
+  tmcl.Configure();
+  for (int32_t target : {160, 320, -480, 0}) {
+    EXPECT_EQ(tmcl.MoveAndWait(target), target);
+    EXPECT_EQ(b.tilt.Position(), target);
+  }
+  EXPECT_GT(tmcl.counters().retries, 0);
+}
+
+TEST(PtuDriver, ReadsResolutionAndLimitsMovesAndRefusesPosesBeyondThem) {
+  Bench b;
+  PtyPair pty;
+  EmulatorStats stats;
+  PtuState state;
+  PtuEmulatorOptions eo;
+  eo.pace = 0;
+  eo.positions_per_s = 20000;
+  Running emu(b.stop, [&] { ServePtu(pty.master(), eo, state, b.stop, stats); });
+  SerialPort port(pty.slave_path(), 9600);
+  PtuDriver ptu(port, {});
+  ptu.Connect();
+  EXPECT_NEAR(ptu.pan_rad_per_position(), 185.142857 / 3600 * kDeg, 1e-12);
+  ptu.MoveTo(30 * kDeg, -10 * kDeg);
+  EXPECT_EQ(state.pan, std::lround(30 * kDeg / ptu.pan_rad_per_position()));
+  EXPECT_EQ(state.tilt, std::lround(-10 * kDeg / ptu.tilt_rad_per_position()));
+  EXPECT_EQ(ptu.Position(PtuAxis::kPan), state.pan.load());
+  EXPECT_THROW(ptu.MoveTo(170 * kDeg, 0), DeviceError);  // beyond +-159 deg
+}
+
+}  // namespace
+}  // namespace envrecon::hw
