@@ -31,7 +31,7 @@ find_package(yaml-cpp REQUIRED)
 find_package(embree 3 REQUIRED)
 find_package(Threads REQUIRED)
 find_package(CLI11 REQUIRED)
-find_package(OpenCV 4.6 REQUIRED COMPONENTS core calib3d imgproc quality)  # FileStorage camera files, multi-view calibration
+find_package(OpenCV 4.6 REQUIRED COMPONENTS core calib3d imgproc quality videoio)  # FileStorage camera files, multi-view calibration, V4L2 webcams
 find_package(Ceres 2.1 REQUIRED)  # Levenberg-Marquardt (calibration); its autodiff headers in recon/tsai.cpp alone
 find_package(CGAL REQUIRED)  # header-only; its Delaunay triangulations live in recon/regions.cpp alone
 find_package(OpenImageIO 2.4 REQUIRED)  # image files: scene textures, camera frames, texture atlases

@@ -1,7 +1,8 @@
 # hw: device protocols (pure codecs), later transports, drivers and emulators.
 envrecon_library(envrecon_hw
-  SOURCES lms2xx_frame.cpp lms2xx.cpp cola.cpp tmcl.cpp ptu.cpp capture.cpp transport.cpp drivers.cpp
-  DEPS envrecon_recon)
+  SOURCES lms2xx_frame.cpp lms2xx.cpp cola.cpp tmcl.cpp ptu.cpp capture.cpp transport.cpp drivers.cpp acquire.cpp
+  DEPS envrecon_recon
+  PRIVATE_DEPS opencv_core opencv_imgproc opencv_videoio)
 
 # The emulators answer from the simulator: a library of their own, so the
 # drivers (envrecon_hw) never link sim.

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <fstream>
 
 #include "recon/json_io.h"
@@ -104,6 +105,20 @@ TiltInfo TiltFromJson(const JsonIn& j) {
 }
 
 // images/NAME.png with NAME of [A-Za-z0-9_-], 1 to 64 characters.
+// The header and the first `count` data lines of a scan file being
+// acquired: what its manifest committed (anything after is not read).
+std::string CommittedLines(const std::string& text, long long count) {
+  size_t at = 0;
+  long long data = 0;
+  while (at < text.size() && data < count) {
+    const size_t nl = text.find('\n', at);
+    if (nl == std::string::npos) break;  // a partial line: the parser names it
+    if (text[at] != '#' && text.compare(at, std::strlen(kScanHeader), kScanHeader) != 0) ++data;
+    at = nl + 1;
+  }
+  return text.substr(0, data == count ? at : text.size());
+}
+
 bool ValidImagePath(const std::string& f) {
   constexpr std::string_view kDir = "images/", kExt = ".png";
   if (f.size() <= kDir.size() + kExt.size() || f.compare(0, kDir.size(), kDir) != 0 ||
@@ -222,25 +237,33 @@ std::string ToString(PoseSource source) {
   return "manual";
 }
 
+std::string ScanFileHeader() {
+  return std::string(kScanHeader) + " 1\n# index t_s tilt_commanded_rad tilt_measured_start_rad tilt_measured_end_rad count raw[count]\n";
+}
+
+std::string FormatScanLine(const ScanLine& line) {
+  std::string out;
+  out.reserve(line.raw.size() * 6 + 80);
+  AppendInt(out, line.index);
+  for (double v : {line.t_s, line.tilt_commanded_rad, line.tilt_measured_start_rad, line.tilt_measured_end_rad}) {
+    out += ' ';
+    AppendDouble(out, v);
+  }
+  out += ' ';
+  AppendInt(out, static_cast<long long>(line.raw.size()));
+  for (uint16_t w : line.raw) {
+    out += ' ';
+    AppendInt(out, w);
+  }
+  out += '\n';
+  return out;
+}
+
 std::string FormatScanFile(const Station& station) {
   std::string out;
   out.reserve(station.lines.size() * (station.lines.empty() ? 0 : station.lines[0].raw.size() * 6 + 80) + 200);
-  out += kScanHeader;
-  out += " 1\n# index t_s tilt_commanded_rad tilt_measured_start_rad tilt_measured_end_rad count raw[count]\n";
-  for (const ScanLine& line : station.lines) {
-    AppendInt(out, line.index);
-    for (double v : {line.t_s, line.tilt_commanded_rad, line.tilt_measured_start_rad, line.tilt_measured_end_rad}) {
-      out += ' ';
-      AppendDouble(out, v);
-    }
-    out += ' ';
-    AppendInt(out, static_cast<long long>(line.raw.size()));
-    for (uint16_t w : line.raw) {
-      out += ' ';
-      AppendInt(out, w);
-    }
-    out += '\n';
-  }
+  out += ScanFileHeader();
+  for (const ScanLine& line : station.lines) out += FormatScanLine(line);
   return out;
 }
 
@@ -375,17 +398,30 @@ void CheckDataset(const Dataset& ds, const std::string& where) {
 void WriteDataset(const Dataset& ds, const fs::path& dir) {
   CheckDataset(ds, dir.string());
   fs::create_directories(dir / "scans");
+  for (const Station& st : ds.stations) WriteText(dir / ScanPath(st), FormatScanFile(st));
+  if (ds.truth) {
+    fs::create_directories(dir / "ground_truth");
+    WriteText(dir / kPlanesPath, PlanesToJson(*ds.truth).dump(1) + "\n");
+    for (size_t s = 0; s < ds.truth->stations.size(); ++s)
+      WriteText(dir / TruthPath(ds.stations[s]), FormatTruthFile(ds.truth->stations[s]));
+  }
+  WriteManifest(ds, dir);
+}
+
+void WriteManifest(const Dataset& ds, const fs::path& dir) {
+  CheckDataset(ds, dir.string());
   json stations = json::array(), images = json::array();
   for (const Station& st : ds.stations) {
     for (const CameraShot& c : st.shots)
       images.push_back({{"file", c.file}, {"station", st.name}, {"t_s", c.t_s}, {"pan_rad", c.pan_rad},
                         {"tilt_rad", c.tilt_rad}, {"scanner_tilt_rad", c.scanner_tilt_rad}});
-    WriteText(dir / ScanPath(st), FormatScanFile(st));
-    stations.push_back({{"name", st.name},
-                        {"world_from_robot", PoseToJson(st.world_from_robot)},
-                        {"pose_source", ToString(st.pose_source)},
-                        {"scans", ScanPath(st)},
-                        {"lines", st.lines.size()}});
+    json sj = {{"name", st.name},
+               {"world_from_robot", PoseToJson(st.world_from_robot)},
+               {"pose_source", ToString(st.pose_source)},
+               {"scans", ScanPath(st)},
+               {"lines", st.lines.size()}};
+    if (st.acquiring) sj["acquiring"] = true;
+    stations.push_back(std::move(sj));
   }
   json manifest = {{"format", "envrecon-dataset"},
                    {"version", ds.format_version},
@@ -396,11 +432,8 @@ void WriteDataset(const Dataset& ds, const fs::path& dir) {
   if (ds.rig.camera) manifest["rig"]["camera"] = CameraToJson(*ds.rig.camera);
   if (ds.truth) {
     const GroundTruth& gt = *ds.truth;
-    fs::create_directories(dir / "ground_truth");
-    WriteText(dir / kPlanesPath, PlanesToJson(gt).dump(1) + "\n");
     json gts = json::array();
     for (size_t s = 0; s < gt.stations.size(); ++s) {
-      WriteText(dir / TruthPath(ds.stations[s]), FormatTruthFile(gt.stations[s]));
       json shots = json::array();
       for (const ShotTruth& t : gt.stations[s].shots)
         shots.push_back({{"world_from_camera", PoseToJson(t.world_from_camera)}, {"gain", t.gain}});
@@ -449,8 +482,11 @@ Dataset ReadDatasetFrom(const DatasetFileSource& read, const std::string& where)
     st.pose_source = *src;
     const std::string scans = sj["scans"].Str();
     if (scans != ScanPath(st)) sj["scans"].Fail("expected \"" + ScanPath(st) + "\"");
-    st.lines = ParseScanFile(read(scans), name(scans), beams);
     long long declared = sj["lines"].Int(0, 1ll << 31);
+    st.acquiring = sj.Has("acquiring") && sj["acquiring"].Bool();
+    std::string text = read(scans);
+    if (st.acquiring) text = CommittedLines(text, declared);
+    st.lines = ParseScanFile(text, name(scans), beams);
     if (declared != static_cast<long long>(st.lines.size()))
       sj["lines"].Fail("manifest says " + std::to_string(declared) + " lines, " + scans + " has " +
                        std::to_string(st.lines.size()));

@@ -50,6 +50,11 @@ struct Station {
   PoseSource pose_source = PoseSource::kManual;
   std::vector<ScanLine> lines;
   std::vector<CameraShot> shots;       // needs rig.camera
+  // Being acquired (envrecon acquire): the manifest's line count is the
+  // commit point, and lines after it in the scan file (one appended when the
+  // acquisition was killed before its manifest update, complete or not) are
+  // not read.
+  bool acquiring = false;
 };
 
 // world_from_camera of a shot from the station's pose and the rig.
@@ -130,6 +135,12 @@ void CheckDataset(const Dataset& dataset, const std::string& where);
 
 // Scan-file text (exposed for tests and fuzzing).
 std::string FormatScanFile(const Station& station);
+std::string ScanFileHeader();                        // the scan file's first lines
+std::string FormatScanLine(const ScanLine& line);    // one line of it, with its newline
+// The manifest alone (stations, images, rig, truth references), replaced
+// atomically; the scan, truth and image files are the caller's. For writers
+// that add to a dataset line by line (the acquisition).
+void WriteManifest(const Dataset& dataset, const std::filesystem::path& dir);
 std::vector<ScanLine> ParseScanFile(std::string_view text, const std::string& file, int beams);
 std::string FormatTruthFile(const StationTruth& truth);
 std::vector<TruthLine> ParseTruthFile(std::string_view text, const std::string& file, int beams);

@@ -26,6 +26,8 @@ uint64_t Mix(uint64_t x) {
   return x ^ (x >> 31);
 }
 
+constexpr uint64_t kGainSeed = 0xCA3E7A5ull;
+
 // What the sequential tilt pass hands to the parallel ray casting.
 struct LinePlan {
   ScanLine line;           // timestamps and tilt readings; raw filled later
@@ -83,6 +85,51 @@ void Count(SimStats& s, const BeamResult& r) {
 }
 
 }  // namespace
+
+uint64_t ShotNoiseSeed(uint64_t seed, size_t station, int tilt_index, int pan_index) {
+  return Mix(seed ^ Mix(0x1A6E + 1000 * station + 37 * static_cast<uint64_t>(tilt_index) + static_cast<uint64_t>(pan_index)));
+}
+
+double ShotGain(const CameraOptions& o, uint64_t seed, size_t station, int tilt_index, int pan_index) {
+  // The batch simulator draws the gains in order: station, tilt, pan.
+  std::mt19937_64 rng(Mix(seed ^ kGainSeed));
+  std::normal_distribution<double> log_gain(0.0, o.gain_log_sigma);
+  const size_t n = station * static_cast<size_t>(o.pans * o.tilts) + static_cast<size_t>(tilt_index * o.pans + pan_index);
+  for (size_t i = 0; i < n; ++i) log_gain(rng);
+  return o.gain_mean * std::exp(log_gain(rng));
+}
+
+StationTruth TruthOfLines(const Scene& scene, const Rig& rig, const LaserOptions& laser, const Eigen::Isometry3d& world_from_robot,
+                          const std::vector<ScanLine>& lines) {
+  LaserOptions clean = laser;
+  clean.noise_sigma_m = 0, clean.systematic_amplitude_m = 0, clean.dropout_probability = 0;
+  const RayCaster caster(scene);
+  LineCaster cast(caster, rig.scanner, rig.tilt, clean, 0.0);
+  LineMeasurement m;
+  StationTruth st;
+  st.world_from_robot = world_from_robot;
+  std::mt19937_64 rng(1);
+  for (const ScanLine& l : lines) {
+    const std::vector<double> tilts(static_cast<size_t>(cast.beams()), l.tilt_measured_start_rad);
+    cast.Cast(world_from_robot, tilts, rng, m);
+    TruthLine t;
+    t.tilt_true_start_rad = l.tilt_measured_start_rad;
+    t.tilt_true_end_rad = l.tilt_measured_end_rad;
+    for (const BeamResult& b : m.beams) {
+      t.surface.push_back(b.surface);
+      t.range_m.push_back(b.true_range_m);
+      t.mixed.push_back(b.mixed ? 1 : 0);
+    }
+    st.lines.push_back(std::move(t));
+  }
+  return st;
+}
+
+uint64_t StationSeed(uint64_t seed, size_t station) { return Mix(seed + 0x1000 * (station + 1)); }
+
+uint64_t LineSeed(uint64_t seed, size_t station, size_t line) {
+  return Mix(StationSeed(seed, station) ^ (line * 0x9E3779B97F4A7C15ull));
+}
 
 double SystematicPhase(uint64_t seed) {
   // One device: its systematic-error phase is fixed by the seed.
@@ -151,7 +198,7 @@ void TakePhotographs(const Scene& scene, const SimOptions& o, uint64_t seed, Sim
   ds.rig.camera = o.camera.PanTilt();
   ds.truth->camera = ds.rig.camera;
   const Webcam webcam(scene, o.camera.camera, o.camera.supersample);
-  std::mt19937_64 rng(Mix(seed ^ 0xCA3E7A5ull));
+  std::mt19937_64 rng(Mix(seed ^ kGainSeed));
   std::normal_distribution<double> log_gain(0.0, o.camera.gain_log_sigma);
   const long long total = static_cast<long long>(ds.stations.size()) * o.camera.pans * o.camera.tilts;
   long long done = 0;
@@ -175,7 +222,7 @@ void TakePhotographs(const Scene& scene, const SimOptions& o, uint64_t seed, Sim
                                      ScannerFromCamera(*ds.rig.camera, shot.pan_rad, shot.tilt_rad);
         st_truth.gain = o.camera.gain_mean * std::exp(log_gain(rng));
         const ImageF frame = webcam.Render(st_truth.world_from_camera, st_truth.gain);
-        result.images[shot.file] = Expose(frame, o.camera.noise, Mix(seed ^ Mix(0x1A6E + 1000 * si + 37 * ti + pi)));
+        result.images[shot.file] = Expose(frame, o.camera.noise, ShotNoiseSeed(seed, si, ti, pi));
         st.shots.push_back(shot);
         truth.shots.push_back(st_truth);
         if (progress) progress("photograph", ++done, total);
@@ -205,7 +252,7 @@ SimResult Simulate(const Scene& scene, const SimOptions& o, uint64_t seed, const
 
   for (size_t si = 0; si < scene.stations.size(); ++si) {
     const StationSpec& spec = scene.stations[si];
-    const uint64_t station_seed = Mix(seed + 0x1000 * (si + 1));
+    const uint64_t station_seed = StationSeed(seed, si);
     std::vector<LinePlan> plan = PlanSweep(o, scanner, station_seed);
     StationTruth st_truth;
     st_truth.world_from_robot = spec.world_from_robot;
@@ -218,7 +265,7 @@ SimResult Simulate(const Scene& scene, const SimOptions& o, uint64_t seed, const
       LineMeasurement m;
       for (size_t k; (k = next.fetch_add(1)) < plan.size();) {
         LinePlan& p = plan[k];
-        std::mt19937_64 rng(Mix(station_seed ^ (k * 0x9E3779B97F4A7C15ull)));
+        std::mt19937_64 rng(LineSeed(seed, si, k));
         s.cast_cpu_s += line_caster.Cast(spec.world_from_robot, p.beam_tilt, rng, m);
         s.rays += static_cast<long long>(line_caster.rays());
         TruthLine& tl = st_truth.lines[k];

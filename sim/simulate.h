@@ -81,6 +81,20 @@ struct SimResult {
 // The phase of the virtual device's systematic range error for a run's seed
 // (one device per seed: the batch simulator and the emulators agree).
 double SystematicPhase(uint64_t seed);
+// The seeds of a station's sweep (its tilt encoder) and of line `line`'s
+// range noise: an emulated scanner asked for that line draws the same noise.
+uint64_t StationSeed(uint64_t seed, size_t station);
+uint64_t LineSeed(uint64_t seed, size_t station, size_t line);
+// A photograph's exposure gain and sensor-noise seed, as the batch simulator
+// draws them for shot (tilt_index, pan_index) of station `station`.
+double ShotGain(const CameraOptions& options, uint64_t seed, size_t station, int tilt_index, int pan_index);
+uint64_t ShotNoiseSeed(uint64_t seed, size_t station, int tilt_index, int pan_index);
+
+// The true tilt and surfaces of scan lines measured at rest at their
+// tilt_measured_start_rad from the robot at world_from_robot: the noise-free
+// cast of `laser`'s beams (for datasets acquired from emulated devices).
+StationTruth TruthOfLines(const Scene& scene, const Rig& rig, const LaserOptions& laser,
+                          const Eigen::Isometry3d& world_from_robot, const std::vector<ScanLine>& lines);
 
 // Simulates one sweep per scene station. The ground truth's scene_file is
 // left for the caller, who copies the scene next to the dataset.
