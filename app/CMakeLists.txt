@@ -6,8 +6,8 @@ if(NOT ENVRECON_GIT_COMMIT)
 endif()
 
 envrecon_library(envrecon_app
-  SOURCES config.cpp commands.cpp calibrate.cpp decode.cpp
-  DEPS envrecon_recon envrecon_sim envrecon_eval envrecon_hw
+  SOURCES config.cpp commands.cpp calibrate.cpp decode.cpp acquire.cpp
+  DEPS envrecon_recon envrecon_sim envrecon_eval envrecon_hw envrecon_hw_emu
   PRIVATE_DEPS yaml-cpp embree opencv_core)
 target_compile_definitions(envrecon_app PRIVATE ENVRECON_VERSION="${PROJECT_VERSION}"
                                                 ENVRECON_GIT_COMMIT="${ENVRECON_GIT_COMMIT}")

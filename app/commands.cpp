@@ -38,8 +38,6 @@ namespace envrecon::app {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
-namespace {
-
 constexpr const char* kRunFile = "run.json";
 
 std::string UtcNow() {
@@ -116,6 +114,8 @@ ProgressFn MakeProgress(bool quiet) {
     *last = pct;
   };
 }
+
+namespace {
 
 json StatsJson(const sim::SimStats& s) {
   return {{"beams", s.beams}, {"returns", s.returns}, {"no_hit", s.no_hit}, {"weak_echo", s.weak},

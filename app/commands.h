@@ -6,7 +6,10 @@
 #include <string>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
 #include "app/config.h"
+#include "recon/log.h"
 #include "eval/segmentation_metrics.h"
 #include "recon/tsai.h"
 #include "sim/scene.h"
@@ -23,6 +26,14 @@ struct CommonArgs {
   std::string config_file;           // --config
   bool quiet = false;
 };
+
+// Shared by the commands: the time, the library versions for run.json, a
+// folder we may write into, the scene copied into a dataset, the progress line.
+std::string UtcNow();
+nlohmann::json Versions();
+void PrepareOutputDir(const std::filesystem::path& dir);
+std::string CopyScene(const sim::Scene& scene, const std::filesystem::path& dataset_dir);
+ProgressFn MakeProgress(bool quiet);
 
 // Loads a scene file, or the embedded corridor when `path` is empty.
 sim::Scene LoadSceneArg(const std::string& path);
@@ -73,6 +84,34 @@ struct DecodeArgs {
   bool quiet = false;
 };
 int RunDecode(const DecodeArgs& args);
+
+// envrecon acquire: one station's stop-and-go sweep and photographs through
+// the device drivers, into a dataset (new, added to, or --resume'd).
+struct AcquireArgs {
+  std::filesystem::path rig;   // RIG.yaml: the devices, the stations
+  std::string station;         // empty: the rig's first
+  bool resume = false;
+  CommonArgs common;           // out, --set, --config, quiet
+};
+int RunAcquire(const AcquireArgs& args);
+
+// envrecon emulate: the devices' wire protocols on ptys (TCP for CoLa),
+// answering from the simulator, until Ctrl-C or the duration.
+struct EmulateArgs {
+  std::vector<std::string> devices;  // sick-lms2xx, sick-cola, tmcl, ptu
+  CommonArgs common;                 // input: the scene; seed; --set
+  std::string station;               // the scene's station the robot stands at (empty: the first)
+  int microsteps_per_step = 16;
+  double pace = 1.0;                 // 1: the real baud rates; 0: as fast as possible
+  int port = 0;                      // CoLa's TCP port (0: any free one)
+  double corrupt = 0, drop = 0, stall = 0;
+  int burst = 32;
+  long reset_after = -1;             // the scanner resets (CoLa: disconnects) once after this many scans
+  double duration_s = 0;             // 0: until Ctrl-C
+  double timeout_scale = 1.0;        // written into the rig file for acquire
+  std::filesystem::path write_rig;   // a rig file naming the emulated devices, for acquire
+};
+int RunEmulate(const EmulateArgs& args);
 
 std::string VersionString();
 

@@ -95,6 +95,39 @@ int main(int argc, char** argv) {
   decode->add_option("-o,--output", dec.out, "CSV file to write (default: standard output)");
   decode->add_flag("-q,--quiet", dec.quiet, "no summary line unless frames were bad");
 
+  envrecon::app::AcquireArgs acq;
+  auto* acquire = app.add_subcommand("acquire", "the stop-and-go sweep and photographs of one station through the device drivers, "
+                                                "written crash-safe into a dataset");
+  acquire->add_option("--rig", acq.rig, "rig file (YAML): the devices' ports and the stations (docs/hardware.md)")
+      ->required()->check(CLI::ExistingFile);
+  acquire->add_option("--station", acq.station, "the station the robot stands at (default: the rig's first)");
+  acquire->add_flag("--resume", acq.resume, "continue an interrupted acquisition of the station");
+  AddCommonArgs(acquire, acq.common, kSimulation);
+  acquire->remove_option(acquire->get_option("--seed"));
+  acquire->add_option("-o,--output", acq.common.out, "dataset directory (created, or added to)")->required();
+
+  envrecon::app::EmulateArgs emu;
+  auto* emulate = app.add_subcommand("emulate", "serve emulated devices (their real protocols on ptys, CoLa on TCP) that answer "
+                                                "from the simulator, until Ctrl-C");
+  emulate->add_option("devices", emu.devices, "sick-lms2xx, sick-cola, tmcl, ptu (several share one tilt)")
+      ->required()->check(CLI::IsMember({"sick-lms2xx", "sick-cola", "tmcl", "ptu"}));
+  emulate->add_option("--scene", emu.common.input, "scene file (default: the embedded cartif corridor)");
+  emulate->add_option("--station", emu.station, "the scene's station the robot stands at (default: the first)");
+  AddCommonArgs(emulate, emu.common, kSimulation);
+  emulate->add_option("--write-rig", emu.write_rig, "write a rig file naming the emulated devices, for envrecon acquire");
+  emulate->add_option("--pace", emu.pace, "1: bytes at the real baud rates; 0: as fast as possible")->capture_default_str();
+  emulate->add_option("--microsteps", emu.microsteps_per_step, "stepper microsteps per tilt step")->capture_default_str();
+  emulate->add_option("--port", emu.port, "TCP port of sick-cola (0: any free one)")->capture_default_str();
+  emulate->add_option("--corrupt", emu.corrupt, "fault: fraction of the bytes sent that are corrupted (in bursts)")->capture_default_str();
+  emulate->add_option("--burst", emu.burst, "fault: bytes per burst of corruption or loss")->capture_default_str();
+  emulate->add_option("--drop", emu.drop, "fault: fraction of the bytes sent that are lost (in bursts)")->capture_default_str();
+  emulate->add_option("--stall", emu.stall, "fault: probability that a request gets no answer")->capture_default_str();
+  emulate->add_option("--reset-after", emu.reset_after, "fault: the scanner resets once after this many scans "
+                                                        "(CoLa: drops the connection); -1: never")->capture_default_str();
+  emulate->add_option("--timeout-scale", emu.timeout_scale, "the drivers' timeouts in the rig file, times the devices' documented ones")
+      ->capture_default_str();
+  emulate->add_option("--duration", emu.duration_s, "seconds to serve (0: until Ctrl-C)")->capture_default_str();
+
   auto* scene = app.add_subcommand("scene", "scene tools");
   scene->require_subcommand(1);
   envrecon::sim::CorridorSpec spec;
@@ -143,6 +176,8 @@ int main(int argc, char** argv) {
       return envrecon::app::RunCalibrate(cal);
     }
     if (decode->parsed()) return envrecon::app::RunDecode(dec);
+    if (acquire->parsed()) return envrecon::app::RunAcquire(acq);
+    if (emulate->parsed()) return envrecon::app::RunEmulate(emu);
     if (generate->parsed()) return envrecon::app::RunSceneGenerate(spec, gen_seed, gen_out);
     if (check->parsed()) return envrecon::app::RunSceneCheck(check_path);
   } catch (const envrecon::InputError& e) {

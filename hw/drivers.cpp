@@ -96,8 +96,14 @@ Lms2xxReply Lms2xxDriver::Transact(const std::vector<uint8_t>& request, uint8_t 
       in_ = Lms2xxStream();
     }
     if (recover && rec < o_.recoveries) {
-      if (log_) log_(link_.Name() + ": LMS2xx request 0x" + std::to_string(request[4]) + " failed (" + why + "); finding the scanner again");
-      Recover();
+      char cmd[8];
+      std::snprintf(cmd, sizeof cmd, "%02X", request[4]);
+      if (log_) log_(link_.Name() + ": LMS2xx request 0x" + cmd + " failed (" + why + "); finding the scanner again");
+      try {
+        Recover();
+      } catch (const DeviceError& e) {
+        why = e.what();
+      }
     }
   }
   throw DeviceError(link_.Name() + ": LMS2xx gave no answer to request 0x" + [&] {
@@ -118,7 +124,8 @@ void Lms2xxDriver::Connect() {
   // change whose reply was lost may still have taken effect, so after asking
   // for one the next round looks at the working speed first.
   std::string why;
-  for (int round = 0; round < 4; ++round) {
+  const Clock::time_point give_up = Clock::now() + o_.find_timeout;
+  for (int round = 0; round < 8; ++round) {
     int found_at = 0;
     for (int b : {o_.baud, 9600, 38400, 19200, 500000}) {
       link_.SetBaud(b);
@@ -132,7 +139,11 @@ void Lms2xxDriver::Connect() {
         break;
       }
     }
-    if (!found_at) break;
+    if (!found_at) {
+      if (Clock::now() > give_up) break;
+      --round;  // nothing at any speed yet: keep looking until find_timeout
+      continue;
+    }
     if (found_at != o_.baud) {
       Lms2xxReply a;
       if (TryOnce(Lms2xxSetMode(Lms2xxBaudMode(o_.baud)), 0xA0, o_.mode_timeout, a, why) && (a.data.empty() || a.data[0] != 0x00))
@@ -242,6 +253,16 @@ int32_t TmclDriver::MoveAndWait(int32_t steps) {
     std::this_thread::sleep_for(o_.poll_interval);
   }
   return ActualPosition();
+}
+
+void TmclDriver::ReferenceSearch() {
+  Transact(TmclReferenceSearch(0, o_.address, o_.motor));
+  const Clock::time_point deadline = Clock::now() + o_.move_timeout;
+  while (Transact(TmclReferenceSearch(2, o_.address, o_.motor)).value != 0) {
+    if (Clock::now() > deadline) throw DeviceError(link_.Name() + ": TMCL reference search did not end within " +
+                                                   std::to_string(o_.move_timeout.count()) + " ms");
+    std::this_thread::sleep_for(o_.poll_interval);
+  }
 }
 
 int32_t TmclDriver::ActualPosition() { return Transact(TmclGetActualPosition(o_.address, o_.motor)).value; }

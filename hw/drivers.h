@@ -42,6 +42,7 @@ struct Lms2xxDriverOptions {
   Millis mode_timeout{3000};     // mode changes
   Millis config_timeout{15000};  // configuration
   Millis ack_timeout{100};       // the ACK, sent at once (the telegram listing: within 60 ms)
+  Millis find_timeout{30000};    // how long Connect looks for the scanner (a reset LMS2xx is silent while it restarts)
   int retries = 3;               // per request, before recovering the link
   int recoveries = 2;            // per request: find the device's speed again and set it up
   void Check() const;
@@ -87,6 +88,9 @@ class TmclDriver {
   // reached; returns the actual position read back.
   int32_t MoveAndWait(int32_t microsteps);
   int32_t ActualPosition();
+  // Runs the module's reference search and waits for it to end (position 0
+  // is then the reference switch).
+  void ReferenceSearch();
   const DriverCounters& counters() const { return c_; }
 
  private:

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <thread>
 
+#include "hw/acquire.h"
 #include "hw/cola.h"
 #include "hw/lms2xx.h"
 #include "hw/ptu.h"
@@ -17,6 +18,7 @@
 #include "sim/line_caster.h"
 #include "sim/raycaster.h"
 #include "sim/simulate.h"
+#include "sim/webcam.h"
 
 namespace envrecon::hw {
 namespace {
@@ -50,6 +52,9 @@ bool Send(int fd, const std::vector<uint8_t>& bytes, int baud, double pace, cons
   constexpr size_t kChunk = 64;
   for (size_t at = 0; at < bytes.size() && !stop;) {
     const size_t n = std::min(kChunk, bytes.size() - at);
+    // The line's time passes before the bytes are there: the host cannot have
+    // a reply before the device could have sent it.
+    if (pace > 0) PaceBytes(static_cast<size_t>(static_cast<double>(n) / pace), baud);
     const ssize_t w = ::write(fd, bytes.data() + at, n);
     if (w < 0 && (errno == EAGAIN || errno == EINTR)) {
       pollfd p{fd, POLLOUT, 0};
@@ -58,7 +63,6 @@ bool Send(int fd, const std::vector<uint8_t>& bytes, int baud, double pace, cons
     }
     if (w < 0 && errno == EIO) return true;  // no slave open: the bytes fall on the floor, as on an unplugged line
     if (w <= 0) return false;
-    if (pace > 0) PaceBytes(static_cast<size_t>(static_cast<double>(w) / pace), baud);
     at += static_cast<size_t>(w);
   }
   return true;
@@ -174,8 +178,13 @@ void ServeLms2xx(int fd, const sim::Scene& scene, const Lms2xxEmulatorOptions& o
     return send(BuildLms2xxFrame(0x80, payload));
   };
   auto scan = [&]() {
-    const std::vector<double> tilts(static_cast<size_t>(line->beams()), tilt.AngleRad());
-    std::mt19937_64 rng(Mix(o.seed ^ Mix(static_cast<uint64_t>(stats.scans.load()) + 1)));
+    const double angle = tilt.AngleRad();
+    const std::vector<double> tilts(static_cast<size_t>(line->beams()), angle);
+    const double step = o.tilt.step_rad, kf = (angle - o.sweep_start_rad) / step;
+    const long k = std::lround(kf);
+    const bool on_sweep = std::abs(kf - k) < 1e-6 && k >= 0 && k < o.sweep_steps;
+    std::mt19937_64 rng(on_sweep ? sim::LineSeed(o.seed, o.station_index, static_cast<size_t>(k))
+                                 : Mix(o.seed ^ Mix(static_cast<uint64_t>(stats.scans.load()) + 1)));
     line->Cast(o.world_from_robot, tilts, rng, m);
     ++stats.scans;
     ++stats.replies;
@@ -484,6 +493,47 @@ void ServeCola(TcpListener& listener, const sim::Scene& scene, const ColaEmulato
     }
     ::close(fd);
   }
+}
+
+// ---- the simulated webcam ----
+
+namespace {
+
+class SimCam : public CameraBackend {
+ public:
+  SimCam(const sim::Scene& scene, const SimulatedCameraOptions& o, Eigen::Isometry3d* pose, double* gain)
+      : o_(o), ptu_(o.camera.PanTilt()), webcam_(scene, o.camera.camera, o.camera.supersample), pose_(pose), gain_(gain) {}
+  Image8 Capture(double pan, double tilt, double scanner_tilt) override {
+    const sim::CameraOptions& c = o_.camera;
+    // The shot of the simulator's grid nearest these angles.
+    const int pi = static_cast<int>(std::lround((pan - c.pan_start_rad) / (c.pan_step_rad != 0 ? c.pan_step_rad : 1)));
+    const int ti = static_cast<int>(std::lround((tilt - c.tilt_start_rad) / (c.tilt_step_rad != 0 ? c.tilt_step_rad : 1)));
+    const bool on_grid = pi >= 0 && pi < c.pans && ti >= 0 && ti < c.tilts;
+    const double gain = on_grid ? sim::ShotGain(c, o_.seed, o_.station_index, ti, pi) : c.gain_mean;
+    const Eigen::Isometry3d world_from_camera =
+        o_.world_from_robot * RobotFromScanner(o_.tilt, scanner_tilt) * ScannerFromCamera(ptu_, pan, tilt);
+    if (pose_) *pose_ = world_from_camera;
+    if (gain_) *gain_ = gain;
+    const uint64_t noise = on_grid ? sim::ShotNoiseSeed(o_.seed, o_.station_index, ti, pi) : Mix(o_.seed ^ ++shots_);
+    return sim::Expose(webcam_.Render(world_from_camera, gain), c.noise, noise);
+  }
+  std::string Name() const override { return "simulated webcam"; }
+
+ private:
+  SimulatedCameraOptions o_;
+  PanTiltInfo ptu_;
+  sim::Webcam webcam_;
+  Eigen::Isometry3d* pose_;
+  double* gain_;
+  uint64_t shots_ = 0;
+};
+
+}  // namespace
+
+std::unique_ptr<CameraBackend> MakeSimulatedCamera(const sim::Scene& scene, const SimulatedCameraOptions& o,
+                                                   Eigen::Isometry3d* last_world_from_camera, double* last_gain) {
+  o.camera.Check();
+  return std::make_unique<SimCam>(scene, o, last_world_from_camera, last_gain);
 }
 
 }  // namespace envrecon::hw

@@ -19,6 +19,7 @@
 #include "hw/device_scan.h"
 #include "recon/rig.h"
 #include "sim/laser.h"
+#include "sim/simulate.h"
 #include "sim/scene.h"
 
 namespace envrecon::hw {
@@ -88,6 +89,13 @@ struct Lms2xxEmulatorOptions {
   TiltInfo tilt;                    // where the scanner sits on its tilt
   Eigen::Isometry3d world_from_robot = Eigen::Isometry3d::Identity();
   uint64_t seed = 1;                // noise (and the device's systematic error phase)
+  // The sweep the host will run: a scan asked for at its line k's tilt draws
+  // the batch simulator's noise for station `station_index`, line k (so an
+  // acquisition through the emulators equals `envrecon simulate`, retries or
+  // not); scans elsewhere draw noise of their own.
+  size_t station_index = 0;
+  double sweep_start_rad = -45.0 * 3.14159265358979323846 / 180.0;
+  int sweep_steps = 1000;
   double pace = 1.0;                // 1: the real line speed; 0: unpaced
   EmulatorFaults faults;
 };
@@ -129,5 +137,20 @@ struct ColaEmulatorOptions {
 class TcpListener;
 void ServeCola(TcpListener& listener, const sim::Scene& scene, const ColaEmulatorOptions& o, TiltState& tilt, std::atomic<bool>& stop,
                EmulatorStats& stats);
+
+// The webcam stand-in: renders the scene where the pan-tilt unit points
+// (sim::Webcam), with the batch simulator's gain and noise for the shot.
+struct SimulatedCameraOptions {
+  sim::CameraOptions camera;
+  TiltInfo tilt;
+  Eigen::Isometry3d world_from_robot = Eigen::Isometry3d::Identity();
+  uint64_t seed = 1;
+  size_t station_index = 0;
+};
+
+class CameraBackend;
+std::unique_ptr<CameraBackend> MakeSimulatedCamera(const sim::Scene& scene, const SimulatedCameraOptions& options,
+                                                         Eigen::Isometry3d* last_world_from_camera = nullptr,
+                                                         double* last_gain = nullptr);
 
 }  // namespace envrecon::hw

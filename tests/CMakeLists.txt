@@ -31,5 +31,5 @@ envrecon_test(test_sim
   DEPS envrecon_sim)
 envrecon_test(test_hw SOURCES hw/test_lms2xx_frame.cpp hw/test_lms2xx.cpp hw/test_cola.cpp hw/test_tmcl_ptu.cpp hw/test_drivers.cpp
   DEPS envrecon_hw envrecon_hw_emu envrecon_sim)
-envrecon_test(test_app SOURCES app/test_cli.cpp app/test_foreign_clouds.cpp DEPS envrecon_app opencv_core)
+envrecon_test(test_app SOURCES app/test_cli.cpp app/test_foreign_clouds.cpp app/test_acquire.cpp DEPS envrecon_app opencv_core)
 add_dependencies(test_app envrecon)

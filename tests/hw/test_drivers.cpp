@@ -55,6 +55,7 @@ class Running {
 Lms2xxDriverOptions FastLms() {
   Lms2xxDriverOptions o;
   o.reply_timeout = Millis(300), o.mode_timeout = Millis(300), o.ack_timeout = Millis(60);
+  o.find_timeout = Millis(3000);
   return o;
 }
 
@@ -121,6 +122,7 @@ TEST(Lms2xxDriver, ASilentDeviceFailsWithItsNameAfterTheRetries) {
   Lms2xxDriverOptions o = FastLms();
   o.reply_timeout = o.mode_timeout = Millis(50);
   o.ack_timeout = Millis(20);
+  o.find_timeout = Millis(200);
   o.retries = 1;
   Lms2xxDriver lms(port, o);
   try {

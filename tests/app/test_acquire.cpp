@@ -1,0 +1,181 @@
+// envrecon acquire through envrecon emulate, as separate processes talking
+// over pseudo-terminals: what a user runs against the real robot.
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+
+#include <array>
+#include <chrono>
+#include <cstdio>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <thread>
+
+#include "recon/dataset.h"
+#include "tests/support/test_support.h"
+
+extern char** environ;
+
+namespace envrecon {
+namespace {
+
+using test::ReadFile;
+using test::TempDir;
+
+struct Result {
+  int code;
+  std::string out;
+};
+
+Result RunCli(const std::string& args) {
+  const std::string cmd = std::string(ENVRECON_BINARY) + " " + args + " 2>&1";
+  FILE* p = popen(cmd.c_str(), "r");
+  std::string out;
+  std::array<char, 4096> buf;
+  size_t n;
+  while ((n = fread(buf.data(), 1, buf.size(), p)) > 0) out.append(buf.data(), n);
+  const int status = pclose(p);
+  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
+}
+
+// A command running beside the test until it ends or is killed.
+class Background {
+ public:
+  explicit Background(const std::vector<std::string>& args, const std::string& log) {
+    std::vector<std::string> a = {"/bin/sh", "-c", std::string(ENVRECON_BINARY)};
+    for (const auto& s : args) a[2] += " " + s;
+    a[2] = "exec " + a[2] + " > " + log + " 2>&1";
+    std::vector<char*> argv;
+    for (auto& s : a) argv.push_back(s.data());
+    argv.push_back(nullptr);
+    if (posix_spawn(&pid_, "/bin/sh", nullptr, nullptr, argv.data(), environ) != 0) pid_ = -1;
+  }
+  ~Background() { Kill(SIGTERM); }
+  void Kill(int sig) {
+    if (pid_ <= 0) return;
+    ::kill(pid_, sig);
+    int st = 0;
+    ::waitpid(pid_, &st, 0);
+    pid_ = -1;
+  }
+  bool running() const { return pid_ > 0; }
+
+ private:
+  pid_t pid_ = -1;
+};
+
+// Waits for a file the background command writes (the emulator's rig file).
+bool WaitFor(const std::filesystem::path& p, double seconds) {
+  const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
+  while (std::chrono::steady_clock::now() < end) {
+    if (std::filesystem::exists(p)) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  return false;
+}
+
+// A short sweep, so each test takes seconds.
+const std::string kSweep = " --set tilt.steps=60 --set tilt.step_deg=1.5 --set tilt.settle_s=0";
+
+// Starts the emulators for one station of the corridor and returns the rig file.
+std::string Emulate(const TempDir& tmp, Background*& emu, const std::string& station, const std::string& extra) {
+  const std::string rig = (tmp / ("rig_" + station + ".yaml")).string();
+  emu = new Background({"emulate sick-lms2xx tmcl ptu --station", station, "--write-rig", rig, "--timeout-scale 0.3", kSweep, extra},
+                       (tmp / ("emu_" + station + ".log")).string());
+  EXPECT_TRUE(WaitFor(rig, 30)) << ReadFile(tmp / ("emu_" + station + ".log"));
+  return rig;
+}
+
+std::vector<std::vector<uint16_t>> Raw(const Station& st) {
+  std::vector<std::vector<uint16_t>> r;
+  for (const ScanLine& l : st.lines) r.push_back(l.raw);
+  return r;
+}
+
+TEST(Acquire, ThroughTheEmulatorsEqualsTheSimulatorAndScoresTheSame) {
+  TempDir tmp;
+  const std::string cam = " --set camera.pans=4 --set camera.tilts=2";
+  for (const std::string st : {"s0", "s1"}) {
+    Background* emu = nullptr;
+    const std::string rig = Emulate(tmp, emu, st, "--pace 0" + cam);
+    const Result r = RunCli("acquire --rig " + rig + " --station " + st + " -o " + (tmp / "ds").string() + " -q" + cam);
+    delete emu;
+    ASSERT_EQ(r.code, 0) << r.out;
+    EXPECT_NE(r.out.find("acquired"), std::string::npos) << r.out;
+  }
+  const Dataset acquired = ReadDataset(tmp / "ds");
+  ASSERT_EQ(acquired.stations.size(), 2u);
+  ASSERT_TRUE(acquired.truth.has_value());
+  EXPECT_EQ(acquired.stations[1].shots.size(), 8u);
+  // The same experiment simulated directly: the scans are the same words.
+  ASSERT_EQ(RunCli("run -o " + (tmp / "direct").string() + " -q" + kSweep + cam).code, 0);
+  const Dataset direct = ReadDataset(tmp / "direct");
+  for (size_t s = 0; s < 2; ++s) EXPECT_EQ(Raw(acquired.stations[s]), Raw(direct.stations[s])) << s;
+  // Reconstructed and scored, the plane metrics agree within 5%.
+  ASSERT_EQ(RunCli("reconstruct " + (tmp / "ds").string() + " -o " + (tmp / "rec").string() + " -q").code, 0);
+  const Result ev = RunCli("evaluate " + (tmp / "ds").string() + " " + (tmp / "rec").string() + " -o " + (tmp / "ev").string());
+  ASSERT_EQ(ev.code, 0) << ev.out;
+  const auto a = nlohmann::json::parse(ReadFile(tmp / "ev" / "metrics.json"))["planes"];
+  const auto d = nlohmann::json::parse(ReadFile(tmp / "direct" / "metrics.json"))["planes"];
+  EXPECT_EQ(a["correct"], d["correct"]);
+  for (const char* k : {"mean_normal_error_deg", "mean_offset_error_m", "mean_dimension_error_m"})
+    EXPECT_NEAR(a[k].get<double>(), d[k].get<double>(), 0.05 * d[k].get<double>()) << k;
+}
+
+TEST(Acquire, LosesNoLineThroughCorruptedBytesStallsAndAScannerReset) {
+  TempDir tmp;
+  Background* emu = nullptr;
+  const std::string rig = Emulate(tmp, emu, "s0", "--pace 0 --corrupt 0.01 --stall 0.02 --reset-after 25");
+  const Result r = RunCli("acquire --rig " + rig + " -o " + (tmp / "ds").string() + " --set camera.enabled=false");
+  delete emu;
+  ASSERT_EQ(r.code, 0) << r.out;
+  const auto run = nlohmann::json::parse(ReadFile(tmp / "ds" / "run.json"));
+  EXPECT_GE(run["drivers"]["scanner"]["recoveries"].get<int>(), 1) << run["drivers"].dump();
+  EXPECT_GT(run["drivers"]["scanner"]["retries"].get<int>(), 0);
+  ASSERT_EQ(RunCli("simulate \"\" -o " + (tmp / "direct").string() + " -q --set camera.enabled=false" + kSweep).code, 0);
+  EXPECT_EQ(Raw(ReadDataset(tmp / "ds").stations[0]), Raw(ReadDataset(tmp / "direct").stations[0]));
+}
+
+TEST(Acquire, KilledMidSweepLeavesAValidDatasetThatResumes) {
+  TempDir tmp;
+  Background* emu = nullptr;
+  // Paced at the real baud rates: a line takes tens of milliseconds.
+  const std::string rig = Emulate(tmp, emu, "s0", "--pace 1");
+  const std::string out = (tmp / "ds").string();
+  {
+    Background acq({"acquire --rig", rig, "-o", out, "-q --set camera.enabled=false"}, (tmp / "acq.log").string());
+    // Kill it once some lines are committed.
+    const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+    while (std::chrono::steady_clock::now() < end) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+      if (!std::filesystem::exists(tmp / "ds" / "manifest.json")) continue;
+      try {
+        if (ReadDataset(tmp / "ds").stations.at(0).lines.size() >= 10) break;
+      } catch (const InputError&) {
+      }
+    }
+    acq.Kill(SIGKILL);
+  }
+  const Dataset partial = ReadDataset(tmp / "ds");  // valid as it was left
+  ASSERT_EQ(partial.stations.size(), 1u);
+  EXPECT_TRUE(partial.stations[0].acquiring);
+  EXPECT_GE(partial.stations[0].lines.size(), 10u);
+  EXPECT_LT(partial.stations[0].lines.size(), 60u);
+  // Without --resume the dataset is not overwritten.
+  Result r = RunCli("acquire --rig " + rig + " -o " + out + " -q --set camera.enabled=false");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find("--resume"), std::string::npos) << r.out;
+  r = RunCli("acquire --rig " + rig + " -o " + out + " -q --resume --set camera.enabled=false");
+  delete emu;
+  ASSERT_EQ(r.code, 0) << r.out;
+  const Dataset full = ReadDataset(tmp / "ds");
+  ASSERT_EQ(full.stations[0].lines.size(), 60u);
+  EXPECT_FALSE(full.stations[0].acquiring);
+  for (size_t k = 0; k < partial.stations[0].lines.size(); ++k) EXPECT_EQ(full.stations[0].lines[k].raw, partial.stations[0].lines[k].raw);
+  ASSERT_EQ(RunCli("simulate \"\" -o " + (tmp / "direct").string() + " -q --set camera.enabled=false" + kSweep).code, 0);
+  EXPECT_EQ(Raw(full.stations[0]), Raw(ReadDataset(tmp / "direct").stations[0]));
+}
+
+}  // namespace
+}  // namespace envrecon
