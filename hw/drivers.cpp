@@ -353,4 +353,72 @@ long PtuDriver::Position(PtuAxis axis) {
   return std::lround(*r.number);
 }
 
+// ---- CoLa ----
+
+ColaDriver::ColaDriver(ByteLink& link, ColaDriverOptions options, DriverLog log)
+    : link_(link), o_(options), log_(std::move(log)), in_(options.flavour) {}
+
+ColaScanData ColaDriver::RequestScan() {
+  const std::string cmd = "sRN LMDscandata";
+  const std::vector<uint8_t> request = o_.flavour == ColaFlavour::kA
+                                           ? BuildColaA(cmd)
+                                           : BuildColaB(std::vector<uint8_t>(cmd.begin(), cmd.end()));
+  std::string why;
+  for (int attempt = 0; attempt <= o_.retries; ++attempt) {
+    if (attempt > 0) ++c_.retries;
+    ++c_.requests;
+    try {
+      link_.Write(request);
+      const Clock::time_point deadline = Clock::now() + o_.reply_timeout;
+      const uint64_t bad_before = in_.stats().bad_checksum;
+      uint8_t buf[4096];
+      for (;;) {
+        bool bad = false;
+        while (auto t = in_.Next()) {
+          const std::string_view text(reinterpret_cast<const char*>(t->payload.data()), t->payload.size());
+          if (text.rfind("sRA LMDscandata ", 0) != 0) continue;  // another telegram (an event, an error)
+          try {
+            return o_.flavour == ColaFlavour::kA ? ParseColaALmdScanData(text, link_.Name())
+                                                 : ParseColaBLmdScanData(t->payload, link_.Name());
+          } catch (const InputError& e) {
+            ++c_.bad_frames;
+            why = e.what();
+            bad = true;
+          }
+        }
+        if (bad) break;
+        if (in_.stats().bad_checksum != bad_before) {
+          c_.bad_frames += static_cast<long>(in_.stats().bad_checksum - bad_before);
+          why = "a reply failed its checksum";
+          break;
+        }
+        if (Left(deadline).count() == 0) {
+          ++c_.timeouts;
+          why = "no reply within " + std::to_string(o_.reply_timeout.count()) + " ms";
+          break;
+        }
+        const size_t n = link_.Read(buf, Left(deadline));
+        in_.Feed(std::span<const uint8_t>(buf, n));
+      }
+      link_.DiscardInput();
+      in_ = ColaStream(o_.flavour);
+    } catch (const TransportError& e) {
+      why = e.what();
+      if (log_) log_(why + "; reconnecting");
+      in_ = ColaStream(o_.flavour);
+      for (int k = 0; k < 3; ++k) {
+        try {
+          link_.Reopen();
+          ++c_.reconnects;
+          break;
+        } catch (const TransportError& again) {
+          why = again.what();
+          std::this_thread::sleep_for(Millis(100));
+        }
+      }
+    }
+  }
+  throw DeviceError(link_.Name() + ": CoLa scanner gave no scan after " + std::to_string(o_.retries + 1) + " tries (" + why + ")");
+}
+
 }  // namespace envrecon::hw

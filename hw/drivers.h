@@ -11,6 +11,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "hw/cola.h"
 #include "hw/device_scan.h"
 #include "hw/lms2xx.h"
 #include "hw/ptu.h"
@@ -129,6 +130,29 @@ class PtuDriver {
   DriverCounters c_;
   double pan_res_ = 0, tilt_res_ = 0;
   long pan_min_ = 0, pan_max_ = 0, tilt_min_ = 0, tilt_max_ = 0;
+};
+
+// SICK CoLa scanners (LMS1xx, TiM, LMS5xx) over TCP: one scan a request
+// ("sRN LMDscandata"), in CoLa-A or CoLa-B; a dropped connection is
+// reconnected and the request asked again.
+struct ColaDriverOptions {
+  ColaFlavour flavour = ColaFlavour::kB;
+  Millis reply_timeout{1000};
+  int retries = 3;
+};
+
+class ColaDriver {
+ public:
+  ColaDriver(ByteLink& link, ColaDriverOptions options, DriverLog log = {});
+  ColaScanData RequestScan();
+  const DriverCounters& counters() const { return c_; }
+
+ private:
+  ByteLink& link_;
+  ColaDriverOptions o_;
+  DriverLog log_;
+  ColaStream in_;
+  DriverCounters c_;
 };
 
 }  // namespace envrecon::hw

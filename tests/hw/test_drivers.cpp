@@ -179,5 +179,34 @@ TEST(PtuDriver, ReadsResolutionAndLimitsMovesAndRefusesPosesBeyondThem) {
   EXPECT_THROW(ptu.MoveTo(170 * kDeg, 0), DeviceError);  // beyond +-159 deg
 }
 
+TEST(ColaDriver, ScansOverTcpThroughCorruptionAndADroppedConnectionInBothFlavours) {
+  for (ColaFlavour flavour : {ColaFlavour::kA, ColaFlavour::kB}) {
+    Bench b;
+    TcpListener listener;
+    EmulatorStats stats;
+    ColaEmulatorOptions eo;
+    eo.laser = b.Lms(false).laser;
+    eo.tilt = b.Lms(false).tilt;
+    eo.faults.corrupt_fraction = 0.005;
+    eo.faults.disconnect_after = 6;  // the scanner drops the connection once
+    Running emu(b.stop, [&] { ServeCola(listener, b.scene, eo, b.tilt, b.stop, stats); });
+    TcpLink link("127.0.0.1", listener.port());
+    ColaDriverOptions o;
+    o.flavour = flavour;
+    o.reply_timeout = Millis(300);
+    o.retries = 6;
+    ColaDriver cola(link, o);
+    const ColaScanData ref = cola.RequestScan();
+    ASSERT_EQ(ref.scan.ranges_m.size(), 361u);
+    EXPECT_NEAR(ref.scan.ranges_m[180], 3.0, 0.0015);  // the wall ahead, in mm
+    for (int k = 0; k < 15; ++k) {
+      const ColaScanData s = cola.RequestScan();
+      ASSERT_EQ(s.scan.raw, ref.scan.raw) << "scan " << k;
+    }
+    EXPECT_EQ(stats.resets, 1);
+    EXPECT_GE(cola.counters().reconnects, 1);
+  }
+}
+
 }  // namespace
 }  // namespace envrecon::hw
