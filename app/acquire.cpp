@@ -17,6 +17,7 @@
 #include "hw/transport.h"
 #include "recon/error.h"
 #include "recon/json_io.h"
+#include "recon/range_word.h"
 #include "sim/scene_io.h"
 
 namespace envrecon::app {
@@ -68,8 +69,8 @@ json YamlToJson(const YAML::Node& n) {
 // The devices and stations of a rig file (docs/hardware.md).
 struct RigFile {
   std::string file;
-  std::string scanner_protocol = "lms2xx", scanner_port;
-  int scanner_baud = 500000;
+  std::string scanner_protocol = "lms2xx", scanner_port, scanner_host;
+  int scanner_baud = 500000, scanner_tcp_port = 2112;
   std::string tilt_port;
   int tilt_baud = 9600, tilt_address = 1, microsteps_per_step = 16, max_speed = 20000, max_accel = 5000;
   bool reference_search = false;
@@ -117,9 +118,15 @@ RigFile ReadRigFile(const fs::path& path) {
   };
   const JsonIn sc = in["scanner"];
   if (sc.Has("protocol")) r.scanner_protocol = sc["protocol"].Str();
-  if (r.scanner_protocol != "lms2xx") sc["protocol"].Fail("only lms2xx is driven by acquire so far (cola-a/cola-b: envrecon decode reads them)");
-  r.scanner_port = sc["port"].Str();
-  r.scanner_baud = int_of(sc, "baud", r.scanner_baud, 9600, 500000);
+  if (r.scanner_protocol == "lms2xx") {
+    r.scanner_port = sc["port"].Str();
+    r.scanner_baud = int_of(sc, "baud", r.scanner_baud, 9600, 500000);
+  } else if (r.scanner_protocol == "cola-a" || r.scanner_protocol == "cola-b") {
+    r.scanner_host = sc["host"].Str();
+    r.scanner_tcp_port = int_of(sc, "port", r.scanner_tcp_port, 1, 65535);
+  } else {
+    sc["protocol"].Fail("lms2xx (serial), cola-a or cola-b (TCP)");
+  }
   const JsonIn t = in["tilt"];
   r.tilt_port = t["port"].Str();
   r.tilt_baud = int_of(t, "baud", r.tilt_baud, 9600, 500000);
@@ -253,16 +260,42 @@ int RunAcquire(const AcquireArgs& a) {
   auto say = [&](const std::string& m) {
     if (!a.common.quiet) std::fprintf(stderr, "envrecon: %s\n", m.c_str());
   };
-  hw::SerialPort scan_port(rig.scanner_port, 9600);
-  hw::Lms2xxDriverOptions lo;
-  lo.baud = rig.scanner_baud;
-  lo.fov_deg = static_cast<int>(std::lround(o.sim.laser.fov_rad / kDeg));
-  lo.resolution_deg = o.sim.laser.resolution_rad / kDeg;
-  lo.reply_timeout = Scaled(lo.reply_timeout, ts), lo.mode_timeout = Scaled(lo.mode_timeout, ts);
-  lo.config_timeout = Scaled(lo.config_timeout, ts), lo.ack_timeout = Scaled(lo.ack_timeout, ts);
-  lo.find_timeout = Scaled(lo.find_timeout, ts);
-  hw::Lms2xxDriver lms(scan_port, lo, say);
-  lms.Connect();
+  std::unique_ptr<hw::ByteLink> scan_link;
+  std::unique_ptr<hw::Lms2xxDriver> lms;
+  std::unique_ptr<hw::ColaDriver> cola;
+  std::function<std::vector<uint16_t>()> scan;
+  if (rig.scanner_protocol == "lms2xx") {
+    scan_link = std::make_unique<hw::SerialPort>(rig.scanner_port, 9600);
+    hw::Lms2xxDriverOptions lo;
+    lo.baud = rig.scanner_baud;
+    lo.fov_deg = static_cast<int>(std::lround(o.sim.laser.fov_rad / kDeg));
+    lo.resolution_deg = o.sim.laser.resolution_rad / kDeg;
+    lo.reply_timeout = Scaled(lo.reply_timeout, ts), lo.mode_timeout = Scaled(lo.mode_timeout, ts);
+    lo.config_timeout = Scaled(lo.config_timeout, ts), lo.ack_timeout = Scaled(lo.ack_timeout, ts);
+    lo.find_timeout = Scaled(lo.find_timeout, ts);
+    lms = std::make_unique<hw::Lms2xxDriver>(*scan_link, lo, say);
+    lms->Connect();
+    scan = [&] { return lms->RequestScan().raw; };
+  } else {
+    scan_link = std::make_unique<hw::TcpLink>(rig.scanner_host, rig.scanner_tcp_port, Scaled(hw::Millis(3000), ts));
+    hw::ColaDriverOptions co;
+    co.flavour = rig.scanner_protocol == "cola-a" ? hw::ColaFlavour::kA : hw::ColaFlavour::kB;
+    co.reply_timeout = Scaled(co.reply_timeout, ts);
+    cola = std::make_unique<hw::ColaDriver>(*scan_link, co, say);
+    const RangeUnits units = o.sim.laser.units;
+    const int beams = want.scanner.Beams();
+    scan = [&cola, units, beams] {
+      const hw::ColaScanData d = cola->RequestScan();
+      if (static_cast<int>(d.scan.ranges_m.size()) != beams)
+        throw hw::DeviceError("CoLa scanner sent " + std::to_string(d.scan.ranges_m.size()) + " values, the rig has " +
+                              std::to_string(beams) + " beams");
+      // As LMS2xx words: the dataset's one range format.
+      std::vector<uint16_t> w(d.scan.ranges_m.size());
+      for (size_t j = 0; j < w.size(); ++j)
+        w[j] = std::isfinite(d.scan.ranges_m[j]) ? QuantiseRange(d.scan.ranges_m[j], units) : kCodeNoEcho;
+      return w;
+    };
+  }
   hw::SerialPort tilt_port(rig.tilt_port, rig.tilt_baud);
   hw::TmclDriverOptions to;
   to.address = static_cast<uint8_t>(rig.tilt_address);
@@ -309,7 +342,7 @@ int RunAcquire(const AcquireArgs& a) {
     shots = {c.pans, c.tilts, c.pan_start_rad, c.pan_step_rad, c.tilt_start_rad, c.tilt_step_rad, c.scanner_tilt_rad};
   }
   CatchStopSignals();
-  const hw::AcquireReport rep = hw::AcquireStation(ds, si, dir, sweep, shots, {&lms, &tmcl, ptu.get(), cam.get()}, g_stop,
+  const hw::AcquireReport rep = hw::AcquireStation(ds, si, dir, sweep, shots, {scan, &tmcl, ptu.get(), cam.get()}, g_stop,
                                                    MakeProgress(a.common.quiet));
   const bool complete = !rep.stopped;
   if (complete && rig.emulated && std::all_of(ds.stations.begin(), ds.stations.end(), [](const Station& s) { return !s.acquiring; }))
@@ -331,13 +364,14 @@ int RunAcquire(const AcquireArgs& a) {
               {"photographs_written", rep.shots_written},
               {"complete", complete},
               {"seconds", rep.seconds},
-              {"drivers", {{"scanner", counters(lms.counters())}, {"tilt", counters(tmcl.counters())}}}};
+              {"drivers", {{"scanner", counters(lms ? lms->counters() : cola->counters())}, {"tilt", counters(tmcl.counters())}}}};
   if (ptu) run["drivers"]["ptu"] = counters(ptu->counters());
   WriteFileAtomic(dir / "run.json", run.dump(2) + "\n");
   const Station& st = ds.stations[si];
   std::printf("%s %s: station %s, %zu lines, %zu photographs in %.1f s (scanner: %ld retries, %ld recoveries)\n",
               complete ? "acquired" : "stopped", dir.string().c_str(), station_name.c_str(), st.lines.size(), st.shots.size(),
-              rep.seconds, lms.counters().retries, lms.counters().recoveries);
+              rep.seconds, (lms ? lms->counters() : cola->counters()).retries,
+              lms ? lms->counters().recoveries : cola->counters().reconnects);
   if (!complete) {
     std::printf("the dataset is valid up to line %zu; envrecon acquire --rig %s -o %s --station %s --resume continues it\n",
                 st.lines.size(), rig.file.c_str(), dir.string().c_str(), station_name.c_str());
@@ -382,10 +416,11 @@ int RunEmulate(const EmulateArgs& a) {
       listener = std::make_unique<hw::TcpListener>(a.port);
       hw::ColaEmulatorOptions co;
       co.laser = o.sim.laser, co.tilt = tilt, co.world_from_robot = station.world_from_robot, co.seed = a.common.seed;
+      co.station_index = si, co.sweep_start_rad = o.sim.tilt.start_rad, co.sweep_steps = o.sim.tilt.steps;
       co.faults = faults;
       threads.emplace_back([&, co] { hw::ServeCola(*listener, scene, co, tilt_state, stop, s); });
       std::printf("sick-cola 127.0.0.1:%d\n", listener->port());
-      devices["sick-cola"] = {{"host", "127.0.0.1"}, {"port", listener->port()}};
+      devices["scanner"] = {{"protocol", "cola-b"}, {"host", "127.0.0.1"}, {"port", listener->port()}};
       continue;
     }
     ptys.push_back(std::make_unique<hw::PtyPair>());

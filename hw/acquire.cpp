@@ -87,7 +87,7 @@ void AppendDurably(const fs::path& path, const std::string& text) {
 AcquireReport AcquireStation(Dataset& ds, size_t si, const fs::path& dir, const SweepPlan& sweep, const ShotPlan& shots,
                              AcquireDevices dev, const std::atomic<bool>& stop, const ProgressFn& progress) {
   sweep.Check(ds.rig.tilt);
-  if (!dev.scanner || !dev.tilt) throw OptionError("acquisition needs the scanner and the tilt");
+  if (!dev.scan || !dev.tilt) throw OptionError("acquisition needs the scanner and the tilt");
   if (shots.pans * shots.tilts > 0 && (!dev.ptu || !dev.camera || !ds.rig.camera))
     throw OptionError("photographs need the pan-tilt unit, a camera and rig.camera");
   const auto t0 = Clock::now();
@@ -121,11 +121,10 @@ AcquireReport AcquireStation(Dataset& ds, size_t si, const fs::path& dir, const 
     std::this_thread::sleep_for(std::chrono::duration<double>(sweep.settle_s));
     line.tilt_measured_start_rad = sweep.reference_rad + reached * rad_per_microstep;
     line.t_s = now_s();
-    const DeviceScan s = dev.scanner->RequestScan();
-    if (static_cast<int>(s.raw.size()) != ds.rig.scanner.Beams())
-      throw DeviceError("scanner sent " + std::to_string(s.raw.size()) + " values, the rig has " +
+    line.raw = dev.scan();
+    if (static_cast<int>(line.raw.size()) != ds.rig.scanner.Beams())
+      throw DeviceError("scanner sent " + std::to_string(line.raw.size()) + " values, the rig has " +
                         std::to_string(ds.rig.scanner.Beams()) + " beams");
-    line.raw = s.raw;
     line.tilt_measured_end_rad = sweep.reference_rad + dev.tilt->ActualPosition() * rad_per_microstep;
     if (!st.lines.empty() && line.t_s < st.lines.back().t_s) line.t_s = st.lines.back().t_s;
     // Durable, then committed, then reported.

@@ -50,7 +50,9 @@ struct ShotPlan {
 };
 
 struct AcquireDevices {
-  Lms2xxDriver* scanner = nullptr;
+  // One scan line as the dataset stores it: an LMS2xx word per beam
+  // (recon/range_word.h; a CoLa scanner's ranges are quantised to them).
+  std::function<std::vector<uint16_t>()> scan;
   TmclDriver* tilt = nullptr;
   PtuDriver* ptu = nullptr;          // with camera, or neither
   CameraBackend* camera = nullptr;

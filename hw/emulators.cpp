@@ -462,8 +462,13 @@ void ServeCola(TcpListener& listener, const sim::Scene& scene, const ColaEmulato
           }
           std::vector<uint8_t> out;
           if (cmd.rfind("sRN LMDscandata", 0) == 0) {
-            const std::vector<double> tilts(static_cast<size_t>(line.beams()), tilt.AngleRad());
-            std::mt19937_64 rng(Mix(o.seed ^ Mix(static_cast<uint64_t>(stats.scans.load()) + 7)));
+            const double angle = tilt.AngleRad();
+            const std::vector<double> tilts(static_cast<size_t>(line.beams()), angle);
+            const double kf = (angle - o.sweep_start_rad) / o.tilt.step_rad;
+            const long k = std::lround(kf);
+            const bool on_sweep = std::abs(kf - k) < 1e-6 && k >= 0 && k < o.sweep_steps;
+            std::mt19937_64 rng(on_sweep ? sim::LineSeed(o.seed, o.station_index, static_cast<size_t>(k))
+                                         : Mix(o.seed ^ Mix(static_cast<uint64_t>(stats.scans.load()) + 7)));
             line.Cast(o.world_from_robot, tilts, rng, m);
             ColaScanSpec spec;
             spec.scan_counter = static_cast<uint16_t>(stats.scans.load());

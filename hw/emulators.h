@@ -132,6 +132,9 @@ struct ColaEmulatorOptions {
   TiltInfo tilt;
   Eigen::Isometry3d world_from_robot = Eigen::Isometry3d::Identity();
   uint64_t seed = 1;
+  size_t station_index = 0;  // the simulator's noise for the sweep's lines, as Lms2xxEmulatorOptions
+  double sweep_start_rad = -45.0 * 3.14159265358979323846 / 180.0;
+  int sweep_steps = 1000;
   EmulatorFaults faults;
 };
 class TcpListener;

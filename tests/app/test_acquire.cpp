@@ -13,6 +13,7 @@
 #include <thread>
 
 #include "recon/dataset.h"
+#include "recon/range_word.h"
 #include "tests/support/test_support.h"
 
 extern char** environ;
@@ -135,6 +136,33 @@ TEST(Acquire, LosesNoLineThroughCorruptedBytesStallsAndAScannerReset) {
   EXPECT_GT(run["drivers"]["scanner"]["retries"].get<int>(), 0);
   ASSERT_EQ(RunCli("simulate \"\" -o " + (tmp / "direct").string() + " -q --set camera.enabled=false" + kSweep).code, 0);
   EXPECT_EQ(Raw(ReadDataset(tmp / "ds").stations[0]), Raw(ReadDataset(tmp / "direct").stations[0]));
+}
+
+TEST(Acquire, ACoLaScannerOverTcpGivesTheSimulatorsRanges) {
+  TempDir tmp;
+  const std::string rig = (tmp / "rig.yaml").string();
+  auto* emu = new Background({"emulate sick-cola tmcl --write-rig", rig, "--pace 0 --timeout-scale 0.3", kSweep},
+                             (tmp / "emu.log").string());
+  ASSERT_TRUE(WaitFor(rig, 30)) << ReadFile(tmp / "emu.log");
+  const Result r = RunCli("acquire --rig " + rig + " -o " + (tmp / "ds").string() + " -q --set camera.enabled=false");
+  delete emu;
+  ASSERT_EQ(r.code, 0) << r.out;
+  ASSERT_EQ(RunCli("simulate \"\" -o " + (tmp / "direct").string() + " -q --set camera.enabled=false" + kSweep).code, 0);
+  const Station a = ReadDataset(tmp / "ds").stations[0], d = ReadDataset(tmp / "direct").stations[0];
+  ASSERT_EQ(a.lines.size(), d.lines.size());
+  long same = 0, ranges = 0;
+  for (size_t k = 0; k < a.lines.size(); ++k)
+    for (size_t j = 0; j < a.lines[k].raw.size(); ++j) {
+      const DecodedRange x = DecodeRange(a.lines[k].raw[j], RangeUnits::kMillimetre), y = DecodeRange(d.lines[k].raw[j], RangeUnits::kMillimetre);
+      if (!y.valid) {
+        EXPECT_FALSE(x.valid);  // CoLa sends 0 for no echo: the dataset's "no echo" code
+        continue;
+      }
+      ++ranges;
+      same += x.valid && x.code == y.code;  // millimetres both ways; the flag bits are the LMS2xx's own
+    }
+  EXPECT_GT(ranges, 10000);
+  EXPECT_EQ(same, ranges);
 }
 
 TEST(Acquire, KilledMidSweepLeavesAValidDatasetThatResumes) {
