@@ -161,6 +161,12 @@ void Lms2xxDriver::Connect() {
 
 DeviceScan Lms2xxDriver::RequestScan() {
   const Lms2xxReply r = Transact(Lms2xxRequestScan(), 0xB0, o_.reply_timeout);
+  // The device's own state, said once whenever it changes (pollution, errors).
+  if (r.status != last_status_ && log_) {
+    const Lms2xxStatus st = DecodeLms2xxStatus(r.status);
+    if (st.severity >= 2 || st.pollution || st.implausible) log_(link_.Name() + ": LMS2xx reports " + st.Describe());
+  }
+  last_status_ = r.status;
   // Rebuild the telegram the reply came from to decode it (address 0x80.., status kept).
   std::vector<uint8_t> p = {0xB0};
   p.insert(p.end(), r.data.begin(), r.data.end());

@@ -69,6 +69,7 @@ class Lms2xxDriver {
   DriverLog log_;
   Lms2xxStream in_;
   DriverCounters c_;
+  uint8_t last_status_ = 0x10;  // the status byte of the last reply
 };
 
 struct TmclDriverOptions {

@@ -53,12 +53,14 @@ class Background {
     if (posix_spawn(&pid_, "/bin/sh", nullptr, nullptr, argv.data(), environ) != 0) pid_ = -1;
   }
   ~Background() { Kill(SIGTERM); }
-  void Kill(int sig) {
-    if (pid_ <= 0) return;
+  // Sends `sig` and waits; the exit code (128 + signal when killed by one).
+  int Kill(int sig) {
+    if (pid_ <= 0) return -1;
     ::kill(pid_, sig);
     int st = 0;
     ::waitpid(pid_, &st, 0);
     pid_ = -1;
+    return WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
   }
   bool running() const { return pid_ > 0; }
 
@@ -165,6 +167,33 @@ TEST(Acquire, ACoLaScannerOverTcpGivesTheSimulatorsRanges) {
   EXPECT_EQ(same, ranges);
 }
 
+// Waits until the dataset at `dir` has committed at least `lines` lines.
+void WaitForLines(const std::filesystem::path& dir, size_t lines) {
+  const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  while (std::chrono::steady_clock::now() < end) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    if (!std::filesystem::exists(dir / "manifest.json")) continue;
+    try {
+      if (ReadDataset(dir).stations.at(0).lines.size() >= lines) return;
+    } catch (const InputError&) {
+    }
+  }
+}
+
+TEST(Acquire, CtrlCStopsAfterTheCurrentLineWithAValidDataset) {
+  TempDir tmp;
+  Background* emu = nullptr;
+  const std::string rig = Emulate(tmp, emu, "s0", "--pace 1");
+  Background acq({"acquire --rig", rig, "-o", (tmp / "ds").string(), "--set camera.enabled=false"}, (tmp / "acq.log").string());
+  WaitForLines(tmp / "ds", 5);
+  EXPECT_EQ(acq.Kill(SIGINT), 130) << ReadFile(tmp / "acq.log");
+  delete emu;
+  EXPECT_NE(ReadFile(tmp / "acq.log").find("--resume continues it"), std::string::npos) << ReadFile(tmp / "acq.log");
+  const Dataset ds = ReadDataset(tmp / "ds");
+  EXPECT_TRUE(ds.stations[0].acquiring);
+  EXPECT_GE(ds.stations[0].lines.size(), 5u);
+}
+
 TEST(Acquire, KilledMidSweepLeavesAValidDatasetThatResumes) {
   TempDir tmp;
   Background* emu = nullptr;
@@ -173,16 +202,7 @@ TEST(Acquire, KilledMidSweepLeavesAValidDatasetThatResumes) {
   const std::string out = (tmp / "ds").string();
   {
     Background acq({"acquire --rig", rig, "-o", out, "-q --set camera.enabled=false"}, (tmp / "acq.log").string());
-    // Kill it once some lines are committed.
-    const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(60);
-    while (std::chrono::steady_clock::now() < end) {
-      std::this_thread::sleep_for(std::chrono::milliseconds(50));
-      if (!std::filesystem::exists(tmp / "ds" / "manifest.json")) continue;
-      try {
-        if (ReadDataset(tmp / "ds").stations.at(0).lines.size() >= 10) break;
-      } catch (const InputError&) {
-      }
-    }
+    WaitForLines(tmp / "ds", 10);  // kill it once some lines are committed
     acq.Kill(SIGKILL);
   }
   const Dataset partial = ReadDataset(tmp / "ds");  // valid as it was left

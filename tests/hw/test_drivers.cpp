@@ -5,6 +5,7 @@
 #include <cmath>
 #include <thread>
 
+#include "hw/acquire.h"
 #include "hw/drivers.h"
 #include "hw/emulators.h"
 #include "hw/transport.h"
@@ -177,6 +178,15 @@ TEST(PtuDriver, ReadsResolutionAndLimitsMovesAndRefusesPosesBeyondThem) {
   EXPECT_EQ(state.tilt, std::lround(-10 * kDeg / ptu.tilt_rad_per_position()));
   EXPECT_EQ(ptu.Position(PtuAxis::kPan), state.pan.load());
   EXPECT_THROW(ptu.MoveTo(170 * kDeg, 0), DeviceError);  // beyond +-159 deg
+}
+
+TEST(V4l2Camera, AMissingDeviceIsADeviceErrorNamingIt) {
+  try {
+    OpenV4l2Camera("/dev/video_envrecon_none", 640, 480);
+    FAIL() << "opened a device that does not exist";
+  } catch (const DeviceError& e) {
+    EXPECT_NE(std::string(e.what()).find("/dev/video_envrecon_none"), std::string::npos) << e.what();
+  }
 }
 
 TEST(ColaDriver, ScansOverTcpThroughCorruptionAndADroppedConnectionInBothFlavours) {
