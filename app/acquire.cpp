@@ -393,7 +393,7 @@ int RunEmulate(const EmulateArgs& a) {
   const sim::StationSpec& station = scene.stations[si];
   hw::EmulatorFaults faults;
   faults.corrupt_fraction = a.corrupt, faults.burst_bytes = a.burst, faults.drop_fraction = a.drop;
-  faults.stall_probability = a.stall, faults.reset_after = a.reset_after, faults.disconnect_after = a.reset_after;
+  faults.stall_probability = a.stall, faults.stall_s = a.stall_s, faults.reset_after = a.reset_after, faults.disconnect_after = a.reset_after;
   faults.seed = a.common.seed;
   faults.Check();
   const TiltInfo tilt = o.sim.mount.Tilt(o.sim.tilt.step_rad);

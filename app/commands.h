@@ -105,6 +105,7 @@ struct EmulateArgs {
   double pace = 1.0;                 // 1: the real baud rates; 0: as fast as possible
   int port = 0;                      // CoLa's TCP port (0: any free one)
   double corrupt = 0, drop = 0, stall = 0;
+  double stall_s = 0.5;              // a stall's length before the late answer (0: never answered)
   int burst = 32;
   long reset_after = -1;             // the scanner resets (CoLa: disconnects) once after this many scans
   double duration_s = 0;             // 0: until Ctrl-C

@@ -121,7 +121,9 @@ int main(int argc, char** argv) {
   emulate->add_option("--corrupt", emu.corrupt, "fault: fraction of the bytes sent that are corrupted (in bursts)")->capture_default_str();
   emulate->add_option("--burst", emu.burst, "fault: bytes per burst of corruption or loss")->capture_default_str();
   emulate->add_option("--drop", emu.drop, "fault: fraction of the bytes sent that are lost (in bursts)")->capture_default_str();
-  emulate->add_option("--stall", emu.stall, "fault: probability that a request gets no answer")->capture_default_str();
+  emulate->add_option("--stall", emu.stall, "fault: probability that a request stalls the device")->capture_default_str();
+  emulate->add_option("--stall-s", emu.stall_s, "fault: a stall's length before the device answers after all, s (0: never)")
+      ->capture_default_str();
   emulate->add_option("--reset-after", emu.reset_after, "fault: the scanner resets once after this many scans "
                                                         "(CoLa: drops the connection); -1: never")->capture_default_str();
   emulate->add_option("--timeout-scale", emu.timeout_scale, "the drivers' timeouts in the rig file, times the devices' documented ones")

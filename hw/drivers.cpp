@@ -92,8 +92,7 @@ Lms2xxReply Lms2xxDriver::Transact(const std::vector<uint8_t>& request, uint8_t 
         } catch (const TransportError&) {
         }
       }
-      link_.DiscardInput();
-      in_ = Lms2xxStream();
+      if (!Resync()) break;  // nothing answers at this speed: find the scanner again
     }
     if (recover && rec < o_.recoveries) {
       char cmd[8];
@@ -111,6 +110,31 @@ Lms2xxReply Lms2xxDriver::Transact(const std::vector<uint8_t>& request, uint8_t 
     std::snprintf(b, sizeof b, "%02X", request[4]);
     return std::string(b);
   }() + " after " + std::to_string(o_.retries + 1) + " tries and " + std::to_string(recover ? o_.recoveries : 0) + " recoveries (" + why + ")");
+}
+
+bool Lms2xxDriver::Resync() {
+  // The reply to a request we gave up on may still be on its way, and would
+  // pass for the answer to the next one (0xB0 replies carry no request id).
+  // The scanner answers in order: ask for its status and drop everything
+  // that comes before that answer; a stalled scanner gets a few reply times.
+  in_ = Lms2xxStream();
+  uint8_t buf[1024];
+  for (int i = 0; i < 2; ++i) {
+    try {
+      ++c_.requests;
+      link_.Write(Lms2xxRequestStatus());
+      const Clock::time_point deadline = Clock::now() + std::max(Millis(500), 4 * o_.reply_timeout);
+      while (Left(deadline).count() > 0) {
+        const size_t n = link_.Read(buf, std::min(Left(deadline), Millis(50)));
+        in_.Feed(std::span<const uint8_t>(buf, n));
+        while (auto e = in_.Next())
+          if (e->kind == Lms2xxEvent::Kind::kTelegram && e->telegram[1] >= 0x80 && e->telegram[4] == 0xB1) return true;
+      }
+    } catch (const TransportError&) {
+      return false;
+    }
+  }
+  return false;
 }
 
 void Lms2xxDriver::Recover() {
@@ -252,13 +276,18 @@ void TmclDriver::Configure() {
 int32_t TmclDriver::MoveAndWait(int32_t steps) {
   Transact(TmclMoveTo(steps, o_.address, o_.motor));
   const Clock::time_point deadline = Clock::now() + o_.move_timeout;
-  while (Transact(TmclGetPositionReached(o_.address, o_.motor)).value == 0) {
+  // "Reached" and the actual position read back: a late reply to an earlier
+  // poll cannot end the wait while the motor is still elsewhere.
+  for (;;) {
+    if (Transact(TmclGetPositionReached(o_.address, o_.motor)).value != 0) {
+      const int32_t at = ActualPosition();
+      if (at == steps) return at;
+    }
     if (Clock::now() > deadline)
       throw DeviceError(link_.Name() + ": TMCL move to " + std::to_string(steps) + " not reached within " +
                         std::to_string(o_.move_timeout.count()) + " ms");
     std::this_thread::sleep_for(o_.poll_interval);
   }
-  return ActualPosition();
 }
 
 void TmclDriver::ReferenceSearch() {

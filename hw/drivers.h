@@ -64,6 +64,7 @@ class Lms2xxDriver {
   Lms2xxReply Transact(const std::vector<uint8_t>& request, uint8_t reply_cmd, Millis timeout, bool recover = true);
   bool TryOnce(const std::vector<uint8_t>& request, uint8_t reply_cmd, Millis timeout, Lms2xxReply& out, std::string& why);
   void Recover();
+  bool Resync();  // false when the scanner did not answer
   ByteLink& link_;
   Lms2xxDriverOptions o_;
   DriverLog log_;

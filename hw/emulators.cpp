@@ -86,6 +86,7 @@ void EmulatorFaults::Check() const {
   frac(stall_probability, "stall_probability");
   if (burst_bytes < 1 || burst_bytes > 4096) throw OptionError("emulator fault burst_bytes must be in [1, 4096]");
   if (!(reset_silence_s >= 0 && reset_silence_s < 60)) throw OptionError("emulator fault reset_silence_s must be in [0, 60) s");
+  if (!(stall_s >= 0 && stall_s < 60)) throw OptionError("emulator fault stall_s must be in [0, 60) s");
 }
 
 FaultInjector::FaultInjector(const EmulatorFaults& f) : f_(f), rng_(Mix(f.seed ^ 0xFA017ull)) { f_.Check(); }
@@ -218,7 +219,9 @@ void ServeLms2xx(int fd, const sim::Scene& scene, const Lms2xxEmulatorOptions& o
       ++stats.requests;
       if (faults.Stall()) {
         ++stats.stalls;
-        continue;
+        if (o.faults.stall_s <= 0) continue;  // this request is never answered
+        // Busy past the host's timeout, then the answer after all: late replies the host must not mistake.
+        std::this_thread::sleep_for(std::chrono::duration<double>(o.faults.stall_s));
       }
       const std::vector<uint8_t> data(t.begin() + 5, t.end() - 2);  // after the command, before the CRC
       const uint8_t cmd = t[4];

@@ -31,7 +31,8 @@ struct EmulatorFaults {
   double corrupt_fraction = 0.0;
   int burst_bytes = 32;
   double drop_fraction = 0.0;      // bytes lost, likewise in bursts
-  double stall_probability = 0.0;  // a request gets no answer at all
+  double stall_probability = 0.0;  // a request stalls the device: no answer, or a late one
+  double stall_s = 0.0;            // how long a stall lasts before the device answers after all (0: it never does)
   long reset_after = -1;           // the device resets once after this many scans/moves (-1: never)
   double reset_silence_s = 0.3;    // how long it is gone
   long disconnect_after = -1;      // TCP: the device drops the connection once after this many scans

@@ -126,10 +126,10 @@ TEST(Acquire, ThroughTheEmulatorsEqualsTheSimulatorAndScoresTheSame) {
     EXPECT_NEAR(a[k].get<double>(), d[k].get<double>(), 0.05 * d[k].get<double>()) << k;
 }
 
-TEST(Acquire, LosesNoLineThroughCorruptedBytesStallsAndAScannerReset) {
+TEST(Acquire, LosesNoLineThroughCorruptedAndLostBytesStallsAndAScannerReset) {
   TempDir tmp;
   Background* emu = nullptr;
-  const std::string rig = Emulate(tmp, emu, "s0", "--pace 0 --corrupt 0.01 --stall 0.02 --reset-after 25");
+  const std::string rig = Emulate(tmp, emu, "s0", "--pace 0 --corrupt 0.01 --drop 0.005 --stall 0.02 --reset-after 25");
   const Result r = RunCli("acquire --rig " + rig + " -o " + (tmp / "ds").string() + " --set camera.enabled=false");
   delete emu;
   ASSERT_EQ(r.code, 0) << r.out;

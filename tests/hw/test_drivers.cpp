@@ -89,27 +89,34 @@ TEST(Lms2xxDriver, FindsThePowerOnSpeedSwitchesTo500kAndScansTheWall) {
 
 TEST(Lms2xxDriver, NoScanIsLostOrCorruptedThroughNoiseStallsAndAReset) {
   Bench b;
-  PtyPair pty;
-  EmulatorStats stats;
+  PtyPair pty, clean_pty;
+  EmulatorStats stats, clean_stats;
   Lms2xxEmulatorOptions eo = b.Lms(false);
+  const Lms2xxEmulatorOptions clean_o = eo;
   eo.faults.corrupt_fraction = 0.01;  // 1% of the bytes, in bursts of 32
-  eo.faults.stall_probability = 0.05;
+  eo.faults.drop_fraction = 0.005;
+  eo.faults.stall_probability = 0.08;
+  eo.faults.stall_s = 0.1;            // then answers, after the driver gave up: a late reply
   eo.faults.reset_after = 12;         // the scanner resets after its 12th scan: back to 9600 baud
   eo.faults.reset_silence_s = 0.2;
   eo.faults.seed = 5;
+  std::atomic<bool> stop_clean{false};
   Running emu(b.stop, [&] { ServeLms2xx(pty.master(), b.scene, eo, b.tilt, b.stop, stats); });
-  SerialPort port(pty.slave_path(), 9600);
+  Running ref_emu(stop_clean, [&] { ServeLms2xx(clean_pty.master(), b.scene, clean_o, b.tilt, stop_clean, clean_stats); });
+  SerialPort port(pty.slave_path(), 9600), clean_port(clean_pty.slave_path(), 9600);
   Lms2xxDriverOptions o = FastLms();
+  o.reply_timeout = Millis(60);  // tight: late replies happen, and must not pass for the next line's
   o.retries = 6;
   o.recoveries = 3;
-  Lms2xxDriver lms(port, o);
+  Lms2xxDriver lms(port, o), ref(clean_port, FastLms());
   lms.Connect();
-  // Noise-free, at one tilt, every scan is the same: any corruption that got
-  // through would show.
-  const DeviceScan ref = lms.RequestScan();
+  ref.Connect();
+  // Noise-free, every tilt gives one scan: a corrupted, lost or stale one would show.
   for (int k = 0; k < 40; ++k) {
-    const DeviceScan s = lms.RequestScan();
-    ASSERT_EQ(s.raw, ref.raw) << "scan " << k;
+    b.tilt.Reset(static_cast<int32_t>(16 * (k - 20)));
+    const DeviceScan want = ref.RequestScan();
+    const DeviceScan got = lms.RequestScan();
+    ASSERT_EQ(got.raw, want.raw) << "scan " << k;
   }
   EXPECT_EQ(stats.resets, 1);
   EXPECT_GE(lms.counters().recoveries, 1);  // it found the reset scanner at 9600 and set it up again
