@@ -15,6 +15,15 @@ Millis Left(Clock::time_point deadline) {
   return std::max(Millis(0), std::chrono::duration_cast<Millis>(deadline - Clock::now()));
 }
 
+// The link failed: open it again (counted); a failure to reopen is left to the next try.
+void TryReopen(ByteLink& link, DriverCounters& c) {
+  try {
+    link.Reopen();
+    ++c.reconnects;
+  } catch (const TransportError&) {
+  }
+}
+
 }  // namespace
 
 void Lms2xxDriverOptions::Check() const {
@@ -86,11 +95,7 @@ Lms2xxReply Lms2xxDriver::Transact(const std::vector<uint8_t>& request, uint8_t 
         why = e.what();
         if (log_) log_(link_.Name() + ": " + why + "; reopening");
         std::this_thread::sleep_for(Millis(100));
-        try {
-          link_.Reopen();
-          ++c_.reconnects;
-        } catch (const TransportError&) {
-        }
+        TryReopen(link_, c_);
       }
       if (!Resync()) break;  // nothing answers at this speed: find the scanner again
     }
@@ -257,11 +262,7 @@ TmclReply TmclDriver::Transact(const TmclRequest& q) {
       why = e.what();
     } catch (const TransportError& e) {
       why = e.what();
-      try {
-        link_.Reopen();
-        ++c_.reconnects;
-      } catch (const TransportError&) {
-      }
+      TryReopen(link_, c_);
     }
   }
   throw DeviceError(link_.Name() + ": TMCL module gave no answer to command " + std::to_string(f[1]) + " after " +
@@ -340,11 +341,7 @@ PtuReply PtuDriver::Ask(const std::string& command, Millis timeout) {
       }
     } catch (const TransportError& e) {
       why = e.what();
-      try {
-        link_.Reopen();
-        ++c_.reconnects;
-      } catch (const TransportError&) {
-      }
+      TryReopen(link_, c_);
     }
   }
   throw DeviceError(link_.Name() + ": pan-tilt unit gave no answer to \"" + command + "\" after " + std::to_string(o_.retries + 1) +

@@ -14,6 +14,7 @@
 
 #include "recon/dataset.h"
 #include "recon/range_word.h"
+#include "tests/support/cli.h"
 #include "tests/support/test_support.h"
 
 extern char** environ;
@@ -24,21 +25,8 @@ namespace {
 using test::ReadFile;
 using test::TempDir;
 
-struct Result {
-  int code;
-  std::string out;
-};
-
-Result RunCli(const std::string& args) {
-  const std::string cmd = std::string(ENVRECON_BINARY) + " " + args + " 2>&1";
-  FILE* p = popen(cmd.c_str(), "r");
-  std::string out;
-  std::array<char, 4096> buf;
-  size_t n;
-  while ((n = fread(buf.data(), 1, buf.size(), p)) > 0) out.append(buf.data(), n);
-  const int status = pclose(p);
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
-}
+using Result = test::CliResult;
+using test::RunCli;
 
 // A command running beside the test until it ends or is killed.
 class Background {

@@ -15,6 +15,7 @@
 #include "recon/ply.h"
 #include "recon/planar_calib.h"
 #include "recon/tsai.h"
+#include "tests/support/cli.h"
 #include "tests/support/test_support.h"
 
 namespace envrecon {
@@ -24,21 +25,8 @@ using test::ReadFile;
 using test::TempDir;
 using test::WriteFile;
 
-struct Result {
-  int code;
-  std::string out;  // stdout and stderr together
-};
-
-Result RunCli(const std::string& args) {
-  const std::string cmd = std::string(ENVRECON_BINARY) + " " + args + " 2>&1";
-  FILE* p = popen(cmd.c_str(), "r");
-  std::string out;
-  std::array<char, 4096> buf;
-  size_t n;
-  while ((n = fread(buf.data(), 1, buf.size(), p)) > 0) out.append(buf.data(), n);
-  const int status = pclose(p);
-  return {WIFEXITED(status) ? WEXITSTATUS(status) : -1, out};
-}
+using Result = test::CliResult;
+using test::RunCli;
 
 const std::string kSmallScene =
     "envrecon_scene: 1\nname: small\nmaterials:\n  - {name: m, reflectivity: 0.6}\nobjects:\n"
