@@ -248,10 +248,10 @@ std::vector<uint8_t> BuildColaB(std::span<const uint8_t> payload) {
 
 // ---- stream ----
 
-void ColaStream::Feed(std::span<const uint8_t> bytes) { buf_.insert(buf_.end(), bytes.begin(), bytes.end()); }
+void ColaStream::Feed(std::span<const uint8_t> bytes) { buf_.Append(bytes); }
 
 void ColaStream::Drop(size_t n, bool skipped) {
-  buf_.erase(buf_.begin(), buf_.begin() + static_cast<std::ptrdiff_t>(n));
+  buf_.Consume(n);
   offset_ += n;
   if (skipped) stats_.skipped_bytes += n;
 }
@@ -262,8 +262,10 @@ void ColaStream::GiveUpPartial() {
 
 std::optional<ColaStream::Telegram> ColaStream::Next() {
   while (!buf_.empty()) {
-    if (buf_.front() != kStx) {
-      Drop(1, true);
+    if (buf_[0] != kStx) {
+      size_t n = 1;
+      while (n < buf_.size() && buf_[n] != kStx) ++n;
+      Drop(n, true);
       continue;
     }
     if (flavour_ == ColaFlavour::kA) {
@@ -280,7 +282,8 @@ std::optional<ColaStream::Telegram> ColaStream::Next() {
         Drop(i, true);
         continue;
       }
-      Telegram t{std::vector<uint8_t>(buf_.begin() + 1, buf_.begin() + static_cast<std::ptrdiff_t>(i)), offset_};
+      const auto body = buf_.first(i).subspan(1);
+      Telegram t{std::vector<uint8_t>(body.begin(), body.end()), offset_};
       ++stats_.telegrams;
       Drop(i + 1, false);
       return t;
@@ -297,13 +300,13 @@ std::optional<ColaStream::Telegram> ColaStream::Next() {
       continue;
     }
     if (buf_.size() < n + 9) return std::nullopt;
-    std::vector<uint8_t> payload(buf_.begin() + 8, buf_.begin() + static_cast<std::ptrdiff_t>(8 + n));
+    const auto payload = buf_.first(8 + n).subspan(8);
     if (ColaBChecksum(payload) != buf_[8 + n]) {
       ++stats_.bad_checksum;
       Drop(1, true);
       continue;
     }
-    Telegram t{std::move(payload), offset_};
+    Telegram t{std::vector<uint8_t>(payload.begin(), payload.end()), offset_};
     ++stats_.telegrams;
     Drop(n + 9, false);
     return t;

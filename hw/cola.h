@@ -22,12 +22,12 @@
 
 #include <cstddef>
 #include <cstdint>
-#include <deque>
 #include <optional>
 #include <span>
 #include <string>
 #include <vector>
 
+#include "hw/byte_queue.h"
 #include "hw/device_scan.h"
 
 namespace envrecon::hw {
@@ -68,7 +68,7 @@ class ColaStream {
   void Drop(size_t n, bool skipped);
   ColaFlavour flavour_;
   size_t max_;
-  std::deque<uint8_t> buf_;
+  ByteQueue buf_;
   uint64_t offset_ = 0;
   ColaStreamStats stats_;
 };

@@ -63,41 +63,45 @@ std::vector<uint8_t> Lms2xxWriteConfig(std::span<const uint8_t> block) {
 
 // ---- stream ----
 
-void Lms2xxStream::Feed(std::span<const uint8_t> bytes) { buf_.insert(buf_.end(), bytes.begin(), bytes.end()); }
+void Lms2xxStream::Feed(std::span<const uint8_t> bytes) { buf_.Append(bytes); }
 
 void Lms2xxStream::Drop(size_t n, bool skipped) {
-  buf_.erase(buf_.begin(), buf_.begin() + static_cast<std::ptrdiff_t>(n));
+  buf_.Consume(n);
   offset_ += n;
   if (skipped) stats_.skipped_bytes += n;
 }
 
 std::optional<Lms2xxEvent> Lms2xxStream::Next() {
   while (!buf_.empty()) {
-    const uint8_t b = buf_.front();
+    const uint8_t* p = buf_.data();
+    const size_t avail = buf_.size();
+    const uint8_t b = p[0];
     if (b == kAck || b == kNak) {
       Lms2xxEvent e{b == kAck ? Lms2xxEvent::Kind::kAcknowledge : Lms2xxEvent::Kind::kRefusal, {}, offset_};
       ++(b == kAck ? stats_.acks : stats_.naks);
       Drop(1, false);
       return e;
     }
-    if (b != kStx) {
-      Drop(1, true);
+    if (b != kStx) {  // skip to the next byte that can start something
+      size_t n = 1;
+      while (n < avail && p[n] != kStx && p[n] != kAck && p[n] != kNak) ++n;
+      Drop(n, true);
       continue;
     }
-    if (buf_.size() < 4) return std::nullopt;
-    const size_t len = static_cast<size_t>(buf_[2]) | (static_cast<size_t>(buf_[3]) << 8);
+    if (avail < 4) return std::nullopt;
+    const size_t len = static_cast<size_t>(p[2]) | (static_cast<size_t>(p[3]) << 8);
     if (len == 0 || len + 6 > kLms2xxMaxTelegram) {  // not a telegram's header: resynchronise
       Drop(1, true);
       continue;
     }
-    if (buf_.size() < len + 6) return std::nullopt;
-    std::vector<uint8_t> t(buf_.begin(), buf_.begin() + static_cast<std::ptrdiff_t>(len + 6));
+    if (avail < len + 6) return std::nullopt;
+    const std::span<const uint8_t> t(p, len + 6);
     if (!Lms2xxFrameValid(t)) {
       ++stats_.bad_crc;
       Drop(1, true);
       continue;
     }
-    Lms2xxEvent e{Lms2xxEvent::Kind::kTelegram, std::move(t), offset_};
+    Lms2xxEvent e{Lms2xxEvent::Kind::kTelegram, std::vector<uint8_t>(t.begin(), t.end()), offset_};
     ++stats_.telegrams;
     Drop(len + 6, false);
     return e;

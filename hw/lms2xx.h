@@ -11,12 +11,12 @@
 
 #include <cstddef>
 #include <cstdint>
-#include <deque>
 #include <optional>
 #include <span>
 #include <string>
 #include <vector>
 
+#include "hw/byte_queue.h"
 #include "hw/device_scan.h"
 #include "hw/lms2xx_frame.h"
 
@@ -84,8 +84,8 @@ class Lms2xxStream {
 
  private:
   void Drop(size_t n, bool skipped);
-  std::deque<uint8_t> buf_;
-  uint64_t offset_ = 0;  // stream offset of buf_.front()
+  ByteQueue buf_;
+  uint64_t offset_ = 0;  // stream offset of buf_[0]
   Lms2xxStreamStats stats_;
 };
 
