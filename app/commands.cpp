@@ -10,6 +10,7 @@
 #include <fstream>
 #include <iostream>
 #include <optional>
+#include <thread>
 
 #include "app/config.h"
 #include "eval/scan_metrics.h"
@@ -24,6 +25,7 @@
 #include "recon/error.h"
 #include "recon/image_io.h"
 #include "recon/json_io.h"
+#include "recon/log.h"
 #include "recon/text_io.h"
 #include "sim/scene_io.h"
 
@@ -169,7 +171,8 @@ struct ReconOutput {
   Cloud cloud;
   ReconResult result;
   std::optional<TextureResult> textures;  // when the input had photographs
-  double assemble_s = 0, write_s = 0, images_read_s = 0;
+  std::optional<Normals> normals;         // computed before the reconstruction (by the registration)
+  double assemble_s = 0, write_s = 0, images_read_s = 0, register_s = 0;
 };
 
 // The model files: model.wrl (VRML 2.0), model.obj with model.mtl and
@@ -229,7 +232,7 @@ json TableI(const Segmentation& seg) {
 void ReconstructCloud(ReconOutput& r, const ReconOptions& options, const fs::path& out_dir,
                       const std::vector<TextureView>& views = {}) {
   using Clock = std::chrono::steady_clock;
-  r.result = Reconstruct(r.cloud, options);
+  r.result = Reconstruct(r.cloud, options, r.normals ? &*r.normals : nullptr);
   const Segmentation& seg = r.result.segmentation;
   if (!seg.success) throw InputError("reconstruction failed: " + seg.message);
   if (!views.empty()) {
@@ -276,7 +279,7 @@ void ReconstructCloud(ReconOutput& r, const ReconOptions& options, const fs::pat
   const SegmentStats& s = seg.stats;
   json stats = {{"table_i", TableI(seg)},
                 {"times_s",
-                 {{"assemble", r.assemble_s}, {"normals", r.result.normals_s}, {"grow", s.grow_s},
+                 {{"assemble", r.assemble_s}, {"register", r.register_s}, {"normals", r.result.normals_s}, {"grow", s.grow_s},
                   {"vicinity", s.vicinity_s}, {"occupation", s.occupation_s}, {"final", s.final_s},
                   {"regions", r.result.regions_s}, {"write", r.write_s}}}};
   if (r.textures) {
@@ -293,11 +296,57 @@ void ReconstructCloud(ReconOutput& r, const ReconOptions& options, const fs::pat
   WriteFileAtomic(out_dir / "stats.json", stats.dump(2) + "\n");
 }
 
-ReconOutput ReconstructTo(const Dataset& ds, const fs::path& dataset_dir, const ReconOptions& options, const fs::path& out_dir) {
+// Registers the dataset's stations when the options ask for it (their poses
+// are not ground truth): r.cloud is reassembled from the registered poses
+// and r.normals turned with it; `ds` gets the poses the model is built on.
+// Writes registration.json (start and registered pose, the solver's report).
+void RegisterDataset(Dataset& ds, ReconOutput& r, const ReconOptions& options, const fs::path& out_dir) {
+  if (!RegistrationWanted(ds, options.registration)) return;
+  const auto t = std::chrono::steady_clock::now();
+  const int threads = options.threads > 0 ? options.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  Normals normals = ComputeNormals(r.cloud, options.normals, threads);
+  const std::vector<RegistrationResult> reg = RegisterStations(r.cloud, normals, options.registration);
+  json stations = json::array();
+  for (size_t s = 0; s < ds.stations.size(); ++s) {
+    Station& st = ds.stations[s];
+    const RegistrationResult& x = reg[s];
+    const Eigen::Isometry3d start = st.world_from_robot;
+    if (x.success) st.world_from_robot = x.correction * start;
+    json cov = json::array();
+    for (int i = 0; i < 6; ++i)
+      for (int j = 0; j < 6; ++j) cov.push_back(x.covariance(i, j));
+    stations.push_back({{"name", st.name}, {"pose_source", ToString(st.pose_source)}, {"start", PoseToJson(start)},
+                        {"registered", PoseToJson(st.world_from_robot)}, {"success", x.success}, {"message", x.message},
+                        {"iterations", x.iterations}, {"stages", x.stages}, {"correspondences", x.correspondences},
+                        {"overlap", x.overlap}, {"rms_m", x.rms_m}, {"constraint_ratio", x.constraint_ratio},
+                        {"covariance_rotation_translation", cov}, {"seconds", x.seconds}});
+    if (!x.success) Log(LogLevel::kWarning, "station " + st.name + " not registered (" + x.message + "): its start pose is used");
+  }
+  r.cloud = AssembleCloud(ds);
+  // The normals are the cloud's, turned with each station's correction.
+  for (size_t i = 0; i < r.cloud.size(); ++i) {
+    const int32_t g = r.cloud.grid_id[i];
+    if (g > 0 && reg[static_cast<size_t>(g)].success)
+      normals.normal[i] = (reg[static_cast<size_t>(g)].correction.linear().cast<float>() * normals.normal[i]).normalized();
+  }
+  r.normals = std::move(normals);
+  r.register_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
+  WriteFileAtomic(out_dir / "registration.json",
+                  json{{"format", "envrecon-registration"}, {"version", 1}, {"stations", stations}}.dump(2) + "\n");
+}
+
+ReconOutput ReconstructTo(const Dataset& ds_in, const fs::path& dataset_dir, const ReconOptions& options, const fs::path& out_dir) {
   ReconOutput r;
   auto t = std::chrono::steady_clock::now();
-  r.cloud = AssembleCloud(ds);
+  r.cloud = AssembleCloud(ds_in);
   r.assemble_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
+  Dataset registered;
+  const bool moved = RegistrationWanted(ds_in, options.registration);
+  if (moved) {
+    registered = ds_in;
+    RegisterDataset(registered, r, options, out_dir);
+  }
+  const Dataset& ds = moved ? registered : ds_in;
   std::vector<TextureView> views;
   std::vector<Image8> images;
   if (ds.rig.camera) {
@@ -475,10 +524,56 @@ json TextureJson(const eval::TextureScore& t) {
 }
 
 // Reads what reconstruct wrote and scores it against the dataset's truth.
+// The true points are placed from the true station poses, whatever poses
+// the dataset gave the pipeline.
 eval::HooverScore EvaluateDirs(const Dataset& ds, const fs::path& recon_dir) {
   if (!ds.truth) throw InputError("dataset has no ground truth: evaluate needs a simulated dataset");
-  const Cloud cloud = AssembleCloud(ds);
-  return ScoreReconstruction(*ds.truth, TruthSurfaces(ds), TruthPoints(ds, cloud), recon_dir, &cloud.viewpoint);
+  Dataset truly_posed = ds;
+  for (size_t s = 0; s < ds.stations.size(); ++s) truly_posed.stations[s].world_from_robot = ds.truth->stations[s].world_from_robot;
+  const Cloud cloud = AssembleCloud(truly_posed);
+  return ScoreReconstruction(*ds.truth, TruthSurfaces(ds), TruthPoints(truly_posed, cloud), recon_dir, &cloud.viewpoint);
+}
+
+// Station pose errors against the truth: the dataset's poses (before) and
+// the ones the model was built on (after: registration.json's, where the
+// reconstruction registered the stations; else the dataset's).
+json PoseMetrics(const Dataset& ds, const fs::path& recon_dir) {
+  constexpr double kRadToDeg = 180.0 / 3.14159265358979323846;
+  std::vector<Eigen::Isometry3d> after;
+  for (const Station& st : ds.stations) after.push_back(st.world_from_robot);
+  const fs::path reg_file = recon_dir / "registration.json";
+  bool registered = false;
+  if (fs::exists(reg_file)) {
+    const nlohmann::json doc = ReadJsonFile(reg_file);
+    const JsonIn in(doc, reg_file.string());
+    const JsonIn sts = in["stations"];
+    if (sts.Size() != ds.stations.size())
+      sts.Fail("has " + std::to_string(sts.Size()) + " stations, the dataset " + std::to_string(ds.stations.size()));
+    for (size_t s = 0; s < sts.Size(); ++s) {
+      if (sts.At(s)["name"].Str() != ds.stations[s].name) sts.At(s)["name"].Fail("is not the dataset's station " + ds.stations[s].name);
+      after[s] = sts.At(s)["registered"].Pose();
+    }
+    registered = true;
+  }
+  json stations = json::array();
+  double worst_t[2] = {0, 0}, worst_r[2] = {0, 0};
+  for (size_t s = 0; s < ds.stations.size(); ++s) {
+    const Eigen::Isometry3d& truth = ds.truth->stations[s].world_from_robot;
+    const Eigen::Isometry3d* est[2] = {&ds.stations[s].world_from_robot, &after[s]};
+    json e = {{"name", ds.stations[s].name}, {"pose_source", ToString(ds.stations[s].pose_source)}};
+    for (int k = 0; k < 2; ++k) {
+      const double t = (est[k]->translation() - truth.translation()).norm();
+      const double r = Eigen::AngleAxisd(est[k]->linear().transpose() * truth.linear()).angle();
+      e[k == 0 ? "before" : "after"] = {{"translation_error_m", t}, {"rotation_error_deg", r * kRadToDeg}};
+      worst_t[k] = std::max(worst_t[k], t);
+      worst_r[k] = std::max(worst_r[k], r * kRadToDeg);
+    }
+    stations.push_back(e);
+  }
+  return {{"registered", registered},
+          {"max_translation_error_before_m", worst_t[0]}, {"max_rotation_error_before_deg", worst_r[0]},
+          {"max_translation_error_after_m", worst_t[1]}, {"max_rotation_error_after_deg", worst_r[1]},
+          {"stations", stations}};
 }
 
 // The report's pictures: each scored texture beside the true one.
@@ -506,7 +601,7 @@ int RunEvaluate(const std::string& dataset, const std::string& recon_dir, const 
   const Dataset ds = ReadDataset(dataset);
   const eval::HooverScore h = EvaluateDirs(ds, recon_dir);
   fs::create_directories(out);
-  json metrics = {{"planes", ScoreJson(h)}};
+  json metrics = {{"planes", ScoreJson(h)}, {"poses", PoseMetrics(ds, recon_dir)}};
   const std::vector<PlaneTexture> textures = ReadTextures(recon_dir);
   if (!textures.empty()) {
     const sim::Scene scene = sim::LoadScene(fs::path(dataset) / ds.truth->scene_file);
@@ -537,6 +632,7 @@ int RunExperiment(const CommonArgs& args) {
   const ReconOutput rec = ReconstructTo(ds, args.out, out.options.recon, recon_dir);
   const eval::HooverScore score = EvaluateDirs(ds, recon_dir);
   metrics["planes"] = ScoreJson(score);
+  metrics["poses"] = PoseMetrics(ds, recon_dir);
   metrics["table_i"] = TableI(rec.result.segmentation);
   std::optional<eval::TextureScore> tex_score;
   if (rec.textures) {

@@ -141,6 +141,11 @@ std::vector<ConfigKey> BuildKeys() {
   k.push_back(Scaled("camera.gain_log_sigma", "shot-to-shot exposure change: sigma of ln(gain)", M(camera.gain_log_sigma), 1.0));
   k.push_back(Scaled("camera.noise_sigma", "sensor noise, 1 sigma, in [0, 1] units of the pixel range", M(camera.noise.sigma), 1.0));
   k.push_back(Integer("camera.supersample", "render this many times finer, then average (anti-aliasing)", M(camera.supersample)));
+  k.push_back(Boolean("odometry.enabled", "give the dataset wheel odometry's station poses instead of the true ones: true or false", M(odometry.enabled)));
+  k.push_back(Scaled("odometry.distance_error", "odometry's distance error, fraction of each leg (+: too long)", M(odometry.distance_error), 1.0));
+  k.push_back(Scaled("odometry.heading_error_deg", "odometry's heading error over a leg of odometry.leg_reference_m, deg", M(odometry.heading_error_rad), kDeg));
+  k.push_back(Scaled("odometry.leg_reference_m", "the leg length the heading error is given for, m", M(odometry.leg_reference_m), 1.0));
+  k.push_back(Scaled("odometry.random_fraction", "random part of each leg's errors, 1 sigma, fraction of the errors above", M(odometry.random_fraction), 1.0));
   k.push_back(Integer("threads", "simulation worker threads (0: all cores)", M(threads)));
   for (auto& key : k) key.scope = kSimulation;
 #undef M
@@ -200,6 +205,20 @@ std::vector<ConfigKey> BuildKeys() {
   k.push_back(Scaled("texture.gain_prior_sigma", "gain compensation: how far gains may stray from 1 (Brown and Lowe's sigma_g)", M(texture.gain_prior_sigma), 1.0));
   k.push_back(Scaled("texture.intensity_sigma", "gain compensation: intensity error expected in overlaps, of the pixel range (sigma_N)", M(texture.intensity_sigma), 1.0));
   k.push_back(Scaled("regions.min_region_area_m2", "smaller regions (and holes) are dropped, m^2", M(regions.min_region_area_m2), 1.0));
+  k.push_back({"registration.mode", "auto (register stations whose poses are not ground truth), on or off", 0,
+               [](Options& o, const std::string& v) {
+                 if (v != "auto" && v != "on" && v != "off")
+                   throw OptionError("registration.mode: expected auto, on or off, got '" + v + "'");
+                 o.recon.registration.mode = v;
+               },
+               [](const Options& o) { return nlohmann::json(o.recon.registration.mode); }});
+  k.push_back(Scaled("registration.voxel_m", "registration: source thinned to one point a voxel of this size (the target to half), m", M(registration.voxel_m), 1.0));
+  k.push_back(Scaled("registration.max_distance_start_m", "registration: first correspondence gate (halved each stage), m", M(registration.max_distance_start_m), 1.0));
+  k.push_back(Scaled("registration.max_distance_end_m", "registration: last correspondence gate, m", M(registration.max_distance_end_m), 1.0));
+  k.push_back(Scaled("registration.max_normal_angle_deg", "registration: matched normals within, deg", M(registration.max_normal_angle_rad), kDeg));
+  k.push_back(Scaled("registration.robust_scale_m", "registration: Cauchy kernel width, m", M(registration.robust_scale_m), 1.0));
+  k.push_back(Integer("registration.max_iterations", "registration: iterations per stage", M(registration.max_iterations)));
+  k.push_back(Scaled("registration.min_overlap", "registration fails below this matched fraction of a station's voxels", M(registration.min_overlap), 1.0));
   k.push_back(Integer("recon.threads", "reconstruction worker threads (0: all cores)", M(threads)));
   for (size_t i = first_recon; i < k.size(); ++i) k[i].scope = kReconstruction;
 #undef M

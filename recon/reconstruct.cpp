@@ -7,7 +7,7 @@
 
 namespace envrecon {
 
-ReconResult Reconstruct(const Cloud& cloud, const ReconOptions& o) {
+ReconResult Reconstruct(const Cloud& cloud, const ReconOptions& o, const Normals* normals) {
   o.Check();
   using Clock = std::chrono::steady_clock;
   ReconResult r;
@@ -32,7 +32,8 @@ ReconResult Reconstruct(const Cloud& cloud, const ReconOptions& o) {
     t = Clock::now();
     r.segmentation = CarryToPoints(cloud, voxels, SegmentPlanes(voxels.cloud, vn, o.segment), o.segment);
   } else {
-    r.normals = ComputeNormals(cloud, o.normals, threads);
+    if (normals && normals->normal.size() == cloud.size()) r.normals = *normals;
+    else r.normals = ComputeNormals(cloud, o.normals, threads);
     r.normals_s = std::chrono::duration<double>(Clock::now() - t).count();
     t = Clock::now();
     r.segmentation = SegmentPlanes(cloud, r.normals, o.segment);

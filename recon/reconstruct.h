@@ -5,6 +5,7 @@
 #include "recon/cloud.h"
 #include "recon/error.h"
 #include "recon/normals.h"
+#include "recon/registration.h"
 #include "recon/regions.h"
 #include "recon/segment.h"
 #include "recon/texture.h"
@@ -16,12 +17,14 @@ struct ReconOptions {
   SegmentOptions segment;
   RegionOptions regions;
   TextureOptions texture;  // used where the input has photographs (a dataset with images)
+  RegistrationOptions registration;  // a dataset's stations (recon/registration.h)
   int threads = 0;  // 0: all cores (normals are computed in parallel)
   void Check() const {
     normals.Check();
     segment.Check();
     regions.Check();
     texture.Check();
+    registration.Check();
     if (threads < 0 || threads > 256) throw OptionError("recon threads must be in [0, 256]");
   }
 };
@@ -33,6 +36,8 @@ struct ReconResult {
   double normals_s = 0, segment_s = 0, regions_s = 0;
 };
 
-ReconResult Reconstruct(const Cloud& cloud, const ReconOptions& options);
+// `normals`: the cloud's normals when already computed (the registration
+// computes them), else computed here.
+ReconResult Reconstruct(const Cloud& cloud, const ReconOptions& options, const Normals* normals = nullptr);
 
 }  // namespace envrecon

@@ -186,6 +186,7 @@ void SimOptions::Check() const {
   mount.Check();
   camera.Check();
   if (threads < 0 || threads > 256) throw OptionError("threads must be in [0, 256]");
+  odometry.Check();
 }
 
 namespace {
@@ -306,6 +307,15 @@ SimResult Simulate(const Scene& scene, const SimOptions& o, uint64_t seed, const
     ds.truth->stations.push_back(std::move(st_truth));
   }
   if (progress) progress("simulate", total_lines, total_lines);
+  if (o.odometry.enabled) {
+    std::vector<Eigen::Isometry3d> truth_poses;
+    for (const StationSpec& spec : scene.stations) truth_poses.push_back(spec.world_from_robot);
+    const std::vector<Eigen::Isometry3d> est = OdometryPoses(truth_poses, o.odometry, seed);
+    for (size_t si = 0; si < ds.stations.size(); ++si) {
+      ds.stations[si].world_from_robot = est[si];
+      ds.stations[si].pose_source = PoseSource::kOdometry;
+    }
+  }
   if (o.camera.enabled) TakePhotographs(scene, o, seed, result, progress);
   result.stats.total_wall_s = Seconds(Clock::now() - t_start);
   return result;

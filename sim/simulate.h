@@ -8,6 +8,7 @@
 #include "recon/dataset.h"
 #include "recon/log.h"
 #include "sim/laser.h"
+#include "sim/odometry.h"
 #include "sim/scene.h"
 #include "sim/tilt.h"
 #include "sim/webcam.h"
@@ -55,6 +56,9 @@ struct SimOptions {
   TiltOptions tilt;
   MountOptions mount;
   CameraOptions camera;
+  // The poses the dataset gives the pipeline: the true ones, or wheel
+  // odometry's estimate (the truth keeps the true ones).
+  OdometryOptions odometry;
   int threads = 0;        // 0: all cores
   void Check() const;     // throws OptionError
 };
