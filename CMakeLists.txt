@@ -35,6 +35,7 @@ find_package(OpenCV 4.6 REQUIRED COMPONENTS core calib3d imgproc quality videoio
 find_package(Ceres 2.1 REQUIRED)  # Levenberg-Marquardt (calibration); its autodiff headers in recon/tsai.cpp alone
 find_package(CGAL REQUIRED)  # header-only; its Delaunay triangulations live in recon/regions.cpp alone
 find_package(OpenImageIO 2.4 REQUIRED)  # image files: scene textures, camera frames, texture atlases
+find_package(mujoco 2.2 REQUIRED)  # the robot: tilt dynamics, driving between stations (sim/robot.cpp alone)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(OSMESA REQUIRED IMPORTED_TARGET osmesa)  # the virtual webcam's offscreen renderer (sim/webcam.cpp)
 

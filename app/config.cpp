@@ -146,6 +146,16 @@ std::vector<ConfigKey> BuildKeys() {
   k.push_back(Scaled("odometry.heading_error_deg", "odometry's heading error over a leg of odometry.leg_reference_m, deg", M(odometry.heading_error_rad), kDeg));
   k.push_back(Scaled("odometry.leg_reference_m", "the leg length the heading error is given for, m", M(odometry.leg_reference_m), 1.0));
   k.push_back(Scaled("odometry.random_fraction", "random part of each leg's errors, 1 sigma, fraction of the errors above", M(odometry.random_fraction), 1.0));
+  k.push_back(Boolean("robot.enabled", "simulate the robot in MuJoCo (tilt dynamics, driving between stations): true or false", M(robot.enabled)));
+  k.push_back(Scaled("robot.timestep_ms", "MuJoCo's time step, ms", M(robot.timestep_s), 1e-3));
+  k.push_back(Scaled("robot.wheel_radius_m", "wheel radius, m", M(robot.wheel_radius_m), 1.0));
+  k.push_back(Scaled("robot.track_m", "distance between the wheels, m", M(robot.track_m), 1.0));
+  k.push_back(Scaled("robot.drive_speed_m_s", "driving speed between stations, m/s", M(robot.drive_speed_m_s), 1.0));
+  k.push_back(Scaled("robot.max_drive_s", "a leg not driven in this time fails (the robot is stuck), s", M(robot.max_drive_s), 1.0));
+  k.push_back(Scaled("robot.tilt_natural_hz", "tilt platform: natural frequency of the scanner on its stepper, Hz", M(robot.tilt_natural_hz), 1.0));
+  k.push_back(Scaled("robot.tilt_damping_ratio", "tilt platform: damping ratio", M(robot.tilt_damping_ratio), 1.0));
+  k.push_back(Scaled("robot.tilt_accel_deg_s2", "tilt platform: the stepper's acceleration limit, deg/s^2", M(robot.tilt_accel_rad_s2), kDeg));
+  k.push_back(Scaled("robot.scanner_com_offset_m", "tilt platform: the scanner's centre of mass above the axis, m", M(robot.scanner_com_offset_m), 1.0));
   k.push_back(Integer("threads", "simulation worker threads (0: all cores)", M(threads)));
   for (auto& key : k) key.scope = kSimulation;
 #undef M

@@ -34,8 +34,7 @@ struct LinePlan {
   std::vector<double> beam_tilt;  // true tilt angle at each beam's time
 };
 
-std::vector<LinePlan> PlanSweep(const SimOptions& o, const ScannerInfo& scanner, uint64_t seed) {
-  auto tilt = MakeTilt(o.tilt, seed);
+std::vector<LinePlan> PlanSweep(const SimOptions& o, const ScannerInfo& scanner, TiltPlatform* tilt) {
   const int beams = scanner.Beams();
   std::vector<LinePlan> plan(static_cast<size_t>(o.tilt.steps));
   std::vector<double> offsets(static_cast<size_t>(beams));
@@ -187,6 +186,7 @@ void SimOptions::Check() const {
   camera.Check();
   if (threads < 0 || threads > 256) throw OptionError("threads must be in [0, 256]");
   odometry.Check();
+  robot.Check();
 }
 
 namespace {
@@ -251,12 +251,29 @@ SimResult Simulate(const Scene& scene, const SimOptions& o, uint64_t seed, const
   const long long total_lines = static_cast<long long>(scene.stations.size()) * o.tilt.steps;
   std::atomic<long long> lines_done{0};
 
+  std::unique_ptr<Robot> robot;
+  if (o.robot.enabled && !scene.stations.empty()) {
+    RobotMount mount{o.mount.tilt_position_m, o.mount.tilt_axis, o.mount.scanner_offset_m};
+    robot = std::make_unique<Robot>(scene, o.robot, mount, o.tilt, o.odometry, scene.stations[0].world_from_robot);
+    robot->Rest(1.0);  // settle on the wheels
+  }
   for (size_t si = 0; si < scene.stations.size(); ++si) {
     const StationSpec& spec = scene.stations[si];
     const uint64_t station_seed = StationSeed(seed, si);
-    std::vector<LinePlan> plan = PlanSweep(o, scanner, station_seed);
+    Eigen::Isometry3d world_from_robot = spec.world_from_robot, estimated = spec.world_from_robot;
+    std::vector<LinePlan> plan;
+    const auto t_plan = Clock::now();
+    if (robot) {
+      if (si > 0) robot->DriveTo(spec.world_from_robot, spec.name);
+      world_from_robot = robot->TruePose();
+      estimated = robot->OdometryPose();
+      plan = PlanSweep(o, scanner, robot->Tilt(station_seed).get());
+    } else {
+      plan = PlanSweep(o, scanner, MakeTilt(o.tilt, station_seed).get());
+    }
+    result.stats.tilt_wall_s += Seconds(Clock::now() - t_plan);
     StationTruth st_truth;
-    st_truth.world_from_robot = spec.world_from_robot;
+    st_truth.world_from_robot = world_from_robot;
     st_truth.lines.resize(plan.size());
     std::atomic<size_t> next{0};
     std::vector<SimStats> tallies(static_cast<size_t>(threads));
@@ -267,7 +284,7 @@ SimResult Simulate(const Scene& scene, const SimOptions& o, uint64_t seed, const
       for (size_t k; (k = next.fetch_add(1)) < plan.size();) {
         LinePlan& p = plan[k];
         std::mt19937_64 rng(LineSeed(seed, si, k));
-        s.cast_cpu_s += line_caster.Cast(spec.world_from_robot, p.beam_tilt, rng, m);
+        s.cast_cpu_s += line_caster.Cast(world_from_robot, p.beam_tilt, rng, m);
         s.rays += static_cast<long long>(line_caster.rays());
         TruthLine& tl = st_truth.lines[k];
         tl.tilt_true_start_rad = p.beam_tilt.front();
@@ -299,15 +316,15 @@ SimResult Simulate(const Scene& scene, const SimOptions& o, uint64_t seed, const
     result.stats.cast_wall_s += slowest;
     Station st;
     st.name = spec.name;
-    st.world_from_robot = spec.world_from_robot;
-    st.pose_source = PoseSource::kGroundTruth;
+    st.world_from_robot = o.odometry.enabled && robot ? estimated : world_from_robot;
+    st.pose_source = o.odometry.enabled && robot ? PoseSource::kOdometry : PoseSource::kGroundTruth;
     st.lines.reserve(plan.size());
     for (auto& p : plan) st.lines.push_back(std::move(p.line));
     ds.stations.push_back(std::move(st));
     ds.truth->stations.push_back(std::move(st_truth));
   }
   if (progress) progress("simulate", total_lines, total_lines);
-  if (o.odometry.enabled) {
+  if (o.odometry.enabled && !robot) {
     std::vector<Eigen::Isometry3d> truth_poses;
     for (const StationSpec& spec : scene.stations) truth_poses.push_back(spec.world_from_robot);
     const std::vector<Eigen::Isometry3d> est = OdometryPoses(truth_poses, o.odometry, seed);

@@ -9,6 +9,7 @@
 #include "recon/log.h"
 #include "sim/laser.h"
 #include "sim/odometry.h"
+#include "sim/robot.h"
 #include "sim/scene.h"
 #include "sim/tilt.h"
 #include "sim/webcam.h"
@@ -59,6 +60,10 @@ struct SimOptions {
   // The poses the dataset gives the pipeline: the true ones, or wheel
   // odometry's estimate (the truth keeps the true ones).
   OdometryOptions odometry;
+  // The robot in MuJoCo (sim/robot.h): the tilt's dynamics, and the drive
+  // from station to station (the stations' true poses are where it stops;
+  // with odometry enabled the dataset gets its wheel odometry).
+  RobotOptions robot;
   int threads = 0;        // 0: all cores
   void Check() const;     // throws OptionError
 };
@@ -69,6 +74,7 @@ struct SimStats {
   long long rays = 0;           // sub-rays cast
   double cast_cpu_s = 0;        // ray casting, summed over threads
   double cast_wall_s = 0;       // ray casting, wall clock (the slowest thread)
+  double tilt_wall_s = 0;       // the tilt's motion (and the robot's drive), sequential
   double total_wall_s = 0;      // the whole simulation
   int threads = 1;
   // Adds another tally's counts and times (cast_wall_s excepted: the caller takes the slowest thread).
