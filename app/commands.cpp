@@ -124,6 +124,7 @@ json StatsJson(const sim::SimStats& s) {
           {"grazing", s.grazing}, {"too_close", s.too_close}, {"over_range", s.over_range},
           {"random_dropouts", s.random_dropouts}, {"mixed_returns", s.mixed}, {"rays", s.rays},
           {"threads", s.threads}, {"ray_cast_cpu_s", s.cast_cpu_s}, {"ray_cast_wall_s", s.cast_wall_s},
+          {"tilt_wall_s", s.tilt_wall_s},
           {"total_wall_s", s.total_wall_s},
           {"rays_per_s_per_core", s.cast_cpu_s > 0 ? s.rays / s.cast_cpu_s : 0.0}};
 }

@@ -44,6 +44,25 @@ void BM_CorridorSweep(benchmark::State& state) {
 }
 BENCHMARK(BM_CorridorSweep)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
 
+// The same sweep without photographs, its tilt kinematic (0) or the
+// MuJoCo robot's (1: the stepper's dynamics stepped at 2 ms through the
+// whole sweep, the robot standing on its wheels in the corridor).
+void BM_SweepTiltModel(benchmark::State& state) {
+  const Scene scene = OneStationCorridor();
+  SimOptions o;
+  o.threads = 2;
+  o.camera.enabled = false;
+  o.robot.enabled = state.range(0) == 1;
+  double tilt_wall = 0;
+  for (auto _ : state) {
+    const SimResult r = Simulate(scene, o, 1);
+    tilt_wall += r.stats.tilt_wall_s;
+    benchmark::DoNotOptimize(r.dataset.stations.data());
+  }
+  state.counters["tilt_wall_s"] = tilt_wall / state.iterations();
+}
+BENCHMARK(BM_SweepTiltModel)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->UseRealTime();
+
 // Ray casting alone, one thread: the scanner's rays from the first station.
 void CastThroughput(benchmark::State& state, const Scene& scene) {
   const RayCaster caster(scene);

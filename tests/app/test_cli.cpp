@@ -120,6 +120,39 @@ TEST(Cli, SceneGenerateWritesAScenethatSimulates) {
   EXPECT_EQ(ReadDataset(tmp / "ds").stations.size(), 2u);
 }
 
+// The robot drives from s0 to s1 in MuJoCo, the dataset gets its wheel
+// odometry (5% and 2 deg off), reconstruct registers the stations and the
+// merged model scores as with true poses; evaluate reports the pose errors.
+TEST(Cli, RobotOdometryAndRegistrationEndToEnd) {
+  TempDir tmp;
+  const Result r = RunCli("run -o " + (tmp / "out").string() +
+                          " --set robot.enabled=true --set odometry.enabled=true --set camera.enabled=false"
+                          " --set tilt.steps=250 --set tilt.step_deg=0.36 -q");
+  ASSERT_EQ(r.code, 0) << r.out;
+  const Dataset ds = ReadDataset(tmp / "out");
+  ASSERT_EQ(ds.stations.size(), 2u);
+  EXPECT_EQ(ds.stations[1].pose_source, PoseSource::kOdometry);
+  const auto reg = nlohmann::json::parse(ReadFile(tmp / "out" / "recon" / "registration.json"));
+  EXPECT_TRUE(reg["stations"][1]["success"].get<bool>()) << reg.dump(1);
+  const auto m = nlohmann::json::parse(ReadFile(tmp / "out" / "metrics.json"));
+  const auto& poses = m["poses"];
+  EXPECT_TRUE(poses["registered"].get<bool>());
+  EXPECT_GT(poses["max_translation_error_before_m"].get<double>(), 0.15);
+  EXPECT_GT(poses["max_rotation_error_before_deg"].get<double>(), 1.5);
+  // Bounded by the simulated device's systematic range error (docs/registration.md).
+  EXPECT_LT(poses["max_translation_error_after_m"].get<double>(), 0.035);
+  EXPECT_LT(poses["max_rotation_error_after_deg"].get<double>(), 0.4);
+  const auto& planes = m["planes"];
+  EXPECT_GE(planes["correct"].get<int>(), 11);
+  EXPECT_EQ(planes["over_segmented"].get<int>(), 0);  // no wall counted twice
+  // Evaluating the reconstruction again gives the same pose errors.
+  ASSERT_EQ(RunCli("evaluate " + (tmp / "out").string() + " " + (tmp / "out" / "recon").string() + " -o " +
+                   (tmp / "ev").string()).code, 0);
+  const auto ev = nlohmann::json::parse(ReadFile(tmp / "ev" / "metrics.json"));
+  EXPECT_DOUBLE_EQ(ev["poses"]["max_translation_error_after_m"].get<double>(),
+                   poses["max_translation_error_after_m"].get<double>());
+}
+
 TEST(Cli, RunWritesAReportBesideTheDataset) {
   TempDir tmp;
   const Result r = RunCli("run -o " + (tmp / "out").string() + " --set tilt.steps=100 --set camera.pans=4 --set camera.tilts=2 -q");
