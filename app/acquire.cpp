@@ -187,11 +187,14 @@ void AnnotateTruth(Dataset& ds, const sim::Scene& scene, const sim::SimOptions& 
   GroundTruth gt = sim::SceneGroundTruth(scene);
   gt.scene_file = CopyScene(scene, dir);
   gt.camera = ds.rig.camera;
-  for (const Station& st : ds.stations) {
+  for (Station& st : ds.stations) {
     size_t si = 0;
     while (si < scene.stations.size() && scene.stations[si].name != st.name) ++si;
     if (si == scene.stations.size()) throw InputError(dir.string() + ": station " + st.name + " is not in the emulated scene");
     const Eigen::Isometry3d& pose = scene.stations[si].world_from_robot;
+    // The emulated scanner stands exactly where the scene puts it: a rig
+    // pose equal to that is the true one (not registered by default).
+    if (st.world_from_robot.isApprox(pose, 1e-12)) st.pose_source = PoseSource::kGroundTruth;
     StationTruth t = sim::TruthOfLines(scene, ds.rig, o.laser, pose, st.lines);
     for (const CameraShot& c : st.shots) {
       const int pi = static_cast<int>(std::lround((c.pan_rad - o.camera.pan_start_rad) / o.camera.pan_step_rad));

@@ -39,6 +39,41 @@ void PolygonMesh(std::ostringstream& assets, const std::string& name, const std:
   assets << "\"/>\n";
 }
 
+// The stepper holding the scanner: stiffness I omega^2 and damping
+// 2 zeta sqrt(k I) about the tilt axis, I the scanner's (a uniform box,
+// its centre of mass scanner_com_offset_m above the axis).
+struct TiltServo {
+  double kp = 0, kv = 0;
+};
+
+TiltServo Servo(const RobotOptions& o, const RobotMount& mount) {
+  const Eigen::Vector3d s = o.scanner_size_m;
+  const Eigen::Vector3d axis = mount.tilt_axis.normalized();
+  const Eigen::Vector3d inertia_diag = o.scanner_mass_kg / 12.0 *
+      Eigen::Vector3d(s.y() * s.y() + s.z() * s.z(), s.x() * s.x() + s.z() * s.z(), s.x() * s.x() + s.y() * s.y());
+  const double com = o.scanner_com_offset_m;
+  const double inertia_axis = axis.cwiseAbs2().dot(inertia_diag) + o.scanner_mass_kg * com * com;
+  const double omega = 2 * kPi * o.tilt_natural_hz;
+  TiltServo t;
+  t.kp = inertia_axis * omega * omega;
+  t.kv = 2.0 * o.tilt_damping_ratio * std::sqrt(t.kp * inertia_axis);
+  return t;
+}
+
+// The tilt body: hinge, scanner box, the scanner's site.
+std::string TiltBody(const RobotOptions& o, const RobotMount& mount, const TiltServo& servo, bool collides) {
+  std::ostringstream x;
+  x << "      <body name=\"tilt\" pos=\"" << V(mount.tilt_position_m) << "\">\n"
+    << "        <joint name=\"tilt\" type=\"hinge\" axis=\"" << V(mount.tilt_axis.normalized()) << "\" damping=\""
+    << servo.kv << "\"/>\n"
+    << "        <geom name=\"scanner\" type=\"box\" pos=\"0 0 " << o.scanner_com_offset_m << "\" size=\""
+    << V(0.5 * o.scanner_size_m) << "\" mass=\"" << o.scanner_mass_kg << "\""
+    << (collides ? " contype=\"2\" conaffinity=\"1\"" : " contype=\"0\" conaffinity=\"0\"") << "/>\n"
+    << "        <site name=\"scanner\" pos=\"" << V(mount.scanner_offset_m) << "\"/>\n"
+    << "      </body>\n";
+  return x.str();
+}
+
 }  // namespace
 
 void RobotOptions::Check() const {
@@ -86,17 +121,7 @@ std::string RobotMjcf(const Scene& scene, const RobotOptions& o, const RobotMoun
       world << "    <geom name=\"" << name << "\" type=\"mesh\" mesh=\"" << name << "\"/>\n";
     }
   }
-  // The scanner's inertia about its centre (a uniform box).
   const double r = o.wheel_radius_m, half_track = 0.5 * o.track_m;
-  const double omega = 2 * kPi * o.tilt_natural_hz;
-  const Eigen::Vector3d s = o.scanner_size_m;
-  const Eigen::Vector3d axis = mount.tilt_axis.normalized();
-  const Eigen::Vector3d inertia_diag = o.scanner_mass_kg / 12.0 *
-      Eigen::Vector3d(s.y() * s.y() + s.z() * s.z(), s.x() * s.x() + s.z() * s.z(), s.x() * s.x() + s.y() * s.y());
-  const double com = o.scanner_com_offset_m;
-  const double inertia_axis = axis.cwiseAbs2().dot(inertia_diag) + o.scanner_mass_kg * com * com;
-  const double kp = inertia_axis * omega * omega;
-  const double kv = 2.0 * o.tilt_damping_ratio * std::sqrt(kp * inertia_axis);
   std::ostringstream x;
   x << "<mujoco model=\"envrecon_robot\">\n"
     << "  <compiler angle=\"radian\"/>\n"
@@ -117,16 +142,12 @@ std::string RobotMjcf(const Scene& scene, const RobotOptions& o, const RobotMoun
       << " friction=\"1.2 0.01 0.001\" solref=\"" << std::max(0.005, 2.5 * o.timestep_s) << " 1\" contype=\"2\" conaffinity=\"1\"/>\n"
       << "      </body>\n";
   }
-  x << "      <body name=\"tilt\" pos=\"" << V(mount.tilt_position_m) << "\">\n"
-    << "        <joint name=\"tilt\" type=\"hinge\" axis=\"" << V(axis) << "\" damping=\"" << kv << "\"/>\n"
-    << "        <geom name=\"scanner\" type=\"box\" pos=\"0 0 " << com << "\" size=\"" << V(0.5 * s) << "\" mass=\""
-    << o.scanner_mass_kg << "\" contype=\"2\" conaffinity=\"1\"/>\n"
-    << "        <site name=\"scanner\" pos=\"" << V(mount.scanner_offset_m) << "\"/>\n"
-    << "      </body>\n"
+  const TiltServo servo = Servo(o, mount);
+  x << TiltBody(o, mount, servo, true)
     << "    </body>\n"
     << "  </worldbody>\n"
     << "  <actuator>\n"
-    << "    <position name=\"tilt\" joint=\"tilt\" kp=\"" << kp << "\"/>\n"
+    << "    <position name=\"tilt\" joint=\"tilt\" kp=\"" << servo.kp << "\"/>\n"
     << "    <velocity name=\"wheel_l\" joint=\"wheel_l\" kv=\"8\"/>\n"
     << "    <velocity name=\"wheel_r\" joint=\"wheel_r\" kv=\"8\"/>\n"
     << "  </actuator>\n"
@@ -134,19 +155,51 @@ std::string RobotMjcf(const Scene& scene, const RobotOptions& o, const RobotMoun
   return x.str();
 }
 
-struct Robot::Impl {
-  mjModel* m = nullptr;
-  mjData* d = nullptr;
-  int base_body = -1, site = -1;
-  int qadr_tilt = -1, qadr_wl = -1, qadr_wr = -1, qadr_base = -1;
-  int act_tilt = -1, act_wl = -1, act_wr = -1;
-  // The stepper's set point: a move from a0 at t0 of `dist` with the
-  // acceleration limit (triangular or trapezoidal profile), or a sweep.
+std::string PlatformMjcf(const RobotOptions& o, const RobotMount& mount, const Eigen::Isometry3d& world_from_robot) {
+  const TiltServo servo = Servo(o, mount);
+  std::ostringstream x;
+  x << "<mujoco model=\"envrecon_tilt_platform\">\n"
+    << "  <compiler angle=\"radian\"/>\n"
+    << "  <option timestep=\"" << PlatformTimestep(o) << "\" integrator=\"Euler\">\n"
+    << "    <flag contact=\"disable\" constraint=\"disable\" energy=\"disable\" warmstart=\"disable\"/>\n"
+    << "  </option>\n"
+    << "  <worldbody>\n"
+    << "    <body name=\"base\" pos=\"" << V(world_from_robot.translation()) << "\" quat=\"" << Q(world_from_robot.linear())
+    << "\">\n"
+    << TiltBody(o, mount, servo, false) << "    </body>\n"
+    << "  </worldbody>\n"
+    << "  <actuator>\n"
+    << "    <position name=\"tilt\" joint=\"tilt\" kp=\"" << servo.kp << "\"/>\n"
+    << "  </actuator>\n"
+    << "</mujoco>\n";
+  return x.str();
+}
+
+double PlatformTimestep(const RobotOptions& o) { return std::min(0.005, 1.0 / (20.0 * o.tilt_natural_hz)); }
+
+namespace {
+
+// Loads MJCF text through MuJoCo's virtual file system.
+mjModel* LoadMjcf(const std::string& xml, const char* fname) {
+  auto vfs = std::make_unique<mjVFS>();
+  mj_defaultVFS(vfs.get());
+  if (mj_makeEmptyFileVFS(vfs.get(), fname, static_cast<int>(xml.size())) != 0)
+    throw SimulationError("MuJoCo: cannot make the model file in memory");
+  const int idx = mj_findFileVFS(vfs.get(), fname);
+  std::copy(xml.begin(), xml.end(), static_cast<char*>(vfs->filedata[idx]));
+  char err[1000] = "";
+  mjModel* m = mj_loadXML(fname, vfs.get(), err, sizeof err);
+  mj_deleteVFS(vfs.get());
+  if (!m) throw SimulationError(std::string("MuJoCo could not load ") + fname + ": " + err);
+  return m;
+}
+
+// The stepper's set point: a move from a0 at t0 of `dist` with the
+// acceleration limit (triangular or trapezoidal profile), or a sweep.
+struct Profile {
   double t0 = 0, a0 = 0, dist = 0, rate_max = 1, accel = 1, sweep_rate = 0;
   bool sweeping = false;
-  double clock0 = 0;  // sweep time 0 in MuJoCo time
-  std::vector<double> hist_t, hist_a;  // tilt angle after each step (sweep time)
-  double SetPoint(double t) const {
+  double At(double t) const {
     const double tau = t - t0;
     if (tau <= 0) return a0;
     if (sweeping) return a0 + sweep_rate * tau;
@@ -172,25 +225,30 @@ struct Robot::Impl {
     if (D <= 2 * d_acc) return 2 * std::sqrt(D / accel);
     return 2 * t_acc + (D - 2 * d_acc) / rate_max;
   }
+  // From now on hold still at the set point of time `t`.
+  void Hold(double t) {
+    a0 = At(t), t0 = t, dist = 0, sweeping = false;
+  }
+};
+
+}  // namespace
+
+struct Robot::Impl {
+  mjModel* m = nullptr;
+  mjData* d = nullptr;
+  int base_body = -1, site = -1;
+  int qadr_tilt = -1, qadr_wl = -1, qadr_wr = -1, qadr_base = -1;
+  int act_tilt = -1, act_wl = -1, act_wr = -1;
+  Profile profile;    // the full model's tilt set point, in its time
+  bool sweeping = false;  // a platform model is out (its state is the tilt's)
 };
 
 Robot::Robot(const Scene& scene, const RobotOptions& options, const RobotMount& mount, const TiltOptions& tilt,
              const OdometryOptions& odometry, const Eigen::Isometry3d& start)
-    : impl_(std::make_unique<Impl>()), options_(options), tilt_(tilt), odo_(odometry), odometry_pose_(start) {
+    : impl_(std::make_unique<Impl>()), options_(options), mount_(mount), tilt_(tilt), odo_(odometry), odometry_pose_(start) {
   options.Check();
   odometry.Check();
-  const std::string xml = RobotMjcf(scene, options, mount, start);
-  auto vfs = std::make_unique<mjVFS>();
-  mj_defaultVFS(vfs.get());
-  const char* fname = "envrecon_robot.xml";
-  if (mj_makeEmptyFileVFS(vfs.get(), fname, static_cast<int>(xml.size())) != 0)
-    throw SimulationError("MuJoCo: cannot make the robot's model file in memory");
-  const int idx = mj_findFileVFS(vfs.get(), fname);
-  std::copy(xml.begin(), xml.end(), static_cast<char*>(vfs->filedata[idx]));
-  char err[1000] = "";
-  impl_->m = mj_loadXML(fname, vfs.get(), err, sizeof err);
-  mj_deleteVFS(vfs.get());
-  if (!impl_->m) throw SimulationError(std::string("MuJoCo could not load the robot's model: ") + err);
+  impl_->m = LoadMjcf(RobotMjcf(scene, options, mount, start), "envrecon_robot.xml");
   impl_->d = mj_makeData(impl_->m);
   const mjModel* m = impl_->m;
   impl_->base_body = mj_name2id(m, mjOBJ_BODY, "base");
@@ -202,9 +260,9 @@ Robot::Robot(const Scene& scene, const RobotOptions& options, const RobotMount& 
   impl_->act_tilt = mj_name2id(m, mjOBJ_ACTUATOR, "tilt");
   impl_->act_wl = mj_name2id(m, mjOBJ_ACTUATOR, "wheel_l");
   impl_->act_wr = mj_name2id(m, mjOBJ_ACTUATOR, "wheel_r");
-  impl_->rate_max = tilt.max_rate_rad_s;
-  impl_->accel = options.tilt_accel_rad_s2;
-  impl_->a0 = tilt.start_rad;
+  impl_->profile.rate_max = tilt.max_rate_rad_s;
+  impl_->profile.accel = options.tilt_accel_rad_s2;
+  impl_->profile.a0 = tilt.start_rad;
   impl_->d->qpos[impl_->qadr_tilt] = tilt.start_rad;
   impl_->d->ctrl[impl_->act_tilt] = tilt.start_rad;
   mj_forward(m, impl_->d);
@@ -218,8 +276,9 @@ Robot::~Robot() {
 double Robot::time_s() const { return impl_->d->time; }
 
 void Robot::Step() {
+  if (impl_->sweeping) throw std::logic_error("Robot: the platform is out for a sweep; drop it before moving the robot");
   mjData* d = impl_->d;
-  d->ctrl[impl_->act_tilt] = impl_->SetPoint(d->time - impl_->clock0);
+  d->ctrl[impl_->act_tilt] = impl_->profile.At(d->time);
   mj_step(impl_->m, d);
   ++steps_;
   if (!std::isfinite(d->qpos[impl_->qadr_tilt])) throw SimulationError("MuJoCo's simulation diverged (NaN state)");
@@ -247,6 +306,22 @@ void Robot::Rest(double seconds) {
   impl_->d->ctrl[impl_->act_wl] = impl_->d->ctrl[impl_->act_wr] = 0;
   const double t_end = impl_->d->time + seconds;
   while (impl_->d->time < t_end) Step();
+}
+
+double Robot::MoveTilt(double angle_rad, double seconds) {
+  const Eigen::Isometry3d before = TruePose();
+  impl_->profile.Hold(impl_->d->time);
+  impl_->profile.dist = angle_rad - impl_->profile.a0;
+  impl_->d->ctrl[impl_->act_wl] = impl_->d->ctrl[impl_->act_wr] = 0;
+  const double t_end = impl_->d->time + seconds;
+  double worst = 0;
+  while (impl_->d->time < t_end) {
+    Step();
+    const Eigen::Isometry3d now = TruePose();
+    worst = std::max({worst, (now.translation() - before.translation()).norm(),
+                      Eigen::AngleAxisd(before.linear().transpose() * now.linear()).angle()});
+  }
+  return worst;
 }
 
 Eigen::Isometry3d Robot::TruePose() const {
@@ -313,83 +388,111 @@ void Robot::DriveTo(const Eigen::Isometry3d& goal, const std::string& name) {
   throw SimulationError(b);
 }
 
-// The tilt platform of a Robot: MuJoCo's hinge behind the TiltPlatform
-// interface. Its encoder is the stepper's step count (the set point), as an
-// open-loop stepper knows it, with read error; the true angle is the
-// joint's, which lags and rings.
+// The tilt platform of a standing Robot: the hinge, stepped in a model of
+// the platform alone on the base where the robot stands (no contacts, a
+// step of 1/20 of the platform's period), behind the TiltPlatform interface.
+// Its encoder is the stepper's step count (the set point), as an open-loop
+// stepper knows it, with read error; the true angle is the joint's, which
+// lags and rings. Handing the state back to the robot when done.
 class MujocoTilt : public TiltPlatform {
  public:
-  MujocoTilt(Robot& robot, double settle_s, double encoder_sigma_rad, uint64_t seed)
-      : robot_(robot), settle_(settle_s), sigma_(encoder_sigma_rad), rng_(seed) {
+  MujocoTilt(Robot& robot, const RobotOptions& o, const RobotMount& mount, const TiltOptions& tilt, uint64_t seed)
+      : robot_(robot), settle_(tilt.settle_s), sigma_(tilt.encoder_sigma_rad), rng_(seed) {
     Robot::Impl& im = *robot_.impl_;
-    im.clock0 = im.d->time;
-    im.hist_t.clear(), im.hist_a.clear();
+    if (im.sweeping) throw std::logic_error("Robot::Tilt: a sweep is already out");
+    m_ = LoadMjcf(PlatformMjcf(o, mount, robot_.TruePose()), "envrecon_tilt_platform.xml");
+    d_ = mj_makeData(m_);
+    const int j = mj_name2id(m_, mjOBJ_JOINT, "tilt");
+    q_ = m_->jnt_qposadr[j], v_ = m_->jnt_dofadr[j], act_ = mj_name2id(m_, mjOBJ_ACTUATOR, "tilt");
+    full_dof_ = im.m->jnt_dofadr[mj_name2id(im.m, mjOBJ_JOINT, "tilt")];
+    d_->qpos[q_] = im.d->qpos[im.qadr_tilt];
+    d_->qvel[v_] = im.d->qvel[full_dof_];
+    profile_ = im.profile;
+    profile_.Hold(im.d->time);
+    profile_.t0 = 0;  // this model's time starts at 0
+    mj_forward(m_, d_);
+    im.sweeping = true;
     Record();
   }
-  // Moves the platform there (it really travels, in the robot's time
-  // before the sweep), lets it come to rest, then starts the sweep's clock
-  // so that now is t_s.
-  void Reset(double angle_rad, double t_s) override {
+  ~MujocoTilt() override {
+    // The robot's own model takes the platform's state and holds its set point.
     Robot::Impl& im = *robot_.impl_;
-    const double now = im.d->time - im.clock0;
-    const double from = im.SetPoint(now);
+    im.d->qpos[im.qadr_tilt] = d_->qpos[q_];
+    im.d->qvel[full_dof_] = d_->qvel[v_];
+    im.profile.a0 = profile_.At(d_->time - clock0_);
+    im.profile.t0 = im.d->time, im.profile.dist = 0, im.profile.sweeping = false;
+    mj_forward(im.m, im.d);
     im.sweeping = false;
-    im.t0 = now, im.a0 = from, im.dist = angle_rad - from;
-    AdvanceTo(now + im.MoveDuration() + 1.0);
-    im.t0 = t_s, im.a0 = angle_rad, im.dist = 0;
-    im.clock0 = im.d->time - t_s;
-    im.hist_t.clear(), im.hist_a.clear();
+    mj_deleteData(d_);
+    mj_deleteModel(m_);
+  }
+  MujocoTilt(const MujocoTilt&) = delete;
+  MujocoTilt& operator=(const MujocoTilt&) = delete;
+
+  // Moves the platform there (it really travels, before the sweep), lets it
+  // come to rest, then starts the sweep's clock so that now is t_s.
+  void Reset(double angle_rad, double t_s) override {
+    const double now = d_->time - clock0_;
+    profile_.Hold(now);
+    profile_.dist = angle_rad - profile_.a0;
+    AdvanceTo(now + profile_.MoveDuration() + 1.0);
+    profile_.t0 = t_s, profile_.a0 = angle_rad, profile_.dist = 0, profile_.sweeping = false;
+    clock0_ = d_->time - t_s;
+    hist_t_.clear(), hist_a_.clear();
     Record();
   }
   double MoveTo(double angle_rad, double t_s) override {
     AdvanceTo(t_s);
-    Robot::Impl& im = *robot_.impl_;
-    const double from = im.SetPoint(t_s);
-    im.sweeping = false;
-    im.t0 = t_s, im.a0 = from, im.dist = angle_rad - from;
-    return t_s + im.MoveDuration() + settle_;
+    profile_.Hold(t_s);
+    profile_.dist = angle_rad - profile_.a0;
+    return t_s + profile_.MoveDuration() + settle_;
   }
   void Sweep(double rate_rad_s, double t_s) override {
     AdvanceTo(t_s);
-    Robot::Impl& im = *robot_.impl_;
-    im.a0 = im.SetPoint(t_s);
-    im.t0 = t_s, im.sweeping = true, im.sweep_rate = rate_rad_s;
+    profile_.Hold(t_s);
+    profile_.sweeping = true, profile_.sweep_rate = rate_rad_s;
   }
   double TrueAngle(double t_s) const override {
     const_cast<MujocoTilt*>(this)->AdvanceTo(t_s);
-    const Robot::Impl& im = *robot_.impl_;
-    const auto it = std::lower_bound(im.hist_t.begin(), im.hist_t.end(), t_s);
-    if (it == im.hist_t.begin()) return im.hist_a.front();
-    if (it == im.hist_t.end()) return im.hist_a.back();
-    const size_t k = static_cast<size_t>(it - im.hist_t.begin());
-    const double f = (t_s - im.hist_t[k - 1]) / (im.hist_t[k] - im.hist_t[k - 1]);
-    return im.hist_a[k - 1] + f * (im.hist_a[k] - im.hist_a[k - 1]);
+    const auto it = std::lower_bound(hist_t_.begin(), hist_t_.end(), t_s);
+    if (it == hist_t_.begin()) return hist_a_.front();
+    if (it == hist_t_.end()) return hist_a_.back();
+    const size_t k = static_cast<size_t>(it - hist_t_.begin());
+    const double f = (t_s - hist_t_[k - 1]) / (hist_t_[k] - hist_t_[k - 1]);
+    return hist_a_[k - 1] + f * (hist_a_[k] - hist_a_[k - 1]);
   }
   double ReadEncoder(double t_s) override {
-    const double a = robot_.impl_->SetPoint(t_s);
+    const double a = profile_.At(t_s);
     return sigma_ > 0 ? a + std::normal_distribution<double>(0.0, sigma_)(rng_) : a;
   }
 
  private:
   void Record() {
-    Robot::Impl& im = *robot_.impl_;
-    im.hist_t.push_back(im.d->time - im.clock0);
-    im.hist_a.push_back(im.d->qpos[im.qadr_tilt]);
+    hist_t_.push_back(d_->time - clock0_);
+    hist_a_.push_back(d_->qpos[q_]);
   }
   void AdvanceTo(double t_s) {
-    Robot::Impl& im = *robot_.impl_;
-    while (im.d->time - im.clock0 < t_s) {
-      robot_.Step();
+    while (d_->time - clock0_ < t_s) {
+      d_->ctrl[act_] = profile_.At(d_->time - clock0_);
+      mj_step(m_, d_);
+      ++robot_.steps_;
+      if (!std::isfinite(d_->qpos[q_])) throw SimulationError("MuJoCo's tilt platform diverged (NaN state)");
       Record();
     }
   }
   Robot& robot_;
+  mjModel* m_ = nullptr;
+  mjData* d_ = nullptr;
+  int q_ = 0, v_ = 0, act_ = 0, full_dof_ = 0;
+  Profile profile_;
+  double clock0_ = 0;  // model time of the sweep's t = 0
+  std::vector<double> hist_t_, hist_a_;  // the joint's angle after each step, sweep time
   double settle_, sigma_;
   std::mt19937_64 rng_;
 };
 
 std::unique_ptr<TiltPlatform> Robot::Tilt(uint64_t seed) {
-  return std::make_unique<MujocoTilt>(*this, tilt_.settle_s, tilt_.encoder_sigma_rad, seed);
+  return std::make_unique<MujocoTilt>(*this, options_, mount_, tilt_, seed);
 }
 
 }  // namespace envrecon::sim

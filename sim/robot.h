@@ -61,6 +61,10 @@ struct RobotMount {
 // The MJCF text of the robot at `start` in the scene's static geometry.
 std::string RobotMjcf(const Scene& scene, const RobotOptions& options, const RobotMount& mount,
                       const Eigen::Isometry3d& start);
+// The MJCF of the tilt platform alone on a base standing at world_from_robot
+// (what a sweep steps while the robot stands: no contacts), and its step.
+std::string PlatformMjcf(const RobotOptions& options, const RobotMount& mount, const Eigen::Isometry3d& world_from_robot);
+double PlatformTimestep(const RobotOptions& options);
 
 // One simulated robot (the MuJoCo model and its state).
 class Robot {
@@ -73,6 +77,10 @@ class Robot {
 
   // Lets the robot come to rest (wheels stopped, tilt held) for `seconds`.
   void Rest(double seconds);
+  // Moves the tilt with the whole robot simulated (the base on its wheels
+  // feels the platform's reaction) for `seconds`; returns how far the base
+  // moved meanwhile (the larger of metres and radians).
+  double MoveTilt(double angle_rad, double seconds);
   // Drives to `goal` (x, y and heading; the floor gives z, pitch, roll).
   // Throws SimulationError if the leg is not done within max_drive_s
   // (blocked by the scene, or unreachable).
@@ -80,8 +88,10 @@ class Robot {
   // The base's true pose now (MuJoCo's), and wheel odometry's estimate.
   Eigen::Isometry3d TruePose() const;
   Eigen::Isometry3d OdometryPose() const { return odometry_pose_; }
-  // The tilt platform, driven through this robot's simulation (the sweep's
-  // clock starts at its Reset); `seed` draws its encoder's read error.
+  // The tilt platform for a sweep while the robot stands: the hinge stepped
+  // in a model of the platform alone on the base where it stands (the sweep's
+  // clock starts at its Reset); `seed` draws its encoder's read error. One
+  // at a time; the robot takes the platform's state back when it is dropped.
   std::unique_ptr<TiltPlatform> Tilt(uint64_t seed);
   // The tilt joint's angle now, and the scanner site's world pose (MuJoCo's
   // forward kinematics).
@@ -96,6 +106,7 @@ class Robot {
   void Step();
   std::unique_ptr<Impl> impl_;
   RobotOptions options_;
+  RobotMount mount_;
   TiltOptions tilt_;
   OdometryOptions odo_;
   Eigen::Isometry3d odometry_pose_;

@@ -1,5 +1,8 @@
 #include "sim/simulate.h"
 
+#include <exception>
+#include <functional>
+
 #include <atomic>
 #include <chrono>
 #include <cmath>
@@ -34,9 +37,12 @@ struct LinePlan {
   std::vector<double> beam_tilt;  // true tilt angle at each beam's time
 };
 
-std::vector<LinePlan> PlanSweep(const SimOptions& o, const ScannerInfo& scanner, TiltPlatform* tilt) {
+// Fills plan[0..steps) in order, telling `planned(k + 1)` after line k, so
+// the ray casting can start on the first lines while the tilt (MuJoCo's
+// platform, sequential) is still moving through the later ones.
+void PlanSweep(const SimOptions& o, const ScannerInfo& scanner, TiltPlatform* tilt, std::vector<LinePlan>& plan,
+               const std::function<void(size_t)>& planned) {
   const int beams = scanner.Beams();
-  std::vector<LinePlan> plan(static_cast<size_t>(o.tilt.steps));
   std::vector<double> offsets(static_cast<size_t>(beams));
   for (int j = 0; j < beams; ++j) offsets[j] = scanner.BeamTimeOffset(j);
   const double period = scanner.revolution_period_s, duration = scanner.LineDuration();
@@ -64,8 +70,8 @@ std::vector<LinePlan> PlanSweep(const SimOptions& o, const ScannerInfo& scanner,
     p.line.tilt_measured_start_rad = tilt->ReadEncoder(t_line);
     p.line.tilt_measured_end_rad = tilt->ReadEncoder(t_line + duration);
     t = t_line + duration;
+    planned(static_cast<size_t>(k) + 1);
   }
-  return plan;
 }
 
 void Count(SimStats& s, const BeamResult& r) {
@@ -261,17 +267,24 @@ SimResult Simulate(const Scene& scene, const SimOptions& o, uint64_t seed, const
     const StationSpec& spec = scene.stations[si];
     const uint64_t station_seed = StationSeed(seed, si);
     Eigen::Isometry3d world_from_robot = spec.world_from_robot, estimated = spec.world_from_robot;
-    std::vector<LinePlan> plan;
-    const auto t_plan = Clock::now();
+    std::vector<LinePlan> plan(static_cast<size_t>(o.tilt.steps));
     if (robot) {
+      const auto t_drive = Clock::now();
       if (si > 0) robot->DriveTo(spec.world_from_robot, spec.name);
       world_from_robot = robot->TruePose();
       estimated = robot->OdometryPose();
-      plan = PlanSweep(o, scanner, robot->Tilt(station_seed).get());
-    } else {
-      plan = PlanSweep(o, scanner, MakeTilt(o.tilt, station_seed).get());
+      result.stats.tilt_wall_s += Seconds(Clock::now() - t_drive);
     }
-    result.stats.tilt_wall_s += Seconds(Clock::now() - t_plan);
+    // Lines are cast as soon as the tilt pass has planned them.
+    std::atomic<size_t> planned{0};
+    std::atomic<bool> abort{false};
+    auto wait_planned = [&](size_t k) {
+      for (size_t cur; (cur = planned.load(std::memory_order_acquire)) <= k;) {
+        if (abort.load()) return false;
+        planned.wait(cur, std::memory_order_acquire);
+      }
+      return !abort.load();
+    };
     StationTruth st_truth;
     st_truth.world_from_robot = world_from_robot;
     st_truth.lines.resize(plan.size());
@@ -282,6 +295,7 @@ SimResult Simulate(const Scene& scene, const SimOptions& o, uint64_t seed, const
       LineCaster line_caster(caster, scanner, ds.rig.tilt, o.laser, phase);
       LineMeasurement m;
       for (size_t k; (k = next.fetch_add(1)) < plan.size();) {
+        if (!wait_planned(k)) return;
         LinePlan& p = plan[k];
         std::mt19937_64 rng(LineSeed(seed, si, k));
         s.cast_cpu_s += line_caster.Cast(world_from_robot, p.beam_tilt, rng, m);
@@ -305,9 +319,25 @@ SimResult Simulate(const Scene& scene, const SimOptions& o, uint64_t seed, const
       }
     };
     std::vector<std::thread> pool;
-    for (int t = 1; t < threads; ++t) pool.emplace_back(worker, t);
-    worker(0);
+    for (int t = 0; t < threads; ++t) pool.emplace_back(worker, t);
+    std::exception_ptr failure;
+    const auto t_plan = Clock::now();
+    try {
+      auto publish = [&](size_t n) {
+        planned.store(n, std::memory_order_release);
+        planned.notify_all();
+      };
+      if (robot) PlanSweep(o, scanner, robot->Tilt(station_seed).get(), plan, publish);
+      else PlanSweep(o, scanner, MakeTilt(o.tilt, station_seed).get(), plan, publish);
+    } catch (...) {
+      failure = std::current_exception();
+      abort = true;
+      planned.store(plan.size(), std::memory_order_release);
+      planned.notify_all();
+    }
+    result.stats.tilt_wall_s += Seconds(Clock::now() - t_plan);
     for (auto& th : pool) th.join();
+    if (failure) std::rethrow_exception(failure);
     double slowest = 0;
     for (const SimStats& s : tallies) {
       result.stats.Add(s);

@@ -73,6 +73,28 @@ TEST(Robot, StepperReachesCommandedAnglesAndSettlesAsModelled) {
   EXPECT_LT(std::abs(tilt->TrueAngle(settled + 0.5) - target), 0.01 * to.step_rad);
 }
 
+// A sweep steps the platform alone on a still base. The whole robot, base
+// on its wheels, barely moves when the platform swings (the reaction of a
+// 4.5 kg scanner on a 25 kg base), and hands its state over both ways.
+TEST(Robot, TheBaseStandsStillWhileThePlatformMovesAndStateCarriesOver) {
+  RobotOptions ro;
+  TiltOptions to;
+  Robot robot(Corridor(), ro, RobotMount{}, to, OdometryOptions{}, Corridor().stations[0].world_from_robot);
+  robot.Rest(1.0);
+  const double moved = robot.MoveTilt(45 * kDeg, 5.0);  // the whole sweep's range (-45 to 45 deg) in one move
+  EXPECT_LT(moved, 2e-4);  // metres or radians: 0.2 mm, 0.01 deg
+  EXPECT_NEAR(robot.TiltAngle(), 45 * kDeg, 1e-4);
+  {
+    auto tilt = robot.Tilt(3);
+    EXPECT_NEAR(tilt->TrueAngle(0.0), 45 * kDeg, 1e-4);  // starts where the robot's tilt was
+    tilt->Reset(10 * kDeg, 0.0);
+    const double t = tilt->MoveTo(12 * kDeg, 0.0);
+    EXPECT_NEAR(tilt->TrueAngle(t + 1.0), 12 * kDeg, 1e-5);
+  }
+  EXPECT_NEAR(robot.TiltAngle(), 12 * kDeg, 1e-5);  // and the robot takes it back
+  EXPECT_NO_THROW(robot.Rest(0.1));
+}
+
 // Starting the scan before the platform has settled shows in the angles.
 TEST(Robot, ScanningBeforeSettlingLeavesTiltErrors) {
   auto worst = [](double settle) {
