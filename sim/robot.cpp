@@ -60,16 +60,34 @@ TiltServo Servo(const RobotOptions& o, const RobotMount& mount) {
   return t;
 }
 
-// The tilt body: hinge, scanner box, the scanner's site.
-std::string TiltBody(const RobotOptions& o, const RobotMount& mount, const TiltServo& servo, bool collides) {
+// The tilt body: hinge, scanner box, the scanner's site; in the whole
+// robot (`full`) also the webcam's pan-tilt unit and camera site.
+std::string TiltBody(const RobotOptions& o, const RobotMount& mount, const TiltServo& servo, bool full) {
   std::ostringstream x;
   x << "      <body name=\"tilt\" pos=\"" << V(mount.tilt_position_m) << "\">\n"
     << "        <joint name=\"tilt\" type=\"hinge\" axis=\"" << V(mount.tilt_axis.normalized()) << "\" damping=\""
     << servo.kv << "\"/>\n"
     << "        <geom name=\"scanner\" type=\"box\" pos=\"0 0 " << o.scanner_com_offset_m << "\" size=\""
     << V(0.5 * o.scanner_size_m) << "\" mass=\"" << o.scanner_mass_kg << "\""
-    << (collides ? " contype=\"2\" conaffinity=\"1\"" : " contype=\"0\" conaffinity=\"0\"") << "/>\n"
-    << "        <site name=\"scanner\" pos=\"" << V(mount.scanner_offset_m) << "\"/>\n"
+    << (full ? " contype=\"2\" conaffinity=\"1\"" : " contype=\"0\" conaffinity=\"0\"") << "/>\n"
+    << "        <site name=\"scanner\" pos=\"" << V(mount.scanner_offset_m) << "\"/>\n";
+  if (!full) {
+    x << "      </body>\n";
+    return x.str();
+  }
+  x
+    // The pan-tilt unit: pan about the scanner's z, tilt about the head's -y
+    // (recon/camera.cpp's ScannerFromCamera), near massless.
+    << "        <body name=\"ptu\" pos=\"" << V(mount.scanner_offset_m + mount.ptu_position_m) << "\">\n"
+    << "          <inertial pos=\"0 0 0\" mass=\"0.001\" diaginertia=\"1e-7 1e-7 1e-7\"/>\n"
+    << "          <joint name=\"pan\" type=\"hinge\" axis=\"0 0 1\" armature=\"0.001\" damping=\"0.05\"/>\n"
+    << "          <body name=\"ptu_head\">\n"
+    << "            <inertial pos=\"0 0 0\" mass=\"0.001\" diaginertia=\"1e-7 1e-7 1e-7\"/>\n"
+    << "            <joint name=\"ptu_tilt\" type=\"hinge\" axis=\"0 -1 0\" armature=\"0.001\" damping=\"0.05\"/>\n"
+    << "            <site name=\"camera\" pos=\"" << V(mount.head_from_camera.translation()) << "\" quat=\""
+    << Q(mount.head_from_camera.linear()) << "\"/>\n"
+    << "          </body>\n"
+    << "        </body>\n"
     << "      </body>\n";
   return x.str();
 }
@@ -148,6 +166,8 @@ std::string RobotMjcf(const Scene& scene, const RobotOptions& o, const RobotMoun
     << "  </worldbody>\n"
     << "  <actuator>\n"
     << "    <position name=\"tilt\" joint=\"tilt\" kp=\"" << servo.kp << "\"/>\n"
+    << "    <position name=\"pan\" joint=\"pan\" kp=\"1\"/>\n"
+    << "    <position name=\"ptu_tilt\" joint=\"ptu_tilt\" kp=\"1\"/>\n"
     << "    <velocity name=\"wheel_l\" joint=\"wheel_l\" kv=\"8\"/>\n"
     << "    <velocity name=\"wheel_r\" joint=\"wheel_r\" kv=\"8\"/>\n"
     << "  </actuator>\n"
@@ -336,6 +356,23 @@ Eigen::Isometry3d Robot::TruePose() const {
 }
 
 double Robot::TiltAngle() const { return impl_->d->qpos[impl_->qadr_tilt]; }
+
+Eigen::Isometry3d Robot::WorldFromCamera(double pan_rad, double tilt_rad) {
+  mjModel* m = impl_->m;
+  mjData* d = impl_->d;
+  // The unit's servos hold the pose from now on.
+  d->qpos[m->jnt_qposadr[mj_name2id(m, mjOBJ_JOINT, "pan")]] = pan_rad;
+  d->qpos[m->jnt_qposadr[mj_name2id(m, mjOBJ_JOINT, "ptu_tilt")]] = tilt_rad;
+  d->ctrl[mj_name2id(m, mjOBJ_ACTUATOR, "pan")] = pan_rad;
+  d->ctrl[mj_name2id(m, mjOBJ_ACTUATOR, "ptu_tilt")] = tilt_rad;
+  mj_kinematics(m, d);
+  const int s = mj_name2id(m, mjOBJ_SITE, "camera");
+  Eigen::Isometry3d p = Eigen::Isometry3d::Identity();
+  p.translation() = Eigen::Vector3d(d->site_xpos[3 * s], d->site_xpos[3 * s + 1], d->site_xpos[3 * s + 2]);
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) p.linear()(r, c) = d->site_xmat[9 * s + 3 * r + c];
+  return p;
+}
 
 Eigen::Isometry3d Robot::WorldFromScanner() const {
   const mjData* d = impl_->d;

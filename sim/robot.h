@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "recon/camera.h"
 #include "sim/odometry.h"
 #include "sim/scene.h"
 #include "sim/tilt.h"
@@ -56,6 +57,9 @@ struct RobotMount {
   Eigen::Vector3d tilt_position_m{0.0, 0.0, 0.5};
   Eigen::Vector3d tilt_axis{0.0, 1.0, 0.0};
   Eigen::Vector3d scanner_offset_m{0.0, 0.0, 0.06};
+  // The webcam's pan-tilt unit on the scanner (recon/camera.h's PanTiltInfo).
+  Eigen::Vector3d ptu_position_m{0.0, 0.0, 0.12};  // its base in the scanner frame
+  Eigen::Isometry3d head_from_camera = PanTiltInfo::DefaultHeadFromCamera();
 };
 
 // The MJCF text of the robot at `start` in the scene's static geometry.
@@ -97,6 +101,10 @@ class Robot {
   // forward kinematics).
   double TiltAngle() const;
   Eigen::Isometry3d WorldFromScanner() const;
+  // The camera's world pose with the pan-tilt unit at (pan, tilt) (its
+  // joints set, MuJoCo's forward kinematics; the unit is light enough to
+  // leave the platform's dynamics alone).
+  Eigen::Isometry3d WorldFromCamera(double pan_rad, double tilt_rad);
   double time_s() const;
   long long steps() const { return steps_; }
 

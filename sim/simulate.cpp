@@ -199,7 +199,10 @@ namespace {
 
 // The webcam's shots of every station, after its sweep: a pan x tilt grid,
 // each frame with its own exposure gain (seeded) and sensor noise.
-void TakePhotographs(const Scene& scene, const SimOptions& o, uint64_t seed, SimResult& result, const ProgressFn& progress) {
+// `camera_poses` (per station, shots in order), when given, are the true
+// camera poses (the MuJoCo robot's); else the rig's chain from the true pose.
+void TakePhotographs(const Scene& scene, const SimOptions& o, uint64_t seed, SimResult& result, const ProgressFn& progress,
+                     const std::vector<std::vector<Eigen::Isometry3d>>& camera_poses) {
   const auto t0 = Clock::now();
   Dataset& ds = result.dataset;
   ds.rig.camera = o.camera.PanTilt();
@@ -225,8 +228,11 @@ void TakePhotographs(const Scene& scene, const SimOptions& o, uint64_t seed, Sim
         shot.tilt_rad = o.camera.tilt_start_rad + ti * o.camera.tilt_step_rad;
         shot.scanner_tilt_rad = o.camera.scanner_tilt_rad;
         ShotTruth st_truth;  // WorldFromCamera's chain, from the true robot pose
-        st_truth.world_from_camera = truth.world_from_robot * RobotFromScanner(ds.rig.tilt, shot.scanner_tilt_rad) *
-                                     ScannerFromCamera(*ds.rig.camera, shot.pan_rad, shot.tilt_rad);
+        if (si < camera_poses.size())
+          st_truth.world_from_camera = camera_poses[si][static_cast<size_t>(ti * o.camera.pans + pi)];
+        else
+          st_truth.world_from_camera = truth.world_from_robot * RobotFromScanner(ds.rig.tilt, shot.scanner_tilt_rad) *
+                                       ScannerFromCamera(*ds.rig.camera, shot.pan_rad, shot.tilt_rad);
         st_truth.gain = o.camera.gain_mean * std::exp(log_gain(rng));
         const ImageF frame = webcam.Render(st_truth.world_from_camera, st_truth.gain);
         result.images[shot.file] = Expose(frame, o.camera.noise, ShotNoiseSeed(seed, si, ti, pi));
@@ -258,8 +264,10 @@ SimResult Simulate(const Scene& scene, const SimOptions& o, uint64_t seed, const
   std::atomic<long long> lines_done{0};
 
   std::unique_ptr<Robot> robot;
+  std::vector<std::vector<Eigen::Isometry3d>> camera_poses;  // the robot's, per station
   if (o.robot.enabled && !scene.stations.empty()) {
-    RobotMount mount{o.mount.tilt_position_m, o.mount.tilt_axis, o.mount.scanner_offset_m};
+    RobotMount mount{o.mount.tilt_position_m, o.mount.tilt_axis, o.mount.scanner_offset_m, o.camera.ptu_position_m,
+                     PanTiltInfo::DefaultHeadFromCamera()};
     robot = std::make_unique<Robot>(scene, o.robot, mount, o.tilt, o.odometry, scene.stations[0].world_from_robot);
     robot->Rest(1.0);  // settle on the wheels
   }
@@ -338,6 +346,20 @@ SimResult Simulate(const Scene& scene, const SimOptions& o, uint64_t seed, const
     result.stats.tilt_wall_s += Seconds(Clock::now() - t_plan);
     for (auto& th : pool) th.join();
     if (failure) std::rethrow_exception(failure);
+    if (robot && o.camera.enabled) {
+      // The photographs: the platform to the camera's tilt and at rest, then
+      // each pan-tilt pose through MuJoCo's forward kinematics.
+      const auto t_shots = Clock::now();
+      robot->MoveTilt(o.camera.scanner_tilt_rad, 2.0 + std::abs(o.tilt.start_rad + o.tilt.steps * o.tilt.step_rad -
+                                                                 o.camera.scanner_tilt_rad) / o.tilt.max_rate_rad_s);
+      std::vector<Eigen::Isometry3d> poses;
+      for (int ti = 0; ti < o.camera.tilts; ++ti)
+        for (int pi = 0; pi < o.camera.pans; ++pi)
+          poses.push_back(robot->WorldFromCamera(o.camera.pan_start_rad + pi * o.camera.pan_step_rad,
+                                                 o.camera.tilt_start_rad + ti * o.camera.tilt_step_rad));
+      camera_poses.push_back(std::move(poses));
+      result.stats.tilt_wall_s += Seconds(Clock::now() - t_shots);
+    }
     double slowest = 0;
     for (const SimStats& s : tallies) {
       result.stats.Add(s);
@@ -363,7 +385,7 @@ SimResult Simulate(const Scene& scene, const SimOptions& o, uint64_t seed, const
       ds.stations[si].pose_source = PoseSource::kOdometry;
     }
   }
-  if (o.camera.enabled) TakePhotographs(scene, o, seed, result, progress);
+  if (o.camera.enabled) TakePhotographs(scene, o, seed, result, progress, camera_poses);
   result.stats.total_wall_s = Seconds(Clock::now() - t_start);
   return result;
 }

@@ -39,6 +39,16 @@ TEST(Robot, ModelLoadsAndItsScannerSiteMatchesTheRigKinematics) {
   const Eigen::Isometry3d got = robot.WorldFromScanner();
   EXPECT_LT((expect.translation() - got.translation()).norm(), 1e-9);
   EXPECT_LT(Eigen::AngleAxisd(expect.linear().transpose() * got.linear()).angle(), 1e-9);
+  // The webcam's site on the pan-tilt unit: the rig's chain at every pose of a grid.
+  CameraOptions co;
+  const PanTiltInfo ptu = co.PanTilt();
+  for (double pan : {-2.5, -0.4, 0.0, 1.1, 3.0})
+    for (double ptilt : {-0.7, 0.0, 0.7}) {
+      const Eigen::Isometry3d cam = robot.WorldFromCamera(pan, ptilt);
+      const Eigen::Isometry3d want = robot.TruePose() * RobotFromScanner(tilt, robot.TiltAngle()) * ScannerFromCamera(ptu, pan, ptilt);
+      EXPECT_LT((cam.translation() - want.translation()).norm(), 1e-9) << pan << " " << ptilt;
+      EXPECT_LT(Eigen::AngleAxisd(cam.linear().transpose() * want.linear()).angle(), 1e-9) << pan << " " << ptilt;
+    }
 }
 
 // The stepper reaches each commanded angle within its resolution once the
