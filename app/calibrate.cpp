@@ -3,17 +3,25 @@
 #include <opencv2/core.hpp>
 
 #include <Eigen/Geometry>
+#include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 
 #include "app/commands.h"
 #include "recon/error.h"
 #include "recon/json_io.h"
+#include "recon/image_io.h"
 #include "recon/planar_calib.h"
 #include "recon/tsai.h"
+#include "app/config.h"
+#include "sim/target.h"
 
 namespace envrecon::app {
 namespace {
+
+namespace fs = std::filesystem;
 
 cv::Mat ToMat(const Eigen::MatrixXd& m) {
   cv::Mat out(static_cast<int>(m.rows()), static_cast<int>(m.cols()), CV_64F);
@@ -51,37 +59,136 @@ Eigen::Vector2d FitOpenCvRadial(const TsaiCamera& cam, int width, int height, do
 
 namespace {
 
-int RunPlanar(const CalibrateArgs& args) {
-  std::vector<std::vector<ControlPoint>> views;
-  for (const auto& file : args.points) views.push_back(ParseControlPoints(ReadWholeFile(file), file));
-  const PlanarCalibration r = CalibratePlanar(views, args.width, args.height);
+// The true camera beside rendered target photographs (`envrecon target`).
+struct TrueCamera {
+  PinholeCamera camera;
+  bool present = false;
+};
+
+TrueCamera ReadTrueCamera(const fs::path& file) {
+  TrueCamera t;
+  if (!fs::exists(file)) return t;
+  cv::FileStorage f;
+  try {
+    f.open(file.string(), cv::FileStorage::READ);
+  } catch (const cv::Exception& e) {
+    throw InputError(file.string() + ": not an OpenCV FileStorage file (" + e.what() + ")");
+  }
+  cv::Mat k, d;
+  int w = 0, h = 0;
+  f["camera_matrix"] >> k;
+  f["distortion_coefficients"] >> d;
+  f["image_width"] >> w;
+  f["image_height"] >> h;
+  if (k.rows != 3 || k.cols != 3 || d.total() < 2 || w <= 0 || h <= 0)
+    throw InputError(file.string() + ": needs camera_matrix (3 x 3), distortion_coefficients, image_width, image_height");
+  k.convertTo(k, CV_64F);
+  d.convertTo(d, CV_64F);
+  t.camera = {k.at<double>(0, 0), k.at<double>(1, 1), k.at<double>(0, 2), k.at<double>(1, 2), d.at<double>(0), d.at<double>(1), w, h};
+  t.present = true;
+  return t;
+}
+
+// Calibrates views (control points in mm) named by `names` and writes the
+// camera; with a true camera, also its errors against it.
+int WritePlanar(const std::vector<std::vector<ControlPoint>>& views, const std::vector<std::string>& names,
+                const char* name_key, int width, int height, const CalibrateArgs& args, const TrueCamera& truth) {
+  const PlanarCalibration r = CalibratePlanar(views, width, height);
   const PinholeCamera& c = r.camera;
   Eigen::Matrix3d k;
   k << c.fx, 0, c.cx, 0, c.fy, c.cy, 0, 0, 1;
   cv::FileStorage fs(".yaml", cv::FileStorage::WRITE | cv::FileStorage::MEMORY | cv::FileStorage::FORMAT_YAML);
   fs << "calibration_method" << "planar (Zhang, OpenCV calibrateCamera)";
-  fs << "image_width" << args.width << "image_height" << args.height;
+  fs << "image_width" << width << "image_height" << height;
   fs << "camera_matrix" << ToMat(k);
   fs << "distortion_coefficients" << ToMat((Eigen::Matrix<double, 1, 5>() << c.k1, c.k2, 0, 0, 0).finished());
   fs << "reprojection_rms_px" << r.rms_px;
   fs << "views" << "[";
   for (size_t v = 0; v < views.size(); ++v) {
     const Eigen::AngleAxisd aa(r.camera_from_target[v].linear());
-    fs << "{" << "points_file" << args.points[v] << "points" << static_cast<int>(views[v].size());
+    fs << "{" << name_key << names[v] << "points" << static_cast<int>(views[v].size());
     fs << "rvec" << ToMat(aa.angle() * aa.axis()) << "tvec" << ToMat(r.camera_from_target[v].translation());
     fs << "reprojection_rms_px" << r.view_rms_px[v] << "}";
   }
   fs << "]";
+  if (truth.present) {
+    const PinholeCamera& t = truth.camera;
+    fs << "errors_vs_true_camera" << "{";
+    fs << "fx_relative" << c.fx / t.fx - 1 << "fy_relative" << c.fy / t.fy - 1;
+    fs << "cx_px" << c.cx - t.cx << "cy_px" << c.cy - t.cy << "k1" << c.k1 - t.k1 << "k2" << c.k2 - t.k2;
+    fs << "}";
+  }
   WriteFileAtomic(args.out, fs.releaseAndGetString());
-  if (!args.quiet)
+  if (!args.quiet) {
     std::printf("wrote %s: %zu views, fx %.2f fy %.2f px, centre (%.2f, %.2f) px, k1 %.4f k2 %.4f, reprojection RMS %.4f px\n",
                 args.out.string().c_str(), views.size(), c.fx, c.fy, c.cx, c.cy, c.k1, c.k2, r.rms_px);
+    if (truth.present)
+      std::printf("against the true camera: fx %+.3f%%, fy %+.3f%%, centre (%+.3f, %+.3f) px, k1 %+.4f, k2 %+.4f\n",
+                  100 * (c.fx / truth.camera.fx - 1), 100 * (c.fy / truth.camera.fy - 1), c.cx - truth.camera.cx,
+                  c.cy - truth.camera.cy, c.k1 - truth.camera.k1, c.k2 - truth.camera.k2);
+  }
   return 0;
+}
+
+int RunPlanar(const CalibrateArgs& args) {
+  std::vector<std::vector<ControlPoint>> views;
+  for (const auto& file : args.points) views.push_back(ParseControlPoints(ReadWholeFile(file), file));
+  return WritePlanar(views, args.points, "points_file", args.width, args.height, args, TrueCamera{});
+}
+
+// Photographs of a chessboard (PNG, JPEG, TIFF) in a folder: corners found,
+// then the planar calibration; a true_camera.yaml beside them is scored.
+int RunImages(const CalibrateArgs& args) {
+  if (args.board_cols < 3 || args.board_rows < 3) throw OptionError("calibrate: --board needs at least 3x3 inner corners");
+  if (!(args.square_mm > 0) || !std::isfinite(args.square_mm)) throw OptionError("calibrate: --square-mm must be positive");
+  const fs::path dir = args.images;
+  if (!fs::is_directory(dir)) throw InputError(dir.string() + ": not a directory of photographs");
+  std::vector<fs::path> files;
+  for (const auto& e : fs::directory_iterator(dir)) {
+    std::string ext = e.path().extension().string();
+    for (char& ch : ext) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
+    if (e.is_regular_file() && (ext == ".png" || ext == ".jpg" || ext == ".jpeg" || ext == ".tif" || ext == ".tiff"))
+      files.push_back(e.path());
+  }
+  std::sort(files.begin(), files.end());
+  if (files.empty()) throw InputError(dir.string() + ": no photographs (.png, .jpg, .tif) in it");
+  std::vector<std::vector<ControlPoint>> views;
+  std::vector<std::string> names;
+  int width = 0, height = 0;
+  for (const fs::path& f : files) {
+    const Image8 img = ReadImage8(f);
+    if (width == 0) width = img.width, height = img.height;
+    if (img.width != width || img.height != height)
+      throw InputError(f.string() + ": " + std::to_string(img.width) + " x " + std::to_string(img.height) +
+                       " pixels, the first photograph has " + std::to_string(width) + " x " + std::to_string(height));
+    const auto corners = FindChessboard(img, args.board_cols, args.board_rows);
+    if (!corners) {
+      std::fprintf(stderr, "calibrate: %s: no %dx%d chessboard found, view left out\n", f.string().c_str(), args.board_cols,
+                   args.board_rows);
+      continue;
+    }
+    std::vector<ControlPoint> pts;
+    for (size_t k = 0; k < corners->size(); ++k)
+      pts.push_back({Eigen::Vector3d(static_cast<double>(k % static_cast<size_t>(args.board_cols)) * args.square_mm,
+                                     static_cast<double>(k / static_cast<size_t>(args.board_cols)) * args.square_mm, 0.0),
+                     (*corners)[k]});
+    views.push_back(std::move(pts));
+    names.push_back(f.filename().string());
+  }
+  if (views.size() < 3)
+    throw InputError(dir.string() + ": the chessboard was found in " + std::to_string(views.size()) + " of " +
+                     std::to_string(files.size()) + " photographs; the calibration needs at least 3");
+  return WritePlanar(views, names, "image", width, height, args, ReadTrueCamera(dir / "true_camera.yaml"));
 }
 
 }  // namespace
 
 int RunCalibrate(const CalibrateArgs& args) {
+  if (!args.images.empty()) {
+    if (!args.points.empty()) throw OptionError("calibrate: give control-point files or --images DIR, not both");
+    return RunImages(args);
+  }
+  if (args.points.empty()) throw OptionError("calibrate: give control-point files, or --images DIR of target photographs");
   if (args.width <= 0 || args.height <= 0) throw OptionError("calibrate: --image-size must be positive, as WxH");
   if (args.method == "planar") return RunPlanar(args);
   if (args.points.size() != 1)
@@ -132,6 +239,46 @@ int RunCalibrate(const CalibrateArgs& args) {
     std::printf("wrote %s: %s, f %.4f mm (fx %.2f px), centre (%.2f, %.2f) px, kappa1 %.4e /mm^2, reprojection %.4f px mean\n",
                 args.out.string().c_str(), r.coplanar ? "coplanar" : "non-coplanar", c.f, k(0, 0), c.cx, c.cy, c.kappa1,
                 r.errors.distorted_px.mean);
+  return 0;
+}
+
+int RunTarget(const TargetArgs& args) {
+  const Options o = BuildOptions(args.common, kSimulation);
+  o.sim.camera.Check();
+  sim::TargetOptions to;
+  to.views = args.views, to.cols = args.cols, to.rows = args.rows, to.square_m = args.square_mm / 1000.0;
+  to.Check();
+  const PinholeCamera& cam = o.sim.camera.camera;
+  const sim::TargetViews tv = sim::RenderTarget(to, cam, o.sim.camera.noise, o.sim.camera.supersample, args.common.seed);
+  const fs::path& dir = args.common.out;
+  fs::create_directories(dir);
+  for (size_t v = 0; v < tv.images.size(); ++v) {
+    char name[32];
+    std::snprintf(name, sizeof name, "view_%02zu.png", v);
+    WriteImage(dir / name, tv.images[v]);
+  }
+  Eigen::Matrix3d k;
+  k << cam.fx, 0, cam.cx, 0, cam.fy, cam.cy, 0, 0, 1;
+  cv::FileStorage fs(".yaml", cv::FileStorage::WRITE | cv::FileStorage::MEMORY | cv::FileStorage::FORMAT_YAML);
+  fs << "what" << "the true camera of the simulated photographs beside this file (envrecon target)";
+  fs << "image_width" << cam.width << "image_height" << cam.height;
+  fs << "camera_matrix" << ToMat(k);
+  fs << "distortion_coefficients" << ToMat((Eigen::Matrix<double, 1, 5>() << cam.k1, cam.k2, 0, 0, 0).finished());
+  fs << "board_inner_corners" << "{" << "cols" << to.cols << "rows" << to.rows << "}" << "square_mm" << args.square_mm;
+  fs << "seed" << static_cast<double>(args.common.seed);
+  fs << "views" << "[";
+  for (size_t v = 0; v < tv.images.size(); ++v) {
+    const Eigen::AngleAxisd aa(tv.camera_from_target[v].linear());
+    char name[32];
+    std::snprintf(name, sizeof name, "view_%02zu.png", v);
+    fs << "{" << "image" << name << "rvec" << ToMat(aa.angle() * aa.axis())
+       << "tvec_mm" << ToMat(tv.camera_from_target[v].translation() * 1000.0) << "}";
+  }
+  fs << "]";
+  WriteFileAtomic(dir / "true_camera.yaml", fs.releaseAndGetString());
+  if (!args.common.quiet)
+    std::printf("wrote %s: %zu photographs of a %dx%d chessboard (%.1f mm squares) and true_camera.yaml\n",
+                dir.string().c_str(), tv.images.size(), to.cols, to.rows, args.square_mm);
   return 0;
 }
 

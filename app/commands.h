@@ -60,9 +60,22 @@ struct CalibrateArgs {
   double sensor[4] = {576, 576, 0.023, 0.023};  // Ncx, Nfx, dx, dy (mm)
   double center[2] = {0, 0};         // starting principal point, pixels
   bool center_set = false;           // else the image centre
+  std::filesystem::path images;      // or: a folder of chessboard photographs
+  int board_cols = 9, board_rows = 6;  // the chessboard's inner corners
+  double square_mm = 40.0;
   bool quiet = false;
 };
 int RunCalibrate(const CalibrateArgs& args);
+
+// `envrecon target`: photographs of a chessboard target by the simulated
+// webcam (camera.* settings), with the true camera and poses beside them.
+struct TargetArgs {
+  CommonArgs common;
+  int views = 20;
+  int cols = 9, rows = 6;  // inner corners
+  double square_mm = 40.0;
+};
+int RunTarget(const TargetArgs& args);
 // OpenCV's (k1, k2) closest to a Tsai camera's kappa1 over the image (the
 // two radial models differ); the largest deviation in pixels if asked.
 Eigen::Vector2d FitOpenCvRadial(const TsaiCamera& camera, int width, int height, double* max_error_px = nullptr);

@@ -67,7 +67,12 @@ int main(int argc, char** argv) {
   envrecon::app::CalibrateArgs cal;
   auto* calibrate = app.add_subcommand("calibrate", "camera calibration from control points (Tsai; multi-view planar): CAMERA.yaml in OpenCV's FileStorage format");
   calibrate->add_option("points", cal.points, "control-point files, one per view: one point a line, xw yw zw Xf Yf (mm, pixels)")
-      ->required()->check(CLI::ExistingFile);
+      ->check(CLI::ExistingFile);
+  calibrate->add_option("--images", cal.images, "instead: a folder of photographs of a chessboard target (planar calibration; "
+                                                "a true_camera.yaml beside them, as `envrecon target` writes, is scored)");
+  std::string board = "9x6";
+  calibrate->add_option("--board", board, "with --images: the chessboard's inner corners, COLSxROWS")->capture_default_str();
+  calibrate->add_option("--square-mm", cal.square_mm, "with --images: the side of a square, mm")->capture_default_str();
   calibrate->add_option("-o,--output", cal.out, "camera file to write (YAML)")->required();
   calibrate->add_option("--method", cal.method, "tsai: Tsai's method on one view (coplanar or not, from the points); "
                                                 "planar: several views of a flat target (zw = 0), Zhang's method")
@@ -80,6 +85,16 @@ int main(int argc, char** argv) {
   calibrate->add_option("--center", center, "CX,CY: starting principal point, pixels (default: the image centre)")
       ->delimiter(',')->expected(2);
   calibrate->add_flag("-q,--quiet", cal.quiet, "no summary line");
+
+  envrecon::app::TargetArgs tgt;
+  auto* target = app.add_subcommand("target", "photographs of a chessboard calibration target by the simulated webcam "
+                                               "(camera.* settings), with true_camera.yaml beside them");
+  AddCommonArgs(target, tgt.common, kSimulation);
+  target->add_option("-o,--output", tgt.common.out, "folder to write the photographs into")->required();
+  target->add_option("--views", tgt.views, "photographs, each from its own seeded pose")->capture_default_str();
+  target->add_option("--cols", tgt.cols, "the chessboard's inner corners across")->capture_default_str();
+  target->add_option("--rows", tgt.rows, "the chessboard's inner corners down")->capture_default_str();
+  target->add_option("--square-mm", tgt.square_mm, "the side of a square, mm")->capture_default_str();
 
   envrecon::app::DecodeArgs dec;
   auto* decode = app.add_subcommand("decode", "print the scan lines in a raw scanner capture as CSV (one row per scan line)");
@@ -173,11 +188,14 @@ int main(int argc, char** argv) {
     if (calibrate->parsed()) {
       if (std::sscanf(image_size.c_str(), "%dx%d", &cal.width, &cal.height) != 2)
         throw envrecon::OptionError("calibrate: --image-size must be WxH, got '" + image_size + "'");
+      if (std::sscanf(board.c_str(), "%dx%d", &cal.board_cols, &cal.board_rows) != 2)
+        throw envrecon::OptionError("calibrate: --board must be COLSxROWS, got '" + board + "'");
       for (size_t k = 0; k < sensor.size() && k < 4; ++k) cal.sensor[k] = sensor[k];
       if (center.size() == 2) cal.center[0] = center[0], cal.center[1] = center[1], cal.center_set = true;
       return envrecon::app::RunCalibrate(cal);
     }
     if (decode->parsed()) return envrecon::app::RunDecode(dec);
+    if (target->parsed()) return envrecon::app::RunTarget(tgt);
     if (acquire->parsed()) return envrecon::app::RunAcquire(acq);
     if (emulate->parsed()) return envrecon::app::RunEmulate(emu);
     if (generate->parsed()) return envrecon::app::RunSceneGenerate(spec, gen_seed, gen_out);

@@ -1,6 +1,7 @@
 #include "recon/planar_calib.h"
 
 #include <opencv2/calib3d.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include <cmath>
 
@@ -54,6 +55,23 @@ PlanarCalibration CalibratePlanar(const std::vector<std::vector<ControlPoint>>& 
     }
     out.view_rms_px.push_back(std::sqrt(s2 / static_cast<double>(views[v].size())));
   }
+  return out;
+}
+
+std::optional<std::vector<Eigen::Vector2d>> FindChessboard(const Image8& image, int cols, int rows) {
+  if (image.empty() || (image.channels != 1 && image.channels != 3 && image.channels != 4))
+    throw InputError("FindChessboard: expected a grey, RGB or RGBA image");
+  cv::Mat in(image.height, image.width, CV_8UC(image.channels), const_cast<uint8_t*>(image.data.data()));
+  cv::Mat grey;
+  if (image.channels == 1) grey = in;
+  else cv::cvtColor(in, grey, image.channels == 3 ? cv::COLOR_RGB2GRAY : cv::COLOR_RGBA2GRAY);
+  std::vector<cv::Point2f> corners;
+  if (!cv::findChessboardCornersSB(grey, cv::Size(cols, rows), corners, cv::CALIB_CB_EXHAUSTIVE | cv::CALIB_CB_ACCURACY))
+    return std::nullopt;
+  if (corners.size() != static_cast<size_t>(cols) * rows) return std::nullopt;
+  std::vector<Eigen::Vector2d> out;
+  out.reserve(corners.size());
+  for (const auto& p : corners) out.emplace_back(p.x, p.y);
   return out;
 }
 

@@ -14,7 +14,10 @@
 #include <vector>
 
 #include "recon/camera.h"
+#include "recon/image_io.h"
 #include "recon/tsai.h"
+
+#include <optional>
 
 namespace envrecon {
 
@@ -29,5 +32,11 @@ struct PlanarCalibration {
 // their pixels. OptionError for fewer than 3 views, a view with fewer than 6
 // points or points off the target plane.
 PlanarCalibration CalibratePlanar(const std::vector<std::vector<ControlPoint>>& views, int width, int height);
+
+// The inner corners of a chessboard of cols x rows inner corners in a
+// photograph, to sub-pixel (OpenCV's findChessboardCornersSB, the sector-
+// based detector of Duda and Frese 2018), row by row; nothing when the
+// whole board is not found. Pixel centres at integer coordinates.
+std::optional<std::vector<Eigen::Vector2d>> FindChessboard(const Image8& image, int cols, int rows);
 
 }  // namespace envrecon

@@ -54,12 +54,28 @@ void Put(ImageF& img, int x, int y, const Eigen::Vector3d& c) {
 
 }  // namespace
 
-bool IsPatternKind(const std::string& k) { return k == "plaster" || k == "tiles" || k == "posters" || k == "wood"; }
+bool IsPatternKind(const std::string& k) {
+  return k == "plaster" || k == "tiles" || k == "posters" || k == "wood" || k == "checkerboard";
+}
 
 ImageF MakePattern(const std::string& kind, uint64_t seed, int w, int h) {
-  if (!IsPatternKind(kind)) throw OptionError("texture pattern '" + kind + "': expected plaster, tiles, posters or wood");
+  if (!IsPatternKind(kind))
+    throw OptionError("texture pattern '" + kind + "': expected plaster, tiles, posters, wood or checkerboard");
   if (w < 8 || h < 8 || w > 8192 || h > 8192) throw OptionError("texture pattern: pixels must be in [8, 8192]");
   ImageF img(w, h, 3);
+  if (kind == "checkerboard") {
+    // Squares of kCheckerSquarePx with a white margin one square wide.
+    const int s = kCheckerSquarePx;
+    if (w % s || h % s || w < 4 * s || h < 4 * s)
+      throw OptionError("checkerboard pattern: pixels must be multiples of " + std::to_string(s) + ", at least 4 squares a side");
+    for (int y = 0; y < h; ++y)
+      for (int x = 0; x < w; ++x) {
+        const int i = x / s, j = y / s;
+        const bool margin = i == 0 || j == 0 || i == w / s - 1 || j == h / s - 1;
+        Put(img, x, y, Eigen::Vector3d::Constant(!margin && (i + j) % 2 == 0 ? 0.05 : 0.95));
+      }
+    return img;
+  }
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> uni(0, 1);
   // Sheets and discs for posters, drawn over the mottled base.

@@ -17,6 +17,9 @@ namespace envrecon::sim {
 // A procedural pattern: "plaster" (soft mottling), "tiles" (square tiles
 // with grout and per-tile tone), "posters" (coloured sheets and discs on a
 // mottled wall), "wood" (grain stripes). Width x height pixels, seeded.
+// "checkerboard": black squares on white, kCheckerSquarePx a square, a white
+// margin one square wide (width and height multiples of it; a calibration target).
+inline constexpr int kCheckerSquarePx = 64;
 ImageF MakePattern(const std::string& kind, uint64_t seed, int width, int height);
 bool IsPatternKind(const std::string& kind);
 

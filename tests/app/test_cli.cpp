@@ -12,6 +12,7 @@
 #include "app/config.h"
 #include "recon/dataset.h"
 #include "recon/error.h"
+#include "recon/image_io.h"
 #include "recon/ply.h"
 #include "recon/planar_calib.h"
 #include "recon/tsai.h"
@@ -390,6 +391,43 @@ TEST(Cli, DecodePrintsTheScanLinesOfRealCaptures) {
   EXPECT_NE(r.out.find("text.txt: no scan lines found"), std::string::npos) << r.out;
   r = RunCli("decode " + (tmp / "text.txt").string() + " --measuring-mode 9");
   EXPECT_EQ(r.code, 2);
+}
+
+// The simulated webcam photographs the chessboard target; calibrate finds
+// its corners in the photographs and scores itself against the true camera
+// written beside them. A photograph without the board is left out, named.
+TEST(Cli, CalibrateFromRenderedTargetPhotographs) {
+  TempDir tmp;
+  const Result t = RunCli("target -o " + (tmp / "target").string() + " --views 8 --seed 3");
+  ASSERT_EQ(t.code, 0) << t.out;
+  EXPECT_TRUE(std::filesystem::exists(tmp / "target" / "true_camera.yaml"));
+  {
+    cv::FileStorage truth((tmp / "target" / "true_camera.yaml").string(), cv::FileStorage::READ);
+    EXPECT_EQ(static_cast<int>(truth["image_width"]), 640);
+    EXPECT_EQ(truth["views"].size(), 8u);
+  }
+  // A photograph with no board in it.
+  WriteImage(tmp / "target" / "view_99.png", Image8(640, 480, 3, 200));
+  const Result r = RunCli("calibrate --images " + (tmp / "target").string() + " -o " + (tmp / "cam.yaml").string());
+  ASSERT_EQ(r.code, 0) << r.out;
+  cv::FileStorage fs((tmp / "cam.yaml").string(), cv::FileStorage::READ);
+  cv::Mat k;
+  fs["camera_matrix"] >> k;
+  EXPECT_NEAR(k.at<double>(0, 0), 500, 500 * 0.003);
+  EXPECT_NEAR(k.at<double>(0, 2), 319.5, 1.0);
+  EXPECT_NEAR(k.at<double>(1, 2), 239.5, 1.0);
+  EXPECT_LT(static_cast<double>(fs["reprojection_rms_px"]), 0.3);
+  EXPECT_EQ(fs["views"].size(), 8u);
+  const cv::FileNode err = fs["errors_vs_true_camera"];
+  ASSERT_FALSE(err.empty());
+  EXPECT_LT(std::abs(static_cast<double>(err["fx_relative"])), 0.003);
+  EXPECT_LT(std::abs(static_cast<double>(err["cx_px"])), 1.0);
+  EXPECT_NE(r.out.find("view_99.png: no 9x6 chessboard found"), std::string::npos) << r.out;
+  // Nothing to calibrate from: a clear error.
+  std::filesystem::create_directories(tmp / "empty");
+  const Result e = RunCli("calibrate --images " + (tmp / "empty").string() + " -o " + (tmp / "x.yaml").string());
+  EXPECT_NE(e.code, 0);
+  EXPECT_NE(e.out.find("no photographs"), std::string::npos) << e.out;
 }
 
 }  // namespace

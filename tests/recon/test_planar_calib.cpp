@@ -4,10 +4,13 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <random>
 
 #include "recon/error.h"
 #include "recon/planar_calib.h"
+#include "sim/simulate.h"
+#include "sim/target.h"
 
 namespace envrecon {
 namespace {
@@ -69,6 +72,53 @@ TEST(PlanarCalibration, TwelveViewsGiveBackTheCamera) {
       EXPECT_LT(Eigen::AngleAxisd(r.camera_from_target[v].linear() * poses[v].linear().transpose()).angle(), 0.2 * kDeg);
       EXPECT_LT(r.view_rms_px[v], 0.3) << seed;
     }
+  }
+}
+
+// The whole chain on rendered photographs: the webcam (default camera with
+// its k1, k2, default sensor noise) photographs the chessboard target in
+// twenty seeded poses; corners are found in the images and calibrated.
+// Floors: f within 0.3%, principal point within 1 px, RMS at most 0.3 px.
+TEST(PlanarCalibration, RenderedTargetPhotographsGiveBackTheCamera) {
+  const sim::CameraOptions co;  // the default webcam
+  const PinholeCamera& truth = co.camera;
+  sim::TargetOptions to;
+  for (uint64_t seed : {1u, 2u}) {
+    const sim::TargetViews tv = sim::RenderTarget(to, truth, co.noise, co.supersample, seed);
+    std::vector<std::vector<ControlPoint>> views;
+    double worst_corner_px = 0, corner_sse = 0;
+    long corner_n = 0;
+    for (size_t v = 0; v < tv.images.size(); ++v) {
+      const auto corners = FindChessboard(tv.images[v], to.cols, to.rows);
+      ASSERT_TRUE(corners.has_value()) << "seed " << seed << " view " << v;
+      std::vector<ControlPoint> pts;
+      for (size_t k = 0; k < corners->size(); ++k) {
+        const Eigen::Vector3d p = tv.corners_in_target[k] * 1000.0;  // mm
+        pts.push_back({Eigen::Vector3d(p.x(), p.y(), 0.0), (*corners)[k]});
+        // Against the true projection (either corner order: the board is
+        // symmetric under a half turn).
+        Eigen::Vector2d a, b;
+        ASSERT_TRUE(truth.Project(tv.camera_from_target[v] * tv.corners_in_target[k], a));
+        ASSERT_TRUE(truth.Project(tv.camera_from_target[v] * tv.corners_in_target[corners->size() - 1 - k], b));
+        const double e = std::min((a - (*corners)[k]).norm(), (b - (*corners)[k]).norm());
+        worst_corner_px = std::max(worst_corner_px, e);
+        corner_sse += e * e, ++corner_n;
+      }
+      views.push_back(pts);
+    }
+    // The corners found lie within a tenth of a pixel (RMS) of the true
+    // projections (the most oblique views' worst corners up to about 0.8 px).
+    EXPECT_LT(std::sqrt(corner_sse / corner_n), 0.15) << "seed " << seed;
+    const PlanarCalibration r = CalibratePlanar(views, truth.width, truth.height);
+    EXPECT_NEAR(r.camera.fx / truth.fx, 1.0, 0.003) << "seed " << seed;
+    EXPECT_NEAR(r.camera.fy / truth.fy, 1.0, 0.003) << "seed " << seed;
+    EXPECT_NEAR(r.camera.cx, truth.cx, 1.0) << "seed " << seed;
+    EXPECT_NEAR(r.camera.cy, truth.cy, 1.0) << "seed " << seed;
+    EXPECT_LT(r.rms_px, 0.3) << "seed " << seed;
+    EXPECT_NEAR(r.camera.k1, truth.k1, 0.02) << "seed " << seed;
+    std::printf("seed %d: fx %+.3f%% fy %+.3f%% cx %+.2f cy %+.2f rms %.3f; corners vs truth rms %.3f, worst %.3f px\n", int(seed), 100 * (r.camera.fx / truth.fx - 1), 100 * (r.camera.fy / truth.fy - 1), r.camera.cx - truth.cx, r.camera.cy - truth.cy, r.rms_px, std::sqrt(corner_sse / corner_n), worst_corner_px);
+    RecordProperty("fx_error_pct_seed" + std::to_string(seed), std::to_string(100 * (r.camera.fx / truth.fx - 1)));
+    RecordProperty("rms_px_seed" + std::to_string(seed), std::to_string(r.rms_px));
   }
 }
 
