@@ -7,6 +7,7 @@
 #include <cctype>
 #include <cmath>
 #include <cstdio>
+#include <chrono>
 #include <filesystem>
 
 #include "app/commands.h"
@@ -280,6 +281,36 @@ int RunTarget(const TargetArgs& args) {
     std::printf("wrote %s: %zu photographs of a %dx%d chessboard (%.1f mm squares) and true_camera.yaml\n",
                 dir.string().c_str(), tv.images.size(), to.cols, to.rows, args.square_mm);
   return 0;
+}
+
+PinholeCamera CalibrateSimulatedCamera(const sim::CameraOptions& co, uint64_t seed, nlohmann::json& report) {
+  const auto t0 = std::chrono::steady_clock::now();
+  sim::TargetOptions to;
+  to.views = co.calibration_views;
+  const sim::TargetViews tv = sim::RenderTarget(to, co.camera, co.noise, co.supersample, seed ^ 0xCA11B8A7Eull);
+  std::vector<std::vector<ControlPoint>> views;
+  for (const Image8& img : tv.images) {
+    const auto corners = FindChessboard(img, to.cols, to.rows);
+    if (!corners) continue;
+    std::vector<ControlPoint> pts;
+    for (size_t k = 0; k < corners->size(); ++k) pts.push_back({tv.corners_in_target[k] * 1000.0, (*corners)[k]});
+    views.push_back(std::move(pts));
+  }
+  if (views.size() < 3)
+    throw InputError("camera calibration: the chessboard was found in " + std::to_string(views.size()) + " of " +
+                     std::to_string(tv.images.size()) + " simulated photographs");
+  const PlanarCalibration r = CalibratePlanar(views, co.camera.width, co.camera.height);
+  const PinholeCamera& c = r.camera;
+  const PinholeCamera& t = co.camera;
+  report = {{"method", "planar (Zhang, OpenCV calibrateCamera) on rendered chessboard photographs"},
+            {"views", tv.images.size()}, {"views_used", views.size()}, {"reprojection_rms_px", r.rms_px},
+            {"fx_relative_error", c.fx / t.fx - 1}, {"fy_relative_error", c.fy / t.fy - 1},
+            {"cx_error_px", c.cx - t.cx}, {"cy_error_px", c.cy - t.cy}, {"k1_error", c.k1 - t.k1}, {"k2_error", c.k2 - t.k2},
+            {"calibrated", {{"fx", c.fx}, {"fy", c.fy}, {"cx", c.cx}, {"cy", c.cy}, {"k1", c.k1}, {"k2", c.k2}}},
+            {"seconds", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()}};
+  PinholeCamera out = c;
+  out.width = t.width, out.height = t.height;
+  return out;
 }
 
 }  // namespace envrecon::app

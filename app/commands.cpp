@@ -147,6 +147,9 @@ SimOutput SimulateTo(const CommonArgs& args, const std::string& command, unsigne
   Dataset& ds = out.result.dataset;
   ds.created_by = "envrecon " + std::string(ENVRECON_VERSION) + " " + command;
   ds.truth->scene_file = CopyScene(out.scene, args.out);
+  nlohmann::json calibration;
+  if (ds.rig.camera && out.options.sim.camera.calibration_views > 0)
+    ds.rig.camera->camera = CalibrateSimulatedCamera(out.options.sim.camera, args.seed, calibration);
   const auto t0 = std::chrono::steady_clock::now();
   if (!out.result.images.empty()) fs::create_directories(args.out / "images");
   for (const auto& [file, image] : out.result.images) WriteImage(args.out / file, image);
@@ -163,6 +166,7 @@ SimOutput SimulateTo(const CommonArgs& args, const std::string& command, unsigne
              {"simulation", StatsJson(out.result.stats)},
              {"photographs", {{"frames", out.result.images.size()}, {"render_wall_s", out.result.render_wall_s}}},
              {"dataset_write_s", write_s}};
+  if (!calibration.is_null()) out.run["camera_calibration"] = calibration;
   WriteFileAtomic(args.out / kRunFile, out.run.dump(2) + "\n");
   return out;
 }
@@ -535,6 +539,15 @@ eval::HooverScore EvaluateDirs(const Dataset& ds, const fs::path& recon_dir) {
   return ScoreReconstruction(*ds.truth, TruthSurfaces(ds), TruthPoints(truly_posed, cloud), recon_dir, &cloud.viewpoint);
 }
 
+// The rig's (calibrated) camera against the true one, where the dataset has both.
+json CameraMetrics(const Dataset& ds) {
+  if (!ds.rig.camera || !ds.truth || !ds.truth->camera) return nullptr;
+  const PinholeCamera& c = ds.rig.camera->camera;
+  const PinholeCamera& t = ds.truth->camera->camera;
+  return {{"fx_relative_error", c.fx / t.fx - 1}, {"fy_relative_error", c.fy / t.fy - 1}, {"cx_error_px", c.cx - t.cx},
+          {"cy_error_px", c.cy - t.cy}, {"k1_error", c.k1 - t.k1}, {"k2_error", c.k2 - t.k2}};
+}
+
 // Station pose errors against the truth: the dataset's poses (before) and
 // the ones the model was built on (after: registration.json's, where the
 // reconstruction registered the stations; else the dataset's).
@@ -603,6 +616,7 @@ int RunEvaluate(const std::string& dataset, const std::string& recon_dir, const 
   const eval::HooverScore h = EvaluateDirs(ds, recon_dir);
   fs::create_directories(out);
   json metrics = {{"planes", ScoreJson(h)}, {"poses", PoseMetrics(ds, recon_dir)}};
+  if (const json cam = CameraMetrics(ds); !cam.is_null()) metrics["camera_calibration"] = cam;
   const std::vector<PlaneTexture> textures = ReadTextures(recon_dir);
   if (!textures.empty()) {
     const sim::Scene scene = sim::LoadScene(fs::path(dataset) / ds.truth->scene_file);
@@ -634,6 +648,11 @@ int RunExperiment(const CommonArgs& args) {
   const eval::HooverScore score = EvaluateDirs(ds, recon_dir);
   metrics["planes"] = ScoreJson(score);
   metrics["poses"] = PoseMetrics(ds, recon_dir);
+  if (out.run.contains("camera_calibration")) {
+    metrics["camera_calibration"] = out.run["camera_calibration"];
+  } else if (const json cam = CameraMetrics(ds); !cam.is_null()) {
+    metrics["camera_calibration"] = cam;
+  }
   metrics["table_i"] = TableI(rec.result.segmentation);
   std::optional<eval::TextureScore> tex_score;
   if (rec.textures) {
@@ -711,6 +730,19 @@ int RunExperiment(const CommonArgs& args) {
        Fixed(rec.result.regions_s, 3) + " s, writing " + Fixed(rec.write_s, 3) +
        " s. Outputs: `recon/labels.ply`, `recon/planes.json` (planes with their region polygons), `recon/model.wrl` "
        "(VRML 2.0), `recon/model.obj` (with `model.mtl`), `recon/stats.json`.\n\n";
+  if (metrics.contains("camera_calibration") && metrics["camera_calibration"].contains("views_used")) {
+    const json& cc = metrics["camera_calibration"];
+    r += "## Camera calibration against the true camera\n\n";
+    r += "The rig's webcam calibrated (Zhang's planar method) from " + std::to_string(cc["views_used"].get<int>()) +
+         " rendered photographs of a 9 x 6 chessboard; the texturing uses the calibrated camera.\n\n";
+    r += "| | error | floor |\n|---|---|---|\n";
+    r += "| fx, fy | " + Fixed(100 * cc["fx_relative_error"].get<double>(), 3) + "%, " + Fixed(100 * cc["fy_relative_error"].get<double>(), 3) +
+         "% | within 0.3% |\n";
+    r += "| principal point | (" + Fixed(cc["cx_error_px"].get<double>(), 3) + ", " + Fixed(cc["cy_error_px"].get<double>(), 3) +
+         ") px | within 1 px |\n";
+    r += "| k1, k2 | " + Fixed(cc["k1_error"].get<double>(), 4) + ", " + Fixed(cc["k2_error"].get<double>(), 4) + " | |\n";
+    r += "| reprojection RMS | " + Fixed(cc["reprojection_rms_px"].get<double>(), 3) + " px | at most 0.3 px |\n\n";
+  }
   if (tex_score) {
     const TextureResult& tr = *rec.textures;
     size_t frames = 0;

@@ -67,6 +67,11 @@ struct CalibrateArgs {
 };
 int RunCalibrate(const CalibrateArgs& args);
 
+// The simulated rig's camera calibrated from `views` rendered photographs
+// of the chessboard target (seeded): the calibrated intrinsics, and a JSON
+// report of their errors against the true camera.
+PinholeCamera CalibrateSimulatedCamera(const sim::CameraOptions& camera, uint64_t seed, nlohmann::json& report);
+
 // `envrecon target`: photographs of a chessboard target by the simulated
 // webcam (camera.* settings), with the true camera and poses beside them.
 struct TargetArgs {

@@ -140,6 +140,7 @@ std::vector<ConfigKey> BuildKeys() {
   k.push_back(Scaled("camera.gain_mean", "mean exposure gain (pixel = gain x albedo)", M(camera.gain_mean), 1.0));
   k.push_back(Scaled("camera.gain_log_sigma", "shot-to-shot exposure change: sigma of ln(gain)", M(camera.gain_log_sigma), 1.0));
   k.push_back(Scaled("camera.noise_sigma", "sensor noise, 1 sigma, in [0, 1] units of the pixel range", M(camera.noise.sigma), 1.0));
+  k.push_back(Integer("camera.calibration_views", "photographs of the chessboard target the rig's camera is calibrated from (0: the rig gets the true camera)", M(camera.calibration_views)));
   k.push_back(Integer("camera.supersample", "render this many times finer, then average (anti-aliasing)", M(camera.supersample)));
   k.push_back(Boolean("odometry.enabled", "give the dataset wheel odometry's station poses instead of the true ones: true or false", M(odometry.enabled)));
   k.push_back(Scaled("odometry.distance_error", "odometry's distance error, fraction of each leg (+: too long)", M(odometry.distance_error), 1.0));

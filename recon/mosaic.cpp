@@ -3,6 +3,8 @@
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
+#include <thread>
+#include <vector>
 
 #include "recon/error.h"
 
@@ -38,14 +40,17 @@ struct System {
   long n = 0;
 };
 
-// Eq. 11-13 over B's pixels at one pyramid level; `nn` maps normalised B
-// coordinates to normalised A coordinates (the inverse of M).
-System Accumulate(const GrayImage& a, const GrayImage& b, const Eigen::Matrix3d& nn, const Eigen::Matrix3d& ta,
-                  const Eigen::Matrix3d& tb, bool with_jacobian) {
+// Eq. 11-13 over rows [y0, y1) of B at one pyramid level; `nn` maps
+// normalised B coordinates to normalised A coordinates (the inverse of M).
+// The normal matrix is summed as its 36 upper-triangle entries (plain
+// multiply-adds the compiler keeps in registers), unscaled.
+System AccumulateRows(const GrayImage& a, const GrayImage& b, const Eigen::Matrix3d& nn, const Eigen::Matrix3d& ta,
+                      const Eigen::Matrix3d& tb, bool with_jacobian, int y0, int y1) {
   System s;
+  double h[36] = {0};
   const Eigen::Matrix3d ta_inv = ta.inverse();
   const double to_a_pixels = ta_inv(0, 0);  // level-L A pixels per normalised unit
-  for (int y = 0; y < b.height; ++y)
+  for (int y = y0; y < y1; ++y)
     for (int x = 0; x < b.width; ++x) {
       const double xn = tb(0, 0) * x + tb(0, 2), yn = tb(1, 1) * y + tb(1, 2);
       const double u = nn(0, 0) * xn + nn(0, 1) * yn + nn(0, 2), v = nn(1, 0) * xn + nn(1, 1) * yn + nn(1, 2);
@@ -61,15 +66,38 @@ System Accumulate(const GrayImage& a, const GrayImage& b, const Eigen::Matrix3d&
       ++s.n;
       if (!with_jacobian) continue;
       const double gx = g.x() * to_a_pixels / d, gy = g.y() * to_a_pixels / d;
-      Eigen::Matrix<double, 8, 1> j;
-      j << gx * xn, gx * yn, gx, gy * xn, gy * yn, gy, -(gx * wx + gy * wy) * xn, -(gx * wx + gy * wy) * yn;
-      s.a.selfadjointView<Eigen::Lower>().rankUpdate(j);
-      s.b -= e * j;
+      const double sw = -(gx * wx + gy * wy);
+      const double j[8] = {gx * xn, gx * yn, gx, gy * xn, gy * yn, gy, sw * xn, sw * yn};
+      int k = 0;
+      for (int r = 0; r < 8; ++r)
+        for (int q = r; q < 8; ++q) h[k++] += j[r] * j[q];
+      for (int r = 0; r < 8; ++r) s.b[r] -= e * j[r];
     }
-  if (s.n > 0) {
-    s.a = s.a.selfadjointView<Eigen::Lower>();
-    s.a /= static_cast<double>(s.n), s.b /= static_cast<double>(s.n), s.cost /= static_cast<double>(s.n);
+  int k = 0;
+  for (int r = 0; r < 8; ++r)
+    for (int q = r; q < 8; ++q) s.a(r, q) = s.a(q, r) = h[k++];
+  return s;
+}
+
+// The whole level, its rows split over `threads`, then normalised by the
+// overlap (eq. 13).
+System Accumulate(const GrayImage& a, const GrayImage& b, const Eigen::Matrix3d& nn, const Eigen::Matrix3d& ta,
+                  const Eigen::Matrix3d& tb, bool with_jacobian, int threads) {
+  const int parts = std::clamp(std::min(threads, b.height / 64), 1, 16);
+  System s;
+  if (parts == 1) {
+    s = AccumulateRows(a, b, nn, ta, tb, with_jacobian, 0, b.height);
+  } else {
+    std::vector<System> part(static_cast<size_t>(parts));
+    std::vector<std::thread> pool;
+    auto rows = [&](int p) { return static_cast<int>(static_cast<long>(b.height) * p / parts); };
+    for (int p = 1; p < parts; ++p)
+      pool.emplace_back([&, p] { part[p] = AccumulateRows(a, b, nn, ta, tb, with_jacobian, rows(p), rows(p + 1)); });
+    part[0] = AccumulateRows(a, b, nn, ta, tb, with_jacobian, 0, rows(1));
+    for (auto& t : pool) t.join();
+    for (const System& q : part) s.a += q.a, s.b += q.b, s.cost += q.cost, s.n += q.n;
   }
+  if (s.n > 0) s.a /= static_cast<double>(s.n), s.b /= static_cast<double>(s.n), s.cost /= static_cast<double>(s.n);
   return s;
 }
 
@@ -128,6 +156,8 @@ Eigen::Matrix3d HomographyFrom4(const std::array<Eigen::Vector2d, 4>& a, const s
 AlignResult AlignImages(const GrayImage& a, const GrayImage& b, const Eigen::Matrix3d& initial, const AlignOptions& o) {
   if (a.width < 2 || a.height < 2 || b.width < 2 || b.height < 2) throw OptionError("align: images must be at least 2 x 2");
   if (o.levels < 1 || o.levels > 8 || o.max_iterations < 1) throw OptionError("align: levels in [1, 8], iterations >= 1");
+  if (o.threads < 0 || o.threads > 256) throw OptionError("align: threads in [0, 256]");
+  const int threads = o.threads > 0 ? o.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   std::vector<GrayImage> pa{a}, pb{b};
   for (int l = 1; l < o.levels && pa.back().width >= 32 && pb.back().width >= 32; ++l) pa.push_back(Half(pa.back())), pb.push_back(Half(pb.back()));
   // The unknown: N = M^-1 in normalised coordinates.
@@ -140,7 +170,7 @@ AlignResult AlignImages(const GrayImage& a, const GrayImage& b, const Eigen::Mat
   for (int level = static_cast<int>(pa.size()) - 1; level >= 0; --level) {
     const Eigen::Matrix3d ta = ToNormalised(a.width, a.height, level), tb = ToNormalised(b.width, b.height, level);
     double lambda = o.lambda0;
-    System s = Accumulate(pa[level], pb[level], nn, ta, tb, true);
+    System s = Accumulate(pa[level], pb[level], nn, ta, tb, true, threads);
     for (int it = 0; it < o.max_iterations; ++it) {
       ++r.iterations;
       if (s.n < o.min_overlap * pb[level].width * pb[level].height) {
@@ -156,7 +186,7 @@ AlignResult AlignImages(const GrayImage& a, const GrayImage& b, const Eigen::Mat
         const Eigen::Matrix3d trial = FromParams(ToParams(nn) + step);
         // The trial's system is accumulated with its Jacobian: accepted (the
         // common case), it is the next iteration's, one pass per iteration.
-        System t = Accumulate(pa[level], pb[level], trial, ta, tb, true);
+        System t = Accumulate(pa[level], pb[level], trial, ta, tb, true, threads);
         if (t.n > 0 && t.cost < s.cost) {
           // How far B's corners move in A (level-0 pixels).
           double moved = 0;

@@ -40,6 +40,7 @@ struct AlignOptions {
   double min_overlap = 0.1;       // of B's pixels; less: failure
   double step_tolerance = 0.01;   // stop when the corners move less than this (pixels)
   double lambda0 = 1e-3;          // Levenberg-Marquardt damping, relative to the diagonal
+  int threads = 0;                // the sums over the pixels split over this many threads (0: all cores)
 };
 
 struct AlignResult {

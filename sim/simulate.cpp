@@ -165,6 +165,8 @@ TiltInfo MountOptions::Tilt(double step_rad) const {
 }
 
 void CameraOptions::Check() const {
+  if (calibration_views != 0 && (calibration_views < 3 || calibration_views > 200))
+    throw OptionError("camera.calibration_views must be 0 (the true camera) or in [3, 200]");
   camera.Check();
   noise.Check();
   if (!ptu_position_m.allFinite()) throw OptionError("camera.ptu_position_m must be finite");

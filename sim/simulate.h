@@ -48,6 +48,11 @@ struct CameraOptions {
   double gain_log_sigma = 0.12;
   WebcamNoise noise;
   int supersample = 2;
+  // The rig's camera is calibrated, not known: `envrecon simulate` and
+  // `run` photograph the chessboard target (sim/target.h) this many times
+  // and give the dataset the calibrated intrinsics (the truth keeps the
+  // true ones). 0: the rig gets the true camera.
+  int calibration_views = 20;
   void Check() const;
   PanTiltInfo PanTilt() const;
 };

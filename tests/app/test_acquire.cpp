@@ -86,7 +86,8 @@ std::vector<std::vector<uint16_t>> Raw(const Station& st) {
 
 TEST(Acquire, ThroughTheEmulatorsEqualsTheSimulatorAndScoresTheSame) {
   TempDir tmp;
-  const std::string cam = " --set camera.pans=4 --set camera.tilts=2";
+  // The rig file's camera is the true one: so is the direct run's (no calibration step).
+  const std::string cam = " --set camera.pans=4 --set camera.tilts=2 --set camera.calibration_views=0";
   for (const std::string st : {"s0", "s1"}) {
     Background* emu = nullptr;
     const std::string rig = Emulate(tmp, emu, st, "--pace 0" + cam);

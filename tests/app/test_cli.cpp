@@ -156,7 +156,8 @@ TEST(Cli, RobotOdometryAndRegistrationEndToEnd) {
 
 TEST(Cli, RunWritesAReportBesideTheDataset) {
   TempDir tmp;
-  const Result r = RunCli("run -o " + (tmp / "out").string() + " --set tilt.steps=100 --set camera.pans=4 --set camera.tilts=2 -q");
+  const Result r = RunCli("run -o " + (tmp / "out").string() +
+                          " --set tilt.steps=100 --set camera.pans=4 --set camera.tilts=2 --set camera.calibration_views=8 -q");
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_NE(r.out.find("results: "), std::string::npos);
   const std::string report = ReadFile(tmp / "out" / "report.md");
@@ -169,6 +170,15 @@ TEST(Cli, RunWritesAReportBesideTheDataset) {
     EXPECT_TRUE(std::filesystem::exists(tmp / "out" / "recon" / f)) << f;
   EXPECT_GT(m["texture"]["textured_texels"].get<long>(), 0);
   EXPECT_NE(report.find("## Textures against the true textures"), std::string::npos);
+  // The rig's camera was calibrated from rendered target photographs, and
+  // scored against the true one (eight views here; twenty by default).
+  const auto& cc = m["camera_calibration"];
+  EXPECT_EQ(cc["views_used"].get<int>(), 8);
+  EXPECT_LT(std::abs(cc["fx_relative_error"].get<double>()), 0.01);
+  EXPECT_LT(std::abs(cc["cx_error_px"].get<double>()), 2.0);
+  EXPECT_LT(cc["reprojection_rms_px"].get<double>(), 0.3);
+  EXPECT_NE(report.find("## Camera calibration against the true camera"), std::string::npos);
+  EXPECT_NE(ReadDataset(tmp / "out").rig.camera->camera.fx, 500.0);  // the calibrated focal length, not the true one
   // Running again replaces our own earlier output, leaving nothing stale.
   WriteFile(tmp / "out" / "recon" / "stale.txt", "from an earlier run");
   EXPECT_EQ(RunCli("run -o " + (tmp / "out").string() + " --set tilt.steps=10 --set camera.enabled=false -q").code, 0);
@@ -211,7 +221,7 @@ namespace {
 TEST(Cli, ReconstructAndEvaluateADatasetAndACloudFile) {
   TempDir tmp;
   WriteFile(tmp / "small.yaml", kSmallScene);
-  ASSERT_EQ(RunCli("simulate " + (tmp / "small.yaml").string() + " -o " + (tmp / "ds").string() + " --set tilt.steps=300 --set tilt.step_deg=0.3 --set camera.pans=3 --set camera.tilts=1 -q").code, 0);
+  ASSERT_EQ(RunCli("simulate " + (tmp / "small.yaml").string() + " -o " + (tmp / "ds").string() + " --set tilt.steps=300 --set tilt.step_deg=0.3 --set camera.pans=3 --set camera.tilts=1 --set camera.calibration_views=0 -q").code, 0);
   Result r = RunCli("reconstruct " + (tmp / "ds").string() + " -o " + (tmp / "rec").string() + " -q");
   ASSERT_EQ(r.code, 0) << r.out;
   for (const char* f : {"labels.ply", "planes.json", "model.wrl", "stats.json", "run.json"})
