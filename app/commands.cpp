@@ -16,6 +16,7 @@
 #include "eval/scan_metrics.h"
 #include "eval/segmentation_metrics.h"
 #include "eval/texture_metrics.h"
+#include "eval/mosaic_metrics.h"
 #include "recon/cloud.h"
 #include "recon/cloud_io.h"
 #include "recon/ply.h"
@@ -548,6 +549,16 @@ json CameraMetrics(const Dataset& ds) {
           {"cy_error_px", c.cy - t.cy}, {"k1_error", c.k1 - t.k1}, {"k2_error", c.k2 - t.k2}};
 }
 
+json MosaicJson(const eval::MosaicScore& m) {
+  json pairs = json::array();
+  for (const auto& p : m.pairs)
+    pairs.push_back({{"a", p.a}, {"b", p.b}, {"converged", p.converged}, {"start_rms_px", p.start_rms_px},
+                     {"rms_px", p.rms_px}, {"overlap_px", p.overlap_px}});
+  return {{"what", "neighbouring photographs: 4-point homography (corners up to 3 px off) refined by LM, against the true homography"},
+          {"pairs_scored", m.pairs.size()}, {"failed", m.failed}, {"start_rms_px", m.start_rms_px},
+          {"rms_px", m.rms_px}, {"max_pair_rms_px", m.max_pair_rms_px}, {"pairs", pairs}};
+}
+
 // Station pose errors against the truth: the dataset's poses (before) and
 // the ones the model was built on (after: registration.json's, where the
 // reconstruction registered the stations; else the dataset's).
@@ -617,6 +628,13 @@ int RunEvaluate(const std::string& dataset, const std::string& recon_dir, const 
   fs::create_directories(out);
   json metrics = {{"planes", ScoreJson(h)}, {"poses", PoseMetrics(ds, recon_dir)}};
   if (const json cam = CameraMetrics(ds); !cam.is_null()) metrics["camera_calibration"] = cam;
+  if (ds.rig.camera && ds.truth->camera) {
+    size_t shots = 0;
+    for (const Station& st : ds.stations) shots += st.shots.size();
+    if (shots > 1)
+      metrics["mosaic"] = MosaicJson(eval::ScoreMosaics(
+          ds, [&](const std::string& f) { return ReadImage8(fs::path(dataset) / f); }, 3.0, 1));
+  }
   const std::vector<PlaneTexture> textures = ReadTextures(recon_dir);
   if (!textures.empty()) {
     const sim::Scene scene = sim::LoadScene(fs::path(dataset) / ds.truth->scene_file);
@@ -659,6 +677,11 @@ int RunExperiment(const CommonArgs& args) {
     tex_score = eval::ScoreTextures(out.scene, *ds.truth, score, rec.textures->planes);
     metrics["texture"] = TextureJson(*tex_score);
     WriteTexturePictures(*tex_score, rec.textures->planes, args.out / "report");
+  }
+  std::optional<eval::MosaicScore> mosaic;
+  if (ds.rig.camera && ds.truth->camera && !out.result.images.empty()) {
+    mosaic = eval::ScoreMosaics(ds, [&](const std::string& f) { return out.result.images.at(f); }, 3.0, args.seed);
+    metrics["mosaic"] = MosaicJson(*mosaic);
   }
   WriteFileAtomic(args.out / "metrics.json", metrics.dump(2) + "\n");
   const GroundTruth& gt = *ds.truth;

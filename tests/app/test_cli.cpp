@@ -178,6 +178,14 @@ TEST(Cli, RunWritesAReportBesideTheDataset) {
   EXPECT_LT(std::abs(cc["cx_error_px"].get<double>()), 2.0);
   EXPECT_LT(cc["reprojection_rms_px"].get<double>(), 0.3);
   EXPECT_NE(report.find("## Camera calibration against the true camera"), std::string::npos);
+  // Mosaics of neighbouring photographs scored against the true homographies:
+  // the LM alignment improves on the rough 4-point start.
+  const auto& mo = m["mosaic"];
+  ASSERT_GT(mo["pairs_scored"].get<int>(), 0);
+  int good = 0;
+  for (const auto& p : mo["pairs"]) good += p["rms_px"].get<double>() < 0.3 ? 1 : 0;
+  EXPECT_GE(2 * good, mo["pairs_scored"].get<int>());
+  EXPECT_LT(mo["rms_px"].get<double>(), mo["start_rms_px"].get<double>());
   EXPECT_NE(ReadDataset(tmp / "out").rig.camera->camera.fx, 500.0);  // the calibrated focal length, not the true one
   // Running again replaces our own earlier output, leaving nothing stale.
   WriteFile(tmp / "out" / "recon" / "stale.txt", "from an earlier run");
