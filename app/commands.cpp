@@ -553,10 +553,12 @@ json MosaicJson(const eval::MosaicScore& m) {
   json pairs = json::array();
   for (const auto& p : m.pairs)
     pairs.push_back({{"a", p.a}, {"b", p.b}, {"converged", p.converged}, {"start_rms_px", p.start_rms_px},
-                     {"rms_px", p.rms_px}, {"overlap_px", p.overlap_px}});
-  return {{"what", "neighbouring photographs: 4-point homography (corners up to 3 px off) refined by LM, against the true homography"},
+                     {"rms_px", p.rms_px}, {"overlap_px", p.overlap_px}, {"corner_sigma_px", p.corner_sigma_px},
+                     {"message", p.message}});
+  return {{"what", "neighbouring photographs: 4-point homography (corners up to 3 px off) refined by LM, against the true homography; "
+                   "rms_px over the pairs the alignment accepted, all_pairs_rms_px over every pair"},
           {"pairs_scored", m.pairs.size()}, {"failed", m.failed}, {"start_rms_px", m.start_rms_px},
-          {"rms_px", m.rms_px}, {"max_pair_rms_px", m.max_pair_rms_px}, {"pairs", pairs}};
+          {"rms_px", m.rms_px}, {"all_pairs_rms_px", m.all_rms_px}, {"max_pair_rms_px", m.max_pair_rms_px}, {"pairs", pairs}};
 }
 
 // Station pose errors against the truth: the dataset's poses (before) and

@@ -43,8 +43,8 @@ MosaicScore ScoreMosaics(const Dataset& ds, const std::function<Image8(const std
   std::mt19937_64 rng(seed ^ 0x3051A1Cull);
   std::uniform_real_distribution<double> jitter(-start_error_px, start_error_px);
   MosaicScore score;
-  double sse = 0, sse0 = 0;
-  long samples = 0;
+  double sse = 0, sse0 = 0, sse_all = 0;
+  long samples = 0, samples_all = 0;
   for (size_t si = 0; si < ds.stations.size(); ++si) {
     const Station& st = ds.stations[si];
     const StationTruth& tr = ds.truth->stations[si];
@@ -87,6 +87,7 @@ MosaicScore ScoreMosaics(const Dataset& ds, const std::function<Image8(const std
       const AlignResult r = AlignImages(a, bs, start);
       MosaicPairScore ps;
       ps.a = sa.file, ps.b = sb.file, ps.converged = r.converged, ps.overlap_px = r.overlap;
+      ps.corner_sigma_px = r.corner_sigma_px, ps.message = r.message;
       double e = 0, e0 = 0;
       for (const auto& p : grid) {
         const Eigen::Vector2d t = Apply(h_true, p);
@@ -95,6 +96,7 @@ MosaicScore ScoreMosaics(const Dataset& ds, const std::function<Image8(const std
       }
       ps.rms_px = std::sqrt(e / static_cast<double>(grid.size()));
       ps.start_rms_px = std::sqrt(e0 / static_cast<double>(grid.size()));
+      sse_all += e, samples_all += static_cast<long>(grid.size());
       if (r.converged) {
         sse += e, sse0 += e0, samples += static_cast<long>(grid.size());
         score.max_pair_rms_px = std::max(score.max_pair_rms_px, ps.rms_px);
@@ -104,6 +106,7 @@ MosaicScore ScoreMosaics(const Dataset& ds, const std::function<Image8(const std
       score.pairs.push_back(ps);
     }
   }
+  if (samples_all > 0) score.all_rms_px = std::sqrt(sse_all / static_cast<double>(samples_all));
   if (samples > 0) score.rms_px = std::sqrt(sse / static_cast<double>(samples)), score.start_rms_px = std::sqrt(sse0 / static_cast<double>(samples));
   return score;
 }

@@ -22,12 +22,15 @@ struct MosaicPairScore {
   double start_rms_px = 0;       // the 4-point start against the truth, over the overlap
   double rms_px = 0;             // after the alignment
   long overlap_px = 0;
+  double corner_sigma_px = 0;    // the alignment's own uncertainty (recon/mosaic.h)
+  std::string message;           // why it was refused, if it was
 };
 
 struct MosaicScore {
   std::vector<MosaicPairScore> pairs;
-  int failed = 0;                // pairs the alignment did not converge on
-  double rms_px = 0;             // over the converged pairs' overlap samples
+  int failed = 0;                // pairs the alignment refused (too little texture) or lost
+  double rms_px = 0;             // over the accepted pairs' overlap samples
+  double all_rms_px = 0;         // over every pair's, refused ones included
   double start_rms_px = 0;
   double max_pair_rms_px = 0;
 };

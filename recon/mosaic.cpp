@@ -208,12 +208,34 @@ AlignResult AlignImages(const GrayImage& a, const GrayImage& b, const Eigen::Mat
     if (level == 0) {
       r.rms = std::sqrt(s.cost);
       r.overlap = s.n;
+      // How well the images pin the homography down: the parameters'
+      // covariance sigma^2 (sum J^T J)^-1 (sigma^2 the mean squared
+      // residual) carried to B's corners in A (1 sigma, pixels).
+      if (s.n > 8) {
+        const Eigen::Matrix<double, 8, 8> cov = s.cost / static_cast<double>(s.n) * s.a.inverse();
+        const Eigen::Matrix<double, 8, 1> p0 = ToParams(nn);
+        for (const auto& c : corners) {
+          const Eigen::Vector2d cn = Apply(tb0, c), at = Apply(ta0.inverse() * nn, cn);
+          Eigen::Matrix<double, 2, 8> jc;
+          for (int k = 0; k < 8; ++k) {
+            Eigen::Matrix<double, 8, 1> pk = p0;
+            pk[k] += 1e-7;
+            jc.col(k) = (Apply(ta0.inverse() * FromParams(pk), cn) - at) / 1e-7;
+          }
+          const double var = (jc * cov * jc.transpose()).trace();
+          r.corner_sigma_px = std::max(r.corner_sigma_px, std::isfinite(var) && var >= 0 ? std::sqrt(var) : 1e9);
+        }
+      }
     }
   }
   r.m = (ta0.inverse() * nn * tb0).inverse();
   r.m /= r.m(2, 2);
   r.converged = r.overlap >= o.min_overlap * b.width * b.height;
   if (!r.converged && r.message.empty()) r.message = "the images overlap too little";
+  if (r.converged && r.corner_sigma_px > o.max_corner_sigma_px) {
+    r.converged = false;
+    r.message = "too little texture to align: the corners are uncertain by " + std::to_string(r.corner_sigma_px) + " px";
+  }
   return r;
 }
 

@@ -41,6 +41,10 @@ struct AlignOptions {
   double step_tolerance = 0.01;   // stop when the corners move less than this (pixels)
   double lambda0 = 1e-3;          // Levenberg-Marquardt damping, relative to the diagonal
   int threads = 0;                // the sums over the pixels split over this many threads (0: all cores)
+  // A pair whose result is this uncertain (corner_sigma_px) is refused as
+  // unconstrained (too little texture in the overlap for eq. 11 to hold the
+  // homography): converged false, with the reason.
+  double max_corner_sigma_px = 0.05;
 };
 
 struct AlignResult {
@@ -49,6 +53,10 @@ struct AlignResult {
   int iterations = 0;
   double rms = 0;                 // luminance RMS over the overlap at the end
   long overlap = 0;               // pixels
+  // 1-sigma uncertainty of B's corners placed in A (pixels), from the
+  // covariance sigma^2 (J^T J)^-1 at the solution (sigma: the luminance RMS;
+  // a lower bound, as the pixels' errors are not independent).
+  double corner_sigma_px = 0;
   std::string message;
 };
 
