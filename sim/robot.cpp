@@ -199,6 +199,15 @@ double PlatformTimestep(const RobotOptions& o) { return std::min(0.005, 1.0 / (2
 
 namespace {
 
+// A site's world pose in the state's forward kinematics.
+Eigen::Isometry3d SitePose(const mjData* d, int s) {
+  Eigen::Isometry3d p = Eigen::Isometry3d::Identity();
+  p.translation() = Eigen::Vector3d(d->site_xpos[3 * s], d->site_xpos[3 * s + 1], d->site_xpos[3 * s + 2]);
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) p.linear()(r, c) = d->site_xmat[9 * s + 3 * r + c];
+  return p;
+}
+
 // Loads MJCF text through MuJoCo's virtual file system.
 mjModel* LoadMjcf(const std::string& xml, const char* fname) {
   auto vfs = std::make_unique<mjVFS>();
@@ -366,23 +375,10 @@ Eigen::Isometry3d Robot::WorldFromCamera(double pan_rad, double tilt_rad) {
   d->ctrl[mj_name2id(m, mjOBJ_ACTUATOR, "pan")] = pan_rad;
   d->ctrl[mj_name2id(m, mjOBJ_ACTUATOR, "ptu_tilt")] = tilt_rad;
   mj_kinematics(m, d);
-  const int s = mj_name2id(m, mjOBJ_SITE, "camera");
-  Eigen::Isometry3d p = Eigen::Isometry3d::Identity();
-  p.translation() = Eigen::Vector3d(d->site_xpos[3 * s], d->site_xpos[3 * s + 1], d->site_xpos[3 * s + 2]);
-  for (int r = 0; r < 3; ++r)
-    for (int c = 0; c < 3; ++c) p.linear()(r, c) = d->site_xmat[9 * s + 3 * r + c];
-  return p;
+  return SitePose(d, mj_name2id(m, mjOBJ_SITE, "camera"));
 }
 
-Eigen::Isometry3d Robot::WorldFromScanner() const {
-  const mjData* d = impl_->d;
-  const int s = impl_->site;
-  Eigen::Isometry3d p = Eigen::Isometry3d::Identity();
-  p.translation() = Eigen::Vector3d(d->site_xpos[3 * s], d->site_xpos[3 * s + 1], d->site_xpos[3 * s + 2]);
-  for (int r = 0; r < 3; ++r)
-    for (int c = 0; c < 3; ++c) p.linear()(r, c) = d->site_xmat[9 * s + 3 * r + c];
-  return p;
-}
+Eigen::Isometry3d Robot::WorldFromScanner() const { return SitePose(impl_->d, impl_->site); }
 
 void Robot::DriveTo(const Eigen::Isometry3d& goal, const std::string& name) {
   mjData* d = impl_->d;

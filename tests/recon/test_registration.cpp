@@ -100,26 +100,31 @@ TEST(Registration, ConvergesToOneAlignmentUnderSystematicRangeError) {
   EXPECT_LT(e.worst_r, 0.35 * kDeg);
 }
 
+// Points and normals sampled on planar pieces (origin and two edge vectors).
+struct PlanePoints {
+  std::mt19937_64 rng;
+  std::vector<Eigen::Vector3d> pts;
+  std::vector<Eigen::Vector3f> nrm;
+  explicit PlanePoints(uint64_t seed) : rng(seed) {}
+  void Add(const Eigen::Vector3d& o, const Eigen::Vector3d& a, const Eigen::Vector3d& b, int n) {
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    const Eigen::Vector3f normal = a.cross(b).normalized().cast<float>();
+    for (int i = 0; i < n; ++i) pts.push_back(o + u(rng) * a + u(rng) * b), nrm.push_back(normal);
+  }
+};
+
 // Noise-free points on three walls and a floor of a room, moved by a known
 // transform: point-to-plane ICP returns its inverse to machine precision.
 TEST(Registration, RecoversAKnownTransformExactlyOnNoiseFreePlanes) {
-  std::mt19937_64 rng(3);
-  std::uniform_real_distribution<double> u(0.0, 1.0);
-  std::vector<Eigen::Vector3d> pts;
-  std::vector<Eigen::Vector3f> nrm;
-  auto plane = [&](const Eigen::Vector3d& o, const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
-    const Eigen::Vector3f n = a.cross(b).normalized().cast<float>();
-    for (int i = 0; i < 4000; ++i) {
-      pts.push_back(o + u(rng) * a + u(rng) * b);
-      nrm.push_back(n);
-    }
-  };
-  plane({0, 0, 0}, {5, 0, 0}, {0, 4, 0});        // floor
-  plane({0, 0, 0}, {5, 0, 0}, {0, 0, 2.5});      // wall y = 0
-  plane({0, 0, 0}, {0, 4, 0}, {0, 0, 2.5});      // wall x = 0
-  plane({0, 4, 0}, {5, 0, 0}, {0, 0, 2.5});      // wall y = 4
-  plane({2, 1, 0}, {0.6, 0, 0}, {0, 0, 1.0});    // a cabinet's front (y = 1)
-  plane({2, 1, 0}, {0, 0.5, 0}, {0, 0, 1.0});    // and its side (x = 2)
+  PlanePoints pp(3);
+  pp.Add({0, 0, 0}, {5, 0, 0}, {0, 4, 0}, 4000);        // floor
+  pp.Add({0, 0, 0}, {5, 0, 0}, {0, 0, 2.5}, 4000);      // wall y = 0
+  pp.Add({0, 0, 0}, {0, 4, 0}, {0, 0, 2.5}, 4000);      // wall x = 0
+  pp.Add({0, 4, 0}, {5, 0, 0}, {0, 0, 2.5}, 4000);      // wall y = 4
+  pp.Add({2, 1, 0}, {0.6, 0, 0}, {0, 0, 1.0}, 4000);    // a cabinet's front (y = 1)
+  pp.Add({2, 1, 0}, {0, 0.5, 0}, {0, 0, 1.0}, 4000);    // and its side (x = 2)
+  const std::vector<Eigen::Vector3d>& pts = pp.pts;
+  const std::vector<Eigen::Vector3f>& nrm = pp.nrm;
   const Eigen::Isometry3d move = MakePose({0.15, -0.1, 0.03}, 3 * kDeg, 0.5 * kDeg, -0.4 * kDeg);
   std::vector<Eigen::Vector3d> moved;
   std::vector<Eigen::Vector3f> moved_n;
@@ -160,17 +165,12 @@ TEST(Registration, ReportsFailureWhenTheOverlapIsTooSmall) {
 // A corridor with nothing across it (no end walls, doors or jambs) leaves
 // the position along it free: reported as unconstrained, not as a pose.
 TEST(Registration, ReportsAnUnconstrainedDirection) {
-  std::mt19937_64 rng(5);
-  std::uniform_real_distribution<double> u(0.0, 1.0);
-  std::vector<Eigen::Vector3d> pts;
-  std::vector<Eigen::Vector3f> nrm;
-  auto plane = [&](const Eigen::Vector3d& o, const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
-    const Eigen::Vector3f n = a.cross(b).normalized().cast<float>();
-    for (int i = 0; i < 5000; ++i) pts.push_back(o + u(rng) * a + u(rng) * b), nrm.push_back(n);
-  };
-  plane({0, -1, 0}, {10, 0, 0}, {0, 2, 0});
-  plane({0, -1, 0}, {10, 0, 0}, {0, 0, 2.5});
-  plane({0, 1, 0}, {10, 0, 0}, {0, 0, 2.5});
+  PlanePoints pp(5);
+  pp.Add({0, -1, 0}, {10, 0, 0}, {0, 2, 0}, 5000);
+  pp.Add({0, -1, 0}, {10, 0, 0}, {0, 0, 2.5}, 5000);
+  pp.Add({0, 1, 0}, {10, 0, 0}, {0, 0, 2.5}, 5000);
+  const std::vector<Eigen::Vector3d>& pts = pp.pts;
+  const std::vector<Eigen::Vector3f>& nrm = pp.nrm;
   std::vector<Eigen::Vector3d> moved;
   for (const auto& p : pts) moved.push_back(p + Eigen::Vector3d(0.1, 0.02, 0));
   const RegistrationResult r = RegisterPointToPlane(moved, nrm, pts, nrm, RegistrationOptions{});
