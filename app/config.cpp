@@ -229,6 +229,8 @@ std::vector<ConfigKey> BuildKeys() {
   k.push_back(Scaled("registration.max_normal_angle_deg", "registration: matched normals within, deg", M(registration.max_normal_angle_rad), kDeg));
   k.push_back(Scaled("registration.robust_scale_m", "registration: Cauchy kernel width, m", M(registration.robust_scale_m), 1.0));
   k.push_back(Integer("registration.max_iterations", "registration: iterations per stage", M(registration.max_iterations)));
+  k.push_back(Scaled("registration.max_correction_m", "registration: a station moved farther than this from its start pose is refused (a wrong match), m", M(registration.max_correction_m), 1.0));
+  k.push_back(Scaled("registration.max_correction_deg", "registration: ... or turned more than this, deg", M(registration.max_correction_rad), kDeg));
   k.push_back(Scaled("registration.min_overlap", "registration fails below this matched fraction of a station's voxels", M(registration.min_overlap), 1.0));
   k.push_back(Integer("recon.threads", "reconstruction worker threads (0: all cores)", M(threads)));
   for (size_t i = first_recon; i < k.size(); ++i) k[i].scope = kReconstruction;

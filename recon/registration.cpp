@@ -13,7 +13,8 @@ void RegistrationOptions::Check() const {
   if (mode != "auto" && mode != "on" && mode != "off")
     throw OptionError("registration.mode must be auto, on or off (got \"" + mode + "\")");
   for (double v : {voxel_m, max_distance_start_m, max_distance_end_m, max_normal_angle_rad, robust_scale_m,
-                   converged_translation_m, converged_rotation_rad, min_overlap, min_constraint_ratio})
+                   converged_translation_m, converged_rotation_rad, min_overlap, min_constraint_ratio, max_correction_m,
+                   max_correction_rad})
     if (!std::isfinite(v) || v < 0) throw OptionError("registration options must be finite and not negative");
   if (voxel_m <= 0 || robust_scale_m <= 0) throw OptionError("registration.voxel_m and robust_scale_m must be positive");
   if (max_distance_end_m <= 0 || max_distance_start_m < max_distance_end_m)
@@ -186,6 +187,13 @@ RegistrationResult RegisterPointToPlane(const std::vector<Eigen::Vector3d>& sour
                              ", need " + std::to_string(o.min_constraint_ratio) + ")");
   if (!converged)
     return finish(false, "did not converge in " + std::to_string(o.max_iterations) + " iterations at the final gate");
+  // How far the correction moves the source (its centroid) and turns it.
+  const double moved = (T * c - c).norm(), turned = Eigen::AngleAxisd(T.linear()).angle();
+  if (moved > o.max_correction_m || turned > o.max_correction_rad)
+    return finish(false, "the alignment found lies " + std::to_string(moved) + " m and " +
+                             std::to_string(turned * 180.0 / 3.14159265358979323846) +
+                             " deg from the start pose, more than registration.max_correction_m / _deg allow: "
+                             "taken for a wrong match");
   return finish(true, "converged");
 }
 

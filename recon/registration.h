@@ -35,6 +35,11 @@ struct RegistrationOptions {
   double min_overlap = 0.2;           // fraction of the source's voxels matched
   int min_correspondences = 100;
   double min_constraint_ratio = 1e-4;  // smallest / largest eigenvalue of the (scaled) normal equations
+  // A correction larger than the start pose's own uncertainty can be is a
+  // wrong match (a symmetric room lines up one wall step off just as well):
+  // refused, the start pose kept.
+  double max_correction_m = 1.0;
+  double max_correction_rad = 0.7854;  // 45 deg
   void Check() const;                 // throws OptionError
 };
 

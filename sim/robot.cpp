@@ -386,14 +386,20 @@ void Robot::DriveTo(const Eigen::Isometry3d& goal, const std::string& name) {
   const Eigen::Vector2d g = goal.translation().head<2>();
   const double goal_yaw = std::atan2(goal.linear()(1, 0), goal.linear()(0, 0));
   auto wrap = [](double a) { return std::atan2(std::sin(a), std::cos(a)); };
+  // Two phases: drive to the goal's position; then turn to its heading,
+  // going back to driving only if the turn on the spot carried the robot
+  // more than four tolerances away (hysteresis: the wheels slip a little).
   int calm = 0;
+  bool turning = false;
   while (d->time < t_end) {
     const Eigen::Isometry3d p = TruePose();  // the controller sees the truth: a motion-capture-guided drive
     const Eigen::Vector2d e = g - p.translation().head<2>();
     const double yaw = std::atan2(p.linear()(1, 0), p.linear()(0, 0));
     const double dist = e.norm();
+    if (!turning && dist <= options_.goal_tolerance_m) turning = true;
+    if (turning && dist > 4 * options_.goal_tolerance_m) turning = false;
     double v = 0, w = 0;
-    if (dist > options_.goal_tolerance_m) {
+    if (!turning) {
       const double bearing = wrap(std::atan2(e.y(), e.x()) - yaw);
       // Drive backwards when the goal is behind (a short correction).
       const bool back = std::abs(bearing) > kPi / 2 && dist < 0.3;
@@ -403,7 +409,7 @@ void Robot::DriveTo(const Eigen::Isometry3d& goal, const std::string& name) {
     } else {
       w = std::clamp(3.0 * wrap(goal_yaw - yaw), -options_.turn_rate_rad_s, options_.turn_rate_rad_s);
     }
-    const bool there = dist <= options_.goal_tolerance_m && std::abs(wrap(goal_yaw - yaw)) <= options_.goal_tolerance_rad;
+    const bool there = turning && std::abs(wrap(goal_yaw - yaw)) <= options_.goal_tolerance_rad;
     calm = there ? calm + 1 : 0;
     if (calm * options_.timestep_s > 0.2) {
       Rest(0.5);

@@ -36,7 +36,7 @@ struct RobotOptions {
   // Drive controller (unicycle: turn toward the goal, drive, turn to its heading).
   double drive_speed_m_s = 0.3;
   double turn_rate_rad_s = 0.8;
-  double goal_tolerance_m = 0.005;
+  double goal_tolerance_m = 0.005;  // reached; the final turn may then leave it up to 4x this
   double goal_tolerance_rad = 0.002;
   double max_drive_s = 120.0;      // a leg not done by then: the robot is stuck
   // Tilt platform: the scanner (an LMS200: 4.5 kg, 156 x 155 x 210 mm,

@@ -140,6 +140,12 @@ TEST(Registration, RecoversAKnownTransformExactlyOnNoiseFreePlanes) {
   EXPECT_LT(err.translation().norm(), 1e-6);
   EXPECT_LT(Eigen::AngleAxisd(err.linear()).angle(), 1e-7);
   EXPECT_LT(r.rms_m, 1e-6);
+  // The same alignment, where the start pose is trusted to 5 cm: refused as
+  // a wrong match rather than reported as a pose.
+  o.max_correction_m = 0.05;
+  const RegistrationResult refused = RegisterPointToPlane(moved, moved_n, pts, nrm, o);
+  EXPECT_FALSE(refused.success);
+  EXPECT_NE(refused.message.find("wrong match"), std::string::npos) << refused.message;
 }
 
 // Stations that see different parts of the scene do not register, and say so.
