@@ -124,7 +124,7 @@ TEST(Cli, SceneGenerateWritesAScenethatSimulates) {
 // The robot drives from s0 to s1 in MuJoCo, the dataset gets its wheel
 // odometry (5% and 2 deg off), reconstruct registers the stations and the
 // merged model scores as with true poses; evaluate reports the pose errors.
-TEST(Cli, RobotOdometryAndRegistrationEndToEnd) {
+TEST(Cli, DrivenRobotWithWheelOdometryIsRegisteredEndToEnd) {
   TempDir tmp;
   const Result r = RunCli("run -o " + (tmp / "out").string() +
                           " --set robot.enabled=true --set odometry.enabled=true --set camera.enabled=false"
