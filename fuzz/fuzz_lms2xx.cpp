@@ -15,6 +15,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const auto mode = static_cast<Lms2xxMeasuringMode>(kModes[data[0] & 3]);
   const Lms2xxVariant variant{(data[0] & 4) ? 100 : 0};
   Lms2xxStream st;
+  bool refused_other = false;
   // Fed in two reads split where the second byte says, to exercise partial telegrams.
   const std::span<const uint8_t> bytes(data + 1, size - 1);
   const size_t cut = size > 2 ? data[1] % bytes.size() : 0;
@@ -24,9 +25,14 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
       if (e->kind != Lms2xxEvent::Kind::kTelegram) continue;
       if (!Lms2xxFrameValid(e->telegram)) __builtin_trap();  // the stream hands out only telegrams that check
       try {
-        ParseLms2xxReply(e->telegram);
+        const Lms2xxReply r = ParseLms2xxReply(e->telegram);
+        // Only 0xB0 replies hold measured values; any other must be refused. Under
+        // ASan every throw costs a system call, so the refusal is checked once an input.
+        if (r.command != 0xB0 && refused_other) continue;
         DecodeLms2xxMeasuredValues(e->telegram, mode, variant);
+        if (r.command != 0xB0) __builtin_trap();  // measured values decoded from another reply
       } catch (const envrecon::InputError&) {
+        refused_other = true;
       }
     }
   };
