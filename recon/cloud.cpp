@@ -1,6 +1,14 @@
 #include "recon/cloud.h"
 
+#include <algorithm>
+
 namespace envrecon {
+
+double CorrectedRange(const ScannerInfo& scanner, double measured_m) {
+  // A calibration's bias is under 0.5 m (RangeCorrection::Check); a return
+  // closer than its bias stays a (tiny) positive range, so indices agree.
+  return std::max(scanner.range_correction.Correct(measured_m), 1e-3);
+}
 
 Cloud AssembleCloud(const Dataset& ds) {
   Cloud cloud;
@@ -44,7 +52,7 @@ Cloud AssembleCloud(const Dataset& ds) {
           world_from_scanner = st.world_from_robot * RobotFromScanner(ds.rig.tilt, tilt);
         }
         const int32_t idx = static_cast<int32_t>(cloud.points.size());
-        cloud.points.push_back(world_from_scanner * (r.range_m * dir[j]));
+        cloud.points.push_back(world_from_scanner * (CorrectedRange(sc, r.range_m) * dir[j]));
         cloud.viewpoint.push_back(world_from_scanner.translation());
         cloud.grid_id.push_back(static_cast<int32_t>(s));
         cloud.row.push_back(static_cast<int32_t>(k));
@@ -86,7 +94,7 @@ std::vector<Eigen::Vector3d> TruthPoints(const Dataset& ds, const Cloud& cloud) 
         if (!r.valid) continue;
         const double truth = ds.truth->stations[s].lines[k].range_m[j];
         const Eigen::Vector3d& o = cloud.viewpoint[i];
-        out.push_back(o + (cloud.points[i] - o) * (truth / r.range_m));
+        out.push_back(o + (cloud.points[i] - o) * (truth / CorrectedRange(ds.rig.scanner, r.range_m)));
         ++i;
       }
   return out;

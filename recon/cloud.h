@@ -33,9 +33,13 @@ struct Cloud {
   bool organised() const { return !grids.empty(); }
 };
 
+// A measured range through the scanner's range calibration (none: as measured).
+double CorrectedRange(const ScannerInfo& scanner, double measured_m);
+
 // Every valid return of every station, in order (station, line, beam), in
 // the world frame given by each station's world_from_robot. A moving tilt is
-// interpolated between the line's encoder readings at each beam's own time.
+// interpolated between the line's encoder readings at each beam's own time;
+// ranges go through the rig's range calibration.
 Cloud AssembleCloud(const Dataset& dataset);
 
 // For a dataset cloud: the ground-truth surface of each point (-1: none).

@@ -52,7 +52,7 @@ void WriteText(const fs::path& path, const std::string& text) {
 }
 
 json ScannerToJson(const ScannerInfo& s) {
-  return {{"model", s.model},
+  json j = {{"model", s.model},
           {"fov_rad", s.fov_rad},
           {"resolution_rad", s.resolution_rad},
           {"start_angle_rad", s.StartAngle()},
@@ -61,6 +61,9 @@ json ScannerToJson(const ScannerInfo& s) {
           {"range_bits", 13},
           {"revolution_period_s", s.revolution_period_s},
           {"interlace", s.interlace}};
+  if (!s.range_correction.empty())
+    j["range_correction"] = {{"range_m", s.range_correction.range_m}, {"bias_m", s.range_correction.bias_m}};
+  return j;
 }
 
 ScannerInfo ScannerFromJson(const JsonIn& j) {
@@ -75,6 +78,16 @@ ScannerInfo ScannerFromJson(const JsonIn& j) {
   if (j["range_bits"].Int(0, 64) != 13) j["range_bits"].Fail("only the LMS2xx 13-bit range layout is supported");
   s.revolution_period_s = j["revolution_period_s"].Num();
   s.interlace = static_cast<int>(j["interlace"].Int(1, 4));
+  if (j.Has("range_correction")) {
+    const JsonIn rc = j["range_correction"];
+    const JsonIn r = rc["range_m"], b = rc["bias_m"];
+    if (r.Size() < 2) r.Fail("a range correction has two knots at least");
+    if (b.Size() != r.Size()) b.Fail("needs one bias per knot (" + std::to_string(r.Size()) + ")");
+    for (size_t k = 0; k < r.Size(); ++k) {
+      s.range_correction.range_m.push_back(r.At(k).Num());
+      s.range_correction.bias_m.push_back(b.At(k).Num());
+    }
+  }
   try {
     s.Check();
   } catch (const OptionError& e) {

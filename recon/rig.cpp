@@ -1,5 +1,6 @@
 #include "recon/rig.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "recon/error.h"
@@ -42,6 +43,30 @@ void ScannerInfo::Check() const {
                       std::to_string(interlace));
   if (!(revolution_period_s > 0.0) || !std::isfinite(revolution_period_s))
     throw OptionError("scanner revolution period must be positive");
+  range_correction.Check();
+}
+
+double RangeCorrection::Bias(double r) const {
+  if (range_m.empty()) return 0.0;
+  if (r <= range_m.front()) return bias_m.front();
+  if (r >= range_m.back()) return bias_m.back();
+  const size_t k = static_cast<size_t>(std::upper_bound(range_m.begin(), range_m.end(), r) - range_m.begin());
+  const double t = (r - range_m[k - 1]) / (range_m[k] - range_m[k - 1]);
+  return bias_m[k - 1] + t * (bias_m[k] - bias_m[k - 1]);
+}
+
+void RangeCorrection::Check() const {
+  if (range_m.size() != bias_m.size())
+    throw OptionError("scanner range correction: " + std::to_string(range_m.size()) + " knots but " +
+                      std::to_string(bias_m.size()) + " biases");
+  for (size_t k = 0; k < range_m.size(); ++k) {
+    if (!std::isfinite(range_m[k]) || range_m[k] < 0 || (k > 0 && !(range_m[k] > range_m[k - 1])))
+      throw OptionError("scanner range correction: knot " + std::to_string(k) + " (" + std::to_string(range_m[k]) +
+                        " m) must be finite, not negative and above the one before");
+    if (!std::isfinite(bias_m[k]) || std::abs(bias_m[k]) >= 0.5)
+      throw OptionError("scanner range correction: bias " + std::to_string(k) + " (" + std::to_string(bias_m[k]) +
+                        " m) must be finite and under 0.5 m");
+  }
 }
 
 void TiltInfo::Check() const {

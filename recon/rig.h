@@ -12,11 +12,24 @@
 #include <string>
 
 #include <optional>
+#include <vector>
 
 #include "recon/camera.h"
 #include "recon/range_word.h"
 
 namespace envrecon {
+
+// A scanner's range calibration (recon/range_calib.h fits one): the bias,
+// measured minus true range, at knots of measured range; linear between
+// knots, constant beyond the ends. Empty: ranges are used as measured.
+struct RangeCorrection {
+  std::vector<double> range_m;  // strictly increasing
+  std::vector<double> bias_m;   // one per knot, |bias| < 0.5 m
+  bool empty() const { return range_m.empty(); }
+  double Bias(double measured_m) const;
+  double Correct(double measured_m) const { return measured_m - Bias(measured_m); }
+  void Check() const;  // throws OptionError
+};
 
 struct ScannerInfo {
   std::string model = "LMS200";
@@ -28,6 +41,7 @@ struct ScannerInfo {
   // Revolutions whose interlaced partial scans make one full scan line
   // (LMS2xx: 1 at 1 deg, 2 at 0.5 deg, 4 at 0.25 deg).
   int interlace = 2;
+  RangeCorrection range_correction;  // none by default
 
   int Beams() const;                  // fov / resolution + 1
   double StartAngle() const;          // -fov / 2 (rightmost beam, index 0)
