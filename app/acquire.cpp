@@ -19,6 +19,7 @@
 #include "recon/json_io.h"
 #include "recon/range_word.h"
 #include "sim/scene_io.h"
+#include "sim/target.h"
 
 namespace envrecon::app {
 namespace fs = std::filesystem;
@@ -84,6 +85,7 @@ struct RigFile {
   std::string emulated_scene;  // empty with `emulated`: the embedded corridor
   uint64_t emulation_seed = 1;
   std::vector<std::string> settings;  // key=value, applied before --config and --set
+  RangeCorrection range_correction;   // scanner.range_correction: the scanner's range calibration
 };
 
 std::string SettingText(const json& v) {
@@ -126,6 +128,31 @@ RigFile ReadRigFile(const fs::path& path) {
     r.scanner_tcp_port = int_of(sc, "port", r.scanner_tcp_port, 1, 65535);
   } else {
     sc["protocol"].Fail("lms2xx (serial), cola-a or cola-b (TCP)");
+  }
+  if (sc.Has("range_correction")) {
+    // The file `envrecon calibrate --range-target` writes (relative to the rig
+    // file), or its range_correction mapping inline.
+    json loaded;
+    std::optional<JsonIn> from_file;
+    if (sc["range_correction"].raw().is_string()) {
+      fs::path f = sc["range_correction"].Str();
+      if (f.is_relative()) f = fs::path(r.file).parent_path() / f;
+      loaded = ReadJsonFile(f);
+      from_file.emplace(loaded, f.string());
+    }
+    const JsonIn rc = from_file ? (*from_file)["range_correction"] : sc["range_correction"];
+    const JsonIn rr = rc["range_m"], bb = rc["bias_m"];
+    if (rr.Size() < 2) rr.Fail("a range correction has two knots at least");
+    if (bb.Size() != rr.Size()) bb.Fail("needs one bias per knot (" + std::to_string(rr.Size()) + ")");
+    for (size_t k = 0; k < rr.Size(); ++k) {
+      r.range_correction.range_m.push_back(rr.At(k).Num());
+      r.range_correction.bias_m.push_back(bb.At(k).Num());
+    }
+    try {
+      r.range_correction.Check();
+    } catch (const OptionError& e) {
+      rc.Fail(e.what());
+    }
   }
   const JsonIn t = in["tilt"];
   r.tilt_port = t["port"].Str();
@@ -177,7 +204,9 @@ bool SameRig(const Rig& a, const Rig& b) {
   return a.scanner.Beams() == b.scanner.Beams() && std::abs(a.scanner.fov_rad - b.scanner.fov_rad) < 1e-12 &&
          a.scanner.units == b.scanner.units && std::abs(a.tilt.step_rad - b.tilt.step_rad) < 1e-15 &&
          a.tilt.robot_from_tilt.isApprox(b.tilt.robot_from_tilt, 1e-12) &&
-         a.tilt.tilt_from_scanner.isApprox(b.tilt.tilt_from_scanner, 1e-12) && a.camera.has_value() == b.camera.has_value();
+         a.tilt.tilt_from_scanner.isApprox(b.tilt.tilt_from_scanner, 1e-12) && a.camera.has_value() == b.camera.has_value() &&
+         a.scanner.range_correction.range_m == b.scanner.range_correction.range_m &&
+         a.scanner.range_correction.bias_m == b.scanner.range_correction.bias_m;
 }
 
 // The ground truth of a dataset acquired from emulated devices: the scene's
@@ -227,6 +256,7 @@ int RunAcquire(const AcquireArgs& a) {
   // The dataset: new, or the one being added to or resumed.
   Rig want;
   want.scanner = o.sim.laser.Scanner();
+  want.scanner.range_correction = rig.range_correction;
   want.tilt = o.sim.mount.Tilt(o.sim.tilt.step_rad);
   if (camera) want.camera = o.sim.camera.PanTilt();
   Dataset ds;
@@ -459,6 +489,12 @@ int RunEmulate(const EmulateArgs& a) {
     json rig = {{"envrecon_rig", 1}};
     for (const char* k : {"scanner", "tilt", "ptu"})
       if (devices.contains(k)) rig[k] = devices[k];
+    // The emulated scanner is the simulator's device of this seed: its range
+    // calibration is the one `envrecon run` makes for it.
+    if (devices.contains("scanner") && o.sim.laser.range_calibration_distances > 0) {
+      const RangeCorrection rc = sim::CalibrateSimulatedRange(o.sim.laser, a.common.seed).correction;
+      rig["scanner"]["range_correction"] = {{"range_m", rc.range_m}, {"bias_m", rc.bias_m}};
+    }
     if (devices.contains("ptu")) rig["camera"] = {{"device", "emulated"}};
     rig["stations"] = json::array({{{"name", station.name},
                                     {"position", {station.world_from_robot.translation().x(), station.world_from_robot.translation().y(),

@@ -15,8 +15,11 @@
 #include "recon/json_io.h"
 #include "recon/image_io.h"
 #include "recon/planar_calib.h"
+#include "recon/range_calib.h"
+#include "recon/range_word.h"
 #include "recon/tsai.h"
 #include "app/config.h"
+#include "sim/simulate.h"
 #include "sim/target.h"
 
 namespace envrecon::app {
@@ -182,9 +185,103 @@ int RunImages(const CalibrateArgs& args) {
   return WritePlanar(views, names, "image", width, height, args, ReadTrueCamera(dir / "true_camera.yaml"));
 }
 
+// One view of the range target: the scan lines `envrecon decode` printed
+// (counter,time_s,start_angle_deg,step_deg,count,ranges_m...; "nan" where the
+// device gave no range).
+RangeTargetView ReadDecodedView(const std::string& file, double distance_m) {
+  RangeTargetView v;
+  v.distance_m = distance_m;
+  const std::string text = ReadWholeFile(file);
+  size_t at = 0;
+  long line_no = 0, rows = 0;
+  constexpr double kDegToRad = 3.14159265358979323846 / 180.0;
+  while (at < text.size()) {
+    size_t end = text.find('\n', at);
+    if (end == std::string::npos) end = text.size();
+    std::string line = text.substr(at, end - at);
+    at = end + 1;
+    ++line_no;
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    if (line.empty() || (line_no == 1 && line.rfind("counter,", 0) == 0)) continue;
+    std::vector<std::string> f;
+    for (size_t b = 0;;) {
+      const size_t c = line.find(',', b);
+      f.push_back(line.substr(b, c == std::string::npos ? std::string::npos : c - b));
+      if (c == std::string::npos) break;
+      b = c + 1;
+    }
+    auto num = [&](size_t i, const char* what) {
+      char* e = nullptr;
+      const double x = std::strtod(f[i].c_str(), &e);
+      if (f[i].empty() || e != f[i].c_str() + f[i].size())
+        throw InputError::AtLine(file, line_no, std::string(what) + " (field " + std::to_string(i + 1) + ") is not a number: \"" + f[i] + "\"");
+      return x;
+    };
+    if (f.size() < 6) throw InputError::AtLine(file, line_no, "a scan line has counter,time_s,start_angle_deg,step_deg,count and its ranges");
+    const double start = num(2, "start_angle_deg"), step = num(3, "step_deg"), count = num(4, "count");
+    if (!std::isfinite(start) || !(step > 0 && step < 10))
+      throw InputError::AtLine(file, line_no, "start angle and step (deg) must be finite, the step in (0, 10)");
+    if (count != static_cast<double>(f.size() - 5))
+      throw InputError::AtLine(file, line_no, "count says " + f[4] + " ranges, the line has " + std::to_string(f.size() - 5));
+    for (size_t j = 5; j < f.size(); ++j) {
+      if (f[j] == "nan") continue;
+      const double r = num(j, "range");
+      if (!(r > 0) || !std::isfinite(r)) throw InputError::AtLine(file, line_no, "range " + f[j] + " (field " + std::to_string(j + 1) + ") is not a measurement");
+      v.angle_rad.push_back((start + static_cast<double>(j - 5) * step) * kDegToRad);
+      v.range_m.push_back(r);
+    }
+    ++rows;
+  }
+  if (rows == 0) throw InputError(file + ": no scan lines");
+  return v;
+}
+
+// --range-target DISTANCE=CSV ...: the scanner's range bias fitted against a
+// flat wall at known distances; the correction written for the rig file.
+int RunRangeTarget(const CalibrateArgs& args) {
+  std::vector<RangeTargetView> views;
+  std::vector<std::string> files;
+  for (const std::string& item : args.range_target) {
+    const size_t eq = item.find('=');
+    char* e = nullptr;
+    const std::string d = item.substr(0, eq == std::string::npos ? 0 : eq);
+    const double distance = std::strtod(d.c_str(), &e);
+    if (eq == std::string::npos || d.empty() || e != d.c_str() + d.size() || !(distance > 0) || !std::isfinite(distance))
+      throw OptionError("calibrate --range-target: expected DISTANCE_M=FILE.csv (a wall at that distance, as `envrecon decode` prints its scans), got '" + item + "'");
+    files.push_back(item.substr(eq + 1));
+    views.push_back(ReadDecodedView(files.back(), distance));
+  }
+  RangeCalibOptions o;
+  o.max_valid_range_m = (kFirstErrorCode - 1) * MetresPerCount(args.range_units_cm ? RangeUnits::kCentimetre : RangeUnits::kMillimetre);
+  const RangeCalibration rc = FitRangeCorrection(views, o);
+  nlohmann::ordered_json vs = nlohmann::ordered_json::array();
+  for (size_t v = 0; v < views.size(); ++v)
+    vs.push_back({{"file", files[v]}, {"distance_m", views[v].distance_m}, {"returns", views[v].range_m.size()},
+                  {"wall_normal_deg", rc.view_yaw_rad[v] * 180 / 3.14159265358979323846}, {"mean_bias_m", rc.view_bias_m[v]}});
+  const nlohmann::ordered_json out = {
+      {"envrecon_range_calibration", 1},
+      {"range_correction", {{"range_m", rc.correction.range_m}, {"bias_m", rc.correction.bias_m}}},
+      {"fit", {{"samples", rc.samples}, {"rejected", rc.rejected}, {"residual_rms_m", rc.rms_m},
+               {"covered_range_m", {rc.covered_min_m, rc.covered_max_m}}, {"views", vs}}}};
+  WriteFileAtomic(args.out, out.dump(2) + "\n");  // JSON is YAML: a rig file's scanner.range_correction names it
+  if (!args.quiet) {
+    double worst = 0;
+    for (double b : rc.correction.bias_m) worst = std::max(worst, std::abs(b));
+    std::printf("wrote %s: range bias at %zu knots over %.2f to %.2f m (largest %.1f mm), residual %.2f mm RMS over %zu returns of %zu views\n",
+                args.out.string().c_str(), rc.correction.range_m.size(), rc.covered_min_m, rc.covered_max_m, worst * 1000,
+                rc.rms_m * 1000, rc.samples, views.size());
+  }
+  return 0;
+}
+
 }  // namespace
 
 int RunCalibrate(const CalibrateArgs& args) {
+  if (!args.range_target.empty()) {
+    if (!args.points.empty() || !args.images.empty())
+      throw OptionError("calibrate: --range-target calibrates the scanner; give no control points or --images with it");
+    return RunRangeTarget(args);
+  }
   if (!args.images.empty()) {
     if (!args.points.empty()) throw OptionError("calibrate: give control-point files or --images DIR, not both");
     return RunImages(args);
@@ -311,6 +408,30 @@ PinholeCamera CalibrateSimulatedCamera(const sim::CameraOptions& co, uint64_t se
   PinholeCamera out = c;
   out.width = t.width, out.height = t.height;
   return out;
+}
+
+RangeCorrection CalibrateSimulatedRange(const sim::LaserOptions& laser, uint64_t seed, nlohmann::json& report) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const RangeCalibration rc = sim::CalibrateSimulatedRange(laser, seed);
+  const double phase = sim::SystematicPhase(seed);
+  // Against the device's true systematic error, over the ranges the views covered.
+  double max_err = 0, ss = 0, max_bias = 0;
+  int n = 0;
+  const RangeCorrection& c = rc.correction;
+  for (double r = rc.covered_min_m; r <= rc.covered_max_m; r += 0.01) {
+    const double e = c.Bias(r) - sim::SystematicError(laser, r, phase);
+    max_err = std::max(max_err, std::abs(e)), ss += e * e, ++n;
+    max_bias = std::max(max_bias, std::abs(sim::SystematicError(laser, r, phase)));
+  }
+  report = {{"method", "flat wall at known distances, piecewise-linear bias (recon/range_calib.h)"},
+            {"distances_m", sim::RangeTargetDistances(laser.range_calibration_distances, laser.range_calibration_max_m)},
+            {"lines_per_distance", sim::RangeTargetOptions{}.lines},
+            {"samples", rc.samples}, {"rejected", rc.rejected}, {"residual_rms_m", rc.rms_m},
+            {"knots", c.range_m.size()}, {"covered_range_m", {rc.covered_min_m, rc.covered_max_m}},
+            {"true_bias_max_abs_m", max_bias},
+            {"bias_error_max_abs_m", max_err}, {"bias_error_rms_m", std::sqrt(ss / std::max(n, 1))},
+            {"seconds", std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count()}};
+  return c;
 }
 
 }  // namespace envrecon::app

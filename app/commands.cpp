@@ -151,6 +151,9 @@ SimOutput SimulateTo(const CommonArgs& args, const std::string& command, unsigne
   nlohmann::json calibration;
   if (ds.rig.camera && out.options.sim.camera.calibration_views > 0)
     ds.rig.camera->camera = CalibrateSimulatedCamera(out.options.sim.camera, args.seed, calibration);
+  nlohmann::json range_calibration;
+  if (out.options.sim.laser.range_calibration_distances > 0)
+    ds.rig.scanner.range_correction = CalibrateSimulatedRange(out.options.sim.laser, args.seed, range_calibration);
   const auto t0 = std::chrono::steady_clock::now();
   if (!out.result.images.empty()) fs::create_directories(args.out / "images");
   for (const auto& [file, image] : out.result.images) WriteImage(args.out / file, image);
@@ -168,6 +171,7 @@ SimOutput SimulateTo(const CommonArgs& args, const std::string& command, unsigne
              {"photographs", {{"frames", out.result.images.size()}, {"render_wall_s", out.result.render_wall_s}}},
              {"dataset_write_s", write_s}};
   if (!calibration.is_null()) out.run["camera_calibration"] = calibration;
+  if (!range_calibration.is_null()) out.run["range_calibration"] = range_calibration;
   WriteFileAtomic(args.out / kRunFile, out.run.dump(2) + "\n");
   return out;
 }
@@ -673,6 +677,7 @@ int RunExperiment(const CommonArgs& args) {
   } else if (const json cam = CameraMetrics(ds); !cam.is_null()) {
     metrics["camera_calibration"] = cam;
   }
+  if (out.run.contains("range_calibration")) metrics["range_calibration"] = out.run["range_calibration"];
   metrics["table_i"] = TableI(rec.result.segmentation);
   std::optional<eval::TextureScore> tex_score;
   if (rec.textures) {
@@ -755,6 +760,24 @@ int RunExperiment(const CommonArgs& args) {
        Fixed(rec.result.regions_s, 3) + " s, writing " + Fixed(rec.write_s, 3) +
        " s. Outputs: `recon/labels.ply`, `recon/planes.json` (planes with their region polygons), `recon/model.wrl` "
        "(VRML 2.0), `recon/model.obj` (with `model.mtl`), `recon/stats.json`.\n\n";
+  if (metrics.contains("range_calibration")) {
+    const json& rc = metrics["range_calibration"];
+    r += "## Scanner range calibration against the device's true systematic error\n\n";
+    r += "Before the sweeps the scanner stood level in front of a flat wall at " + std::to_string(rc["distances_m"].size()) +
+         " known distances (0.5 to " + Fixed(rc["distances_m"].back().get<double>(), 1) + " m, " +
+         std::to_string(rc["lines_per_distance"].get<int>()) + " scan lines each); the bias (measured minus true range) was fitted as a "
+         "piecewise-linear curve of range and the reconstruction corrects every range by it (recon/range_calib.h). "
+         "Without it (`--set laser.range_calibration_distances=0`) each station's cloud is stretched about its own origin by the "
+         "device's range-dependent error and registration cannot tell that from the distance between stations "
+         "(docs/registration.md).\n\n";
+    r += "| | this run |\n|---|---|\n";
+    r += "| true systematic error, largest | " + Fixed(1000 * rc["true_bias_max_abs_m"].get<double>(), 1) + " mm |\n";
+    r += "| fitted curve against it, RMS (largest) | " + Fixed(1000 * rc["bias_error_rms_m"].get<double>(), 2) + " mm (" +
+         Fixed(1000 * rc["bias_error_max_abs_m"].get<double>(), 2) + " mm) over " +
+         Fixed(rc["covered_range_m"][0].get<double>(), 2) + " to " + Fixed(rc["covered_range_m"][1].get<double>(), 2) + " m |\n";
+    r += "| residual of the returns about the curve | " + Fixed(1000 * rc["residual_rms_m"].get<double>(), 2) + " mm RMS over " +
+         std::to_string(rc["samples"].get<size_t>()) + " returns |\n\n";
+  }
   if (metrics.contains("camera_calibration") && metrics["camera_calibration"].contains("views_used")) {
     const json& cc = metrics["camera_calibration"];
     r += "## Camera calibration against the true camera\n\n";

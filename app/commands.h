@@ -63,6 +63,8 @@ struct CalibrateArgs {
   std::filesystem::path images;      // or: a folder of chessboard photographs
   int board_cols = 9, board_rows = 6;  // the chessboard's inner corners
   double square_mm = 40.0;
+  std::vector<std::string> range_target;  // or: DISTANCE_M=CSV views of a flat wall (the scanner's range calibration)
+  bool range_units_cm = false;            // the scanner reported cm (largest valid range 81.82 m, not 8.182)
   bool quiet = false;
 };
 int RunCalibrate(const CalibrateArgs& args);
@@ -71,6 +73,8 @@ int RunCalibrate(const CalibrateArgs& args);
 // of the chessboard target (seeded): the calibrated intrinsics, and a JSON
 // report of their errors against the true camera.
 PinholeCamera CalibrateSimulatedCamera(const sim::CameraOptions& camera, uint64_t seed, nlohmann::json& report);
+// The simulated scanner's range calibration against a flat wall (laser.range_calibration_*).
+RangeCorrection CalibrateSimulatedRange(const sim::LaserOptions& laser, uint64_t seed, nlohmann::json& report);
 
 // `envrecon target`: photographs of a chessboard target by the simulated
 // webcam (camera.* settings), with the true camera and poses beside them.

@@ -90,6 +90,8 @@ std::vector<ConfigKey> BuildKeys() {
   k.push_back(Scaled("laser.noise_sigma_mm", "random range error, 1 sigma, mm", M(laser.noise_sigma_m), 1e-3));
   k.push_back(Scaled("laser.systematic_mm", "systematic range error amplitude, mm", M(laser.systematic_amplitude_m), 1e-3));
   k.push_back(Scaled("laser.systematic_period_m", "range period of the systematic error, m", M(laser.systematic_period_m), 1.0));
+  k.push_back(Integer("laser.range_calibration_distances", "distances of the flat wall the scanner's range bias is calibrated at before the sweeps (0: ranges used as measured)", M(laser.range_calibration_distances)));
+  k.push_back(Scaled("laser.range_calibration_max_m", "farthest range calibration distance, m", M(laser.range_calibration_max_m), 1.0));
   k.push_back(Scaled("laser.divergence_mrad", "full beam divergence, mrad", M(laser.divergence_rad), 1e-3));
   k.push_back(Integer("laser.sub_rays", "rays per beam across its spot (1 = no divergence)", M(laser.sub_rays)));
   k.push_back(Scaled("laser.range_at_10pct_m", "detection range for 10% remission at normal incidence, m", M(laser.range_at_10pct_m), 1.0));

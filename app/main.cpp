@@ -65,7 +65,7 @@ int main(int argc, char** argv) {
   run->add_option("-o,--output", run_out, "results directory (default: results/runs/<scene name>)");
 
   envrecon::app::CalibrateArgs cal;
-  auto* calibrate = app.add_subcommand("calibrate", "camera calibration from control points (Tsai; multi-view planar): CAMERA.yaml in OpenCV's FileStorage format");
+  auto* calibrate = app.add_subcommand("calibrate", "camera calibration from control points (Tsai; multi-view planar) or photographs: CAMERA.yaml in OpenCV's FileStorage format; or the scanner's range calibration (--range-target)");
   calibrate->add_option("points", cal.points, "control-point files, one per view: one point a line, xw yw zw Xf Yf (mm, pixels)")
       ->check(CLI::ExistingFile);
   calibrate->add_option("--images", cal.images, "instead: a folder of photographs of a chessboard target (planar calibration; "
@@ -73,7 +73,7 @@ int main(int argc, char** argv) {
   std::string board = "9x6";
   calibrate->add_option("--board", board, "with --images: the chessboard's inner corners, COLSxROWS")->capture_default_str();
   calibrate->add_option("--square-mm", cal.square_mm, "with --images: the side of a square, mm")->capture_default_str();
-  calibrate->add_option("-o,--output", cal.out, "camera file to write (YAML)")->required();
+  calibrate->add_option("-o,--output", cal.out, "camera file (or, with --range-target, range calibration file) to write (YAML)")->required();
   calibrate->add_option("--method", cal.method, "tsai: Tsai's method on one view (coplanar or not, from the points); "
                                                 "planar: several views of a flat target (zw = 0), Zhang's method")
       ->check(CLI::IsMember({"tsai", "planar"}))->capture_default_str();
@@ -84,6 +84,11 @@ int main(int argc, char** argv) {
                                             "(default 576,576,0.023,0.023: Photometrics Star I)")->delimiter(',')->expected(4);
   calibrate->add_option("--center", center, "CX,CY: starting principal point, pixels (default: the image centre)")
       ->delimiter(',')->expected(2);
+  calibrate->add_option("--range-target", cal.range_target,
+                        "instead: the scanner's range calibration from scans of a flat wall, DISTANCE_M=FILE.csv per distance "
+                        "(FILE: `envrecon decode` of the scanner facing the wall, the distance from its origin along the wall's "
+                        "normal); writes the correction a rig file's scanner.range_correction takes");
+  calibrate->add_flag("--range-units-cm", cal.range_units_cm, "with --range-target: the scanner was in cm mode");
   calibrate->add_flag("-q,--quiet", cal.quiet, "no summary line");
 
   envrecon::app::TargetArgs tgt;

@@ -28,6 +28,10 @@ void LaserOptions::Check() const {
   if (!(max_incidence_rad > 0 && max_incidence_rad <= 90 * kDeg)) throw OptionError("laser.max_incidence_deg must be in (0, 90]");
   if (!(dropout_probability >= 0 && dropout_probability <= 1)) throw OptionError("laser.dropout_probability must be in [0, 1]");
   if (!(revolution_period_s > 0)) throw OptionError("laser.revolution_period_s must be positive");
+  if (range_calibration_distances != 0 && (range_calibration_distances < 2 || range_calibration_distances > 200))
+    throw OptionError("laser.range_calibration_distances must be 0 (no range calibration) or in [2, 200]");
+  if (!(range_calibration_max_m > 0.5 && range_calibration_max_m <= 80))
+    throw OptionError("laser.range_calibration_max_m must be in (0.5, 80]");
 }
 
 ScannerInfo LaserOptions::Scanner() const {

@@ -36,6 +36,12 @@ struct LaserOptions {
   double field_b_m = 1.0;                                  // field-B flag likewise
   double mixed_offset_m = 0.02;                            // return this far off its dominant surface: a mixed pixel
   double revolution_period_s = 1.0 / 75.0;                 // 13.33 ms (75 Hz)
+  // The range calibration `simulate` runs before the sweeps (sim/target.h,
+  // recon/range_calib.h): this many distances of a flat wall from 0.5 m to
+  // range_calibration_max_m in equal ratios (0: none; the rig's ranges are
+  // used as measured).
+  int range_calibration_distances = 24;
+  double range_calibration_max_m = 8.0;
 
   void Check() const;                                      // throws OptionError
   ScannerInfo Scanner() const;                             // the dataset's description of this scanner

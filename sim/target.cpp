@@ -4,7 +4,11 @@
 #include <random>
 
 #include "recon/error.h"
+#include "recon/range_word.h"
+#include "sim/line_caster.h"
+#include "sim/raycaster.h"
 #include "sim/scene.h"
+#include "sim/simulate.h"
 #include "sim/texture.h"
 
 namespace envrecon::sim {
@@ -101,6 +105,81 @@ TargetViews RenderTarget(const TargetOptions& o, const PinholeCamera& camera, co
     out.camera_from_target.push_back(world_from_camera.inverse());
   }
   return out;
+}
+
+void RangeTargetOptions::Check() const {
+  if (distances_m.size() < 2) throw OptionError("range target: at least two distances");
+  for (double d : distances_m)
+    if (!(d > 0.05 && d < 80)) throw OptionError("range target: distances in (0.05, 80) m, got " + std::to_string(d));
+  if (lines < 1 || lines > 1000) throw OptionError("range target: lines in [1, 1000]");
+  if (!(max_yaw_rad >= 0 && max_yaw_rad < 0.5)) throw OptionError("range target: max_yaw in [0, 28] deg");
+}
+
+std::vector<double> RangeTargetDistances(int count, double max_m) {
+  if (count < 2) throw OptionError("range target: at least two distances, got " + std::to_string(count));
+  if (!(max_m > 0.5)) throw OptionError("range target: the farthest distance must be above 0.5 m");
+  std::vector<double> d;
+  // Geometric: a view at d sees the wall from d to d / cos(30 deg) = 1.155 d
+  // within the calibration's window, so steps of at most that ratio leave no
+  // range between views uncovered.
+  for (int i = 0; i < count; ++i) d.push_back(0.5 * std::pow(max_m / 0.5, static_cast<double>(i) / (count - 1)));
+  return d;
+}
+
+std::vector<RangeTargetView> ScanRangeTarget(const RangeTargetOptions& o, const LaserOptions& laser, double phase,
+                                             uint64_t seed, std::vector<std::vector<std::vector<uint16_t>>>* raw) {
+  if (raw) raw->clear();
+  o.Check();
+  laser.Check();
+  // The wall: the plane x = 0 facing -x, 200 m wide and 6 m tall, so every
+  // beam within the calibration's window hits it.
+  Scene sc;
+  sc.name = "range_target";
+  Material m;
+  m.name = "wall";
+  m.reflectivity = 0.5;
+  sc.materials.push_back(m);
+  Object wall;
+  wall.name = "wall";
+  wall.material = 0;
+  wall.shape = PolygonShape{{{0, -100, -3}, {0, 100, -3}, {0, 100, 3}, {0, -100, 3}}};
+  sc.objects.push_back(wall);
+  const RayCaster caster(sc);
+  const ScannerInfo scanner = laser.Scanner();
+  LineCaster lines(caster, scanner, TiltInfo{}, laser, phase);
+  const std::vector<double> level(static_cast<size_t>(lines.beams()), 0.0);
+  std::mt19937_64 rng(seed ^ 0x4A3C9E51ull);
+  std::uniform_real_distribution<double> uni(-1.0, 1.0);
+  std::vector<RangeTargetView> out;
+  LineMeasurement meas;
+  for (double d : o.distances_m) {
+    RangeTargetView v;
+    v.distance_m = d;
+    // The scanner's origin d from the wall; facing it (+x) but for the yaw.
+    const Eigen::Isometry3d world_from_robot = MakePose(Eigen::Vector3d(-d, 0, 0), o.max_yaw_rad * uni(rng));
+    if (raw) raw->emplace_back();
+    for (int k = 0; k < o.lines; ++k) {
+      lines.Cast(world_from_robot, level, rng, meas);
+      if (raw) raw->back().push_back(meas.raw);
+      for (int j = 0; j < lines.beams(); ++j) {
+        const DecodedRange r = DecodeRange(meas.raw[static_cast<size_t>(j)], scanner.units);
+        if (!r.valid) continue;
+        v.angle_rad.push_back(scanner.BeamAngle(j));
+        v.range_m.push_back(r.range_m);
+      }
+    }
+    out.push_back(std::move(v));
+  }
+  return out;
+}
+
+RangeCalibration CalibrateSimulatedRange(const LaserOptions& laser, uint64_t seed) {
+  RangeTargetOptions to;
+  to.distances_m = RangeTargetDistances(laser.range_calibration_distances, laser.range_calibration_max_m);
+  const std::vector<RangeTargetView> views = ScanRangeTarget(to, laser, SystematicPhase(seed), seed ^ 0x3A26EC0Aull);
+  RangeCalibOptions fo;
+  fo.max_valid_range_m = (kFirstErrorCode - 1) * MetresPerCount(laser.units);
+  return FitRangeCorrection(views, fo);
 }
 
 }  // namespace envrecon::sim

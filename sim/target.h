@@ -10,6 +10,8 @@
 
 #include "recon/camera.h"
 #include "recon/image_io.h"
+#include "recon/range_calib.h"
+#include "sim/laser.h"
 #include "sim/webcam.h"
 
 namespace envrecon::sim {
@@ -34,5 +36,33 @@ struct TargetViews {
 // the webcam's noise; poses drawn from `seed`, each with all corners in view.
 TargetViews RenderTarget(const TargetOptions& options, const PinholeCamera& camera, const WebcamNoise& noise,
                          int supersample, uint64_t seed);
+
+// The range calibration target: the virtual SICK standing level in front of
+// a flat wall (remission 0.5), `lines` scan lines at each distance, its yaw
+// off the wall's normal drawn within +-max_yaw_rad; the device's systematic
+// error has `systematic_phase` (one device: SystematicPhase of the run's
+// seed), the noise is drawn from `seed`. Each view's distance is the true
+// one; its beams are the valid returns.
+struct RangeTargetOptions {
+  std::vector<double> distances_m;  // scanner origin to the wall, along its normal
+  int lines = 10;
+  double max_yaw_rad = 2.0 * 3.14159265358979323846 / 180.0;
+  void Check() const;               // throws OptionError
+};
+
+// `count` distances from 0.5 m to `max_m` in equal ratios (count >= 2); 21
+// or more from 0.5 to 8 m leave no range between views unseen.
+std::vector<double> RangeTargetDistances(int count, double max_m);
+
+// `raw`, if given, gets each view's scan lines as the device's words.
+std::vector<RangeTargetView> ScanRangeTarget(const RangeTargetOptions& options, const LaserOptions& laser,
+                                             double systematic_phase, uint64_t seed,
+                                             std::vector<std::vector<std::vector<uint16_t>>>* raw = nullptr);
+
+// The procedure `simulate` runs: the wall at RangeTargetDistances(
+// laser.range_calibration_distances, laser.range_calibration_max_m), scanned
+// by the device of the run's `seed` (SystematicPhase(seed)), fitted with the
+// device's largest valid range as the truncation limit.
+RangeCalibration CalibrateSimulatedRange(const LaserOptions& laser, uint64_t seed);
 
 }  // namespace envrecon::sim

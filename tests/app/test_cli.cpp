@@ -16,6 +16,9 @@
 #include "recon/ply.h"
 #include "recon/planar_calib.h"
 #include "recon/tsai.h"
+#include "hw/lms2xx.h"
+#include "sim/simulate.h"
+#include "sim/target.h"
 #include "tests/support/cli.h"
 #include "tests/support/test_support.h"
 
@@ -409,6 +412,74 @@ TEST(Cli, DecodePrintsTheScanLinesOfRealCaptures) {
   EXPECT_NE(r.out.find("text.txt: no scan lines found"), std::string::npos) << r.out;
   r = RunCli("decode " + (tmp / "text.txt").string() + " --measuring-mode 9");
   EXPECT_EQ(r.code, 2);
+}
+
+// The real-scanner path of the range calibration: the simulated LMS200
+// faces a wall at 22 distances, its 0xB0 telegrams go through `decode` to
+// CSV as a user's captures would, and `calibrate --range-target` fits the
+// bias; against the device's true systematic error it is within a
+// millimetre or two. A rig file takes the written file.
+TEST(Cli, CalibratesTheScannersRangeFromDecodedScansOfAWall) {
+  TempDir tmp;
+  const sim::LaserOptions laser;
+  const uint64_t seed = 4;
+  sim::RangeTargetOptions to;
+  to.distances_m = sim::RangeTargetDistances(22, 8.0);
+  std::vector<std::vector<std::vector<uint16_t>>> raw;
+  sim::ScanRangeTarget(to, laser, sim::SystematicPhase(seed), seed, &raw);
+  std::string targets;
+  for (size_t v = 0; v < raw.size(); ++v) {
+    std::string bytes;
+    for (const auto& words : raw[v]) {
+      const std::vector<uint8_t> t = hw::BuildLms2xxMeasuredValues(words, true);
+      bytes.append(reinterpret_cast<const char*>(t.data()), t.size());
+    }
+    const std::string name = "wall_" + std::to_string(v);
+    WriteFile(tmp / (name + ".bin"), bytes);
+    const Result d = RunCli("decode " + (tmp / (name + ".bin")).string() + " --protocol lms2xx -o " + (tmp / (name + ".csv")).string());
+    ASSERT_EQ(d.code, 0) << d.out;
+    char item[64];
+    std::snprintf(item, sizeof item, " %.6f=", to.distances_m[v]);
+    targets += item + (tmp / (name + ".csv")).string();
+  }
+  const Result r = RunCli("calibrate --range-target" + targets + " -o " + (tmp / "range.yaml").string());
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("residual"), std::string::npos) << r.out;
+  const auto j = nlohmann::json::parse(ReadFile(tmp / "range.yaml"));
+  RangeCorrection c;
+  c.range_m = j["range_correction"]["range_m"].get<std::vector<double>>();
+  c.bias_m = j["range_correction"]["bias_m"].get<std::vector<double>>();
+  EXPECT_EQ(j["fit"]["views"].size(), 22u);
+  double ss = 0, worst = 0;
+  int n = 0;
+  for (double x = 0.55; x <= 8.1; x += 0.01) {
+    const double e = c.Bias(x) - sim::SystematicError(laser, x, sim::SystematicPhase(seed));
+    ss += e * e, worst = std::max(worst, std::abs(e)), ++n;
+  }
+  EXPECT_LT(std::sqrt(ss / n), 0.0015);
+  EXPECT_LT(worst, 0.004);
+  // Bad input names the file and line; a missing distance is refused.
+  WriteFile(tmp / "bad.csv", "counter,time_s,start_angle_deg,step_deg,count,ranges_m...\n1,,-90,0.5,3,1.0,x,1.2\n");
+  Result bad = RunCli("calibrate --range-target 1=" + (tmp / "wall_0.csv").string() + " 2=" + (tmp / "bad.csv").string() + " -o " +
+                      (tmp / "x.yaml").string());
+  EXPECT_EQ(bad.code, 1);
+  EXPECT_NE(bad.out.find("bad.csv:2"), std::string::npos) << bad.out;
+  bad = RunCli("calibrate --range-target " + (tmp / "wall_0.csv").string() + " -o " + (tmp / "x.yaml").string());
+  EXPECT_EQ(bad.code, 2);
+  EXPECT_NE(bad.out.find("DISTANCE_M=FILE.csv"), std::string::npos) << bad.out;
+  EXPECT_FALSE(std::filesystem::exists(tmp / "x.yaml"));
+  // A rig file names the calibration: acquire reads it (and then finds no
+  // scanner on the port); a corrupt one is named.
+  WriteFile(tmp / "rig.yaml", "envrecon_rig: 1\nscanner: {port: /nonexistent/tty, range_correction: range.yaml}\n"
+                              "tilt: {port: /nonexistent/tty2}\nstations: [{name: s0}]\n");
+  Result acq = RunCli("acquire --rig " + (tmp / "rig.yaml").string() + " -o " + (tmp / "ds").string());
+  EXPECT_NE(acq.code, 0);
+  EXPECT_NE(acq.out.find("/nonexistent/tty"), std::string::npos) << acq.out;
+  WriteFile(tmp / "range.yaml", "{\"range_correction\": {\"range_m\": [1, 0.5], \"bias_m\": [0, 0]}}");
+  acq = RunCli("acquire --rig " + (tmp / "rig.yaml").string() + " -o " + (tmp / "ds2").string());
+  EXPECT_EQ(acq.code, 1);
+  EXPECT_NE(acq.out.find("range.yaml"), std::string::npos) << acq.out;
+  EXPECT_NE(acq.out.find("knot 1"), std::string::npos) << acq.out;
 }
 
 // The simulated webcam photographs the chessboard target; calibrate finds

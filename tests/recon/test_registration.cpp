@@ -9,6 +9,7 @@
 #include "recon/registration.h"
 #include "sim/scene_io.h"
 #include "sim/simulate.h"
+#include "sim/target.h"
 
 namespace envrecon {
 namespace {
@@ -29,6 +30,17 @@ const Dataset& Corridor(bool systematic) {
   };
   static const Dataset with = make(true), without = make(false);
   return systematic ? with : without;
+}
+
+// The same corridor with the default device, its ranges corrected by the
+// simulated wall calibration of that device (the dataset's seed, 7).
+const Dataset& RangeCalibratedCorridor() {
+  static const Dataset ds = [] {
+    Dataset d = Corridor(true);
+    d.rig.scanner.range_correction = sim::CalibrateSimulatedRange(sim::LaserOptions{}, 7).correction;
+    return d;
+  }();
+  return ds;
 }
 
 double RotationErrorRad(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) {
@@ -98,6 +110,16 @@ TEST(Registration, ConvergesToOneAlignmentUnderSystematicRangeError) {
   EXPECT_LT(e.spread_t, 0.005);
   EXPECT_LT(e.worst_t, 0.03);
   EXPECT_LT(e.worst_r, 0.35 * kDeg);
+}
+
+// Calibrated against a flat wall (recon/range_calib.h), the default device's
+// stations register within the floor of 1 cm and 0.1 deg again.
+TEST(Registration, RecoversSeededOdometryErrorsWithTheRangeCalibratedDefaultDevice) {
+  const PoseErrors e = RegisterFromSeededStarts(RangeCalibratedCorridor(), 8);
+  EXPECT_LT(e.worst_t, 0.01);
+  EXPECT_LT(e.worst_r, 0.1 * kDeg);
+  RecordProperty("worst_translation_mm", std::to_string(e.worst_t * 1000));
+  RecordProperty("worst_rotation_deg", std::to_string(e.worst_r / kDeg));
 }
 
 // Points and normals sampled on planar pieces (origin and two edge vectors).
