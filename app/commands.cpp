@@ -553,7 +553,7 @@ json CameraMetrics(const Dataset& ds) {
           {"cy_error_px", c.cy - t.cy}, {"k1_error", c.k1 - t.k1}, {"k2_error", c.k2 - t.k2}};
 }
 
-json MosaicJson(const eval::MosaicScore& m) {
+json MosaicJson(const eval::MosaicScore& m, bool rotation_model) {
   json pairs = json::array();
   for (const auto& p : m.pairs)
     pairs.push_back({{"a", p.a}, {"b", p.b}, {"converged", p.converged}, {"start_rms_px", p.start_rms_px},
@@ -561,6 +561,7 @@ json MosaicJson(const eval::MosaicScore& m) {
                      {"message", p.message}});
   return {{"what", "neighbouring photographs: 4-point homography (corners up to 3 px off) refined by LM, against the true homography; "
                    "rms_px over the pairs the alignment accepted, all_pairs_rms_px over every pair"},
+          {"model", rotation_model ? "camera turn K R K^-1 (3 angles)" : "8-parameter homography (the paper's eq. 10-13)"},
           {"pairs_scored", m.pairs.size()}, {"failed", m.failed}, {"start_rms_px", m.start_rms_px},
           {"rms_px", m.rms_px}, {"all_pairs_rms_px", m.all_rms_px}, {"max_pair_rms_px", m.max_pair_rms_px}, {"pairs", pairs}};
 }
@@ -638,8 +639,10 @@ int RunEvaluate(const std::string& dataset, const std::string& recon_dir, const 
     size_t shots = 0;
     for (const Station& st : ds.stations) shots += st.shots.size();
     if (shots > 1)
-      metrics["mosaic"] = MosaicJson(eval::ScoreMosaics(
-          ds, [&](const std::string& f) { return ReadImage8(fs::path(dataset) / f); }, 3.0, 1));
+      for (const bool rotation : {true, false})
+        metrics[rotation ? "mosaic" : "mosaic_8_parameter"] = MosaicJson(
+            eval::ScoreMosaics(ds, [&](const std::string& f) { return ReadImage8(fs::path(dataset) / f); }, 3.0, 1, 0, rotation),
+            rotation);
   }
   const std::vector<PlaneTexture> textures = ReadTextures(recon_dir);
   if (!textures.empty()) {
@@ -685,10 +688,12 @@ int RunExperiment(const CommonArgs& args) {
     metrics["texture"] = TextureJson(*tex_score);
     WriteTexturePictures(*tex_score, rec.textures->planes, args.out / "report");
   }
-  std::optional<eval::MosaicScore> mosaic;
+  std::optional<eval::MosaicScore> mosaic, mosaic8;
   if (ds.rig.camera && ds.truth->camera && !out.result.images.empty()) {
-    mosaic = eval::ScoreMosaics(ds, [&](const std::string& f) { return out.result.images.at(f); }, 3.0, args.seed);
-    metrics["mosaic"] = MosaicJson(*mosaic);
+    mosaic = eval::ScoreMosaics(ds, [&](const std::string& f) { return out.result.images.at(f); }, 3.0, args.seed, 0, true);
+    metrics["mosaic"] = MosaicJson(*mosaic, true);
+    mosaic8 = eval::ScoreMosaics(ds, [&](const std::string& f) { return out.result.images.at(f); }, 3.0, args.seed, 0, false);
+    metrics["mosaic_8_parameter"] = MosaicJson(*mosaic8, false);
   }
   WriteFileAtomic(args.out / "metrics.json", metrics.dump(2) + "\n");
   const GroundTruth& gt = *ds.truth;
@@ -790,6 +795,19 @@ int RunExperiment(const CommonArgs& args) {
          ") px | within 1 px |\n";
     r += "| k1, k2 | " + Fixed(cc["k1_error"].get<double>(), 4) + ", " + Fixed(cc["k2_error"].get<double>(), 4) + " | |\n";
     r += "| reprojection RMS | " + Fixed(cc["reprojection_rms_px"].get<double>(), 3) + " px | at most 0.3 px |\n\n";
+  }
+  if (mosaic && mosaic8) {
+    r += "## Mosaic registration against the true homographies\n\n";
+    r += "Neighbouring photographs of each tilt row (" + std::to_string(mosaic->pairs.size()) +
+         " pairs): a 4-point homography from corners placed up to 3 px off (the paper's manual step), refined by "
+         "Levenberg-Marquardt on the luminance error (eq. 11-13), against the homography of the true poses. A pair whose "
+         "result is too uncertain (too little texture) is refused.\n\n";
+    r += "| model | pairs accepted | RMS, accepted pairs | RMS, every pair | floor |\n|---|---|---|---|---|\n";
+    for (const auto* ms : {&*mosaic, &*mosaic8})
+      r += std::string(ms == &*mosaic ? "| camera turn K R K^-1, 3 angles" : "| 8-parameter homography (the paper's)") + " | " +
+           std::to_string(ms->pairs.size() - static_cast<size_t>(ms->failed)) + " of " + std::to_string(ms->pairs.size()) + " | " +
+           Fixed(ms->rms_px, 3) + " px | " + Fixed(ms->all_rms_px, 3) + " px | at most 0.3 px |\n";
+    r += "\n";
   }
   if (tex_score) {
     const TextureResult& tr = *rec.textures;

@@ -1,6 +1,7 @@
 #include "eval/mosaic_metrics.h"
 
 #include <cmath>
+#include <limits>
 #include <random>
 
 #include "recon/camera.h"
@@ -12,7 +13,7 @@ namespace envrecon::eval {
 namespace {
 
 // The photograph's luminance resampled to the ideal pinhole of the same K
-// (lens distortion removed), 0 outside the image.
+// (lens distortion removed), NaN (no data) outside the image.
 GrayImage Undistorted(const Image8& img, const PinholeCamera& cam) {
   GrayImage lum(img.width, img.height);
   for (int y = 0; y < img.height; ++y)
@@ -21,7 +22,7 @@ GrayImage Undistorted(const Image8& img, const PinholeCamera& cam) {
       for (int c = 0; c < std::min(img.channels, 3); ++c) v += img.at(x, y, c);
       lum.at(x, y) = static_cast<float>(v / (255.0 * std::min(img.channels, 3)));
     }
-  GrayImage out(img.width, img.height);
+  GrayImage out(img.width, img.height, std::numeric_limits<float>::quiet_NaN());
   for (int y = 0; y < img.height; ++y)
     for (int x = 0; x < img.width; ++x) {
       const Eigen::Vector2d n((x - cam.cx) / cam.fx, (y - cam.cy) / cam.fy);
@@ -35,7 +36,7 @@ GrayImage Undistorted(const Image8& img, const PinholeCamera& cam) {
 }  // namespace
 
 MosaicScore ScoreMosaics(const Dataset& ds, const std::function<Image8(const std::string&)>& image, double start_error_px,
-                         uint64_t seed, int max_pairs) {
+                         uint64_t seed, int max_pairs, bool rotation_model) {
   if (!ds.truth || !ds.truth->camera) throw InputError("mosaic metrics need the dataset's truth with its camera");
   const PinholeCamera& cam = ds.truth->camera->camera;
   Eigen::Matrix3d K;
@@ -79,12 +80,16 @@ MosaicScore ScoreMosaics(const Dataset& ds, const std::function<Image8(const std
       for (const auto& p : grid) {
         double va = 0, vb = 0;
         const Eigen::Vector2d q = Apply(start, p);
-        if (SampleBilinear(a, p.x(), p.y(), va) && SampleBilinear(b, q.x(), q.y(), vb)) ma += va, mb += vb;
+        if (SampleBilinear(a, p.x(), p.y(), va) && SampleBilinear(b, q.x(), q.y(), vb) && std::isfinite(va) && std::isfinite(vb))
+          ma += va, mb += vb;
       }
       GrayImage bs = b;
       if (mb > 0)
         for (float& v : bs.pixels) v = static_cast<float>(v * ma / mb);
-      const AlignResult r = AlignImages(a, bs, start);
+      AlignOptions ao;
+      if (rotation_model) ao.rotation_k = K;
+      ao.start_check_px = 2.0;
+      const AlignResult r = AlignImages(a, bs, start, ao);
       MosaicPairScore ps;
       ps.a = sa.file, ps.b = sb.file, ps.converged = r.converged, ps.overlap_px = r.overlap;
       ps.corner_sigma_px = r.corner_sigma_px, ps.message = r.message;

@@ -38,7 +38,9 @@ struct MosaicScore {
 // `image(file)` gives a photograph of the dataset. Pairs: per station and
 // camera tilt row, each pan with the next, at most max_pairs in all (0: all).
 // Needs the dataset's truth (true camera and poses).
+// rotation_model: align with the camera-turn model (AlignOptions::rotation_k,
+// the camera's K; 3 angles), else with the paper's 8-parameter homography.
 MosaicScore ScoreMosaics(const Dataset& dataset, const std::function<Image8(const std::string&)>& image,
-                         double start_error_px = 3.0, uint64_t seed = 1, int max_pairs = 0);
+                         double start_error_px = 3.0, uint64_t seed = 1, int max_pairs = 0, bool rotation_model = true);
 
 }  // namespace envrecon::eval

@@ -60,8 +60,10 @@ System AccumulateRows(const GrayImage& a, const GrayImage& b, const Eigen::Matri
       const double ax = ta_inv(0, 0) * wx + ta_inv(0, 2), ay = ta_inv(1, 1) * wy + ta_inv(1, 2);
       double va;
       Eigen::Vector2d g;
-      if (!SampleBilinear(a, ax, ay, va, with_jacobian ? &g : nullptr)) continue;
-      const double e = va - b.at(x, y);
+      const float vb = b.at(x, y);
+      if (!std::isfinite(vb)) continue;  // no data here
+      if (!SampleBilinear(a, ax, ay, va, with_jacobian ? &g : nullptr) || !std::isfinite(va)) continue;
+      const double e = va - vb;
       s.cost += e * e;
       ++s.n;
       if (!with_jacobian) continue;
@@ -114,6 +116,40 @@ Eigen::Matrix<double, 8, 1> ToParams(Eigen::Matrix3d m) {
   return p;
 }
 
+// The rotation model: N (A from B, normalised coordinates) of the camera
+// turn R_t (= R^T, B's camera to A's) through K and the normalisations.
+struct RotationModel {
+  Eigen::Matrix3d left, right;  // N = left * R_t * right
+  Eigen::Matrix3d N(const Eigen::Matrix3d& rt) const {
+    Eigen::Matrix3d n = left * rt * right;
+    return n / n(2, 2);
+  }
+  // d ToParams(N(exp([w]x) rt)) / dw at w = 0, by central differences.
+  Eigen::Matrix<double, 8, 3> Tangent(const Eigen::Matrix3d& rt) const {
+    Eigen::Matrix<double, 8, 3> d;
+    for (int k = 0; k < 3; ++k) {
+      Eigen::Vector3d w = Eigen::Vector3d::Zero();
+      w[k] = 1e-6;
+      const Eigen::Matrix3d rp = Eigen::AngleAxisd(w.norm(), w.normalized()).toRotationMatrix() * rt;
+      const Eigen::Matrix3d rm = Eigen::AngleAxisd(w.norm(), -w.normalized()).toRotationMatrix() * rt;
+      d.col(k) = (ToParams(N(rp)) - ToParams(N(rm))) / 2e-6;
+    }
+    return d;
+  }
+};
+
+// The rotation nearest K^-1 M^-1 K (M: A to B, so this is B's camera to A's), det +1.
+Eigen::Matrix3d NearestRotation(const Eigen::Matrix3d& m) {
+  const Eigen::JacobiSVD<Eigen::Matrix3d> svd(m, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  Eigen::Matrix3d r = svd.matrixU() * svd.matrixV().transpose();
+  if (r.determinant() < 0) {
+    Eigen::Matrix3d u = svd.matrixU();
+    u.col(2) = -u.col(2);
+    r = u * svd.matrixV().transpose();
+  }
+  return r;
+}
+
 }  // namespace
 
 bool SampleBilinear(const GrayImage& img, double x, double y, double& value, Eigen::Vector2d* gradient) {
@@ -153,10 +189,9 @@ Eigen::Matrix3d HomographyFrom4(const std::array<Eigen::Vector2d, 4>& a, const s
   return FromParams(h);
 }
 
-AlignResult AlignImages(const GrayImage& a, const GrayImage& b, const Eigen::Matrix3d& initial, const AlignOptions& o) {
-  if (a.width < 2 || a.height < 2 || b.width < 2 || b.height < 2) throw OptionError("align: images must be at least 2 x 2");
-  if (o.levels < 1 || o.levels > 8 || o.max_iterations < 1) throw OptionError("align: levels in [1, 8], iterations >= 1");
-  if (o.threads < 0 || o.threads > 256) throw OptionError("align: threads in [0, 256]");
+namespace {
+
+AlignResult AlignOnce(const GrayImage& a, const GrayImage& b, const Eigen::Matrix3d& initial, const AlignOptions& o) {
   const int threads = o.threads > 0 ? o.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   std::vector<GrayImage> pa{a}, pb{b};
   for (int l = 1; l < o.levels && pa.back().width >= 32 && pb.back().width >= 32; ++l) pa.push_back(Half(pa.back())), pb.push_back(Half(pb.back()));
@@ -164,6 +199,20 @@ AlignResult AlignImages(const GrayImage& a, const GrayImage& b, const Eigen::Mat
   const Eigen::Matrix3d ta0 = ToNormalised(a.width, a.height, 0), tb0 = ToNormalised(b.width, b.height, 0);
   Eigen::Matrix3d nn = ta0 * initial.inverse() * tb0.inverse();
   nn /= nn(2, 2);
+  // The rotation model's state: R_t with N = ta0 K R_t K^-1 tb0^-1.
+  const bool rotation = !o.rotation_k.isZero();
+  RotationModel model;
+  Eigen::Matrix3d rt = Eigen::Matrix3d::Identity();
+  if (rotation) {
+    const Eigen::Matrix3d& k = o.rotation_k;
+    if (!k.allFinite() || !(k(0, 0) > 0 && k(1, 1) > 0) || k(2, 0) != 0 || k(2, 1) != 0 || k(2, 2) != 1)
+      throw OptionError("align: rotation_k must be a camera matrix [fx s cx; 0 fy cy; 0 0 1]");
+    model.left = ta0 * k, model.right = k.inverse() * tb0.inverse();
+    Eigen::Matrix3d m = k.inverse() * initial.inverse() * k;
+    m /= std::cbrt(m.determinant());
+    rt = NearestRotation(m);
+    nn = model.N(rt);
+  }
   AlignResult r;
   const std::array<Eigen::Vector2d, 4> corners = {Eigen::Vector2d(0, 0), Eigen::Vector2d(b.width - 1.0, 0),
                                                    Eigen::Vector2d(0, b.height - 1.0), Eigen::Vector2d(b.width - 1.0, b.height - 1.0)};
@@ -179,11 +228,22 @@ AlignResult AlignImages(const GrayImage& a, const GrayImage& b, const Eigen::Mat
         return r;
       }
       bool improved = false;
+      const Eigen::Matrix<double, 8, 3> tangent = rotation ? model.Tangent(rt) : Eigen::Matrix<double, 8, 3>::Zero();
       for (int tries = 0; tries < 8 && !improved; ++tries) {
-        Eigen::Matrix<double, 8, 8> damped = s.a;
-        damped.diagonal() *= 1.0 + lambda;
-        const Eigen::Matrix<double, 8, 1> step = damped.ldlt().solve(s.b);
-        const Eigen::Matrix3d trial = FromParams(ToParams(nn) + step);
+        Eigen::Matrix3d trial, trial_rt = rt;
+        if (rotation) {
+          // J_w = J_p D: the normal equations D^T A D, D^T b.
+          Eigen::Matrix3d damped = tangent.transpose() * s.a * tangent;
+          damped.diagonal() *= 1.0 + lambda;
+          const Eigen::Vector3d w = damped.ldlt().solve(tangent.transpose() * s.b);
+          if (w.norm() > 0) trial_rt = Eigen::AngleAxisd(w.norm(), w.normalized()).toRotationMatrix() * rt;
+          trial = model.N(trial_rt);
+        } else {
+          Eigen::Matrix<double, 8, 8> damped = s.a;
+          damped.diagonal() *= 1.0 + lambda;
+          const Eigen::Matrix<double, 8, 1> step = damped.ldlt().solve(s.b);
+          trial = FromParams(ToParams(nn) + step);
+        }
         // The trial's system is accumulated with its Jacobian: accepted (the
         // common case), it is the next iteration's, one pass per iteration.
         System t = Accumulate(pa[level], pb[level], trial, ta, tb, true, threads);
@@ -195,6 +255,7 @@ AlignResult AlignImages(const GrayImage& a, const GrayImage& b, const Eigen::Mat
             moved = std::max(moved, (Apply(ta0.inverse() * trial, cn) - Apply(ta0.inverse() * nn, cn)).norm());
           }
           nn = trial;
+          rt = trial_rt;
           lambda = std::max(1e-9, lambda / 10);
           improved = true;
           s = std::move(t);
@@ -212,7 +273,15 @@ AlignResult AlignImages(const GrayImage& a, const GrayImage& b, const Eigen::Mat
       // covariance sigma^2 (sum J^T J)^-1 (sigma^2 the mean squared
       // residual) carried to B's corners in A (1 sigma, pixels).
       if (s.n > 8) {
-        const Eigen::Matrix<double, 8, 8> cov = s.cost / static_cast<double>(s.n) * s.a.inverse();
+        Eigen::Matrix<double, 8, 8> cov;
+        if (rotation) {
+          // The angles' covariance carried back to the 8 entries: D C_w D^T.
+          const Eigen::Matrix<double, 8, 3> d = model.Tangent(rt);
+          const Eigen::Matrix3d aw = d.transpose() * s.a * d;
+          cov = d * (s.cost / static_cast<double>(s.n) * aw.inverse()) * d.transpose();
+        } else {
+          cov = s.cost / static_cast<double>(s.n) * s.a.inverse();
+        }
         const Eigen::Matrix<double, 8, 1> p0 = ToParams(nn);
         for (const auto& c : corners) {
           const Eigen::Vector2d cn = Apply(tb0, c), at = Apply(ta0.inverse() * nn, cn);
@@ -235,6 +304,41 @@ AlignResult AlignImages(const GrayImage& a, const GrayImage& b, const Eigen::Mat
   if (r.converged && r.corner_sigma_px > o.max_corner_sigma_px) {
     r.converged = false;
     r.message = "too little texture to align: the corners are uncertain by " + std::to_string(r.corner_sigma_px) + " px";
+  }
+  return r;
+}
+
+}  // namespace
+
+AlignResult AlignImages(const GrayImage& a, const GrayImage& b, const Eigen::Matrix3d& initial, const AlignOptions& o) {
+  if (a.width < 2 || a.height < 2 || b.width < 2 || b.height < 2) throw OptionError("align: images must be at least 2 x 2");
+  if (o.levels < 1 || o.levels > 8 || o.max_iterations < 1) throw OptionError("align: levels in [1, 8], iterations >= 1");
+  if (o.threads < 0 || o.threads > 256) throw OptionError("align: threads in [0, 256]");
+  if (!(o.start_check_px >= 0 && o.start_check_px <= 50) || !(o.max_start_disagreement_px > 0))
+    throw OptionError("align: start_check_px in [0, 50], max_start_disagreement_px positive");
+  AlignResult r = AlignOnce(a, b, initial, o);
+  if (!r.converged || o.start_check_px == 0) return r;
+  // Again from a start whose B corners are moved by start_check_px (a fixed
+  // pattern, so the check is repeatable): a minimum the texture really
+  // defines is found from both; in a flat valley the two end apart.
+  const std::array<Eigen::Vector2d, 4> cb = {Eigen::Vector2d(0.25 * b.width, 0.25 * b.height), Eigen::Vector2d(0.75 * b.width, 0.25 * b.height),
+                                             Eigen::Vector2d(0.75 * b.width, 0.75 * b.height), Eigen::Vector2d(0.25 * b.width, 0.75 * b.height)};
+  const double d = o.start_check_px;
+  const std::array<Eigen::Vector2d, 4> shift = {Eigen::Vector2d(d, -d), Eigen::Vector2d(d, d), Eigen::Vector2d(-d, d), Eigen::Vector2d(-d, -d)};
+  const Eigen::Matrix3d inv = initial.inverse();
+  std::array<Eigen::Vector2d, 4> ca, cb2;
+  for (int i = 0; i < 4; ++i) ca[i] = Apply(inv, cb[i]), cb2[i] = cb[i] + shift[i];
+  const AlignResult r2 = AlignOnce(a, b, HomographyFrom4(ca, cb2), o);
+  r.start_disagreement_px = 1e9;
+  if (r2.converged) {
+    r.start_disagreement_px = 0;
+    for (const auto& c : cb) r.start_disagreement_px = std::max(r.start_disagreement_px, (Apply(r.m, Apply(inv, c)) - Apply(r2.m, Apply(inv, c))).norm());
+  }
+  if (r.start_disagreement_px > o.max_start_disagreement_px) {
+    r.converged = false;
+    r.message = r2.converged ? "too little texture to align: from a start " + std::to_string(d) + " px off the alignment ends " +
+                                   std::to_string(r.start_disagreement_px) + " px elsewhere"
+                             : "too little texture to align: from a start " + std::to_string(d) + " px off it fails (" + r2.message + ")";
   }
   return r;
 }

@@ -11,7 +11,9 @@
 
 namespace envrecon {
 
-// A luminance image (row-major, values in [0, 1]).
+// A luminance image (row-major, values in [0, 1]; NaN where there is no
+// data, e.g. outside a photograph once its lens distortion is removed: the
+// alignment leaves such pixels out, and a bilinear sample touching one is NaN).
 struct GrayImage {
   int width = 0, height = 0;
   std::vector<float> pixels;
@@ -45,6 +47,20 @@ struct AlignOptions {
   // unconstrained (too little texture in the overlap for eq. 11 to hold the
   // homography): converged false, with the reason.
   double max_corner_sigma_px = 0.05;
+  // When the two photographs differ only by a turn of the camera about its
+  // optical centre (a pan-tilt unit's neighbours, lens distortion removed),
+  // their homography is K R K^-1 (Hartley and Zisserman 2004, sec. 8.4.2;
+  // the model of Brown and Lowe's panoramas): given the camera matrix K,
+  // the alignment solves for the 3 angles of R instead of the 8 entries of M,
+  // on the same luminance error (its 8 x 8 sums projected on the rotation's
+  // tangent). Zero (the default): the paper's 8-parameter homography.
+  Eigen::Matrix3d rotation_k = Eigen::Matrix3d::Zero();
+  // The alignment is run a second time from a start whose corners are moved
+  // by this much (0: not); where the two end farther apart than
+  // max_start_disagreement_px (at B's inner corners), the minimum is a flat
+  // valley's, not the texture's, and the pair is refused.
+  double start_check_px = 0;
+  double max_start_disagreement_px = 0.1;
 };
 
 struct AlignResult {
@@ -57,6 +73,7 @@ struct AlignResult {
   // covariance sigma^2 (J^T J)^-1 at the solution (sigma: the luminance RMS;
   // a lower bound, as the pixels' errors are not independent).
   double corner_sigma_px = 0;
+  double start_disagreement_px = 0;  // with AlignOptions::start_check_px: how far the second start's result lies
   std::string message;
 };
 

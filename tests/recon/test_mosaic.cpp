@@ -4,6 +4,7 @@
 
 #include <Eigen/Dense>
 #include <cmath>
+#include <limits>
 #include <random>
 
 #include "recon/error.h"
@@ -97,6 +98,60 @@ TEST(Mosaic, LevenbergMarquardtRecoversAKnownWarpFromAPerturbedStart) {
   EXPECT_LT(CornerError(r.m, truth, 640, 480), 0.05);  // the floor: 0.3 px
   EXPECT_LT(r.rms, 1e-3);
   EXPECT_GT(r.overlap, 0.7 * 640 * 480);
+}
+
+// Two photographs from one centre, the camera turned: M = K R K^-1. The
+// rotation model recovers it from a start 2-3 px off, the result is of that
+// form exactly, and the start check agrees with itself.
+TEST(Mosaic, TheCameraTurnModelRecoversARotationAboutTheOpticalCentre) {
+  const GrayImage a = Texture(640, 480, 5);
+  Eigen::Matrix3d k;
+  k << 520, 0, 318, 0, 515, 244, 0, 0, 1;
+  const Eigen::Matrix3d rot =
+      (Eigen::AngleAxisd(0.12, Eigen::Vector3d::UnitY()) * Eigen::AngleAxisd(-0.01, Eigen::Vector3d::UnitX())).toRotationMatrix();
+  Eigen::Matrix3d truth = k * rot * k.inverse();
+  truth /= truth(2, 2);
+  const GrayImage b = Warp(a, truth, 640, 480);
+  const std::array<Eigen::Vector2d, 4> pa = {Eigen::Vector2d(120, 100), Eigen::Vector2d(560, 90), Eigen::Vector2d(560, 400),
+                                            Eigen::Vector2d(120, 380)};
+  std::array<Eigen::Vector2d, 4> pb;
+  const Eigen::Vector2d off[4] = {{2.5, -1.5}, {-2, 2}, {1.5, 2.5}, {-2.5, -2}};
+  for (int i = 0; i < 4; ++i) pb[i] = Apply(truth, pa[i]) + off[i];
+  const Eigen::Matrix3d start = HomographyFrom4(pa, pb);
+  ASSERT_GT(CornerError(start, truth, 640, 480), 2.0);
+  AlignOptions o;
+  o.rotation_k = k;
+  o.start_check_px = 2;
+  const AlignResult r = AlignImages(a, b, start, o);
+  ASSERT_TRUE(r.converged) << r.message;
+  EXPECT_LT(CornerError(r.m, truth, 640, 480), 0.05);
+  EXPECT_LT(r.start_disagreement_px, 0.01);
+  EXPECT_LT(r.corner_sigma_px, 0.01);
+  // K^-1 M K is a rotation up to scale.
+  Eigen::Matrix3d q = k.inverse() * r.m * k;
+  q /= std::cbrt(q.determinant());
+  EXPECT_LT((q * q.transpose() - Eigen::Matrix3d::Identity()).norm(), 1e-9);
+  // A matrix that is not a camera matrix is refused.
+  AlignOptions bad = o;
+  bad.rotation_k(2, 0) = 0.1;
+  EXPECT_THROW(AlignImages(a, b, start, bad), OptionError);
+}
+
+// Pixels without data (NaN) are left out: a band of B lost to NaN changes
+// neither the result nor, much, the overlap it reports.
+TEST(Mosaic, PixelsWithoutDataAreLeftOut) {
+  const GrayImage a = Texture(320, 240, 8);
+  Eigen::Matrix3d truth = Eigen::Matrix3d::Identity();
+  truth(0, 2) = 12.0, truth(1, 2) = -5.0;
+  GrayImage b = Warp(a, truth, 320, 240);
+  for (int y = 0; y < 240; ++y)
+    for (int x = 0; x < 40; ++x) b.at(x, y) = std::numeric_limits<float>::quiet_NaN();
+  Eigen::Matrix3d start = truth;
+  start(0, 2) += 1.5, start(1, 2) -= 1.0;
+  const AlignResult r = AlignImages(a, b, start);
+  ASSERT_TRUE(r.converged) << r.message;
+  EXPECT_LT(CornerError(r.m, truth, 320, 240), 0.05);
+  EXPECT_LT(r.overlap, 280 * 240);
 }
 
 TEST(Mosaic, ImagesThatDoNotOverlapAreReportedNotAligned) {
