@@ -154,6 +154,29 @@ TEST(Mosaic, PixelsWithoutDataAreLeftOut) {
   EXPECT_LT(r.overlap, 280 * 240);
 }
 
+// A periodic pattern has a minimum every period: started near half a
+// period off, the alignment ends in one of them, and the second start,
+// 2 px further at two corners and 2 px back at the others, does not end in
+// the same one. The pair is refused, and says why.
+TEST(Mosaic, AMinimumThatDependsOnTheStartIsRefused) {
+  GrayImage a(320, 240);
+  for (int y = 0; y < 240; ++y)
+    for (int x = 0; x < 320; ++x)
+      a.at(x, y) = static_cast<float>(0.5 + 0.2 * std::sin(2 * 3.14159265358979 * x / 16) * std::sin(2 * 3.14159265358979 * y / 16));
+  const GrayImage b = a;  // the truth: the identity
+  Eigen::Matrix3d start = Eigen::Matrix3d::Identity();
+  start(0, 2) = 7.0;
+  AlignOptions o;
+  o.levels = 1;
+  const AlignResult plain = AlignImages(a, b, start, o);
+  o.start_check_px = 2;
+  const AlignResult checked = AlignImages(a, b, start, o);
+  ASSERT_TRUE(plain.converged) << plain.message;  // the corner uncertainty alone does not see it
+  EXPECT_FALSE(checked.converged);
+  EXPECT_GT(checked.start_disagreement_px, 0.1);
+  EXPECT_NE(checked.message.find("from a start 2"), std::string::npos) << checked.message;
+}
+
 TEST(Mosaic, ImagesThatDoNotOverlapAreReportedNotAligned) {
   const GrayImage a = Texture(200, 150, 1), b = Texture(200, 150, 2);
   Eigen::Matrix3d far = Eigen::Matrix3d::Identity();
