@@ -33,9 +33,7 @@
 #ifndef ENVRECON_VERSION
 #define ENVRECON_VERSION "unknown"
 #endif
-#ifndef ENVRECON_GIT_COMMIT
-#define ENVRECON_GIT_COMMIT "unknown"
-#endif
+
 
 namespace envrecon::app {
 namespace fs = std::filesystem;
@@ -52,7 +50,7 @@ std::string UtcNow() {
 
 json Versions() {
   return {{"envrecon", ENVRECON_VERSION},
-          {"git_commit", ENVRECON_GIT_COMMIT},
+          {"git_commit", GitCommit()},
           {"embree", RTC_VERSION_STRING},
           {"eigen", std::to_string(EIGEN_WORLD_VERSION) + "." + std::to_string(EIGEN_MAJOR_VERSION) + "." +
                         std::to_string(EIGEN_MINOR_VERSION)},
@@ -712,7 +710,7 @@ int RunExperiment(const CommonArgs& args) {
   for (long long c : per_plane) seen300 += c >= 300;
   std::string r;
   r += "# envrecon run: " + out.scene.name + "\n\n";
-  r += "Seed " + std::to_string(args.seed) + ", envrecon " + ENVRECON_VERSION + " (" + ENVRECON_GIT_COMMIT + "), " + UtcNow() +
+  r += "Seed " + std::to_string(args.seed) + ", envrecon " + ENVRECON_VERSION + " (" + GitCommit() + "), " + UtcNow() +
        ". Effective configuration, seed and versions: `run.json`; numbers: `metrics.json`; dataset: this folder (`manifest.json`).\n\n";
   r += "## Acquisition\n\n";
   r += "| | this run | the paper (section IV) |\n|---|---|---|\n";
@@ -861,7 +859,7 @@ int RunSceneCheck(const std::string& path) {
 }
 
 std::string VersionString() {
-  return std::string("envrecon ") + ENVRECON_VERSION + " (" + ENVRECON_GIT_COMMIT + "), Embree " + RTC_VERSION_STRING;
+  return std::string("envrecon ") + ENVRECON_VERSION + " (" + GitCommit() + "), Embree " + RTC_VERSION_STRING;
 }
 
 }  // namespace envrecon::app

@@ -69,6 +69,10 @@ struct CalibrateArgs {
 };
 int RunCalibrate(const CalibrateArgs& args);
 
+// The source commit this build was made from (app/git_commit.cmake writes
+// it at every build; "-modified" when tracked files differed from it).
+const char* GitCommit();
+
 // The simulated rig's camera calibrated from `views` rendered photographs
 // of the chessboard target (seeded): the calibrated intrinsics, and a JSON
 // report of their errors against the true camera.
