@@ -140,19 +140,7 @@ RigFile ReadRigFile(const fs::path& path) {
       loaded = ReadJsonFile(f);
       from_file.emplace(loaded, f.string());
     }
-    const JsonIn rc = from_file ? (*from_file)["range_correction"] : sc["range_correction"];
-    const JsonIn rr = rc["range_m"], bb = rc["bias_m"];
-    if (rr.Size() < 2) rr.Fail("a range correction has two knots at least");
-    if (bb.Size() != rr.Size()) bb.Fail("needs one bias per knot (" + std::to_string(rr.Size()) + ")");
-    for (size_t k = 0; k < rr.Size(); ++k) {
-      r.range_correction.range_m.push_back(rr.At(k).Num());
-      r.range_correction.bias_m.push_back(bb.At(k).Num());
-    }
-    try {
-      r.range_correction.Check();
-    } catch (const OptionError& e) {
-      rc.Fail(e.what());
-    }
+    r.range_correction = RangeCorrectionFromJson(from_file ? (*from_file)["range_correction"] : sc["range_correction"]);
   }
   const JsonIn t = in["tilt"];
   r.tilt_port = t["port"].Str();

@@ -66,6 +66,27 @@ json ScannerToJson(const ScannerInfo& s) {
   return j;
 }
 
+}  // namespace
+
+RangeCorrection RangeCorrectionFromJson(const JsonIn& rc) {
+  RangeCorrection out;
+  const JsonIn r = rc["range_m"], b = rc["bias_m"];
+  if (r.Size() < 2) r.Fail("a range correction has two knots at least");
+  if (b.Size() != r.Size()) b.Fail("needs one bias per knot (" + std::to_string(r.Size()) + ")");
+  for (size_t k = 0; k < r.Size(); ++k) {
+    out.range_m.push_back(r.At(k).Num());
+    out.bias_m.push_back(b.At(k).Num());
+  }
+  try {
+    out.Check();
+  } catch (const OptionError& e) {
+    rc.Fail(e.what());
+  }
+  return out;
+}
+
+namespace {
+
 ScannerInfo ScannerFromJson(const JsonIn& j) {
   ScannerInfo s;
   s.model = j["model"].Str();
@@ -78,16 +99,7 @@ ScannerInfo ScannerFromJson(const JsonIn& j) {
   if (j["range_bits"].Int(0, 64) != 13) j["range_bits"].Fail("only the LMS2xx 13-bit range layout is supported");
   s.revolution_period_s = j["revolution_period_s"].Num();
   s.interlace = static_cast<int>(j["interlace"].Int(1, 4));
-  if (j.Has("range_correction")) {
-    const JsonIn rc = j["range_correction"];
-    const JsonIn r = rc["range_m"], b = rc["bias_m"];
-    if (r.Size() < 2) r.Fail("a range correction has two knots at least");
-    if (b.Size() != r.Size()) b.Fail("needs one bias per knot (" + std::to_string(r.Size()) + ")");
-    for (size_t k = 0; k < r.Size(); ++k) {
-      s.range_correction.range_m.push_back(r.At(k).Num());
-      s.range_correction.bias_m.push_back(b.At(k).Num());
-    }
-  }
+  if (j.Has("range_correction")) s.range_correction = RangeCorrectionFromJson(j["range_correction"]);
   try {
     s.Check();
   } catch (const OptionError& e) {

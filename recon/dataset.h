@@ -19,6 +19,8 @@
 
 namespace envrecon {
 
+class JsonIn;  // recon/json_io.h
+
 // Version 2 adds the webcam (rig.camera, images); version 1 datasets are
 // still read (they have no images).
 inline constexpr int kDatasetFormatVersion = 2;
@@ -117,6 +119,11 @@ struct Dataset {
 
 // Writes `dataset` into `dir` (created if needed). The manifest is written
 // last and atomically, so a reader never sees a manifest without its files.
+// A range correction's JSON ({"range_m": [...], "bias_m": [...]}, as the
+// manifest's rig.scanner and a rig file hold it); InputError naming the
+// member for a bad one.
+RangeCorrection RangeCorrectionFromJson(const JsonIn& json);
+
 void WriteDataset(const Dataset& dataset, const std::filesystem::path& dir);
 
 // Reads and checks a dataset: a missing, truncated or inconsistent part

@@ -170,6 +170,24 @@ TEST(RangeCalibration, TheDatasetCarriesItAndAssemblyAppliesIt) {
   const Dataset back = ReadDataset(tmp.path());
   EXPECT_EQ(back.rig.scanner.range_correction.range_m, ds.rig.scanner.range_correction.range_m);
   EXPECT_EQ(back.rig.scanner.range_correction.bias_m, ds.rig.scanner.range_correction.bias_m);
+  // A manifest whose correction is not one is refused, naming it.
+  {
+    test::TempDir bad;
+    Dataset wrong = ds;
+    WriteDataset(wrong, bad.path());
+    std::string m = test::ReadFile(bad / "manifest.json");
+    const size_t at = m.find("\"bias_m\"");
+    ASSERT_NE(at, std::string::npos);
+    const size_t open = m.find('[', at), close = m.find(']', at);
+    m = m.substr(0, open) + "[0.0, 0.7]" + m.substr(close + 1);
+    test::WriteFile(bad / "manifest.json", m);
+    try {
+      ReadDataset(bad.path());
+      ADD_FAILURE() << "a bias of 0.7 m was accepted";
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find("range_correction"), std::string::npos) << e.what();
+    }
+  }
   const Cloud corrected = AssembleCloud(back);
   ASSERT_EQ(corrected.size(), plain.size());
   ASSERT_GT(plain.size(), 100u);
