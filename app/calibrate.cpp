@@ -185,57 +185,6 @@ int RunImages(const CalibrateArgs& args) {
   return WritePlanar(views, names, "image", width, height, args, ReadTrueCamera(dir / "true_camera.yaml"));
 }
 
-// One view of the range target: the scan lines `envrecon decode` printed
-// (counter,time_s,start_angle_deg,step_deg,count,ranges_m...; "nan" where the
-// device gave no range).
-RangeTargetView ReadDecodedView(const std::string& file, double distance_m) {
-  RangeTargetView v;
-  v.distance_m = distance_m;
-  const std::string text = ReadWholeFile(file);
-  size_t at = 0;
-  long line_no = 0, rows = 0;
-  constexpr double kDegToRad = 3.14159265358979323846 / 180.0;
-  while (at < text.size()) {
-    size_t end = text.find('\n', at);
-    if (end == std::string::npos) end = text.size();
-    std::string line = text.substr(at, end - at);
-    at = end + 1;
-    ++line_no;
-    if (!line.empty() && line.back() == '\r') line.pop_back();
-    if (line.empty() || (line_no == 1 && line.rfind("counter,", 0) == 0)) continue;
-    std::vector<std::string> f;
-    for (size_t b = 0;;) {
-      const size_t c = line.find(',', b);
-      f.push_back(line.substr(b, c == std::string::npos ? std::string::npos : c - b));
-      if (c == std::string::npos) break;
-      b = c + 1;
-    }
-    auto num = [&](size_t i, const char* what) {
-      char* e = nullptr;
-      const double x = std::strtod(f[i].c_str(), &e);
-      if (f[i].empty() || e != f[i].c_str() + f[i].size())
-        throw InputError::AtLine(file, line_no, std::string(what) + " (field " + std::to_string(i + 1) + ") is not a number: \"" + f[i] + "\"");
-      return x;
-    };
-    if (f.size() < 6) throw InputError::AtLine(file, line_no, "a scan line has counter,time_s,start_angle_deg,step_deg,count and its ranges");
-    const double start = num(2, "start_angle_deg"), step = num(3, "step_deg"), count = num(4, "count");
-    if (!std::isfinite(start) || !(step > 0 && step < 10))
-      throw InputError::AtLine(file, line_no, "start angle and step (deg) must be finite, the step in (0, 10)");
-    if (count != static_cast<double>(f.size() - 5))
-      throw InputError::AtLine(file, line_no, "count says " + f[4] + " ranges, the line has " + std::to_string(f.size() - 5));
-    for (size_t j = 5; j < f.size(); ++j) {
-      if (f[j] == "nan") continue;
-      const double r = num(j, "range");
-      if (!(r > 0) || !std::isfinite(r)) throw InputError::AtLine(file, line_no, "range " + f[j] + " (field " + std::to_string(j + 1) + ") is not a measurement");
-      v.angle_rad.push_back((start + static_cast<double>(j - 5) * step) * kDegToRad);
-      v.range_m.push_back(r);
-    }
-    ++rows;
-  }
-  if (rows == 0) throw InputError(file + ": no scan lines");
-  return v;
-}
-
 // --range-target DISTANCE=CSV ...: the scanner's range bias fitted against a
 // flat wall at known distances; the correction written for the rig file.
 int RunRangeTarget(const CalibrateArgs& args) {
@@ -249,7 +198,7 @@ int RunRangeTarget(const CalibrateArgs& args) {
     if (eq == std::string::npos || d.empty() || e != d.c_str() + d.size() || !(distance > 0) || !std::isfinite(distance))
       throw OptionError("calibrate --range-target: expected DISTANCE_M=FILE.csv (a wall at that distance, as `envrecon decode` prints its scans), got '" + item + "'");
     files.push_back(item.substr(eq + 1));
-    views.push_back(ReadDecodedView(files.back(), distance));
+    views.push_back(ParseDecodedScanCsv(ReadWholeFile(files.back()), files.back(), distance));
   }
   RangeCalibOptions o;
   o.max_valid_range_m = (kFirstErrorCode - 1) * MetresPerCount(args.range_units_cm ? RangeUnits::kCentimetre : RangeUnits::kMillimetre);

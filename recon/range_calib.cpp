@@ -3,7 +3,9 @@
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <string>
+#include <string_view>
 
 #include "recon/error.h"
 
@@ -71,7 +73,7 @@ RangeCalibration FitRangeCorrection(const std::vector<RangeTargetView>& views, c
       throw InputError(ViewName(v, view) + ": " + std::to_string(view.angle_rad.size()) + " angles but " +
                        std::to_string(view.range_m.size()) + " ranges");
     for (size_t j = 0; j < view.range_m.size(); ++j)
-      if (!(view.range_m[j] > 0) || !std::isfinite(view.range_m[j]) || !std::isfinite(view.angle_rad[j]))
+      if (!(view.range_m[j] > 0 && view.range_m[j] < 1e4) || !std::isfinite(view.angle_rad[j]))
         throw InputError(ViewName(v, view) + ", beam " + std::to_string(j) + ": range " + std::to_string(view.range_m[j]) +
                          " m at " + std::to_string(view.angle_rad[j]) + " rad is not a measurement");
     // The scanner faces the wall: first about straight ahead, then about the fitted normal.
@@ -101,6 +103,9 @@ RangeCalibration FitRangeCorrection(const std::vector<RangeTargetView>& views, c
   out.covered_min_m = lo, out.covered_max_m = hi;
   const double h = o.knot_spacing_m;
   const double first = std::floor(lo / h) * h;
+  if ((hi - first) / h > 2000)
+    throw InputError("range calibration: the returns span " + std::to_string(lo) + " to " + std::to_string(hi) +
+                     " m, more than 2000 knots of " + std::to_string(h) + " m");
   const int knots = std::max(2, static_cast<int>(std::ceil((hi - first) / h - 1e-9)) + 1);
   std::vector<bool> keep(samples.size(), true);
   Eigen::VectorXd bias = Eigen::VectorXd::Zero(knots);
@@ -153,6 +158,56 @@ RangeCalibration FitRangeCorrection(const std::vector<RangeTargetView>& views, c
   }
   out.correction.Check();
   return out;
+}
+
+// One view of the range target: the scan lines `envrecon decode` printed
+// (counter,time_s,start_angle_deg,step_deg,count,ranges_m...; "nan" where the
+// device gave no range).
+RangeTargetView ParseDecodedScanCsv(std::string_view text, const std::string& file, double distance_m) {
+  RangeTargetView v;
+  v.distance_m = distance_m;
+  size_t at = 0;
+  long line_no = 0, rows = 0;
+  constexpr double kDegToRad = 3.14159265358979323846 / 180.0;
+  while (at < text.size()) {
+    size_t end = text.find('\n', at);
+    if (end == std::string_view::npos) end = text.size();
+    std::string line(text.substr(at, end - at));
+    at = end + 1;
+    ++line_no;
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    if (line.empty() || (line_no == 1 && line.rfind("counter,", 0) == 0)) continue;
+    std::vector<std::string> f;
+    for (size_t b = 0;;) {
+      const size_t c = line.find(',', b);
+      f.push_back(line.substr(b, c == std::string::npos ? std::string::npos : c - b));
+      if (c == std::string::npos) break;
+      b = c + 1;
+    }
+    auto num = [&](size_t i, const char* what) {
+      char* e = nullptr;
+      const double x = std::strtod(f[i].c_str(), &e);
+      if (f[i].empty() || e != f[i].c_str() + f[i].size())
+        throw InputError::AtLine(file, line_no, std::string(what) + " (field " + std::to_string(i + 1) + ") is not a number: \"" + f[i] + "\"");
+      return x;
+    };
+    if (f.size() < 6) throw InputError::AtLine(file, line_no, "a scan line has counter,time_s,start_angle_deg,step_deg,count and its ranges");
+    const double start = num(2, "start_angle_deg"), step = num(3, "step_deg"), count = num(4, "count");
+    if (!std::isfinite(start) || !(step > 0 && step < 10))
+      throw InputError::AtLine(file, line_no, "start angle and step (deg) must be finite, the step in (0, 10)");
+    if (count != static_cast<double>(f.size() - 5))
+      throw InputError::AtLine(file, line_no, "count says " + f[4] + " ranges, the line has " + std::to_string(f.size() - 5));
+    for (size_t j = 5; j < f.size(); ++j) {
+      if (f[j] == "nan") continue;
+      const double r = num(j, "range");
+      if (!(r > 0) || !std::isfinite(r)) throw InputError::AtLine(file, line_no, "range " + f[j] + " (field " + std::to_string(j + 1) + ") is not a measurement");
+      v.angle_rad.push_back((start + static_cast<double>(j - 5) * step) * kDegToRad);
+      v.range_m.push_back(r);
+    }
+    ++rows;
+  }
+  if (rows == 0) throw InputError(file + ": no scan lines");
+  return v;
 }
 
 }  // namespace envrecon

@@ -19,6 +19,8 @@
 // origin and moves the registered distance between stations.
 #pragma once
 
+#include <string>
+#include <string_view>
 #include <vector>
 
 #include "recon/rig.h"
@@ -56,6 +58,12 @@ struct RangeCalibration {
   size_t samples = 0, rejected = 0;
   double rms_m = 0;                  // residual of the kept samples about the fitted curve
 };
+
+// One view from the CSV `envrecon decode` prints (counter,time_s,
+// start_angle_deg,step_deg,count,ranges_m...; "nan" where the device gave no
+// range; a header line first is skipped): every range with its beam angle.
+// InputError naming the file and line for a malformed one.
+RangeTargetView ParseDecodedScanCsv(std::string_view text, const std::string& file, double distance_m);
 
 // InputError naming the view for too few beams or a bad distance; NaN or
 // non-positive ranges are refused likewise.
