@@ -211,6 +211,7 @@ int RunRangeTarget(const CalibrateArgs& args) {
       {"envrecon_range_calibration", 1},
       {"range_correction", {{"range_m", rc.correction.range_m}, {"bias_m", rc.correction.bias_m}}},
       {"fit", {{"samples", rc.samples}, {"rejected", rc.rejected}, {"residual_rms_m", rc.rms_m},
+               {"knots_without_returns", std::count(rc.knot_samples.begin(), rc.knot_samples.end(), 0)},
                {"covered_range_m", {rc.covered_min_m, rc.covered_max_m}}, {"views", vs}}}};
   WriteFileAtomic(args.out, out.dump(2) + "\n");  // JSON is YAML: a rig file's scanner.range_correction names it
   if (!args.quiet) {
@@ -219,6 +220,10 @@ int RunRangeTarget(const CalibrateArgs& args) {
     std::printf("wrote %s: range bias at %zu knots over %.2f to %.2f m (largest %.1f mm), residual %.2f mm RMS over %zu returns of %zu views\n",
                 args.out.string().c_str(), rc.correction.range_m.size(), rc.covered_min_m, rc.covered_max_m, worst * 1000,
                 rc.rms_m * 1000, rc.samples, views.size());
+    const auto empty = std::count(rc.knot_samples.begin(), rc.knot_samples.end(), 0);
+    if (empty > 0)
+      std::printf("note: %ld knots have no return near them (bridged by the smoothness term): use distances at most 15%% apart\n",
+                  static_cast<long>(empty));
   }
   return 0;
 }

@@ -156,7 +156,14 @@ RangeCalibration FitRangeCorrection(const std::vector<RangeTargetView>& views, c
     const int k = std::clamp(static_cast<int>(std::lround(u)), 0, knots - 1);
     ++out.knot_samples[static_cast<size_t>(k)];
   }
-  out.correction.Check();
+  try {
+    out.correction.Check();
+  } catch (const OptionError& e) {
+    // Views that do not pin the curve down (all at one range), or distances
+    // that do not belong to their scans.
+    throw InputError(std::string("range calibration: the fit is no correction (") + e.what() +
+                     "): do the views' distances match their scans, at more than one range?");
+  }
   return out;
 }
 

@@ -110,6 +110,10 @@ TEST(RangeCalibration, RefusesTooFewViewsBadRangesAndEmptyViews) {
   RangeCalibOptions o;
   o.max_valid_range_m = 0.4;  // every beam beyond it
   EXPECT_THROW(FitRangeCorrection(views, o), InputError);
+  // Distances that do not belong to their scans: a bias of metres is no correction.
+  bad = views;
+  bad[0].distance_m = 3.0;
+  EXPECT_NE(message(bad).find("do the views' distances match"), std::string::npos) << message(bad);
 }
 
 TEST(RangeCorrection, InterpolatesBetweenKnotsAndHoldsBeyondThem) {
