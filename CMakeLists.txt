@@ -37,6 +37,7 @@ find_package(CGAL REQUIRED)  # header-only; its Delaunay triangulations live in 
 find_package(OpenImageIO 2.4 REQUIRED)  # image files: scene textures, camera frames, texture atlases
 find_package(mujoco 2.2 REQUIRED)  # the robot: tilt dynamics, driving between stations (sim/robot.cpp alone)
 find_package(PkgConfig REQUIRED)
+pkg_check_modules(CMINPACK REQUIRED IMPORTED_TARGET cminpack)  # MINPACK's lmdif: Tsai staged as Willson's reference code (recon/tsai.cpp)
 pkg_check_modules(OSMESA REQUIRED IMPORTED_TARGET osmesa)  # the virtual webcam's offscreen renderer (sim/webcam.cpp)
 
 add_subdirectory(recon)

@@ -244,7 +244,7 @@ int RunCalibrate(const CalibrateArgs& args) {
   if (args.width <= 0 || args.height <= 0) throw OptionError("calibrate: --image-size must be positive, as WxH");
   if (args.method == "planar") return RunPlanar(args);
   if (args.points.size() != 1)
-    throw OptionError("calibrate --method tsai takes one control-point file (one view; several views: --method planar); got " +
+    throw OptionError("calibrate --method " + args.method + " takes one control-point file (one view; several views: --method planar); got " +
                       std::to_string(args.points.size()));
   const std::string& file = args.points[0];
   const std::vector<ControlPoint> pts = ParseControlPoints(ReadWholeFile(file), file);
@@ -253,7 +253,8 @@ int RunCalibrate(const CalibrateArgs& args) {
     throw OptionError("calibrate: --sensor NCX,NFX,DX,DY must be positive");
   const Eigen::Vector2d center = args.center_set ? Eigen::Vector2d(args.center[0], args.center[1])
                                                  : Eigen::Vector2d(0.5 * args.width, 0.5 * args.height);
-  const TsaiResult r = CalibrateTsai(pts, sensor, center);
+  const bool willson = args.method == "willson";
+  const TsaiResult r = willson ? CalibrateTsaiWillson(pts, sensor, center) : CalibrateTsai(pts, sensor, center);
   if (!r.converged) throw InputError(file + ": the calibration did not converge: " + r.message);
   const TsaiCamera& c = r.camera;
   double fit_px = 0;
@@ -264,7 +265,8 @@ int RunCalibrate(const CalibrateArgs& args) {
   const Eigen::Vector3d rvec = aa.angle() * aa.axis();
   const Eigen::Vector3d euler = c.EulerRad() * (180.0 / 3.14159265358979323846);
   cv::FileStorage fs(".yaml", cv::FileStorage::WRITE | cv::FileStorage::MEMORY | cv::FileStorage::FORMAT_YAML);
-  fs << "calibration_method" << (r.coplanar ? "tsai coplanar" : "tsai non-coplanar");
+  fs << "calibration_method"
+     << std::string(r.coplanar ? "tsai coplanar" : "tsai non-coplanar") + (willson ? ", staged as Willson's reference code" : "");
   fs << "image_width" << args.width << "image_height" << args.height;
   fs << "camera_matrix" << ToMat(k);
   // OpenCV's k1, k2 fitted to Tsai's kappa1 (a different radial model) over the image.
@@ -284,7 +286,7 @@ int RunCalibrate(const CalibrateArgs& args) {
   fs << "calibration_matrix_eq9" << ToMat(c.Matrix());
   fs << "undistorted_error_mean_px" << r.errors.undistorted_px.mean;
   fs << "object_space_error_mean_mm" << r.errors.object_mm.mean;
-  fs << "iterations" << r.iterations;
+  fs << (willson ? "lmdif_evaluations" : "iterations") << r.iterations;
   fs << "}";
   WriteFileAtomic(args.out, fs.releaseAndGetString());
   if (!args.quiet)

@@ -75,8 +75,10 @@ int main(int argc, char** argv) {
   calibrate->add_option("--square-mm", cal.square_mm, "with --images: the side of a square, mm")->capture_default_str();
   calibrate->add_option("-o,--output", cal.out, "camera file (or, with --range-target, range calibration file) to write (YAML)")->required();
   calibrate->add_option("--method", cal.method, "tsai: Tsai's method on one view (coplanar or not, from the points); "
-                                                "planar: several views of a flat target (zw = 0), Zhang's method")
-      ->check(CLI::IsMember({"tsai", "planar"}))->capture_default_str();
+                                                "planar: several views of a flat target (zw = 0), Zhang's method; "
+                                                "willson: Tsai's method staged as Willson's reference code (MINPACK, his "
+                                                "tolerances): his published results, where tsai goes on to the optimum")
+      ->check(CLI::IsMember({"tsai", "planar", "willson"}))->capture_default_str();
   std::string image_size = "576x384";
   calibrate->add_option("--image-size", image_size, "image size WxH, pixels")->capture_default_str();
   std::vector<double> sensor, center;

@@ -5,4 +5,4 @@ envrecon_library(envrecon_recon
           cloud.cpp normals.cpp plane.cpp segment.cpp reconstruct.cpp ply.cpp regions.cpp vrml.cpp cloud_io.cpp tsai.cpp planar_calib.cpp mosaic.cpp
           camera.cpp image_io.cpp texture.cpp gltf.cpp registration.cpp range_calib.cpp
   DEPS Eigen3::Eigen nlohmann_json::nlohmann_json
-  PRIVATE_DEPS CGAL::CGAL Ceres::ceres opencv_core opencv_imgproc opencv_calib3d OpenImageIO::OpenImageIO)
+  PRIVATE_DEPS CGAL::CGAL Ceres::ceres PkgConfig::CMINPACK opencv_core opencv_imgproc opencv_calib3d OpenImageIO::OpenImageIO)

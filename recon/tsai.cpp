@@ -1,6 +1,7 @@
 #include "recon/tsai.h"
 
 #include <ceres/ceres.h>
+#include <cminpack.h>
 
 #include <Eigen/Dense>
 #include <algorithm>
@@ -259,6 +260,186 @@ TsaiResult CalibrateTsai(const std::vector<ControlPoint>& pts, const TsaiSensor&
   cam.f = f, cam.kappa1 = kappa1, cam.cx = c[0], cam.cy = c[1], cam.sx = sx;
   cam.R = TsaiCamera::FromEuler({e[0], e[1], e[2]});
   cam.T = {t[0], t[1], t[2]};
+  res.errors = CalibrationErrors(cam, pts);
+  return res;
+}
+
+namespace {
+
+// Paul's roll-pitch-yaw angles of R = Rz Ry Rx (R. P. Paul, Robot
+// Manipulators, MIT Press 1981, p. 70), as Willson's solve_RPY_transform
+// takes them: for the linear stage's not quite orthonormal R they are not
+// EulerRad's.
+Eigen::Vector3d PaulRpy(const Eigen::Matrix3d& r) {
+  const double rz = std::atan2(r(1, 0), r(0, 0)), sg = std::sin(rz), cg = std::cos(rz);
+  return {std::atan2(r(0, 2) * sg - r(1, 2) * cg, r(1, 1) * cg - r(0, 1) * sg),
+          std::atan2(-r(2, 0), r(0, 0) * cg + r(1, 0) * sg), rz};
+}
+
+// One control point's residual as Willson's error functions take it: the
+// distance in the undistorted sensor plane (mm) between the projection and
+// the observed point with its distortion removed.
+double UndistortedDistance(const Eigen::Matrix3d& r, const Eigen::Vector3d& t, double f, double xd, double yd,
+                           double kappa1, const Eigen::Vector3d& w) {
+  const Eigen::Vector3d xc = r * w + t;
+  const double k = 1 + kappa1 * (xd * xd + yd * yd);
+  return std::hypot(f * xc.x() / xc.z() - xd * k, f * xc.y() / xc.z() - yd * k);
+}
+
+struct Stage {
+  const char* name;
+  int info = 0;
+  int evaluations = 0;
+};
+
+// MINPACK's lmdif with the constants of Willson's cal_main.c (REL_SENSOR_
+// TOLERANCE_ftol 1e-5, REL_PARAM_TOLERANCE_xtol 1e-7, gtol 0, MAXFEV
+// 1000 n, EPSFCN 1e-16, MODE 1, FACTOR 100). `fn(x, err)` fills one residual
+// a point; false (or an exception) ends the stage as a failure.
+template <class Fn>
+void Lmdif(Stage& stage, int m, std::vector<double>& x, Fn fn) {
+  const int n = static_cast<int>(x.size());
+  std::vector<double> fvec(m), diag(n), fjac(static_cast<size_t>(m) * n), qtf(n), wa1(n), wa2(n), wa3(n), wa4(m);
+  std::vector<int> ipvt(n);
+  struct Ctx {
+    Fn* fn;
+    std::string error;
+  } ctx{&fn, {}};
+  auto call = [](void* p, int, int, const double* xv, double* err, int) -> int {
+    Ctx& c = *static_cast<Ctx*>(p);
+    try {
+      return (*c.fn)(xv, err) ? 0 : -1;
+    } catch (const std::exception& e) {
+      c.error = e.what();
+      return -1;
+    }
+  };
+  stage.info = lmdif(call, &ctx, m, n, x.data(), fvec.data(), 1e-5, 1e-7, 0.0, 1000 * n, 1e-16, diag.data(), 1, 100.0, 0,
+                     &stage.evaluations, fjac.data(), m, ipvt.data(), qtf.data(), wa1.data(), wa2.data(), wa3.data(),
+                     wa4.data());
+  if (stage.info < 0 || !std::all_of(x.begin(), x.end(), [](double v) { return std::isfinite(v); }))
+    throw OptionError(std::string("Tsai calibration (Willson's stages): the stage '") + stage.name + "' failed" +
+                      (ctx.error.empty() ? std::string(": the control points determine no camera") : ": " + ctx.error));
+}
+
+}  // namespace
+
+TsaiResult CalibrateTsaiWillson(const std::vector<ControlPoint>& pts, const TsaiSensor& sensor,
+                                const Eigen::Vector2d& center) {
+  bool coplanar = true;
+  for (const auto& p : pts) {
+    if (!p.world.allFinite() || !p.frame.allFinite()) throw InputError("Tsai calibration: a control point is not finite");
+    coplanar = coplanar && p.world.z() == 0;
+  }
+  if (pts.size() < (coplanar ? 5u : 7u) + 4u)
+    throw OptionError("Tsai calibration needs at least " + std::to_string((coplanar ? 5 : 7) + 4) + " control points, got " +
+                      std::to_string(pts.size()));
+  const int m = static_cast<int>(pts.size());
+  const double dpx = sensor.dpx(), dpy = sensor.dpy();
+  std::vector<Stage> stages;
+  TsaiResult res;
+  res.coplanar = coplanar;
+  TsaiCamera& cam = res.camera;
+  cam.sensor = sensor;
+  Eigen::Matrix3d r;
+  Eigen::Vector3d t;
+  double f = 0, kappa1 = 0, sx = 1, cx = center.x(), cy = center.y();
+
+  // Stage 1 (cc_ / ncc_three_parm_optimization): the linear start, then f,
+  // Tz and kappa1 with R, Tx and Ty held.
+  const Linear l = LinearStart(pts, sensor, center, coplanar);
+  r = l.R, t = {l.tx, l.ty, l.tz}, f = l.f, sx = l.sx;
+  if (!coplanar) {
+    // ncc_compute_better_R: the rotation rebuilt from its angles, and f and
+    // Tz approximated again with it.
+    r = EulerMatrix(PaulRpy(r).x(), PaulRpy(r).y(), PaulRpy(r).z());
+    // His ncc_compute_Tx_and_Ty takes Tx = U4 Ty before sx is known (Tsai's
+    // U4 is sx Tx / Ty), and stage 1 holds it: so here too.
+    t.x() *= sx;
+    Eigen::MatrixXd a(m, 2);
+    Eigen::VectorXd b(m);
+    for (int i = 0; i < m; ++i) {
+      const double yd = dpy * (pts[i].frame.y() - cy);
+      a.row(i) << r.row(1).dot(pts[i].world) + t.y(), -yd;
+      b(i) = r.row(2).dot(pts[i].world) * yd;
+    }
+    const Eigen::Vector2d ft = a.colPivHouseholderQr().solve(b);
+    if (!(ft(0) > 0)) throw OptionError("Tsai calibration: the control points determine no camera (f <= 0 in stage 2)");
+    f = ft(0), t.z() = ft(1);
+  }
+  {
+    Stage s{"f, Tz, kappa1"};
+    std::vector<double> x = {f, t.z(), 0.0};
+    Lmdif(s, m, x, [&](const double* v, double* err) {
+      for (int i = 0; i < m; ++i)
+        err[i] = UndistortedDistance(r, {t.x(), t.y(), v[1]}, v[0], dpx * (pts[i].frame.x() - cx) / sx,
+                                     dpy * (pts[i].frame.y() - cy), v[2], pts[i].world);
+      return true;
+    });
+    f = x[0], t.z() = x[1], kappa1 = x[2];
+    stages.push_back(s);
+  }
+  if (coplanar) {
+    // Stages 2 and 3 (cc_five_parm_optimization_with_late_ / _early_
+    // distortion_removal): f, Tz, kappa1, Cx and Cy, the linear stage redone
+    // for every Cx, Cy on the observed points, then on the points with
+    // their distortion removed.
+    for (const bool early : {false, true}) {
+      // The linear stage at (Cx, Cy, kappa1): R, Tx, Ty.
+      auto linear = [&](double k1, double ccx, double ccy) {
+        std::vector<ControlPoint> q = pts;
+        if (early)
+          for (auto& p : q) {
+            const double xd = dpx * (p.frame.x() - ccx), yd = dpy * (p.frame.y() - ccy), k = 1 + k1 * (xd * xd + yd * yd);
+            p.frame = {xd * k / dpx + ccx, yd * k / dpy + ccy};
+          }
+        return std::pair{LinearStart(q, sensor, {ccx, ccy}, true), q};
+      };
+      Stage s{early ? "f, Tz, kappa1, Cx, Cy (distortion removed early)" : "f, Tz, kappa1, Cx, Cy (distortion removed late)"};
+      std::vector<double> x = {f, t.z(), kappa1, cx, cy};
+      Lmdif(s, m, x, [&](const double* v, double* err) {
+        const auto [lin, q] = linear(v[2], v[3], v[4]);
+        for (int i = 0; i < m; ++i)
+          err[i] = UndistortedDistance(lin.R, {lin.tx, lin.ty, v[1]}, v[0], dpx * (q[i].frame.x() - v[3]),
+                                       dpy * (q[i].frame.y() - v[4]), early ? 0.0 : v[2], q[i].world);
+        return true;
+      });
+      f = x[0], t.z() = x[1], kappa1 = x[2], cx = x[3], cy = x[4];
+      const Linear lin = linear(kappa1, cx, cy).first;
+      r = lin.R, t.x() = lin.tx, t.y() = lin.ty;
+      stages.push_back(s);
+    }
+  }
+  // Stages 4 and 5 (cc_ / ncc_nic_optimization, cc_ / ncc_full_optimization):
+  // everything but the principal point, then everything.
+  for (const bool with_center : {false, true}) {
+    Stage s{with_center ? "all" : "all but Cx, Cy"};
+    const Eigen::Vector3d e = PaulRpy(r);
+    std::vector<double> x = {e.x(), e.y(), e.z(), t.x(), t.y(), t.z(), kappa1, f};
+    if (!coplanar) x.push_back(sx);
+    if (with_center) x.push_back(cx), x.push_back(cy);
+    Lmdif(s, m, x, [&](const double* v, double* err) {
+      const Eigen::Matrix3d rv = EulerMatrix(v[0], v[1], v[2]);
+      const double sxv = coplanar ? 1.0 : v[8];
+      const double ccx = with_center ? v[x.size() - 2] : cx, ccy = with_center ? v[x.size() - 1] : cy;
+      for (int i = 0; i < m; ++i)
+        err[i] = UndistortedDistance(rv, {v[3], v[4], v[5]}, v[7], dpx * (pts[i].frame.x() - ccx) / sxv,
+                                     dpy * (pts[i].frame.y() - ccy), v[6], pts[i].world);
+      return true;
+    });
+    r = EulerMatrix(x[0], x[1], x[2]), t = {x[3], x[4], x[5]}, kappa1 = x[6], f = x[7];
+    if (!coplanar) sx = x[8];
+    if (with_center) cx = x[x.size() - 2], cy = x[x.size() - 1];
+    stages.push_back(s);
+  }
+  cam.f = f, cam.kappa1 = kappa1, cam.cx = cx, cam.cy = cy, cam.sx = sx, cam.R = r, cam.T = t;
+  // lmdif's info 1-4: a tolerance met; 5: MAXFEV reached; 6-8: tolerances too small to go on.
+  res.converged = std::all_of(stages.begin(), stages.end(), [](const Stage& s) { return s.info >= 1 && s.info <= 4; });
+  for (const auto& s : stages) {
+    res.iterations += s.evaluations;
+    if (s.info < 1 || s.info > 4) res.message += std::string(res.message.empty() ? "" : "; ") + "stage '" + s.name +
+                                                 "' stopped with MINPACK info " + std::to_string(s.info);
+  }
   res.errors = CalibrationErrors(cam, pts);
   return res;
 }

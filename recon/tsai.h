@@ -69,7 +69,7 @@ struct TsaiResult {
   TsaiCamera camera;
   bool coplanar = false;         // all control points on zw = 0
   bool converged = false;        // the full optimisation's verdict
-  int iterations = 0;
+  int iterations = 0;            // solver iterations (CalibrateTsaiWillson: lmdif evaluations over its stages)
   TsaiErrors errors;
   std::string message;           // why not converged
 };
@@ -83,5 +83,22 @@ struct TsaiResult {
 // with room to spare; the fuzz target uses a few).
 TsaiResult CalibrateTsai(const std::vector<ControlPoint>& points, const TsaiSensor& sensor,
                          const Eigen::Vector2d& initial_center, int max_iterations = 500);
+
+// Tsai's method staged as Willson's reference implementation runs it
+// (release 3.0b3, cal_main.c: coplanar_calibration_with_full_optimization and
+// noncoplanar_calibration_with_full_optimization), each stage a MINPACK
+// lmdif (Debian's cminpack) with his tolerances (ftol 1e-5, xtol 1e-7,
+// epsfcn 1e-16, factor 100) and his residual, one distance a point:
+//   coplanar: f, Tz, kappa1 with R, Tx, Ty from the linear start; f, Tz,
+//     kappa1, Cx, Cy with the linear stage redone at every Cx, Cy, the
+//     distortion removed late, then early; all but Cx, Cy; everything;
+//   non-coplanar: f, Tz, kappa1; all but Cx, Cy; everything.
+// Its loose ftol stops the coplanar run early in the flat f-Tz valley (Tz/f
+// is what one far view of a plane pins down); this is how his published
+// numbers came about, and it reproduces them. CalibrateTsai goes on to the
+// optimum (a lower error, f elsewhere in the same valley): use this one to
+// compare with results of his code. Same errors as CalibrateTsai.
+TsaiResult CalibrateTsaiWillson(const std::vector<ControlPoint>& points, const TsaiSensor& sensor,
+                                const Eigen::Vector2d& initial_center);
 
 }  // namespace envrecon

@@ -309,6 +309,27 @@ TEST(Cli, CalibrateWritesAnOpenCvCameraFile) {
   EXPECT_FALSE(std::filesystem::exists(tmp / "cam2.yaml"));
 }
 
+// --method willson: Tsai staged as Willson's code, the library's camera.
+TEST(Cli, CalibrateWillsonIsTheStagedLibraryCalibration) {
+  TempDir tmp;
+  const std::string points = std::string(ENVRECON_SHARED_DATA) + "/tsai/cc_cd.dat";
+  const Result r = RunCli("calibrate " + points + " --method willson -q -o " + (tmp / "cam.yaml").string() +
+                          " --center 258,204 --image-size 576x384");
+  ASSERT_EQ(r.code, 0) << r.out;
+  cv::FileStorage fs((tmp / "cam.yaml").string(), cv::FileStorage::READ);
+  ASSERT_TRUE(fs.isOpened());
+  EXPECT_EQ(static_cast<std::string>(fs["calibration_method"]), "tsai coplanar, staged as Willson's reference code");
+  const std::vector<ControlPoint> pts = ParseControlPoints(ReadFile(points), points);
+  const TsaiResult lib = CalibrateTsaiWillson(pts, TsaiSensor{}, {258, 204});
+  EXPECT_NEAR(static_cast<double>(fs["tsai"]["f_mm"]), lib.camera.f, 1e-9);
+  EXPECT_NEAR(static_cast<double>(fs["tsai"]["cx_px"]), lib.camera.cx, 1e-9);
+  EXPECT_GT(static_cast<int>(fs["tsai"]["lmdif_evaluations"]), 0);
+  // The default goes further down the f-Tz valley: another f, a lower error.
+  const TsaiResult full = CalibrateTsai(pts, TsaiSensor{}, {258, 204});
+  EXPECT_GT(std::abs(full.camera.f - lib.camera.f), 0.005 * lib.camera.f);
+  EXPECT_LT(full.errors.undistorted_px.sse, lib.errors.undistorted_px.sse);
+}
+
 TEST(Cli, CalibratePlanarTakesOneFilePerView) {
   TempDir tmp;
   PinholeCamera cam;

@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <map>
 #include <random>
@@ -170,6 +171,28 @@ TEST(Tsai, CoplanarCalibrationOfWillsonsDataReachesALowerErrorInTheSameValley) {
   const TsaiErrors published = CalibrationErrors(Model("cc_cpcc.dat"), pts);
   EXPECT_LT(r.errors.undistorted_px.sse, published.undistorted_px.sse);
   EXPECT_NEAR(r.camera.f, l.v.at("f"), 0.015 * l.v.at("f"));  // 1% here
+}
+
+// Willson's own stages (MINPACK lmdif, his tolerances) give his published
+// numbers back, coplanar f and Tz included: the floors hold for every
+// parameter, and the error statistics are his.
+TEST(Tsai, WillsonsStagesReproduceHisPublishedCalibrations) {
+  for (const auto& [points, log] : {std::pair{"cc_cd.dat", "ccal.log"}, std::pair{"ncc_cd.dat", "nccal.log"}}) {
+    SCOPED_TRACE(points);
+    const std::vector<ControlPoint> pts = Points(points);
+    const TsaiResult r = CalibrateTsaiWillson(pts, TsaiSensor{}, {258, 204});
+    ASSERT_TRUE(r.converged) << r.message;
+    const LogResult l = FullOptimization(log);
+    ExpectNearWillson(r, l, true);
+    EXPECT_NEAR(r.camera.sx, l.v.at("sx"), 1e-4);
+    // Beyond the floors: his f to 1e-5 (measured: 2.4e-7 coplanar, 1.4e-8 not).
+    EXPECT_NEAR(r.camera.f, l.v.at("f"), 1e-5 * l.v.at("f"));
+    EXPECT_NEAR(r.errors.undistorted_px.mean, l.undistorted.mean, 0.02 * l.undistorted.mean);
+    EXPECT_NEAR(r.errors.object_mm.mean, l.object.mean, 0.02 * l.object.mean);
+    std::printf("%s: f %.6f (published %.6f), Tz %.6f (%.6f), Cx %.4f Cy %.4f, kappa1 %.6e, mean distorted %.6f px (%.6f)\n",
+                points, r.camera.f, l.v.at("f"), r.camera.T.z(), l.v.at("Tz"), r.camera.cx, r.camera.cy, r.camera.kappa1,
+                r.errors.distorted_px.mean, l.distorted.mean);
+  }
 }
 
 // Cameras of our own making, with image noise: the truth comes back.
