@@ -1,8 +1,10 @@
 #include "recon/mosaic.h"
 
 #include <Eigen/Dense>
+#include <opencv2/imgproc.hpp>
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <thread>
 #include <vector>
 
@@ -308,10 +310,30 @@ AlignResult AlignOnce(const GrayImage& a, const GrayImage& b, const Eigen::Matri
   return r;
 }
 
-}  // namespace
+// Gaussian smoothing for the alignment. A pixel keeps a value only where
+// the kernel's support (3 sigma) lies on data inside the image: elsewhere
+// (the image's border band, around NaN pixels) the smoothed value would mix
+// in what the other photograph shows differently, so it becomes NaN, no data.
+GrayImage SmoothForAlignment(const GrayImage& in, double sigma) {
+  cv::Mat v(in.height, in.width, CV_32F), m(in.height, in.width, CV_8U);
+  for (int y = 0; y < in.height; ++y)
+    for (int x = 0; x < in.width; ++x) {
+      const float p = in.at(x, y);
+      const bool ok = std::isfinite(p);
+      v.at<float>(y, x) = ok ? p : 0.0f, m.at<uchar>(y, x) = ok ? 1 : 0;
+    }
+  cv::GaussianBlur(v, v, cv::Size(0, 0), sigma, sigma, cv::BORDER_REPLICATE);
+  const int r = static_cast<int>(std::ceil(3 * sigma));
+  cv::erode(m, m, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(2 * r + 1, 2 * r + 1)), cv::Point(-1, -1), 1,
+            cv::BORDER_CONSTANT, cv::Scalar(0));
+  GrayImage out(in.width, in.height);
+  for (int y = 0; y < in.height; ++y)
+    for (int x = 0; x < in.width; ++x)
+      out.at(x, y) = m.at<uchar>(y, x) ? v.at<float>(y, x) : std::numeric_limits<float>::quiet_NaN();
+  return out;
+}
 
-AlignResult AlignImages(const GrayImage& a, const GrayImage& b, const Eigen::Matrix3d& initial, const AlignOptions& o) {
-  if (a.width < 2 || a.height < 2 || b.width < 2 || b.height < 2) throw OptionError("align: images must be at least 2 x 2");
+AlignResult AlignPrepared(const GrayImage& a, const GrayImage& b, const Eigen::Matrix3d& initial, const AlignOptions& o) {
   if (o.levels < 1 || o.levels > 8 || o.max_iterations < 1) throw OptionError("align: levels in [1, 8], iterations >= 1");
   if (o.threads < 0 || o.threads > 256) throw OptionError("align: threads in [0, 256]");
   if (!(o.start_check_px >= 0 && o.start_check_px <= 50) || !(o.max_start_disagreement_px > 0))
@@ -342,6 +364,18 @@ AlignResult AlignImages(const GrayImage& a, const GrayImage& b, const Eigen::Mat
   }
   return r;
 }
+
+}  // namespace
+
+AlignResult AlignImages(const GrayImage& a_in, const GrayImage& b_in, const Eigen::Matrix3d& initial, const AlignOptions& o) {
+  if (a_in.width < 2 || a_in.height < 2 || b_in.width < 2 || b_in.height < 2) throw OptionError("align: images must be at least 2 x 2");
+  if (!(o.prefilter_sigma_px >= 0 && o.prefilter_sigma_px <= 20)) throw OptionError("align: prefilter_sigma_px in [0, 20]");
+  const bool smooth = o.prefilter_sigma_px > 0;
+  const GrayImage a = smooth ? SmoothForAlignment(a_in, o.prefilter_sigma_px) : GrayImage(),
+                  b = smooth ? SmoothForAlignment(b_in, o.prefilter_sigma_px) : GrayImage();
+  return AlignPrepared(smooth ? a : a_in, smooth ? b : b_in, initial, o);
+}
+
 
 double PyramidWeight(double x, double y, int width, int height) {
   if (width < 1 || height < 1) return 0.0;

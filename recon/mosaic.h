@@ -61,6 +61,17 @@ struct AlignOptions {
   // valley's, not the texture's, and the pair is refused.
   double start_check_px = 0;
   double max_start_disagreement_px = 0.1;
+  // Both photographs are smoothed by a Gaussian of this sigma (pixels; 0:
+  // not) before the alignment. Eq. 11 samples A between its pixels, where
+  // bilinear interpolation averages A's sensor noise: the expected error is
+  // lowest at half-pixel offsets, and where the texture is faint against the
+  // noise that pulls the minimum up to half a pixel off (the noise-induced
+  // bias of interpolated matching: Wang, Sutton et al., Strain 45, 2009, on
+  // digital image correlation). Smoothing first
+  // makes neighbouring noise samples alike, so interpolation no longer
+  // lowers it. Pixels within 3 sigma of the image's border or of a NaN
+  // pixel (no data) are left out.
+  double prefilter_sigma_px = 1.0;
 };
 
 struct AlignResult {

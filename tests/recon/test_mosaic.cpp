@@ -4,6 +4,7 @@
 
 #include <Eigen/Dense>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <random>
 
@@ -29,9 +30,9 @@ GrayImage Texture(int w, int h, uint64_t seed) {
   return img;
 }
 
-// B(x) = A(M^-1 x) by bilinear sampling (0 outside A).
+// B(x) = A(M^-1 x) by bilinear sampling (NaN, no data, outside A).
 GrayImage Warp(const GrayImage& a, const Eigen::Matrix3d& m, int w, int h) {
-  GrayImage b(w, h);
+  GrayImage b(w, h, std::numeric_limits<float>::quiet_NaN());  // no data where A shows nothing
   const Eigen::Matrix3d inv = m.inverse();
   for (int y = 0; y < h; ++y)
     for (int x = 0; x < w; ++x) {
@@ -98,6 +99,39 @@ TEST(Mosaic, LevenbergMarquardtRecoversAKnownWarpFromAPerturbedStart) {
   EXPECT_LT(CornerError(r.m, truth, 640, 480), 0.05);  // the floor: 0.3 px
   EXPECT_LT(r.rms, 1e-3);
   EXPECT_GT(r.overlap, 0.7 * 640 * 480);
+}
+
+// Faint texture under sensor noise (the corridor's plaster: a mean gradient
+// of 0.005 a pixel, noise 0.006): bilinear sampling of A between its pixels
+// averages its noise, so the raw luminance error is lowest at half-pixel
+// offsets and its minimum is pulled towards them. Smoothed first
+// (prefilter_sigma_px, the default), the alignment finds the true shift.
+TEST(Mosaic, SmoothingFirstRemovesTheNoiseBiasOfInterpolation) {
+  const int w = 640, h = 480;
+  GrayImage clean = Texture(w + 40, h + 40, 11);
+  for (float& p : clean.pixels) p = 0.5f + 0.6f * (p - 0.5f);
+  Eigen::Matrix3d truth = Eigen::Matrix3d::Identity();
+  truth(0, 2) = -20.15, truth(1, 2) = -10.1;  // B = A shifted, a small fraction of a pixel off the grid
+  std::mt19937_64 rng(3);
+  std::normal_distribution<double> noise(0.0, 0.006);
+  GrayImage a(w, h), b = Warp(clean, truth, w, h);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) a.at(x, y) = clean.at(x, y) + static_cast<float>(noise(rng));
+  for (float& p : b.pixels) p += static_cast<float>(noise(rng));
+  Eigen::Matrix3d start = truth;
+  start(0, 2) += 1.2, start(1, 2) -= 0.8;
+  double err[2];
+  for (int smooth = 0; smooth < 2; ++smooth) {
+    AlignOptions o;
+    o.prefilter_sigma_px = smooth ? AlignOptions{}.prefilter_sigma_px : 0.0;
+    o.max_corner_sigma_px = 1.0;  // judged here against the truth, not refused
+    const AlignResult r = AlignImages(a, b, start, o);
+    ASSERT_TRUE(r.converged) << r.message;
+    err[smooth] = CornerError(r.m, truth, w, h);
+  }
+  EXPECT_GT(err[0], 0.2);   // raw: pulled towards the half-pixel offset (measured 0.31 px)
+  EXPECT_LT(err[1], 0.06);  // smoothed (measured 0.042 px; 0.029 at sigma 1.5, 0.18 at 0.5)
+  std::printf("faint texture: corner error %.3f px raw, %.3f px smoothed\n", err[0], err[1]);
 }
 
 // Two photographs from one centre, the camera turned: M = K R K^-1. The
