@@ -118,6 +118,8 @@ ProgressFn MakeProgress(bool quiet) {
 
 namespace {
 
+constexpr double kDegPerRad = 180.0 / 3.14159265358979323846;
+
 json StatsJson(const sim::SimStats& s) {
   return {{"beams", s.beams}, {"returns", s.returns}, {"no_hit", s.no_hit}, {"weak_echo", s.weak},
           {"grazing", s.grazing}, {"too_close", s.too_close}, {"over_range", s.over_range},
@@ -179,6 +181,7 @@ struct ReconOutput {
   Cloud cloud;
   ReconResult result;
   std::optional<TextureResult> textures;  // when the input had photographs
+  std::optional<ViewRefineResult> view_refine;  // ... and their orientations refined (recon/view_refine.h)
   std::optional<Normals> normals;         // computed before the reconstruction (by the registration)
   double assemble_s = 0, write_s = 0, images_read_s = 0, register_s = 0;
 };
@@ -247,7 +250,14 @@ void ReconstructCloud(ReconOutput& r, const ReconOptions& options, const fs::pat
     std::vector<Eigen::Vector3d> occluders;
     for (size_t i = 0; i < seg.label.size(); ++i)
       if (seg.label[i] < 0) occluders.push_back(r.cloud.points[i]);
-    r.textures = TexturePlanes(seg.planes, r.result.regions, views, options.texture, occluders);
+    if (options.view_refine.enabled) {
+      r.view_refine = RefineViewOrientations(views, options.view_refine);
+      std::vector<TextureView> refined = views;
+      for (size_t i = 0; i < refined.size(); ++i) refined[i].world_from_camera = r.view_refine->world_from_camera[i];
+      r.textures = TexturePlanes(seg.planes, r.result.regions, refined, options.texture, occluders);
+    } else {
+      r.textures = TexturePlanes(seg.planes, r.result.regions, views, options.texture, occluders);
+    }
   }
   auto t = Clock::now();
   WriteLabelsPly(out_dir / "labels.ply", r.cloud.points, seg.label);
@@ -300,6 +310,21 @@ void ReconstructCloud(ReconOutput& r, const ReconOptions& options, const fs::pat
                         {"overlap_pairs", r.textures->overlap_pairs}, {"planes", planes_tex}};
     stats["times_s"]["read_images"] = r.images_read_s;
     stats["times_s"]["texture"] = r.textures->seconds;
+  }
+  if (r.view_refine) {
+    // views.json: each photograph's pose as the texturing used it.
+    const ViewRefineResult& v = *r.view_refine;
+    json views_json = json::array();
+    for (size_t i = 0; i < views.size(); ++i)
+      views_json.push_back({{"file", views[i].name}, {"start", PoseToJson(views[i].world_from_camera)},
+                            {"refined", PoseToJson(v.world_from_camera[i])}, {"correction_deg", v.correction_rad[i] * kDegPerRad}});
+    WriteFileAtomic(out_dir / "views.json", json{{"format", "envrecon-recon-views"}, {"version", 1},
+                                                 {"pairs_tried", v.pairs_tried}, {"pairs_used", v.pairs_used},
+                                                 {"views_refined", v.views_refined}, {"residual_rms_deg", v.residual_rms_rad * kDegPerRad},
+                                                 {"refused", v.refused}, {"views", views_json}}.dump(1) + "\n");
+    stats["view_refine"] = {{"pairs_tried", v.pairs_tried}, {"pairs_used", v.pairs_used}, {"views_refined", v.views_refined},
+                            {"residual_rms_deg", v.residual_rms_rad * kDegPerRad}};
+    stats["times_s"]["view_refine"] = v.seconds;
   }
   WriteFileAtomic(out_dir / "stats.json", stats.dump(2) + "\n");
 }
@@ -606,6 +631,40 @@ json PoseMetrics(const Dataset& ds, const fs::path& recon_dir) {
           {"stations", stations}};
 }
 
+// The photographs' orientations against the truth, as the poses gave them
+// and as the texturing used them (recon_dir/views.json, written where the
+// mosaic alignment refined them); null without views.json.
+json ViewOrientationMetrics(const Dataset& ds, const fs::path& recon_dir) {
+  const fs::path file = recon_dir / "views.json";
+  if (!fs::exists(file) || !ds.truth) return nullptr;
+  const nlohmann::json doc = ReadJsonFile(file);
+  const JsonIn in(doc, file.string());
+  const JsonIn views = in["views"];
+  std::vector<const ShotTruth*> truth;
+  std::vector<const CameraShot*> shots;
+  for (size_t s = 0; s < ds.stations.size() && s < ds.truth->stations.size(); ++s)
+    for (size_t k = 0; k < ds.stations[s].shots.size() && k < ds.truth->stations[s].shots.size(); ++k)
+      shots.push_back(&ds.stations[s].shots[k]), truth.push_back(&ds.truth->stations[s].shots[k]);
+  if (views.Size() != shots.size())
+    views.Fail("has " + std::to_string(views.Size()) + " views, the dataset's truth " + std::to_string(shots.size()) + " photographs");
+  double sse[2] = {0, 0}, worst[2] = {0, 0};
+  for (size_t i = 0; i < shots.size(); ++i) {
+    if (views.At(i)["file"].Str() != shots[i]->file) views.At(i)["file"].Fail("is not the dataset's photograph " + shots[i]->file);
+    const Eigen::Isometry3d est[2] = {views.At(i)["start"].Pose(), views.At(i)["refined"].Pose()};
+    for (int k = 0; k < 2; ++k) {
+      const double r = Eigen::AngleAxisd(est[k].linear().transpose() * truth[i]->world_from_camera.linear()).angle() * kDegPerRad;
+      sse[k] += r * r, worst[k] = std::max(worst[k], r);
+    }
+  }
+  const double n = static_cast<double>(std::max<size_t>(1, shots.size()));
+  return {{"what", "each photograph's orientation against the true camera's: as the poses give it (before) and as the mosaic "
+                   "alignment refined it for the texturing (after)"},
+          {"views", shots.size()}, {"pairs_tried", in["pairs_tried"].Int(0, 1000000000)}, {"pairs_used", in["pairs_used"].Int(0, 1000000000)},
+          {"views_refined", in["views_refined"].Int(0, 1000000000)},
+          {"rms_error_before_deg", std::sqrt(sse[0] / n)}, {"max_error_before_deg", worst[0]},
+          {"rms_error_after_deg", std::sqrt(sse[1] / n)}, {"max_error_after_deg", worst[1]}};
+}
+
 // The report's pictures: each scored texture beside the true one.
 void WriteTexturePictures(const eval::TextureScore& score, const std::vector<PlaneTexture>& textures, const fs::path& dir) {
   fs::create_directories(dir);
@@ -633,6 +692,7 @@ int RunEvaluate(const std::string& dataset, const std::string& recon_dir, const 
   fs::create_directories(out);
   json metrics = {{"planes", ScoreJson(h)}, {"poses", PoseMetrics(ds, recon_dir)}};
   if (const json cam = CameraMetrics(ds); !cam.is_null()) metrics["camera_calibration"] = cam;
+  if (const json vo = ViewOrientationMetrics(ds, recon_dir); !vo.is_null()) metrics["view_orientations"] = vo;
   if (ds.rig.camera && ds.truth->camera) {
     size_t shots = 0;
     for (const Station& st : ds.stations) shots += st.shots.size();
@@ -673,6 +733,7 @@ int RunExperiment(const CommonArgs& args) {
   const eval::HooverScore score = EvaluateDirs(ds, recon_dir);
   metrics["planes"] = ScoreJson(score);
   metrics["poses"] = PoseMetrics(ds, recon_dir);
+  if (const json vo = ViewOrientationMetrics(ds, recon_dir); !vo.is_null()) metrics["view_orientations"] = vo;
   if (out.run.contains("camera_calibration")) {
     metrics["camera_calibration"] = out.run["camera_calibration"];
   } else if (const json cam = CameraMetrics(ds); !cam.is_null()) {
@@ -821,6 +882,17 @@ int RunExperiment(const CommonArgs& args) {
     r += "| | this run | floor |\n|---|---|---|\n";
     r += "| PSNR, textured walls, floor and ceiling | " + Fixed(tex_score->psnr_db, 2) + " dB over " + std::to_string(tex_score->texels) + " texels | at least 28 dB |\n";
     r += "| SSIM, the same | " + Fixed(tex_score->ssim, 3) + " | at least 0.85 |\n\n";
+    if (metrics.contains("view_orientations")) {
+      const json& vo = metrics["view_orientations"];
+      r += "Before texturing, the photographs' orientations were refined by aligning neighbouring photographs (the camera-turn "
+           "model, " + std::to_string(vo["pairs_used"].get<int>()) + " of " + std::to_string(vo["pairs_tried"].get<int>()) +
+           " pairs accepted, " + std::to_string(vo["views_refined"].get<int>()) + " of " + std::to_string(vo["views"].get<size_t>()) +
+           " photographs refined): orientation error against the true cameras " + Fixed(vo["rms_error_before_deg"].get<double>(), 3) +
+           " deg RMS (worst " + Fixed(vo["max_error_before_deg"].get<double>(), 3) + ") from the poses, " +
+           Fixed(vo["rms_error_after_deg"].get<double>(), 3) + " deg RMS (worst " + Fixed(vo["max_error_after_deg"].get<double>(), 3) +
+           ") refined (simulated pointing error of the pan-tilt unit: " +
+           Fixed(out.options.sim.camera.pointing_error_rad * kDegPerRad, 2) + " deg, 1 sigma).\n\n";
+    }
     r += "| plane | true plane | texels | PSNR (dB) | SSIM | recovered (left), true (right) |\n|---|---|---|---|---|---|\n";
     for (const auto& p : tex_score->planes)
       r += "| " + std::to_string(p.plane) + " | " + gt.planes[p.true_plane].name + (p.true_textured ? "" : " (flat colour)") + " | " +

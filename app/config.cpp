@@ -141,6 +141,7 @@ std::vector<ConfigKey> BuildKeys() {
   k.push_back(Scaled("camera.shot_interval_s", "time between shots, s", M(camera.shot_interval_s), 1.0));
   k.push_back(Scaled("camera.gain_mean", "mean exposure gain (pixel = gain x albedo)", M(camera.gain_mean), 1.0));
   k.push_back(Scaled("camera.gain_log_sigma", "shot-to-shot exposure change: sigma of ln(gain)", M(camera.gain_log_sigma), 1.0));
+  k.push_back(Scaled("camera.pointing_error_deg", "each shot points off the unit's reported pan and tilt by N(0, this), deg (0: exact)", M(camera.pointing_error_rad), kDeg));
   k.push_back(Scaled("camera.noise_sigma", "sensor noise, 1 sigma, in [0, 1] units of the pixel range", M(camera.noise.sigma), 1.0));
   k.push_back(Integer("camera.calibration_views", "photographs of the chessboard target the rig's camera is calibrated from (0: the rig gets the true camera)", M(camera.calibration_views)));
   k.push_back(Integer("camera.supersample", "render this many times finer, then average (anti-aliasing)", M(camera.supersample)));
@@ -214,6 +215,8 @@ std::vector<ConfigKey> BuildKeys() {
   k.push_back(Scaled("texture.occluder_radius_m", "points on no plane occlude as discs of this radius, m (0: points ignored)", M(texture.occluder_radius_m), 1.0));
   k.push_back(Scaled("texture.offset_search_m", "the texture plane is swept this far either side of the laser's for the photographs' best agreement, m (0: off)", M(texture.offset_search_m), 1.0));
   k.push_back(Scaled("texture.offset_step_m", "... in steps of, m", M(texture.offset_step_m), 1.0));
+  k.push_back(Boolean("texture.refine_orientations", "refine the photographs' orientations by aligning neighbouring photographs first: true or false", M(view_refine.enabled)));
+  k.push_back(Scaled("texture.orientation_prior_deg", "... how far the poses' orientations may be off, 1 sigma, deg", M(view_refine.prior_sigma_rad), kDeg));
   k.push_back(Boolean("texture.gain_compensation", "equalise the photographs' exposure gains: true or false", M(texture.gain_compensation)));
   k.push_back(Scaled("texture.gain_prior_sigma", "gain compensation: how far gains may stray from 1 (Brown and Lowe's sigma_g)", M(texture.gain_prior_sigma), 1.0));
   k.push_back(Scaled("texture.intensity_sigma", "gain compensation: intensity error expected in overlaps, of the pixel range (sigma_N)", M(texture.intensity_sigma), 1.0));

@@ -10,30 +10,6 @@
 
 namespace envrecon::eval {
 
-namespace {
-
-// The photograph's luminance resampled to the ideal pinhole of the same K
-// (lens distortion removed), NaN (no data) outside the image.
-GrayImage Undistorted(const Image8& img, const PinholeCamera& cam) {
-  GrayImage lum(img.width, img.height);
-  for (int y = 0; y < img.height; ++y)
-    for (int x = 0; x < img.width; ++x) {
-      double v = 0;
-      for (int c = 0; c < std::min(img.channels, 3); ++c) v += img.at(x, y, c);
-      lum.at(x, y) = static_cast<float>(v / (255.0 * std::min(img.channels, 3)));
-    }
-  GrayImage out(img.width, img.height, std::numeric_limits<float>::quiet_NaN());
-  for (int y = 0; y < img.height; ++y)
-    for (int x = 0; x < img.width; ++x) {
-      const Eigen::Vector2d n((x - cam.cx) / cam.fx, (y - cam.cy) / cam.fy);
-      const Eigen::Vector2d d = cam.Distort(n);
-      double v = 0;
-      if (SampleBilinear(lum, cam.fx * d.x() + cam.cx, cam.fy * d.y() + cam.cy, v)) out.at(x, y) = static_cast<float>(v);
-    }
-  return out;
-}
-
-}  // namespace
 
 MosaicScore ScoreMosaics(const Dataset& ds, const std::function<Image8(const std::string&)>& image, double start_error_px,
                          uint64_t seed, int max_pairs, bool rotation_model) {
@@ -57,7 +33,7 @@ MosaicScore ScoreMosaics(const Dataset& ds, const std::function<Image8(const std
       const Eigen::Matrix3d r_ba = tr.shots[k + 1].world_from_camera.linear().transpose() * tr.shots[k].world_from_camera.linear();
       Eigen::Matrix3d h_true = K * r_ba * K.inverse();
       h_true /= h_true(2, 2);
-      const GrayImage a = Undistorted(image(sa.file), cam), b = Undistorted(image(sb.file), cam);
+      const GrayImage a = UndistortedLuminance(image(sa.file), cam), b = UndistortedLuminance(image(sb.file), cam);
       // The overlap: A's samples (a grid) that land inside B.
       std::vector<Eigen::Vector2d> grid;
       for (int gy = 0; gy < 24; ++gy)

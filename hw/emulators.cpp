@@ -518,8 +518,9 @@ class SimCam : public CameraBackend {
     const int ti = static_cast<int>(std::lround((tilt - c.tilt_start_rad) / (c.tilt_step_rad != 0 ? c.tilt_step_rad : 1)));
     const bool on_grid = pi >= 0 && pi < c.pans && ti >= 0 && ti < c.tilts;
     const double gain = on_grid ? sim::ShotGain(c, o_.seed, o_.station_index, ti, pi) : c.gain_mean;
-    const Eigen::Isometry3d world_from_camera =
-        o_.world_from_robot * RobotFromScanner(o_.tilt, scanner_tilt) * ScannerFromCamera(ptu_, pan, tilt);
+    const Eigen::Vector2d pointing = on_grid ? sim::ShotPointingError(c, o_.seed, o_.station_index, ti, pi) : Eigen::Vector2d::Zero();
+    const Eigen::Isometry3d world_from_camera = o_.world_from_robot * RobotFromScanner(o_.tilt, scanner_tilt) *
+                                                ScannerFromCamera(ptu_, pan + pointing.x(), tilt + pointing.y());
     if (pose_) *pose_ = world_from_camera;
     if (gain_) *gain_ = gain;
     const uint64_t noise = on_grid ? sim::ShotNoiseSeed(o_.seed, o_.station_index, ti, pi) : Mix(o_.seed ^ ++shots_);

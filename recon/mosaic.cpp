@@ -141,16 +141,6 @@ struct RotationModel {
 };
 
 // The rotation nearest K^-1 M^-1 K (M: A to B, so this is B's camera to A's), det +1.
-Eigen::Matrix3d NearestRotation(const Eigen::Matrix3d& m) {
-  const Eigen::JacobiSVD<Eigen::Matrix3d> svd(m, Eigen::ComputeFullU | Eigen::ComputeFullV);
-  Eigen::Matrix3d r = svd.matrixU() * svd.matrixV().transpose();
-  if (r.determinant() < 0) {
-    Eigen::Matrix3d u = svd.matrixU();
-    u.col(2) = -u.col(2);
-    r = u * svd.matrixV().transpose();
-  }
-  return r;
-}
 
 }  // namespace
 
@@ -376,6 +366,43 @@ AlignResult AlignImages(const GrayImage& a_in, const GrayImage& b_in, const Eige
   return AlignPrepared(smooth ? a : a_in, smooth ? b : b_in, initial, o);
 }
 
+
+Eigen::Matrix3d NearestRotation(const Eigen::Matrix3d& m) {
+  const Eigen::JacobiSVD<Eigen::Matrix3d> svd(m, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  Eigen::Matrix3d r = svd.matrixU() * svd.matrixV().transpose();
+  if (r.determinant() < 0) {
+    Eigen::Matrix3d u = svd.matrixU();
+    u.col(2) = -u.col(2);
+    r = u * svd.matrixV().transpose();
+  }
+  return r;
+}
+
+Eigen::Matrix3d TurnFromHomography(const Eigen::Matrix3d& m, const Eigen::Matrix3d& k) {
+  Eigen::Matrix3d q = k.inverse() * m * k;
+  const double det = q.determinant();
+  if (!std::isfinite(det) || det == 0) throw OptionError("align: the homography is singular");
+  return NearestRotation(q / std::cbrt(det));
+}
+
+GrayImage UndistortedLuminance(const Image8& img, const PinholeCamera& cam) {
+  GrayImage lum(img.width, img.height);
+  const int channels = std::min(img.channels, 3);
+  for (int y = 0; y < img.height; ++y)
+    for (int x = 0; x < img.width; ++x) {
+      double v = 0;
+      for (int c = 0; c < channels; ++c) v += img.at(x, y, c);
+      lum.at(x, y) = static_cast<float>(v / (255.0 * channels));
+    }
+  GrayImage out(img.width, img.height, std::numeric_limits<float>::quiet_NaN());
+  for (int y = 0; y < img.height; ++y)
+    for (int x = 0; x < img.width; ++x) {
+      const Eigen::Vector2d d = cam.Distort({(x - cam.cx) / cam.fx, (y - cam.cy) / cam.fy});
+      double v = 0;
+      if (SampleBilinear(lum, cam.fx * d.x() + cam.cx, cam.fy * d.y() + cam.cy, v)) out.at(x, y) = static_cast<float>(v);
+    }
+  return out;
+}
 
 double PyramidWeight(double x, double y, int width, int height) {
   if (width < 1 || height < 1) return 0.0;

@@ -9,6 +9,9 @@
 #include <string>
 #include <vector>
 
+#include "recon/camera.h"
+#include "recon/image_io.h"
+
 namespace envrecon {
 
 // A luminance image (row-major, values in [0, 1]; NaN where there is no
@@ -94,6 +97,19 @@ struct AlignResult {
 // (eq. 13; the paper's b_k lacks the factor e_i: b_k = -sum e_i de_i/dm_k / n).
 AlignResult AlignImages(const GrayImage& a, const GrayImage& b, const Eigen::Matrix3d& initial,
                         const AlignOptions& options = {});
+
+// The rotation nearest to M (SVD, determinant +1).
+Eigen::Matrix3d NearestRotation(const Eigen::Matrix3d& m);
+
+// The camera turn R (camera B from camera A) of a homography M = K R K^-1
+// between undistorted photographs: the rotation nearest to K^-1 M K scaled
+// to determinant 1. OptionError for a singular M.
+Eigen::Matrix3d TurnFromHomography(const Eigen::Matrix3d& m, const Eigen::Matrix3d& k);
+
+// A photograph's luminance (the mean of its colour channels, in [0, 1])
+// resampled to the ideal pinhole of the same K: lens distortion removed;
+// NaN (no data) where the distorted image has no pixel.
+GrayImage UndistortedLuminance(const Image8& image, const PinholeCamera& camera);
 
 // Eq. 14: the pyramidal weight of a pixel at (x, y) of a width x height
 // source image: 1 at the centre, 0 on the border, linear in between along each axis.

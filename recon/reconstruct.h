@@ -9,6 +9,7 @@
 #include "recon/regions.h"
 #include "recon/segment.h"
 #include "recon/texture.h"
+#include "recon/view_refine.h"
 
 namespace envrecon {
 
@@ -17,6 +18,7 @@ struct ReconOptions {
   SegmentOptions segment;
   RegionOptions regions;
   TextureOptions texture;  // used where the input has photographs (a dataset with images)
+  ViewRefineOptions view_refine;  // ... whose orientations the mosaic alignment refines first (recon/view_refine.h)
   RegistrationOptions registration;  // a dataset's stations (recon/registration.h)
   int threads = 0;  // 0: all cores (normals are computed in parallel)
   void Check() const {
@@ -24,6 +26,7 @@ struct ReconOptions {
     segment.Check();
     regions.Check();
     texture.Check();
+    view_refine.Check();
     registration.Check();
     if (threads < 0 || threads > 256) throw OptionError("recon threads must be in [0, 256]");
   }

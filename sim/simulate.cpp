@@ -95,6 +95,14 @@ uint64_t ShotNoiseSeed(uint64_t seed, size_t station, int tilt_index, int pan_in
   return Mix(seed ^ Mix(0x1A6E + 1000 * station + 37 * static_cast<uint64_t>(tilt_index) + static_cast<uint64_t>(pan_index)));
 }
 
+Eigen::Vector2d ShotPointingError(const CameraOptions& o, uint64_t seed, size_t station, int tilt_index, int pan_index) {
+  if (o.pointing_error_rad == 0) return Eigen::Vector2d::Zero();
+  std::mt19937_64 rng(Mix(ShotNoiseSeed(seed, station, tilt_index, pan_index) ^ 0x9017E11Dull));
+  std::normal_distribution<double> e(0.0, o.pointing_error_rad);
+  const double pan = e(rng);
+  return {pan, e(rng)};
+}
+
 double ShotGain(const CameraOptions& o, uint64_t seed, size_t station, int tilt_index, int pan_index) {
   // The batch simulator draws the gains in order: station, tilt, pan.
   std::mt19937_64 rng(Mix(seed ^ kGainSeed));
@@ -177,6 +185,8 @@ void CameraOptions::Check() const {
     throw OptionError("camera tilts must stay within [-90, 90] deg");
   if (!(shot_interval_s >= 0)) throw OptionError("camera.shot_interval_s must not be negative");
   if (!(gain_mean > 0) || !(gain_log_sigma >= 0 && gain_log_sigma < 1)) throw OptionError("camera.gain_mean > 0, camera.gain_log_sigma in [0, 1)");
+  if (!(pointing_error_rad >= 0 && pointing_error_rad <= 10 * 3.14159265358979323846 / 180))
+    throw OptionError("camera.pointing_error_deg must be in [0, 10]");
   if (supersample < 1 || supersample > 4) throw OptionError("camera.supersample must be in [1, 4]");
 }
 
@@ -229,12 +239,13 @@ void TakePhotographs(const Scene& scene, const SimOptions& o, uint64_t seed, Sim
         shot.pan_rad = o.camera.pan_start_rad + pi * o.camera.pan_step_rad;
         shot.tilt_rad = o.camera.tilt_start_rad + ti * o.camera.tilt_step_rad;
         shot.scanner_tilt_rad = o.camera.scanner_tilt_rad;
-        ShotTruth st_truth;  // WorldFromCamera's chain, from the true robot pose
+        ShotTruth st_truth;  // WorldFromCamera's chain, from the true robot pose, at the angles the camera really has
+        const Eigen::Vector2d pointing = ShotPointingError(o.camera, seed, si, ti, pi);
         if (si < camera_poses.size())
           st_truth.world_from_camera = camera_poses[si][static_cast<size_t>(ti * o.camera.pans + pi)];
         else
           st_truth.world_from_camera = truth.world_from_robot * RobotFromScanner(ds.rig.tilt, shot.scanner_tilt_rad) *
-                                       ScannerFromCamera(*ds.rig.camera, shot.pan_rad, shot.tilt_rad);
+                                       ScannerFromCamera(*ds.rig.camera, shot.pan_rad + pointing.x(), shot.tilt_rad + pointing.y());
         st_truth.gain = o.camera.gain_mean * std::exp(log_gain(rng));
         const ImageF frame = webcam.Render(st_truth.world_from_camera, st_truth.gain);
         result.images[shot.file] = Expose(frame, o.camera.noise, ShotNoiseSeed(seed, si, ti, pi));
@@ -356,9 +367,11 @@ SimResult Simulate(const Scene& scene, const SimOptions& o, uint64_t seed, const
                                                                  o.camera.scanner_tilt_rad) / o.tilt.max_rate_rad_s);
       std::vector<Eigen::Isometry3d> poses;
       for (int ti = 0; ti < o.camera.tilts; ++ti)
-        for (int pi = 0; pi < o.camera.pans; ++pi)
-          poses.push_back(robot->WorldFromCamera(o.camera.pan_start_rad + pi * o.camera.pan_step_rad,
-                                                 o.camera.tilt_start_rad + ti * o.camera.tilt_step_rad));
+        for (int pi = 0; pi < o.camera.pans; ++pi) {
+          const Eigen::Vector2d pointing = ShotPointingError(o.camera, seed, ds.stations.size(), ti, pi);
+          poses.push_back(robot->WorldFromCamera(o.camera.pan_start_rad + pi * o.camera.pan_step_rad + pointing.x(),
+                                                 o.camera.tilt_start_rad + ti * o.camera.tilt_step_rad + pointing.y()));
+        }
       camera_poses.push_back(std::move(poses));
       result.stats.tilt_wall_s += Seconds(Clock::now() - t_shots);
     }

@@ -46,6 +46,11 @@ struct CameraOptions {
   // so neighbouring frames differ in brightness and blending has work to do.
   double gain_mean = 0.85;
   double gain_log_sigma = 0.12;
+  // Where the camera really points: each shot off the angles the unit
+  // reports by N(0, pointing_error_rad) in pan and in tilt (backlash, mount
+  // play, a unit whose zero has slipped), seeded per shot. The dataset keeps
+  // the reported angles, the truth the real pose. 0: the unit is exact.
+  double pointing_error_rad = 0.0;
   WebcamNoise noise;
   int supersample = 2;
   // The rig's camera is calibrated, not known: `envrecon simulate` and
@@ -104,6 +109,8 @@ uint64_t LineSeed(uint64_t seed, size_t station, size_t line);
 // draws them for shot (tilt_index, pan_index) of station `station`.
 double ShotGain(const CameraOptions& options, uint64_t seed, size_t station, int tilt_index, int pan_index);
 uint64_t ShotNoiseSeed(uint64_t seed, size_t station, int tilt_index, int pan_index);
+// The shot's pointing error (pan, tilt), rad: CameraOptions::pointing_error_rad.
+Eigen::Vector2d ShotPointingError(const CameraOptions& options, uint64_t seed, size_t station, int tilt_index, int pan_index);
 
 // The true tilt and surfaces of scan lines measured at rest at their
 // tilt_measured_start_rad from the robot at world_from_robot: the noise-free

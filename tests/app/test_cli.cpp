@@ -160,7 +160,8 @@ TEST(Cli, DrivenRobotWithWheelOdometryIsRegisteredEndToEnd) {
 TEST(Cli, RunWritesAReportBesideTheDataset) {
   TempDir tmp;
   const Result r = RunCli("run -o " + (tmp / "out").string() +
-                          " --set tilt.steps=100 --set camera.pans=4 --set camera.tilts=2 --set camera.calibration_views=8 -q");
+                          " --set tilt.steps=100 --set camera.pans=4 --set camera.tilts=2 --set camera.calibration_views=8"
+                          " --set camera.pointing_error_deg=0.3 -q");
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_NE(r.out.find("results: "), std::string::npos);
   const std::string report = ReadFile(tmp / "out" / "report.md");
@@ -189,6 +190,13 @@ TEST(Cli, RunWritesAReportBesideTheDataset) {
   for (const auto& p : mo["pairs"]) good += p["rms_px"].get<double>() < 0.3 ? 1 : 0;
   EXPECT_GE(2 * good, mo["pairs_scored"].get<int>());
   EXPECT_LT(mo["rms_px"].get<double>(), mo["start_rms_px"].get<double>());
+  // The pan-tilt unit pointed 0.3 deg off (1 sigma): the texturing refined
+  // the photographs' orientations by aligning them, and they are nearer the truth.
+  const auto& vo = m["view_orientations"];
+  EXPECT_GT(vo["pairs_used"].get<int>(), 0);
+  EXPECT_GT(vo["rms_error_before_deg"].get<double>(), 0.2);
+  EXPECT_LT(vo["rms_error_after_deg"].get<double>(), 0.7 * vo["rms_error_before_deg"].get<double>());
+  EXPECT_TRUE(std::filesystem::exists(tmp / "out" / "recon" / "views.json"));
   EXPECT_NE(ReadDataset(tmp / "out").rig.camera->camera.fx, 500.0);  // the calibrated focal length, not the true one
   // Running again replaces our own earlier output, leaving nothing stale.
   WriteFile(tmp / "out" / "recon" / "stale.txt", "from an earlier run");

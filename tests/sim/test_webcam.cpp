@@ -11,6 +11,7 @@
 #include "recon/error.h"
 #include "recon/rig.h"
 #include "recon/texture.h"
+#include "recon/view_refine.h"
 #include "sim/scene_io.h"
 #include "sim/texture.h"
 #include "sim/webcam.h"
@@ -169,6 +170,26 @@ PlaneRegions WallRegion(double x) {
   return regions;
 }
 
+// PSNR of a wall texture against the scene's source texture, after one
+// least-squares brightness scale.
+double PsnrAgainstSource(const sim::Scene& scene, const PlaneTexture& t) {
+  const sim::SceneTextures tex(scene);
+  double num = 0, den = 0, sq = 0;
+  long long n = 0;
+  std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>> pairs;
+  for (int j = 0; j < t.rgb.height; ++j)
+    for (int i = 0; i < t.rgb.width; ++i) {
+      if (!t.mask.at(i, j)) continue;
+      const Eigen::Vector3d truth = tex.Albedo(0, t.Texel(i + 0.5, j + 0.5), 1.0 / t.pixels_per_m);
+      const Eigen::Vector3d got(t.rgb.at(i, j, 0), t.rgb.at(i, j, 1), t.rgb.at(i, j, 2));
+      num += truth.dot(got), den += got.squaredNorm();
+      pairs.push_back({truth, got});
+    }
+  const double scale = num / den;
+  for (const auto& [truth, got] : pairs) sq += (scale * got - truth).squaredNorm(), n += 3;
+  return 10 * std::log10(n / sq);
+}
+
 TEST(Texture, ARenderedWallIsTexturedBackToItsSource) {
   // Three photographs of the wall at different exposures, panned apart so
   // they overlap; the wall's region textured from them must come back to
@@ -200,24 +221,45 @@ TEST(Texture, ARenderedWallIsTexturedBackToItsSource) {
   // Gains up to a common factor.
   for (size_t k = 1; k < gains.size(); ++k)
     EXPECT_NEAR(res.gains[k] / res.gains[0], gains[k] / gains[0], 0.01 * gains[k] / gains[0]) << k;
-  // Against the source, after the least-squares scale.
-  const sim::SceneTextures tex(scene);
-  double num = 0, den = 0, sq = 0;
-  long long n = 0;
-  std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>> pairs;
-  for (int j = 0; j < t.rgb.height; ++j)
-    for (int i = 0; i < t.rgb.width; ++i) {
-      if (!t.mask.at(i, j)) continue;
-      const Eigen::Vector3d truth = tex.Albedo(0, t.Texel(i + 0.5, j + 0.5), 1.0 / t.pixels_per_m);
-      const Eigen::Vector3d got(t.rgb.at(i, j, 0), t.rgb.at(i, j, 1), t.rgb.at(i, j, 2));
-      num += truth.dot(got), den += got.squaredNorm();
-      pairs.push_back({truth, got});
-    }
-  const double scale = num / den;
-  for (const auto& [truth, got] : pairs) sq += (scale * got - truth).squaredNorm(), n += 3;
-  const double psnr = 10 * std::log10(n / sq);
-  std::printf("textured back: PSNR %.2f dB, scale %.4f (1 / mean gain %.4f)\n", psnr, scale, 1 / res.gains[0]);
+  const double psnr = PsnrAgainstSource(scene, t);
+  std::printf("textured back: PSNR %.2f dB (1 / mean gain %.4f)\n", psnr, 1 / res.gains[0]);
   EXPECT_GT(psnr, 40.0);
+}
+
+// The pan-tilt unit pointed a fraction of a degree off the poses: the
+// photographs disagree on the wall and its texture blurs and ghosts;
+// refined by aligning them first (recon/view_refine.h), it comes back.
+TEST(Texture, PhotographsPointingOffThePosesAreAlignedBeforeTexturing) {
+  const sim::Scene scene = WallScene("posters");
+  const PinholeCamera cam = TestCamera();
+  const sim::Webcam webcam(scene, cam, 2);
+  // Offsets of mean zero: what the pairs cannot see, a turn of all three
+  // together, is then nothing (recon/test_view_refine.cpp has it).
+  const std::vector<double> pans = {-0.15, 0.0, 0.15}, off_deg = {0.4, -0.7, 0.3};
+  std::vector<Image8> images;
+  std::vector<TextureView> views;
+  for (size_t k = 0; k < pans.size(); ++k) {
+    Eigen::Isometry3d pose = LookAlongX();
+    pose.linear() = Eigen::AngleAxisd(pans[k], Eigen::Vector3d::UnitZ()).toRotationMatrix() * pose.linear();
+    images.push_back(sim::Expose(webcam.Render(pose, 0.9), {1.5 / 255}, 30 + k));
+    // The pose the texturing is given: turned off the true one, in pan and tilt.
+    Eigen::Isometry3d given = pose;
+    given.linear() = Eigen::AngleAxisd(off_deg[k] * kPi / 180, Eigen::Vector3d::UnitZ()).toRotationMatrix() *
+                     Eigen::AngleAxisd(-0.5 * off_deg[k] * kPi / 180, Eigen::Vector3d::UnitY()).toRotationMatrix() * pose.linear();
+    views.push_back({nullptr, cam, given, "view" + std::to_string(k)});
+  }
+  for (size_t k = 0; k < views.size(); ++k) views[k].image = &images[k];
+  const Plane wall = WallPlane(2.0);
+  const PlaneRegions regions = WallRegion(2.0);
+  const double as_given = PsnrAgainstSource(scene, TexturePlanes({wall}, {regions}, views, {}).planes.at(0));
+  const ViewRefineResult refined = RefineViewOrientations(views, {});
+  EXPECT_EQ(refined.pairs_used, 3);
+  std::vector<TextureView> aligned = views;
+  for (size_t k = 0; k < views.size(); ++k) aligned[k].world_from_camera = refined.world_from_camera[k];
+  const double after = PsnrAgainstSource(scene, TexturePlanes({wall}, {regions}, aligned, {}).planes.at(0));
+  std::printf("pointing off by up to 0.78 deg: PSNR %.2f dB as given, %.2f dB aligned\n", as_given, after);
+  EXPECT_LT(as_given, 30.0);  // measured 25.7 dB
+  EXPECT_GT(after, 44.0);     // 47.0 dB; the poses exact: 46.6 dB (the test above)
 }
 
 TEST(Texture, ThePhotographsFindTheWallWhereTheLaserPutItTooNear) {
