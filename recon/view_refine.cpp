@@ -2,8 +2,13 @@
 
 #include <Eigen/Dense>
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
+#include <exception>
+#include <functional>
+#include <mutex>
+#include <thread>
 
 #include "recon/error.h"
 #include "recon/mosaic.h"
@@ -55,20 +60,17 @@ ViewRefineResult RefineViewOrientations(const std::vector<TextureView>& views, c
   Eigen::Matrix3d k;
   k << cam.fx, 0, cam.cx, 0, cam.fy, cam.cy, 0, 0, 1;
   const Eigen::Matrix3d kinv = k.inverse();
-  std::vector<GrayImage> lum(n);
-  std::vector<char> have(n, 0);
-  auto image = [&](int i) -> const GrayImage& {
-    if (!have[i]) lum[i] = UndistortedLuminance(*views[i].image, cam), have[i] = 1;
-    return lum[i];
+  // The candidates: shared centre, and enough of A's grid inside B by the poses.
+  struct Candidate {
+    int a, b;
+    Eigen::Matrix3d r_ba;
   };
-  // The pairs: shared centre, and enough of B's grid inside A by the poses.
-  std::vector<Pair> pairs;
+  std::vector<Candidate> candidates;
   for (int a = 0; a < n; ++a)
     for (int b = a + 1; b < n; ++b) {
       const Eigen::Isometry3d &wa = views[a].world_from_camera, &wb = views[b].world_from_camera;
       if ((wa.translation() - wb.translation()).norm() > o.max_centre_distance_m) continue;
       const Eigen::Matrix3d r_ba = wb.linear().transpose() * wa.linear();
-      // A's pixel grid into B: the overlap's share, and the start M = K R K^-1.
       int inside = 0, total = 0;
       for (int gy = 0; gy < 12; ++gy)
         for (int gx = 0; gx < 16; ++gx) {
@@ -78,45 +80,84 @@ ViewRefineResult RefineViewOrientations(const std::vector<TextureView>& views, c
           const double x = q.x() / q.z(), y = q.y() / q.z();
           inside += x >= 0 && y >= 0 && x <= cam.width - 1 && y <= cam.height - 1;
         }
-      if (inside < o.min_overlap * total) continue;
-      ++res.pairs_tried;
-      Eigen::Matrix3d start = k * r_ba * kinv;
-      start /= start(2, 2);
-      const GrayImage& ia = image(a);
-      // Exposure: B scaled to A's mean luminance over the overlap (the
-      // texturing's gain compensation comes later; the alignment needs it now).
-      double ma = 0, mb = 0;
-      const GrayImage& ib = image(b);
-      for (int y = 0; y < cam.height; y += 4)
-        for (int x = 0; x < cam.width; x += 4) {
-          const Eigen::Vector3d q = start * Eigen::Vector3d(x, y, 1);
-          double va = 0, vb = 0;
-          if (q.z() > 0 && SampleBilinear(ib, q.x() / q.z(), q.y() / q.z(), vb) && std::isfinite(vb) &&
-              std::isfinite(va = ia.at(x, y)))
-            ma += va, mb += vb;
-        }
-      GrayImage bs = ib;
-      if (mb > 0)
-        for (float& v : bs.pixels) v = static_cast<float>(v * ma / mb);
-      AlignOptions ao;
-      ao.rotation_k = k;
-      ao.start_check_px = 2.0;
-      ao.threads = o.threads;
-      const AlignResult r = AlignImages(ia, bs, start, ao);
-      const std::string name = views[a].name + " - " + views[b].name;
-      if (!r.converged) {
-        res.refused.push_back(name + ": " + r.message);
-        continue;
-      }
-      const Eigen::Matrix3d turn = TurnFromHomography(r.m, k);
-      const double off = Log(r_ba.transpose() * turn).norm();
-      if (off > o.max_pair_correction_rad) {
-        res.refused.push_back(name + ": the turn it measures is " + std::to_string(off * 180 / 3.14159265358979323846) +
-                              " deg from the poses'");
-        continue;
-      }
-      pairs.push_back({a, b, turn});
+      if (inside >= o.min_overlap * total) candidates.push_back({a, b, r_ba});
     }
+  res.pairs_tried = static_cast<int>(candidates.size());
+  // The work, spread over the threads a pair (or an image) at a time, each
+  // alignment on one thread: the results do not depend on the core count.
+  const int threads = std::max(1, o.threads > 0 ? o.threads : static_cast<int>(std::thread::hardware_concurrency()));
+  auto parallel = [threads](size_t count, const std::function<void(size_t)>& f) {
+    std::atomic<size_t> next{0};
+    std::exception_ptr failure;
+    std::mutex m;
+    auto work = [&] {
+      for (size_t i; (i = next++) < count;) try {
+          f(i);
+        } catch (...) {
+          const std::lock_guard<std::mutex> lock(m);
+          if (!failure) failure = std::current_exception();
+        }
+    };
+    std::vector<std::thread> pool;
+    for (int t = 1; t < threads; ++t) pool.emplace_back(work);
+    work();
+    for (auto& th : pool) th.join();
+    if (failure) std::rethrow_exception(failure);
+  };
+  std::vector<char> needed(n, 0);
+  for (const Candidate& c : candidates) needed[c.a] = needed[c.b] = 1;
+  std::vector<GrayImage> lum(n);
+  parallel(n, [&](size_t i) {
+    if (needed[i]) lum[i] = UndistortedLuminance(*views[i].image, cam);
+  });
+  struct Outcome {
+    bool used = false;
+    Eigen::Matrix3d turn;
+    std::string refused;
+  };
+  std::vector<Outcome> outcome(candidates.size());
+  parallel(candidates.size(), [&](size_t ci) {
+    const Candidate& c = candidates[ci];
+    Outcome& out = outcome[ci];
+    Eigen::Matrix3d start = k * c.r_ba * kinv;
+    start /= start(2, 2);
+    const GrayImage &ia = lum[c.a], &ib = lum[c.b];
+    // Exposure: B scaled to A's mean luminance over the overlap (the
+    // texturing's gain compensation comes later; the alignment needs it now).
+    double ma = 0, mb = 0;
+    for (int y = 0; y < cam.height; y += 4)
+      for (int x = 0; x < cam.width; x += 4) {
+        const Eigen::Vector3d q = start * Eigen::Vector3d(x, y, 1);
+        double va = 0, vb = 0;
+        if (q.z() > 0 && SampleBilinear(ib, q.x() / q.z(), q.y() / q.z(), vb) && std::isfinite(vb) && std::isfinite(va = ia.at(x, y)))
+          ma += va, mb += vb;
+      }
+    GrayImage bs = ib;
+    if (mb > 0)
+      for (float& v : bs.pixels) v = static_cast<float>(v * ma / mb);
+    AlignOptions ao;
+    ao.rotation_k = k;
+    ao.start_check_px = 2.0;
+    ao.threads = 1;
+    const AlignResult r = AlignImages(ia, bs, start, ao);
+    const std::string name = views[c.a].name + " - " + views[c.b].name;
+    if (!r.converged) {
+      out.refused = name + ": " + r.message;
+      return;
+    }
+    out.turn = TurnFromHomography(r.m, k);
+    const double off = Log(c.r_ba.transpose() * out.turn).norm();
+    if (off > o.max_pair_correction_rad) {
+      out.refused = name + ": the turn it measures is " + std::to_string(off * 180 / 3.14159265358979323846) + " deg from the poses'";
+      return;
+    }
+    out.used = true;
+  });
+  std::vector<Pair> pairs;
+  for (size_t ci = 0; ci < candidates.size(); ++ci) {
+    if (outcome[ci].used) pairs.push_back({candidates[ci].a, candidates[ci].b, outcome[ci].turn});
+    else res.refused.push_back(outcome[ci].refused);
+  }
   res.pairs_used = static_cast<int>(pairs.size());
   if (pairs.empty()) {
     res.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

@@ -37,7 +37,7 @@ struct ViewRefineOptions {
   // A pair whose measured turn differs from the poses' by more than this is
   // refused (a false minimum): no pan-tilt unit is that far off.
   double max_pair_correction_rad = 2.0 * 3.14159265358979323846 / 180.0;
-  int threads = 0;                     // per pair alignment (0: all cores)
+  int threads = 0;                     // pairs aligned at once, one thread each (0: all cores)
   void Check() const;                  // throws OptionError
 };
 
