@@ -61,6 +61,20 @@ struct Stats {
   }
 };
 
+// Whether the control points are coplanar (every zw 0); InputError for a
+// point that is not finite, OptionError for too few points for the method.
+bool CheckedCoplanar(const std::vector<ControlPoint>& pts) {
+  bool coplanar = true;
+  for (const auto& p : pts) {
+    if (!p.world.allFinite() || !p.frame.allFinite()) throw InputError("Tsai calibration: a control point is not finite");
+    coplanar = coplanar && p.world.z() == 0;
+  }
+  if (pts.size() < (coplanar ? 5u : 7u) + 4u)
+    throw OptionError("Tsai calibration needs at least " + std::to_string((coplanar ? 5 : 7) + 4) + " control points, got " +
+                      std::to_string(pts.size()));
+  return coplanar;
+}
+
 struct Linear {
   Eigen::Matrix3d R;
   double tx = 0, ty = 0, sx = 1, f = 0, tz = 0;
@@ -218,14 +232,7 @@ TsaiErrors CalibrationErrors(const TsaiCamera& cam, const std::vector<ControlPoi
 
 TsaiResult CalibrateTsai(const std::vector<ControlPoint>& pts, const TsaiSensor& sensor, const Eigen::Vector2d& center,
                          int max_iterations) {
-  bool coplanar = true;
-  for (const auto& p : pts) {
-    if (!p.world.allFinite() || !p.frame.allFinite()) throw InputError("Tsai calibration: a control point is not finite");
-    coplanar = coplanar && p.world.z() == 0;
-  }
-  if (pts.size() < (coplanar ? 5u : 7u) + 4u)
-    throw OptionError("Tsai calibration needs at least " + std::to_string((coplanar ? 5 : 7) + 4) + " control points, got " +
-                      std::to_string(pts.size()));
+  const bool coplanar = CheckedCoplanar(pts);
   const Linear l = LinearStart(pts, sensor, center, coplanar);
   TsaiResult res;
   res.coplanar = coplanar;
@@ -326,14 +333,7 @@ void Lmdif(Stage& stage, int m, std::vector<double>& x, Fn fn) {
 
 TsaiResult CalibrateTsaiWillson(const std::vector<ControlPoint>& pts, const TsaiSensor& sensor,
                                 const Eigen::Vector2d& center) {
-  bool coplanar = true;
-  for (const auto& p : pts) {
-    if (!p.world.allFinite() || !p.frame.allFinite()) throw InputError("Tsai calibration: a control point is not finite");
-    coplanar = coplanar && p.world.z() == 0;
-  }
-  if (pts.size() < (coplanar ? 5u : 7u) + 4u)
-    throw OptionError("Tsai calibration needs at least " + std::to_string((coplanar ? 5 : 7) + 4) + " control points, got " +
-                      std::to_string(pts.size()));
+  const bool coplanar = CheckedCoplanar(pts);
   const int m = static_cast<int>(pts.size());
   const double dpx = sensor.dpx(), dpy = sensor.dpy();
   std::vector<Stage> stages;
