@@ -70,8 +70,9 @@ void PrepareOutputDir(const fs::path& dir) {
       throw InputError(dir.string() + ": folder is not empty and was not written by envrecon; choose another -o");
     if (!empty)
       // Everything an earlier envrecon command wrote here, so nothing stale stays beside new results.
-      for (const char* part : {"scans", "ground_truth", "manifest.json", kRunFile, "report.md", "metrics.json", "recon",
-                               "labels.ply", "planes.json", "model.wrl", "stats.json"})
+      for (const char* part : {"scans", "images", "ground_truth", "manifest.json", kRunFile, "report.md", "report", "metrics.json",
+                               "recon", "labels.ply", "planes.json", "model.wrl", "model.obj", "model.mtl", "model.glb", "textures",
+                               "stats.json", "registration.json", "views.json"})
         fs::remove_all(dir / part);
   }
   fs::create_directories(dir);

@@ -203,6 +203,8 @@ TEST(Cli, RunWritesAReportBesideTheDataset) {
   EXPECT_EQ(RunCli("run -o " + (tmp / "out").string() + " --set tilt.steps=10 --set camera.enabled=false -q").code, 0);
   EXPECT_EQ(ReadDataset(tmp / "out").stations[0].lines.size(), 10u);
   EXPECT_FALSE(std::filesystem::exists(tmp / "out" / "recon" / "stale.txt"));
+  EXPECT_FALSE(std::filesystem::exists(tmp / "out" / "images"));  // no camera this time: no photographs left from the first
+  EXPECT_FALSE(std::filesystem::exists(tmp / "out" / "recon" / "views.json"));
   EXPECT_TRUE(std::filesystem::exists(tmp / "out" / "recon" / "model.wrl"));
 }
 
@@ -252,6 +254,14 @@ TEST(Cli, ReconstructAndEvaluateADatasetAndACloudFile) {
   const auto m = nlohmann::json::parse(ReadFile(tmp / "ev" / "metrics.json"))["planes"];
   EXPECT_EQ(m["correct"], m["true_planes_scored"]);  // floor and front wall
   EXPECT_LT(m["mean_normal_error_deg"].get<double>(), 0.5);
+  // Its photographs' orientations were refined (views.json); again into the
+  // same folder without that, nothing of the first run's stays.
+  EXPECT_TRUE(std::filesystem::exists(tmp / "rec" / "views.json"));
+  EXPECT_TRUE(std::filesystem::exists(tmp / "rec" / "model.glb"));
+  ASSERT_EQ(RunCli("reconstruct " + (tmp / "ds").string() + " -o " + (tmp / "rec").string() +
+                   " --set texture.refine_orientations=false -q").code, 0);
+  EXPECT_FALSE(std::filesystem::exists(tmp / "rec" / "views.json"));
+  EXPECT_TRUE(std::filesystem::exists(tmp / "rec" / "model.glb"));
   // The same points as a plain cloud file: labels come back in input order.
   const PlyPoints labels = ReadPly(tmp / "rec" / "labels.ply");
   std::string xyz;
