@@ -145,7 +145,12 @@ ViewRefineResult RefineViewOrientations(const std::vector<TextureView>& views, c
       out.refused = name + ": " + r.message;
       return;
     }
-    out.turn = TurnFromHomography(r.m, k);
+    try {
+      out.turn = TurnFromHomography(r.m, k);
+    } catch (const OptionError& e) {
+      out.refused = name + ": " + e.what();
+      return;
+    }
     const double off = Log(c.r_ba.transpose() * out.turn).norm();
     if (off > o.max_pair_correction_rad) {
       out.refused = name + ": the turn it measures is " + std::to_string(off * 180 / 3.14159265358979323846) + " deg from the poses'";
