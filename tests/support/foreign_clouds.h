@@ -2,7 +2,7 @@
 // PLY), for tests of the readers and of clouds that are not ours.
 #pragma once
 
-#include <Eigen/Core>
+#include <Eigen/Geometry>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -10,6 +10,17 @@
 #include <vector>
 
 namespace envrecon::test {
+
+// A camera at `eye` looking at `target` (z forward, y down, x right).
+inline Eigen::Isometry3d LookAt(const Eigen::Vector3d& eye, const Eigen::Vector3d& target) {
+  const Eigen::Vector3d z = (target - eye).normalized();
+  const Eigen::Vector3d x = z.cross(Eigen::Vector3d::UnitZ()).normalized();
+  const Eigen::Vector3d y = z.cross(x);
+  Eigen::Isometry3d t = Eigen::Isometry3d::Identity();
+  t.linear().col(0) = x, t.linear().col(1) = y, t.linear().col(2) = z;
+  t.translation() = eye;
+  return t;
+}
 
 // A small LZF compressor: literal runs, plus back references where the next
 // bytes repeat ones 1, 4 or 8 back (the format's two forms).
