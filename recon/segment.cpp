@@ -81,18 +81,12 @@ Eigen::Vector3d ViewOf(const Cloud& c, size_t i) { return c.viewpoint.empty() ? 
 // How fast the point normals turn across a region (1/m): the slope of each
 // in-plane normal component against position along that direction, the
 // larger of the two in-plane axes. About 1 / radius on a cylinder, 0 on a
-// plane. An axis counts only where the normals turn by at least `min_turn`
-// (radians) across the region at that slope (its width taken as that of a
-// uniform strip, sqrt(12 var)): on a strip a few centimetres wide (a window
-// reveal cut by the image's border) the normals tilted by the creases on
-// both sides give a steep slope but no more turn than a plane's normals
-// can have; a facet of a cylinder turns by about twice the growth angle.
-// Only points whose own neighbourhood is flat (seed quality) count: near
+// plane. Only points whose own neighbourhood is flat (seed quality) count: near
 // a crease a box straddles the next plane and tilts the normal, which on a
 // narrow plane (a door jamb) would look like curvature; a cylinder's facets
 // are flat at every point, so they still count there.
 double RegionCurvature(const Cloud& cloud, const Normals& nr, const std::vector<int32_t>& all_members,
-                       const Plane& plane, float flat, double min_turn) {
+                       const Plane& plane, float flat) {
   // Normals far from the plane's (beyond 25 deg) are not part of a steady
   // turn but of a box that reached across a crease: they are left out too.
   const float cos_max = static_cast<float>(std::cos(25.0 * 3.14159265358979323846 / 180.0));
@@ -125,9 +119,7 @@ double RegionCurvature(const Cloud& cloud, const Normals& nr, const std::vector<
     }
     const double n = static_cast<double>(members.size());
     const double var = suu - su * su / n;
-    if (!(var > 0)) continue;
-    const double slope = std::abs((sua - su * sa / n) / var);
-    if (slope * std::sqrt(12.0 * var / n) >= min_turn) worst = std::max(worst, slope);
+    if (var > 0) worst = std::max(worst, std::abs((sua - su * sa / n) / var));
   }
   return worst;
 }
@@ -200,8 +192,7 @@ std::vector<Region> GrowRegions(const Cloud& cloud, const Normals& nr, const Nei
         continue;
       }
       r.plane = FitPlane(r.sums, r.View());
-      if (RegionCurvature(cloud, nr, members, r.plane, static_cast<float>(o.seed_max_flatness), o.min_curved_turn_rad) >
-          o.max_region_curvature) {
+      if (RegionCurvature(cloud, nr, members, r.plane, static_cast<float>(o.seed_max_flatness)) > o.max_region_curvature) {
         ++curved;
         for (int32_t m : members) label[m] = kTried;
         continue;
@@ -357,8 +348,6 @@ void SegmentOptions::Check() const {
   pos(grow_angle_rad, "segment.grow_angle_deg");
   pos(grow_distance_m, "segment.grow_distance_m");
   pos(max_region_curvature, "segment.max_region_curvature");
-  if (!(min_curved_turn_rad >= 0) || !(min_curved_turn_rad < 3.14159265358979323846 / 2))
-    throw OptionError("segment.min_curved_turn_deg must be in [0, 90)");
   pos(merge_angle_rad, "segment.merge_angle_deg");
   pos(merge_offset_m, "segment.merge_offset_m");
   pos(merge_max_rms_m, "segment.merge_max_rms_m");
@@ -462,8 +451,8 @@ Segmentation SegmentPlanes(const Cloud& cloud, const Normals& nr, const SegmentO
     std::vector<int32_t> remap(planes.size(), -1);
     std::vector<Region> flat;
     for (size_t m = 0; m < planes.size(); ++m) {
-      if (RegionCurvature(cloud, nr, members[m], planes[m].plane, static_cast<float>(o.seed_max_flatness),
-                          o.min_curved_turn_rad) > o.max_region_curvature) {
+      if (RegionCurvature(cloud, nr, members[m], planes[m].plane, static_cast<float>(o.seed_max_flatness)) >
+          o.max_region_curvature) {
         ++out.stats.curved_regions;
         continue;
       }
