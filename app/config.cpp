@@ -176,6 +176,7 @@ std::vector<ConfigKey> BuildKeys() {
   k.push_back(Scaled("normals.refine_sigmas", "crease refit: gate in sqrt(lambda3)", M(normals.refine_sigmas), 1.0));
   k.push_back(Integer("normals.refine_iterations", "crease refit: at most this many refits (0: off)", M(normals.refine_iterations)));
   k.push_back(Scaled("normals.shift_rms_m", "box fit worse than this rms (m): also try shifted and thin boxes, keep the flattest (0: off)", M(normals.shift_rms_m), 1.0));
+  k.push_back(Boolean("normals.half_boxes", "where no box fits and the centred one was cut short, also try them at half the strides: true or false", M(normals.half_boxes)));
   k.push_back(Integer("normals.row_subsample", "evaluate every n-th row of grids twice as dense along rows (1: all)", M(normals.row_subsample)));
   k.push_back(Scaled("normals.copy_max_m", "rows between take an evaluated neighbour's normal within this distance, m", M(normals.copy_max_m), 1.0));
   k.push_back(Scaled("normals.max_incidence_deg", "surfaces seen at more than this incidence get no normal, deg (90: all)", M(normals.max_incidence_rad), kDeg));
@@ -187,6 +188,7 @@ std::vector<ConfigKey> BuildKeys() {
   k.push_back(Scaled("segment.grow_distance_m", "distance to the region's plane to join it, m", M(segment.grow_distance_m), 1.0));
   k.push_back(Integer("segment.min_region_points", "smallest initial plane", M(segment.min_region_points)));
   k.push_back(Scaled("segment.max_region_curvature", "a region whose normals turn faster than this (1/m) is curved, not a plane", M(segment.max_region_curvature), 1.0));
+  k.push_back(Scaled("segment.min_curved_turn_deg", "... along an axis across which the normals turn at least this much, deg", M(segment.min_curved_turn_rad), kDeg));
   k.push_back(Scaled("segment.merge_angle_deg", "vicinity: planes within this angle merge, deg", M(segment.merge_angle_rad), kDeg));
   k.push_back(Scaled("segment.merge_offset_m", "vicinity: ... and this offset, m", M(segment.merge_offset_m), 1.0));
   k.push_back(Scaled("segment.merge_max_rms_m", "vicinity: a merged plane's rms must stay below, m", M(segment.merge_max_rms_m), 1.0));

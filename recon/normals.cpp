@@ -83,6 +83,7 @@ Fit Solve(const Moments& m) {
 struct NeighbourFit {
   Fit fit;
   bool ok = false;
+  int points = 0;  // the neighbours given
 };
 
 NeighbourFit FitNeighbours(const Eigen::Vector3d* d, int count, const NormalOptions& o) {
@@ -101,6 +102,7 @@ NeighbourFit FitNeighbours(const Eigen::Vector3d* d, int count, const NormalOpti
     m = kept;
   }
   NeighbourFit r;
+  r.points = count;
   r.fit = f;
   r.ok = m.n >= o.min_neighbours && f.ok && f.lambda[1] >= o.min_spread_ratio * f.lambda[2];
   return r;
@@ -181,49 +183,71 @@ void OrganisedPoint(const Cloud& cloud, const NormalOptions& o, size_t i, Normal
                           (g.cols - 1) / (2 * o.half_window));
     const double gate = std::max(o.min_gate_m, o.gate_factor * o.half_window * range * step);
     const int r0 = cloud.row[i], c0 = cloud.col[i];
-    // The lattice cells (r0 + dr * rs, c0 + dc * cs) for dr in [r_lo, r_hi],
-    // dc in [c_lo, c_hi], within the depth-edge gate (scaled with the reach).
-    Eigen::Vector3d d[441];  // (2 * 10 + 1)^2: the largest window (half_window 10)
-    auto window = [&](int r_lo, int r_hi, int c_lo, int c_hi) {
-      const int reach = std::max({-r_lo, r_hi, -c_lo, c_hi});
-      const double g2 = gate * gate * reach * reach / (o.half_window * o.half_window);
-      int count = 0;
-      for (int dr = r_lo; dr <= r_hi; ++dr) {
-        const int r = r0 + dr * rs;
-        if (r < 0 || r >= g.rows) continue;
-        for (int dc = c_lo; dc <= c_hi; ++dc) {
-          const int cc = c0 + dc * cs;
-          if (cc < 0 || cc >= g.cols) continue;
-          const int32_t j = g.At(r, cc);
-          if (j < 0) continue;
-          const Eigen::Vector3d q = cloud.points[j] - c;
-          if (q.squaredNorm() <= g2) d[count++] = q;
+    const int h = o.half_window;
+    const double shift2 = o.shift_rms_m * o.shift_rms_m;
+    // The best box of lattice strides (rs, cs), its reach scaled by `scale`
+    // for the depth-edge gate; `cut` tells whether the centred box lacked
+    // cells (the grid's border, cells without a return, the depth-edge gate).
+    auto best_box = [&](int box_rs, int box_cs, double scale, bool& cut) {
+      // The lattice cells (r0 + dr * box_rs, c0 + dc * box_cs) for dr in [r_lo, r_hi],
+      // dc in [c_lo, c_hi], within the depth-edge gate (scaled with the reach).
+      Eigen::Vector3d d[441];  // (2 * 10 + 1)^2: the largest window (half_window 10)
+      auto window = [&](int r_lo, int r_hi, int c_lo, int c_hi) {
+        const int reach = std::max({-r_lo, r_hi, -c_lo, c_hi});
+        const double g2 = gate * gate * scale * scale * reach * reach / (o.half_window * o.half_window);
+        int count = 0;
+        for (int dr = r_lo; dr <= r_hi; ++dr) {
+          const int r = r0 + dr * box_rs;
+          if (r < 0 || r >= g.rows) continue;
+          for (int dc = c_lo; dc <= c_hi; ++dc) {
+            const int cc = c0 + dc * box_cs;
+            if (cc < 0 || cc >= g.cols) continue;
+            const int32_t j = g.At(r, cc);
+            if (j < 0) continue;
+            const Eigen::Vector3d q = cloud.points[j] - c;
+            if (q.squaredNorm() <= g2) d[count++] = q;
+          }
+        }
+        return FitNeighbours(d, count, o);
+      };
+      NeighbourFit best = window(-h, h, -h, h);
+      cut = best.points < (2 * h + 1) * (2 * h + 1);
+      if (o.shift_rms_m > 0 && (!best.ok || best.fit.lambda[0] > shift2)) {
+        // Not a plane within the noise: the box may straddle a crease or lie
+        // across a surface narrower than itself (a door jamb a few beams
+        // wide). Try boxes with the point on their edge, and thin ones two
+        // cells wide and twice as long, and keep the one that fits a plane
+        // best (the smallest lambda3) among those through the point, stopping
+        // at the first within the noise (the wide shifted boxes come first:
+        // more points, a steadier normal).
+        const int t = 2 * h;
+        const int candidates[8][4] = {{-h, h, -t, 0}, {-h, h, 0, t}, {-t, 0, -h, h}, {0, t, -h, h},
+                                      {-t, t, -1, 0}, {-t, t, 0, 1}, {-1, 0, -t, t}, {0, 1, -t, t}};
+        for (const auto& w : candidates) {
+          const NeighbourFit f = window(w[0], w[1], w[2], w[3]);
+          // The plane must pass through the point itself (the origin of the
+          // offsets): a box on the neighbouring surface fits that surface.
+          const bool through = std::abs(f.fit.normal.dot(f.fit.mean)) <= o.shift_rms_m;
+          if (f.ok && through && (!best.ok || f.fit.lambda[0] < best.fit.lambda[0])) best = f;
+          if (best.ok && best.fit.lambda[0] <= shift2) break;  // a plane within the noise: good enough
         }
       }
-      return FitNeighbours(d, count, o);
+      return best;
     };
-    const int h = o.half_window;
-    NeighbourFit best = window(-h, h, -h, h);
-    const double shift2 = o.shift_rms_m * o.shift_rms_m;
-    if (o.shift_rms_m > 0 && (!best.ok || best.fit.lambda[0] > shift2)) {
-      // Not a plane within the noise: the box may straddle a crease or lie
-      // across a surface narrower than itself (a door jamb a few beams
-      // wide). Try boxes with the point on their edge, and thin ones two
-      // cells wide and twice as long, and keep the one that fits a plane
-      // best (the smallest lambda3) among those through the point, stopping
-      // at the first within the noise (the wide shifted boxes come first:
-      // more points, a steadier normal).
-      const int t = 2 * h;
-      const int candidates[8][4] = {{-h, h, -t, 0}, {-h, h, 0, t}, {-t, 0, -h, h}, {0, t, -h, h},
-                                    {-t, t, -1, 0}, {-t, t, 0, 1}, {-1, 0, -t, t}, {0, 1, -t, t}};
-      for (const auto& w : candidates) {
-        const NeighbourFit f = window(w[0], w[1], w[2], w[3]);
-        // The plane must pass through the point itself (the origin of the
-        // offsets): a box on the neighbouring surface fits that surface.
-        const bool through = std::abs(f.fit.normal.dot(f.fit.mean)) <= o.shift_rms_m;
-        if (f.ok && through && (!best.ok || f.fit.lambda[0] < best.fit.lambda[0])) best = f;
-        if (best.ok && best.fit.lambda[0] <= shift2) break;  // a plane within the noise: good enough
-      }
+    bool cut = false;
+    NeighbourFit best = best_box(rs, cs, 1.0, cut);
+    // Still no plane within the noise where the box was cut short: the
+    // surface may be narrower than every box of this size (a sliver at the
+    // image's border, a face seen a few pixels wide between missing
+    // returns). The same boxes at half the strides are tried too, and kept
+    // if they find a plane within the noise. (Only where the box was cut:
+    // tried at every crease inside the grid, the smaller boxes changed the
+    // crease normals of a tilting-SICK sweep enough to send one of the
+    // registration tests' starts into a wrong alignment.)
+    if (o.half_boxes && cut && o.shift_rms_m > 0 && (!best.ok || best.fit.lambda[0] > shift2) && (rs > 1 || cs > 1)) {
+      bool small_cut = false;
+      const NeighbourFit small = best_box(std::max(1, rs / 2), std::max(1, cs / 2), 0.5, small_cut);
+      if (small.ok && small.fit.lambda[0] <= shift2) best = small;
     }
     Store(best, view, o.max_incidence_rad, out, i);
   }

@@ -43,6 +43,11 @@ struct NormalOptions {
   // (a door jamb a few beams wide), one of them lies on the point's own
   // plane. 0: off.
   double shift_rms_m = 0.006;
+  // ... and where none does and the centred box was cut short (the grid's
+  // border, missing returns, a depth edge), the same boxes at half the
+  // strides: a sliver of a surface a few pixels wide at a depth image's
+  // border has no box of the full size on it.
+  bool half_boxes = true;
   // Organised grids sampled more densely along their rows than the normal
   // box needs (the tilt rows of a stepper sweep: 0.09 deg against 0.5 deg
   // beams, and near the sensor a box widened to min_half_extent_m) are

@@ -81,12 +81,21 @@ Eigen::Vector3d ViewOf(const Cloud& c, size_t i) { return c.viewpoint.empty() ? 
 // How fast the point normals turn across a region (1/m): the slope of each
 // in-plane normal component against position along that direction, the
 // larger of the two in-plane axes. About 1 / radius on a cylinder, 0 on a
-// plane. Only points whose own neighbourhood is flat (seed quality) count: near
+// plane. An axis counts only where the normals turn by at least `min_turn`
+// (radians) across the region at that slope (its width taken as that of a
+// uniform strip, sqrt(12 var)): on a strip a few centimetres wide (a window
+// reveal cut by the image's border) the normals tilted by the creases on
+// both sides give a steep slope but no more turn than a plane's normals
+// can have; a facet of a cylinder turns by about twice the growth angle.
+// Along such an axis the points decide instead: their bow from the plane
+// (a quadratic coefficient of the distances against u significantly above
+// `quad_min`, 1/m) is a curvature of twice that coefficient.
+// Only points whose own neighbourhood is flat (seed quality) count: near
 // a crease a box straddles the next plane and tilts the normal, which on a
 // narrow plane (a door jamb) would look like curvature; a cylinder's facets
 // are flat at every point, so they still count there.
 double RegionCurvature(const Cloud& cloud, const Normals& nr, const std::vector<int32_t>& all_members,
-                       const Plane& plane, float flat) {
+                       const Plane& plane, float flat, double min_turn, double quad_min) {
   // Normals far from the plane's (beyond 25 deg) are not part of a steady
   // turn but of a box that reached across a crease: they are left out too.
   const float cos_max = static_cast<float>(std::cos(25.0 * 3.14159265358979323846 / 180.0));
@@ -119,7 +128,36 @@ double RegionCurvature(const Cloud& cloud, const Normals& nr, const std::vector<
     }
     const double n = static_cast<double>(members.size());
     const double var = suu - su * su / n;
-    if (var > 0) worst = std::max(worst, std::abs((sua - su * sa / n) / var));
+    if (!(var > 0)) continue;
+    const double slope = std::abs((sua - su * sa / n) / var);
+    if (slope * std::sqrt(12.0 * var / n) >= min_turn) {
+      worst = std::max(worst, slope);
+      continue;
+    }
+    // Little turn of the normals: a strip of a plane, or a surface curved
+    // more tightly than the normal boxes are wide (their normals smoothed
+    // flat: a 9 cm fire extinguisher). The points themselves tell: across
+    // a cylinder of radius R they bow from the plane by u^2 / (2R). A
+    // quadratic fit of the points' distances against u, its coefficient c
+    // more than three standard errors above max / 2, is curvature 2c.
+    Eigen::Matrix3d xtx = Eigen::Matrix3d::Zero();
+    Eigen::Vector3d xty = Eigen::Vector3d::Zero();
+    double yy = 0;
+    for (int32_t i : members) {
+      const Eigen::Vector3d q = cloud.points[i] - plane.centroid;
+      const double u = q.dot(e), y = q.dot(plane.normal);
+      const Eigen::Vector3d x(1.0, u, u * u);
+      xtx.noalias() += x * x.transpose();
+      xty += x * y;
+      yy += y * y;
+    }
+    if (members.size() < 10) continue;
+    const Eigen::Matrix3d inv = xtx.inverse();
+    if (!inv.allFinite()) continue;
+    const Eigen::Vector3d coef = inv * xty;
+    const double ssr = std::max(0.0, yy - coef.dot(xty));
+    const double se_c = std::sqrt(ssr / (n - 3) * inv(2, 2));
+    if (std::abs(coef[2]) - 3.0 * se_c > quad_min) worst = std::max(worst, 2.0 * std::abs(coef[2]));
   }
   return worst;
 }
@@ -192,7 +230,8 @@ std::vector<Region> GrowRegions(const Cloud& cloud, const Normals& nr, const Nei
         continue;
       }
       r.plane = FitPlane(r.sums, r.View());
-      if (RegionCurvature(cloud, nr, members, r.plane, static_cast<float>(o.seed_max_flatness)) > o.max_region_curvature) {
+      if (RegionCurvature(cloud, nr, members, r.plane, static_cast<float>(o.seed_max_flatness), o.min_curved_turn_rad,
+                          0.5 * o.max_region_curvature) > o.max_region_curvature) {
         ++curved;
         for (int32_t m : members) label[m] = kTried;
         continue;
@@ -348,6 +387,8 @@ void SegmentOptions::Check() const {
   pos(grow_angle_rad, "segment.grow_angle_deg");
   pos(grow_distance_m, "segment.grow_distance_m");
   pos(max_region_curvature, "segment.max_region_curvature");
+  if (!(min_curved_turn_rad >= 0) || !(min_curved_turn_rad < 3.14159265358979323846 / 2))
+    throw OptionError("segment.min_curved_turn_deg must be in [0, 90)");
   pos(merge_angle_rad, "segment.merge_angle_deg");
   pos(merge_offset_m, "segment.merge_offset_m");
   pos(merge_max_rms_m, "segment.merge_max_rms_m");
@@ -451,8 +492,8 @@ Segmentation SegmentPlanes(const Cloud& cloud, const Normals& nr, const SegmentO
     std::vector<int32_t> remap(planes.size(), -1);
     std::vector<Region> flat;
     for (size_t m = 0; m < planes.size(); ++m) {
-      if (RegionCurvature(cloud, nr, members[m], planes[m].plane, static_cast<float>(o.seed_max_flatness)) >
-          o.max_region_curvature) {
+      if (RegionCurvature(cloud, nr, members[m], planes[m].plane, static_cast<float>(o.seed_max_flatness),
+                          o.min_curved_turn_rad, 0.5 * o.max_region_curvature) > o.max_region_curvature) {
         ++out.stats.curved_regions;
         continue;
       }

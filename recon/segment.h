@@ -27,6 +27,13 @@ struct SegmentOptions {
   // whose normals turn faster than this (1/m) is not a plane: a radius below
   // 2 m, a pillar, an extinguisher.
   double max_region_curvature = 0.5;
+  // ... along an axis across which they turn by at least this much: a
+  // facet grown on a cylinder turns by about twice the growth angle (16
+  // deg), a strip of a plane a few centimetres wide by up to 5 deg where
+  // the boxes at its creases tilt its normals. Along an axis they turn less
+  // on, the points' own bow from the plane is the curvature (a cylinder
+  // narrower than the normal boxes, whose normals they smooth flat).
+  double min_curved_turn_rad = 6.0 * 3.14159265358979323846 / 180.0;
   // Stage 2, vicinity: planes this alike merge (least-squares refit after).
   double merge_angle_rad = 3.0 * 3.14159265358979323846 / 180.0;
   double merge_offset_m = 0.04;

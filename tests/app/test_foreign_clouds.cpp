@@ -131,13 +131,12 @@ struct Pooled {
 // person holding it), looking at 1 m. Each view is its own organised PCD,
 // reconstructed by the CLI, and the views are scored together.
 //
-// Known gap (issue 3): 63 of the 69 planes are found (91.3%, floor 95%);
+// Known gap (issue 3): 64 of the 69 planes are found (92.8%, floor 95%);
 // every other floor is met. Missed: the window's head and sill seen from
 // 4.1 m at 82 deg incidence (3 to 4 pixel rows each, under 9 cm of depth
-// noise along the rays), the pillar's south face seen at 88 deg, and three
-// faces cut by a view's border to slivers a few pixels wide (the west
-// reveal, the glass, the desk's west side): their boxes reach onto the
-// planes beside them, and what grows on them is taken for curved.
+// noise along the rays), the west reveal from the same view (76 deg), the
+// pillar's south face seen at 88 deg, and the glass as a strip 4 pixels
+// wide at one view's border.
 TEST(ForeignClouds, DepthCameraViewsFromAroundAnOfficeAreScoredTogether) {
   const sim::Scene scene = sim::LoadScene(std::string(ENVRECON_SOURCE_DIR) + "/scenes/office_room.yaml");
   const GroundTruth gt = sim::SceneGroundTruth(scene);
@@ -176,7 +175,7 @@ TEST(ForeignClouds, DepthCameraViewsFromAroundAnOfficeAreScoredTogether) {
     pooled.Add(s);
   }
   std::printf("all %zu views: ", views.size());
-  ExpectGeometryFloors(pooled.all, 60, 0.91, &gt);
+  ExpectGeometryFloors(pooled.all, 60, 0.92, &gt);
 }
 
 // Two stations' spherical scans of `scene`, shuffled together into one
@@ -208,17 +207,18 @@ TEST(ForeignClouds, AnUnorganisedTwoStationTlsPlyOfAnOfficeMeetsTheGeometryFloor
 // A third indoor scene: a corridor unlike the CARTIF one (`envrecon scene
 // generate`: 14 m, five door recesses, two pillars, four free-form objects).
 //
-// Known gap (issue 3): 18 of 21 planes (85.7%, floor 95%); every other floor
-// is met. Missed: two door jambs and a pillar's side, each seen from the
-// nearer station at about 85 deg incidence (three scan columns across a
+// Known gap (issue 3): 19 of 21 planes (90.5%, floor 95%); every other floor
+// is met. Missed: a door jamb and a pillar's side, both seen from the
+// nearer station at about 85 deg incidence (three scan columns across the
 // jamb), whose points near their creases go to the perpendicular planes
-// beside them, leaving less than the 80% overlap of a correct detection.
+// beside them (32% and 22% of their points: below the 80% overlap of a
+// correct detection).
 TEST(ForeignClouds, AnUnorganisedTwoStationTlsPlyOfAGeneratedCorridorIsScored) {
   sim::CorridorSpec spec;
   spec.length_m = 14, spec.width_m = 2.4, spec.doors = 5, spec.pillars = 2, spec.clutter = 4;
   const sim::Scene scene = sim::GenerateCorridor(spec, 4);
   const GroundTruth gt = sim::SceneGroundTruth(scene);
-  ExpectGeometryFloors(ReconstructTlsPly(scene, gt), 20, 0.85, &gt);
+  ExpectGeometryFloors(ReconstructTlsPly(scene, gt), 20, 0.90, &gt);
 }
 
 }  // namespace

@@ -5,9 +5,13 @@
 
 #include "eval/segmentation_metrics.h"
 #include "recon/cloud.h"
+#include "recon/cloud_io.h"
 #include "recon/reconstruct.h"
 #include "recon/vrml.h"
+#include "sim/range_sensors.h"
+#include "sim/scene_io.h"
 #include "sim/simulate.h"
+#include "tests/support/foreign_clouds.h"
 #include "tests/support/test_support.h"
 
 namespace envrecon {
@@ -124,6 +128,69 @@ TEST(Segment, TwoCoplanarPiecesAreOnePlaneAndACylinderIsNone) {
       "stations:\n  - {name: s0, position: [0, 0, 0]}\n";
   const Scanned s = Scan(yaml, 0.005);
   ASSERT_EQ(s.ds.truth->planes.size(), 1u);  // the two pieces share the plane x = 3
+  const ReconResult r = Reconstruct(s.cloud, ReconOptions{});
+  const eval::HooverScore h =
+      eval::ScoreSegmentation(*s.ds.truth, s.truth, s.cloud.points, r.segmentation.label, r.segmentation.planes);
+  EXPECT_EQ(h.correct, 1);
+  EXPECT_EQ(r.segmentation.planes.size(), 1u);
+  EXPECT_GT(h.free_form, 1000);
+  EXPECT_LT(double(h.free_form_on_planes) / h.free_form, 0.02);
+}
+
+// A depth camera's view of the office whose right border cuts the window's
+// west reveal (facing the camera at 36 deg, 2.7 m off) to a sliver 0 to 12
+// pixels wide: 1286 returns, a true plane by the 300-return rule. Its
+// centred boxes reach onto the north wall and the glass; boxes at half the
+// strides find the sliver's own plane, and across its few centimetres the
+// crease-tilted normals turn by less than a curved surface's would. Without
+// either, the reveal is lost.
+TEST(Segment, ASliverCutByTheImageBorderIsStillAPlane) {
+  const sim::Scene scene = sim::LoadScene(std::string(ENVRECON_SOURCE_DIR) + "/scenes/office_room.yaml");
+  const GroundTruth gt = sim::SceneGroundTruth(scene);
+  const Eigen::Vector3d eye(4.2, 3.0, 1.5);
+  const sim::RangeImage img = sim::RenderDepthCamera(scene, test::LookAt(eye, {1.2, 3.0, 1.0}), {}, 109);
+  test::TempDir tmp;
+  test::WriteFile(tmp / "view.pcd", test::PcdOfGrid(img.rows, img.cols, img.points, "binary", eye));
+  const Cloud cloud = ReadCloudFile(tmp / "view.pcd");
+  std::vector<int32_t> truth;
+  for (size_t k = 0; k < img.points.size(); ++k)
+    if (img.points[k].allFinite()) truth.push_back(img.surface[k]);
+  ASSERT_EQ(truth.size(), cloud.size());
+  int reveal = -1;
+  for (const auto& p : gt.planes)
+    if (p.name == "window_reveal_w") reveal = p.id;
+  ASSERT_GE(reveal, 0);
+  auto found = [&](const ReconOptions& o) {
+    const ReconResult r = Reconstruct(cloud, o);
+    const eval::HooverScore h = eval::ScoreSegmentation(gt, truth, cloud.points, r.segmentation.label, r.segmentation.planes);
+    EXPECT_EQ(h.free_form_on_planes, 0);
+    for (const auto& m : h.matches)
+      if (m.true_plane == reveal) {
+        EXPECT_LT(m.normal_error_rad, 1.0 * kDeg);
+        return true;
+      }
+    return false;
+  };
+  EXPECT_TRUE(found(ReconOptions{}));
+  ReconOptions full_boxes_only, any_turn_curved;
+  full_boxes_only.normals.half_boxes = false;
+  any_turn_curved.segment.min_curved_turn_rad = 0;
+  EXPECT_FALSE(found(full_boxes_only));
+  EXPECT_FALSE(found(any_turn_curved));
+}
+
+// A cylinder narrower than the normal boxes (the corridor's 9 cm fire
+// extinguisher, 1.4 m from the scanner): the boxes smooth its normals so
+// they turn by only a few degrees across a facet, which would pass for the
+// strip of a plane; the points' own bow from the facet's plane (2 to 14 mm
+// across 4 to 10 cm) marks it curved, and nothing of it becomes a plane.
+TEST(Segment, ACylinderNarrowerThanTheNormalBoxesIsNone) {
+  const std::string yaml =
+      "envrecon_scene: 1\nname: t\nmaterials:\n  - {name: m, reflectivity: 0.6}\nobjects:\n"
+      "  - {type: polygon, name: wall, material: m, vertices: [[3, -2, -1], [3, 2, -1], [3, 2, 1.5], [3, -2, 1.5]]}\n"
+      "  - {type: cylinder, name: c, material: m, base: [1.4, 0.3, -0.6], radius: 0.09, height: 0.5}\n"
+      "stations:\n  - {name: s0, position: [0, 0, 0]}\n";
+  const Scanned s = Scan(yaml, 0.005, 1000);  // the paper's 0.09 deg steps
   const ReconResult r = Reconstruct(s.cloud, ReconOptions{});
   const eval::HooverScore h =
       eval::ScoreSegmentation(*s.ds.truth, s.truth, s.cloud.points, r.segmentation.label, r.segmentation.planes);
