@@ -119,6 +119,18 @@ TEST(Segment, ABoxRoomBecomesItsFivePlanesWithTheRightParameters) {
   EXPECT_LE(st.final_discarded, st.initial_discarded);
 }
 
+// The scan's one true plane found, and nothing else: the free-form
+// returns (over a thousand) stay off planes.
+void ExpectOnlyThePlane(const Scanned& s) {
+  const ReconResult r = Reconstruct(s.cloud, ReconOptions{});
+  const eval::HooverScore h =
+      eval::ScoreSegmentation(*s.ds.truth, s.truth, s.cloud.points, r.segmentation.label, r.segmentation.planes);
+  EXPECT_EQ(h.correct, 1);
+  EXPECT_EQ(r.segmentation.planes.size(), 1u);
+  EXPECT_GT(h.free_form, 1000);
+  EXPECT_LT(double(h.free_form_on_planes) / h.free_form, 0.02);
+}
+
 TEST(Segment, TwoCoplanarPiecesAreOnePlaneAndACylinderIsNone) {
   const std::string yaml =
       "envrecon_scene: 1\nname: t\nmaterials:\n  - {name: m, reflectivity: 0.6}\nobjects:\n"
@@ -128,13 +140,7 @@ TEST(Segment, TwoCoplanarPiecesAreOnePlaneAndACylinderIsNone) {
       "stations:\n  - {name: s0, position: [0, 0, 0]}\n";
   const Scanned s = Scan(yaml, 0.005);
   ASSERT_EQ(s.ds.truth->planes.size(), 1u);  // the two pieces share the plane x = 3
-  const ReconResult r = Reconstruct(s.cloud, ReconOptions{});
-  const eval::HooverScore h =
-      eval::ScoreSegmentation(*s.ds.truth, s.truth, s.cloud.points, r.segmentation.label, r.segmentation.planes);
-  EXPECT_EQ(h.correct, 1);
-  EXPECT_EQ(r.segmentation.planes.size(), 1u);
-  EXPECT_GT(h.free_form, 1000);
-  EXPECT_LT(double(h.free_form_on_planes) / h.free_form, 0.02);
+  ExpectOnlyThePlane(s);
 }
 
 // A depth camera's view of the office whose right border cuts the window's
@@ -191,13 +197,7 @@ TEST(Segment, ACylinderNarrowerThanTheNormalBoxesIsNone) {
       "  - {type: cylinder, name: c, material: m, base: [1.4, 0.3, -0.6], radius: 0.09, height: 0.5}\n"
       "stations:\n  - {name: s0, position: [0, 0, 0]}\n";
   const Scanned s = Scan(yaml, 0.005, 1000);  // the paper's 0.09 deg steps
-  const ReconResult r = Reconstruct(s.cloud, ReconOptions{});
-  const eval::HooverScore h =
-      eval::ScoreSegmentation(*s.ds.truth, s.truth, s.cloud.points, r.segmentation.label, r.segmentation.planes);
-  EXPECT_EQ(h.correct, 1);
-  EXPECT_EQ(r.segmentation.planes.size(), 1u);
-  EXPECT_GT(h.free_form, 1000);
-  EXPECT_LT(double(h.free_form_on_planes) / h.free_form, 0.02);
+  ExpectOnlyThePlane(s);
 }
 
 TEST(Segment, EmptyAndTinyCloudsFailHonestly) {
