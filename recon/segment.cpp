@@ -138,8 +138,10 @@ double RegionCurvature(const Cloud& cloud, const Normals& nr, const std::vector<
     // more tightly than the normal boxes are wide (their normals smoothed
     // flat: a 9 cm fire extinguisher). The points themselves tell: across
     // a cylinder of radius R they bow from the plane by u^2 / (2R). A
-    // quadratic fit of the points' distances against u, its coefficient c
-    // more than three standard errors above max / 2, is curvature 2c.
+    // quadratic fit of the points' distances against u whose coefficient c
+    // lies more than three standard errors above quad_min is a curvature
+    // 1/R = 2c.
+    if (members.size() < 10) continue;
     Eigen::Matrix3d xtx = Eigen::Matrix3d::Zero();
     Eigen::Vector3d xty = Eigen::Vector3d::Zero();
     double yy = 0;
@@ -151,7 +153,6 @@ double RegionCurvature(const Cloud& cloud, const Normals& nr, const std::vector<
       xty += x * y;
       yy += y * y;
     }
-    if (members.size() < 10) continue;
     const Eigen::Matrix3d inv = xtx.inverse();
     if (!inv.allFinite()) continue;
     const Eigen::Vector3d coef = inv * xty;
