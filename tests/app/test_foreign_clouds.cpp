@@ -212,7 +212,8 @@ TEST(ForeignClouds, AnUnorganisedTwoStationTlsPlyOfAnOfficeMeetsTheGeometryFloor
 // nearer station at about 85 deg incidence (three scan columns across the
 // jamb), whose points near their creases go to the perpendicular planes
 // beside them (32% and 22% of their points: below the 80% overlap of a
-// correct detection).
+// correct detection); the two also lie parallel 2 cm apart on opposite
+// walls, within the 4 cm vicinity merge, and become one plane.
 TEST(ForeignClouds, AnUnorganisedTwoStationTlsPlyOfAGeneratedCorridorIsScored) {
   sim::CorridorSpec spec;
   spec.length_m = 14, spec.width_m = 2.4, spec.doors = 5, spec.pillars = 2, spec.clutter = 4;
