@@ -548,14 +548,20 @@ namespace {
 uint64_t VoxelKey(const Eigen::Vector3i& c) {
   return (static_cast<uint64_t>(c.x()) << 42) | (static_cast<uint64_t>(c.y()) << 21) | static_cast<uint64_t>(c.z());
 }
+// Fibonacci hashing (Knuth, TAOCP vol. 3, 6.4): the key times 2^64 / phi,
+// its high bits folded onto the table.
+uint64_t SlotOf(uint64_t key, uint64_t mask) { return ((key * 0x9E3779B97F4A7C15ull) >> 32) & mask; }
 }  // namespace
 
 int32_t VoxelCloud::Find(const Eigen::Vector3i& c) const {
   constexpr int kAxis = 1 << 21;
   if ((c.array() < 0).any() || (c.array() >= kAxis).any()) return -1;
-  const uint64_t key = VoxelKey(c);
-  const auto it = std::lower_bound(by_key.begin(), by_key.end(), std::make_pair(key, int32_t{-1}));
-  return it != by_key.end() && it->first == key ? it->second : -1;
+  if (slots.empty()) return -1;
+  const uint64_t key = VoxelKey(c), mask = slots.size() - 1;
+  for (uint64_t s = SlotOf(key, mask);; s = (s + 1) & mask) {
+    if (slots[s].second < 0) return -1;
+    if (slots[s].first == key) return slots[s].second;
+  }
 }
 
 VoxelCloud ReduceToVoxels(const Cloud& cloud, double voxel_m) {
@@ -604,9 +610,16 @@ VoxelCloud ReduceToVoxels(const Cloud& cloud, double voxel_m) {
     const uint64_t key = keys[first[v].second].first;
     out.cell.emplace_back(static_cast<int>(key >> 42), static_cast<int>((key >> 21) & (kAxis - 1)),
                           static_cast<int>(key & (kAxis - 1)));
-    out.by_key.push_back({key, static_cast<int32_t>(v)});
   }
-  std::sort(out.by_key.begin(), out.by_key.end());
+  size_t size = 16;
+  while (size < 2 * out.cell.size()) size *= 2;
+  out.slots.assign(size, {0, -1});
+  for (size_t v = 0; v < out.cell.size(); ++v) {
+    const uint64_t key = VoxelKey(out.cell[v]);
+    uint64_t s = SlotOf(key, size - 1);
+    while (out.slots[s].second >= 0) s = (s + 1) & (size - 1);
+    out.slots[s] = {key, static_cast<int32_t>(v)};
+  }
   out.cloud.grid_id.assign(out.cloud.size(), -1);
   return out;
 }
@@ -631,8 +644,17 @@ Segmentation CarryToPoints(const Cloud& cloud, const VoxelCloud& voxels, const S
   const size_t planes = vs.planes.size();
   std::vector<PlaneSums> sums(planes);
   std::vector<Eigen::Vector3d> views(planes, Eigen::Vector3d::Zero());
-  // Per voxel, the planes of it and of the 26 voxels around it.
+  // Per voxel the 26 around it (-1: empty), looked up once.
   const size_t nv = voxels.cloud.size();
+  std::vector<std::array<int32_t, 26>> around(nv);
+  for (size_t v = 0; v < nv; ++v) {
+    int k = 0;
+    for (int dx = -1; dx <= 1; ++dx)
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dz = -1; dz <= 1; ++dz)
+          if (dx || dy || dz) around[v][k++] = voxels.Find(voxels.cell[v] + Eigen::Vector3i(dx, dy, dz));
+  }
+  // Per voxel, the planes of it and of the 26 voxels around it.
   std::vector<std::array<int32_t, 4>> near(nv);
   for (size_t v = 0; v < nv; ++v) {
     auto& c = near[v];
@@ -645,13 +667,8 @@ Segmentation CarryToPoints(const Cloud& cloud, const VoxelCloud& voxels, const S
       if (found < 4) c[found++] = l;
     };
     add(vs.label[v]);
-    for (int dx = -1; dx <= 1; ++dx)
-      for (int dy = -1; dy <= 1; ++dy)
-        for (int dz = -1; dz <= 1; ++dz)
-          if (dx || dy || dz) {
-            const int32_t w = voxels.Find(voxels.cell[v] + Eigen::Vector3i(dx, dy, dz));
-            if (w >= 0) add(vs.label[w]);
-          }
+    for (int32_t w : around[v])
+      if (w >= 0) add(vs.label[w]);
   }
   for (size_t i = 0; i < n; ++i) {
     int32_t best = -1;

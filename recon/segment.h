@@ -87,10 +87,11 @@ struct VoxelCloud {
   Cloud cloud;                   // the centroids
   std::vector<int32_t> voxel_of; // per input point: its voxel (index into cloud.points)
   std::vector<int32_t> count;    // per voxel: its points
-  // Per voxel its integer cell (x, y, z in voxel units), and the voxels
-  // sorted by cell for lookups.
+  // Per voxel its integer cell (x, y, z in voxel units), and an open-
+  // addressing hash table of the cells for lookups (a power of two slots,
+  // at most half full; voxel -1: an empty slot).
   std::vector<Eigen::Vector3i> cell;
-  std::vector<std::pair<uint64_t, int32_t>> by_key;
+  std::vector<std::pair<uint64_t, int32_t>> slots;
   int32_t Find(const Eigen::Vector3i& c) const;  // -1 where empty
 };
 VoxelCloud ReduceToVoxels(const Cloud& cloud, double voxel_m);
