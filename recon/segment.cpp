@@ -678,10 +678,82 @@ Segmentation CarryToPoints(const Cloud& cloud, const VoxelCloud& voxels, const S
       const double d = std::abs(vs.planes[l].Distance(cloud.points[i]));
       if (d <= best_d) best_d = d, best = l;
     }
-    if (best < 0) continue;
     out.label[i] = best;
-    sums[best].Add(cloud.points[i]);
-    views[best] += ViewOf(cloud, i);
+  }
+  // Where two planes meet, the voxels across the crease hold points of both
+  // faces but carry one label, often the larger plane's for a voxel or two
+  // (their centroids lie between the faces): a point of the other face there
+  // may have no voxel of its own plane around it. Planes spread from the
+  // labels of the points: a point moves to a plane held by points of its
+  // own or the 26 neighbouring voxels that it lies closer to (a discarded
+  // one: within reassign_distance_m), one voxel further per pass.
+  // A point that fits its plane within the noise stays: at an inside corner
+  // the returns within a millimetre or two of the crease lie as close to
+  // either plane.
+  std::vector<double> sq(planes, 0.0), cnt(planes, 0.0);
+  for (size_t i = 0; i < n; ++i)
+    if (out.label[i] >= 0) {
+      const double d = vs.planes[out.label[i]].Distance(cloud.points[i]);
+      sq[out.label[i]] += d * d, cnt[out.label[i]] += 1;
+    }
+  std::vector<double> stay(planes);
+  for (size_t k = 0; k < planes; ++k) stay[k] = 2.0 * std::sqrt(sq[k] / std::max(1.0, cnt[k]));
+  std::vector<std::array<int32_t, 4>> held(nv);
+  std::vector<std::array<int32_t, 6>> candidates(nv);
+  for (int pass = 0; pass < o.boundary_passes; ++pass) {
+    for (auto& h : held) h.fill(-1);
+    for (size_t i = 0; i < n; ++i) {
+      const int32_t l = out.label[i];
+      if (l < 0) continue;
+      auto& h = held[voxels.voxel_of[i]];
+      for (auto& e : h) {
+        if (e == l) break;
+        if (e < 0) {
+          e = l;
+          break;
+        }
+      }
+    }
+    for (size_t v = 0; v < nv; ++v) {
+      auto& c = candidates[v];
+      c.fill(-1);
+      int found = 0;
+      auto add_all = [&](int32_t w) {
+        for (int32_t l : held[w]) {
+          if (l < 0) return;
+          bool seen = false;
+          for (int k = 0; k < found && !seen; ++k) seen = c[k] == l;
+          if (!seen && found < 6) c[found++] = l;
+        }
+      };
+      add_all(static_cast<int32_t>(v));
+      for (int32_t w : around[v])
+        if (w >= 0) add_all(w);
+    }
+    std::vector<int32_t> next = out.label;
+    size_t moved = 0;
+    for (size_t i = 0; i < n; ++i) {
+      const int32_t l = out.label[i];
+      double best_d = o.reassign_distance_m;
+      if (l >= 0) {
+        best_d = std::abs(vs.planes[l].Distance(cloud.points[i]));
+        if (best_d <= stay[l]) continue;
+      }
+      for (int32_t m : candidates[voxels.voxel_of[i]]) {
+        if (m < 0) break;
+        const double d = std::abs(vs.planes[m].Distance(cloud.points[i]));
+        if (d < best_d) best_d = d, next[i] = m;
+      }
+      moved += next[i] != l;
+    }
+    out.label.swap(next);
+    if (!moved) break;
+  }
+  for (size_t i = 0; i < n; ++i) {
+    const int32_t l = out.label[i];
+    if (l < 0) continue;
+    sums[l].Add(cloud.points[i]);
+    views[l] += ViewOf(cloud, i);
   }
   // Ids by decreasing point count, as SegmentPlanes gives them; a plane left
   // without points is dropped.

@@ -52,7 +52,9 @@ struct SegmentOptions {
   double voxel_m = 0.03;
   // ... then, where two planes meet, points move to the neighbouring plane
   // they lie closer to (within reassign_distance_m), for at most this many
-  // passes (one neighbour per pass; 0: off).
+  // passes (one neighbour per pass; 0: off). Unorganised clouds: the same
+  // once more on the points carried back, one voxel per pass, where a point
+  // lies off its plane by more than twice the plane's rms.
   int boundary_passes = 4;
   int knn = 8;                         // unorganised clouds: graph neighbours
   void Check() const;                  // throws OptionError
@@ -99,9 +101,11 @@ VoxelCloud ReduceToVoxels(const Cloud& cloud, double voxel_m);
 // A segmentation of the voxels carried back to the points: a point takes
 // the nearest of the planes of its voxel and the 26 around it, when it lies
 // within reassign_distance_m of it (so labels settle at creases and cover
-// voxels that were discarded as a whole); the
-// planes are refitted on their points and the Table I counts given in points
-// (a stage's discarded points: those of its discarded voxels).
+// voxels that were discarded as a whole); then, for up to boundary_passes
+// passes, planes spread from the points' labels to the points one voxel on
+// that lie closer to them; the planes are refitted on their points and the
+// Table I counts given in points (a stage's discarded points: those of its
+// discarded voxels).
 Segmentation CarryToPoints(const Cloud& cloud, const VoxelCloud& voxels, const Segmentation& voxel_segmentation,
                            const SegmentOptions& options);
 

@@ -206,20 +206,17 @@ TEST(ForeignClouds, AnUnorganisedTwoStationTlsPlyOfAnOfficeMeetsTheGeometryFloor
 
 // A third indoor scene: a corridor unlike the CARTIF one (`envrecon scene
 // generate`: 14 m, five door recesses, two pillars, four free-form objects).
-//
-// Known gap (issue 3): 19 of 21 planes (90.5%, floor 95%); every other floor
-// is met. Missed: a door jamb and a pillar's side, both seen from the
-// nearer station at about 85 deg incidence (three scan columns across the
-// jamb), whose points near their creases go to the perpendicular planes
-// beside them (32% and 22% of their points: below the 80% overlap of a
-// correct detection); the two also lie parallel 2 cm apart on opposite
-// walls, within the 4 cm vicinity merge, and become one plane.
+// 20 of its 21 planes are found (95.2%). The pillar's side seen at 85 deg
+// from the nearer station needs the planes carried back from the voxels to
+// spread to the crease (CarryToPoints): without, 22% of its points stay on
+// the perpendicular face and it is missed. Still missed: a door jamb seen
+// three scan columns across, two thirds of its returns discarded.
 TEST(ForeignClouds, AnUnorganisedTwoStationTlsPlyOfAGeneratedCorridorIsScored) {
   sim::CorridorSpec spec;
   spec.length_m = 14, spec.width_m = 2.4, spec.doors = 5, spec.pillars = 2, spec.clutter = 4;
   const sim::Scene scene = sim::GenerateCorridor(spec, 4);
   const GroundTruth gt = sim::SceneGroundTruth(scene);
-  ExpectGeometryFloors(ReconstructTlsPly(scene, gt), 20, 0.90, &gt);
+  ExpectGeometryFloors(ReconstructTlsPly(scene, gt), 20, 0.95, &gt);
 }
 
 }  // namespace

@@ -311,6 +311,61 @@ TEST(Voxels, CarryToPointsPicksTheNearestPlaneAround) {
   EXPECT_EQ(s.planes.size(), 2u);
 }
 
+// At a crease the voxels beside it may all carry the other plane's label
+// (their centroids lie between the faces), so a point of this face has none
+// of its own plane's voxels around it. Planes spread from their points' labels
+// one voxel per pass; a point that fits its plane within the noise stays.
+TEST(Voxels, CarriedPlanesSpreadFromTheirPointsToTheCrease) {
+  Cloud c;
+  // 5 cm voxels; the face x = 0 (z from 0.03 to 0.3) meets the floor z = 0
+  // (x from 0.01 to 0.3), both 4 cm deep in y.
+  for (double y : {0.01, 0.02, 0.03, 0.04}) {
+    for (double z = 0.03; z < 0.3; z += 0.01) c.points.push_back({0.0, y, z});
+    for (double x = 0.01; x < 0.3; x += 0.01) c.points.push_back({x, y, 0.0});
+  }
+  c.viewpoint.assign(c.size(), Eigen::Vector3d(1, 0, 1));
+  c.grid_id.assign(c.size(), -1);
+  const VoxelCloud v = ReduceToVoxels(c, 0.05);
+  Segmentation vs;
+  vs.success = true;
+  Plane x0, z0;
+  x0.normal = Eigen::Vector3d::UnitX(), x0.d = 0;
+  z0.normal = Eigen::Vector3d::UnitZ(), z0.d = 0;
+  vs.planes = {x0, z0};
+  // The face's voxels up to 10 cm high went to the floor's plane.
+  vs.label.resize(v.cloud.size());
+  for (size_t k = 0; k < v.cloud.size(); ++k) vs.label[k] = v.cell[k].z() >= 2 ? 0 : 1;
+  vs.initial_label = vs.label;
+  SegmentOptions with, without;
+  without.boundary_passes = 0;
+  const Segmentation a = CarryToPoints(c, v, vs, with), b = CarryToPoints(c, v, vs, without);
+  ASSERT_EQ(a.planes.size(), 2u);
+  ASSERT_EQ(b.planes.size(), 2u);
+  // Which label is the face's, and how many of its points low down (3 and 4
+  // cm above the floor, in the crease's voxel row: none of the face's
+  // voxels around them) have it.
+  auto low_on_face = [&](const Segmentation& s) {
+    const int32_t face = std::abs(s.planes[0].normal.x()) > 0.9 ? 0 : 1;
+    int on = 0, low = 0;
+    for (size_t i = 0; i < c.size(); ++i)
+      if (c.points[i].x() == 0.0 && c.points[i].z() < 0.045) ++low, on += s.label[i] == face;
+    EXPECT_EQ(low, 8);
+    return on;
+  };
+  EXPECT_EQ(low_on_face(b), 0);  // carried by voxels alone: on the floor's plane
+  EXPECT_EQ(low_on_face(a), 8);  // spread from the points above
+  // The floor's points stay on the floor, the one beside the crease
+  // included; the face's point 4 cm up, beyond the reassignment distance of
+  // the floor's plane that its voxels carry, was discarded, and now joins.
+  const int32_t floor = std::abs(a.planes[0].normal.z()) > 0.9 ? 0 : 1;
+  for (size_t i = 0; i < c.size(); ++i)
+    if (c.points[i].z() == 0.0) {
+      EXPECT_EQ(a.label[i], floor) << c.points[i].transpose();
+    }
+  EXPECT_EQ(b.stats.final_discarded, 4);
+  EXPECT_EQ(a.stats.final_discarded, 0);
+}
+
 // Where two planes meet, the boundary settles at the crease: a box room's
 // walls get the points that lie on them.
 TEST(Segment, BoundariesSettleAtTheCrease) {
