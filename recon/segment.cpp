@@ -89,7 +89,12 @@ Eigen::Vector3d ViewOf(const Cloud& c, size_t i) { return c.viewpoint.empty() ? 
 // can have; a facet of a cylinder turns by about twice the growth angle.
 // Along such an axis the points decide instead: their bow from the plane
 // (a quadratic coefficient of the distances against u significantly above
-// `quad_min`, 1/m) is a curvature of twice that coefficient.
+// `quad_min`, 1/m) is a curvature of twice that coefficient. Along an axis
+// the normals do turn on, the points must bow too (at least half as much as
+// that turn means): a door jamb 20 cm deep, whose normal neighbourhoods
+// reach the wall and the door, turns by up to 15 deg and lies flat.
+// Points off the plane by more than three robust deviations of the region's
+// distances are left out of both (voxel centroids averaged across a crease).
 // Only points whose own neighbourhood is flat (seed quality) count: near
 // a crease a box straddles the next plane and tilts the normal, which on a
 // narrow plane (a door jamb) would look like curvature; a cylinder's facets
@@ -111,6 +116,25 @@ double RegionCurvature(const Cloud& cloud, const Normals& nr, const std::vector<
   }
   if (members.size() < 10)
     for (size_t k = 0; k < all_members.size(); k += stride) members.push_back(all_members[k]);
+  // Points far off the plane for its spread (beyond 3 robust standard
+  // deviations of the distances, 1.4826 MAD) are not part of a smooth bow:
+  // at a crease between an unorganised cloud's planes the voxel centroids
+  // average both faces and lie a centimetre or two off either.
+  {
+    std::vector<double> dist;
+    dist.reserve(members.size());
+    for (int32_t i : members) dist.push_back(plane.Distance(cloud.points[i]));
+    std::vector<double> tmp = dist;
+    std::nth_element(tmp.begin(), tmp.begin() + tmp.size() / 2, tmp.end());
+    const double med = tmp[tmp.size() / 2];
+    for (double& t : tmp) t = std::abs(t - med);
+    std::nth_element(tmp.begin(), tmp.begin() + tmp.size() / 2, tmp.end());
+    const double gate = 3.0 * 1.4826 * tmp[tmp.size() / 2];
+    std::vector<int32_t> kept;
+    for (size_t k = 0; k < members.size(); ++k)
+      if (std::abs(dist[k] - med) <= gate) kept.push_back(members[k]);
+    if (kept.size() >= 10) members.swap(kept);
+  }
   Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
   for (int32_t i : members) {
     const Eigen::Vector3d q = cloud.points[i] - plane.centroid;
@@ -130,35 +154,45 @@ double RegionCurvature(const Cloud& cloud, const Normals& nr, const std::vector<
     const double var = suu - su * su / n;
     if (!(var > 0)) continue;
     const double slope = std::abs((sua - su * sa / n) / var);
+    // The points themselves: across a cylinder of radius R they bow from the
+    // plane by u^2 / (2R). A quadratic fit of their distances against u
+    // gives the coefficient c (1/R = 2c) and its standard error.
+    double c = 0, se_c = -1;
+    if (members.size() >= 10) {
+      Eigen::Matrix3d xtx = Eigen::Matrix3d::Zero();
+      Eigen::Vector3d xty = Eigen::Vector3d::Zero();
+      double yy = 0;
+      for (int32_t i : members) {
+        const Eigen::Vector3d q = cloud.points[i] - plane.centroid;
+        const double u = q.dot(e), y = q.dot(plane.normal);
+        const Eigen::Vector3d x(1.0, u, u * u);
+        xtx.noalias() += x * x.transpose();
+        xty += x * y;
+        yy += y * y;
+      }
+      const Eigen::Matrix3d inv = xtx.inverse();
+      if (inv.allFinite()) {
+        const Eigen::Vector3d coef = inv * xty;
+        const double ssr = std::max(0.0, yy - coef.dot(xty));
+        c = std::abs(coef[2]);
+        se_c = std::sqrt(ssr / (n - 3) * inv(2, 2));
+      }
+    }
     if (slope * std::sqrt(12.0 * var / n) >= min_turn) {
+      // The normals turn, but where the points are flat (a bow under half
+      // of what that turn means, beyond three standard errors) the turn
+      // is the boxes at a narrow plane's creases (a door jamb 20 cm deep
+      // whose neighbourhoods reach the wall on one side and the door on
+      // the other), not a curved surface.
+      if (se_c >= 0 && c + 3.0 * se_c < 0.25 * slope) continue;
       worst = std::max(worst, slope);
       continue;
     }
     // Little turn of the normals: a strip of a plane, or a surface curved
     // more tightly than the normal boxes are wide (their normals smoothed
-    // flat: a 9 cm fire extinguisher). The points themselves tell: across
-    // a cylinder of radius R they bow from the plane by u^2 / (2R). A
-    // quadratic fit of the points' distances against u whose coefficient c
-    // lies more than three standard errors above quad_min is a curvature
-    // 1/R = 2c.
-    if (members.size() < 10) continue;
-    Eigen::Matrix3d xtx = Eigen::Matrix3d::Zero();
-    Eigen::Vector3d xty = Eigen::Vector3d::Zero();
-    double yy = 0;
-    for (int32_t i : members) {
-      const Eigen::Vector3d q = cloud.points[i] - plane.centroid;
-      const double u = q.dot(e), y = q.dot(plane.normal);
-      const Eigen::Vector3d x(1.0, u, u * u);
-      xtx.noalias() += x * x.transpose();
-      xty += x * y;
-      yy += y * y;
-    }
-    const Eigen::Matrix3d inv = xtx.inverse();
-    if (!inv.allFinite()) continue;
-    const Eigen::Vector3d coef = inv * xty;
-    const double ssr = std::max(0.0, yy - coef.dot(xty));
-    const double se_c = std::sqrt(ssr / (n - 3) * inv(2, 2));
-    if (std::abs(coef[2]) - 3.0 * se_c > quad_min) worst = std::max(worst, 2.0 * std::abs(coef[2]));
+    // flat: a 9 cm fire extinguisher). The points decide: a coefficient
+    // more than three standard errors above quad_min is a curvature.
+    if (se_c >= 0 && c - 3.0 * se_c > quad_min) worst = std::max(worst, 2.0 * c);
   }
   return worst;
 }

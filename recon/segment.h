@@ -32,7 +32,8 @@ struct SegmentOptions {
   // deg), a strip of a plane a few centimetres wide by up to 5 deg where
   // the boxes at its creases tilt its normals. Along an axis they turn less
   // on, the points' own bow from the plane is the curvature (a cylinder
-  // narrower than the normal boxes, whose normals they smooth flat).
+  // narrower than the normal boxes, whose normals they smooth flat); along
+  // an axis they do turn on, the points must bow as well.
   double min_curved_turn_rad = 6.0 * 3.14159265358979323846 / 180.0;
   // Stage 2, vicinity: planes this alike merge (least-squares refit after).
   double merge_angle_rad = 3.0 * 3.14159265358979323846 / 180.0;

@@ -366,6 +366,44 @@ TEST(Voxels, CarriedPlanesSpreadFromTheirPointsToTheCrease) {
   EXPECT_EQ(a.stats.final_discarded, 0);
 }
 
+// A door recess 20 cm deep seen by a terrestrial laser scanner 3 m along the
+// wall, as an unorganised cloud (a binary PLY): the normals of the jamb's
+// voxels reach the wall on one side and the door on the other, so across its
+// 20 cm they turn by more than a curved surface's would; its points lie flat
+// (no bow), so the jamb is a plane.
+TEST(Segment, AJambWhoseNormalsTurnAtItsCreasesIsStillAPlane) {
+  const sim::Scene scene = test::SceneFromYaml(
+      "envrecon_scene: 1\nname: recess\nmaterials:\n  - {name: m, reflectivity: 0.6}\nobjects:\n"
+      "  - {type: polygon, name: floor, material: m, vertices: [[-1, 0, 0], [6, 0, 0], [6, 2.4, 0], [-1, 2.4, 0]]}\n"
+      "  - {type: polygon, name: wall, material: m, vertices: [[-1, 0, 0], [-1, 0, 2.6], [6, 0, 2.6], [6, 0, 0], [1.9, 0, 0], "
+      "[1.9, 0, 2.1], [1, 0, 2.1], [1, 0, 0]]}\n"
+      "  - {type: polygon, name: jamb_a, material: m, vertices: [[1, 0, 0], [1, 0, 2.1], [1, -0.2, 2.1], [1, -0.2, 0]]}\n"
+      "  - {type: polygon, name: jamb_b, material: m, vertices: [[1.9, 0, 0], [1.9, -0.2, 0], [1.9, -0.2, 2.1], [1.9, 0, 2.1]]}\n"
+      "  - {type: polygon, name: lintel, material: m, vertices: [[1, 0, 2.1], [1.9, 0, 2.1], [1.9, -0.2, 2.1], [1, -0.2, 2.1]]}\n"
+      "  - {type: polygon, name: panel, material: m, vertices: [[1, -0.2, 0], [1, -0.2, 2.1], [1.9, -0.2, 2.1], [1.9, -0.2, 0]]}\n"
+      "stations:\n  - {name: s0, position: [5, 0.6, 0]}\n");
+  const GroundTruth gt = sim::SceneGroundTruth(scene);
+  const sim::RangeImage img = sim::ScanSpherical(scene, Eigen::Vector3d(5, 0.6, 1.3), {}, 3);
+  std::vector<Eigen::Vector3d> points;
+  std::vector<int32_t> truth;
+  for (size_t k = 0; k < img.points.size(); ++k)
+    if (img.points[k].allFinite()) points.push_back(img.points[k]), truth.push_back(img.surface[k]);
+  test::TempDir tmp;
+  test::WriteFile(tmp / "scan.ply", test::BinaryPlyOf(points));
+  const Cloud cloud = ReadCloudFile(tmp / "scan.ply");
+  ASSERT_FALSE(cloud.organised());
+  const ReconResult r = Reconstruct(cloud, ReconOptions{});
+  const eval::HooverScore h = eval::ScoreSegmentation(gt, truth, points, r.segmentation.label, r.segmentation.planes);
+  int jamb = -1;
+  for (const auto& p : gt.planes)
+    if (p.name == "jamb_a") jamb = p.id;
+  ASSERT_GE(jamb, 0);
+  bool found = false;
+  for (const auto& m : h.matches) found |= m.true_plane == jamb;
+  EXPECT_TRUE(found) << "jamb_a missed";
+  EXPECT_EQ(h.correct, h.true_regions);
+}
+
 // Where two planes meet, the boundary settles at the crease: a box room's
 // walls get the points that lie on them.
 TEST(Segment, BoundariesSettleAtTheCrease) {
