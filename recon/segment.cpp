@@ -582,8 +582,9 @@ namespace {
 uint64_t VoxelKey(const Eigen::Vector3i& c) {
   return (static_cast<uint64_t>(c.x()) << 42) | (static_cast<uint64_t>(c.y()) << 21) | static_cast<uint64_t>(c.z());
 }
-// Fibonacci hashing (Knuth, TAOCP vol. 3, 6.4): the key times 2^64 / phi,
-// its high bits folded onto the table.
+// Multiplicative (Fibonacci) hashing, Knuth, TAOCP vol. 3, 6.4: the key
+// times 2^64 / phi, bits 32 and up taken for the slot (tables of up to 2^32
+// slots).
 uint64_t SlotOf(uint64_t key, uint64_t mask) { return ((key * 0x9E3779B97F4A7C15ull) >> 32) & mask; }
 }  // namespace
 
