@@ -273,6 +273,24 @@ TEST(Voxels, ReduceToVoxelsAveragesEachCellInOrderOfFirstPoint) {
   EXPECT_THROW(ReduceToVoxels(c, 0.0), OptionError);
 }
 
+// 5 cm voxels of a cloud seen from (1, 0, 1), and a segmentation of them
+// into the planes x = 0 (label 0) and z = 0 (label 1), every voxel unlabelled.
+VoxelCloud VoxelsOf(Cloud& c) {
+  c.viewpoint.assign(c.size(), Eigen::Vector3d(1, 0, 1));
+  c.grid_id.assign(c.size(), -1);
+  return ReduceToVoxels(c, 0.05);
+}
+Segmentation TwoPlanes(const VoxelCloud& v) {
+  Segmentation vs;
+  vs.success = true;
+  Plane x0, z0;
+  x0.normal = Eigen::Vector3d::UnitX(), x0.d = 0;
+  z0.normal = Eigen::Vector3d::UnitZ(), z0.d = 0;
+  vs.planes = {x0, z0};
+  vs.label.assign(v.cloud.size(), -1);
+  return vs;
+}
+
 // Carried back, a point takes the nearest plane among its voxel's and the
 // neighbours', within the reassignment distance.
 TEST(Voxels, CarryToPointsPicksTheNearestPlaneAround) {
@@ -283,16 +301,8 @@ TEST(Voxels, CarryToPointsPicksTheNearestPlaneAround) {
                                            {0.30, 0.02, -0.001}, {0.5, 0.5, 0.5}};
   for (const auto& p : at)
     for (int k = 0; k < 3; ++k) c.points.push_back(p + Eigen::Vector3d(0, 0.001 * k, 0));
-  c.viewpoint.assign(c.size(), Eigen::Vector3d(1, 0, 1));
-  c.grid_id.assign(c.size(), -1);
-  const VoxelCloud v = ReduceToVoxels(c, 0.05);
-  Segmentation vs;
-  vs.success = true;
-  Plane x0, z0;
-  x0.normal = Eigen::Vector3d::UnitX(), x0.d = 0;
-  z0.normal = Eigen::Vector3d::UnitZ(), z0.d = 0;
-  vs.planes = {x0, z0};
-  vs.label.assign(v.cloud.size(), -1);
+  const VoxelCloud v = VoxelsOf(c);
+  Segmentation vs = TwoPlanes(v);
   vs.label[v.voxel_of[0]] = 0, vs.label[v.voxel_of[9]] = 1;
   vs.label[v.voxel_of[3]] = 1;  // wrongly on z = 0; its points lie on x = 0, beside place 0's voxel
   vs.label[v.voxel_of[6]] = 1;
@@ -323,17 +333,9 @@ TEST(Voxels, CarriedPlanesSpreadFromTheirPointsToTheCrease) {
     for (double z = 0.03; z < 0.3; z += 0.01) c.points.push_back({0.0, y, z});
     for (double x = 0.01; x < 0.3; x += 0.01) c.points.push_back({x, y, 0.0});
   }
-  c.viewpoint.assign(c.size(), Eigen::Vector3d(1, 0, 1));
-  c.grid_id.assign(c.size(), -1);
-  const VoxelCloud v = ReduceToVoxels(c, 0.05);
-  Segmentation vs;
-  vs.success = true;
-  Plane x0, z0;
-  x0.normal = Eigen::Vector3d::UnitX(), x0.d = 0;
-  z0.normal = Eigen::Vector3d::UnitZ(), z0.d = 0;
-  vs.planes = {x0, z0};
+  const VoxelCloud v = VoxelsOf(c);
+  Segmentation vs = TwoPlanes(v);
   // The face's voxels up to 10 cm high went to the floor's plane.
-  vs.label.resize(v.cloud.size());
   for (size_t k = 0; k < v.cloud.size(); ++k) vs.label[k] = v.cell[k].z() >= 2 ? 0 : 1;
   vs.initial_label = vs.label;
   SegmentOptions with, without;
