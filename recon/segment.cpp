@@ -120,7 +120,7 @@ double RegionCurvature(const Cloud& cloud, const Normals& nr, const std::vector<
   // deviations of the distances, 1.4826 MAD) are not part of a smooth bow:
   // at a crease between an unorganised cloud's planes the voxel centroids
   // average both faces and lie a centimetre or two off either.
-  {
+  if (!members.empty()) {
     std::vector<double> dist;
     dist.reserve(members.size());
     for (int32_t i : members) dist.push_back(plane.Distance(cloud.points[i]));

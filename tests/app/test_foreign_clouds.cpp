@@ -211,7 +211,7 @@ TEST(ForeignClouds, AnUnorganisedTwoStationTlsPlyOfAnOfficeMeetsTheGeometryFloor
 // spread to the crease (CarryToPoints): without, 22% of its points stay on
 // the perpendicular face and it is missed. Still missed: a door jamb seen
 // three scan columns across, two thirds of its returns discarded.
-TEST(ForeignClouds, AnUnorganisedTwoStationTlsPlyOfAGeneratedCorridorIsScored) {
+TEST(ForeignClouds, AnUnorganisedTwoStationTlsPlyOfAGeneratedCorridorMeetsTheGeometryFloors) {
   sim::CorridorSpec spec;
   spec.length_m = 14, spec.width_m = 2.4, spec.doors = 5, spec.pillars = 2, spec.clutter = 4;
   const sim::Scene scene = sim::GenerateCorridor(spec, 4);
