@@ -235,6 +235,7 @@ json TableI(const Segmentation& seg) {
           {"initial_discarded_fraction", s.initial_discarded / n},
           {"vicinity_planes", s.vicinity_planes},
           {"occupation_planes", s.occupation_planes},
+          {"residual_planes", s.residual_planes},
           {"final_planes", s.final_planes},
           {"final_discarded", s.final_discarded},
           {"final_discarded_fraction", s.final_discarded / n}};
@@ -299,7 +300,8 @@ void ReconstructCloud(ReconOutput& r, const ReconOptions& options, const fs::pat
   json stats = {{"table_i", TableI(seg)},
                 {"times_s",
                  {{"assemble", r.assemble_s}, {"register", r.register_s}, {"normals", r.result.normals_s}, {"grow", s.grow_s},
-                  {"vicinity", s.vicinity_s}, {"occupation", s.occupation_s}, {"final", s.final_s},
+                  {"vicinity", s.vicinity_s}, {"occupation", s.occupation_s},
+                  {"residual", s.residual_s}, {"final", s.final_s},
                   {"regions", r.result.regions_s}, {"write", r.write_s}}}};
   if (r.textures) {
     json planes_tex = json::array();
@@ -476,10 +478,10 @@ int RunReconstruct(const CommonArgs& args) {
   const SegmentStats& s = r.result.segmentation.stats;
   size_t regions = 0;
   for (const auto& pr : r.result.regions) regions += pr.regions.size();
-  std::printf("wrote %s: %lld points, planes %lld initial -> %lld vicinity -> %lld occupation -> %lld final "
-              "(%zu regions), %lld discarded (%s); normals %.3f s, grouping %.3f s, regions %.3f s\n",
+  std::printf("wrote %s: %lld points, planes %lld initial -> %lld vicinity -> %lld occupation (+%lld among the "
+              "discarded) -> %lld final (%zu regions), %lld discarded (%s); normals %.3f s, grouping %.3f s, regions %.3f s\n",
               args.out.string().c_str(), s.points, s.initial_planes, s.vicinity_planes, s.occupation_planes,
-              s.final_planes, regions, s.final_discarded, Pct(double(s.final_discarded), double(s.points)).c_str(),
+              s.residual_planes, s.final_planes, regions, s.final_discarded, Pct(double(s.final_discarded), double(s.points)).c_str(),
               r.result.normals_s, r.result.segment_s, r.result.regions_s);
   return 0;
 }
@@ -805,6 +807,7 @@ int RunExperiment(const CommonArgs& args) {
   r += "| | discarded points | 6510 (40%) | " + std::to_string(ts.initial_discarded) + " (" + Pct(double(ts.initial_discarded), pts) + ") |\n";
   r += "| simplification | vicinity | 18 planes | " + std::to_string(ts.vicinity_planes) + " planes |\n";
   r += "| | occupation | 15 planes | " + std::to_string(ts.occupation_planes) + " planes |\n";
+  r += "| | found among the discarded points (ours) | | " + std::to_string(ts.residual_planes) + " planes |\n";
   r += "| final result | located planes | 14 | " + std::to_string(ts.final_planes) + " |\n";
   r += "| | discarded points | 4120 (25.4%) | " + std::to_string(ts.final_discarded) + " (" + Pct(double(ts.final_discarded), pts) + ") |\n\n";
   constexpr double kRadToDeg = 180.0 / 3.14159265358979323846;
@@ -821,7 +824,7 @@ int RunExperiment(const CommonArgs& args) {
   r += "| free-form returns put on planes | " + Pct(double(score.free_form_on_planes), double(score.free_form)) + " | | at most 10% |\n\n";
   r += "Reconstruction timing: assembly " + Fixed(rec.assemble_s, 3) + " s, normals " + Fixed(rec.result.normals_s, 3) +
        " s, grouping " + Fixed(rec.result.segment_s, 3) + " s (growing " + Fixed(ts.grow_s, 3) + ", vicinity " + Fixed(ts.vicinity_s, 3) +
-       ", occupation " + Fixed(ts.occupation_s, 3) + ", final " + Fixed(ts.final_s, 3) + "), regions and contours " +
+       ", occupation " + Fixed(ts.occupation_s, 3) + ", among the discarded " + Fixed(ts.residual_s, 3) + ", final " + Fixed(ts.final_s, 3) + "), regions and contours " +
        Fixed(rec.result.regions_s, 3) + " s, writing " + Fixed(rec.write_s, 3) +
        " s. Outputs: `recon/labels.ply`, `recon/planes.json` (planes with their region polygons), `recon/model.wrl` "
        "(VRML 2.0), `recon/model.obj` (with `model.mtl`), `recon/stats.json`.\n\n";

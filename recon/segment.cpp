@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cmath>
 #include <numeric>
+#include <random>
 #include <climits>
 #include <limits>
 #include <stdexcept>
@@ -42,8 +43,9 @@ class Neighbours {
     }
   }
 
+  // The neighbours; on a grid, `reach` cells either way (1: the 8 around).
   template <typename F>
-  void ForEach(size_t i, F f) const {
+  void ForEach(size_t i, F f, int reach = 1) const {
     if (!cloud_.organised()) {
       for (size_t k = 0; k < k_; ++k)
         if (graph_[i * k_ + k] >= 0) f(graph_[i * k_ + k]);
@@ -51,10 +53,10 @@ class Neighbours {
     }
     const Grid& g = cloud_.grids[cloud_.grid_id[i]];
     const int r0 = cloud_.row[i], c0 = cloud_.col[i];
-    for (int dr = -1; dr <= 1; ++dr) {
+    for (int dr = -reach; dr <= reach; ++dr) {
       const int r = r0 + dr;
       if (r < 0 || r >= g.rows) continue;
-      for (int dc = -1; dc <= 1; ++dc) {
+      for (int dc = -reach; dc <= reach; ++dc) {
         const int c = c0 + dc;
         if ((dr == 0 && dc == 0) || c < 0 || c >= g.cols) continue;
         const int32_t j = g.At(r, c);
@@ -71,12 +73,93 @@ class Neighbours {
 
 struct Region {
   PlaneSums sums;
+  // Found from its points alone (ResidualPlanes): its point normals are
+  // what failed to grow it, so its curvature is measured on the points.
+  bool from_points = false;
   Eigen::Vector3d view_sum = Eigen::Vector3d::Zero();
   Plane plane;
   Eigen::Vector3d View() const { return view_sum / static_cast<double>(std::max<long long>(1, sums.n)); }
 };
 
 Eigen::Vector3d ViewOf(const Cloud& c, size_t i) { return c.viewpoint.empty() ? Eigen::Vector3d::Zero() : c.viewpoint[i]; }
+
+// The points' bow from `plane` along the in-plane direction e: across a
+// cylinder of radius R they lie u^2 / (2R) off it. A quadratic fit of their
+// distances against u gives |c| (1/R = 2c) and its standard error; se -1
+// where fewer than 10 points or the fit is singular.
+std::pair<double, double> Bow(const Cloud& cloud, const std::vector<int32_t>& members, const Plane& plane,
+                              const Eigen::Vector3d& e) {
+  if (members.size() < 10) return {0.0, -1.0};
+  Eigen::Matrix3d xtx = Eigen::Matrix3d::Zero();
+  Eigen::Vector3d xty = Eigen::Vector3d::Zero();
+  double yy = 0;
+  for (int32_t i : members) {
+    const Eigen::Vector3d q = cloud.points[i] - plane.centroid;
+    const double u = q.dot(e), y = q.dot(plane.normal);
+    const Eigen::Vector3d x(1.0, u, u * u);
+    xtx.noalias() += x * x.transpose();
+    xty += x * y;
+    yy += y * y;
+  }
+  const Eigen::Matrix3d inv = xtx.inverse();
+  if (!inv.allFinite()) return {0.0, -1.0};
+  const Eigen::Vector3d coef = inv * xty;
+  const double ssr = std::max(0.0, yy - coef.dot(xty));
+  return {std::abs(coef[2]), std::sqrt(ssr / (static_cast<double>(members.size()) - 3) * inv(2, 2))};
+}
+
+// The points' curvature across a plane in both in-plane directions: a
+// quadric y = b0 + b1 u + b2 v + b3 u^2 + b4 u v + b5 v^2 of their distances
+// y against in-plane coordinates (u, v) along `e1`, `e2`, fitted by least
+// squares, (u, v) along the points' longest in-plane direction and across
+// it; its curvatures 2 b3, 2 b5 and b4 (a saddle's), each less three
+// standard errors, the largest returned (1/m; 0 where none is significant,
+// or fewer than 12 points). Where a plane slices a curved surface (a lamp's
+// globe, 2.5 cm either side of a plane through it), the points within reach
+// of the plane form a band along an arc whose distances change across it:
+// a one-directional bow misses it, the quadric does not.
+double PointCurvature(const Cloud& cloud, const std::vector<int32_t>& all_members, const Plane& plane) {
+  // A few thousand points tell the coefficients well: large planes are sampled evenly.
+  constexpr size_t kSample = 8192;
+  const size_t stride = std::max<size_t>(1, all_members.size() / kSample);
+  std::vector<int32_t> members;
+  for (size_t k = 0; k < all_members.size(); k += stride) members.push_back(all_members[k]);
+  if (members.size() < 12) return 0.0;
+  // The in-plane axes: the scatter's two largest directions.
+  Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
+  for (int32_t i : members) {
+    const Eigen::Vector3d q = cloud.points[i] - plane.centroid;
+    scatter.noalias() += q * q.transpose();
+  }
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(scatter);
+  const Eigen::Vector3d e1 = eig.eigenvectors().col(2), e2 = plane.normal.cross(e1).normalized();
+  using Vector6d = Eigen::Matrix<double, 6, 1>;
+  using Matrix6d = Eigen::Matrix<double, 6, 6>;
+  Matrix6d xtx = Matrix6d::Zero();
+  Vector6d xty = Vector6d::Zero();
+  double yy = 0;
+  for (int32_t i : members) {
+    const Eigen::Vector3d q = cloud.points[i] - plane.centroid;
+    const double u = q.dot(e1), v = q.dot(e2), y = q.dot(plane.normal);
+    Vector6d x;
+    x << 1.0, u, v, u * u, u * v, v * v;
+    xtx.noalias() += x * x.transpose();
+    xty += x * y;
+    yy += y * y;
+  }
+  const Eigen::LDLT<Matrix6d> ldlt(xtx);
+  if (ldlt.info() != Eigen::Success) return 0.0;
+  const Matrix6d inv = ldlt.solve(Matrix6d::Identity());
+  if (!inv.allFinite()) return 0.0;
+  const Vector6d coef = inv * xty;
+  const double s2 = std::max(0.0, yy - coef.dot(xty)) / (static_cast<double>(members.size()) - 6);
+  double worst = 0;
+  for (auto [k, factor] : {std::pair{3, 2.0}, std::pair{5, 2.0}, std::pair{4, 1.0}}) {
+    const double se = std::sqrt(std::max(0.0, s2 * inv(k, k)));
+    worst = std::max(worst, factor * (std::abs(coef[k]) - 3.0 * se));
+  }
+  return worst;
+}
 
 // How fast the point normals turn across a region (1/m): the slope of each
 // in-plane normal component against position along that direction, the
@@ -154,30 +237,8 @@ double RegionCurvature(const Cloud& cloud, const Normals& nr, const std::vector<
     const double var = suu - su * su / n;
     if (!(var > 0)) continue;
     const double slope = std::abs((sua - su * sa / n) / var);
-    // The points themselves: across a cylinder of radius R they bow from the
-    // plane by u^2 / (2R). A quadratic fit of their distances against u
-    // gives the coefficient c (1/R = 2c) and its standard error.
-    double c = 0, se_c = -1;
-    if (members.size() >= 10) {
-      Eigen::Matrix3d xtx = Eigen::Matrix3d::Zero();
-      Eigen::Vector3d xty = Eigen::Vector3d::Zero();
-      double yy = 0;
-      for (int32_t i : members) {
-        const Eigen::Vector3d q = cloud.points[i] - plane.centroid;
-        const double u = q.dot(e), y = q.dot(plane.normal);
-        const Eigen::Vector3d x(1.0, u, u * u);
-        xtx.noalias() += x * x.transpose();
-        xty += x * y;
-        yy += y * y;
-      }
-      const Eigen::Matrix3d inv = xtx.inverse();
-      if (inv.allFinite()) {
-        const Eigen::Vector3d coef = inv * xty;
-        const double ssr = std::max(0.0, yy - coef.dot(xty));
-        c = std::abs(coef[2]);
-        se_c = std::sqrt(ssr / (n - 3) * inv(2, 2));
-      }
-    }
+    // The points themselves (Bow): their bow from the plane across u.
+    const auto [c, se_c] = Bow(cloud, members, plane, e);
     if (slope * std::sqrt(12.0 * var / n) >= min_turn) {
       // The normals turn, but where the points are flat (a bow under half
       // of what that turn means, beyond three standard errors) the turn
@@ -302,6 +363,7 @@ std::vector<int32_t> MergeByVicinity(std::vector<Region>& regions, const Segment
       const Plane fit = FitPlane(s, view);
       if (fit.rms_m > o.merge_max_rms_m) continue;
       merged[m].sums = s;
+      merged[m].from_points = merged[m].from_points || cand.from_points;
       merged[m].view_sum += cand.view_sum;
       merged[m].plane = fit;
       into = static_cast<int32_t>(m);
@@ -413,6 +475,202 @@ void SettleBoundaries(const Cloud& cloud, const Neighbours& nb, const std::vecto
 
 }  // namespace
 
+// After occupation, the planes among the discarded points, found from the
+// points alone. Region growing needs the point normals to agree, and where a
+// plane is seen a few pixels wide at grazing incidence (a window's sill,
+// lintel and reveals from across a room) every normal box reaches the wall
+// or the glass beside it, and a depth camera's noise along its rays (5 cm at
+// 82 deg) scatters what is left: no seed grows. The planes found so far
+// have taken the wall and the glass, so what is left there is the strip.
+// The discarded points are split into pieces linked through the growth
+// graph (on a grid, cells up to two apart; neighbours within
+// residual_link_m). On each piece, planes are drawn by RANSAC (Fischler and
+// Bolles, Comm. ACM 24(6), 1981) from triples of points near one another
+// (among the 48 reached first from one), each scored by the points of an
+// even sample of at most 1024 within grow_distance_m. The best is refitted
+// by least squares on the largest linked part of the points within reach,
+// while that part grows, then once more leaving out points beyond three
+// robust deviations. The part is kept if it is large enough (points and
+// covered area as in stage 3), fits within merge_max_rms_m and does not
+// bend (PointCurvature at most max_region_curvature: a bin, a lamp's globe
+// is not a plane). Then the next plane of the piece, until
+// residual_failures fail in a row. Returns how many were found.
+int ResidualPlanes(const Cloud& cloud, const Neighbours& nb, const SegmentOptions& o, std::vector<int32_t>& label,
+                   std::vector<Region>& planes, long long& curved) {
+  const size_t n = cloud.size();
+  // On a grid, pieces link across a cell or two taken by the planes beside
+  // them: a strip three rows wide breaks wherever one column went to the wall.
+  constexpr int kReach = 2;
+  const double link2 = o.residual_link_m * o.residual_link_m;
+  auto linked = [&](int32_t a, int32_t b) { return (cloud.points[a] - cloud.points[b]).squaredNorm() <= link2; };
+  // The discarded points' own numbers (-1: not discarded), so the work
+  // arrays below are as long as they are few.
+  std::vector<int32_t> local(n, -1);
+  int32_t discarded = 0;
+  for (size_t i = 0; i < n; ++i)
+    if (label[i] == -1) local[i] = discarded++;
+  // Pieces of the discarded points: per point its piece (-2: in one too
+  // small for a plane; -1: not reached yet).
+  std::vector<int32_t> piece(static_cast<size_t>(discarded), -1);
+  std::vector<std::vector<int32_t>> pieces;
+  for (size_t i = 0; i < n; ++i) {
+    if (local[i] < 0 || piece[local[i]] != -1) continue;
+    const int32_t id = static_cast<int32_t>(pieces.size());
+    std::vector<int32_t> members(1, static_cast<int32_t>(i));
+    piece[local[i]] = id;
+    for (size_t q = 0; q < members.size(); ++q)
+      nb.ForEach(static_cast<size_t>(members[q]), [&](int32_t j) {
+        if (local[j] < 0 || piece[local[j]] != -1 || !linked(members[q], j)) return;
+        piece[local[j]] = id;
+        members.push_back(j);
+      }, kReach);
+    if (static_cast<int>(members.size()) >= o.min_plane_points) pieces.push_back(std::move(members));
+    else for (int32_t m : members) piece[local[m]] = -2;  // too small: no plane
+  }
+  int found = 0;
+  std::mt19937_64 rng(static_cast<uint64_t>(o.residual_seed));
+  auto draw = [&](size_t size) { return static_cast<size_t>(rng() % size); };
+  // Per discarded point: still to be explained in its piece, and the last
+  // hypothesis or part that visited it.
+  std::vector<uint8_t> alive(static_cast<size_t>(discarded), 0);
+  std::vector<int32_t> mark(static_cast<size_t>(discarded), -1);
+  std::vector<int32_t> near, inliers, part, queue;
+  int32_t stamp = 0;
+  for (std::vector<int32_t>& members : pieces) {
+    for (int32_t m : members) alive[local[m]] = 1;
+    int failures = 0;
+    while (failures < o.residual_failures) {
+      members.erase(std::remove_if(members.begin(), members.end(), [&](int32_t m) { return !alive[local[m]]; }),
+                    members.end());
+      if (static_cast<int>(members.size()) < o.min_plane_points) break;
+      // Hypotheses: a point and two more among the 48 reached first from it
+      // through the graph (triples from one surface, mostly).
+      Plane best;
+      long long best_count = 0;
+      // Hypotheses are scored on an even sample of at most 1024 points.
+      const size_t sample_step = std::max<size_t>(1, members.size() / 1024);
+      // Stopped early once a better plane is unlikely to be drawn: after N
+      // draws with N log(1 - w^3) <= log(0.01), w the best plane's share of
+      // the sample (Fischler and Bolles' bound; triples drawn near one
+      // another are all on one plane more often than w^3, so it errs long).
+      const size_t sampled = (members.size() + sample_step - 1) / sample_step;
+      long long needed = o.residual_iterations;
+      for (long long h = 0; h < needed; ++h) {
+        const int32_t a = members[draw(members.size())];
+        near.assign(1, a);
+        mark[local[a]] = ++stamp;
+        for (size_t q = 0; q < near.size() && near.size() < 48; ++q)
+          nb.ForEach(static_cast<size_t>(near[q]), [&](int32_t j) {
+            const int32_t lj = local[j];
+            if (lj < 0 || !alive[lj] || mark[lj] == stamp || near.size() >= 48 || !linked(near[q], j)) return;
+            mark[lj] = stamp;
+            near.push_back(j);
+          });
+        if (near.size() < 3) continue;
+        const Eigen::Vector3d& pa = cloud.points[a];
+        const Eigen::Vector3d ab = cloud.points[near[1 + draw(near.size() - 1)]] - pa;
+        const Eigen::Vector3d ac = cloud.points[near[1 + draw(near.size() - 1)]] - pa;
+        const Eigen::Vector3d cross = ab.cross(ac);
+        // A triple nearly on a line turns the plane freely about it.
+        if (!(cross.norm() > 0.1 * ab.norm() * ac.norm())) continue;
+        Plane p;
+        p.normal = cross.normalized();
+        p.d = p.normal.dot(pa);
+        long long count = 0;
+        for (size_t k = 0; k < members.size(); k += sample_step)
+          count += std::abs(p.Distance(cloud.points[members[k]])) <= o.grow_distance_m;
+        if (count > best_count) {
+          best_count = count, best = p;
+          const double w = static_cast<double>(count) / static_cast<double>(sampled);
+          const double miss = 1.0 - w * w * w;
+          if (miss <= 0) needed = h + 1;
+          else if (miss < 1)
+            needed = std::min<long long>(
+                needed, h + 1 + static_cast<long long>(std::ceil(std::log(0.01) / std::log(miss))));
+        }
+      }
+      if (best_count == 0) break;
+      best_count = 0;
+      for (int32_t m : members) best_count += std::abs(best.Distance(cloud.points[m])) <= o.grow_distance_m;
+      if (best_count < o.min_plane_points) break;
+      // Least squares on the largest linked part of the points within reach
+      // of the plane, repeated while that part grows: a triple's plane is
+      // rough, and on a long narrow strip tilted enough to reach only part
+      // of it; each refit reaches a little further along.
+      Region r;
+      part.clear();
+      for (int it = 0; it < 12; ++it) {
+        inliers.clear();
+        for (int32_t m : members)
+          if (std::abs(best.Distance(cloud.points[m])) <= o.grow_distance_m) inliers.push_back(m);
+        const int32_t in = ++stamp;
+        for (int32_t m : inliers) mark[local[m]] = in;
+        const int32_t seen = ++stamp;
+        std::vector<int32_t> largest;
+        for (int32_t start : inliers) {
+          if (mark[local[start]] != in) continue;
+          queue.assign(1, start);
+          mark[local[start]] = seen;
+          for (size_t q = 0; q < queue.size(); ++q)
+            nb.ForEach(static_cast<size_t>(queue[q]), [&](int32_t j) {
+              if (local[j] < 0 || mark[local[j]] != in || !linked(queue[q], j)) return;
+              mark[local[j]] = seen;
+              queue.push_back(j);
+            }, kReach);
+          if (queue.size() > largest.size()) largest.swap(queue);
+        }
+        if (largest.size() < 3 || (it > 0 && largest.size() <= part.size())) break;
+        part.swap(largest);
+        r.sums = PlaneSums{}, r.view_sum.setZero();
+        for (int32_t m : part) r.sums.Add(cloud.points[m]), r.view_sum += ViewOf(cloud, m);
+        best = FitPlane(r.sums, r.View());
+      }
+      // Then robustly: points beyond three robust deviations (1.4826 MAD) of
+      // the part's distances are left out of the fit. A clean strip (3 mm of
+      // noise) that took in a few points of the wall beside it, 2 cm off,
+      // would otherwise tilt by degrees.
+      for (int it = 0; it < 2 && part.size() >= 12; ++it) {
+        std::vector<double> dist;
+        dist.reserve(part.size());
+        for (int32_t m : part) dist.push_back(std::abs(best.Distance(cloud.points[m])));
+        std::vector<double> tmp = dist;
+        std::nth_element(tmp.begin(), tmp.begin() + tmp.size() / 2, tmp.end());
+        const double gate = 3.0 * 1.4826 * tmp[tmp.size() / 2];
+        if (!(gate < o.grow_distance_m)) break;
+        PlaneSums sums;
+        Eigen::Vector3d view = Eigen::Vector3d::Zero();
+        for (size_t k = 0; k < part.size(); ++k)
+          if (dist[k] <= gate) sums.Add(cloud.points[part[k]]), view += ViewOf(cloud, part[k]);
+        if (sums.n < 12) break;
+        best = FitPlane(sums, view / static_cast<double>(sums.n));
+      }
+      bool ok = static_cast<int>(part.size()) >= o.min_plane_points;
+      if (ok) {
+        r.plane = best;
+        ok = FitPlane(r.sums, r.View()).rms_m <= o.merge_max_rms_m &&
+             CoveredArea(cloud, part, r.plane, o.occupation_cell_m) >= o.min_area_m2;
+      }
+      if (ok) {
+        ok = PointCurvature(cloud, part, r.plane) <= o.max_region_curvature;
+        if (!ok) ++curved;
+      }
+      if (!ok) {
+        ++failures;
+        for (int32_t m : part.empty() ? inliers : part) alive[local[m]] = 0;
+        continue;
+      }
+      failures = 0;
+      r.from_points = true;
+      const int32_t id = static_cast<int32_t>(planes.size());
+      for (int32_t m : part) label[m] = id, alive[local[m]] = 0;
+      planes.push_back(std::move(r));
+      ++found;
+    }
+    for (int32_t m : members) alive[local[m]] = 0;
+  }
+  return found;
+}
+
 void SegmentOptions::Check() const {
   auto pos = [](double v, const char* name) {
     if (!(v > 0) || !std::isfinite(v)) throw OptionError(std::string(name) + " must be positive");
@@ -434,6 +692,11 @@ void SegmentOptions::Check() const {
   if (knn < 3 || knn > 100) throw OptionError("segment.knn must be in [3, 100]");
   if (!(voxel_m >= 0) || !std::isfinite(voxel_m)) throw OptionError("segment.voxel_m must be >= 0");
   if (boundary_passes < 0 || boundary_passes > 100) throw OptionError("segment.boundary_passes must be in [0, 100]");
+  if (residual_iterations < 0 || residual_iterations > 100000)
+    throw OptionError("segment.residual_iterations must be in [0, 100000]");
+  if (residual_failures < 1 || residual_failures > 100) throw OptionError("segment.residual_failures must be in [1, 100]");
+  pos(residual_link_m, "segment.residual_link_m");
+  if (residual_seed < 0) throw OptionError("segment.residual_seed must be >= 0");
 }
 
 Segmentation SegmentPlanes(const Cloud& cloud, const Normals& nr, const SegmentOptions& o) {
@@ -484,6 +747,83 @@ Segmentation SegmentPlanes(const Cloud& cloud, const Normals& nr, const SegmentO
   out.stats.occupation_planes = static_cast<long long>(planes.size());
   out.stats.occupation_s = Since(t);
 
+  // Planes among the discarded points, from the points alone.
+  t = Clock::now();
+  if (o.residual_iterations > 0) {
+    out.stats.residual_planes = ResidualPlanes(cloud, nb, o, out.label, planes, out.stats.curved_regions);
+    if (out.stats.residual_planes > 0) {
+      // A plane found among the discarded points joins the plane beside it
+      // that all but a few of its points (90%) lie within grow_distance_m
+      // of, if the two still fit one plane: a noisy strip's RANSAC plane
+      // may be tilted beyond the merge angle while its points lie on the
+      // other's plane. (Not by vicinity: two door jambs on opposite walls
+      // 2 cm apart would merge through such a piece between them.)
+      members.assign(planes.size(), {});
+      for (size_t i = 0; i < n; ++i)
+        if (out.label[i] >= 0) members[out.label[i]].push_back(static_cast<int32_t>(i));
+      std::vector<int32_t> into(planes.size());
+      std::iota(into.begin(), into.end(), 0);
+      auto root = [&](int32_t p) {
+        while (into[p] != p) p = into[p];
+        return p;
+      };
+      for (size_t r = 0; r < planes.size(); ++r) {
+        if (!planes[r].from_points) continue;
+        // Only a plane beside it (its points within two cells on a grid).
+        std::vector<uint8_t> beside(planes.size(), 0);
+        for (int32_t m : members[r])
+          nb.ForEach(static_cast<size_t>(m), [&](int32_t j) {
+            if (out.label[j] >= 0) beside[root(out.label[j])] = 1;
+          }, 2);
+        size_t best = r;
+        long long best_count = 0;
+        for (size_t p = 0; p < planes.size(); ++p) {
+          if (p == r || into[p] != static_cast<int32_t>(p) || !beside[p]) continue;
+          long long count = 0;
+          for (int32_t m : members[r])
+            count += std::abs(planes[p].plane.Distance(cloud.points[m])) <= o.grow_distance_m;
+          if (count > best_count) best_count = count, best = p;
+        }
+        if (best == r) continue;
+        // ... or the other way round: a plane grown on the strip took in a
+        // few points of the wall and the glass at its creases and tilted.
+        long long back = 0;
+        for (int32_t m : members[best])
+          back += std::abs(planes[r].plane.Distance(cloud.points[m])) <= o.grow_distance_m;
+        if (best_count < static_cast<long long>(0.9 * static_cast<double>(members[r].size())) &&
+            back < static_cast<long long>(0.9 * static_cast<double>(members[best].size())))
+          continue;
+        PlaneSums sums = planes[best].sums;
+        sums.Merge(planes[r].sums);
+        const Eigen::Vector3d view = (planes[best].view_sum + planes[r].view_sum) / static_cast<double>(sums.n);
+        const Plane fit = FitPlane(sums, view);
+        if (fit.rms_m > o.merge_max_rms_m) continue;
+        planes[best].sums = sums;
+        planes[best].view_sum += planes[r].view_sum;
+        planes[best].plane = fit;
+        // Its curvature is then measured on the points: the normals are
+        // what failed to grow all of it.
+        planes[best].from_points = true;
+        for (int32_t m : members[r]) members[best].push_back(m);
+        members[r].clear();
+        into[r] = static_cast<int32_t>(best);
+      }
+      // Chains (a plane merged into one merged later) end at a plane kept.
+      for (size_t p = 0; p < planes.size(); ++p) into[p] = root(static_cast<int32_t>(p));
+      std::vector<int32_t> compact(planes.size(), -1);
+      std::vector<Region> kept;
+      for (size_t p = 0; p < planes.size(); ++p)
+        if (into[p] == static_cast<int32_t>(p)) {
+          compact[p] = static_cast<int32_t>(kept.size());
+          kept.push_back(std::move(planes[p]));
+        }
+      for (auto& l : out.label)
+        if (l >= 0) l = compact[into[l]];
+      planes = std::move(kept);
+    }
+  }
+  out.stats.residual_s = Since(t);
+
   // Final: discarded points beside a plane and close to it join it, spreading
   // breadth first from the planes' points; then every plane is refitted.
   t = Clock::now();
@@ -527,8 +867,12 @@ Segmentation SegmentPlanes(const Cloud& cloud, const Normals& nr, const SegmentO
     std::vector<int32_t> remap(planes.size(), -1);
     std::vector<Region> flat;
     for (size_t m = 0; m < planes.size(); ++m) {
-      if (RegionCurvature(cloud, nr, members[m], planes[m].plane, static_cast<float>(o.seed_max_flatness),
-                          o.min_curved_turn_rad, 0.5 * o.max_region_curvature) > o.max_region_curvature) {
+      const double curvature =
+          planes[m].from_points
+              ? PointCurvature(cloud, members[m], planes[m].plane)
+              : RegionCurvature(cloud, nr, members[m], planes[m].plane, static_cast<float>(o.seed_max_flatness),
+                                o.min_curved_turn_rad, 0.5 * o.max_region_curvature);
+      if (curvature > o.max_region_curvature) {
         ++out.stats.curved_regions;
         continue;
       }

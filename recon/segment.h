@@ -57,6 +57,14 @@ struct SegmentOptions {
   // once more on the points carried back, one voxel per pass, where a point
   // lies off its plane by more than twice the plane's rms.
   int boundary_passes = 4;
+  // After occupation, planes among the discarded points found from the
+  // points alone (RANSAC on pieces linked through the growth graph, points
+  // within residual_link_m of each other): this many hypotheses per plane
+  // (0: off), a piece given up after this many failed planes in a row.
+  int residual_iterations = 100;
+  int residual_failures = 2;
+  double residual_link_m = 0.15;
+  int residual_seed = 1;               // of the hypotheses' random draws (>= 0)
   int knn = 8;                         // unorganised clouds: graph neighbours
   void Check() const;                  // throws OptionError
 };
@@ -68,8 +76,9 @@ struct SegmentStats {
   long long curved_regions = 0;        // regions grown on curved surfaces, dropped
   long long vicinity_planes = 0;
   long long occupation_planes = 0;
+  long long residual_planes = 0;       // then found among the discarded points (before the final merges)
   long long final_planes = 0, final_discarded = 0;
-  double grow_s = 0, vicinity_s = 0, occupation_s = 0, final_s = 0;
+  double grow_s = 0, vicinity_s = 0, occupation_s = 0, residual_s = 0, final_s = 0;
 };
 
 struct Segmentation {

@@ -131,13 +131,11 @@ struct Pooled {
 // person holding it), looking at 1 m. Each view is its own organised PCD,
 // reconstructed by the CLI, and the views are scored together.
 //
-// Known gap (issue 3): 64 of the 69 planes are found (92.8%, floor 95%);
-// every other floor is met. Missed: the window's head and sill seen from
-// 4.1 m at 82 deg incidence (3 to 4 pixel rows each, under 9 cm of depth
-// noise along the rays), the west reveal from the same view (76 deg), the
-// pillar's south face seen at 88 deg, and the glass as a strip 4 pixels
-// wide at one view's border.
-TEST(ForeignClouds, DepthCameraViewsFromAroundAnOfficeAreScoredTogether) {
+// 67 of the 69 planes are found (97.1%). Still missed: the pillar's south
+// face seen at 88 deg incidence (3 pixels wide, its returns spread half a
+// metre along the rays), and the glass as a strip 4 to 8 pixels wide at one
+// view's border beside the reveal, which takes half of it.
+TEST(ForeignClouds, DepthCameraViewsFromAroundAnOfficeMeetTheGeometryFloors) {
   const sim::Scene scene = sim::LoadScene(std::string(ENVRECON_SOURCE_DIR) + "/scenes/office_room.yaml");
   const GroundTruth gt = sim::SceneGroundTruth(scene);
   const double X = 6.0, Y = 4.5, in = 0.4, h = 1.5, look = 1.0;
@@ -175,7 +173,7 @@ TEST(ForeignClouds, DepthCameraViewsFromAroundAnOfficeAreScoredTogether) {
     pooled.Add(s);
   }
   std::printf("all %zu views: ", views.size());
-  ExpectGeometryFloors(pooled.all, 60, 0.92, &gt);
+  ExpectGeometryFloors(pooled.all, 60, 0.95, &gt);
 }
 
 // Two stations' spherical scans of `scene`, shuffled together into one

@@ -143,32 +143,51 @@ TEST(Segment, TwoCoplanarPiecesAreOnePlaneAndACylinderIsNone) {
   ExpectOnlyThePlane(s);
 }
 
+// A depth camera's view of the office (its noise seed given), read back
+// from a binary PCD, with each return's true surface.
+struct OfficeView {
+  GroundTruth gt;
+  Cloud cloud;
+  std::vector<int32_t> truth;
+  int Plane(const std::string& name) const {
+    for (const auto& p : gt.planes)
+      if (p.name == name) return p.id;
+    return -1;
+  }
+  eval::HooverScore Score(const ReconResult& r) const {
+    return eval::ScoreSegmentation(gt, truth, cloud.points, r.segmentation.label, r.segmentation.planes);
+  }
+};
+
+OfficeView ViewOfTheOffice(const Eigen::Vector3d& eye, const Eigen::Vector3d& target, uint64_t noise_seed) {
+  const sim::Scene scene = sim::LoadScene(std::string(ENVRECON_SOURCE_DIR) + "/scenes/office_room.yaml");
+  OfficeView v;
+  v.gt = sim::SceneGroundTruth(scene);
+  const sim::RangeImage img = sim::RenderDepthCamera(scene, test::LookAt(eye, target), {}, noise_seed);
+  test::TempDir tmp;
+  test::WriteFile(tmp / "view.pcd", test::PcdOfGrid(img.rows, img.cols, img.points, "binary", eye));
+  v.cloud = ReadCloudFile(tmp / "view.pcd");
+  for (size_t k = 0; k < img.points.size(); ++k)
+    if (img.points[k].allFinite()) v.truth.push_back(img.surface[k]);
+  return v;
+}
+
 // A depth camera's view of the office whose right border cuts the window's
 // west reveal (facing the camera at 36 deg, 2.7 m off) to a sliver 0 to 12
 // pixels wide: 1286 returns, a true plane by the 300-return rule. Its
 // centred boxes reach onto the north wall and the glass; boxes at half the
 // strides find the sliver's own plane, and across its few centimetres the
 // crease-tilted normals turn by less than a curved surface's would. Without
-// either, the reveal is lost.
+// the half boxes it is lost. Where every turn counts as curvature, the
+// plane grown on it is dropped, and the search among the discarded points
+// finds it again from its points alone; without that search it is lost.
 TEST(Segment, ASliverCutByTheImageBorderIsStillAPlane) {
-  const sim::Scene scene = sim::LoadScene(std::string(ENVRECON_SOURCE_DIR) + "/scenes/office_room.yaml");
-  const GroundTruth gt = sim::SceneGroundTruth(scene);
-  const Eigen::Vector3d eye(4.2, 3.0, 1.5);
-  const sim::RangeImage img = sim::RenderDepthCamera(scene, test::LookAt(eye, {1.2, 3.0, 1.0}), {}, 109);
-  test::TempDir tmp;
-  test::WriteFile(tmp / "view.pcd", test::PcdOfGrid(img.rows, img.cols, img.points, "binary", eye));
-  const Cloud cloud = ReadCloudFile(tmp / "view.pcd");
-  std::vector<int32_t> truth;
-  for (size_t k = 0; k < img.points.size(); ++k)
-    if (img.points[k].allFinite()) truth.push_back(img.surface[k]);
-  ASSERT_EQ(truth.size(), cloud.size());
-  int reveal = -1;
-  for (const auto& p : gt.planes)
-    if (p.name == "window_reveal_w") reveal = p.id;
+  const OfficeView v = ViewOfTheOffice({4.2, 3.0, 1.5}, {1.2, 3.0, 1.0}, 109);
+  ASSERT_EQ(v.truth.size(), v.cloud.size());
+  const int reveal = v.Plane("window_reveal_w");
   ASSERT_GE(reveal, 0);
   auto found = [&](const ReconOptions& o) {
-    const ReconResult r = Reconstruct(cloud, o);
-    const eval::HooverScore h = eval::ScoreSegmentation(gt, truth, cloud.points, r.segmentation.label, r.segmentation.planes);
+    const eval::HooverScore h = v.Score(Reconstruct(v.cloud, o));
     EXPECT_EQ(h.free_form_on_planes, 0);
     for (const auto& m : h.matches)
       if (m.true_plane == reveal) {
@@ -182,7 +201,71 @@ TEST(Segment, ASliverCutByTheImageBorderIsStillAPlane) {
   full_boxes_only.normals.half_boxes = false;
   any_turn_curved.segment.min_curved_turn_rad = 0;
   EXPECT_FALSE(found(full_boxes_only));
+  EXPECT_TRUE(found(any_turn_curved));
+  any_turn_curved.segment.residual_iterations = 0;
   EXPECT_FALSE(found(any_turn_curved));
+}
+
+// The window's sill, head and reveals seen from across the office (4.1 m,
+// the camera 1.5 m high in the middle of the south wall): the sill and the
+// head 3 to 4 pixel rows at 82 deg incidence, under 5 cm of depth noise
+// along the rays, the reveals 8 pixels wide at 76 deg. Every normal box on
+// them reaches the wall or the glass, and no region grows on three of the
+// four. The planes found first take the wall and the glass; what is left
+// there is the strips, and the search among the discarded points finds
+// each from its points (RANSAC, then least squares), while the office's
+// clutter (a bin, a lamp's globe, 2351 returns) stays off planes.
+TEST(Segment, StripsSeenAtGrazingIncidenceAreFoundAmongTheDiscardedPoints) {
+  const OfficeView v = ViewOfTheOffice({3.0, 0.4, 1.5}, {3.0, 4.5, 1.0}, 104);
+  ASSERT_EQ(v.truth.size(), v.cloud.size());
+  // The window's head lies in the door lintel's plane (the plane's name is
+  // its first surface's).
+  const std::vector<std::string> strips = {"door_lintel", "window_sill", "window_reveal_w", "window_reveal_e"};
+  auto strips_found = [&](const ReconOptions& o, eval::HooverScore& h) {
+    h = v.Score(Reconstruct(v.cloud, o));
+    int found = 0;
+    for (const std::string& name : strips)
+      for (const auto& m : h.matches)
+        if (m.true_plane == v.Plane(name)) {
+          ++found;
+          EXPECT_LT(m.normal_error_rad, 2.0 * kDeg) << name;
+          EXPECT_LT(m.offset_error_m, 0.01) << name;
+        }
+    return found;
+  };
+  eval::HooverScore h;
+  EXPECT_EQ(strips_found(ReconOptions{}, h), 4);
+  EXPECT_EQ(h.correct, h.true_regions) << h.correct << " of " << h.true_regions;
+  ASSERT_GT(h.free_form, 2000);
+  EXPECT_EQ(h.free_form_on_planes, 0);
+  ReconOptions growth_only;
+  growth_only.segment.residual_iterations = 0;
+  EXPECT_LE(strips_found(growth_only, h), 1);
+}
+
+// A plane through a sphere is not a plane: the office's lamp globe (20 cm
+// radius) from 2.6 m, beside the wall. Its returns are left over when the
+// planes have been grown, and the points within 2.5 cm of a plane cut
+// through it form a band along an arc, within the merge's 1.5 cm rms of
+// that plane. The quadric of their distances over the plane shows the
+// bend; a quadratic along each in-plane axis alone does not (with that
+// test instead, 480 of the globe's returns went onto a plane).
+TEST(Segment, ABandCutFromASphereIsNotAPlane) {
+  const OfficeView v = ViewOfTheOffice({0.4, 0.4, 1.5}, {3.0, 2.25, 1.0}, 100);
+  ASSERT_EQ(v.truth.size(), v.cloud.size());
+  const ReconResult r = Reconstruct(v.cloud, ReconOptions{});
+  const eval::HooverScore h = v.Score(r);
+  EXPECT_EQ(h.correct, h.true_regions);
+  int globe = -1;
+  for (const auto& s : v.gt.surfaces)
+    if (s.name == "lamp_globe") globe = s.id;
+  ASSERT_GE(globe, 0);
+  long long returns = 0, on_planes = 0;
+  for (size_t i = 0; i < v.truth.size(); ++i)
+    if (v.truth[i] == globe) ++returns, on_planes += r.segmentation.label[i] >= 0;
+  EXPECT_GT(returns, 2500);
+  EXPECT_LT(on_planes, 10);
+  EXPECT_LT(static_cast<double>(h.free_form_on_planes) / h.free_form, 0.002);
 }
 
 // A cylinder narrower than the normal boxes (the corridor's 9 cm fire
