@@ -82,18 +82,22 @@ void BM_Normals(benchmark::State& state) {
 }
 BENCHMARK(BM_Normals)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
 
+// Arg 1: every stage; 0: without the search among the discarded points
+// (its cost is the difference, measured in the same run).
 void BM_Grouping(benchmark::State& state) {
   const Cloud& cloud = SweepCloud();
   const Normals normals = ComputeNormals(cloud, NormalOptions{}, 2);
+  SegmentOptions o;
+  if (state.range(0) == 0) o.residual_iterations = 0;
   long long planes = 0;
   for (auto _ : state) {
-    const Segmentation s = SegmentPlanes(cloud, normals, SegmentOptions{});
+    const Segmentation s = SegmentPlanes(cloud, normals, o);
     planes = s.stats.final_planes;
     benchmark::DoNotOptimize(s.label.data());
   }
   state.counters["planes"] = static_cast<double>(planes);
 }
-BENCHMARK(BM_Grouping)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Grouping)->Arg(1)->Arg(0)->Unit(benchmark::kMillisecond);
 
 // Dataset to labelled planes: assembly, normals (2 threads), grouping.
 void BM_WholeReconstruct(benchmark::State& state) {
