@@ -110,16 +110,15 @@ std::pair<double, double> Bow(const Cloud& cloud, const std::vector<int32_t>& me
 
 // The points' curvature across a plane in both in-plane directions: a
 // quadric y = b0 + b1 u + b2 v + b3 u^2 + b4 u v + b5 v^2 of their distances
-// y against in-plane coordinates (u, v) along `e1`, `e2`, fitted by least
-// squares, (u, v) along the points' longest in-plane direction and across
-// it; its curvatures 2 b3, 2 b5 and b4 (a saddle's), each less three
+// y against in-plane coordinates (u along the points' longest in-plane
+// direction, v across it), fitted by least squares (at most 8192 points,
+// sampled evenly); its curvatures 2 b3, 2 b5 and b4 (a saddle's), each less three
 // standard errors, the largest returned (1/m; 0 where none is significant,
 // or fewer than 12 points). Where a plane slices a curved surface (a lamp's
 // globe, 2.5 cm either side of a plane through it), the points within reach
 // of the plane form a band along an arc whose distances change across it:
 // a one-directional bow misses it, the quadric does not.
 double PointCurvature(const Cloud& cloud, const std::vector<int32_t>& all_members, const Plane& plane) {
-  // A few thousand points tell the coefficients well: large planes are sampled evenly.
   constexpr size_t kSample = 8192;
   const size_t stride = std::max<size_t>(1, all_members.size() / kSample);
   std::vector<int32_t> members;
@@ -473,8 +472,6 @@ void SettleBoundaries(const Cloud& cloud, const Neighbours& nb, const std::vecto
   }
 }
 
-}  // namespace
-
 // After occupation, the planes among the discarded points, found from the
 // points alone. Region growing needs the point normals to agree, and where a
 // plane is seen a few pixels wide at grazing incidence (a window's sill,
@@ -670,6 +667,8 @@ int ResidualPlanes(const Cloud& cloud, const Neighbours& nb, const SegmentOption
   }
   return found;
 }
+
+}  // namespace
 
 void SegmentOptions::Check() const {
   auto pos = [](double v, const char* name) {

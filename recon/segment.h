@@ -59,8 +59,9 @@ struct SegmentOptions {
   int boundary_passes = 4;
   // After occupation, planes among the discarded points found from the
   // points alone (RANSAC on pieces linked through the growth graph, points
-  // within residual_link_m of each other): this many hypotheses per plane
-  // (0: off), a piece given up after this many failed planes in a row.
+  // within residual_link_m of each other): at most this many hypotheses per
+  // plane, fewer once a better one is unlikely (0: no search); a piece
+  // given up after this many failed planes in a row.
   int residual_iterations = 100;
   int residual_failures = 2;
   double residual_link_m = 0.15;

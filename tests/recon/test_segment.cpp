@@ -6,6 +6,7 @@
 #include "eval/segmentation_metrics.h"
 #include "recon/cloud.h"
 #include "recon/cloud_io.h"
+#include "recon/error.h"
 #include "recon/reconstruct.h"
 #include "recon/vrml.h"
 #include "sim/range_sensors.h"
@@ -238,9 +239,33 @@ TEST(Segment, StripsSeenAtGrazingIncidenceAreFoundAmongTheDiscardedPoints) {
   EXPECT_EQ(h.correct, h.true_regions) << h.correct << " of " << h.true_regions;
   ASSERT_GT(h.free_form, 2000);
   EXPECT_EQ(h.free_form_on_planes, 0);
+  // Another seed for the hypotheses' draws: the same strips.
+  ReconOptions reseeded;
+  reseeded.segment.residual_seed = 7;
+  EXPECT_EQ(strips_found(reseeded, h), 4);
+  EXPECT_EQ(h.free_form_on_planes, 0);
   ReconOptions growth_only;
   growth_only.segment.residual_iterations = 0;
   EXPECT_LE(strips_found(growth_only, h), 1);
+}
+
+TEST(Segment, TheSearchAmongTheDiscardedPointsRefusesBadOptions) {
+  auto refused = [](auto set) {
+    SegmentOptions o;
+    set(o);
+    try {
+      o.Check();
+    } catch (const OptionError& e) {
+      return std::string(e.what()).find("segment.residual_") != std::string::npos;
+    }
+    return false;
+  };
+  EXPECT_TRUE(refused([](SegmentOptions& o) { o.residual_iterations = -1; }));
+  EXPECT_TRUE(refused([](SegmentOptions& o) { o.residual_failures = 0; }));
+  EXPECT_TRUE(refused([](SegmentOptions& o) { o.residual_link_m = 0; }));
+  EXPECT_TRUE(refused([](SegmentOptions& o) { o.residual_link_m = std::nan(""); }));
+  EXPECT_TRUE(refused([](SegmentOptions& o) { o.residual_seed = -3; }));
+  EXPECT_FALSE(refused([](SegmentOptions& o) { o.residual_iterations = 0; }));  // 0: no search
 }
 
 // A plane through a sphere is not a plane: the office's lamp globe (20 cm
