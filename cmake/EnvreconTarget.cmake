@@ -26,3 +26,13 @@ function(envrecon_library name)
   envrecon_target_settings(${name})
   target_link_libraries(${name} PUBLIC ${ARG_DEPS} PRIVATE ${ARG_PRIVATE_DEPS})
 endfunction()
+
+# envrecon_module(NAME SOURCES... DEPS ...): a shared module of ours that
+# the libraries load on first use (recon/module.h), for a dependency whose
+# own start-up is long; linked to nothing of ours.
+function(envrecon_module name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
+  add_library(${name} MODULE ${ARG_SOURCES})
+  envrecon_target_settings(${name})
+  target_link_libraries(${name} PRIVATE ${ARG_DEPS})
+endfunction()

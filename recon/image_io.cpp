@@ -1,48 +1,57 @@
 #include "recon/image_io.h"
 
-#include <OpenImageIO/imageio.h>
-
 #include <algorithm>
 #include <cmath>
 #include <system_error>
 
 #include "recon/error.h"
+#include "recon/image_module.h"
+#include "recon/module.h"
+
+#ifndef ENVRECON_IMAGE_MODULE
+#error "ENVRECON_IMAGE_MODULE (the built image module's path) must be defined by the build"
+#endif
 
 namespace envrecon {
 namespace {
 
+// OpenImageIO lives in a module loaded on the first image read or written
+// (recon/module.h): linked into every executable it made each start take
+// 0.4 s more.
+template <typename F>
+F Function(const char* symbol) {
+  return reinterpret_cast<F>(ModuleSymbol(ENVRECON_IMAGE_MODULE, "recon", "libenvrecon_image.so", symbol));
+}
+
 template <typename T>
-Image<T> Read(const std::filesystem::path& path, OIIO::TypeDesc type) {
-  auto in = OIIO::ImageInput::open(path.string());
-  if (!in) throw InputError(path.string() + ": cannot read as an image (" + OIIO::geterror() + ")");
-  const OIIO::ImageSpec& spec = in->spec();
-  if (spec.width <= 0 || spec.height <= 0 || spec.nchannels <= 0 || spec.width > 65536 || spec.height > 65536 ||
-      spec.nchannels > 4)
-    throw InputError(path.string() + ": image of " + std::to_string(spec.width) + " x " + std::to_string(spec.height) +
-                     " x " + std::to_string(spec.nchannels) + " is not supported (1 to 4 channels, up to 65536 px a side)");
-  Image<T> img(spec.width, spec.height, spec.nchannels);
-  if (!in->read_image(0, 0, 0, spec.nchannels, type, img.data.data()))
-    throw InputError(path.string() + ": truncated or corrupt image (" + in->geterror() + ")");
-  in->close();
+Image<T> Read(const std::filesystem::path& path, int kind) {
+  static const auto read = Function<decltype(&envrecon_image_read)>("envrecon_image_read");
+  Image<T> img;
+  auto alloc = [](void* context, int w, int h, int c) -> void* {
+    Image<T>& out = *static_cast<Image<T>*>(context);
+    out = Image<T>(w, h, c);
+    return out.data.data();
+  };
+  char message[1024];
+  if (read(path.string().c_str(), kind, alloc, &img, message, sizeof message) != 0) throw InputError(message);
   return img;
 }
 
 }  // namespace
 
-Image8 ReadImage8(const std::filesystem::path& path) { return Read<uint8_t>(path, OIIO::TypeDesc::UINT8); }
-ImageF ReadImageF(const std::filesystem::path& path) { return Read<float>(path, OIIO::TypeDesc::FLOAT); }
+Image8 ReadImage8(const std::filesystem::path& path) { return Read<uint8_t>(path, 0); }
+ImageF ReadImageF(const std::filesystem::path& path) { return Read<float>(path, 1); }
 
 void WriteImage(const std::filesystem::path& path, const Image8& img) {
   if (img.empty() || img.data.size() != size_t(img.width) * img.height * img.channels)
     throw InputError(path.string() + ": refusing to write an empty or inconsistent image");
+  static const auto write = Function<decltype(&envrecon_image_write8)>("envrecon_image_write8");
   // The temporary keeps the extension: OpenImageIO picks the format from it.
   const std::filesystem::path tmp = path.parent_path() / (".tmp." + path.filename().string());
-  auto out = OIIO::ImageOutput::create(path.string());
-  if (!out) throw InputError(path.string() + ": no image writer for this extension (" + OIIO::geterror() + ")");
-  OIIO::ImageSpec spec(img.width, img.height, img.channels, OIIO::TypeDesc::UINT8);
-  spec.attribute("png:compressionLevel", 3);  // zlib level 3: the corridor's 72 frames 3% larger, written 5 s sooner than at 6
-  if (!out->open(tmp.string(), spec) || !out->write_image(OIIO::TypeDesc::UINT8, img.data.data()) || !out->close())
-    throw InputError(path.string() + ": cannot write (" + out->geterror() + ")");
+  char message[1024];
+  if (write(path.string().c_str(), tmp.string().c_str(), img.width, img.height, img.channels, img.data.data(), message,
+            sizeof message) != 0)
+    throw InputError(message);
   std::error_code ec;
   std::filesystem::rename(tmp, path, ec);
   if (ec) throw InputError(path.string() + ": cannot write (" + ec.message() + ")");

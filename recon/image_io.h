@@ -1,5 +1,6 @@
 // Images: 8-bit frames and float textures, read and written through
-// OpenImageIO (PNG, JPEG, TIFF, EXR, ... whatever it was built with).
+// OpenImageIO (PNG, JPEG, TIFF, EXR, ... whatever it was built with), in a
+// module loaded on first use (recon/image_module.h).
 #pragma once
 
 #include <cstdint>

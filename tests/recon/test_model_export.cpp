@@ -8,7 +8,9 @@
 #include <nlohmann/json.hpp>
 
 #include "recon/gltf.h"
+#include "recon/error.h"
 #include "recon/image_io.h"
+#include "recon/module.h"
 #include "recon/vrml.h"
 #include "tests/support/test_support.h"
 
@@ -108,6 +110,49 @@ TEST(ModelExport, VrmlAndObjMapTheTexture) {
   // Without textures: flat colours, no texture coordinates.
   const std::string plain = ModelToVrml(w.planes);
   EXPECT_EQ(plain.find("ImageTexture"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace envrecon
+
+namespace envrecon {
+namespace {
+
+// Images go through the module that holds OpenImageIO (loaded on first
+// use): values come back as written, and a file that is not an image is an
+// InputError naming it.
+TEST(Modules, ImagesRoundTripThroughTheImageModule) {
+  test::TempDir tmp;
+  Image8 img(3, 2, 3);
+  for (size_t i = 0; i < img.data.size(); ++i) img.data[i] = static_cast<uint8_t>(40 * i + 7);
+  WriteImage(tmp / "small.png", img);
+  const Image8 back = ReadImage8(tmp / "small.png");
+  EXPECT_EQ(back.width, 3);
+  EXPECT_EQ(back.height, 2);
+  EXPECT_EQ(back.channels, 3);
+  EXPECT_EQ(back.data, img.data);
+  const ImageF f = ReadImageF(tmp / "small.png");
+  EXPECT_FLOAT_EQ(f.at(2, 1, 2), img.at(2, 1, 2) / 255.0f);
+  test::WriteFile(tmp / "not_an_image.png", "plain text\n");
+  try {
+    ReadImage8(tmp / "not_an_image.png");
+    ADD_FAILURE() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("not_an_image.png"), std::string::npos) << e.what();
+  }
+}
+
+// A module that is not where the build put it, nor beside the executable,
+// is a loud error that names both places.
+TEST(Modules, AMissingModuleIsAnErrorNamingWhereItWasLookedFor) {
+  try {
+    ModuleSymbol("/nonexistent/libenvrecon_nothing.so", "recon", "libenvrecon_nothing.so", "f");
+    ADD_FAILURE() << "no error";
+  } catch (const std::runtime_error& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("/nonexistent/libenvrecon_nothing.so"), std::string::npos) << what;
+    EXPECT_NE(what.find("recon/libenvrecon_nothing.so"), std::string::npos) << what;
+  }
 }
 
 }  // namespace

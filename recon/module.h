@@ -1,0 +1,19 @@
+// Modules of our own loaded on first use (dlopen): the code that needs a
+// dependency with a long start-up (OpenImageIO maps 262 shared libraries,
+// OpenCV's videoio ffmpeg and GStreamer) lives in a shared module, so a
+// command that never reads an image or opens a webcam does not pay for it.
+#pragma once
+
+#include <string>
+
+namespace envrecon {
+
+// The module's handle (kept loaded for the life of the process) and its
+// symbol `symbol`. The module is looked for at `built_path` (where the
+// build put it), then as `file_name` in `subdir` beside the directory of
+// the running executable (../subdir/file_name). std::runtime_error naming
+// every place tried and why it failed.
+void* ModuleSymbol(const std::string& built_path, const std::string& subdir, const std::string& file_name,
+                   const std::string& symbol);
+
+}  // namespace envrecon
