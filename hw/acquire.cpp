@@ -7,12 +7,16 @@
 #include <chrono>
 #include <cmath>
 #include <cstring>
-#include <opencv2/imgproc.hpp>
-#include <opencv2/videoio.hpp>
 #include <thread>
 
+#include "hw/v4l2_module.h"
 #include "recon/error.h"
 #include "recon/json_io.h"
+#include "recon/module.h"
+
+#ifndef ENVRECON_V4L2_MODULE
+#error "ENVRECON_V4L2_MODULE (the built webcam module's path) must be defined by the build"
+#endif
 
 namespace envrecon::hw {
 namespace fs = std::filesystem;
@@ -20,33 +24,43 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
+// OpenCV's videoio lives in a module loaded when a webcam is opened
+// (recon/module.h): linked into every executable, its ffmpeg and GStreamer
+// made each start take 0.2 s more.
+template <typename F>
+F V4l2Function(const char* symbol) {
+  return reinterpret_cast<F>(ModuleSymbol(ENVRECON_V4L2_MODULE, "hw", "libenvrecon_v4l2.so", symbol));
+}
+
 class V4l2Camera : public CameraBackend {
  public:
   V4l2Camera(const std::string& device, int width, int height) : name_(device), width_(width), height_(height) {
-    const bool index = !device.empty() && device.find_first_not_of("0123456789") == std::string::npos;
-    const bool ok = index ? cap_.open(std::stoi(device), cv::CAP_V4L2) : cap_.open(device, cv::CAP_V4L2);
-    if (!ok || !cap_.isOpened()) throw DeviceError(device + ": cannot open the webcam through V4L2");
-    cap_.set(cv::CAP_PROP_FRAME_WIDTH, width);
-    cap_.set(cv::CAP_PROP_FRAME_HEIGHT, height);
+    static const auto open = V4l2Function<decltype(&envrecon_v4l2_open)>("envrecon_v4l2_open");
+    grab_ = V4l2Function<decltype(&envrecon_v4l2_grab)>("envrecon_v4l2_grab");
+    close_ = V4l2Function<decltype(&envrecon_v4l2_close)>("envrecon_v4l2_close");
+    char message[512];
+    camera_ = open(device.c_str(), width, height, message, sizeof message);
+    if (!camera_) throw DeviceError(message);
   }
+  ~V4l2Camera() override { close_(camera_); }
+  V4l2Camera(const V4l2Camera&) = delete;
+  V4l2Camera& operator=(const V4l2Camera&) = delete;
   Image8 Capture(double, double, double) override {
-    cv::Mat frame;
-    for (int i = 0; i < 3 && frame.empty(); ++i) cap_.read(frame);  // a stale buffered frame first, then a fresh one
-    cap_.read(frame);
-    if (frame.empty()) throw DeviceError(name_ + ": the webcam gave no frame");
-    if (frame.cols != width_ || frame.rows != height_)
-      throw DeviceError(name_ + ": the webcam gives " + std::to_string(frame.cols) + " x " + std::to_string(frame.rows) +
+    Image8 img(width_, height_, 3);
+    int w = 0, h = 0;
+    const int got = grab_(camera_, img.data.data(), &w, &h);
+    if (got == 1) throw DeviceError(name_ + ": the webcam gave no frame");
+    if (got == 2)
+      throw DeviceError(name_ + ": the webcam gives " + std::to_string(w) + " x " + std::to_string(h) +
                         " frames, the rig's camera is " + std::to_string(width_) + " x " + std::to_string(height_));
-    cv::Mat rgb;
-    cv::cvtColor(frame, rgb, cv::COLOR_BGR2RGB);
-    Image8 img(rgb.cols, rgb.rows, 3);
-    for (int y = 0; y < rgb.rows; ++y) std::memcpy(&img.data[size_t(y) * rgb.cols * 3], rgb.ptr(y), size_t(rgb.cols) * 3);
     return img;
   }
   std::string Name() const override { return name_; }
 
  private:
-  cv::VideoCapture cap_;
+  decltype(&envrecon_v4l2_grab) grab_ = nullptr;
+  decltype(&envrecon_v4l2_close) close_ = nullptr;
+  void* camera_ = nullptr;
   std::string name_;
   int width_, height_;
 };
