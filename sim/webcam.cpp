@@ -3,6 +3,7 @@
 #include <GL/osmesa.h>
 #include <GL/gl.h>
 #include <GL/glext.h>
+#include <dlfcn.h>
 
 #include <cmath>
 #include <random>
@@ -12,8 +13,46 @@
 #include "sim/analytic.h"
 #include "sim/texture.h"
 
+// The OSMesa and OpenGL 1.x functions the webcam calls.
+#define ENVRECON_MESA_FUNCTIONS(X) \
+  X(OSMesaCreateContextAttribs) X(OSMesaMakeCurrent) X(OSMesaDestroyContext) \
+  X(OSMesaGetProcAddress) X(glGenTextures) X(glBindTexture) X(glTexParameteri) \
+  X(glTexImage2D) X(glViewport) X(glClearColor) X(glClear) X(glEnable) \
+  X(glDisable) X(glTexEnvi) X(glMatrixMode) X(glLoadIdentity) X(glFrustum) \
+  X(glLoadMatrixd) X(glColor3d) X(glBegin) X(glTexCoord2f) X(glVertex3f) X(glEnd) \
+  X(glFinish)
+
 namespace envrecon::sim {
 namespace {
+
+// OSMesa (and through it LLVM) is loaded when the first webcam is made,
+// not linked: linked, it added 0.06 s to the start of every command.
+struct MesaApi {
+#define ENVRECON_MESA_FUNCTION(name) decltype(&::name) name = nullptr;
+  ENVRECON_MESA_FUNCTIONS(ENVRECON_MESA_FUNCTION)
+#undef ENVRECON_MESA_FUNCTION
+};
+
+const MesaApi& Mesa() {
+  static const MesaApi api = [] {
+    // The soname Debian 12's libosmesa6 installs (libOSMesa.so.8).
+    void* h = ::dlopen("libOSMesa.so.8", RTLD_NOW | RTLD_LOCAL);
+    if (!h) {
+      const char* why = ::dlerror();
+      throw std::runtime_error(std::string("OSMesa: cannot load libOSMesa.so.8 (") + (why ? why : "not found") +
+                               "); scripts/install-deps installs it");
+    }
+    MesaApi a;
+#define ENVRECON_MESA_FUNCTION(name)                                                              \
+  a.name = reinterpret_cast<decltype(&::name)>(::dlsym(h, #name));                                \
+  if (!a.name) throw std::runtime_error("OSMesa: libOSMesa.so.8 has no " #name);
+    ENVRECON_MESA_FUNCTIONS(ENVRECON_MESA_FUNCTION)
+#undef ENVRECON_MESA_FUNCTION
+    return a;
+  }();
+  return api;
+}
+
 
 struct Vertex {
   Eigen::Vector3f p;
@@ -95,10 +134,10 @@ struct Webcam::Impl {
   std::vector<Eigen::Vector3d> colours;
   std::vector<Eigen::Vector2f> map;           // per image pixel: its canvas position (pixels, 1x)
   ~Impl() {
-    if (ctx) OSMesaDestroyContext(ctx);
+    if (ctx) Mesa().OSMesaDestroyContext(ctx);
   }
   void MakeCurrent() const {
-    if (!OSMesaMakeCurrent(ctx, buffer.data(), GL_FLOAT, canvas_w * ss, canvas_h * ss))
+    if (!Mesa().OSMesaMakeCurrent(ctx, buffer.data(), GL_FLOAT, canvas_w * ss, canvas_h * ss))
       throw std::runtime_error("OSMesa: cannot make the context current");
   }
 };
@@ -131,7 +170,7 @@ Webcam::Webcam(const Scene& scene, const PinholeCamera& camera, int supersample)
   m.buffer.assign(static_cast<size_t>(m.canvas_w) * m.ss * m.canvas_h * m.ss * 4, 0.0f);
   const int attribs[] = {OSMESA_FORMAT, OSMESA_RGBA, OSMESA_DEPTH_BITS, 24, OSMESA_PROFILE, OSMESA_COMPAT_PROFILE,
                          OSMESA_CONTEXT_MAJOR_VERSION, 3, OSMESA_CONTEXT_MINOR_VERSION, 0, 0};
-  m.ctx = OSMesaCreateContextAttribs(attribs, nullptr);
+  m.ctx = Mesa().OSMesaCreateContextAttribs(attribs, nullptr);
   if (!m.ctx) throw std::runtime_error("OSMesa: cannot create an OpenGL 3.0 compatibility context");
   m.MakeCurrent();
 
@@ -146,14 +185,14 @@ Webcam::Webcam(const Scene& scene, const PinholeCamera& camera, int supersample)
     for (int y = 0; y < img.height; ++y)
       for (int x = 0; x < img.width; ++x)
         for (int c = 0; c < 3; ++c) rgb[(static_cast<size_t>(y) * img.width + x) * 3 + c] = img.at(x, y, std::min(c, img.channels - 1));
-    glGenTextures(1, &m.textures[k]);
-    glBindTexture(GL_TEXTURE_2D, m.textures[k]);
-    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_REPEAT);
-    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, GL_REPEAT);
-    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_LINEAR_MIPMAP_LINEAR);
-    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
-    glTexImage2D(GL_TEXTURE_2D, 0, GL_RGB32F, img.width, img.height, 0, GL_RGB, GL_FLOAT, rgb.data());
-    auto generate = reinterpret_cast<void (*)(GLenum)>(OSMesaGetProcAddress("glGenerateMipmap"));
+    Mesa().glGenTextures(1, &m.textures[k]);
+    Mesa().glBindTexture(GL_TEXTURE_2D, m.textures[k]);
+    Mesa().glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_S, GL_REPEAT);
+    Mesa().glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_WRAP_T, GL_REPEAT);
+    Mesa().glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_LINEAR_MIPMAP_LINEAR);
+    Mesa().glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_LINEAR);
+    Mesa().glTexImage2D(GL_TEXTURE_2D, 0, GL_RGB32F, img.width, img.height, 0, GL_RGB, GL_FLOAT, rgb.data());
+    auto generate = reinterpret_cast<void (*)(GLenum)>(Mesa().OSMesaGetProcAddress("glGenerateMipmap"));
     if (!generate) throw std::runtime_error("OSMesa: no glGenerateMipmap");
     generate(GL_TEXTURE_2D);
   }
@@ -189,39 +228,39 @@ ImageF Webcam::Render(const Eigen::Isometry3d& world_from_camera, double gain) c
   const Impl& m = *impl_;
   m.MakeCurrent();
   const int W = m.canvas_w * m.ss, H = m.canvas_h * m.ss;
-  glViewport(0, 0, W, H);
-  glClearColor(0, 0, 0, 1);
-  glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
-  glEnable(GL_DEPTH_TEST);
-  glDisable(GL_LIGHTING);
-  glDisable(GL_CULL_FACE);
-  glTexEnvi(GL_TEXTURE_ENV, GL_TEXTURE_ENV_MODE, GL_MODULATE);
+  Mesa().glViewport(0, 0, W, H);
+  Mesa().glClearColor(0, 0, 0, 1);
+  Mesa().glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
+  Mesa().glEnable(GL_DEPTH_TEST);
+  Mesa().glDisable(GL_LIGHTING);
+  Mesa().glDisable(GL_CULL_FACE);
+  Mesa().glTexEnvi(GL_TEXTURE_ENV, GL_TEXTURE_ENV_MODE, GL_MODULATE);
   // OpenGL's eye looks down -z with y up: x_gl = x, y_gl = -y, z_gl = -z of
   // the optical frame. The frustum spans the canvas; its bottom row is y_cv max.
   const double near = 0.02, far = 200.0;
   const double x1 = m.x0 + m.canvas_w * m.step, y1 = m.y0 + m.canvas_h * m.step;
-  glMatrixMode(GL_PROJECTION);
-  glLoadIdentity();
-  glFrustum(m.x0 * near, x1 * near, -y1 * near, -m.y0 * near, near, far);
+  Mesa().glMatrixMode(GL_PROJECTION);
+  Mesa().glLoadIdentity();
+  Mesa().glFrustum(m.x0 * near, x1 * near, -y1 * near, -m.y0 * near, near, far);
   Eigen::Matrix4d view = world_from_camera.inverse().matrix();
   view.row(1) *= -1.0;
   view.row(2) *= -1.0;
-  glMatrixMode(GL_MODELVIEW);
-  glLoadMatrixd(view.data());  // column-major, as Eigen stores it
+  Mesa().glMatrixMode(GL_MODELVIEW);
+  Mesa().glLoadMatrixd(view.data());  // column-major, as Eigen stores it
   for (const Batch& b : m.batches) {
     const GLuint tex = m.textures[b.material];
-    if (tex) glEnable(GL_TEXTURE_2D), glBindTexture(GL_TEXTURE_2D, tex);
-    else glDisable(GL_TEXTURE_2D);
+    if (tex) Mesa().glEnable(GL_TEXTURE_2D), Mesa().glBindTexture(GL_TEXTURE_2D, tex);
+    else Mesa().glDisable(GL_TEXTURE_2D);
     const Eigen::Vector3d& c = m.colours[b.material];
-    glColor3d(c.x(), c.y(), c.z());
-    glBegin(GL_TRIANGLES);
+    Mesa().glColor3d(c.x(), c.y(), c.z());
+    Mesa().glBegin(GL_TRIANGLES);
     for (const Vertex& v : b.vertices) {
-      glTexCoord2f(v.st.x(), v.st.y());
-      glVertex3f(v.p.x(), v.p.y(), v.p.z());
+      Mesa().glTexCoord2f(v.st.x(), v.st.y());
+      Mesa().glVertex3f(v.p.x(), v.p.y(), v.p.z());
     }
-    glEnd();
+    Mesa().glEnd();
   }
-  glFinish();
+  Mesa().glFinish();
   // Average the supersampled canvas down (rows top first), then resample
   // through the distortion.
   std::vector<float> canvas(static_cast<size_t>(m.canvas_w) * m.canvas_h * 3, 0.0f);
