@@ -10,3 +10,10 @@ envrecon_library(envrecon_sim
           laser.cpp line_caster.cpp tilt.cpp odometry.cpp robot.cpp target.cpp simulate.cpp range_sensors.cpp texture.cpp webcam.cpp ${CMAKE_CURRENT_BINARY_DIR}/embedded_scene.cpp
   DEPS envrecon_recon
   PRIVATE_DEPS mujoco::mujoco yaml-cpp embree Threads::Threads ${CMAKE_DL_LIBS})
+if(ENVRECON_SANITIZE)
+  # The sanitizer build links OSMesa as well, so it is loaded at start as it
+  # was before it was opened on first use: with Mesa and LLVM dlopen'ed,
+  # LeakSanitizer's stop-the-world tracer died of a segfault at the exit of
+  # `envrecon run` (Acquire.ThroughTheEmulatorsEqualsTheSimulatorAndScoresTheSame).
+  target_link_libraries(envrecon_sim PRIVATE PkgConfig::OSMESA)
+endif()
