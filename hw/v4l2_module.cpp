@@ -15,6 +15,13 @@ struct Camera {
   int width = 0, height = 0;
 };
 
+void Say(const std::string& text, char* message, size_t size) {
+  if (size == 0) return;
+  const size_t n = std::min(size - 1, text.size());
+  std::memcpy(message, text.data(), n);
+  message[n] = '\0';
+}
+
 }  // namespace
 
 extern "C" void* envrecon_v4l2_open(const char* device, int width, int height, char* message, size_t size) {
@@ -30,19 +37,9 @@ extern "C" void* envrecon_v4l2_open(const char* device, int width, int height, c
       return cam;
     }
     delete cam;
-    const std::string text = name + ": cannot open the webcam through V4L2";
-    if (size > 0) {
-      const size_t n = std::min(size - 1, text.size());
-      std::memcpy(message, text.data(), n);
-      message[n] = '\0';
-    }
+    Say(name + ": cannot open the webcam through V4L2", message, size);
   } catch (const std::exception& e) {
-    const std::string text = std::string(device) + ": cannot open the webcam through V4L2 (" + e.what() + ")";
-    if (size > 0) {
-      const size_t n = std::min(size - 1, text.size());
-      std::memcpy(message, text.data(), n);
-      message[n] = '\0';
-    }
+    Say(std::string(device) + ": cannot open the webcam through V4L2 (" + e.what() + ")", message, size);
   }
   return nullptr;
 }

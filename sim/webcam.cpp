@@ -227,40 +227,41 @@ Webcam::~Webcam() = default;
 ImageF Webcam::Render(const Eigen::Isometry3d& world_from_camera, double gain) const {
   const Impl& m = *impl_;
   m.MakeCurrent();
+  const MesaApi& gl = Mesa();  // once, not per vertex
   const int W = m.canvas_w * m.ss, H = m.canvas_h * m.ss;
-  Mesa().glViewport(0, 0, W, H);
-  Mesa().glClearColor(0, 0, 0, 1);
-  Mesa().glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
-  Mesa().glEnable(GL_DEPTH_TEST);
-  Mesa().glDisable(GL_LIGHTING);
-  Mesa().glDisable(GL_CULL_FACE);
-  Mesa().glTexEnvi(GL_TEXTURE_ENV, GL_TEXTURE_ENV_MODE, GL_MODULATE);
+  gl.glViewport(0, 0, W, H);
+  gl.glClearColor(0, 0, 0, 1);
+  gl.glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
+  gl.glEnable(GL_DEPTH_TEST);
+  gl.glDisable(GL_LIGHTING);
+  gl.glDisable(GL_CULL_FACE);
+  gl.glTexEnvi(GL_TEXTURE_ENV, GL_TEXTURE_ENV_MODE, GL_MODULATE);
   // OpenGL's eye looks down -z with y up: x_gl = x, y_gl = -y, z_gl = -z of
   // the optical frame. The frustum spans the canvas; its bottom row is y_cv max.
   const double near = 0.02, far = 200.0;
   const double x1 = m.x0 + m.canvas_w * m.step, y1 = m.y0 + m.canvas_h * m.step;
-  Mesa().glMatrixMode(GL_PROJECTION);
-  Mesa().glLoadIdentity();
-  Mesa().glFrustum(m.x0 * near, x1 * near, -y1 * near, -m.y0 * near, near, far);
+  gl.glMatrixMode(GL_PROJECTION);
+  gl.glLoadIdentity();
+  gl.glFrustum(m.x0 * near, x1 * near, -y1 * near, -m.y0 * near, near, far);
   Eigen::Matrix4d view = world_from_camera.inverse().matrix();
   view.row(1) *= -1.0;
   view.row(2) *= -1.0;
-  Mesa().glMatrixMode(GL_MODELVIEW);
-  Mesa().glLoadMatrixd(view.data());  // column-major, as Eigen stores it
+  gl.glMatrixMode(GL_MODELVIEW);
+  gl.glLoadMatrixd(view.data());  // column-major, as Eigen stores it
   for (const Batch& b : m.batches) {
     const GLuint tex = m.textures[b.material];
-    if (tex) Mesa().glEnable(GL_TEXTURE_2D), Mesa().glBindTexture(GL_TEXTURE_2D, tex);
-    else Mesa().glDisable(GL_TEXTURE_2D);
+    if (tex) gl.glEnable(GL_TEXTURE_2D), gl.glBindTexture(GL_TEXTURE_2D, tex);
+    else gl.glDisable(GL_TEXTURE_2D);
     const Eigen::Vector3d& c = m.colours[b.material];
-    Mesa().glColor3d(c.x(), c.y(), c.z());
-    Mesa().glBegin(GL_TRIANGLES);
+    gl.glColor3d(c.x(), c.y(), c.z());
+    gl.glBegin(GL_TRIANGLES);
     for (const Vertex& v : b.vertices) {
-      Mesa().glTexCoord2f(v.st.x(), v.st.y());
-      Mesa().glVertex3f(v.p.x(), v.p.y(), v.p.z());
+      gl.glTexCoord2f(v.st.x(), v.st.y());
+      gl.glVertex3f(v.p.x(), v.p.y(), v.p.z());
     }
-    Mesa().glEnd();
+    gl.glEnd();
   }
-  Mesa().glFinish();
+  gl.glFinish();
   // Average the supersampled canvas down (rows top first), then resample
   // through the distortion.
   std::vector<float> canvas(static_cast<size_t>(m.canvas_w) * m.canvas_h * 3, 0.0f);
