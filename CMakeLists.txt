@@ -11,10 +11,12 @@ set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
 set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 
-option(ENVRECON_TESTS "Build the GoogleTest suites" ON)
-option(ENVRECON_BENCH "Build the Google Benchmark programs" ON)
+# The main job (scripts/run) needs only the executable and its modules; the
+# tests and benchmarks are built for scripts/test (scripts/build --tests).
+option(ENVRECON_BUILD_TESTS "Build the GoogleTest suites" OFF)
+option(ENVRECON_BUILD_BENCH "Build the Google Benchmark programs" OFF)
 option(ENVRECON_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
-option(ENVRECON_FUZZ "Build the libFuzzer targets (needs clang)" OFF)
+option(ENVRECON_BUILD_FUZZERS "Build the libFuzzer targets (needs clang)" OFF)
 
 find_program(CCACHE_PROGRAM ccache)
 if(CCACHE_PROGRAM)
@@ -32,29 +34,30 @@ find_package(embree 3 REQUIRED)
 find_package(Threads REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(OpenCV 4.6 REQUIRED COMPONENTS core calib3d imgproc quality videoio)  # FileStorage camera files, multi-view calibration, V4L2 webcams
-find_package(Ceres 2.1 REQUIRED)  # Levenberg-Marquardt (calibration); its autodiff headers in recon/tsai.cpp alone
-find_package(CGAL REQUIRED)  # header-only; its Delaunay triangulations live in recon/regions.cpp alone
+find_package(Ceres 2.1 REQUIRED)  # Levenberg-Marquardt (calibration); its autodiff headers in recon/calib/tsai.cpp alone
+find_package(CGAL REQUIRED)  # header-only; its Delaunay triangulations live in recon/geometry/regions.cpp alone
 find_package(OpenImageIO 2.4 REQUIRED)  # image files: scene textures, camera frames, texture atlases
 find_package(mujoco 2.2 REQUIRED)  # the robot: tilt dynamics, driving between stations (sim/robot.cpp alone)
 find_package(PkgConfig REQUIRED)
-pkg_check_modules(CMINPACK REQUIRED IMPORTED_TARGET cminpack)  # MINPACK's lmdif: Tsai staged as Willson's reference code (recon/tsai.cpp)
+pkg_check_modules(CMINPACK REQUIRED IMPORTED_TARGET cminpack)  # MINPACK's lmdif: Tsai staged as Willson's reference code (recon/calib/tsai.cpp)
 pkg_check_modules(OSMESA REQUIRED IMPORTED_TARGET osmesa)  # the virtual webcam's offscreen renderer (sim/webcam.cpp)
 
 add_subdirectory(recon)
 add_subdirectory(sim)
 add_subdirectory(hw)
+add_subdirectory(emu)
 add_subdirectory(eval)
 add_subdirectory(app)
 
-if(ENVRECON_TESTS)
+if(ENVRECON_BUILD_TESTS)
   find_package(GTest REQUIRED)
   enable_testing()
   add_subdirectory(tests)
 endif()
-if(ENVRECON_BENCH)
+if(ENVRECON_BUILD_BENCH)
   find_package(benchmark REQUIRED)
   add_subdirectory(bench)
 endif()
-if(ENVRECON_FUZZ)
+if(ENVRECON_BUILD_FUZZERS)
   add_subdirectory(fuzz)
 endif()

@@ -1,4 +1,5 @@
-// The envrecon subcommands, callable from main() and from tests.
+// The envrecon subcommands: each parses nothing (main.cpp does), calls the
+// library, prints, and writes the run's provenance (run.json).
 #pragma once
 
 #include <cstdint>
@@ -6,15 +7,8 @@
 #include <string>
 #include <vector>
 
-#include <nlohmann/json.hpp>
-
 #include "app/config.h"
-#include "recon/log.h"
-#include "eval/segmentation_metrics.h"
-#include "recon/tsai.h"
-#include "sim/scene.h"
 #include "sim/scene_generate.h"
-#include "sim/simulate.h"
 
 namespace envrecon::app {
 
@@ -27,35 +21,24 @@ struct CommonArgs {
   bool quiet = false;
 };
 
-// Shared by the commands: the time, the library versions for run.json, a
-// folder we may write into, the scene copied into a dataset, the progress line.
-std::string UtcNow();
-nlohmann::json Versions();
-void PrepareOutputDir(const std::filesystem::path& dir);
-std::string CopyScene(const sim::Scene& scene, const std::filesystem::path& dataset_dir);
-ProgressFn MakeProgress(bool quiet);
-
-// Loads a scene file, or the embedded corridor when `path` is empty.
-sim::Scene LoadSceneArg(const std::string& path);
-
 // Options from defaults, then the config file, then --set (later wins);
 // only settings of `scope` (app/config.h) are accepted.
 Options BuildOptions(const CommonArgs& args, unsigned scope);
 
-// Scores what `reconstruct` wrote in recon_dir (labels.ply, planes.json)
-// against per-point truth given in the order of the reconstructed input:
-// surface ids and noise-free points, and the sensor origin of each point
-// where it is known (the model puts points on their plane along their rays).
-// InputError if they do not match.
-eval::HooverScore ScoreReconstruction(const GroundTruth& gt, const std::vector<int32_t>& truth_surface,
-                                      const std::vector<Eigen::Vector3d>& true_points,
-                                      const std::filesystem::path& recon_dir,
-                                      const std::vector<Eigen::Vector3d>* viewpoints = nullptr);
+// The progress line on stderr (none when quiet).
+ProgressFn MakeProgress(bool quiet);
+
+int RunSimulate(const CommonArgs& args);
+int RunReconstruct(const CommonArgs& args);     // input: a dataset directory or a point-cloud file
+int RunEvaluate(const std::string& dataset, const std::string& recon_dir, const std::filesystem::path& out, bool quiet);
+int RunExperiment(const CommonArgs& args);      // `envrecon run`: simulate, reconstruct, evaluate, report
+int RunSceneGenerate(const sim::CorridorSpec& spec, uint64_t seed, const std::filesystem::path& out);
+int RunSceneCheck(const std::string& path);
 
 struct CalibrateArgs {
   std::vector<std::string> points;   // control-point files (xw yw zw Xf Yf), one per view
   std::filesystem::path out;         // CAMERA.yaml
-  std::string method = "tsai";       // tsai (one view) or planar (several views of a flat target)
+  std::string method = "tsai";       // tsai (one view), planar (several views of a flat target), willson
   int width = 576, height = 384;     // image size (the defaults: Willson's Photometrics Star I)
   double sensor[4] = {576, 576, 0.023, 0.023};  // Ncx, Nfx, dx, dy (mm)
   double center[2] = {0, 0};         // starting principal point, pixels
@@ -69,17 +52,6 @@ struct CalibrateArgs {
 };
 int RunCalibrate(const CalibrateArgs& args);
 
-// The source commit this build was made from (app/git_commit.cmake writes
-// it at every build; "-modified" when tracked files differed from it).
-const char* GitCommit();
-
-// The simulated rig's camera calibrated from `views` rendered photographs
-// of the chessboard target (seeded): the calibrated intrinsics, and a JSON
-// report of their errors against the true camera.
-PinholeCamera CalibrateSimulatedCamera(const sim::CameraOptions& camera, uint64_t seed, nlohmann::json& report);
-// The simulated scanner's range calibration against a flat wall (laser.range_calibration_*).
-RangeCorrection CalibrateSimulatedRange(const sim::LaserOptions& laser, uint64_t seed, nlohmann::json& report);
-
 // `envrecon target`: photographs of a chessboard target by the simulated
 // webcam (camera.* settings), with the true camera and poses beside them.
 struct TargetArgs {
@@ -89,16 +61,6 @@ struct TargetArgs {
   double square_mm = 40.0;
 };
 int RunTarget(const TargetArgs& args);
-// OpenCV's (k1, k2) closest to a Tsai camera's kappa1 over the image (the
-// two radial models differ); the largest deviation in pixels if asked.
-Eigen::Vector2d FitOpenCvRadial(const TsaiCamera& camera, int width, int height, double* max_error_px = nullptr);
-
-int RunSimulate(const CommonArgs& args);
-int RunReconstruct(const CommonArgs& args);     // input: a dataset directory
-int RunEvaluate(const std::string& dataset, const std::string& recon_dir, const std::filesystem::path& out);
-int RunExperiment(const CommonArgs& args);      // `envrecon run`: simulate, reconstruct, evaluate, report
-int RunSceneGenerate(const sim::CorridorSpec& spec, uint64_t seed, const std::filesystem::path& out);
-int RunSceneCheck(const std::string& path);
 
 // envrecon decode: the scan lines in a raw device capture as CSV.
 struct DecodeArgs {

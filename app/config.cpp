@@ -4,15 +4,18 @@
 
 #include <charconv>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <numbers>
 #include <sstream>
 
-#include "recon/error.h"
-#include "recon/json_io.h"
+#include "recon/base/error.h"
+#include "recon/base/json_io.h"
 
 namespace envrecon::app {
 namespace {
 
-constexpr double kDeg = 3.14159265358979323846 / 180.0;
+constexpr double kDeg = std::numbers::pi / 180.0;
 
 double ParseNumber(const std::string& key, const std::string& text) {
   double v = 0;
@@ -43,13 +46,21 @@ Eigen::Vector3d ParseVec3(const std::string& key, const std::string& text) {
   return v;
 }
 
+// A value in the user's units as a person would write it: 15 significant
+// digits, so 86 deg stored as radians reads 86, not 85.99999999999999.
+double AsWritten(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.15g", v);
+  return std::strtod(buf, nullptr);
+}
+
 // Key builders over an accessor `member(options) -> field&` (const or not).
 // Scaled: the user's value times `scale` is stored (deg -> rad, mm -> m).
 template <typename Get>
 ConfigKey Scaled(std::string key, std::string help, Get member, double scale) {
   return {key, std::move(help), 0,
           [=](Options& o, const std::string& v) { member(o) = ParseNumber(key, v) * scale; },
-          [=](const Options& o) { return nlohmann::json(member(o) / scale); }};
+          [=](const Options& o) { return nlohmann::json(AsWritten(member(o) / scale)); }};
 }
 
 template <typename Get>

@@ -9,7 +9,7 @@
 #include <string>
 #include <vector>
 
-#include "recon/reconstruct.h"
+#include "recon/pipeline.h"
 #include "sim/simulate.h"
 
 namespace envrecon::app {

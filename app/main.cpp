@@ -5,9 +5,10 @@
 
 #include "app/commands.h"
 #include "app/config.h"
-#include "recon/error.h"
-#include "recon/log.h"
-#include "recon/memory.h"
+#include "sim/scene_io.h"
+#include "recon/base/error.h"
+#include "recon/base/log.h"
+#include "recon/base/memory.h"
 
 namespace {
 
@@ -52,10 +53,12 @@ int main(int argc, char** argv) {
   reconstruct->add_option("-o,--output", rec_args.out, "output directory")->required();
 
   std::string eval_dataset, eval_recon, eval_out;
+  bool eval_quiet = false;
   auto* evaluate = app.add_subcommand("evaluate", "score a reconstruction against its dataset's ground truth: metrics.json");
   evaluate->add_option("dataset", eval_dataset, "simulated dataset directory")->required()->check(CLI::ExistingDirectory);
   evaluate->add_option("recon", eval_recon, "directory written by envrecon reconstruct")->required()->check(CLI::ExistingDirectory);
   evaluate->add_option("-o,--output", eval_out, "output directory")->required();
+  evaluate->add_flag("-q,--quiet", eval_quiet, "no summary lines");
 
   CommonArgs run_args;
   auto* run = app.add_subcommand("run", "the reference experiment: simulate, reconstruct, evaluate and report");
@@ -183,10 +186,10 @@ int main(int argc, char** argv) {
   try {
     if (simulate->parsed()) return envrecon::app::RunSimulate(sim_args);
     if (reconstruct->parsed()) return envrecon::app::RunReconstruct(rec_args);
-    if (evaluate->parsed()) return envrecon::app::RunEvaluate(eval_dataset, eval_recon, eval_out);
+    if (evaluate->parsed()) return envrecon::app::RunEvaluate(eval_dataset, eval_recon, eval_out, eval_quiet);
     if (run->parsed()) {
       if (run_out.empty()) {
-        const std::string name = envrecon::app::LoadSceneArg(run_args.input).name;
+        const std::string name = envrecon::sim::LoadSceneOrEmbedded(run_args.input).name;
         run_out = "results/runs/" + name;
       }
       run_args.out = run_out;

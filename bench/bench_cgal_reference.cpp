@@ -8,9 +8,9 @@
 #include <CGAL/property_map.h>
 #include <benchmark/benchmark.h>
 
-#include "recon/cloud.h"
-#include "recon/normals.h"
-#include "recon/segment.h"
+#include "recon/data/cloud.h"
+#include "recon/geometry/normals.h"
+#include "recon/geometry/segment.h"
 
 namespace envrecon::bench {
 const Cloud& SweepCloud();  // bench_recon.cpp

@@ -1,8 +1,8 @@
 // The benchmarks' main(): Google Benchmark's, with the allocator settings of
-// the envrecon executable (recon/memory.h), so they measure what it runs.
+// the envrecon executable (recon/base/memory.h), so they measure what it runs.
 #include <benchmark/benchmark.h>
 
-#include "recon/memory.h"
+#include "recon/base/memory.h"
 
 int main(int argc, char** argv) {
   envrecon::KeepFreedMemoryForReuse();

@@ -6,9 +6,9 @@
 #include <Eigen/Dense>
 #include <cmath>
 
-#include "recon/cloud.h"
-#include "recon/mosaic.h"
-#include "recon/reconstruct.h"
+#include "recon/data/cloud.h"
+#include "recon/texture/mosaic.h"
+#include "recon/pipeline.h"
 #include "sim/scene_io.h"
 #include "sim/simulate.h"
 
@@ -105,7 +105,7 @@ void BM_WholeReconstruct(benchmark::State& state) {
   o.threads = static_cast<int>(state.range(0));
   for (auto _ : state) {
     const Cloud cloud = AssembleCloud(Sweep());
-    benchmark::DoNotOptimize(Reconstruct(cloud, o).segmentation.label.data());
+    benchmark::DoNotOptimize(ReconstructCloud(cloud, o).segmentation.label.data());
   }
 }
 BENCHMARK(BM_WholeReconstruct)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();

@@ -7,7 +7,7 @@
 #include <fstream>
 #include <random>
 
-#include "recon/dataset.h"
+#include "recon/data/dataset.h"
 #include "sim/raycaster.h"
 #include "sim/scene_io.h"
 #include "sim/simulate.h"

@@ -8,7 +8,7 @@ function(envrecon_target_settings target)
     target_compile_options(${target} PRIVATE -Wno-restrict)
   endif()
   target_include_directories(${target} PUBLIC ${PROJECT_SOURCE_DIR})
-  if(ENVRECON_FUZZ)
+  if(ENVRECON_BUILD_FUZZERS)
     # Coverage for libFuzzer in every library the targets call, plus ASan/UBSan.
     target_compile_options(${target} PRIVATE -fsanitize=fuzzer-no-link,address,undefined)
     target_link_options(${target} PUBLIC -fsanitize=address,undefined)
@@ -28,7 +28,7 @@ function(envrecon_library name)
 endfunction()
 
 # envrecon_module(NAME SOURCES... DEPS ...): a shared module of ours that
-# the libraries load on first use (recon/module.h), for a dependency whose
+# the libraries load on first use (recon/base/module.h), for a dependency whose
 # own start-up is long; linked to nothing of ours.
 function(envrecon_module name)
   cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})

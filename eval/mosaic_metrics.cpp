@@ -4,9 +4,9 @@
 #include <limits>
 #include <random>
 
-#include "recon/camera.h"
-#include "recon/error.h"
-#include "recon/mosaic.h"
+#include "recon/data/camera.h"
+#include "recon/base/error.h"
+#include "recon/texture/mosaic.h"
 
 namespace envrecon::eval {
 

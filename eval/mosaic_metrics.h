@@ -11,8 +11,8 @@
 #include <string>
 #include <vector>
 
-#include "recon/dataset.h"
-#include "recon/image_io.h"
+#include "recon/data/dataset.h"
+#include "recon/io/image_io.h"
 
 namespace envrecon::eval {
 
@@ -22,7 +22,7 @@ struct MosaicPairScore {
   double start_rms_px = 0;       // the 4-point start against the truth, over the overlap
   double rms_px = 0;             // after the alignment
   long overlap_px = 0;
-  double corner_sigma_px = 0;    // the alignment's own uncertainty (recon/mosaic.h)
+  double corner_sigma_px = 0;    // the alignment's own uncertainty (recon/texture/mosaic.h)
   std::string message;           // why it was refused, if it was
 };
 

@@ -2,7 +2,7 @@
 
 #include <cmath>
 
-#include "recon/error.h"
+#include "recon/base/error.h"
 
 namespace envrecon::eval {
 

@@ -5,7 +5,7 @@
 #include <string>
 #include <vector>
 
-#include "recon/dataset.h"
+#include "recon/data/dataset.h"
 
 namespace envrecon::eval {
 

@@ -6,8 +6,8 @@
 #include <cstdint>
 #include <vector>
 
-#include "recon/dataset.h"
-#include "recon/plane.h"
+#include "recon/data/dataset.h"
+#include "recon/geometry/plane.h"
 
 namespace envrecon::eval {
 

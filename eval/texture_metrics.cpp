@@ -7,7 +7,7 @@
 #include <cmath>
 #include <map>
 
-#include "recon/regions.h"
+#include "recon/geometry/regions.h"
 #include "sim/texture.h"
 
 namespace envrecon::eval {

@@ -9,8 +9,8 @@
 #include <vector>
 
 #include "eval/segmentation_metrics.h"
-#include "recon/image_io.h"
-#include "recon/texture.h"
+#include "recon/io/image_io.h"
+#include "recon/texture/texture.h"
 #include "sim/scene.h"
 
 namespace envrecon::eval {

@@ -1,6 +1,6 @@
 # libFuzzer targets for every parser (build with clang: scripts/build fuzz).
 if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
-  message(FATAL_ERROR "ENVRECON_FUZZ needs clang++ (libFuzzer): cmake -DCMAKE_CXX_COMPILER=clang++")
+  message(FATAL_ERROR "ENVRECON_BUILD_FUZZERS needs clang++ (libFuzzer): cmake -DCMAKE_CXX_COMPILER=clang++")
 endif()
 foreach(target fuzz_scene fuzz_obj fuzz_scan_file fuzz_manifest fuzz_cloud fuzz_control_points fuzz_range_target)
   add_executable(${target} ${target}.cpp)

@@ -4,7 +4,7 @@
 #include <span>
 
 #include "hw/capture.h"
-#include "recon/error.h"
+#include "recon/base/error.h"
 
 using namespace envrecon::hw;
 

@@ -3,9 +3,9 @@
 #include <cstdint>
 #include <string_view>
 
-#include "recon/cloud_io.h"
-#include "recon/error.h"
-#include "recon/ply.h"
+#include "recon/io/cloud_io.h"
+#include "recon/base/error.h"
+#include "recon/io/ply.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   if (size < 1) return 0;

@@ -6,7 +6,7 @@
 #include <string_view>
 
 #include "hw/cola.h"
-#include "recon/error.h"
+#include "recon/base/error.h"
 
 using namespace envrecon::hw;
 

@@ -3,8 +3,8 @@
 #include <cstdint>
 #include <string_view>
 
-#include "recon/error.h"
-#include "recon/tsai.h"
+#include "recon/base/error.h"
+#include "recon/calib/tsai.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   try {

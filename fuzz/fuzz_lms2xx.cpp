@@ -5,7 +5,7 @@
 #include <span>
 
 #include "hw/lms2xx.h"
-#include "recon/error.h"
+#include "recon/base/error.h"
 
 using namespace envrecon::hw;
 

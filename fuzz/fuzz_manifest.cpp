@@ -3,8 +3,8 @@
 #include <cstdint>
 #include <string>
 
-#include "recon/dataset.h"
-#include "recon/error.h"
+#include "recon/data/dataset.h"
+#include "recon/base/error.h"
 
 namespace {
 // Two valid lines of 181 beams (the 180 deg, 1 deg mode of the seed corpus).

@@ -3,7 +3,7 @@
 #include <cstdint>
 #include <string_view>
 
-#include "recon/error.h"
+#include "recon/base/error.h"
 #include "sim/scene_io.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {

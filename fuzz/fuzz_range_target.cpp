@@ -4,8 +4,8 @@
 #include <cstdint>
 #include <string_view>
 
-#include "recon/error.h"
-#include "recon/range_calib.h"
+#include "recon/base/error.h"
+#include "recon/calib/range_calib.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   try {

@@ -4,8 +4,8 @@
 #include <cstdint>
 #include <string_view>
 
-#include "recon/dataset.h"
-#include "recon/error.h"
+#include "recon/data/dataset.h"
+#include "recon/base/error.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   if (size < 1) return 0;

@@ -3,7 +3,7 @@
 #include <cstdint>
 #include <string_view>
 
-#include "recon/error.h"
+#include "recon/base/error.h"
 #include "sim/scene.h"
 #include "sim/scene_io.h"
 

@@ -6,7 +6,7 @@
 
 #include "hw/ptu.h"
 #include "hw/tmcl.h"
-#include "recon/error.h"
+#include "recon/base/error.h"
 
 using namespace envrecon::hw;
 

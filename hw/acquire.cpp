@@ -10,9 +10,9 @@
 #include <thread>
 
 #include "hw/v4l2_module.h"
-#include "recon/error.h"
-#include "recon/json_io.h"
-#include "recon/module.h"
+#include "recon/base/error.h"
+#include "recon/base/json_io.h"
+#include "recon/base/module.h"
 
 #ifndef ENVRECON_V4L2_MODULE
 #error "ENVRECON_V4L2_MODULE (the built webcam module's path) must be defined by the build"
@@ -25,7 +25,7 @@ namespace {
 using Clock = std::chrono::steady_clock;
 
 // OpenCV's videoio lives in a module loaded when a webcam is opened
-// (recon/module.h): linked into every executable, its ffmpeg and GStreamer
+// (recon/base/module.h): linked into every executable, its ffmpeg and GStreamer
 // made each start take 0.2 s more.
 template <typename F>
 F V4l2Function(const char* symbol) {

@@ -11,17 +11,20 @@
 #include <filesystem>
 #include <functional>
 #include <memory>
+#include <numbers>
+#include <optional>
 #include <string>
 
 #include "hw/drivers.h"
-#include "recon/dataset.h"
-#include "recon/image_io.h"
-#include "recon/log.h"
+#include "hw/rig_file.h"
+#include "recon/data/dataset.h"
+#include "recon/io/image_io.h"
+#include "recon/base/log.h"
 
 namespace envrecon::hw {
 
 // A camera behind one interface: a webcam through OpenCV's V4L2 backend, or
-// the simulated one (hw_emu) that renders the scene where the unit points.
+// the simulated one (emu/emulators.h) that renders the scene where the unit points.
 class CameraBackend {
  public:
   virtual ~CameraBackend() = default;
@@ -35,7 +38,7 @@ class CameraBackend {
 std::unique_ptr<CameraBackend> OpenV4l2Camera(const std::string& device, int width, int height);
 
 struct SweepPlan {
-  double start_rad = -45.0 * 3.14159265358979323846 / 180.0;
+  double start_rad = -45.0 * std::numbers::pi / 180.0;
   int steps = 1000;
   int microsteps_per_step = 16;  // one tilt step (rig.tilt.step_rad) in stepper microsteps
   double reference_rad = 0.0;    // the tilt at microstep 0 (after the reference search)
@@ -51,7 +54,7 @@ struct ShotPlan {
 
 struct AcquireDevices {
   // One scan line as the dataset stores it: an LMS2xx word per beam
-  // (recon/range_word.h; a CoLa scanner's ranges are quantised to them).
+  // (recon/data/range_word.h; a CoLa scanner's ranges are quantised to them).
   std::function<std::vector<uint16_t>()> scan;
   TmclDriver* tilt = nullptr;
   PtuDriver* ptu = nullptr;          // with camera, or neither
@@ -71,6 +74,38 @@ struct AcquireReport {
 AcquireReport AcquireStation(Dataset& ds, size_t station, const std::filesystem::path& dir, const SweepPlan& sweep,
                              const ShotPlan& shots, AcquireDevices devices, const std::atomic<bool>& stop,
                              const ProgressFn& progress = {});
+
+// The acquisition of one station on the devices a rig file names (hw/rig_file.h).
+struct AcquisitionPlan {
+  Rig rig;         // the dataset's: scanner (with the rig file's range correction), tilt, camera when photographing
+  SweepPlan sweep;
+  ShotPlan shots;  // pans == 0: no photographs
+};
+struct AcquisitionRequest {
+  std::string station;  // the rig file's station (empty: its first)
+  bool resume = false;  // continue an interrupted acquisition of the station
+  std::filesystem::path dir;  // the dataset: created, added to, or resumed
+  std::string created_by;
+};
+struct AcquisitionOutcome {
+  Dataset dataset;      // as on disk at the end
+  size_t station = 0;   // its index in dataset.stations
+  AcquireReport report;
+  bool complete = false;
+  DriverCounters scanner, tilt;
+  std::optional<DriverCounters> ptu;
+};
+// The camera of a rig file whose camera.device is "emulated" (emu/acquisition.h).
+using EmulatedCameraFactory = std::function<std::unique_ptr<CameraBackend>(const std::string& station, const TiltInfo& tilt)>;
+
+// Opens the dataset (new, added to, or resumed: InputError where the rig
+// differs from the plan's, the station is done already, or there is nothing
+// to resume), connects the devices through their drivers, and runs
+// AcquireStation. DeviceError when a device stops answering; what was
+// acquired up to then stays valid (--resume continues it).
+AcquisitionOutcome AcquireWithRig(const RigFile& rig, const AcquisitionPlan& plan, const AcquisitionRequest& request,
+                                  const EmulatedCameraFactory& emulated_camera, const std::atomic<bool>& stop,
+                                  const ProgressFn& progress = {}, const DriverLog& log = {});
 
 // Appends `text` to `path` and forces it to disk (fdatasync); InputError naming the file.
 void AppendDurably(const std::filesystem::path& path, const std::string& text);

@@ -1,11 +1,14 @@
 #include "hw/capture.h"
 
 #include <algorithm>
+#include <cmath>
+#include <numbers>
 #include <map>
 #include <tuple>
 
 #include "hw/cola.h"
-#include "recon/error.h"
+#include "recon/base/error.h"
+#include "recon/base/text_io.h"
 
 namespace envrecon::hw {
 namespace {
@@ -247,6 +250,55 @@ CaptureReport DecodeCapture(std::span<const uint8_t> bytes, CaptureProtocol prot
   rep.bad_frames += st.stats().bad_checksum + st.stats().oversize;
   rep.skipped_bytes = st.stats().skipped_bytes + st.Pending();
   return rep;
+}
+
+std::vector<CaptureSource> DecodeCaptureFile(std::span<const uint8_t> bytes, const std::string& file,
+                                             std::optional<CaptureProtocol> protocol, const CaptureDecodeOptions& options) {
+  struct Stream {
+    std::string name;
+    std::vector<uint8_t> bytes;
+    uint64_t missing = 0;
+  };
+  std::vector<Stream> streams;
+  if (LooksLikePcapng(bytes)) {
+    for (TcpStream& s : ReadPcapngTcpStreams(bytes, file))
+      streams.push_back({file + " (" + s.from + " -> " + s.to + ")", std::move(s.bytes), s.missing_bytes});
+  } else {
+    streams.push_back({file, std::vector<uint8_t>(bytes.begin(), bytes.end()), 0});
+  }
+  std::vector<CaptureSource> out;
+  for (const Stream& s : streams) {
+    const CaptureProtocol p = protocol ? *protocol : GuessCaptureProtocol(s.bytes);
+    CaptureReport rep = DecodeCapture(s.bytes, p, options);
+    // A pcapng's other streams (the host's requests, other traffic) stay quiet unless they hold something.
+    if (rep.scans.empty() && rep.bad_frames == 0 && streams.size() > 1) continue;
+    out.push_back({s.name, p, s.missing, std::move(rep)});
+  }
+  return out;
+}
+
+std::string ScanLinesCsv(const std::vector<CaptureSource>& sources) {
+  constexpr double kRadToDeg = 180.0 / std::numbers::pi;
+  std::string csv = "counter,time_s,start_angle_deg,step_deg,count,ranges_m...\n";
+  for (const CaptureSource& src : sources)
+    for (const DeviceScan& s : src.report.scans) {
+      AppendInt(csv, s.counter);
+      csv += ',';
+      if (s.device_time_s) AppendDouble(csv, std::round(*s.device_time_s * 1e6) / 1e6);  // the devices count microseconds
+      csv += ',';
+      AppendDouble(csv, s.start_angle_rad * kRadToDeg);
+      csv += ',';
+      AppendDouble(csv, s.step_rad * kRadToDeg);
+      csv += ',';
+      AppendInt(csv, static_cast<long long>(s.ranges_m.size()));
+      for (double r : s.ranges_m) {
+        csv += ',';
+        if (std::isnan(r)) csv += "nan";
+        else AppendDouble(csv, std::round(r * 1e6) / 1e6);  // the devices' resolution is 1 mm at best
+      }
+      csv += '\n';
+    }
+  return csv;
 }
 
 }  // namespace envrecon::hw

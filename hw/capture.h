@@ -51,4 +51,21 @@ struct CaptureReport {
 // Every scan line in a byte stream of `protocol`; bad frames are counted, never fatal.
 CaptureReport DecodeCapture(std::span<const uint8_t> bytes, CaptureProtocol protocol, const CaptureDecodeOptions& options = {});
 
+// A capture file's scan lines, as `envrecon decode` reads it: a pcapng's TCP
+// streams each decoded on its own (a stream with nothing in it left out when
+// there are several), anything else as the bytes themselves. `protocol`
+// nullopt: guessed per stream. InputError for a broken pcapng.
+struct CaptureSource {
+  std::string name;           // the file, and for a pcapng the stream ("file (a -> b)")
+  CaptureProtocol protocol = CaptureProtocol::kLms2xx;
+  uint64_t missing_bytes = 0; // a pcapng stream's sequence gaps
+  CaptureReport report;
+};
+std::vector<CaptureSource> DecodeCaptureFile(std::span<const uint8_t> bytes, const std::string& file,
+                                             std::optional<CaptureProtocol> protocol, const CaptureDecodeOptions& options = {});
+
+// The scan lines as CSV, one row each: counter, device time (s), start angle
+// and step (deg), the number of ranges, the ranges (m; "nan" where none).
+std::string ScanLinesCsv(const std::vector<CaptureSource>& sources);
+
 }  // namespace envrecon::hw

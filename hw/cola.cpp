@@ -5,14 +5,15 @@
 #include <cstdio>
 #include <cstring>
 #include <limits>
+#include <numbers>
 
-#include "recon/error.h"
+#include "recon/base/error.h"
 
 namespace envrecon::hw {
 namespace {
 
 constexpr uint8_t kStx = 0x02, kEtx = 0x03;
-constexpr double kDeg = 3.14159265358979323846 / 180.0;
+constexpr double kDeg = std::numbers::pi / 180.0;
 
 // CoLa-A fields: space-separated hexadecimal tokens (a leading + or - marks
 // a signed decimal), strings length-prefixed.

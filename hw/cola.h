@@ -5,7 +5,7 @@
 //
 // Field layout of LMDscandata (facts from SICK's telegram listing for the
 // LMS1xx/TiM5xx family, as the public drivers sick_scan_xd and osgar read
-// it; checked against the real captures in shared/data/sick): version,
+// it; checked against the real captures in tests/data/sick): version,
 // device number, serial number, device status (2), telegram counter, scan
 // counter, time since start-up [us], time of transmission [us], digital
 // inputs (2), digital outputs (2), a reserved word, scan frequency

@@ -4,7 +4,7 @@
 #include <cmath>
 #include <thread>
 
-#include "recon/error.h"
+#include "recon/base/error.h"
 
 namespace envrecon::hw {
 namespace {

@@ -2,14 +2,15 @@
 
 #include <cmath>
 #include <limits>
+#include <numbers>
 
-#include "recon/error.h"
-#include "recon/range_word.h"
+#include "recon/base/error.h"
+#include "recon/data/range_word.h"
 
 namespace envrecon::hw {
 namespace {
 
-constexpr double kDeg = 3.14159265358979323846 / 180.0;
+constexpr double kDeg = std::numbers::pi / 180.0;
 
 std::vector<uint8_t> Request(std::initializer_list<uint8_t> payload) {
   const std::vector<uint8_t> p(payload);
@@ -182,7 +183,7 @@ DeviceScan DecodeLms2xxMeasuredValues(std::span<const uint8_t> t, Lms2xxMeasurin
   s.start_angle_rad = -0.5 * fov * kDeg + partial * 0.25 * kDeg;
   s.status = r.status;
   const uint16_t mask = Lms2xxRangeMask(mode);
-  // Error codes sit at the top of the range field, as in the 8 m modes (recon/range_word.h).
+  // Error codes sit at the top of the range field, as in the 8 m modes (recon/data/range_word.h).
   const uint32_t first_code = static_cast<uint32_t>(mask) - (kRangeMask - kFirstErrorCode);
   const double per_count = units == 1 ? 0.001 : 0.01;
   s.raw.resize(n);

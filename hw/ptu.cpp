@@ -2,8 +2,9 @@
 
 #include <cctype>
 #include <charconv>
+#include <numbers>
 
-#include "recon/error.h"
+#include "recon/base/error.h"
 
 namespace envrecon::hw {
 namespace {
@@ -83,6 +84,6 @@ std::optional<std::string> PtuLines::Next() {
   }
 }
 
-double PtuRadiansPerPosition(double arc_seconds) { return arc_seconds / 3600.0 * 3.14159265358979323846 / 180.0; }
+double PtuRadiansPerPosition(double arc_seconds) { return arc_seconds / 3600.0 * std::numbers::pi / 180.0; }
 
 }  // namespace envrecon::hw

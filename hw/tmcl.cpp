@@ -1,6 +1,6 @@
 #include "hw/tmcl.h"
 
-#include "recon/error.h"
+#include "recon/base/error.h"
 
 namespace envrecon::hw {
 namespace {

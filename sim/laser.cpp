@@ -1,12 +1,13 @@
 #include "sim/laser.h"
 
 #include <cmath>
+#include <numbers>
 
-#include "recon/error.h"
+#include "recon/base/error.h"
 
 namespace envrecon::sim {
 namespace {
-constexpr double kPi = 3.14159265358979323846;
+constexpr double kPi = std::numbers::pi;
 constexpr double kDeg = kPi / 180.0;
 }  // namespace
 

@@ -4,18 +4,19 @@
 
 #include <Eigen/Core>
 #include <cstdint>
+#include <numbers>
 #include <random>
 #include <vector>
 
-#include "recon/range_word.h"
-#include "recon/rig.h"
+#include "recon/data/range_word.h"
+#include "recon/data/rig.h"
 #include "sim/raycaster.h"
 
 namespace envrecon::sim {
 
 struct LaserOptions {
-  double fov_rad = 3.14159265358979323846;                 // 180 or 100 deg
-  double resolution_rad = 0.5 * 3.14159265358979323846 / 180.0;  // 1, 0.5 or 0.25 deg (0.25 only at 100)
+  double fov_rad = std::numbers::pi;                 // 180 or 100 deg
+  double resolution_rad = 0.5 * std::numbers::pi / 180.0;  // 1, 0.5 or 0.25 deg (0.25 only at 100)
   RangeUnits units = RangeUnits::kMillimetre;              // mm: 8.191 m max, cm: 81.91 m max
   double noise_sigma_m = 0.005;                            // random range error, 1 sigma (LMS200: 5 mm)
   // Systematic range error: amplitude * sin(2 pi r / period + phase), phase
@@ -29,7 +30,7 @@ struct LaserOptions {
   // Detection: a 10%-remission target at normal incidence is seen to this
   // range (LMS2xx datasheet: 30 m at 10%); the echo falls as remission * cos / r^2.
   double range_at_10pct_m = 30.0;
-  double max_incidence_rad = 86.0 * 3.14159265358979323846 / 180.0;  // beyond: no echo (grazing)
+  double max_incidence_rad = 86.0 * std::numbers::pi / 180.0;  // beyond: no echo (grazing)
   double min_range_m = 0.05;                               // closer: no valid measurement
   double dropout_probability = 0.0;                        // extra random dropouts per beam
   double field_a_m = 0.5;                                  // field-A flag for returns closer than this (0: off)
@@ -37,7 +38,7 @@ struct LaserOptions {
   double mixed_offset_m = 0.02;                            // return this far off its dominant surface: a mixed pixel
   double revolution_period_s = 1.0 / 75.0;                 // 13.33 ms (75 Hz)
   // The range calibration `simulate` runs before the sweeps (sim/target.h,
-  // recon/range_calib.h): this many distances of a flat wall from 0.5 m to
+  // recon/calib/range_calib.h): this many distances of a flat wall from 0.5 m to
   // range_calibration_max_m in equal ratios (0: none; the rig's ranges are
   // used as measured).
   int range_calibration_distances = 24;

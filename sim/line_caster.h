@@ -8,7 +8,7 @@
 #include <random>
 #include <vector>
 
-#include "recon/rig.h"
+#include "recon/data/rig.h"
 #include "sim/laser.h"
 #include "sim/raycaster.h"
 

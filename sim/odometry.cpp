@@ -3,7 +3,7 @@
 #include <cmath>
 #include <random>
 
-#include "recon/error.h"
+#include "recon/base/error.h"
 
 namespace envrecon::sim {
 

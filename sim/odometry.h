@@ -7,6 +7,7 @@
 
 #include <Eigen/Geometry>
 #include <cstdint>
+#include <numbers>
 #include <vector>
 
 namespace envrecon::sim {
@@ -14,7 +15,7 @@ namespace envrecon::sim {
 struct OdometryOptions {
   bool enabled = false;           // false: the dataset carries the true poses
   double distance_error = 0.05;   // fraction of each leg's length (+: odometry overestimates)
-  double heading_error_rad = 2.0 * 3.14159265358979323846 / 180.0;  // per leg of 4 m, scaled by the leg's length
+  double heading_error_rad = 2.0 * std::numbers::pi / 180.0;  // per leg of 4 m, scaled by the leg's length
   double leg_reference_m = 4.0;   // the length heading_error_rad is given for
   // Random part, drawn per leg from the seed: 1-sigma fractions of the
   // systematic errors above (0: the errors exactly as given).

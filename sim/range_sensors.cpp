@@ -2,15 +2,16 @@
 
 #include <cmath>
 #include <limits>
+#include <numbers>
 #include <random>
 
-#include "recon/error.h"
+#include "recon/base/error.h"
 #include "sim/raycaster.h"
 
 namespace envrecon::sim {
 namespace {
 
-constexpr double kDeg = 3.14159265358979323846 / 180.0;
+constexpr double kDeg = std::numbers::pi / 180.0;
 
 RangeImage Cast(const Scene& scene, const Eigen::Vector3d& origin, int rows, int cols, double min_range,
                 double max_range, uint64_t seed, auto direction, auto sigma_of) {
@@ -58,7 +59,7 @@ RangeImage RenderDepthCamera(const Scene& scene, const Eigen::Isometry3d& world_
         const double cos_axis = std::abs(dir.dot(rot.col(2)));
         const double z = h.t * cos_axis;
         const double theta = std::min(std::acos(std::min(1.0, std::abs(h.normal.dot(dir)))), 1.5);
-        const double q = theta / (0.5 * 3.14159265358979323846 - theta);
+        const double q = theta / (0.5 * std::numbers::pi - theta);
         const double sigma_z = 1e-3 * (1.5 - 0.5 * z + 0.3 * z * z + 0.1 * std::pow(z, 1.5) * q * q);
         return o.noise_scale * sigma_z / std::max(cos_axis, 1e-6);
       });

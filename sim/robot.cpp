@@ -5,15 +5,16 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <numbers>
 #include <sstream>
 
-#include "recon/error.h"
+#include "recon/base/error.h"
 
 namespace envrecon::sim {
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
+constexpr double kPi = std::numbers::pi;
 
 std::string V(const Eigen::Vector3d& v) {
   char b[96];
@@ -77,7 +78,7 @@ std::string TiltBody(const RobotOptions& o, const RobotMount& mount, const TiltS
   }
   x
     // The pan-tilt unit: pan about the scanner's z, tilt about the head's -y
-    // (recon/camera.cpp's ScannerFromCamera), near massless.
+    // (recon/data/camera.cpp's ScannerFromCamera), near massless.
     << "        <body name=\"ptu\" pos=\"" << V(mount.scanner_offset_m + mount.ptu_position_m) << "\">\n"
     << "          <inertial pos=\"0 0 0\" mass=\"0.001\" diaginertia=\"1e-7 1e-7 1e-7\"/>\n"
     << "          <joint name=\"pan\" type=\"hinge\" axis=\"0 0 1\" armature=\"0.001\" damping=\"0.05\"/>\n"

@@ -13,7 +13,7 @@
 #include <string>
 #include <vector>
 
-#include "recon/camera.h"
+#include "recon/data/camera.h"
 #include "sim/odometry.h"
 #include "sim/scene.h"
 #include "sim/tilt.h"
@@ -57,7 +57,7 @@ struct RobotMount {
   Eigen::Vector3d tilt_position_m{0.0, 0.0, 0.5};
   Eigen::Vector3d tilt_axis{0.0, 1.0, 0.0};
   Eigen::Vector3d scanner_offset_m{0.0, 0.0, 0.06};
-  // The webcam's pan-tilt unit on the scanner (recon/camera.h's PanTiltInfo).
+  // The webcam's pan-tilt unit on the scanner (recon/data/camera.h's PanTiltInfo).
   Eigen::Vector3d ptu_position_m{0.0, 0.0, 0.12};  // its base in the scanner frame
   Eigen::Isometry3d head_from_camera = PanTiltInfo::DefaultHeadFromCamera();
 };

@@ -9,7 +9,7 @@
 #include <variant>
 #include <vector>
 
-#include "recon/dataset.h"
+#include "recon/data/dataset.h"
 
 namespace envrecon::sim {
 

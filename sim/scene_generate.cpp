@@ -4,8 +4,8 @@
 #include <random>
 #include <string>
 
-#include "recon/error.h"
-#include "recon/rig.h"
+#include "recon/base/error.h"
+#include "recon/data/rig.h"
 
 namespace envrecon::sim {
 namespace {

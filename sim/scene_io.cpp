@@ -4,17 +4,18 @@
 #include <yaml-cpp/yaml.h>
 
 #include <cmath>
+#include <numbers>
 #include <set>
 
-#include "recon/error.h"
-#include "recon/json_io.h"
-#include "recon/text_io.h"
+#include "recon/base/error.h"
+#include "recon/base/json_io.h"
+#include "recon/base/text_io.h"
 
 namespace envrecon::sim {
 namespace fs = std::filesystem;
 namespace {
 
-constexpr double kDeg = 3.14159265358979323846 / 180.0;
+constexpr double kDeg = std::numbers::pi / 180.0;
 
 // A YAML node with the file name, for "file:line: message" errors.
 class Node {
@@ -347,6 +348,32 @@ Scene LoadScene(const fs::path& path) {
   Scene scene = ParseScene(ReadWholeFile(path), path.string(), path.parent_path());
   scene.source_file = path;
   return scene;
+}
+
+Scene LoadSceneOrEmbedded(const fs::path& path) {
+  if (path.empty()) return ParseScene(EmbeddedCartifCorridor(), "(embedded) cartif_corridor.yaml", fs::path());
+  return LoadScene(path);
+}
+
+std::string CopySceneInto(const Scene& scene, const fs::path& dataset_dir) {
+  const fs::path scene_dir = dataset_dir / "ground_truth" / "scene";
+  fs::create_directories(scene_dir);
+  if (scene.source_file.empty()) {
+    const fs::path target = scene_dir / (scene.name + ".yaml");
+    WriteFileAtomic(target, std::string(EmbeddedCartifCorridor()));
+    return fs::relative(target, dataset_dir).string();
+  }
+  const fs::path target = scene_dir / scene.source_file.filename();
+  fs::copy_file(scene.source_file, target, fs::copy_options::overwrite_existing);
+  for (const std::string& rel : scene.asset_files) {
+    const fs::path p(rel);
+    if (p.is_absolute() || rel.find("..") != std::string::npos)
+      throw InputError(scene.source_file.string() + ": asset '" + rel +
+                       "' must be a relative path inside the scene's folder to be copied into the dataset");
+    fs::create_directories((scene_dir / p).parent_path());
+    fs::copy_file(scene.source_file.parent_path() / p, scene_dir / p, fs::copy_options::overwrite_existing);
+  }
+  return fs::relative(target, dataset_dir).string();
 }
 
 }  // namespace envrecon::sim

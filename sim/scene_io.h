@@ -28,4 +28,12 @@ void CheckPolygon(const std::vector<Eigen::Vector3d>& vertices, const std::strin
 // The paper's corridor, compiled into the program (scenes/cartif_corridor.yaml).
 std::string_view EmbeddedCartifCorridor();
 
+// A scene file, or the embedded corridor when `path` is empty.
+Scene LoadSceneOrEmbedded(const std::filesystem::path& path);
+
+// Copies the scene's file (and the meshes and textures it names, which must
+// lie inside its folder) to `dataset_dir`/ground_truth/scene/; the embedded
+// corridor is written out. Returns the copy's path relative to the dataset.
+std::string CopySceneInto(const Scene& scene, const std::filesystem::path& dataset_dir);
+
 }  // namespace envrecon::sim

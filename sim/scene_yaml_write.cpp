@@ -1,13 +1,14 @@
 // SceneToYaml: the inverse of ParseScene, used by `envrecon scene generate`.
 #include <yaml-cpp/yaml.h>
+#include <numbers>
 
-#include "recon/text_io.h"
+#include "recon/base/text_io.h"
 #include "sim/scene_io.h"
 
 namespace envrecon::sim {
 namespace {
 
-constexpr double kRadToDeg = 180.0 / 3.14159265358979323846;
+constexpr double kRadToDeg = 180.0 / std::numbers::pi;
 
 void EmitVec(YAML::Emitter& out, const Eigen::Vector3d& v) {
   out << YAML::Flow << YAML::BeginSeq << FormatDouble(v.x()) << FormatDouble(v.y()) << FormatDouble(v.z())

@@ -7,10 +7,11 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <numbers>
 #include <random>
 #include <thread>
 
-#include "recon/error.h"
+#include "recon/base/error.h"
 #include "sim/line_caster.h"
 #include "sim/raycaster.h"
 
@@ -147,7 +148,7 @@ uint64_t LineSeed(uint64_t seed, size_t station, size_t line) {
 double SystematicPhase(uint64_t seed) {
   // One device: its systematic-error phase is fixed by the seed.
   std::mt19937_64 device_rng(Mix(seed ^ 0x5157A7E3ull));
-  return std::uniform_real_distribution<double>(0, 2 * 3.14159265358979323846)(device_rng);
+  return std::uniform_real_distribution<double>(0, 2 * std::numbers::pi)(device_rng);
 }
 
 void SimStats::Add(const SimStats& o) {
@@ -185,7 +186,7 @@ void CameraOptions::Check() const {
     throw OptionError("camera tilts must stay within [-90, 90] deg");
   if (!(shot_interval_s >= 0)) throw OptionError("camera.shot_interval_s must not be negative");
   if (!(gain_mean > 0) || !(gain_log_sigma >= 0 && gain_log_sigma < 1)) throw OptionError("camera.gain_mean > 0, camera.gain_log_sigma in [0, 1)");
-  if (!(pointing_error_rad >= 0 && pointing_error_rad <= 10 * 3.14159265358979323846 / 180))
+  if (!(pointing_error_rad >= 0 && pointing_error_rad <= 10 * std::numbers::pi / 180))
     throw OptionError("camera.pointing_error_deg must be in [0, 10]");
   if (supersample < 1 || supersample > 4) throw OptionError("camera.supersample must be in [1, 4]");
 }

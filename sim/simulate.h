@@ -3,10 +3,11 @@
 #pragma once
 
 #include <cstdint>
+#include <numbers>
 #include <string>
 
-#include "recon/dataset.h"
-#include "recon/log.h"
+#include "recon/data/dataset.h"
+#include "recon/base/log.h"
 #include "sim/laser.h"
 #include "sim/odometry.h"
 #include "sim/robot.h"
@@ -35,11 +36,11 @@ struct CameraOptions {
   PinholeCamera camera{500.0, 500.0, 319.5, 239.5, -0.10, 0.02, 640, 480};  // a webcam of about 65 deg across
   Eigen::Vector3d ptu_position_m{0.0, 0.0, 0.12};  // pan-tilt base in the scanner frame
   double scanner_tilt_rad = 0.0;                   // the scanner's tilt while the shots are taken
-  double pan_start_rad = -165.0 * 3.14159265358979323846 / 180.0;
-  double pan_step_rad = 30.0 * 3.14159265358979323846 / 180.0;
+  double pan_start_rad = -165.0 * std::numbers::pi / 180.0;
+  double pan_step_rad = 30.0 * std::numbers::pi / 180.0;
   int pans = 12;
-  double tilt_start_rad = -40.0 * 3.14159265358979323846 / 180.0;
-  double tilt_step_rad = 40.0 * 3.14159265358979323846 / 180.0;
+  double tilt_start_rad = -40.0 * std::numbers::pi / 180.0;
+  double tilt_step_rad = 40.0 * std::numbers::pi / 180.0;
   int tilts = 3;
   double shot_interval_s = 0.5;  // between shots (the unit's move and settle)
   // Exposure: each shot's gain is gain_mean x exp(N(0, gain_log_sigma)),

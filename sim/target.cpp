@@ -1,10 +1,14 @@
 #include "sim/target.h"
 
 #include <cmath>
+#include <cstdio>
+#include <numbers>
 #include <random>
 
-#include "recon/error.h"
-#include "recon/range_word.h"
+#include "recon/base/error.h"
+#include "recon/base/json_io.h"
+#include "recon/calib/camera_file.h"
+#include "recon/data/range_word.h"
 #include "sim/line_caster.h"
 #include "sim/raycaster.h"
 #include "sim/scene.h"
@@ -74,7 +78,7 @@ TargetViews RenderTarget(const TargetOptions& o, const PinholeCamera& camera, co
     for (int attempt = 0; attempt < 2000 && !ok; ++attempt) {
       // A direction off the board's normal (the camera on the -z side), a
       // distance, a look point near the centre, a roll.
-      const double theta = o.max_angle_rad * std::sqrt(uni(rng)), phi = 2 * 3.14159265358979323846 * uni(rng);
+      const double theta = o.max_angle_rad * std::sqrt(uni(rng)), phi = 2 * std::numbers::pi * uni(rng);
       const Eigen::Vector3d dir(std::sin(theta) * std::cos(phi), std::sin(theta) * std::sin(phi), -std::cos(theta));
       const double dist = o.min_distance_m + (o.max_distance_m - o.min_distance_m) * uni(rng);
       const Eigen::Vector3d pos = centre + dist * dir;
@@ -180,6 +184,23 @@ RangeCalibration CalibrateSimulatedRange(const LaserOptions& laser, uint64_t see
   RangeCalibOptions fo;
   fo.max_valid_range_m = (kFirstErrorCode - 1) * MetresPerCount(laser.units);
   return FitRangeCorrection(views, fo);
+}
+
+TargetViews WriteTargetPhotographs(const TargetOptions& to, const CameraOptions& co, uint64_t seed,
+                                   const std::filesystem::path& dir) {
+  to.Check();
+  co.Check();
+  const TargetViews tv = RenderTarget(to, co.camera, co.noise, co.supersample, seed);
+  std::filesystem::create_directories(dir);
+  std::vector<TargetPhotograph> photographs;
+  for (size_t v = 0; v < tv.images.size(); ++v) {
+    char name[32];
+    std::snprintf(name, sizeof name, "view_%02zu.png", v);
+    WriteImage(dir / name, tv.images[v]);
+    photographs.push_back({name, tv.camera_from_target[v]});
+  }
+  WriteFileAtomic(dir / "true_camera.yaml", TrueCameraFile(co.camera, to.cols, to.rows, to.square_m * 1000.0, seed, photographs));
+  return tv;
 }
 
 }  // namespace envrecon::sim

@@ -6,12 +6,15 @@
 
 #include <Eigen/Geometry>
 #include <cstdint>
+#include <filesystem>
+#include <numbers>
 #include <vector>
 
-#include "recon/camera.h"
-#include "recon/image_io.h"
-#include "recon/range_calib.h"
+#include "recon/data/camera.h"
+#include "recon/io/image_io.h"
+#include "recon/calib/range_calib.h"
 #include "sim/laser.h"
+#include "sim/simulate.h"
 #include "sim/webcam.h"
 
 namespace envrecon::sim {
@@ -21,7 +24,7 @@ struct TargetOptions {
   double square_m = 0.04;
   int views = 20;
   double min_distance_m = 0.45, max_distance_m = 0.8;  // camera to the board's centre
-  double max_angle_rad = 45.0 * 3.14159265358979323846 / 180.0;  // view direction off the board's normal
+  double max_angle_rad = 45.0 * std::numbers::pi / 180.0;  // view direction off the board's normal
   double margin_px = 20;           // every corner this far inside the image
   void Check() const;              // throws OptionError
 };
@@ -37,6 +40,12 @@ struct TargetViews {
 TargetViews RenderTarget(const TargetOptions& options, const PinholeCamera& camera, const WebcamNoise& noise,
                          int supersample, uint64_t seed);
 
+// `envrecon target`: RenderTarget's photographs written into `dir` (created)
+// as view_NN.png, with true_camera.yaml (recon/calib/camera_file.h) beside
+// them: the true camera, the board and each photograph's pose.
+TargetViews WriteTargetPhotographs(const TargetOptions& options, const CameraOptions& camera, uint64_t seed,
+                                   const std::filesystem::path& dir);
+
 // The range calibration target: the virtual SICK standing level in front of
 // a flat wall (remission 0.5), `lines` scan lines at each distance, its yaw
 // off the wall's normal drawn within +-max_yaw_rad; the device's systematic
@@ -46,7 +55,7 @@ TargetViews RenderTarget(const TargetOptions& options, const PinholeCamera& came
 struct RangeTargetOptions {
   std::vector<double> distances_m;  // scanner origin to the wall, along its normal
   int lines = 10;
-  double max_yaw_rad = 2.0 * 3.14159265358979323846 / 180.0;
+  double max_yaw_rad = 2.0 * std::numbers::pi / 180.0;
   void Check() const;               // throws OptionError
 };
 

@@ -2,9 +2,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 #include <random>
 
-#include "recon/error.h"
+#include "recon/base/error.h"
 
 namespace envrecon::sim {
 namespace {
@@ -107,7 +108,7 @@ ImageF MakePattern(const std::string& kind, uint64_t seed, int w, int h) {
         c = grout ? Eigen::Vector3d(0.3, 0.3, 0.32)
                   : Eigen::Vector3d(0.55 + 0.35 * tone, 0.5 + 0.3 * tone, 0.45 + 0.25 * tone) * (0.85 + 0.3 * mottle);
       } else if (kind == "wood") {
-        const double grain = std::sin(2 * 3.14159265358979 * (u * 18 + 3 * Fbm(u, v, 2, 3, seed + 3)));
+        const double grain = std::sin(2 * std::numbers::pi * (u * 18 + 3 * Fbm(u, v, 2, 3, seed + 3)));
         c = Eigen::Vector3d(0.55, 0.38, 0.22) * (0.8 + 0.15 * grain + 0.2 * mottle);
       } else {  // posters
         c = Eigen::Vector3d::Constant(0.6 + 0.3 * mottle);

@@ -9,7 +9,7 @@
 #include <string>
 #include <vector>
 
-#include "recon/image_io.h"
+#include "recon/io/image_io.h"
 #include "sim/scene.h"
 
 namespace envrecon::sim {

@@ -4,6 +4,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <numbers>
 #include <random>
 
 namespace envrecon::sim {
@@ -12,11 +13,11 @@ enum class TiltMode { kStopAndGo, kContinuous };
 
 struct TiltOptions {
   int steps = 1000;                                     // scan lines per sweep (the paper: 1000)
-  double start_rad = -45.0 * 3.14159265358979323846 / 180.0;  // angle of line 0
-  double step_rad = 0.09 * 3.14159265358979323846 / 180.0;    // stepper step (the paper: 0.09 deg)
+  double start_rad = -45.0 * std::numbers::pi / 180.0;  // angle of line 0
+  double step_rad = 0.09 * std::numbers::pi / 180.0;    // stepper step (the paper: 0.09 deg)
   TiltMode mode = TiltMode::kStopAndGo;
   double settle_s = 0.1;                                // stop-and-go wait after each move
-  double max_rate_rad_s = 30.0 * 3.14159265358979323846 / 180.0;  // slew rate of a move
+  double max_rate_rad_s = 30.0 * std::numbers::pi / 180.0;  // slew rate of a move
   // Continuous sweep rate; 0 means one step per scan line.
   double continuous_rate_rad_s = 0.0;
   double encoder_sigma_rad = 0.0;                       // encoder read error (1 sigma)

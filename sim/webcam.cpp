@@ -6,10 +6,11 @@
 #include <dlfcn.h>
 
 #include <cmath>
+#include <numbers>
 #include <random>
 #include <stdexcept>
 
-#include "recon/error.h"
+#include "recon/base/error.h"
 #include "sim/analytic.h"
 #include "sim/texture.h"
 
@@ -67,7 +68,7 @@ struct Batch {  // triangles of one material
 // from the material's world map like any surface).
 void Tessellate(const Shape& shape, std::vector<Eigen::Vector3d>& out) {
   constexpr int kSeg = 48, kRings = 24;
-  constexpr double kPi = 3.14159265358979323846;
+  constexpr double kPi = std::numbers::pi;
   auto quad = [&](const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Eigen::Vector3d& c, const Eigen::Vector3d& d) {
     out.insert(out.end(), {a, b, c, a, c, d});
   };

@@ -1,6 +1,6 @@
 // The virtual webcam: the scene rendered offscreen through OSMesa (Mesa's
 // software OpenGL) with its textures, through OpenCV's pinhole model with
-// radial distortion k1, k2 applied exactly as recon/camera.h defines it.
+// radial distortion k1, k2 applied exactly as recon/data/camera.h defines it.
 //
 // Pixel values are linear: gain x albedo (sim/texture.h) with no shading, then
 // sensor noise and 8-bit quantisation (Expose). The scene is drawn once on
@@ -12,8 +12,8 @@
 #include <Eigen/Geometry>
 #include <memory>
 
-#include "recon/camera.h"
-#include "recon/image_io.h"
+#include "recon/data/camera.h"
+#include "recon/io/image_io.h"
 #include "sim/scene.h"
 
 namespace envrecon::sim {

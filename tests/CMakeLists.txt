@@ -1,12 +1,9 @@
 # One test binary per area; tests mirror the source tree.
 include(GoogleTest)
-# The real reference data (SICK telegrams, Tsai calibration sets) live in the
-# project's shared/ folder beside the repository; CI lays it there too.
-set(ENVRECON_SHARED_DATA "${PROJECT_SOURCE_DIR}/../shared/data" CACHE PATH "shared reference data (sick/, tsai/)")
-if(NOT EXISTS "${ENVRECON_SHARED_DATA}/sick/lms2xx_telegrams.json")
-  message(FATAL_ERROR "shared reference data not found at ${ENVRECON_SHARED_DATA}: "
-                      "the tests need it (pass -DENVRECON_SHARED_DATA=/path/to/shared/data)")
-endif()
+# The real reference data the tests read (SICK telegrams and captures,
+# Willson's Tsai sets) are copied into tests/data/ with their provenance
+# (tests/data/README.md): a clone needs nothing beside it.
+set(ENVRECON_TEST_DATA "${CMAKE_CURRENT_SOURCE_DIR}/data")
 function(envrecon_test name)
   cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
@@ -14,7 +11,7 @@ function(envrecon_test name)
   target_link_libraries(${name} PRIVATE ${ARG_DEPS} GTest::gtest GTest::gtest_main)
   target_compile_definitions(${name} PRIVATE
     ENVRECON_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
-    ENVRECON_SHARED_DATA="${ENVRECON_SHARED_DATA}"
+    ENVRECON_TEST_DATA="${ENVRECON_TEST_DATA}"
     ENVRECON_BINARY="$<TARGET_FILE:envrecon>")
   # Mesa's own allocations outlive its contexts: tests/lsan.supp says why.
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600
@@ -24,12 +21,13 @@ endfunction()
 envrecon_test(test_recon
   SOURCES recon/test_range_word.cpp recon/test_rig.cpp recon/test_dataset.cpp recon/test_json_regressions.cpp
           recon/test_segment.cpp recon/test_ply.cpp recon/test_cloud_io.cpp recon/test_tsai.cpp recon/test_planar_calib.cpp recon/test_mosaic.cpp recon/test_view_refine.cpp
-          recon/test_plane.cpp recon/test_model_export.cpp recon/test_registration.cpp recon/test_range_calib.cpp
+          recon/test_plane.cpp recon/test_model_export.cpp recon/test_recon_files.cpp recon/test_registration.cpp recon/test_range_calib.cpp
   DEPS envrecon_recon envrecon_sim envrecon_eval)
 envrecon_test(test_sim
   SOURCES sim/test_raycast.cpp sim/test_laser.cpp sim/test_scene_io.cpp sim/test_webcam.cpp sim/test_robot.cpp
   DEPS envrecon_sim)
 envrecon_test(test_hw SOURCES hw/test_lms2xx_frame.cpp hw/test_lms2xx.cpp hw/test_cola.cpp hw/test_tmcl_ptu.cpp hw/test_drivers.cpp
-  DEPS envrecon_hw envrecon_hw_emu envrecon_sim)
-envrecon_test(test_app SOURCES app/test_cli.cpp app/test_foreign_clouds.cpp app/test_acquire.cpp DEPS envrecon_app opencv_core)
+  DEPS envrecon_hw envrecon_emu envrecon_sim)
+envrecon_test(test_eval SOURCES eval/test_foreign_clouds.cpp eval/test_evaluate.cpp DEPS envrecon_eval envrecon_recon envrecon_sim)
+envrecon_test(test_app SOURCES app/test_cli.cpp app/test_acquire.cpp DEPS envrecon_app opencv_core)
 add_dependencies(test_app envrecon)

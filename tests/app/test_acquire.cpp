@@ -12,8 +12,8 @@
 #include <sstream>
 #include <thread>
 
-#include "recon/dataset.h"
-#include "recon/range_word.h"
+#include "recon/data/dataset.h"
+#include "recon/data/range_word.h"
 #include "tests/support/cli.h"
 #include "tests/support/test_support.h"
 

@@ -4,18 +4,19 @@
 
 #include <Eigen/Geometry>
 #include <array>
+#include <numbers>
 #include <sstream>
 #include <cstdio>
 #include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
 
 #include "app/config.h"
-#include "recon/dataset.h"
-#include "recon/error.h"
-#include "recon/image_io.h"
-#include "recon/ply.h"
-#include "recon/planar_calib.h"
-#include "recon/tsai.h"
+#include "recon/data/dataset.h"
+#include "recon/base/error.h"
+#include "recon/io/image_io.h"
+#include "recon/io/ply.h"
+#include "recon/calib/planar_calib.h"
+#include "recon/calib/tsai.h"
 #include "hw/lms2xx.h"
 #include "sim/simulate.h"
 #include "sim/target.h"
@@ -216,11 +217,11 @@ TEST(Config, KeysConvertUserUnitsIntoTheOptionStructs) {
   app::ApplySetting(o, "tilt.mode=continuous", sim);
   app::ApplySetting(o, "mount.tilt_axis=1,0,0", sim);
   app::ApplySetting(o, "segment.grow_angle_deg=4", all);
-  EXPECT_NEAR(o.sim.laser.fov_rad, 100 * 3.14159265358979323846 / 180, 1e-15);
+  EXPECT_NEAR(o.sim.laser.fov_rad, 100 * std::numbers::pi / 180, 1e-15);
   EXPECT_DOUBLE_EQ(o.sim.laser.noise_sigma_m, 0.003);
   EXPECT_EQ(o.sim.tilt.mode, sim::TiltMode::kContinuous);
   EXPECT_EQ(o.sim.mount.tilt_axis, Eigen::Vector3d::UnitX());
-  EXPECT_NEAR(o.recon.segment.grow_angle_rad, 4 * 3.14159265358979323846 / 180, 1e-15);
+  EXPECT_NEAR(o.recon.segment.grow_angle_rad, 4 * std::numbers::pi / 180, 1e-15);
   EXPECT_THROW(app::ApplySetting(o, "mount.tilt_axis=1,0", sim), OptionError);
   EXPECT_THROW(app::ApplySetting(o, "tilt.mode=sideways", sim), OptionError);
   EXPECT_THROW(app::ApplySetting(o, "laser.fov_deg", sim), OptionError);
@@ -292,7 +293,7 @@ TEST(Cli, ReconstructAndEvaluateADatasetAndACloudFile) {
 // Calibration through the CLI, read back the way an OpenCV user would.
 TEST(Cli, CalibrateWritesAnOpenCvCameraFile) {
   TempDir tmp;
-  const std::string points = std::string(ENVRECON_SHARED_DATA) + "/tsai/ncc_cd.dat";
+  const std::string points = std::string(ENVRECON_TEST_DATA) + "/tsai/ncc_cd.dat";
   Result r = RunCli("calibrate " + points + " -o " + (tmp / "cam.yaml").string() + " --center 258,204 --image-size 576x384");
   ASSERT_EQ(r.code, 0) << r.out;
   cv::FileStorage fs((tmp / "cam.yaml").string(), cv::FileStorage::READ);
@@ -330,7 +331,7 @@ TEST(Cli, CalibrateWritesAnOpenCvCameraFile) {
 // --method willson: Tsai staged as Willson's code, the library's camera.
 TEST(Cli, CalibrateWillsonIsTheStagedLibraryCalibration) {
   TempDir tmp;
-  const std::string points = std::string(ENVRECON_SHARED_DATA) + "/tsai/cc_cd.dat";
+  const std::string points = std::string(ENVRECON_TEST_DATA) + "/tsai/cc_cd.dat";
   const Result r = RunCli("calibrate " + points + " --method willson -q -o " + (tmp / "cam.yaml").string() +
                           " --center 258,204 --image-size 576x384");
   ASSERT_EQ(r.code, 0) << r.out;
@@ -410,7 +411,7 @@ std::vector<std::vector<std::string>> CsvRows(const std::string& csv) {
 
 TEST(Cli, DecodePrintsTheScanLinesOfRealCaptures) {
   TempDir tmp;
-  const std::string sick = std::string(ENVRECON_SHARED_DATA) + "/sick/";
+  const std::string sick = std::string(ENVRECON_TEST_DATA) + "/sick/";
   // The real CoLa-B capture (pcapng): sixteen TiM scans of 811 values.
   Result r = RunCli("decode " + sick + "cola_b_lmdscandata.pcapng -o " + (tmp / "tim.csv").string());
   ASSERT_EQ(r.code, 0) << r.out;

@@ -1,4 +1,4 @@
-// The real SICK telegrams and captures of shared/data/sick, read for the hw tests.
+// The real SICK telegrams and captures of tests/data/sick, read for the hw tests.
 #pragma once
 
 #include <cstdint>
@@ -10,7 +10,7 @@
 
 namespace envrecon::hw::test {
 
-inline const std::string kSickData = ENVRECON_SHARED_DATA "/sick/";
+inline const std::string kSickData = ENVRECON_TEST_DATA "/sick/";
 
 // Space-separated hex bytes to bytes.
 inline std::vector<uint8_t> Hex(const std::string& text) {

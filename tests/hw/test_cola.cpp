@@ -1,16 +1,17 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <numbers>
 
 #include "hw/capture.h"
 #include "hw/cola.h"
-#include "recon/error.h"
+#include "recon/base/error.h"
 #include "tests/hw/hw_test_data.h"
 
 namespace envrecon::hw {
 namespace {
 
-constexpr double kDeg = 3.14159265358979323846 / 180.0;
+constexpr double kDeg = std::numbers::pi / 180.0;
 
 TEST(Cola, TheRealPcapngCaptureHoldsSixteenColaBScans) {
   const std::vector<uint8_t> file = test::ReadBytes("cola_b_lmdscandata.pcapng");

@@ -3,20 +3,22 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <numbers>
 #include <thread>
 
 #include "hw/acquire.h"
 #include "hw/drivers.h"
-#include "hw/emulators.h"
+#include "emu/emulators.h"
 #include "hw/transport.h"
-#include "recon/range_word.h"
+#include "recon/data/range_word.h"
 #include "sim/simulate.h"
 #include "tests/support/test_support.h"
 
 namespace envrecon::hw {
 namespace {
+using namespace envrecon::emu;  // the drivers are tested against the emulators
 
-constexpr double kDeg = 3.14159265358979323846 / 180.0;
+constexpr double kDeg = std::numbers::pi / 180.0;
 
 // A wall 3 m ahead; the scanner on a tilt whose axis is at the robot's origin.
 struct Bench {

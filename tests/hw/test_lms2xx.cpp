@@ -2,10 +2,11 @@
 
 #include <cmath>
 #include <nlohmann/json.hpp>
+#include <numbers>
 #include <random>
 
 #include "hw/lms2xx.h"
-#include "recon/error.h"
+#include "recon/base/error.h"
 #include "tests/hw/hw_test_data.h"
 
 namespace envrecon::hw {
@@ -13,7 +14,7 @@ namespace {
 
 using test::Hex;
 
-constexpr double kDeg = 3.14159265358979323846 / 180.0;
+constexpr double kDeg = std::numbers::pi / 180.0;
 
 TEST(Lms2xx, RequestsAreTheRealTelegrams) {
   const auto j = nlohmann::json::parse(envrecon::test::ReadFile(test::kSickData + "lms2xx_telegrams.json"));

@@ -4,7 +4,7 @@
 #include <sstream>
 
 #include "hw/lms2xx_frame.h"
-#include "recon/range_word.h"
+#include "recon/data/range_word.h"
 #include "tests/support/test_support.h"
 
 namespace envrecon::hw {
@@ -18,7 +18,7 @@ std::vector<uint8_t> Hex(const std::string& text) {
   return out;
 }
 
-const std::string kData = ENVRECON_SHARED_DATA "/sick/";
+const std::string kData = ENVRECON_TEST_DATA "/sick/";
 
 TEST(Lms2xxFrame, RealTelegramsCheckAndTheBadOneFails) {
   const auto j = nlohmann::json::parse(test::ReadFile(kData + "lms2xx_telegrams.json"));

@@ -1,10 +1,11 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <numbers>
 
 #include "hw/ptu.h"
 #include "hw/tmcl.h"
-#include "recon/error.h"
+#include "recon/base/error.h"
 
 namespace envrecon::hw {
 namespace {
@@ -56,7 +57,7 @@ TEST(Ptu, CommandsAndRepliesInVerboseTerseAndEchoedForms) {
   EXPECT_EQ(*ParsePtuReply("PP * 17").number, 17);  // echo on: the command comes back first
   const PtuReply res = ParsePtuReply("* 185.142857 seconds arc per position");
   ASSERT_TRUE(res.number.has_value());
-  EXPECT_NEAR(PtuRadiansPerPosition(*res.number) * 180 / 3.14159265358979323846, 0.0514286, 1e-6);
+  EXPECT_NEAR(PtuRadiansPerPosition(*res.number) * 180 / std::numbers::pi, 0.0514286, 1e-6);
   const PtuReply err = ParsePtuReply("! Maximum allowable Pan position is 3090");
   EXPECT_FALSE(err.ok);
   EXPECT_EQ(*err.number, 3090);

@@ -2,11 +2,12 @@
 
 #include <cmath>
 #include <cstring>
+#include <numbers>
 
 #include "eval/segmentation_metrics.h"
-#include "recon/cloud_io.h"
-#include "recon/error.h"
-#include "recon/reconstruct.h"
+#include "recon/io/cloud_io.h"
+#include "recon/base/error.h"
+#include "recon/pipeline.h"
 #include "sim/simulate.h"
 #include "tests/support/foreign_clouds.h"
 #include "tests/support/test_support.h"
@@ -39,7 +40,7 @@ Room ScanRoom() {
       "stations:\n  - {name: s0, position: [0, 0, 0]}\n";
   sim::SimOptions o;
   o.tilt.steps = 300;
-  o.tilt.step_rad = 0.3 * 3.14159265358979323846 / 180;
+  o.tilt.step_rad = 0.3 * std::numbers::pi / 180;
   o.laser.systematic_amplitude_m = 0;
   o.camera.enabled = false;  // geometry only: no photographs
   Room r;
@@ -78,7 +79,7 @@ TEST(CloudIo, OrganisedPcdInEveryEncodingReadsBackTheSweep) {
     for (size_t i = 0; i < c.size(); i += 97) EXPECT_LT((c.points[i] - room.cloud.points[i]).norm(), 2e-5) << data;
     // Angular steps estimated from the points: 0.5 deg between beams; between
     // rows the tilt step (0.3 deg) times |cos beam angle|, so the typical one is smaller.
-    constexpr double kDeg = 3.14159265358979323846 / 180;
+    constexpr double kDeg = std::numbers::pi / 180;
     EXPECT_NEAR(c.grids[0].col_step_rad, 0.5 * kDeg, 0.1 * kDeg) << data;
     EXPECT_GT(c.grids[0].row_step_rad, 0.05 * kDeg) << data;
     EXPECT_LT(c.grids[0].row_step_rad, 0.35 * kDeg) << data;
@@ -88,7 +89,7 @@ TEST(CloudIo, OrganisedPcdInEveryEncodingReadsBackTheSweep) {
 TEST(CloudIo, AnOrganisedPcdReconstructsToTheRoomsPlanes) {
   const Room room = ScanRoom();
   const Cloud c = ParsePcd(ToPcd(room.cloud, "binary_compressed"), "room.pcd");
-  const ReconResult r = Reconstruct(c, ReconOptions{});
+  const Reconstruction r = ReconstructCloud(c, ReconOptions{});
   const eval::HooverScore h = eval::ScoreSegmentation(*room.ds.truth, TruthSurfaces(room.ds), c.points,
                                                       r.segmentation.label, r.segmentation.planes);
   EXPECT_EQ(h.true_regions, 3);

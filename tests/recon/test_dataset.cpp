@@ -1,9 +1,10 @@
 #include <gtest/gtest.h>
 
+#include <numbers>
 #include <random>
 
-#include "recon/dataset.h"
-#include "recon/error.h"
+#include "recon/data/dataset.h"
+#include "recon/base/error.h"
 #include "tests/support/test_support.h"
 
 namespace envrecon {
@@ -19,8 +20,8 @@ Dataset RandomDataset(uint64_t seed, bool with_truth) {
   std::uniform_real_distribution<double> u(-1, 1);
   Dataset ds;
   ds.created_by = "test " + std::to_string(seed);
-  ds.rig.scanner.fov_rad = 100 * 3.14159265358979323846 / 180;
-  ds.rig.scanner.resolution_rad = 0.25 * 3.14159265358979323846 / 180;
+  ds.rig.scanner.fov_rad = 100 * std::numbers::pi / 180;
+  ds.rig.scanner.resolution_rad = 0.25 * std::numbers::pi / 180;
   ds.rig.scanner.interlace = 4;
   ds.rig.scanner.units = RangeUnits::kCentimetre;
   ds.rig.scanner.revolution_period_s = 0.0133 + 1e-5 * u(rng);

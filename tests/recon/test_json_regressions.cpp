@@ -1,9 +1,9 @@
 // Inputs the fuzzers found; each must stay a clean InputError.
 #include <gtest/gtest.h>
 
-#include "recon/dataset.h"
-#include "recon/error.h"
-#include "recon/json_io.h"
+#include "recon/data/dataset.h"
+#include "recon/base/error.h"
+#include "recon/base/json_io.h"
 
 namespace envrecon {
 namespace {

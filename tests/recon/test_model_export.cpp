@@ -7,11 +7,11 @@
 #include <cstring>
 #include <nlohmann/json.hpp>
 
-#include "recon/gltf.h"
-#include "recon/error.h"
-#include "recon/image_io.h"
-#include "recon/module.h"
-#include "recon/vrml.h"
+#include "recon/io/gltf.h"
+#include "recon/base/error.h"
+#include "recon/io/image_io.h"
+#include "recon/base/module.h"
+#include "recon/io/vrml.h"
 #include "tests/support/test_support.h"
 
 namespace envrecon {

@@ -6,10 +6,11 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <numbers>
 #include <random>
 
-#include "recon/error.h"
-#include "recon/mosaic.h"
+#include "recon/base/error.h"
+#include "recon/texture/mosaic.h"
 
 namespace envrecon {
 namespace {
@@ -196,7 +197,7 @@ TEST(Mosaic, AMinimumThatDependsOnTheStartIsRefused) {
   GrayImage a(320, 240);
   for (int y = 0; y < 240; ++y)
     for (int x = 0; x < 320; ++x)
-      a.at(x, y) = static_cast<float>(0.5 + 0.2 * std::sin(2 * 3.14159265358979 * x / 16) * std::sin(2 * 3.14159265358979 * y / 16));
+      a.at(x, y) = static_cast<float>(0.5 + 0.2 * std::sin(2 * std::numbers::pi * x / 16) * std::sin(2 * std::numbers::pi * y / 16));
   const GrayImage b = a;  // the truth: the identity
   Eigen::Matrix3d start = Eigen::Matrix3d::Identity();
   start(0, 2) = 7.0;

@@ -5,17 +5,18 @@
 
 #include <cmath>
 #include <cstdio>
+#include <numbers>
 #include <random>
 
-#include "recon/error.h"
-#include "recon/planar_calib.h"
+#include "recon/base/error.h"
+#include "recon/calib/planar_calib.h"
 #include "sim/simulate.h"
 #include "sim/target.h"
 
 namespace envrecon {
 namespace {
 
-constexpr double kDeg = 3.14159265358979323846 / 180.0;
+constexpr double kDeg = std::numbers::pi / 180.0;
 
 // A 9 x 6 corner grid of 30 mm squares in `n` poses around the camera's axis.
 std::vector<std::vector<ControlPoint>> Views(const PinholeCamera& cam, int n, double noise_px, uint64_t seed,

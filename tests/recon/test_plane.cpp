@@ -1,20 +1,21 @@
-// Planes fitted under a range sensor's noise model (recon/plane.h): points
+// Planes fitted under a range sensor's noise model (recon/geometry/plane.h): points
 // noisy along their rays, seen at grazing incidence, against the analytic
 // plane they were sampled from.
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
 #include <cmath>
+#include <numbers>
 #include <numeric>
 #include <random>
 
 #include "eval/segmentation_metrics.h"
-#include "recon/plane.h"
+#include "recon/geometry/plane.h"
 
 namespace envrecon {
 namespace {
 
-constexpr double kDeg = 3.14159265358979323846 / 180.0;
+constexpr double kDeg = std::numbers::pi / 180.0;
 
 double AngleDeg(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
   return std::acos(std::min(1.0, std::abs(a.normalized().dot(b.normalized())))) / kDeg;

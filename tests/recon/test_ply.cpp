@@ -2,8 +2,8 @@
 
 #include <cstring>
 
-#include "recon/error.h"
-#include "recon/ply.h"
+#include "recon/base/error.h"
+#include "recon/io/ply.h"
 #include "tests/support/test_support.h"
 
 namespace envrecon {

@@ -2,12 +2,13 @@
 
 #include <cmath>
 #include <filesystem>
+#include <numbers>
 #include <random>
 
-#include "recon/cloud.h"
-#include "recon/dataset.h"
-#include "recon/error.h"
-#include "recon/range_calib.h"
+#include "recon/data/cloud.h"
+#include "recon/data/dataset.h"
+#include "recon/base/error.h"
+#include "recon/calib/range_calib.h"
 #include "sim/scene_io.h"
 #include "sim/simulate.h"
 #include "sim/target.h"
@@ -16,7 +17,7 @@
 namespace envrecon {
 namespace {
 
-constexpr double kDeg = 3.14159265358979323846 / 180.0;
+constexpr double kDeg = std::numbers::pi / 180.0;
 
 // A bias that varies with range: what the fit must recover.
 double TrueBias(double r) { return 0.004 + 0.01 * std::sin(r / 1.3); }

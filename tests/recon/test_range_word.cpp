@@ -1,13 +1,13 @@
 #include <gtest/gtest.h>
 #include <cmath>
 
-#include "recon/range_word.h"
+#include "recon/data/range_word.h"
 
 namespace envrecon {
 namespace {
 
 TEST(RangeWord, DecodesTheRealFieldAFlaggedWord) {
-  // 0x227A from the real 0xB0 frame in shared/data/sick: 634 mm with field A.
+  // 0x227A from the real 0xB0 frame in tests/data/sick: 634 mm with field A.
   const DecodedRange r = DecodeRange(0x227A, RangeUnits::kMillimetre);
   EXPECT_TRUE(r.valid);
   EXPECT_DOUBLE_EQ(r.range_m, 0.634);

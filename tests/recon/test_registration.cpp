@@ -2,11 +2,12 @@
 
 #include <Eigen/Eigenvalues>
 #include <cmath>
+#include <numbers>
 #include <random>
 
-#include "recon/cloud.h"
-#include "recon/normals.h"
-#include "recon/registration.h"
+#include "recon/data/cloud.h"
+#include "recon/geometry/normals.h"
+#include "recon/registration/registration.h"
 #include "sim/scene_io.h"
 #include "sim/simulate.h"
 #include "sim/target.h"
@@ -14,7 +15,7 @@
 namespace envrecon {
 namespace {
 
-constexpr double kDeg = 3.14159265358979323846 / 180.0;
+constexpr double kDeg = std::numbers::pi / 180.0;
 
 // The paper's corridor from its two stations, a coarse sweep (geometry
 // only), with the device's systematic range error or without it.
@@ -112,7 +113,7 @@ TEST(Registration, ConvergesToOneAlignmentUnderSystematicRangeError) {
   EXPECT_LT(e.worst_r, 0.35 * kDeg);
 }
 
-// Calibrated against a flat wall (recon/range_calib.h), the default device's
+// Calibrated against a flat wall (recon/calib/range_calib.h), the default device's
 // stations register within the floor of 1 cm and 0.1 deg again.
 TEST(Registration, RecoversSeededOdometryErrorsWithTheRangeCalibratedDefaultDevice) {
   const PoseErrors e = RegisterFromSeededStarts(RangeCalibratedCorridor(), 8);

@@ -1,12 +1,13 @@
 #include <gtest/gtest.h>
+#include <numbers>
 
-#include "recon/error.h"
-#include "recon/rig.h"
+#include "recon/base/error.h"
+#include "recon/data/rig.h"
 
 namespace envrecon {
 namespace {
 
-constexpr double kDeg = 3.14159265358979323846 / 180.0;
+constexpr double kDeg = std::numbers::pi / 180.0;
 
 ScannerInfo Scanner(double fov_deg, double res_deg, int interlace) {
   ScannerInfo s;

@@ -1,14 +1,15 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <numbers>
 #include <random>
 
 #include "eval/segmentation_metrics.h"
-#include "recon/cloud.h"
-#include "recon/cloud_io.h"
-#include "recon/error.h"
-#include "recon/reconstruct.h"
-#include "recon/vrml.h"
+#include "recon/data/cloud.h"
+#include "recon/io/cloud_io.h"
+#include "recon/base/error.h"
+#include "recon/pipeline.h"
+#include "recon/io/vrml.h"
 #include "sim/range_sensors.h"
 #include "sim/scene_io.h"
 #include "sim/simulate.h"
@@ -18,7 +19,7 @@
 namespace envrecon {
 namespace {
 
-constexpr double kDeg = 3.14159265358979323846 / 180.0;
+constexpr double kDeg = std::numbers::pi / 180.0;
 
 // A simulated sweep of an inline scene, as the pipeline sees it.
 struct Scanned {
@@ -101,7 +102,7 @@ TEST(Normals, UnorganisedCloudsUseTheKdTreeAndAgree) {
 
 TEST(Segment, ABoxRoomBecomesItsFivePlanesWithTheRightParameters) {
   const Scanned s = Scan(kBoxRoom, 0.005);
-  const ReconResult r = Reconstruct(s.cloud, ReconOptions{});
+  const Reconstruction r = ReconstructCloud(s.cloud, ReconOptions{});
   ASSERT_TRUE(r.segmentation.success);
   const GroundTruth& gt = *s.ds.truth;
   const eval::HooverScore h = eval::ScoreSegmentation(gt, s.truth, s.cloud.points, r.segmentation.label, r.segmentation.planes);
@@ -123,7 +124,7 @@ TEST(Segment, ABoxRoomBecomesItsFivePlanesWithTheRightParameters) {
 // The scan's one true plane found, and nothing else: the free-form
 // returns (over a thousand) stay off planes.
 void ExpectOnlyThePlane(const Scanned& s) {
-  const ReconResult r = Reconstruct(s.cloud, ReconOptions{});
+  const Reconstruction r = ReconstructCloud(s.cloud, ReconOptions{});
   const eval::HooverScore h =
       eval::ScoreSegmentation(*s.ds.truth, s.truth, s.cloud.points, r.segmentation.label, r.segmentation.planes);
   EXPECT_EQ(h.correct, 1);
@@ -155,7 +156,7 @@ struct OfficeView {
       if (p.name == name) return p.id;
     return -1;
   }
-  eval::HooverScore Score(const ReconResult& r) const {
+  eval::HooverScore Score(const Reconstruction& r) const {
     return eval::ScoreSegmentation(gt, truth, cloud.points, r.segmentation.label, r.segmentation.planes);
   }
 };
@@ -188,7 +189,7 @@ TEST(Segment, ASliverCutByTheImageBorderIsStillAPlane) {
   const int reveal = v.Plane("window_reveal_w");
   ASSERT_GE(reveal, 0);
   auto found = [&](const ReconOptions& o) {
-    const eval::HooverScore h = v.Score(Reconstruct(v.cloud, o));
+    const eval::HooverScore h = v.Score(ReconstructCloud(v.cloud, o));
     EXPECT_EQ(h.free_form_on_planes, 0);
     for (const auto& m : h.matches)
       if (m.true_plane == reveal) {
@@ -223,7 +224,7 @@ TEST(Segment, StripsSeenAtGrazingIncidenceAreFoundAmongTheDiscardedPoints) {
   // its first surface's).
   const std::vector<std::string> strips = {"door_lintel", "window_sill", "window_reveal_w", "window_reveal_e"};
   auto strips_found = [&](const ReconOptions& o, eval::HooverScore& h) {
-    h = v.Score(Reconstruct(v.cloud, o));
+    h = v.Score(ReconstructCloud(v.cloud, o));
     int found = 0;
     for (const std::string& name : strips)
       for (const auto& m : h.matches)
@@ -278,7 +279,7 @@ TEST(Segment, TheSearchAmongTheDiscardedPointsRefusesBadOptions) {
 TEST(Segment, ABandCutFromASphereIsNotAPlane) {
   const OfficeView v = ViewOfTheOffice({0.4, 0.4, 1.5}, {3.0, 2.25, 1.0}, 100);
   ASSERT_EQ(v.truth.size(), v.cloud.size());
-  const ReconResult r = Reconstruct(v.cloud, ReconOptions{});
+  const Reconstruction r = ReconstructCloud(v.cloud, ReconOptions{});
   const eval::HooverScore h = v.Score(r);
   EXPECT_EQ(h.correct, h.true_regions);
   int globe = -1;
@@ -502,7 +503,7 @@ TEST(Segment, AJambWhoseNormalsTurnAtItsCreasesIsStillAPlane) {
   test::WriteFile(tmp / "scan.ply", test::BinaryPlyOf(points));
   const Cloud cloud = ReadCloudFile(tmp / "scan.ply");
   ASSERT_FALSE(cloud.organised());
-  const ReconResult r = Reconstruct(cloud, ReconOptions{});
+  const Reconstruction r = ReconstructCloud(cloud, ReconOptions{});
   const eval::HooverScore h = eval::ScoreSegmentation(gt, truth, points, r.segmentation.label, r.segmentation.planes);
   int jamb = -1;
   for (const auto& p : gt.planes)
@@ -520,7 +521,7 @@ TEST(Segment, BoundariesSettleAtTheCrease) {
   const Scanned s = Scan(kBoxRoom, 0.005);
   ReconOptions with, without;
   without.segment.boundary_passes = 0;
-  const ReconResult a = Reconstruct(s.cloud, with), b = Reconstruct(s.cloud, without);
+  const Reconstruction a = ReconstructCloud(s.cloud, with), b = ReconstructCloud(s.cloud, without);
   const GroundTruth& gt = *s.ds.truth;
   const eval::HooverScore ha = eval::ScoreSegmentation(gt, s.truth, s.cloud.points, a.segmentation.label, a.segmentation.planes);
   const eval::HooverScore hb = eval::ScoreSegmentation(gt, s.truth, s.cloud.points, b.segmentation.label, b.segmentation.planes);
@@ -593,7 +594,7 @@ TEST(Regions, ANoisyWallWithAWindowIsOneRegionWithOneHole) {
       "stations:\n  - {name: s0, position: [0, 0, 0]}\n";
   const Scanned s = Scan(yaml, 0.005, 500);
   ASSERT_EQ(s.ds.truth->planes.size(), 1u);
-  const ReconResult r = Reconstruct(s.cloud, ReconOptions{});
+  const Reconstruction r = ReconstructCloud(s.cloud, ReconOptions{});
   ASSERT_EQ(r.segmentation.planes.size(), 1u);
   ASSERT_EQ(r.regions.size(), 1u);
   ASSERT_EQ(r.regions[0].regions.size(), 1u);

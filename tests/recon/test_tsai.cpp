@@ -1,4 +1,4 @@
-// Tsai calibration against R. Willson's reference data (../shared/data/tsai:
+// Tsai calibration against R. Willson's reference data (tests/data/tsai:
 // his control points, his calibrated models and his logs, read at run time)
 // and against cameras of our own making.
 #include <gtest/gtest.h>
@@ -8,19 +8,20 @@
 #include <cstdio>
 #include <cstdlib>
 #include <map>
+#include <numbers>
 #include <random>
 #include <sstream>
 
-#include "recon/error.h"
-#include "recon/tsai.h"
+#include "recon/base/error.h"
+#include "recon/calib/tsai.h"
 #include "tests/support/test_support.h"
 
 namespace envrecon {
 namespace {
 
-constexpr double kDeg = 3.14159265358979323846 / 180.0;
+constexpr double kDeg = std::numbers::pi / 180.0;
 
-std::string Data(const std::string& name) { return test::ReadFile(std::string(ENVRECON_SHARED_DATA) + "/tsai/" + name); }
+std::string Data(const std::string& name) { return test::ReadFile(std::string(ENVRECON_TEST_DATA) + "/tsai/" + name); }
 
 std::vector<ControlPoint> Points(const std::string& name) { return ParseControlPoints(Data(name), name); }
 

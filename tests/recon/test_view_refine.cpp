@@ -1,20 +1,21 @@
 // The photographs' orientations refined by mosaic alignment
-// (recon/view_refine.h), on photographs of an analytic scene: a camera
+// (recon/texture/view_refine.h), on photographs of an analytic scene: a camera
 // turning about its optical centre sees the same textured sky in every
 // shot, so the true turn between any two is known exactly.
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
 #include <cmath>
+#include <numbers>
 #include <random>
 
-#include "recon/error.h"
-#include "recon/view_refine.h"
+#include "recon/base/error.h"
+#include "recon/texture/view_refine.h"
 
 namespace envrecon {
 namespace {
 
-constexpr double kDeg = 3.14159265358979323846 / 180.0;
+constexpr double kDeg = std::numbers::pi / 180.0;
 
 // Luminance of a direction: sinusoids over the sphere, periods of 10-40
 // pixels at the test camera's focal length.

@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <numbers>
 
 #include "sim/simulate.h"
 #include "tests/support/test_support.h"
@@ -13,7 +14,7 @@ using test::SceneFromYaml;
 using test::SceneHeader;
 using test::WallAt;
 
-constexpr double kDeg = 3.14159265358979323846 / 180.0;
+constexpr double kDeg = std::numbers::pi / 180.0;
 
 // Options with every error source off: the analytic answer, exactly quantised.
 SimOptions Clean() {

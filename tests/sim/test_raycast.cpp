@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <numbers>
 
 #include "sim/analytic.h"
 #include "sim/range_sensors.h"
@@ -15,7 +16,7 @@ using test::SceneFromYaml;
 using test::SceneHeader;
 using test::WallAt;
 
-constexpr double kDeg = 3.14159265358979323846 / 180.0;
+constexpr double kDeg = std::numbers::pi / 180.0;
 
 TEST(RayCast, PlaneDistanceIsDOverCosineUpToGrazing) {
   const Scene scene = SceneFromYaml(SceneHeader() + WallAt(3.0, "wall", 2000.0) + OneStation());
@@ -145,7 +146,7 @@ TEST(RangeSensors, ADepthCameraSeesAWallAtItsDepthThroughItsPinhole) {
   long missing = 0;
   for (const auto& p : img.points) missing += !p.allFinite();
   EXPECT_EQ(missing, 0);
-  const double f = 0.5 * o.width / std::tan(0.5 * o.horizontal_fov_deg * 3.14159265358979323846 / 180);
+  const double f = 0.5 * o.width / std::tan(0.5 * o.horizontal_fov_deg * std::numbers::pi / 180);
   for (int r : {0, 211, 423})
     for (int c : {0, 255, 511}) {
       const Eigen::Vector3d& p = img.points[static_cast<size_t>(r) * img.cols + c];

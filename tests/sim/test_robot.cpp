@@ -1,9 +1,10 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <numbers>
 
-#include "recon/error.h"
-#include "recon/rig.h"
+#include "recon/base/error.h"
+#include "recon/data/rig.h"
 #include "sim/robot.h"
 #include "sim/scene_io.h"
 #include "sim/simulate.h"
@@ -11,7 +12,7 @@
 namespace envrecon::sim {
 namespace {
 
-constexpr double kDeg = 3.14159265358979323846 / 180.0;
+constexpr double kDeg = std::numbers::pi / 180.0;
 
 const Scene& Corridor() {
   static const Scene s = ParseScene(std::string(EmbeddedCartifCorridor()), "cartif_corridor.yaml", ".");
@@ -76,7 +77,7 @@ TEST(Robot, StepperReachesCommandedAnglesAndSettlesAsModelled) {
   double peak = 0;
   for (double s = t_end; s < t_end + 0.3; s += 0.001) peak = std::max(peak, std::abs(tilt->TrueAngle(s) - target));
   EXPECT_GT(peak, 1e-5);  // it does lag and ring
-  const double zeta_omega = ro.tilt_damping_ratio * 2 * 3.14159265358979323846 * ro.tilt_natural_hz;
+  const double zeta_omega = ro.tilt_damping_ratio * 2 * std::numbers::pi * ro.tilt_natural_hz;
   // One settle wait later the error is within the envelope exp(-zeta omega t).
   const double err = std::abs(tilt->TrueAngle(t_end + 0.15) - target);
   EXPECT_LT(err, 1.5 * peak * std::exp(-zeta_omega * 0.15) + 1e-6);

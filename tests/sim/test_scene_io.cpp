@@ -1,6 +1,6 @@
 #include <gtest/gtest.h>
 
-#include "recon/error.h"
+#include "recon/base/error.h"
 #include "sim/scene_generate.h"
 #include "sim/scene_io.h"
 #include "tests/support/test_support.h"

@@ -1,17 +1,18 @@
 // The virtual webcam (sim/webcam.h) and the camera model it renders through
-// (recon/camera.h): rendered pixels against the albedo along each pixel's
+// (recon/data/camera.h): rendered pixels against the albedo along each pixel's
 // ray, computed independently of OpenGL.
 #include <gtest/gtest.h>
 
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 #include <numeric>
 
-#include "recon/camera.h"
-#include "recon/error.h"
-#include "recon/rig.h"
-#include "recon/texture.h"
-#include "recon/view_refine.h"
+#include "recon/data/camera.h"
+#include "recon/base/error.h"
+#include "recon/data/rig.h"
+#include "recon/texture/texture.h"
+#include "recon/texture/view_refine.h"
 #include "sim/scene_io.h"
 #include "sim/texture.h"
 #include "sim/webcam.h"
@@ -19,7 +20,7 @@
 namespace envrecon {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
+constexpr double kPi = std::numbers::pi;
 
 PinholeCamera TestCamera() { return {400, 410, 162.3, 118.7, -0.12, 0.03, 320, 240}; }
 
@@ -228,7 +229,7 @@ TEST(Texture, ARenderedWallIsTexturedBackToItsSource) {
 
 // The pan-tilt unit pointed a fraction of a degree off the poses: the
 // photographs disagree on the wall and its texture blurs and ghosts;
-// refined by aligning them first (recon/view_refine.h), it comes back.
+// refined by aligning them first (recon/texture/view_refine.h), it comes back.
 TEST(Texture, PhotographsPointingOffThePosesAreAlignedBeforeTexturing) {
   const sim::Scene scene = WallScene("posters");
   const PinholeCamera cam = TestCamera();

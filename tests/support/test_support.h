@@ -9,7 +9,7 @@
 #include <stdexcept>
 #include <string>
 
-#include "recon/error.h"
+#include "recon/base/error.h"
 #include "sim/scene_io.h"
 
 namespace envrecon::test {

@@ -1,0 +1,71 @@
+#include "eval/experiment.h"
+
+#include "eval/report.h"
+#include "recon/base/error.h"
+#include "recon/base/json_io.h"
+#include "recon/base/version.h"
+#include "recon/io/recon_files.h"
+
+namespace envrecon::eval {
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace {
+
+json ToJson(const ScanMetrics& m) {
+  return {{"beams", m.beams}, {"returns", m.returns}, {"dropouts", m.dropouts}, {"no_target", m.no_target},
+          {"mixed_returns", m.mixed_returns}, {"flagged_returns", m.flagged_returns},
+          {"range_error_mean_m", m.range_error_mean_m}, {"range_error_sigma_m", m.range_error_sigma_m},
+          {"range_error_max_abs_m", m.range_error_max_abs_m}};
+}
+
+}  // namespace
+
+void ExperimentOptions::Check() const {
+  sim.Check();
+  recon.Check();
+}
+
+ExperimentResult RunExperiment(const sim::Scene& scene, const ExperimentOptions& o, const fs::path& dir,
+                               const ExperimentHooks& hooks) {
+  o.Check();
+  ExperimentResult x;
+  x.simulation = sim::SimulateDataset(scene, o.sim, o.seed, dir, std::string("envrecon ") + Version() + " run", hooks.progress);
+  if (hooks.dataset_written) hooks.dataset_written(x.simulation);
+  const Dataset& ds = x.simulation.result.dataset;
+  const auto& images = x.simulation.result.images;
+  const ImageSource from_memory = [&](const std::string& file) {
+    const auto it = images.find(file);
+    if (it == images.end()) throw InputError(file + ": not among the simulation's photographs");
+    return it->second;
+  };
+  x.scan = EvaluateScans(ds);
+
+  // The reconstruction, written and read back: it is scored from its files,
+  // as `envrecon evaluate` scores it (the textures from memory, unquantised).
+  x.reconstruction = ReconstructDataset(ds, from_memory, o.recon);
+  if (!x.reconstruction.success) throw InputError("reconstruction failed: " + x.reconstruction.message);
+  const fs::path recon_dir = dir / "recon";
+  fs::create_directories(recon_dir);
+  x.recon_write_s = WriteReconstruction(x.reconstruction, recon_dir);
+  const ReconFolder folder = ReadReconstruction(recon_dir);
+  const std::vector<PlaneTexture> none;
+  const std::vector<PlaneTexture>& textures = x.reconstruction.textures ? x.reconstruction.textures->planes : none;
+  EvaluateOptions eo;
+  eo.seed = o.seed;
+  x.evaluation = Evaluate(ds, folder, textures, &scene, from_memory, eo);
+
+  x.metrics = ToJson(x.evaluation);
+  x.metrics["scan"] = ToJson(x.scan);
+  x.metrics["simulation"] = sim::ToJson(x.simulation.result.stats);
+  x.metrics["table_i"] = TableIToJson(x.reconstruction.segmentation.stats);
+  // The calibrations' own reports say more than the camera's errors alone.
+  if (!x.simulation.camera_calibration.is_null()) x.metrics["camera_calibration"] = x.simulation.camera_calibration;
+  if (!x.simulation.range_calibration.is_null()) x.metrics["range_calibration"] = x.simulation.range_calibration;
+  if (x.evaluation.texture) WriteTexturePictures(*x.evaluation.texture, textures, dir / "report");
+  WriteFileAtomic(dir / "metrics.json", x.metrics.dump(2) + "\n");
+  WriteFileAtomic(dir / "report.md", ExperimentReport(scene, o, x, UtcNow()));
+  return x;
+}
+
+}  // namespace envrecon::eval

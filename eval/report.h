@@ -1,0 +1,21 @@
+// The reference experiment's report: report.md beside the dataset, with our
+// numbers next to the paper's Table I and claims, and each recovered texture
+// beside the true one (report/plane_K.png).
+#pragma once
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "eval/experiment.h"
+
+namespace envrecon::eval {
+
+// report.md's text; `utc` the time of the run as it should be printed.
+std::string ExperimentReport(const sim::Scene& scene, const ExperimentOptions& options, const ExperimentResult& result,
+                             const std::string& utc);
+
+// Each scored texture beside the true one, as `dir`/plane_K.png.
+void WriteTexturePictures(const TextureScore& score, const std::vector<PlaneTexture>& textures, const std::filesystem::path& dir);
+
+}  // namespace envrecon::eval

@@ -1,0 +1,19 @@
+#include "recon/base/memory.h"
+
+#if defined(__GLIBC__)
+#include <malloc.h>
+#endif
+
+namespace envrecon {
+
+bool KeepFreedMemoryForReuse() {
+#if defined(__GLIBC__)
+  // mallopt(3): setting either threshold also turns off glibc's dynamic
+  // adjustment of them.
+  return mallopt(M_MMAP_THRESHOLD, 256 << 20) == 1 && mallopt(M_TRIM_THRESHOLD, 512 << 20) == 1;
+#else
+  return false;
+#endif
+}
+
+}  // namespace envrecon

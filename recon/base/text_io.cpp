@@ -1,0 +1,86 @@
+#include "recon/base/text_io.h"
+
+#include <cmath>
+
+namespace envrecon {
+
+std::string FormatDouble(double v) {
+  std::string s;
+  AppendDouble(s, v);
+  return s;
+}
+
+void AppendDouble(std::string& out, double v) {
+  char buf[32];
+  auto res = std::to_chars(buf, buf + sizeof buf, v);
+  out.append(buf, res.ptr);
+}
+
+void AppendInt(std::string& out, long long v) {
+  char buf[24];
+  auto res = std::to_chars(buf, buf + sizeof buf, v);
+  out.append(buf, res.ptr);
+}
+
+bool TextCursor::NextLine() {
+  while (pos_ < text_.size()) {
+    size_t end = text_.find('\n', pos_);
+    unterminated_ = end == std::string_view::npos;
+    if (unterminated_) end = text_.size();
+    line_ = text_.substr(pos_, end - pos_);
+    if (!line_.empty() && line_.back() == '\r') line_.remove_suffix(1);
+    pos_ = end + 1;
+    ++line_no_;
+    col_ = 0;
+    SkipSpaces();
+    if (col_ < line_.size() && line_[col_] != '#') return true;
+  }
+  return false;
+}
+
+void TextCursor::SkipSpaces() {
+  while (col_ < line_.size() && (line_[col_] == ' ' || line_[col_] == '\t')) ++col_;
+}
+
+bool TextCursor::AtEndOfLine() {
+  SkipSpaces();
+  return col_ >= line_.size();
+}
+
+std::string_view TextCursor::Word(const char* what) {
+  SkipSpaces();
+  if (col_ >= line_.size()) Fail(std::string("expected ") + what + ", found end of line" +
+                                 (unterminated_ ? " (file truncated?)" : ""));
+  size_t start = col_;
+  while (col_ < line_.size() && line_[col_] != ' ' && line_[col_] != '\t') ++col_;
+  return line_.substr(start, col_ - start);
+}
+
+double TextCursor::Double(const char* what) {
+  std::string_view w = Word(what);
+  double v = 0;
+  auto res = std::from_chars(w.data(), w.data() + w.size(), v);
+  if (res.ec != std::errc() || res.ptr != w.data() + w.size() || !std::isfinite(v))
+    Fail(std::string("expected ") + what + " (a finite number), found '" + std::string(w) + "'");
+  return v;
+}
+
+long long TextCursor::Int(const char* what, long long min, long long max) {
+  std::string_view w = Word(what);
+  long long v = 0;
+  auto res = std::from_chars(w.data(), w.data() + w.size(), v);
+  if (res.ec != std::errc() || res.ptr != w.data() + w.size())
+    Fail(std::string("expected ") + what + " (an integer), found '" + std::string(w) + "'");
+  if (v < min || v > max)
+    Fail(std::string(what) + " " + std::to_string(v) + " is outside [" + std::to_string(min) + ", " +
+         std::to_string(max) + "]");
+  return v;
+}
+
+void TextCursor::ExpectEndOfLine() {
+  if (!AtEndOfLine()) Fail("unexpected extra text '" + std::string(line_.substr(col_)) + "'");
+}
+
+void TextCursor::Fail(const std::string& message) const { throw InputError::AtLine(file_, line_no_, message); }
+
+}  // namespace envrecon

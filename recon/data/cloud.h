@@ -1,0 +1,52 @@
+// Point clouds: the input of the reconstruction, from a dataset (organised
+// as scan lines x beams per station) or from a plain point-cloud file.
+#pragma once
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <vector>
+
+#include "recon/data/dataset.h"
+
+namespace envrecon {
+
+// Where a point sits in its scanner's grid: scan line (row) and beam (column).
+struct Grid {
+  int rows = 0, cols = 0;
+  std::vector<int32_t> cell;  // rows * cols: point index, -1 where the beam returned nothing
+  double row_step_rad = 0;    // angular spacing between rows (tilt step); 0 if unknown
+  double col_step_rad = 0;    // angular spacing between columns (beam resolution); 0 if unknown
+  int32_t At(int r, int c) const { return cell[static_cast<size_t>(r) * cols + c]; }
+};
+
+struct Cloud {
+  std::vector<Eigen::Vector3d> points;     // world frame
+  std::vector<Eigen::Vector3d> viewpoint;  // sensor origin each point was seen from (empty if unknown)
+  // Whether `viewpoint` is the real sensor origin (a dataset, a PCD's
+  // VIEWPOINT) rather than a stand-in (PLY and XYZ files carry none): only
+  // then are rays known, along which a range sensor's noise lies.
+  bool viewpoint_measured = false;
+  std::vector<int32_t> grid_id;            // per point: which grid (-1: unorganised)
+  std::vector<int32_t> row, col;           // per point: grid position
+  std::vector<Grid> grids;                 // one per station of an organised cloud
+  size_t size() const { return points.size(); }
+  bool organised() const { return !grids.empty(); }
+};
+
+// A measured range through the scanner's range calibration (none: as measured).
+double CorrectedRange(const ScannerInfo& scanner, double measured_m);
+
+// Every valid return of every station, in order (station, line, beam), in
+// the world frame given by each station's world_from_robot. A moving tilt is
+// interpolated between the line's encoder readings at each beam's own time;
+// ranges go through the rig's range calibration.
+Cloud AssembleCloud(const Dataset& dataset);
+
+// For a dataset cloud: the ground-truth surface of each point (-1: none).
+std::vector<int32_t> TruthSurfaces(const Dataset& dataset);
+
+// For a dataset cloud: each point moved to its noise-free range along its
+// own ray (the true point the beam measured), in AssembleCloud's order.
+std::vector<Eigen::Vector3d> TruthPoints(const Dataset& dataset, const Cloud& cloud);
+
+}  // namespace envrecon

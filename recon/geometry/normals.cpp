@@ -1,0 +1,361 @@
+#include "recon/geometry/normals.h"
+
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+#include "recon/base/error.h"
+#include "recon/base/kdtree.h"
+#include "recon/base/parallel.h"
+
+namespace envrecon {
+namespace {
+
+// Eq. (3)-(4): sums of the neighbours relative to the centre point c (for
+// precision), then the space variance matrix E[(X - E X)(X - E X)^T].
+struct Moments {
+  double sx = 0, sy = 0, sz = 0, xx = 0, xy = 0, xz = 0, yy = 0, yz = 0, zz = 0;  // the 6 unique second moments
+  int n = 0;
+  void Add(const Eigen::Vector3d& d) {
+    const double x = d.x(), y = d.y(), z = d.z();
+    sx += x, sy += y, sz += z;
+    xx += x * x, xy += x * y, xz += x * z, yy += y * y, yz += y * z, zz += z * z;
+    ++n;
+  }
+};
+
+struct Fit {
+  Eigen::Vector3d mean, normal, lambda;  // lambda ascending
+  bool ok = false;
+};
+
+Fit Solve(const Moments& m) {
+  Fit f;
+  if (m.n < 3) return f;
+  const double inv = 1.0 / m.n;
+  f.mean = Eigen::Vector3d(m.sx, m.sy, m.sz) * inv;
+  const Eigen::Vector3d& c = f.mean;
+  Eigen::Matrix3d cov;
+  cov(0, 0) = m.xx * inv - c.x() * c.x();
+  cov(1, 1) = m.yy * inv - c.y() * c.y();
+  cov(2, 2) = m.zz * inv - c.z() * c.z();
+  cov(0, 1) = cov(1, 0) = m.xy * inv - c.x() * c.y();
+  cov(0, 2) = cov(2, 0) = m.xz * inv - c.x() * c.z();
+  cov(1, 2) = cov(2, 1) = m.yz * inv - c.y() * c.z();
+  // Eigenvalues in closed form (O. K. Smith, "Eigenvalues of a symmetric
+  // 3 x 3 matrix", Comm. ACM 4(4):168, 1961), the smallest one's eigenvector
+  // as the largest cross product of two rows of cov - lambda I (they are
+  // all orthogonal to it). Where that is ill-conditioned (the two smallest
+  // eigenvalues nearly equal: no plane) Eigen's solver decides.
+  const double q = cov.trace() / 3.0;
+  const double p1 = cov(0, 1) * cov(0, 1) + cov(0, 2) * cov(0, 2) + cov(1, 2) * cov(1, 2);
+  const double p2 = (cov(0, 0) - q) * (cov(0, 0) - q) + (cov(1, 1) - q) * (cov(1, 1) - q) +
+                    (cov(2, 2) - q) * (cov(2, 2) - q) + 2.0 * p1;
+  const double p = std::sqrt(p2 / 6.0);
+  if (p > 1e-12 * std::max(q, 1e-300)) {
+    const Eigen::Matrix3d b = (cov - q * Eigen::Matrix3d::Identity()) / p;
+    const double phi = std::acos(std::clamp(b.determinant() / 2.0, -1.0, 1.0)) / 3.0;
+    const double l2 = q + 2.0 * p * std::cos(phi);
+    const double l0 = q + 2.0 * p * std::cos(phi + 2.0 * std::numbers::pi / 3.0);
+    const double l1 = 3.0 * q - l2 - l0;
+    const Eigen::Matrix3d a = cov - l0 * Eigen::Matrix3d::Identity();
+    const Eigen::Vector3d c01 = a.row(0).cross(a.row(1)), c02 = a.row(0).cross(a.row(2)), c12 = a.row(1).cross(a.row(2));
+    const double n01 = c01.squaredNorm(), n02 = c02.squaredNorm(), n12 = c12.squaredNorm();
+    const double best = std::max({n01, n02, n12});
+    if (l1 - l0 > 1e-6 * (l2 - l0) && best > 0) {
+      f.normal = (best == n01 ? c01 : best == n02 ? c02 : c12) / std::sqrt(best);
+      f.lambda = Eigen::Vector3d(l0, l1, l2).cwiseMax(0.0);
+      f.ok = true;
+      return f;
+    }
+  }
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig;
+  eig.computeDirect(cov);  // closed form for 3x3; eigenvalues ascending
+  f.normal = eig.eigenvectors().col(0);
+  f.lambda = eig.eigenvalues().cwiseMax(0.0);
+  f.ok = true;
+  return f;
+}
+
+// Fits the neighbours (offsets from the centre); refits without the far side
+// of a crease when the first fit is not flat. ok is false where the
+// neighbours are too few or lie on a line.
+struct NeighbourFit {
+  Fit fit;
+  bool ok = false;
+  int points = 0;  // the neighbours given
+};
+
+NeighbourFit FitNeighbours(const Eigen::Vector3d* d, int count, const NormalOptions& o) {
+  Moments m;
+  for (int k = 0; k < count; ++k) m.Add(d[k]);
+  Fit f = Solve(m);
+  for (int it = 0; it < o.refine_iterations && f.ok && f.lambda[1] > 0 && f.lambda[0] > o.refine_flatness * f.lambda[1]; ++it) {
+    const double gate = std::max(o.refine_min_gate_m, o.refine_sigmas * std::sqrt(f.lambda[0]));
+    Moments kept;
+    for (int k = 0; k < count; ++k)
+      if (std::abs(f.normal.dot(d[k] - f.mean)) <= gate) kept.Add(d[k]);
+    if (kept.n < o.min_neighbours || kept.n == m.n) break;
+    const Fit g = Solve(kept);
+    if (!g.ok) break;
+    f = g;
+    m = kept;
+  }
+  NeighbourFit r;
+  r.points = count;
+  r.fit = f;
+  r.ok = m.n >= o.min_neighbours && f.ok && f.lambda[1] >= o.min_spread_ratio * f.lambda[2];
+  return r;
+}
+
+void Store(const NeighbourFit& r, const Eigen::Vector3d& view_dir, double max_incidence_rad, Normals& out, size_t i) {
+  if (!r.ok || std::abs(r.fit.normal.dot(view_dir)) < std::cos(max_incidence_rad) * view_dir.norm()) {
+    out.valid[i] = 0;
+    return;
+  }
+  const Fit& f = r.fit;
+  Eigen::Vector3d n = f.normal;
+  if (n.dot(view_dir) < 0) n = -n;  // face the sensor
+  out.normal[i] = n.cast<float>();
+  out.eigenvalues[i] = f.lambda.cast<float>();
+  out.flatness[i] = f.lambda[1] > 0 ? static_cast<float>(f.lambda[0] / f.lambda[1]) : 1.0f;
+  out.valid[i] = 1;
+}
+
+// Angle between neighbouring grid cells along (dr, dc) at point i, measured
+// from the ray directions of the cells `span` steps away (on either side) so
+// range noise does not enter; `fallback` where neither cell has a return.
+// A tilting 2D scanner needs it: its scan lines converge at the tilt axis
+// (beams pointing along the axis hardly move as the platform tilts), so there
+// the rows lie far closer in angle than the nominal tilt step.
+double LocalStep(const Cloud& cloud, const Grid& g, size_t i, const Eigen::Vector3d& u, int dr, int dc, int span,
+                 double fallback) {
+  const int r0 = cloud.row[i], c0 = cloud.col[i];
+  for (int side : {1, -1}) {
+    const int r = r0 + side * dr * span, c = c0 + side * dc * span;
+    if (r < 0 || r >= g.rows || c < 0 || c >= g.cols) continue;
+    const int32_t j = g.At(r, c);
+    if (j < 0) continue;
+    const Eigen::Vector3d v = (cloud.points[j] - cloud.viewpoint[j]).normalized();
+    // The chord between unit vectors: the angle to 1e-4 (relative) below 2 deg.
+    return (u - v).norm() / span;
+  }
+  return fallback;
+}
+
+// Lattice stride that makes one lattice step span `step` radians, given the
+// local angle per cell; at most `max_stride`.
+int Stride(double step, double per_cell, int max_stride) {
+  if (!(per_cell > 0)) return max_stride;
+  return std::clamp(static_cast<int>(std::lround(step / per_cell)), 1, std::max(1, max_stride));
+}
+
+// The angular step of point i's lattice: equal along both axes (the denser
+// one strided), widened near the sensor so the box spans at least
+// min_half_extent_m.
+double BoxStep(const Grid& g, const NormalOptions& o, double range) {
+  return std::max({g.row_step_rad, g.col_step_rad, o.min_half_extent_m / (o.half_window * std::max(range, 1e-3))});
+}
+
+// Rows are fitted every EvaluateEvery rows: as many rows as one lattice step
+// of the point's box spans (so the rows between are never farther from a
+// fitted row than the box's own cells), at most row_subsample.
+int EvaluateEvery(const Cloud& cloud, const Grid& g, const NormalOptions& o, size_t i) {
+  if (o.row_subsample <= 1 || !(g.row_step_rad > 0)) return 1;
+  const double step = BoxStep(g, o, (cloud.viewpoint[i] - cloud.points[i]).norm());
+  return std::clamp(static_cast<int>(std::floor(step / g.row_step_rad + 1e-9)), 1, o.row_subsample);
+}
+
+void OrganisedPoint(const Cloud& cloud, const NormalOptions& o, size_t i, Normals& out) {
+  {
+    const Grid& g = cloud.grids[cloud.grid_id[i]];
+    const Eigen::Vector3d& c = cloud.points[i];
+    const Eigen::Vector3d view = cloud.viewpoint[i] - c;
+    const double range = view.norm();
+    // The strides come from the local angular spacing of the grid.
+    const double step = BoxStep(g, o, range);
+    const Eigen::Vector3d u = -view / std::max(range, 1e-12);
+    const int nominal_rs = std::max(1, static_cast<int>(std::lround(step / g.row_step_rad)));
+    const int nominal_cs = std::max(1, static_cast<int>(std::lround(step / g.col_step_rad)));
+    const int rs = Stride(step, LocalStep(cloud, g, i, u, 1, 0, nominal_rs * o.half_window, g.row_step_rad),
+                          (g.rows - 1) / (2 * o.half_window));
+    const int cs = Stride(step, LocalStep(cloud, g, i, u, 0, 1, nominal_cs * o.half_window, g.col_step_rad),
+                          (g.cols - 1) / (2 * o.half_window));
+    const double gate = std::max(o.min_gate_m, o.gate_factor * o.half_window * range * step);
+    const int r0 = cloud.row[i], c0 = cloud.col[i];
+    const int h = o.half_window;
+    const double shift2 = o.shift_rms_m * o.shift_rms_m;
+    // The best box of lattice strides (rs, cs), its reach scaled by `scale`
+    // for the depth-edge gate; `cut` tells whether the centred box lacked
+    // cells (the grid's border, cells without a return, the depth-edge gate).
+    auto best_box = [&](int box_rs, int box_cs, double scale, bool& cut) {
+      // The lattice cells (r0 + dr * box_rs, c0 + dc * box_cs) for dr in [r_lo, r_hi],
+      // dc in [c_lo, c_hi], within the depth-edge gate (scaled with the reach).
+      Eigen::Vector3d d[441];  // (2 * 10 + 1)^2: the largest window (half_window 10)
+      auto window = [&](int r_lo, int r_hi, int c_lo, int c_hi) {
+        const int reach = std::max({-r_lo, r_hi, -c_lo, c_hi});
+        const double g2 = gate * gate * scale * scale * reach * reach / (o.half_window * o.half_window);
+        int count = 0;
+        for (int dr = r_lo; dr <= r_hi; ++dr) {
+          const int r = r0 + dr * box_rs;
+          if (r < 0 || r >= g.rows) continue;
+          for (int dc = c_lo; dc <= c_hi; ++dc) {
+            const int cc = c0 + dc * box_cs;
+            if (cc < 0 || cc >= g.cols) continue;
+            const int32_t j = g.At(r, cc);
+            if (j < 0) continue;
+            const Eigen::Vector3d q = cloud.points[j] - c;
+            if (q.squaredNorm() <= g2) d[count++] = q;
+          }
+        }
+        return FitNeighbours(d, count, o);
+      };
+      NeighbourFit best = window(-h, h, -h, h);
+      cut = best.points < (2 * h + 1) * (2 * h + 1);
+      if (o.shift_rms_m > 0 && (!best.ok || best.fit.lambda[0] > shift2)) {
+        // Not a plane within the noise: the box may straddle a crease or lie
+        // across a surface narrower than itself (a door jamb a few beams
+        // wide). Try boxes with the point on their edge, and thin ones two
+        // cells wide and twice as long, and keep the one that fits a plane
+        // best (the smallest lambda3) among those through the point, stopping
+        // at the first within the noise (the wide shifted boxes come first:
+        // more points, a steadier normal).
+        const int t = 2 * h;
+        const int candidates[8][4] = {{-h, h, -t, 0}, {-h, h, 0, t}, {-t, 0, -h, h}, {0, t, -h, h},
+                                      {-t, t, -1, 0}, {-t, t, 0, 1}, {-1, 0, -t, t}, {0, 1, -t, t}};
+        for (const auto& w : candidates) {
+          const NeighbourFit f = window(w[0], w[1], w[2], w[3]);
+          // The plane must pass through the point itself (the origin of the
+          // offsets): a box on the neighbouring surface fits that surface.
+          const bool through = std::abs(f.fit.normal.dot(f.fit.mean)) <= o.shift_rms_m;
+          if (f.ok && through && (!best.ok || f.fit.lambda[0] < best.fit.lambda[0])) best = f;
+          if (best.ok && best.fit.lambda[0] <= shift2) break;  // a plane within the noise: good enough
+        }
+      }
+      return best;
+    };
+    bool cut = false;
+    NeighbourFit best = best_box(rs, cs, 1.0, cut);
+    // Still no plane within the noise where the box was cut short: the
+    // surface may be narrower than every box of this size (a sliver at the
+    // image's border, a face seen a few pixels wide between missing
+    // returns). The same boxes at half the strides are tried too, and kept
+    // if they find a plane within the noise. (Only where the box was cut:
+    // tried at every crease inside the grid, the smaller boxes changed the
+    // crease normals of a tilting-SICK sweep enough to send one of the
+    // registration tests' starts into a wrong alignment.)
+    if (o.half_boxes && cut && o.shift_rms_m > 0 && (!best.ok || best.fit.lambda[0] > shift2) && (rs > 1 || cs > 1)) {
+      bool small_cut = false;
+      const NeighbourFit small = best_box(std::max(1, rs / 2), std::max(1, cs / 2), 0.5, small_cut);
+      if (small.ok && small.fit.lambda[0] <= shift2) best = small;
+    }
+    Store(best, view, o.max_incidence_rad, out, i);
+  }
+}
+
+void OrganisedRange(const Cloud& cloud, const NormalOptions& o, size_t begin, size_t end, bool evaluated,
+                    std::vector<uint8_t>& fitted, Normals& out) {
+  for (size_t i = begin; i < end; ++i) {
+    const Grid& g = cloud.grids[cloud.grid_id[i]];
+    const int r = cloud.row[i];
+    if (evaluated) {
+      if (r % EvaluateEvery(cloud, g, o, i) != 0) continue;
+      OrganisedPoint(cloud, o, i, out);
+      fitted[i] = 1;
+      continue;
+    }
+    if (fitted[i]) continue;
+    // Between fitted rows: the nearer of the nearest fitted neighbours above
+    // and below in this column.
+    int32_t best = -1;
+    double best_d = o.copy_max_m;
+    for (int dir : {-1, 1}) {
+      for (int k = 1; k <= o.row_subsample; ++k) {
+        const int rr = r + dir * k;
+        if (rr < 0 || rr >= g.rows) break;
+        const int32_t j = g.At(rr, cloud.col[i]);
+        if (j < 0 || !fitted[j]) continue;
+        if (out.valid[j]) {
+          const double dist = (cloud.points[j] - cloud.points[i]).norm();
+          if (dist <= best_d) best_d = dist, best = j;
+        }
+        break;
+      }
+    }
+    if (best < 0) {
+      OrganisedPoint(cloud, o, i, out);
+      continue;
+    }
+    out.normal[i] = out.normal[best];
+    out.eigenvalues[i] = out.eigenvalues[best];
+    out.flatness[i] = out.flatness[best];
+    out.valid[i] = 1;
+  }
+}
+
+void UnorganisedRange(const Cloud& cloud, const KdTree& tree, const NormalOptions& o, size_t begin, size_t end,
+                      Normals& out) {
+  std::vector<uint32_t> idx(static_cast<size_t>(o.knn));
+  std::vector<double> dist2(static_cast<size_t>(o.knn));
+  const double r2 = o.knn_max_radius_m * o.knn_max_radius_m;
+  std::vector<Eigen::Vector3d> d(static_cast<size_t>(o.knn));
+  for (size_t i = begin; i < end; ++i) {
+    const Eigen::Vector3d& c = cloud.points[i];
+    const size_t found = tree.knnSearch(c.data(), static_cast<size_t>(o.knn), idx.data(), dist2.data());
+    int count = 0;
+    for (size_t k = 0; k < found; ++k)
+      if (dist2[k] <= r2) d[count++] = cloud.points[idx[k]] - c;
+    const Eigen::Vector3d view = cloud.viewpoint.empty() ? Eigen::Vector3d(-c) : Eigen::Vector3d(cloud.viewpoint[i] - c);
+    Store(FitNeighbours(d.data(), count, o), view, o.max_incidence_rad, out, i);
+  }
+}
+
+
+}  // namespace
+
+void NormalOptions::Check() const {
+  if (half_window < 1 || half_window > 10) throw OptionError("normals.half_window must be in [1, 10]");
+  if (!(min_half_extent_m >= 0)) throw OptionError("normals.min_half_extent_m must be >= 0");
+  if (!(gate_factor > 0) || !(min_gate_m > 0)) throw OptionError("normals.gate_factor and normals.min_gate_m must be positive");
+  if (min_neighbours < 3) throw OptionError("normals.min_neighbours must be at least 3");
+  if (!(max_incidence_rad > 0 && max_incidence_rad <= std::numbers::pi / 2))
+    throw OptionError("normals.max_incidence_deg must be in (0, 90]");
+  if (!(min_spread_ratio >= 0 && min_spread_ratio < 1)) throw OptionError("normals.min_spread_ratio must be in [0, 1)");
+  if (!(refine_flatness >= 0) || !(refine_min_gate_m >= 0) || !(refine_sigmas > 0) || refine_iterations < 0 ||
+      refine_iterations > 10)
+    throw OptionError("normals.refine_*: flatness and gate >= 0, sigmas > 0, iterations in [0, 10]");
+  if (row_subsample < 1 || row_subsample > 16 || !(copy_max_m >= 0))
+    throw OptionError("normals.row_subsample must be in [1, 16] and normals.copy_max_m >= 0");
+  if (!(shift_rms_m >= 0)) throw OptionError("normals.shift_rms_m must be >= 0");
+  if (knn < 3 || knn > 1000) throw OptionError("normals.knn must be in [3, 1000]");
+  if (!(knn_max_radius_m > 0)) throw OptionError("normals.knn_max_radius_m must be positive");
+}
+
+// Points a worker takes at a time (the normals of one point do not depend on
+// another's, so the schedule changes no result).
+constexpr size_t kChunk = 4096;
+
+Normals ComputeNormals(const Cloud& cloud, const NormalOptions& o, int threads) {
+  o.Check();
+  Normals out;
+  const size_t n = cloud.size();
+  out.normal.assign(n, Eigen::Vector3f::Zero());
+  out.eigenvalues.assign(n, Eigen::Vector3f::Zero());
+  out.flatness.assign(n, 1.0f);
+  out.valid.assign(n, 0);
+  if (cloud.organised()) {
+    // Evaluated rows first; the rows between then copy from them.
+    std::vector<uint8_t> fitted(n, 0);
+    ParallelFor(n, threads, kChunk, [&](size_t b, size_t e, int) { OrganisedRange(cloud, o, b, e, true, fitted, out); });
+    ParallelFor(n, threads, kChunk, [&](size_t b, size_t e, int) { OrganisedRange(cloud, o, b, e, false, fitted, out); });
+  } else {
+    PointsAdaptor adaptor{cloud.points};
+    KdTree tree(3, adaptor, nanoflann::KDTreeSingleIndexAdaptorParams(16));
+    tree.buildIndex();
+    ParallelFor(n, threads, kChunk, [&](size_t b, size_t e, int) { UnorganisedRange(cloud, tree, o, b, e, out); });
+  }
+  return out;
+}
+
+}  // namespace envrecon

@@ -1,0 +1,83 @@
+// Local normals (the paper's eq. 3-4): the smallest-variance direction of the
+// points in a size-adaptive box around each point, with the eigenvalues of
+// the space variance matrix kept as a planarity measure.
+#pragma once
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <numbers>
+#include <vector>
+
+#include "recon/data/cloud.h"
+
+namespace envrecon {
+
+struct NormalOptions {
+  // Organised clouds: a (2 * half_window + 1)^2 lattice of grid cells, strided
+  // so its rows and columns are equally spaced in angle; the box therefore
+  // grows with range (size-adaptive), and near the sensor the lattice spreads
+  // out so the box is never smaller than min_half_extent_m (noise would
+  // dominate a smaller one).
+  int half_window = 2;
+  double min_half_extent_m = 0.06;
+  // Neighbours farther than gate_factor * half_window * (range * angular step)
+  // (and at least min_gate_m) are left out: they lie across a depth edge.
+  double gate_factor = 4.0;
+  double min_gate_m = 0.03;
+  int min_neighbours = 8;          // fewer: no normal
+  // The neighbours must spread in two directions (the paper: sigma3 << sigma2
+  // <= sigma1): lambda2 / lambda1 below this is a line (one scan line at
+  // grazing incidence), whose smallest-variance direction is meaningless.
+  double min_spread_ratio = 0.01;
+  // Near a crease the box straddles two planes. Where the first fit is not
+  // flat (lambda3 / lambda2 above refine_flatness), neighbours farther than
+  // max(refine_min_gate_m, refine_sigmas * sqrt(lambda3)) from it (the other
+  // plane) are dropped and the fit repeated, up to refine_iterations times.
+  double refine_flatness = 0.02;
+  double refine_min_gate_m = 0.008;
+  double refine_sigmas = 1.5;
+  int refine_iterations = 2;
+  // Organised clouds: where the centred box does not fit a plane within
+  // shift_rms_m (sqrt(lambda3) above it, about the range noise), boxes with
+  // the point on their edge and thin boxes two cells wide are tried too, and
+  // the flattest kept: near a crease, or on a surface narrower than the box
+  // (a door jamb a few beams wide), one of them lies on the point's own
+  // plane. 0: off.
+  double shift_rms_m = 0.006;
+  // ... and where none does and the centred box was cut short (the grid's
+  // border, missing returns, a depth edge), the same boxes at half the
+  // strides: a sliver of a surface a few pixels wide at a depth image's
+  // border has no box of the full size on it.
+  bool half_boxes = true;
+  // Organised grids sampled more densely along their rows than the normal
+  // box needs (the tilt rows of a stepper sweep: 0.09 deg against 0.5 deg
+  // beams, and near the sensor a box widened to min_half_extent_m) are
+  // fitted on a sub-lattice: every n-th row, n the rows one lattice step of
+  // the point's own box spans (5 to 8 on that sweep), at most row_subsample;
+  // a point between takes the normal of the nearest fitted row above or
+  // below in its column (within copy_max_m), else its own fit. 1 fits every point.
+  int row_subsample = 8;
+  double copy_max_m = 0.05;
+  int knn = 16;                    // unorganised clouds: nearest neighbours (k-d tree)
+  double knn_max_radius_m = 0.15;  // ... within this radius
+  // A surface seen at more than this incidence (angle between its normal and
+  // the ray) gives no normal: such returns are smeared along their rays
+  // (a depth camera's noise there reaches decimetres; drivers commonly drop
+  // them as veil points). 90: all kept.
+  double max_incidence_rad = 90.0 * std::numbers::pi / 180.0;
+  void Check() const;              // throws OptionError
+};
+
+struct Normals {
+  std::vector<Eigen::Vector3f> normal;       // unit, turned toward the point's viewpoint
+  std::vector<Eigen::Vector3f> eigenvalues;  // lambda3 <= lambda2 <= lambda1 (smallest first)
+  // Flatness lambda3 / lambda2: the paper's sigma3 << sigma2 (0 on a plane;
+  // unlike lambda3 / (l1 + l2 + l3) it does not hide a neighbourhood that is
+  // thin in one direction).
+  std::vector<float> flatness;
+  std::vector<uint8_t> valid;                // 0 where too few neighbours
+};
+
+Normals ComputeNormals(const Cloud& cloud, const NormalOptions& options, int threads = 1);
+
+}  // namespace envrecon

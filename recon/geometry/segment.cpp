@@ -1,0 +1,1161 @@
+#include "recon/geometry/segment.h"
+
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <numbers>
+#include <numeric>
+#include <random>
+#include <climits>
+#include <limits>
+#include <stdexcept>
+#include <string>
+#include <cstdint>
+
+#include "recon/base/error.h"
+#include "recon/base/kdtree.h"
+
+namespace envrecon {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double Since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+
+// Neighbours of a point: the 8 grid cells around it, or its k nearest points.
+class Neighbours {
+ public:
+  Neighbours(const Cloud& cloud, int knn) : cloud_(cloud) {
+    if (cloud.organised()) return;
+    PointsAdaptor adaptor{cloud.points};
+    KdTree tree(3, adaptor, nanoflann::KDTreeSingleIndexAdaptorParams(16));
+    tree.buildIndex();
+    k_ = static_cast<size_t>(knn);
+    graph_.resize(cloud.size() * k_);
+    std::vector<uint32_t> idx(k_ + 1);
+    std::vector<double> d2(k_ + 1);
+    for (size_t i = 0; i < cloud.size(); ++i) {
+      const size_t found = tree.knnSearch(cloud.points[i].data(), k_ + 1, idx.data(), d2.data());
+      size_t w = 0;
+      for (size_t f = 0; f < found && w < k_; ++f)
+        if (idx[f] != i) graph_[i * k_ + w++] = static_cast<int32_t>(idx[f]);
+      for (; w < k_; ++w) graph_[i * k_ + w] = -1;
+    }
+  }
+
+  // The neighbours; on a grid, `reach` cells either way (1: the 8 around).
+  template <typename F>
+  void ForEach(size_t i, F f, int reach = 1) const {
+    if (!cloud_.organised()) {
+      for (size_t k = 0; k < k_; ++k)
+        if (graph_[i * k_ + k] >= 0) f(graph_[i * k_ + k]);
+      return;
+    }
+    const Grid& g = cloud_.grids[cloud_.grid_id[i]];
+    const int r0 = cloud_.row[i], c0 = cloud_.col[i];
+    for (int dr = -reach; dr <= reach; ++dr) {
+      const int r = r0 + dr;
+      if (r < 0 || r >= g.rows) continue;
+      for (int dc = -reach; dc <= reach; ++dc) {
+        const int c = c0 + dc;
+        if ((dr == 0 && dc == 0) || c < 0 || c >= g.cols) continue;
+        const int32_t j = g.At(r, c);
+        if (j >= 0) f(j);
+      }
+    }
+  }
+
+ private:
+  const Cloud& cloud_;
+  size_t k_ = 0;
+  std::vector<int32_t> graph_;
+};
+
+struct Region {
+  PlaneSums sums;
+  // Found from its points alone (ResidualPlanes): its point normals are
+  // what failed to grow it, so its curvature is measured on the points.
+  bool from_points = false;
+  Eigen::Vector3d view_sum = Eigen::Vector3d::Zero();
+  Plane plane;
+  Eigen::Vector3d View() const { return view_sum / static_cast<double>(std::max<long long>(1, sums.n)); }
+};
+
+Eigen::Vector3d ViewOf(const Cloud& c, size_t i) { return c.viewpoint.empty() ? Eigen::Vector3d::Zero() : c.viewpoint[i]; }
+
+// The points' bow from `plane` along the in-plane direction e: across a
+// cylinder of radius R they lie u^2 / (2R) off it. A quadratic fit of their
+// distances against u gives |c| (1/R = 2c) and its standard error; se -1
+// where fewer than 10 points or the fit is singular.
+std::pair<double, double> Bow(const Cloud& cloud, const std::vector<int32_t>& members, const Plane& plane,
+                              const Eigen::Vector3d& e) {
+  if (members.size() < 10) return {0.0, -1.0};
+  Eigen::Matrix3d xtx = Eigen::Matrix3d::Zero();
+  Eigen::Vector3d xty = Eigen::Vector3d::Zero();
+  double yy = 0;
+  for (int32_t i : members) {
+    const Eigen::Vector3d q = cloud.points[i] - plane.centroid;
+    const double u = q.dot(e), y = q.dot(plane.normal);
+    const Eigen::Vector3d x(1.0, u, u * u);
+    xtx.noalias() += x * x.transpose();
+    xty += x * y;
+    yy += y * y;
+  }
+  const Eigen::Matrix3d inv = xtx.inverse();
+  if (!inv.allFinite()) return {0.0, -1.0};
+  const Eigen::Vector3d coef = inv * xty;
+  const double ssr = std::max(0.0, yy - coef.dot(xty));
+  return {std::abs(coef[2]), std::sqrt(ssr / (static_cast<double>(members.size()) - 3) * inv(2, 2))};
+}
+
+// The points' curvature across a plane in both in-plane directions: a
+// quadric y = b0 + b1 u + b2 v + b3 u^2 + b4 u v + b5 v^2 of their distances
+// y against in-plane coordinates (u along the points' longest in-plane
+// direction, v across it), fitted by least squares (at most 8192 points,
+// sampled evenly); its curvatures 2 b3, 2 b5 and b4 (a saddle's), each less three
+// standard errors, the largest returned (1/m; 0 where none is significant,
+// or fewer than 12 points). Where a plane slices a curved surface (a lamp's
+// globe, 2.5 cm either side of a plane through it), the points within reach
+// of the plane form a band along an arc whose distances change across it:
+// a one-directional bow misses it, the quadric does not.
+double PointCurvature(const Cloud& cloud, const std::vector<int32_t>& all_members, const Plane& plane) {
+  constexpr size_t kSample = 8192;
+  const size_t stride = std::max<size_t>(1, all_members.size() / kSample);
+  std::vector<int32_t> members;
+  for (size_t k = 0; k < all_members.size(); k += stride) members.push_back(all_members[k]);
+  if (members.size() < 12) return 0.0;
+  // The in-plane axes: the scatter's two largest directions.
+  Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
+  for (int32_t i : members) {
+    const Eigen::Vector3d q = cloud.points[i] - plane.centroid;
+    scatter.noalias() += q * q.transpose();
+  }
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(scatter);
+  const Eigen::Vector3d e1 = eig.eigenvectors().col(2), e2 = plane.normal.cross(e1).normalized();
+  using Vector6d = Eigen::Matrix<double, 6, 1>;
+  using Matrix6d = Eigen::Matrix<double, 6, 6>;
+  Matrix6d xtx = Matrix6d::Zero();
+  Vector6d xty = Vector6d::Zero();
+  double yy = 0;
+  for (int32_t i : members) {
+    const Eigen::Vector3d q = cloud.points[i] - plane.centroid;
+    const double u = q.dot(e1), v = q.dot(e2), y = q.dot(plane.normal);
+    Vector6d x;
+    x << 1.0, u, v, u * u, u * v, v * v;
+    xtx.noalias() += x * x.transpose();
+    xty += x * y;
+    yy += y * y;
+  }
+  const Eigen::LDLT<Matrix6d> ldlt(xtx);
+  if (ldlt.info() != Eigen::Success) return 0.0;
+  const Matrix6d inv = ldlt.solve(Matrix6d::Identity());
+  if (!inv.allFinite()) return 0.0;
+  const Vector6d coef = inv * xty;
+  const double s2 = std::max(0.0, yy - coef.dot(xty)) / (static_cast<double>(members.size()) - 6);
+  double worst = 0;
+  for (auto [k, factor] : {std::pair{3, 2.0}, std::pair{5, 2.0}, std::pair{4, 1.0}}) {
+    const double se = std::sqrt(std::max(0.0, s2 * inv(k, k)));
+    worst = std::max(worst, factor * (std::abs(coef[k]) - 3.0 * se));
+  }
+  return worst;
+}
+
+// How fast the point normals turn across a region (1/m): the slope of each
+// in-plane normal component against position along that direction, the
+// larger of the two in-plane axes. About 1 / radius on a cylinder, 0 on a
+// plane. An axis counts only where the normals turn by at least `min_turn`
+// (radians) across the region at that slope (its width taken as that of a
+// uniform strip, sqrt(12 var)): on a strip a few centimetres wide (a window
+// reveal cut by the image's border) the normals tilted by the creases on
+// both sides give a steep slope but no more turn than a plane's normals
+// can have; a facet of a cylinder turns by about twice the growth angle.
+// Along such an axis the points decide instead: their bow from the plane
+// (a quadratic coefficient of the distances against u significantly above
+// `quad_min`, 1/m) is a curvature of twice that coefficient. Along an axis
+// the normals do turn on, the points must bow too (at least half as much as
+// that turn means): a door jamb 20 cm deep, whose normal neighbourhoods
+// reach the wall and the door, turns by up to 15 deg and lies flat.
+// Points off the plane by more than three robust deviations of the region's
+// distances are left out of both (voxel centroids averaged across a crease).
+// Only points whose own neighbourhood is flat (seed quality) count: near
+// a crease a box straddles the next plane and tilts the normal, which on a
+// narrow plane (a door jamb) would look like curvature; a cylinder's facets
+// are flat at every point, so they still count there.
+double RegionCurvature(const Cloud& cloud, const Normals& nr, const std::vector<int32_t>& all_members,
+                       const Plane& plane, float flat, double min_turn, double quad_min) {
+  // Normals far from the plane's (beyond 25 deg) are not part of a steady
+  // turn but of a box that reached across a crease: they are left out too.
+  const float cos_max = static_cast<float>(std::cos(25.0 * std::numbers::pi / 180.0));
+  const Eigen::Vector3f pn = plane.normal.cast<float>();
+  // A slope is well estimated from a few thousand points: large planes are
+  // sampled evenly.
+  constexpr size_t kSample = 8192;
+  const size_t stride = std::max<size_t>(1, all_members.size() / kSample);
+  std::vector<int32_t> members;
+  for (size_t k = 0; k < all_members.size(); k += stride) {
+    const int32_t i = all_members[k];
+    if (nr.flatness[i] <= flat && std::abs(nr.normal[i].dot(pn)) >= cos_max) members.push_back(i);
+  }
+  if (members.size() < 10)
+    for (size_t k = 0; k < all_members.size(); k += stride) members.push_back(all_members[k]);
+  // Points far off the plane for its spread (beyond 3 robust standard
+  // deviations of the distances, 1.4826 MAD) are not part of a smooth bow:
+  // at a crease between an unorganised cloud's planes the voxel centroids
+  // average both faces and lie a centimetre or two off either.
+  if (!members.empty()) {
+    std::vector<double> dist;
+    dist.reserve(members.size());
+    for (int32_t i : members) dist.push_back(plane.Distance(cloud.points[i]));
+    std::vector<double> tmp = dist;
+    std::nth_element(tmp.begin(), tmp.begin() + tmp.size() / 2, tmp.end());
+    const double med = tmp[tmp.size() / 2];
+    for (double& t : tmp) t = std::abs(t - med);
+    std::nth_element(tmp.begin(), tmp.begin() + tmp.size() / 2, tmp.end());
+    const double gate = 3.0 * 1.4826 * tmp[tmp.size() / 2];
+    std::vector<int32_t> kept;
+    for (size_t k = 0; k < members.size(); ++k)
+      if (std::abs(dist[k] - med) <= gate) kept.push_back(members[k]);
+    if (kept.size() >= 10) members.swap(kept);
+  }
+  Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
+  for (int32_t i : members) {
+    const Eigen::Vector3d q = cloud.points[i] - plane.centroid;
+    scatter.noalias() += q * q.transpose();
+  }
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(scatter);
+  double worst = 0;
+  for (int axis : {1, 2}) {
+    const Eigen::Vector3d e = eig.eigenvectors().col(axis);
+    double su = 0, suu = 0, sa = 0, sua = 0;
+    for (int32_t i : members) {
+      const double u = (cloud.points[i] - plane.centroid).dot(e);
+      const double a = nr.normal[i].cast<double>().dot(e);
+      su += u, suu += u * u, sa += a, sua += u * a;
+    }
+    const double n = static_cast<double>(members.size());
+    const double var = suu - su * su / n;
+    if (!(var > 0)) continue;
+    const double slope = std::abs((sua - su * sa / n) / var);
+    // The points themselves (Bow): their bow from the plane across u.
+    const auto [c, se_c] = Bow(cloud, members, plane, e);
+    if (slope * std::sqrt(12.0 * var / n) >= min_turn) {
+      // The normals turn, but where the points are flat (a bow under half
+      // of what that turn means, beyond three standard errors) the turn
+      // is the boxes at a narrow plane's creases (a door jamb 20 cm deep
+      // whose neighbourhoods reach the wall on one side and the door on
+      // the other), not a curved surface.
+      if (se_c >= 0 && c + 3.0 * se_c < 0.25 * slope) continue;
+      worst = std::max(worst, slope);
+      continue;
+    }
+    // Little turn of the normals: a strip of a plane, or a surface curved
+    // more tightly than the normal boxes are wide (their normals smoothed
+    // flat: a 9 cm fire extinguisher). The points decide: a coefficient
+    // more than three standard errors above quad_min is a curvature.
+    if (se_c >= 0 && c - 3.0 * se_c > quad_min) worst = std::max(worst, 2.0 * c);
+  }
+  return worst;
+}
+
+// Stage 1: region growing from the flattest seeds.
+std::vector<Region> GrowRegions(const Cloud& cloud, const Normals& nr, const Neighbours& nb, const SegmentOptions& o,
+                                std::vector<int32_t>& label, long long& curved) {
+  const size_t n = cloud.size();
+  // Seeds ordered by flatness: a counting sort into buckets is enough.
+  constexpr int kBuckets = 64;
+  std::vector<std::vector<int32_t>> buckets(kBuckets);
+  for (size_t i = 0; i < n; ++i)
+    if (nr.valid[i] && nr.flatness[i] < o.seed_max_flatness)
+      buckets[std::min(kBuckets - 1, static_cast<int>(nr.flatness[i] / o.seed_max_flatness * kBuckets))].push_back(
+          static_cast<int32_t>(i));
+  const float cos_grow = static_cast<float>(std::cos(o.grow_angle_rad));
+  const double max_normal_se = std::tan(o.grow_angle_rad / 4);
+  // Points that may join a region (a valid, flat enough normal), in one array.
+  std::vector<uint8_t> eligible(n);
+  for (size_t i = 0; i < n; ++i) eligible[i] = nr.valid[i] && nr.flatness[i] <= o.grow_max_flatness;
+  std::vector<Region> regions;
+  std::vector<int32_t> queue, members;
+  queue.reserve(n / 4), members.reserve(n / 4);
+  constexpr int32_t kTried = -2;
+  for (const auto& bucket : buckets)
+    for (int32_t seed : bucket) {
+      if (label[seed] != -1) continue;
+      const int32_t id = static_cast<int32_t>(regions.size());
+      Region r;
+      r.plane.normal = nr.normal[seed].cast<double>();
+      r.plane.d = r.plane.normal.dot(cloud.points[seed]);
+      queue.assign(1, seed);
+      members.assign(1, seed);
+      label[seed] = id;
+      r.sums.Add(cloud.points[seed]);
+      r.view_sum += ViewOf(cloud, seed);
+      long long next_fit = 8;
+      for (size_t q = 0; q < queue.size(); ++q) {
+        nb.ForEach(static_cast<size_t>(queue[q]), [&](int32_t j) {
+          if (label[j] != -1 || !eligible[j]) return;
+          const Eigen::Vector3d& p = cloud.points[j];
+          if (std::abs(r.plane.Distance(p)) > o.grow_distance_m) return;
+          if (std::abs(nr.normal[j].dot(r.plane.normal.cast<float>())) < cos_grow) return;
+          label[j] = id;
+          queue.push_back(j);
+          members.push_back(j);
+          r.sums.Add(p);
+          r.view_sum += ViewOf(cloud, j);
+          if (r.sums.n >= next_fit) {
+            // Refit, but keep the seed's normal while the points cannot yet
+            // tell it better: the first few neighbours on a grid whose rows
+            // are 0.09 deg apart lie nearly on a line, and a plane through a
+            // line turns freely about it (the growth would stall in a
+            // wrong plane). The normal's standard error is about
+            // sqrt(lambda3 / (lambda2 n)).
+            const Plane fit = FitPlane(r.sums, r.View());
+            const double se = std::sqrt(fit.eigenvalues[0] / (fit.eigenvalues[1] * static_cast<double>(fit.count)));
+            if (se <= max_normal_se) {
+              r.plane = fit;
+            } else {
+              r.plane.centroid = fit.centroid;
+              r.plane.d = r.plane.normal.dot(fit.centroid);
+            }
+            next_fit = r.sums.n + r.sums.n / 2;
+          }
+        });
+      }
+      if (static_cast<int>(members.size()) < o.min_region_points) {
+        for (int32_t m : members) label[m] = kTried;
+        continue;
+      }
+      r.plane = FitPlane(r.sums, r.View());
+      if (RegionCurvature(cloud, nr, members, r.plane, static_cast<float>(o.seed_max_flatness), o.min_curved_turn_rad,
+                          0.5 * o.max_region_curvature) > o.max_region_curvature) {
+        ++curved;
+        for (int32_t m : members) label[m] = kTried;
+        continue;
+      }
+      regions.push_back(std::move(r));
+    }
+  for (auto& l : label)
+    if (l == kTried) l = -1;
+  return regions;
+}
+
+// Stage 2: merge alike planes, largest first; a merge is refitted and must stay flat.
+std::vector<int32_t> MergeByVicinity(std::vector<Region>& regions, const SegmentOptions& o, std::vector<Region>& merged) {
+  std::vector<int32_t> order(regions.size());
+  std::iota(order.begin(), order.end(), 0);
+  std::sort(order.begin(), order.end(), [&](int a, int b) { return regions[a].sums.n > regions[b].sums.n; });
+  std::vector<int32_t> map(regions.size(), -1);
+  const double cos_merge = std::cos(o.merge_angle_rad);
+  for (int32_t r : order) {
+    const Region& cand = regions[r];
+    int32_t into = -1;
+    for (size_t m = 0; m < merged.size() && into < 0; ++m) {
+      const Plane& a = merged[m].plane;
+      const Plane& b = cand.plane;
+      // Unoriented: a viewpoint on or near the plane (a cloud file's
+      // default origin on the floor) leaves its side undecided.
+      if (std::abs(a.normal.dot(b.normal)) < cos_merge) continue;
+      if (std::abs(a.Distance(b.centroid)) > o.merge_offset_m || std::abs(b.Distance(a.centroid)) > o.merge_offset_m)
+        continue;
+      PlaneSums s = merged[m].sums;
+      s.Merge(cand.sums);
+      const Eigen::Vector3d view = (merged[m].view_sum + cand.view_sum) / static_cast<double>(s.n);
+      const Plane fit = FitPlane(s, view);
+      if (fit.rms_m > o.merge_max_rms_m) continue;
+      merged[m].sums = s;
+      merged[m].from_points = merged[m].from_points || cand.from_points;
+      merged[m].view_sum += cand.view_sum;
+      merged[m].plane = fit;
+      into = static_cast<int32_t>(m);
+    }
+    if (into < 0) {
+      into = static_cast<int32_t>(merged.size());
+      merged.push_back(cand);
+    }
+    map[r] = into;
+  }
+  return map;
+}
+
+// Area covered by a plane's points: occupied cells of a grid laid on the plane.
+double CoveredArea(const Cloud& cloud, const std::vector<int32_t>& idx, const Plane& p, double cell) {
+  if (idx.empty()) return 0.0;
+  const Eigen::Vector3d u = p.normal.unitOrthogonal(), v = p.normal.cross(u);
+  std::vector<std::pair<int64_t, int64_t>> ab(idx.size());
+  int64_t a_lo = INT64_MAX, a_hi = INT64_MIN, b_lo = INT64_MAX, b_hi = INT64_MIN;
+  for (size_t k = 0; k < idx.size(); ++k) {
+    const Eigen::Vector3d q = cloud.points[idx[k]] - p.centroid;
+    const int64_t a = static_cast<int64_t>(std::floor(u.dot(q) / cell)), b = static_cast<int64_t>(std::floor(v.dot(q) / cell));
+    ab[k] = {a, b};
+    a_lo = std::min(a_lo, a), a_hi = std::max(a_hi, a), b_lo = std::min(b_lo, b), b_hi = std::max(b_hi, b);
+  }
+  size_t occupied = 0;
+  const uint64_t wa = static_cast<uint64_t>(a_hi - a_lo) + 1, wb = static_cast<uint64_t>(b_hi - b_lo) + 1;
+  if (wa * wb <= (uint64_t{1} << 26)) {  // a bitmap over the bounding box (at most 8 MB)
+    std::vector<uint8_t> seen(wa * wb, 0);
+    for (const auto& [a, b] : ab) {
+      uint8_t& c = seen[static_cast<uint64_t>(a - a_lo) * wb + static_cast<uint64_t>(b - b_lo)];
+      occupied += !c;
+      c = 1;
+    }
+  } else {
+    std::sort(ab.begin(), ab.end());
+    occupied = static_cast<size_t>(std::unique(ab.begin(), ab.end()) - ab.begin());
+  }
+  return static_cast<double>(occupied) * cell * cell;
+}
+
+// Final, boundaries: where two planes meet, the growth of the one that got
+// there first has taken points of the other (near a crease both fit within
+// the growth distance). A point beside another plane's points that lies
+// closer to that plane moves to it; the boundary moves at most one
+// neighbour per pass, so a few passes settle it at the crease. Each pass
+// decides from the labels of the pass before (the result does not depend
+// on the visiting order) and revisits only the neighbours of what moved.
+void SettleBoundaries(const Cloud& cloud, const Neighbours& nb, const std::vector<Region>& planes,
+                      const SegmentOptions& o, std::vector<int32_t>& label) {
+  const size_t n = cloud.size();
+  std::vector<int32_t> pending, next, moved;
+  std::vector<int32_t> to;
+  std::vector<uint8_t> queued(n, 0);
+  pending.reserve(n / 8);
+  if (cloud.organised()) {
+    // Each grid edge once (right, down and the two diagonals below): both
+    // ends of an edge between two planes are on the boundary.
+    std::vector<uint8_t> edge(n, 0);
+    for (const Grid& g : cloud.grids)
+      for (int r = 0; r < g.rows; ++r)
+        for (int c = 0; c < g.cols; ++c) {
+          const int32_t i = g.At(r, c);
+          if (i < 0 || label[i] < 0) continue;
+          auto pair = [&](int rr, int cc) {
+            if (rr >= g.rows || cc < 0 || cc >= g.cols) return;
+            const int32_t j = g.At(rr, cc);
+            if (j >= 0 && label[j] >= 0 && label[j] != label[i]) edge[i] = edge[j] = 1;
+          };
+          pair(r, c + 1), pair(r + 1, c - 1), pair(r + 1, c), pair(r + 1, c + 1);
+        }
+    for (size_t i = 0; i < n; ++i)
+      if (edge[i]) pending.push_back(static_cast<int32_t>(i));
+  } else {
+    for (size_t i = 0; i < n; ++i) {
+      if (label[i] < 0) continue;
+      bool edge = false;
+      nb.ForEach(i, [&](int32_t j) { edge |= label[j] >= 0 && label[j] != label[i]; });
+      if (edge) pending.push_back(static_cast<int32_t>(i));
+    }
+  }
+  for (int pass = 0; pass < o.boundary_passes && !pending.empty(); ++pass) {
+    moved.clear();
+    to.clear();
+    for (int32_t i : pending) {
+      const int32_t a = label[i];
+      if (a < 0) continue;
+      const Eigen::Vector3d& p = cloud.points[i];
+      int32_t best = a;
+      double best_d = std::abs(planes[a].plane.Distance(p));
+      nb.ForEach(static_cast<size_t>(i), [&](int32_t j) {
+        const int32_t b = label[j];
+        if (b < 0 || b == best) return;
+        const double d = std::abs(planes[b].plane.Distance(p));
+        if (d < best_d && d <= o.reassign_distance_m) best = b, best_d = d;
+      });
+      if (best != a) moved.push_back(i), to.push_back(best);
+    }
+    for (size_t k = 0; k < moved.size(); ++k) label[moved[k]] = to[k];
+    next.clear();
+    for (int32_t i : moved)
+      nb.ForEach(static_cast<size_t>(i), [&](int32_t j) {
+        if (label[j] >= 0 && !queued[j]) queued[j] = 1, next.push_back(j);
+      });
+    for (int32_t j : next) queued[j] = 0;
+    pending.swap(next);
+  }
+}
+
+// After occupation, the planes among the discarded points, found from the
+// points alone. Region growing needs the point normals to agree, and where a
+// plane is seen a few pixels wide at grazing incidence (a window's sill,
+// lintel and reveals from across a room) every normal box reaches the wall
+// or the glass beside it, and a depth camera's noise along its rays (5 cm at
+// 82 deg) scatters what is left: no seed grows. The planes found so far
+// have taken the wall and the glass, so what is left there is the strip.
+// The discarded points are split into pieces linked through the growth
+// graph (on a grid, cells up to two apart; neighbours within
+// residual_link_m). On each piece, planes are drawn by RANSAC (Fischler and
+// Bolles, Comm. ACM 24(6), 1981) from triples of points near one another
+// (among the 48 reached first from one), each scored by the points of an
+// even sample of at most 1024 within grow_distance_m. The best is refitted
+// by least squares on the largest linked part of the points within reach,
+// while that part grows, then once more leaving out points beyond three
+// robust deviations. The part is kept if it is large enough (points and
+// covered area as in stage 3), fits within merge_max_rms_m and does not
+// bend (PointCurvature at most max_region_curvature: a bin, a lamp's globe
+// is not a plane). Then the next plane of the piece, until
+// residual_failures fail in a row. Returns how many were found.
+int ResidualPlanes(const Cloud& cloud, const Neighbours& nb, const SegmentOptions& o, std::vector<int32_t>& label,
+                   std::vector<Region>& planes, long long& curved) {
+  const size_t n = cloud.size();
+  // On a grid, pieces link across a cell or two taken by the planes beside
+  // them: a strip three rows wide breaks wherever one column went to the wall.
+  constexpr int kReach = 2;
+  const double link2 = o.residual_link_m * o.residual_link_m;
+  auto linked = [&](int32_t a, int32_t b) { return (cloud.points[a] - cloud.points[b]).squaredNorm() <= link2; };
+  // The discarded points' own numbers (-1: not discarded), so the work
+  // arrays below are as long as they are few.
+  std::vector<int32_t> local(n, -1);
+  int32_t discarded = 0;
+  for (size_t i = 0; i < n; ++i)
+    if (label[i] == -1) local[i] = discarded++;
+  // Pieces of the discarded points: per point its piece (-2: in one too
+  // small for a plane; -1: not reached yet).
+  std::vector<int32_t> piece(static_cast<size_t>(discarded), -1);
+  std::vector<std::vector<int32_t>> pieces;
+  for (size_t i = 0; i < n; ++i) {
+    if (local[i] < 0 || piece[local[i]] != -1) continue;
+    const int32_t id = static_cast<int32_t>(pieces.size());
+    std::vector<int32_t> members(1, static_cast<int32_t>(i));
+    piece[local[i]] = id;
+    for (size_t q = 0; q < members.size(); ++q)
+      nb.ForEach(static_cast<size_t>(members[q]), [&](int32_t j) {
+        if (local[j] < 0 || piece[local[j]] != -1 || !linked(members[q], j)) return;
+        piece[local[j]] = id;
+        members.push_back(j);
+      }, kReach);
+    if (static_cast<int>(members.size()) >= o.min_plane_points) pieces.push_back(std::move(members));
+    else for (int32_t m : members) piece[local[m]] = -2;  // too small: no plane
+  }
+  int found = 0;
+  std::mt19937_64 rng(static_cast<uint64_t>(o.residual_seed));
+  auto draw = [&](size_t size) { return static_cast<size_t>(rng() % size); };
+  // Per discarded point: still to be explained in its piece, and the last
+  // hypothesis or part that visited it.
+  std::vector<uint8_t> alive(static_cast<size_t>(discarded), 0);
+  std::vector<int32_t> mark(static_cast<size_t>(discarded), -1);
+  std::vector<int32_t> near, inliers, part, queue;
+  int32_t stamp = 0;
+  for (std::vector<int32_t>& members : pieces) {
+    for (int32_t m : members) alive[local[m]] = 1;
+    int failures = 0;
+    while (failures < o.residual_failures) {
+      members.erase(std::remove_if(members.begin(), members.end(), [&](int32_t m) { return !alive[local[m]]; }),
+                    members.end());
+      if (static_cast<int>(members.size()) < o.min_plane_points) break;
+      // Hypotheses: a point and two more among the 48 reached first from it
+      // through the graph (triples from one surface, mostly).
+      Plane best;
+      long long best_count = 0;
+      // Hypotheses are scored on an even sample of at most 1024 points.
+      const size_t sample_step = std::max<size_t>(1, members.size() / 1024);
+      // Stopped early once a better plane is unlikely to be drawn: after N
+      // draws with N log(1 - w^3) <= log(0.01), w the best plane's share of
+      // the sample (Fischler and Bolles' bound; triples drawn near one
+      // another are all on one plane more often than w^3, so it errs long).
+      const size_t sampled = (members.size() + sample_step - 1) / sample_step;
+      long long needed = o.residual_iterations;
+      for (long long h = 0; h < needed; ++h) {
+        const int32_t a = members[draw(members.size())];
+        near.assign(1, a);
+        mark[local[a]] = ++stamp;
+        for (size_t q = 0; q < near.size() && near.size() < 48; ++q)
+          nb.ForEach(static_cast<size_t>(near[q]), [&](int32_t j) {
+            const int32_t lj = local[j];
+            if (lj < 0 || !alive[lj] || mark[lj] == stamp || near.size() >= 48 || !linked(near[q], j)) return;
+            mark[lj] = stamp;
+            near.push_back(j);
+          });
+        if (near.size() < 3) continue;
+        const Eigen::Vector3d& pa = cloud.points[a];
+        const Eigen::Vector3d ab = cloud.points[near[1 + draw(near.size() - 1)]] - pa;
+        const Eigen::Vector3d ac = cloud.points[near[1 + draw(near.size() - 1)]] - pa;
+        const Eigen::Vector3d cross = ab.cross(ac);
+        // A triple nearly on a line turns the plane freely about it.
+        if (!(cross.norm() > 0.1 * ab.norm() * ac.norm())) continue;
+        Plane p;
+        p.normal = cross.normalized();
+        p.d = p.normal.dot(pa);
+        long long count = 0;
+        for (size_t k = 0; k < members.size(); k += sample_step)
+          count += std::abs(p.Distance(cloud.points[members[k]])) <= o.grow_distance_m;
+        if (count > best_count) {
+          best_count = count, best = p;
+          const double w = static_cast<double>(count) / static_cast<double>(sampled);
+          const double miss = 1.0 - w * w * w;
+          if (miss <= 0) needed = h + 1;
+          else if (miss < 1)
+            needed = std::min<long long>(
+                needed, h + 1 + static_cast<long long>(std::ceil(std::log(0.01) / std::log(miss))));
+        }
+      }
+      if (best_count == 0) break;
+      best_count = 0;
+      for (int32_t m : members) best_count += std::abs(best.Distance(cloud.points[m])) <= o.grow_distance_m;
+      if (best_count < o.min_plane_points) break;
+      // Least squares on the largest linked part of the points within reach
+      // of the plane, repeated while that part grows: a triple's plane is
+      // rough, and on a long narrow strip tilted enough to reach only part
+      // of it; each refit reaches a little further along.
+      Region r;
+      part.clear();
+      for (int it = 0; it < 12; ++it) {
+        inliers.clear();
+        for (int32_t m : members)
+          if (std::abs(best.Distance(cloud.points[m])) <= o.grow_distance_m) inliers.push_back(m);
+        const int32_t in = ++stamp;
+        for (int32_t m : inliers) mark[local[m]] = in;
+        const int32_t seen = ++stamp;
+        std::vector<int32_t> largest;
+        for (int32_t start : inliers) {
+          if (mark[local[start]] != in) continue;
+          queue.assign(1, start);
+          mark[local[start]] = seen;
+          for (size_t q = 0; q < queue.size(); ++q)
+            nb.ForEach(static_cast<size_t>(queue[q]), [&](int32_t j) {
+              if (local[j] < 0 || mark[local[j]] != in || !linked(queue[q], j)) return;
+              mark[local[j]] = seen;
+              queue.push_back(j);
+            }, kReach);
+          if (queue.size() > largest.size()) largest.swap(queue);
+        }
+        if (largest.size() < 3 || (it > 0 && largest.size() <= part.size())) break;
+        part.swap(largest);
+        r.sums = PlaneSums{}, r.view_sum.setZero();
+        for (int32_t m : part) r.sums.Add(cloud.points[m]), r.view_sum += ViewOf(cloud, m);
+        best = FitPlane(r.sums, r.View());
+      }
+      // Then robustly: points beyond three robust deviations (1.4826 MAD) of
+      // the part's distances are left out of the fit. A clean strip (3 mm of
+      // noise) that took in a few points of the wall beside it, 2 cm off,
+      // would otherwise tilt by degrees.
+      for (int it = 0; it < 2 && part.size() >= 12; ++it) {
+        std::vector<double> dist;
+        dist.reserve(part.size());
+        for (int32_t m : part) dist.push_back(std::abs(best.Distance(cloud.points[m])));
+        std::vector<double> tmp = dist;
+        std::nth_element(tmp.begin(), tmp.begin() + tmp.size() / 2, tmp.end());
+        const double gate = 3.0 * 1.4826 * tmp[tmp.size() / 2];
+        if (!(gate < o.grow_distance_m)) break;
+        PlaneSums sums;
+        Eigen::Vector3d view = Eigen::Vector3d::Zero();
+        for (size_t k = 0; k < part.size(); ++k)
+          if (dist[k] <= gate) sums.Add(cloud.points[part[k]]), view += ViewOf(cloud, part[k]);
+        if (sums.n < 12) break;
+        best = FitPlane(sums, view / static_cast<double>(sums.n));
+      }
+      bool ok = static_cast<int>(part.size()) >= o.min_plane_points;
+      if (ok) {
+        r.plane = best;
+        ok = FitPlane(r.sums, r.View()).rms_m <= o.merge_max_rms_m &&
+             CoveredArea(cloud, part, r.plane, o.occupation_cell_m) >= o.min_area_m2;
+      }
+      if (ok) {
+        ok = PointCurvature(cloud, part, r.plane) <= o.max_region_curvature;
+        if (!ok) ++curved;
+      }
+      if (!ok) {
+        ++failures;
+        for (int32_t m : part.empty() ? inliers : part) alive[local[m]] = 0;
+        continue;
+      }
+      failures = 0;
+      r.from_points = true;
+      const int32_t id = static_cast<int32_t>(planes.size());
+      for (int32_t m : part) label[m] = id, alive[local[m]] = 0;
+      planes.push_back(std::move(r));
+      ++found;
+    }
+    for (int32_t m : members) alive[local[m]] = 0;
+  }
+  return found;
+}
+
+}  // namespace
+
+void SegmentOptions::Check() const {
+  auto pos = [](double v, const char* name) {
+    if (!(v > 0) || !std::isfinite(v)) throw OptionError(std::string(name) + " must be positive");
+  };
+  pos(seed_max_flatness, "segment.seed_max_flatness");
+  pos(grow_max_flatness, "segment.grow_max_flatness");
+  pos(grow_angle_rad, "segment.grow_angle_deg");
+  pos(grow_distance_m, "segment.grow_distance_m");
+  pos(max_region_curvature, "segment.max_region_curvature");
+  if (!(min_curved_turn_rad >= 0) || !(min_curved_turn_rad < std::numbers::pi / 2))
+    throw OptionError("segment.min_curved_turn_deg must be in [0, 90)");
+  pos(merge_angle_rad, "segment.merge_angle_deg");
+  pos(merge_offset_m, "segment.merge_offset_m");
+  pos(merge_max_rms_m, "segment.merge_max_rms_m");
+  pos(occupation_cell_m, "segment.occupation_cell_m");
+  if (!(min_area_m2 >= 0)) throw OptionError("segment.min_area_m2 must be >= 0");
+  if (!(reassign_distance_m >= 0)) throw OptionError("segment.reassign_distance_m must be >= 0");
+  if (min_region_points < 3 || min_plane_points < 3) throw OptionError("segment.min_*_points must be at least 3");
+  if (knn < 3 || knn > 100) throw OptionError("segment.knn must be in [3, 100]");
+  if (!(voxel_m >= 0) || !std::isfinite(voxel_m)) throw OptionError("segment.voxel_m must be >= 0");
+  if (boundary_passes < 0 || boundary_passes > 100) throw OptionError("segment.boundary_passes must be in [0, 100]");
+  if (residual_iterations < 0 || residual_iterations > 100000)
+    throw OptionError("segment.residual_iterations must be in [0, 100000]");
+  if (residual_failures < 1 || residual_failures > 100) throw OptionError("segment.residual_failures must be in [1, 100]");
+  pos(residual_link_m, "segment.residual_link_m");
+  if (residual_seed < 0) throw OptionError("segment.residual_seed must be >= 0");
+}
+
+Segmentation SegmentPlanes(const Cloud& cloud, const Normals& nr, const SegmentOptions& o) {
+  o.Check();
+  Segmentation out;
+  const size_t n = cloud.size();
+  out.stats.points = static_cast<long long>(n);
+  out.label.assign(n, -1);
+  if (nr.normal.size() != n) throw std::invalid_argument("SegmentPlanes: normals do not match the cloud");
+  if (n < 3) {
+    out.message = "the cloud has fewer than 3 points";
+    return out;
+  }
+  auto t = Clock::now();
+  const Neighbours nb(cloud, o.knn);
+  std::vector<Region> regions = GrowRegions(cloud, nr, nb, o, out.label, out.stats.curved_regions);
+  out.stats.initial_planes = static_cast<long long>(regions.size());
+  out.stats.initial_discarded = std::count(out.label.begin(), out.label.end(), -1);
+  out.initial_label = out.label;
+  out.stats.grow_s = Since(t);
+
+  t = Clock::now();
+  std::vector<Region> merged;
+  const std::vector<int32_t> map = MergeByVicinity(regions, o, merged);
+  for (auto& l : out.label)
+    if (l >= 0) l = map[l];
+  out.stats.vicinity_planes = static_cast<long long>(merged.size());
+  out.stats.vicinity_s = Since(t);
+
+  // Stage 3: occupation.
+  t = Clock::now();
+  std::vector<std::vector<int32_t>> members(merged.size());
+  for (size_t i = 0; i < n; ++i)
+    if (out.label[i] >= 0) members[out.label[i]].push_back(static_cast<int32_t>(i));
+  std::vector<int32_t> keep(merged.size(), -1);
+  std::vector<double> areas;
+  std::vector<int32_t> kept_order;
+  for (size_t m = 0; m < merged.size(); ++m) {
+    if (static_cast<int>(members[m].size()) < o.min_plane_points) continue;
+    const double area = CoveredArea(cloud, members[m], merged[m].plane, o.occupation_cell_m);
+    if (area < o.min_area_m2) continue;
+    keep[m] = static_cast<int32_t>(kept_order.size());
+    kept_order.push_back(static_cast<int32_t>(m));
+  }
+  for (auto& l : out.label) l = l >= 0 ? keep[l] : -1;
+  std::vector<Region> planes;
+  for (int32_t m : kept_order) planes.push_back(merged[m]);
+  out.stats.occupation_planes = static_cast<long long>(planes.size());
+  out.stats.occupation_s = Since(t);
+
+  // Planes among the discarded points, from the points alone.
+  t = Clock::now();
+  if (o.residual_iterations > 0) {
+    out.stats.residual_planes = ResidualPlanes(cloud, nb, o, out.label, planes, out.stats.curved_regions);
+    if (out.stats.residual_planes > 0) {
+      // A plane found among the discarded points joins the plane beside it
+      // that all but a few of its points (90%) lie within grow_distance_m
+      // of, if the two still fit one plane: a noisy strip's RANSAC plane
+      // may be tilted beyond the merge angle while its points lie on the
+      // other's plane. (Not by vicinity: two door jambs on opposite walls
+      // 2 cm apart would merge through such a piece between them.)
+      members.assign(planes.size(), {});
+      for (size_t i = 0; i < n; ++i)
+        if (out.label[i] >= 0) members[out.label[i]].push_back(static_cast<int32_t>(i));
+      std::vector<int32_t> into(planes.size());
+      std::iota(into.begin(), into.end(), 0);
+      auto root = [&](int32_t p) {
+        while (into[p] != p) p = into[p];
+        return p;
+      };
+      for (size_t r = 0; r < planes.size(); ++r) {
+        if (!planes[r].from_points) continue;
+        // Only a plane beside it (its points within two cells on a grid).
+        std::vector<uint8_t> beside(planes.size(), 0);
+        for (int32_t m : members[r])
+          nb.ForEach(static_cast<size_t>(m), [&](int32_t j) {
+            if (out.label[j] >= 0) beside[root(out.label[j])] = 1;
+          }, 2);
+        size_t best = r;
+        long long best_count = 0;
+        for (size_t p = 0; p < planes.size(); ++p) {
+          if (p == r || into[p] != static_cast<int32_t>(p) || !beside[p]) continue;
+          long long count = 0;
+          for (int32_t m : members[r])
+            count += std::abs(planes[p].plane.Distance(cloud.points[m])) <= o.grow_distance_m;
+          if (count > best_count) best_count = count, best = p;
+        }
+        if (best == r) continue;
+        // ... or the other way round: a plane grown on the strip took in a
+        // few points of the wall and the glass at its creases and tilted.
+        long long back = 0;
+        for (int32_t m : members[best])
+          back += std::abs(planes[r].plane.Distance(cloud.points[m])) <= o.grow_distance_m;
+        if (best_count < static_cast<long long>(0.9 * static_cast<double>(members[r].size())) &&
+            back < static_cast<long long>(0.9 * static_cast<double>(members[best].size())))
+          continue;
+        PlaneSums sums = planes[best].sums;
+        sums.Merge(planes[r].sums);
+        const Eigen::Vector3d view = (planes[best].view_sum + planes[r].view_sum) / static_cast<double>(sums.n);
+        const Plane fit = FitPlane(sums, view);
+        if (fit.rms_m > o.merge_max_rms_m) continue;
+        planes[best].sums = sums;
+        planes[best].view_sum += planes[r].view_sum;
+        planes[best].plane = fit;
+        // Its curvature is then measured on the points: the normals are
+        // what failed to grow all of it.
+        planes[best].from_points = true;
+        for (int32_t m : members[r]) members[best].push_back(m);
+        members[r].clear();
+        into[r] = static_cast<int32_t>(best);
+      }
+      // Chains (a plane merged into one merged later) end at a plane kept.
+      for (size_t p = 0; p < planes.size(); ++p) into[p] = root(static_cast<int32_t>(p));
+      std::vector<int32_t> compact(planes.size(), -1);
+      std::vector<Region> kept;
+      for (size_t p = 0; p < planes.size(); ++p)
+        if (into[p] == static_cast<int32_t>(p)) {
+          compact[p] = static_cast<int32_t>(kept.size());
+          kept.push_back(std::move(planes[p]));
+        }
+      for (auto& l : out.label)
+        if (l >= 0) l = compact[into[l]];
+      planes = std::move(kept);
+    }
+  }
+  out.stats.residual_s = Since(t);
+
+  // Final: discarded points beside a plane and close to it join it, spreading
+  // breadth first from the planes' points; then every plane is refitted.
+  t = Clock::now();
+  if (o.reassign_distance_m > 0) {
+    std::vector<int32_t> frontier;
+    if (cloud.organised()) {
+      // The grid neighbourhood is symmetric: only planes' points beside a
+      // discarded point can spread (the same points in the same order as
+      // scanning them all, at a fraction of the cost).
+      std::vector<uint8_t> in(n, 0);
+      for (size_t i = 0; i < n; ++i)
+        if (out.label[i] == -1)
+          nb.ForEach(i, [&](int32_t j) {
+            if (out.label[j] >= 0) in[j] = 1;
+          });
+      for (size_t i = 0; i < n; ++i)
+        if (in[i]) frontier.push_back(static_cast<int32_t>(i));
+    } else {
+      for (size_t i = 0; i < n; ++i)
+        if (out.label[i] >= 0) frontier.push_back(static_cast<int32_t>(i));
+    }
+    for (size_t q = 0; q < frontier.size(); ++q) {
+      const int32_t from = frontier[q];
+      const Plane& plane = planes[out.label[from]].plane;
+      nb.ForEach(static_cast<size_t>(from), [&](int32_t j) {
+        if (out.label[j] != -1 || std::abs(plane.Distance(cloud.points[j])) > o.reassign_distance_m) return;
+        out.label[j] = out.label[from];
+        frontier.push_back(j);
+      });
+    }
+  }
+  if (o.boundary_passes > 0 && planes.size() > 1) SettleBoundaries(cloud, nb, planes, o, out.label);
+  {
+    // A curved surface can pass as a plane until here: facets too narrow to
+    // show their curvature (a strip along a cylinder's axis) merge by
+    // vicinity, and only the points joined since make the turn of the
+    // normals measurable. Such a plane is dropped, its points discarded.
+    members.assign(planes.size(), {});
+    for (size_t i = 0; i < n; ++i)
+      if (out.label[i] >= 0) members[out.label[i]].push_back(static_cast<int32_t>(i));
+    std::vector<int32_t> remap(planes.size(), -1);
+    std::vector<Region> flat;
+    for (size_t m = 0; m < planes.size(); ++m) {
+      const double curvature =
+          planes[m].from_points
+              ? PointCurvature(cloud, members[m], planes[m].plane)
+              : RegionCurvature(cloud, nr, members[m], planes[m].plane, static_cast<float>(o.seed_max_flatness),
+                                o.min_curved_turn_rad, 0.5 * o.max_region_curvature);
+      if (curvature > o.max_region_curvature) {
+        ++out.stats.curved_regions;
+        continue;
+      }
+      remap[m] = static_cast<int32_t>(flat.size());
+      flat.push_back(std::move(planes[m]));
+    }
+    for (auto& l : out.label) l = l >= 0 ? remap[l] : -1;
+    planes = std::move(flat);
+  }
+  // Refit on the final members, and merge once more by vicinity: a piece
+  // whose first fit was tilted (grown from a narrow strip) may only now be
+  // seen to lie on its neighbour's plane.
+  for (Region& r : planes) r.sums = PlaneSums{}, r.view_sum.setZero();
+  for (size_t i = 0; i < n; ++i)
+    if (out.label[i] >= 0) {
+      planes[out.label[i]].sums.Add(cloud.points[i]);
+      planes[out.label[i]].view_sum += ViewOf(cloud, i);
+    }
+  for (Region& r : planes) r.plane = FitPlane(r.sums, r.View());
+  std::vector<Region> remerged;
+  const std::vector<int32_t> final_map = MergeByVicinity(planes, o, remerged);
+  for (auto& l : out.label)
+    if (l >= 0) l = final_map[l];
+  planes = std::move(remerged);
+  std::vector<PlaneSums> sums(planes.size());
+  std::vector<Eigen::Vector3d> views(planes.size(), Eigen::Vector3d::Zero());
+  for (size_t k = 0; k < planes.size(); ++k) sums[k] = planes[k].sums, views[k] = planes[k].view_sum;
+  // Ids by decreasing size.
+  std::vector<int32_t> order(planes.size());
+  std::iota(order.begin(), order.end(), 0);
+  std::sort(order.begin(), order.end(), [&](int a, int b) { return sums[a].n > sums[b].n; });
+  std::vector<int32_t> rank(planes.size());
+  for (size_t k = 0; k < order.size(); ++k) rank[order[k]] = static_cast<int32_t>(k);
+  for (auto& l : out.label)
+    if (l >= 0) l = rank[l];
+  members.assign(planes.size(), {});
+  for (size_t i = 0; i < n; ++i)
+    if (out.label[i] >= 0) members[out.label[i]].push_back(static_cast<int32_t>(i));
+  for (int32_t k : order) {
+    out.planes.push_back(FitPlane(sums[k], views[k] / static_cast<double>(std::max<long long>(1, sums[k].n))));
+    out.area_m2.push_back(CoveredArea(cloud, members[out.planes.size() - 1], out.planes.back(), o.occupation_cell_m));
+  }
+  out.stats.final_planes = static_cast<long long>(out.planes.size());
+  out.stats.final_discarded = std::count(out.label.begin(), out.label.end(), -1);
+  out.stats.final_s = Since(t);
+  out.success = true;
+  return out;
+}
+
+namespace {
+uint64_t VoxelKey(const Eigen::Vector3i& c) {
+  return (static_cast<uint64_t>(c.x()) << 42) | (static_cast<uint64_t>(c.y()) << 21) | static_cast<uint64_t>(c.z());
+}
+// Multiplicative (Fibonacci) hashing, Knuth, TAOCP vol. 3, 6.4: the key
+// times 2^64 / phi, bits 32 and up taken for the slot (tables of up to 2^32
+// slots).
+uint64_t SlotOf(uint64_t key, uint64_t mask) { return ((key * 0x9E3779B97F4A7C15ull) >> 32) & mask; }
+}  // namespace
+
+int32_t VoxelCloud::Find(const Eigen::Vector3i& c) const {
+  constexpr int kAxis = 1 << 21;
+  if ((c.array() < 0).any() || (c.array() >= kAxis).any()) return -1;
+  if (slots.empty()) return -1;
+  const uint64_t key = VoxelKey(c), mask = slots.size() - 1;
+  for (uint64_t s = SlotOf(key, mask);; s = (s + 1) & mask) {
+    if (slots[s].second < 0) return -1;
+    if (slots[s].first == key) return slots[s].second;
+  }
+}
+
+VoxelCloud ReduceToVoxels(const Cloud& cloud, double voxel_m) {
+  if (!(voxel_m > 0)) throw OptionError("ReduceToVoxels: the voxel size must be positive");
+  const size_t n = cloud.size();
+  VoxelCloud out;
+  out.voxel_of.assign(n, -1);
+  // Voxel keys, 21 bits per axis (2 million voxels per axis: 63 km at 3 cm).
+  std::vector<std::pair<uint64_t, int32_t>> keys(n);
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
+  for (const auto& p : cloud.points) lo = lo.cwiseMin(p);
+  constexpr int64_t kAxis = int64_t{1} << 21;
+  for (size_t i = 0; i < n; ++i) {
+    const Eigen::Vector3d q = (cloud.points[i] - lo) / voxel_m;
+    Eigen::Vector3i c;
+    for (int a = 0; a < 3; ++a) {
+      const int64_t k = static_cast<int64_t>(std::floor(q[a]));
+      if (k < 0 || k >= kAxis) throw InputError("ReduceToVoxels: the cloud spans more than 2^21 voxels of " +
+                                                std::to_string(voxel_m) + " m along an axis");
+      c[a] = static_cast<int>(k);
+    }
+    keys[i] = {VoxelKey(c), static_cast<int32_t>(i)};
+  }
+  std::sort(keys.begin(), keys.end());
+  // Voxels numbered in order of their first point, so the result does not
+  // depend on the key layout.
+  std::vector<std::pair<int32_t, size_t>> first;  // (first point, start in keys)
+  for (size_t k = 0; k < n; ++k)
+    if (k == 0 || keys[k].first != keys[k - 1].first) first.push_back({keys[k].second, k});
+  std::sort(first.begin(), first.end());
+  const bool views = !cloud.viewpoint.empty();
+  out.cloud.viewpoint_measured = cloud.viewpoint_measured;
+  for (size_t v = 0; v < first.size(); ++v) {
+    Eigen::Vector3d sum = Eigen::Vector3d::Zero(), view = Eigen::Vector3d::Zero();
+    int32_t count = 0;
+    for (size_t k = first[v].second; k < n && keys[k].first == keys[first[v].second].first; ++k) {
+      const int32_t i = keys[k].second;
+      sum += cloud.points[i];
+      if (views) view += cloud.viewpoint[i];
+      out.voxel_of[i] = static_cast<int32_t>(v);
+      ++count;
+    }
+    out.cloud.points.push_back(sum / count);
+    if (views) out.cloud.viewpoint.push_back(view / count);
+    out.count.push_back(count);
+    const uint64_t key = keys[first[v].second].first;
+    out.cell.emplace_back(static_cast<int>(key >> 42), static_cast<int>((key >> 21) & (kAxis - 1)),
+                          static_cast<int>(key & (kAxis - 1)));
+  }
+  size_t size = 16;
+  while (size < 2 * out.cell.size()) size *= 2;
+  out.slots.assign(size, {0, -1});
+  for (size_t v = 0; v < out.cell.size(); ++v) {
+    const uint64_t key = VoxelKey(out.cell[v]);
+    uint64_t s = SlotOf(key, size - 1);
+    while (out.slots[s].second >= 0) s = (s + 1) & (size - 1);
+    out.slots[s] = {key, static_cast<int32_t>(v)};
+  }
+  out.cloud.grid_id.assign(out.cloud.size(), -1);
+  return out;
+}
+
+Segmentation CarryToPoints(const Cloud& cloud, const VoxelCloud& voxels, const Segmentation& vs, const SegmentOptions& o) {
+  o.Check();
+  if (voxels.voxel_of.size() != cloud.size() || vs.label.size() != voxels.cloud.size())
+    throw std::invalid_argument("CarryToPoints: the voxels do not match the cloud or the segmentation");
+  Segmentation out;
+  out.success = vs.success;
+  out.message = vs.message;
+  out.stats = vs.stats;
+  const size_t n = cloud.size();
+  out.stats.points = static_cast<long long>(n);
+  out.initial_label.resize(n);
+  for (size_t i = 0; i < n; ++i)
+    out.initial_label[i] = vs.initial_label.empty() ? -1 : vs.initial_label[voxels.voxel_of[i]];
+  out.stats.initial_discarded = std::count(out.initial_label.begin(), out.initial_label.end(), -1);
+  out.label.assign(n, -1);
+  if (!vs.success) return out;
+  auto t = Clock::now();
+  const size_t planes = vs.planes.size();
+  std::vector<PlaneSums> sums(planes);
+  std::vector<Eigen::Vector3d> views(planes, Eigen::Vector3d::Zero());
+  // Per voxel the 26 around it (-1: empty), looked up once.
+  const size_t nv = voxels.cloud.size();
+  std::vector<std::array<int32_t, 26>> around(nv);
+  for (size_t v = 0; v < nv; ++v) {
+    int k = 0;
+    for (int dx = -1; dx <= 1; ++dx)
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dz = -1; dz <= 1; ++dz)
+          if (dx || dy || dz) around[v][k++] = voxels.Find(voxels.cell[v] + Eigen::Vector3i(dx, dy, dz));
+  }
+  // Per voxel, the planes of it and of the 26 voxels around it.
+  std::vector<std::array<int32_t, 4>> near(nv);
+  for (size_t v = 0; v < nv; ++v) {
+    auto& c = near[v];
+    c.fill(-1);
+    int found = 0;
+    auto add = [&](int32_t l) {
+      if (l < 0) return;
+      for (int k = 0; k < found; ++k)
+        if (c[k] == l) return;
+      if (found < 4) c[found++] = l;
+    };
+    add(vs.label[v]);
+    for (int32_t w : around[v])
+      if (w >= 0) add(vs.label[w]);
+  }
+  for (size_t i = 0; i < n; ++i) {
+    int32_t best = -1;
+    double best_d = o.reassign_distance_m;
+    for (int32_t l : near[voxels.voxel_of[i]]) {
+      if (l < 0) break;
+      const double d = std::abs(vs.planes[l].Distance(cloud.points[i]));
+      if (d <= best_d) best_d = d, best = l;
+    }
+    out.label[i] = best;
+  }
+  // Where two planes meet, the voxels across the crease hold points of both
+  // faces but carry one label, often the larger plane's for a voxel or two
+  // (their centroids lie between the faces): a point of the other face there
+  // may have no voxel of its own plane around it. Planes spread from the
+  // labels of the points: a point moves to a plane held by points of its
+  // own or the 26 neighbouring voxels that it lies closer to (a discarded
+  // one: within reassign_distance_m), one voxel further per pass.
+  // A point that fits its plane within the noise stays: at an inside corner
+  // the returns within a millimetre or two of the crease lie as close to
+  // either plane.
+  std::vector<double> sq(planes, 0.0), cnt(planes, 0.0);
+  for (size_t i = 0; i < n; ++i)
+    if (out.label[i] >= 0) {
+      const double d = vs.planes[out.label[i]].Distance(cloud.points[i]);
+      sq[out.label[i]] += d * d, cnt[out.label[i]] += 1;
+    }
+  std::vector<double> stay(planes);
+  for (size_t k = 0; k < planes; ++k) stay[k] = 2.0 * std::sqrt(sq[k] / std::max(1.0, cnt[k]));
+  std::vector<std::array<int32_t, 4>> held(nv);
+  std::vector<std::array<int32_t, 6>> candidates(nv);
+  for (int pass = 0; pass < o.boundary_passes; ++pass) {
+    for (auto& h : held) h.fill(-1);
+    for (size_t i = 0; i < n; ++i) {
+      const int32_t l = out.label[i];
+      if (l < 0) continue;
+      auto& h = held[voxels.voxel_of[i]];
+      for (auto& e : h) {
+        if (e == l) break;
+        if (e < 0) {
+          e = l;
+          break;
+        }
+      }
+    }
+    for (size_t v = 0; v < nv; ++v) {
+      auto& c = candidates[v];
+      c.fill(-1);
+      int found = 0;
+      auto add_all = [&](int32_t w) {
+        for (int32_t l : held[w]) {
+          if (l < 0) return;
+          bool seen = false;
+          for (int k = 0; k < found && !seen; ++k) seen = c[k] == l;
+          if (!seen && found < 6) c[found++] = l;
+        }
+      };
+      add_all(static_cast<int32_t>(v));
+      for (int32_t w : around[v])
+        if (w >= 0) add_all(w);
+    }
+    std::vector<int32_t> next = out.label;
+    size_t moved = 0;
+    for (size_t i = 0; i < n; ++i) {
+      const int32_t l = out.label[i];
+      double best_d = o.reassign_distance_m;
+      if (l >= 0) {
+        best_d = std::abs(vs.planes[l].Distance(cloud.points[i]));
+        if (best_d <= stay[l]) continue;
+      }
+      for (int32_t m : candidates[voxels.voxel_of[i]]) {
+        if (m < 0) break;
+        const double d = std::abs(vs.planes[m].Distance(cloud.points[i]));
+        if (d < best_d) best_d = d, next[i] = m;
+      }
+      moved += next[i] != l;
+    }
+    out.label.swap(next);
+    if (!moved) break;
+  }
+  for (size_t i = 0; i < n; ++i) {
+    const int32_t l = out.label[i];
+    if (l < 0) continue;
+    sums[l].Add(cloud.points[i]);
+    views[l] += ViewOf(cloud, i);
+  }
+  // Ids by decreasing point count, as SegmentPlanes gives them; a plane left
+  // without points is dropped.
+  std::vector<int32_t> order;
+  for (size_t k = 0; k < planes; ++k)
+    if (sums[k].n >= 3) order.push_back(static_cast<int32_t>(k));
+  std::sort(order.begin(), order.end(), [&](int a, int b) { return sums[a].n > sums[b].n; });
+  std::vector<int32_t> rank(planes, -1);
+  for (size_t k = 0; k < order.size(); ++k) rank[order[k]] = static_cast<int32_t>(k);
+  for (auto& l : out.label)
+    if (l >= 0) l = rank[l];
+  std::vector<std::vector<int32_t>> members(order.size());
+  for (size_t i = 0; i < n; ++i)
+    if (out.label[i] >= 0) members[out.label[i]].push_back(static_cast<int32_t>(i));
+  for (size_t k = 0; k < order.size(); ++k) {
+    const int32_t m = order[k];
+    out.planes.push_back(FitPlane(sums[m], views[m] / static_cast<double>(std::max<long long>(1, sums[m].n))));
+    out.area_m2.push_back(CoveredArea(cloud, members[k], out.planes.back(), o.occupation_cell_m));
+  }
+  out.stats.final_planes = static_cast<long long>(out.planes.size());
+  out.stats.final_discarded = std::count(out.label.begin(), out.label.end(), -1);
+  out.stats.final_s += Since(t);
+  return out;
+}
+
+}  // namespace envrecon

@@ -1,0 +1,403 @@
+#include "recon/io/recon_files.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <numbers>
+
+#include "recon/base/error.h"
+#include "recon/base/json_io.h"
+#include "recon/io/gltf.h"
+#include "recon/io/image_io.h"
+#include "recon/io/ply.h"
+#include "recon/io/vrml.h"
+
+namespace envrecon {
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace {
+
+constexpr double kDegPerRad = 180.0 / std::numbers::pi;
+constexpr const char* kRunFile = "run.json";
+constexpr const char* kPlanesFormat = "envrecon-recon-planes";
+constexpr const char* kViewsFormat = "envrecon-recon-views";
+constexpr const char* kRegistrationFormat = "envrecon-registration";
+
+json Point(const Eigen::Vector3d& p) { return {p.x(), p.y(), p.z()}; }
+
+json Ring(const std::vector<Eigen::Vector3d>& ring) {
+  json pts = json::array();
+  for (const auto& v : ring) pts.push_back(Point(v));
+  return pts;
+}
+
+// The model files: model.wrl (VRML 2.0), model.obj with model.mtl and
+// model.glb (glTF 2.0, textures embedded), with each textured plane's
+// texture in textures/plane_K.png.
+void WriteModel(const Reconstruction& r, const fs::path& dir) {
+  std::vector<ModelTexture> textures(r.regions.size());
+  if (r.textures) {
+    fs::create_directories(dir / "textures");
+    for (const PlaneTexture& t : r.textures->planes) {
+      if (t.texels_seen == 0) continue;
+      const std::string url = "textures/plane_" + std::to_string(t.plane) + ".png";
+      WriteImage(dir / url, t.Rgba());
+      textures[t.plane] = {&t, url};
+    }
+  }
+  WriteVrml(dir / "model.wrl", r.regions, textures);
+  WriteObj(dir / "model.obj", r.regions, textures);
+  WriteGlb(dir / "model.glb", r.regions, textures);
+}
+
+json PlanesJson(const Reconstruction& r) {
+  const Segmentation& seg = r.segmentation;
+  std::vector<const PlaneTexture*> texture_of(seg.planes.size(), nullptr);
+  if (r.textures)
+    for (const PlaneTexture& pt : r.textures->planes)
+      if (pt.texels_seen > 0) texture_of[pt.plane] = &pt;
+  json planes = json::array();
+  for (size_t i = 0; i < seg.planes.size(); ++i) {
+    const Plane& p = seg.planes[i];
+    json regions = json::array();
+    for (const PlaneRegion& reg : r.regions[i].regions) {
+      json holes = json::array();
+      for (const auto& h : reg.holes) holes.push_back(Ring(h));
+      regions.push_back({{"area_m2", reg.area_m2}, {"outer", Ring(reg.outer)}, {"holes", holes}});
+    }
+    planes.push_back({{"id", i}, {"normal", Point(p.normal)}, {"d", p.d}, {"point_count", p.count},
+                      {"area_m2", r.regions[i].area_m2}, {"rms_m", p.rms_m}, {"centroid", Point(p.centroid)},
+                      {"edge_limit_m", r.regions[i].edge_limit_m}, {"regions", regions}});
+    if (const PlaneTexture* pt = texture_of[i])
+      planes.back()["texture"] = {{"file", "textures/plane_" + std::to_string(i) + ".png"}, {"origin", Point(pt->origin)},
+                                  {"u", Point(pt->u)}, {"v", Point(pt->v)}, {"pixels_per_m", pt->pixels_per_m},
+                                  {"width", pt->rgb.width}, {"height", pt->rgb.height},
+                                  {"texels_seen", pt->texels_seen}, {"photometric_offset_m", pt->offset_m}};
+  }
+  return {{"format", kPlanesFormat}, {"version", 1}, {"planes", planes}};
+}
+
+json ViewsJson(const Reconstruction& r) {
+  const ViewRefineResult& v = *r.view_refine;
+  json views = json::array();
+  for (const ViewPose& p : r.views)
+    views.push_back({{"file", p.file}, {"start", PoseToJson(p.start)}, {"refined", PoseToJson(p.used)},
+                     {"correction_deg", p.correction_rad * kDegPerRad}});
+  return {{"format", kViewsFormat}, {"version", 1}, {"pairs_tried", v.pairs_tried}, {"pairs_used", v.pairs_used},
+          {"views_refined", v.views_refined}, {"residual_rms_deg", v.residual_rms_rad * kDegPerRad},
+          {"refused", v.refused}, {"views", views}};
+}
+
+json RegistrationJson(const Reconstruction& r) {
+  json stations = json::array();
+  for (const StationPose& s : r.stations) {
+    const RegistrationResult& x = s.registration;
+    json cov = json::array();
+    for (int i = 0; i < 6; ++i)
+      for (int j = 0; j < 6; ++j) cov.push_back(x.covariance(i, j));
+    stations.push_back({{"name", s.name}, {"pose_source", ToString(s.pose_source)}, {"start", PoseToJson(s.start)},
+                        {"registered", PoseToJson(s.registered)}, {"success", x.success}, {"message", x.message},
+                        {"iterations", x.iterations}, {"stages", x.stages}, {"correspondences", x.correspondences},
+                        {"overlap", x.overlap}, {"rms_m", x.rms_m}, {"constraint_ratio", x.constraint_ratio},
+                        {"covariance_rotation_translation", cov}, {"seconds", x.seconds}});
+  }
+  return {{"format", kRegistrationFormat}, {"version", 1}, {"stations", stations}};
+}
+
+json StatsJson(const Reconstruction& r, double write_s) {
+  const SegmentStats& s = r.segmentation.stats;
+  json stats = {{"table_i", TableIToJson(s)},
+                {"times_s",
+                 {{"assemble", r.times.assemble_s}, {"register", r.times.register_s}, {"normals", r.times.normals_s},
+                  {"grow", s.grow_s}, {"vicinity", s.vicinity_s}, {"occupation", s.occupation_s},
+                  {"residual", s.residual_s}, {"final", s.final_s}, {"regions", r.times.regions_s}, {"write", write_s}}}};
+  if (r.textures) {
+    json planes = json::array();
+    for (const PlaneTexture& pt : r.textures->planes)
+      planes.push_back({{"plane", pt.plane}, {"width", pt.rgb.width}, {"height", pt.rgb.height},
+                        {"pixels_per_m", pt.pixels_per_m}, {"texels_in_regions", pt.texels_in_regions},
+                        {"texels_seen", pt.texels_seen}, {"photometric_offset_m", pt.offset_m}});
+    stats["texture"] = {{"views", r.textures->gains.size()}, {"gains", r.textures->gains},
+                        {"overlap_pairs", r.textures->overlap_pairs}, {"planes", planes}};
+    stats["times_s"]["read_images"] = r.times.read_images_s;
+    stats["times_s"]["texture"] = r.times.texture_s;
+  }
+  if (r.view_refine) {
+    const ViewRefineResult& v = *r.view_refine;
+    stats["view_refine"] = {{"pairs_tried", v.pairs_tried}, {"pairs_used", v.pairs_used}, {"views_refined", v.views_refined},
+                            {"residual_rms_deg", v.residual_rms_rad * kDegPerRad}};
+    stats["times_s"]["view_refine"] = r.times.view_refine_s;
+  }
+  return stats;
+}
+
+// A document of ours: its format name and version checked.
+void CheckFormat(const JsonIn& in, const char* format) {
+  if (!in.raw().is_object()) in.Fail(std::string("expected an object (an ") + format + " document)");
+  if (in["format"].Str() != format) in["format"].Fail(std::string("expected \"") + format + "\"");
+  if (in["version"].Int(0, 1000) != 1) in["version"].Fail("version 1 expected");
+}
+
+std::vector<Eigen::Vector3d> ParseRing(const JsonIn& ring) {
+  std::vector<Eigen::Vector3d> out;
+  for (size_t k = 0; k < ring.Size(); ++k) out.push_back(ring.At(k).Vec3());
+  return out;
+}
+
+Eigen::Vector3d UnitVec3(const JsonIn& v) {
+  const Eigen::Vector3d n = v.Vec3();
+  if (std::abs(n.norm() - 1.0) > 1e-6) v.Fail("expected a unit vector");
+  return n;
+}
+
+constexpr long long kMaxCount = 1LL << 40;
+
+}  // namespace
+
+nlohmann::json TableIToJson(const SegmentStats& s) {
+  const double n = static_cast<double>(std::max<long long>(1, s.points));
+  return {{"scene_points", s.points},
+          {"initial_planes", s.initial_planes},
+          {"initial_discarded", s.initial_discarded},
+          {"initial_discarded_fraction", s.initial_discarded / n},
+          {"vicinity_planes", s.vicinity_planes},
+          {"occupation_planes", s.occupation_planes},
+          {"residual_planes", s.residual_planes},
+          {"final_planes", s.final_planes},
+          {"final_discarded", s.final_discarded},
+          {"final_discarded_fraction", s.final_discarded / n}};
+}
+
+void CheckOutputDir(const fs::path& dir) {
+  if (!fs::exists(dir)) return;
+  if (!fs::is_directory(dir)) throw InputError(dir.string() + ": exists and is not a directory");
+  if (!fs::is_empty(dir) && !fs::exists(dir / kRunFile))
+    throw InputError(dir.string() + ": folder is not empty and was not written by envrecon; choose another -o");
+}
+
+void PrepareOutputDir(const fs::path& dir) {
+  CheckOutputDir(dir);
+  if (fs::exists(dir)) {
+    if (!fs::is_empty(dir))
+      // Everything an earlier envrecon command wrote here, so nothing stale stays beside new results.
+      for (const char* part : {"scans", "images", "ground_truth", "manifest.json", kRunFile, "report.md", "report",
+                               "metrics.json", "recon", "labels.ply", "planes.json", "model.wrl", "model.obj", "model.mtl",
+                               "model.glb", "textures", "stats.json", "registration.json", "views.json"})
+        fs::remove_all(dir / part);
+  }
+  fs::create_directories(dir);
+}
+
+double WriteReconstruction(const Reconstruction& r, const fs::path& dir) {
+  if (!r.success || r.segmentation.label.size() != r.cloud.size() || r.regions.size() != r.segmentation.planes.size())
+    throw InputError(dir.string() + ": cannot write a reconstruction that did not run to its end (" + r.message + ")");
+  const auto t = std::chrono::steady_clock::now();
+  WriteLabelsPly(dir / "labels.ply", r.cloud.points, r.segmentation.label);
+  WriteModel(r, dir);
+  WriteFileAtomic(dir / "planes.json", PlanesJson(r).dump(1) + "\n");
+  const double write_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
+  if (r.view_refine) WriteFileAtomic(dir / "views.json", ViewsJson(r).dump(1) + "\n");
+  if (!r.stations.empty()) WriteFileAtomic(dir / "registration.json", RegistrationJson(r).dump(2) + "\n");
+  WriteFileAtomic(dir / "stats.json", StatsJson(r, write_s).dump(2) + "\n");
+  return write_s;
+}
+
+std::vector<PlaneRecord> ParsePlanesJson(const std::string& text, const std::string& file) {
+  const json doc = ParseJson(text, file);
+  const JsonIn in(doc, file);
+  CheckFormat(in, kPlanesFormat);
+  std::vector<PlaneRecord> out;
+  const JsonIn planes = in["planes"];
+  for (size_t i = 0; i < planes.Size(); ++i) {
+    const JsonIn p = planes.At(i);
+    if (p["id"].Int(0, kMaxCount) != static_cast<long long>(i)) p["id"].Fail("expected " + std::to_string(i) + " (planes in id order)");
+    PlaneRecord r;
+    r.plane.normal = UnitVec3(p["normal"]);
+    r.plane.d = p["d"].Num();
+    r.plane.count = p["point_count"].Int(0, kMaxCount);
+    r.plane.rms_m = p["rms_m"].Num();
+    r.plane.centroid = p["centroid"].Vec3();
+    r.area_m2 = p["area_m2"].Num();
+    r.edge_limit_m = p["edge_limit_m"].Num();
+    const JsonIn regions = p["regions"];
+    for (size_t k = 0; k < regions.Size(); ++k) {
+      const JsonIn g = regions.At(k);
+      PlaneRegion reg;
+      reg.area_m2 = g["area_m2"].Num();
+      reg.outer = ParseRing(g["outer"]);
+      for (size_t h = 0; h < g["holes"].Size(); ++h) reg.holes.push_back(ParseRing(g["holes"].At(h)));
+      r.regions.push_back(std::move(reg));
+    }
+    if (p.Has("texture")) {
+      const JsonIn t = p["texture"];
+      TextureRecord tr;
+      tr.file = t["file"].Str();
+      if (tr.file.empty() || tr.file.front() == '/' || tr.file.find("..") != std::string::npos)
+        t["file"].Fail("expected a file inside the folder");
+      tr.origin = t["origin"].Vec3(), tr.u = UnitVec3(t["u"]), tr.v = UnitVec3(t["v"]);
+      tr.pixels_per_m = t["pixels_per_m"].Num();
+      if (!(tr.pixels_per_m > 0)) t["pixels_per_m"].Fail("must be positive");
+      tr.width = static_cast<int>(t["width"].Int(1, 1 << 16));
+      tr.height = static_cast<int>(t["height"].Int(1, 1 << 16));
+      tr.texels_seen = t["texels_seen"].Int(0, static_cast<long long>(tr.width) * tr.height);
+      tr.offset_m = t["photometric_offset_m"].Num();
+      r.texture = std::move(tr);
+    }
+    out.push_back(std::move(r));
+  }
+  return out;
+}
+
+StatsRecord ParseStatsJson(const std::string& text, const std::string& file) {
+  const json doc = ParseJson(text, file);
+  const JsonIn in(doc, file);
+  if (!doc.is_object()) in.Fail("expected an object (stats.json: table_i, times_s)");
+  StatsRecord s;
+  const JsonIn t = in["table_i"];
+  SegmentStats& c = s.table_i;
+  c.points = t["scene_points"].Int(0, kMaxCount);
+  c.initial_planes = t["initial_planes"].Int(0, kMaxCount);
+  c.initial_discarded = t["initial_discarded"].Int(0, c.points);
+  c.vicinity_planes = t["vicinity_planes"].Int(0, kMaxCount);
+  c.occupation_planes = t["occupation_planes"].Int(0, kMaxCount);
+  c.residual_planes = t["residual_planes"].Int(0, kMaxCount);
+  c.final_planes = t["final_planes"].Int(0, kMaxCount);
+  c.final_discarded = t["final_discarded"].Int(0, c.points);
+  const JsonIn times = in["times_s"];
+  if (!times.raw().is_object()) times.Fail("expected an object of seconds by step");
+  for (const auto& [step, value] : times.raw().items()) {
+    const double v = times[step].Num();
+    if (v < 0) times[step].Fail("a time cannot be negative");
+    s.times_s[step] = v;
+  }
+  auto time_of = [&](const char* step) { return s.times_s.count(step) ? s.times_s.at(step) : 0.0; };
+  c.grow_s = time_of("grow"), c.vicinity_s = time_of("vicinity"), c.occupation_s = time_of("occupation");
+  c.residual_s = time_of("residual"), c.final_s = time_of("final");
+  if (in.Has("texture")) {
+    const JsonIn x = in["texture"];
+    s.textured = true;
+    s.texture_views = static_cast<int>(x["views"].Int(0, 1 << 20));
+    for (size_t k = 0; k < x["gains"].Size(); ++k) s.gains.push_back(x["gains"].At(k).Num());
+    if (s.gains.size() != static_cast<size_t>(s.texture_views))
+      x["gains"].Fail("has " + std::to_string(s.gains.size()) + " gains for " + std::to_string(s.texture_views) + " views");
+    s.overlap_pairs = x["overlap_pairs"].Int(0, kMaxCount);
+  }
+  return s;
+}
+
+ViewsRecord ParseViewsJson(const std::string& text, const std::string& file) {
+  const json doc = ParseJson(text, file);
+  const JsonIn in(doc, file);
+  CheckFormat(in, kViewsFormat);
+  ViewsRecord v;
+  v.pairs_tried = static_cast<int>(in["pairs_tried"].Int(0, 1000000000));
+  v.pairs_used = static_cast<int>(in["pairs_used"].Int(0, v.pairs_tried));
+  v.views_refined = static_cast<int>(in["views_refined"].Int(0, 1000000000));
+  v.residual_rms_rad = in["residual_rms_deg"].Num() / kDegPerRad;
+  for (size_t k = 0; k < in["refused"].Size(); ++k) v.refused.push_back(in["refused"].At(k).Str());
+  const JsonIn views = in["views"];
+  for (size_t k = 0; k < views.Size(); ++k) {
+    const JsonIn x = views.At(k);
+    v.views.push_back({x["file"].Str(), x["start"].Pose(), x["refined"].Pose(), x["correction_deg"].Num() / kDegPerRad});
+  }
+  if (v.views_refined > static_cast<int>(v.views.size()))
+    in["views_refined"].Fail("is more than the " + std::to_string(v.views.size()) + " views");
+  return v;
+}
+
+std::vector<StationPose> ParseRegistrationJson(const std::string& text, const std::string& file) {
+  const json doc = ParseJson(text, file);
+  const JsonIn in(doc, file);
+  CheckFormat(in, kRegistrationFormat);
+  std::vector<StationPose> out;
+  const JsonIn sts = in["stations"];
+  for (size_t k = 0; k < sts.Size(); ++k) {
+    const JsonIn s = sts.At(k);
+    StationPose p;
+    p.name = s["name"].Str();
+    const auto source = ParsePoseSource(s["pose_source"].Str());
+    if (!source) s["pose_source"].Fail("ground_truth, odometry or manual");
+    p.pose_source = *source;
+    p.start = s["start"].Pose();
+    p.registered = s["registered"].Pose();
+    RegistrationResult& x = p.registration;
+    x.success = s["success"].Bool();
+    x.message = s["message"].Str();
+    x.iterations = static_cast<int>(s["iterations"].Int(0, 1000000000));
+    x.stages = static_cast<int>(s["stages"].Int(0, 1000000000));
+    x.correspondences = s["correspondences"].Int(0, kMaxCount);
+    x.overlap = s["overlap"].Num();
+    x.rms_m = s["rms_m"].Num();
+    x.constraint_ratio = s["constraint_ratio"].Num();
+    const JsonIn cov = s["covariance_rotation_translation"];
+    if (cov.Size() != 36) cov.Fail("expected 36 numbers (6 x 6, row by row)");
+    for (int i = 0; i < 36; ++i) x.covariance(i / 6, i % 6) = cov.At(static_cast<size_t>(i)).Num();
+    x.seconds = s["seconds"].Num();
+    x.correction = p.registered * p.start.inverse();
+    for (const StationPose& other : out)
+      if (other.name == p.name) s["name"].Fail("station " + p.name + " appears twice");
+    out.push_back(std::move(p));
+  }
+  return out;
+}
+
+std::vector<Plane> ReconFolder::Planes() const {
+  std::vector<Plane> out;
+  for (const PlaneRecord& p : planes) out.push_back(p.plane);
+  return out;
+}
+
+ReconFolder ReadReconstruction(const fs::path& dir) {
+  ReconFolder f;
+  f.dir = dir;
+  const fs::path labels = dir / "labels.ply";
+  PlyPoints ply = ReadPly(labels);
+  if (ply.plane.size() != ply.points.size())
+    throw InputError(labels.string() + ": has no plane label per point (not a labels.ply of envrecon reconstruct)");
+  f.points = std::move(ply.points);
+  f.labels = std::move(ply.plane);
+  f.planes = ParsePlanesJson(ReadWholeFile(dir / "planes.json"), (dir / "planes.json").string());
+  for (int32_t l : f.labels)
+    if (l < -1 || l >= static_cast<int32_t>(f.planes.size()))
+      throw InputError(labels.string() + ": plane label " + std::to_string(l) + " is not in planes.json");
+  f.stats = ParseStatsJson(ReadWholeFile(dir / "stats.json"), (dir / "stats.json").string());
+  if (f.stats.table_i.points != static_cast<long long>(f.points.size()))
+    throw InputError((dir / "stats.json").string() + ": table_i.scene_points: " + std::to_string(f.stats.table_i.points) +
+                     ", labels.ply has " + std::to_string(f.points.size()) + " points");
+  if (fs::exists(dir / "views.json")) f.views = ParseViewsJson(ReadWholeFile(dir / "views.json"), (dir / "views.json").string());
+  if (fs::exists(dir / "registration.json"))
+    f.stations = ParseRegistrationJson(ReadWholeFile(dir / "registration.json"), (dir / "registration.json").string());
+  return f;
+}
+
+std::vector<PlaneTexture> ReadTextures(const ReconFolder& folder) {
+  std::vector<PlaneTexture> out;
+  for (size_t i = 0; i < folder.planes.size(); ++i) {
+    if (!folder.planes[i].texture) continue;
+    const TextureRecord& t = *folder.planes[i].texture;
+    PlaneTexture pt;
+    pt.plane = static_cast<int>(i);
+    pt.origin = t.origin, pt.u = t.u, pt.v = t.v;
+    pt.pixels_per_m = t.pixels_per_m;
+    pt.offset_m = t.offset_m;
+    const fs::path file = folder.dir / t.file;
+    const Image8 img = ReadImage8(file);
+    if (img.channels != 4 || img.width != t.width || img.height != t.height)
+      throw InputError(file.string() + ": " + std::to_string(img.width) + " x " + std::to_string(img.height) + " x " +
+                       std::to_string(img.channels) + ", not the " + std::to_string(t.width) + " x " +
+                       std::to_string(t.height) + " RGBA texture planes.json describes");
+    pt.rgb = ImageF(img.width, img.height, 3);
+    pt.mask = Image8(img.width, img.height, 1);
+    for (int y = 0; y < img.height; ++y)
+      for (int x = 0; x < img.width; ++x) {
+        for (int k = 0; k < 3; ++k) pt.rgb.at(x, y, k) = img.at(x, y, k) / 255.0f;
+        pt.mask.at(x, y) = img.at(x, y, 3) > 127 ? 255 : 0;
+        pt.texels_seen += pt.mask.at(x, y) ? 1 : 0;
+      }
+    out.push_back(std::move(pt));
+  }
+  return out;
+}
+
+}  // namespace envrecon

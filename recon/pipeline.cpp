@@ -1,0 +1,198 @@
+#include "recon/pipeline.h"
+
+#include <chrono>
+
+#include "recon/base/log.h"
+#include "recon/base/parallel.h"
+#include "recon/io/cloud_io.h"
+
+namespace envrecon {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double Since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+
+// Normals, grouping, regions of r.cloud; `normals` the cloud's where the
+// registration computed them already (organised clouds only).
+void Geometry(Reconstruction& r, const ReconOptions& o, const Normals* normals) {
+  const Cloud& cloud = r.cloud;
+  const int threads = ThreadCount(o.threads);
+  auto t = Clock::now();
+  if (!cloud.organised() && o.segment.voxel_m > 0 && cloud.size() > 0) {
+    // Unorganised: normals and grouping on voxel centroids, carried back.
+    const VoxelCloud voxels = ReduceToVoxels(cloud, o.segment.voxel_m);
+    const Normals vn = ComputeNormals(voxels.cloud, o.normals, threads);
+    r.normals.normal.resize(cloud.size());
+    r.normals.eigenvalues.resize(cloud.size());
+    r.normals.flatness.resize(cloud.size());
+    r.normals.valid.resize(cloud.size());
+    for (size_t i = 0; i < cloud.size(); ++i) {
+      const int32_t v = voxels.voxel_of[i];
+      r.normals.normal[i] = vn.normal[v];
+      r.normals.eigenvalues[i] = vn.eigenvalues[v];
+      r.normals.flatness[i] = vn.flatness[v];
+      r.normals.valid[i] = vn.valid[v];
+    }
+    r.times.normals_s = Since(t);
+    t = Clock::now();
+    r.segmentation = CarryToPoints(cloud, voxels, SegmentPlanes(voxels.cloud, vn, o.segment), o.segment);
+  } else {
+    if (normals && normals->normal.size() == cloud.size()) r.normals = *normals;
+    else r.normals = ComputeNormals(cloud, o.normals, threads);
+    r.times.normals_s = Since(t);
+    t = Clock::now();
+    r.segmentation = SegmentPlanes(cloud, r.normals, o.segment);
+  }
+  r.times.segment_s = Since(t);
+  if (!r.segmentation.success) {
+    r.message = r.segmentation.message;
+    return;
+  }
+  t = Clock::now();
+  if (o.regions.ray_fit_iterations > 0 && cloud.viewpoint_measured && cloud.viewpoint.size() == cloud.size()) {
+    std::vector<std::vector<int32_t>> members(r.segmentation.planes.size());
+    for (size_t i = 0; i < cloud.size(); ++i)
+      if (r.segmentation.label[i] >= 0) members[r.segmentation.label[i]].push_back(static_cast<int32_t>(i));
+    for (size_t p = 0; p < members.size(); ++p)
+      r.segmentation.planes[p] = FitPlaneAlongRays(r.segmentation.planes[p], cloud.points, cloud.viewpoint, members[p],
+                                                   o.regions.ray_fit_bearing_per_range, o.regions.ray_fit_iterations);
+  }
+  r.regions = ExtractRegions(cloud, r.segmentation.label, r.segmentation.planes, o.regions);
+  r.times.regions_s = Since(t);
+  r.success = true;
+  r.message = "ok";
+}
+
+// The dataset's stations registered (their poses are not ground truth):
+// `ds` gets the poses the model is built on, r.cloud is reassembled from
+// them and the normals, computed for the registration, turned with it.
+Normals RegisterStationsOf(Dataset& ds, Reconstruction& r, const ReconOptions& o) {
+  const auto t = Clock::now();
+  Normals normals = ComputeNormals(r.cloud, o.normals, ThreadCount(o.threads));
+  const std::vector<RegistrationResult> reg = RegisterStations(r.cloud, normals, o.registration);
+  for (size_t s = 0; s < ds.stations.size(); ++s) {
+    Station& st = ds.stations[s];
+    StationPose p{st.name, st.pose_source, st.world_from_robot, st.world_from_robot, reg[s]};
+    if (reg[s].success) st.world_from_robot = reg[s].correction * p.start;
+    else Log(LogLevel::kWarning, "station " + st.name + " not registered (" + reg[s].message + "): its start pose is used");
+    p.registered = st.world_from_robot;
+    r.stations.push_back(std::move(p));
+  }
+  r.cloud = AssembleCloud(ds);
+  for (size_t i = 0; i < r.cloud.size(); ++i) {
+    const int32_t g = r.cloud.grid_id[i];
+    if (g > 0 && reg[static_cast<size_t>(g)].success)
+      normals.normal[i] = (reg[static_cast<size_t>(g)].correction.linear().cast<float>() * normals.normal[i]).normalized();
+  }
+  r.times.register_s = Since(t);
+  return normals;
+}
+
+// The photographs as texture views, posed by the rig from each station's
+// pose; `images` keeps their pixels (the views point into it).
+std::vector<TextureView> ReadViews(const Dataset& ds, const ImageSource& read, const std::string& where,
+                                   std::vector<Image8>& images) {
+  for (const Station& st : ds.stations)
+    for (const CameraShot& shot : st.shots) images.push_back(read(shot.file));
+  std::vector<TextureView> views;
+  const PinholeCamera& cam = ds.rig.camera->camera;
+  size_t k = 0;
+  for (const Station& st : ds.stations)
+    for (const CameraShot& shot : st.shots) {
+      const Image8& img = images[k++];
+      if (img.width != cam.width || img.height != cam.height)
+        throw InputError(where + shot.file + ": " + std::to_string(img.width) + " x " + std::to_string(img.height) +
+                         " pixels, the rig's camera has " + std::to_string(cam.width) + " x " + std::to_string(cam.height));
+      views.push_back({&img, cam, WorldFromCamera(ds.rig, st, shot), shot.file});
+    }
+  return views;
+}
+
+// The photographs' orientations refined (where the options ask), then the
+// textures; the points on no plane occlude as the regions do.
+void Texture(Reconstruction& r, std::vector<TextureView> views, const ReconOptions& o) {
+  std::vector<Eigen::Vector3d> occluders;
+  for (size_t i = 0; i < r.segmentation.label.size(); ++i)
+    if (r.segmentation.label[i] < 0) occluders.push_back(r.cloud.points[i]);
+  for (const TextureView& v : views) r.views.push_back({v.name, v.world_from_camera, v.world_from_camera, 0.0});
+  if (o.view_refine.enabled) {
+    r.view_refine = RefineViewOrientations(views, o.view_refine);
+    r.times.view_refine_s = r.view_refine->seconds;
+    for (size_t i = 0; i < views.size(); ++i) {
+      views[i].world_from_camera = r.view_refine->world_from_camera[i];
+      r.views[i].used = views[i].world_from_camera;
+      r.views[i].correction_rad = r.view_refine->correction_rad[i];
+    }
+  }
+  r.textures = TexturePlanes(r.segmentation.planes, r.regions, views, o.texture, occluders);
+  r.times.texture_s = r.textures->seconds;
+}
+
+Reconstruction FromDataset(const Dataset& input, const ImageSource& read, const std::string& where, const ReconOptions& o) {
+  o.Check();
+  Reconstruction r;
+  auto t = Clock::now();
+  r.cloud = AssembleCloud(input);
+  r.times.assemble_s = Since(t);
+  std::optional<Dataset> registered;
+  std::optional<Normals> normals;
+  if (RegistrationWanted(input, o.registration)) {
+    registered = input;
+    normals = RegisterStationsOf(*registered, r, o);
+  }
+  const Dataset& ds = registered ? *registered : input;
+  std::vector<Image8> images;
+  std::vector<TextureView> views;
+  if (ds.rig.camera) {
+    t = Clock::now();
+    views = ReadViews(ds, read, where, images);
+    r.times.read_images_s = Since(t);
+  }
+  Geometry(r, o, normals ? &*normals : nullptr);
+  if (r.success && !views.empty()) Texture(r, std::move(views), o);
+  return r;
+}
+
+}  // namespace
+
+void ReconOptions::Check() const {
+  normals.Check();
+  segment.Check();
+  regions.Check();
+  texture.Check();
+  view_refine.Check();
+  registration.Check();
+  if (threads < 0 || threads > 256) throw OptionError("recon threads must be in [0, 256]");
+}
+
+Reconstruction ReconstructCloud(Cloud cloud, const ReconOptions& options) {
+  options.Check();
+  Reconstruction r;
+  r.cloud = std::move(cloud);
+  Geometry(r, options, nullptr);
+  return r;
+}
+
+Reconstruction ReconstructDataset(const Dataset& dataset, const ImageSource& images, const ReconOptions& options) {
+  return FromDataset(dataset, images, "", options);
+}
+
+Reconstruction ReconstructDataset(const Dataset& dataset, const std::filesystem::path& dataset_dir,
+                                  const ReconOptions& options) {
+  return FromDataset(dataset, [&](const std::string& file) { return ReadImage8(dataset_dir / file); },
+                     (dataset_dir / "").string(), options);
+}
+
+Reconstruction Reconstruct(const std::filesystem::path& input, const ReconOptions& options) {
+  options.Check();
+  if (std::filesystem::is_directory(input)) return ReconstructDataset(ReadDataset(input), input, options);
+  const auto t = Clock::now();
+  Cloud cloud = ReadCloudFile(input);
+  const double assemble_s = Since(t);
+  Reconstruction r = ReconstructCloud(std::move(cloud), options);
+  r.times.assemble_s = assemble_s;
+  return r;
+}
+
+}  // namespace envrecon
