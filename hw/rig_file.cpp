@@ -97,6 +97,7 @@ RigFile ParseRigFile(const std::string& text, const std::string& file, const fs:
     if (sc["range_correction"].raw().is_string()) {
       fs::path f = sc["range_correction"].Str();
       if (f.is_relative()) f = base_dir / f;
+      if (!fs::is_regular_file(f)) sc["range_correction"].Fail(f.string() + " is not a file (a range calibration, as calibrate --range-target writes)");
       loaded = ReadJsonFile(f);
       from_file.emplace(loaded, f.string());
     }
