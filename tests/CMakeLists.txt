@@ -31,3 +31,10 @@ envrecon_test(test_hw SOURCES hw/test_lms2xx_frame.cpp hw/test_lms2xx.cpp hw/tes
 envrecon_test(test_eval SOURCES eval/test_foreign_clouds.cpp eval/test_evaluate.cpp DEPS envrecon_eval envrecon_recon envrecon_sim)
 envrecon_test(test_app SOURCES app/test_cli.cpp app/test_acquire.cpp DEPS envrecon_app opencv_core)
 add_dependencies(test_app envrecon)
+
+# The layering check (docs/architecture.md): no include climbs a layer, and
+# app/ sees only the libraries' public API; its self-test makes sure it
+# fails on each kind of violation.
+find_package(Python3 REQUIRED COMPONENTS Interpreter)
+add_test(NAME Layering.NoIncludeClimbsALayer COMMAND Python3::Interpreter ${PROJECT_SOURCE_DIR}/scripts/check-layers ${PROJECT_SOURCE_DIR})
+add_test(NAME Layering.TheCheckFailsOnEachKindOfViolation COMMAND Python3::Interpreter ${PROJECT_SOURCE_DIR}/scripts/check-layers --self-test)
