@@ -23,6 +23,9 @@ if(CCACHE_PROGRAM)
   set(CMAKE_CXX_COMPILER_LAUNCHER "${CCACHE_PROGRAM}")
 endif()
 
+include(GNUInstallDirs)
+# Where the modules (recon/base/module.h) are installed, relative to the prefix.
+set(ENVRECON_MODULE_DIR ${CMAKE_INSTALL_LIBDIR}/envrecon)
 include(cmake/EnvreconTarget.cmake)
 
 # Every dependency is a Debian 12 package (scripts/install-deps); REQUIRED so a
@@ -48,6 +51,27 @@ add_subdirectory(hw)
 add_subdirectory(emu)
 add_subdirectory(eval)
 add_subdirectory(app)
+
+# Installed: the executable, its modules, the libraries with their headers
+# and a CMake package (find_package(envrecon), envrecon::recon ...).
+include(CMakePackageConfigHelpers)
+set(ENVRECON_CMAKE_DIR ${CMAKE_INSTALL_LIBDIR}/cmake/envrecon)
+foreach(lib recon sim hw emu eval)
+  set_target_properties(envrecon_${lib} PROPERTIES EXPORT_NAME ${lib})
+  add_library(envrecon::${lib} ALIAS envrecon_${lib})
+endforeach()
+install(TARGETS envrecon_recon envrecon_sim envrecon_hw envrecon_emu envrecon_eval EXPORT envreconTargets
+        ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(TARGETS envrecon_image envrecon_v4l2 LIBRARY DESTINATION ${ENVRECON_MODULE_DIR})
+install(TARGETS envrecon RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(DIRECTORY recon sim hw emu eval DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/envrecon FILES_MATCHING PATTERN "*.h")
+install(EXPORT envreconTargets NAMESPACE envrecon:: DESTINATION ${ENVRECON_CMAKE_DIR})
+configure_package_config_file(cmake/envreconConfig.cmake.in ${CMAKE_CURRENT_BINARY_DIR}/envreconConfig.cmake
+                              INSTALL_DESTINATION ${ENVRECON_CMAKE_DIR})
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/envreconConfigVersion.cmake VERSION ${PROJECT_VERSION}
+                                 COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/envreconConfig.cmake ${CMAKE_CURRENT_BINARY_DIR}/envreconConfigVersion.cmake
+        DESTINATION ${ENVRECON_CMAKE_DIR})
 
 if(ENVRECON_BUILD_TESTS)
   find_package(GTest REQUIRED)

@@ -7,7 +7,9 @@ function(envrecon_target_settings target)
     # GCC 12 false positive inside std::string at -O3 (GCC bug 105651).
     target_compile_options(${target} PRIVATE -Wno-restrict)
   endif()
-  target_include_directories(${target} PUBLIC ${PROJECT_SOURCE_DIR})
+  # Headers by their path from the top ("recon/pipeline.h"), in the tree and installed.
+  target_include_directories(${target} PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>
+                                              $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/envrecon>)
   if(ENVRECON_BUILD_FUZZERS)
     # Coverage for libFuzzer in every library the targets call, plus ASan/UBSan.
     target_compile_options(${target} PRIVATE -fsanitize=fuzzer-no-link,address,undefined)

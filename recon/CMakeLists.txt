@@ -32,6 +32,8 @@ envrecon_library(envrecon_recon
 
 add_dependencies(envrecon_recon envrecon_git_commit)
 set_source_files_properties(base/version.cpp PROPERTIES COMPILE_DEFINITIONS "ENVRECON_VERSION=\"${PROJECT_VERSION}\"")
+set_source_files_properties(base/module.cpp PROPERTIES COMPILE_DEFINITIONS
+  "ENVRECON_MODULE_INSTALL_DIR=\"${CMAKE_INSTALL_PREFIX}/${ENVRECON_MODULE_DIR}\";ENVRECON_MODULE_RELATIVE_DIR=\"${ENVRECON_MODULE_DIR}\"")
 
 # OpenImageIO in a module of its own, loaded on the first image (its 262
 # shared libraries took 0.4 s of every start).

@@ -9,10 +9,11 @@
 namespace envrecon {
 
 // The module's handle (kept loaded for the life of the process) and its
-// symbol `symbol`. The module is looked for at `built_path` (where the
-// build put it), then as `file_name` in `subdir` beside the directory of
-// the running executable (../subdir/file_name). std::runtime_error naming
-// every place tried and why it failed.
+// symbol `symbol`. The module `file_name` is looked for in the folder the
+// environment's ENVRECON_MODULE_DIR names, at `built_path` (where the build
+// put it), where `cmake --install` puts it, then beside the directory of
+// the running executable (../subdir/, ../lib/envrecon/). std::runtime_error
+// naming every place tried and why it failed.
 void* ModuleSymbol(const std::string& built_path, const std::string& subdir, const std::string& file_name,
                    const std::string& symbol);
 
