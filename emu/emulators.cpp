@@ -93,6 +93,57 @@ void EmulatorFaults::Check() const {
   if (!(stall_s >= 0 && stall_s < 60)) throw OptionError("emulator fault stall_s must be in [0, 60) s");
 }
 
+namespace {
+
+// What every emulated device's options share: a pace, a baud rate the
+// devices have, a sweep to draw the simulator's noise for.
+void CheckPace(double pace, const char* device) {
+  if (!(pace >= 0 && pace <= 100)) throw OptionError(std::string(device) + " emulator: pace must be in [0, 100]");
+}
+void CheckBaud(int baud, const char* device) {
+  if (baud != 9600 && baud != 19200 && baud != 38400 && baud != 57600 && baud != 115200 && baud != 500000)
+    throw OptionError(std::string(device) + " emulator: baud " + std::to_string(baud) +
+                      " is not one of 9600, 19200, 38400, 57600, 115200, 500000");
+}
+void CheckSweep(int steps, double start_rad, const char* device) {
+  if (steps < 1 || steps > 1000000 || !std::isfinite(start_rad))
+    throw OptionError(std::string(device) + " emulator: the sweep needs 1 to 1000000 steps from a finite start");
+}
+
+}  // namespace
+
+void Lms2xxEmulatorOptions::Check() const {
+  laser.Check();
+  CheckSweep(sweep_steps, sweep_start_rad, "LMS2xx");
+  CheckPace(pace, "LMS2xx");
+  faults.Check();
+}
+
+void TmclEmulatorOptions::Check() const {
+  CheckBaud(baud, "TMCL");
+  if (!(settle_s >= 0 && settle_s < 10)) throw OptionError("TMCL emulator: settle_s must be in [0, 10) s");
+  CheckPace(pace, "TMCL");
+  faults.Check();
+}
+
+void PtuEmulatorOptions::Check() const {
+  CheckBaud(baud, "PTU");
+  if (!(positions_per_s > 0 && positions_per_s <= 1e6)) throw OptionError("PTU emulator: positions_per_s must be in (0, 1e6]");
+  CheckPace(pace, "PTU");
+  faults.Check();
+}
+
+void ColaEmulatorOptions::Check() const {
+  laser.Check();
+  CheckSweep(sweep_steps, sweep_start_rad, "CoLa");
+  faults.Check();
+}
+
+void SimulatedCameraOptions::Check() const {
+  camera.Check();
+  if (!world_from_robot.matrix().allFinite()) throw OptionError("simulated camera: the robot's pose must be finite");
+}
+
 FaultInjector::FaultInjector(const EmulatorFaults& f) : f_(f), rng_(Mix(f.seed ^ 0xFA017ull)) { f_.Check(); }
 
 std::vector<uint8_t> FaultInjector::Apply(std::vector<uint8_t> bytes) {
@@ -157,7 +208,7 @@ void TiltState::Reset(int32_t p) {
 
 void ServeLms2xx(int fd, const sim::Scene& scene, const Lms2xxEmulatorOptions& o, TiltState& tilt, std::atomic<bool>& stop,
                  EmulatorStats& stats) {
-  o.laser.Check();
+  o.Check();
   FaultInjector faults(o.faults);
   sim::LaserOptions laser = o.laser;
   const sim::RayCaster caster(scene);
@@ -291,6 +342,7 @@ void ServeLms2xx(int fd, const sim::Scene& scene, const Lms2xxEmulatorOptions& o
 // ---- Trinamic TMCL ----
 
 void ServeTmcl(int fd, const TmclEmulatorOptions& o, TiltState& tilt, std::atomic<bool>& stop, EmulatorStats& stats) {
+  o.Check();
   FaultInjector faults(o.faults);
   std::vector<uint8_t> rx;
   Clock::time_point last_byte = Clock::now();
@@ -367,6 +419,7 @@ void ServeTmcl(int fd, const TmclEmulatorOptions& o, TiltState& tilt, std::atomi
 // ---- pan-tilt unit ----
 
 void ServePtu(int fd, const PtuEmulatorOptions& o, PtuState& s, std::atomic<bool>& stop, EmulatorStats& stats) {
+  o.Check();
   FaultInjector faults(o.faults);
   bool terse = false, echo = false;
   std::string word;
@@ -440,6 +493,7 @@ void ServePtu(int fd, const PtuEmulatorOptions& o, PtuState& s, std::atomic<bool
 
 void ServeCola(TcpListener& listener, const sim::Scene& scene, const ColaEmulatorOptions& o, TiltState& tilt,
                std::atomic<bool>& stop, EmulatorStats& stats) {
+  o.Check();
   FaultInjector faults(o.faults);
   const sim::RayCaster caster(scene);
   sim::LineCaster line(caster, o.laser.Scanner(), o.tilt, o.laser, sim::SystematicPhase(o.seed));
@@ -545,7 +599,7 @@ class SimCam : public CameraBackend {
 
 std::unique_ptr<CameraBackend> MakeSimulatedCamera(const sim::Scene& scene, const SimulatedCameraOptions& o,
                                                    Eigen::Isometry3d* last_world_from_camera, double* last_gain) {
-  o.camera.Check();
+  o.Check();
   return std::make_unique<SimCam>(scene, o, last_world_from_camera, last_gain);
 }
 

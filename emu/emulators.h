@@ -105,6 +105,7 @@ struct Lms2xxEmulatorOptions {
   int sweep_steps = 1000;
   double pace = 1.0;                // 1: the real line speed; 0: unpaced
   EmulatorFaults faults;
+  void Check() const;               // throws OptionError
 };
 void ServeLms2xx(int fd, const sim::Scene& scene, const Lms2xxEmulatorOptions& o, TiltState& tilt, std::atomic<bool>& stop,
                  EmulatorStats& stats);
@@ -115,6 +116,7 @@ struct TmclEmulatorOptions {
   double settle_s = 0.02;   // after the motor stops, before "position reached"
   double pace = 1.0;
   EmulatorFaults faults;
+  void Check() const;       // throws OptionError
 };
 void ServeTmcl(int fd, const TmclEmulatorOptions& o, TiltState& tilt, std::atomic<bool>& stop, EmulatorStats& stats);
 
@@ -129,6 +131,7 @@ struct PtuEmulatorOptions {
   double positions_per_s = 1000;
   double pace = 1.0;
   EmulatorFaults faults;
+  void Check() const;       // throws OptionError
 };
 void ServePtu(int fd, const PtuEmulatorOptions& o, PtuState& state, std::atomic<bool>& stop, EmulatorStats& stats);
 
@@ -143,6 +146,7 @@ struct ColaEmulatorOptions {
   double sweep_start_rad = -45.0 * std::numbers::pi / 180.0;
   int sweep_steps = 1000;
   EmulatorFaults faults;
+  void Check() const;       // throws OptionError
 };
 void ServeCola(hw::TcpListener& listener, const sim::Scene& scene, const ColaEmulatorOptions& o, TiltState& tilt, std::atomic<bool>& stop,
                EmulatorStats& stats);
@@ -155,6 +159,7 @@ struct SimulatedCameraOptions {
   Eigen::Isometry3d world_from_robot = Eigen::Isometry3d::Identity();
   uint64_t seed = 1;
   size_t station_index = 0;
+  void Check() const;       // throws OptionError
 };
 
 std::unique_ptr<hw::CameraBackend> MakeSimulatedCamera(const sim::Scene& scene, const SimulatedCameraOptions& options,

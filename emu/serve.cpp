@@ -71,6 +71,7 @@ std::vector<ServedDevice> ServeDevices(const sim::Scene& scene, const sim::SimOp
         co.laser = o.laser, co.tilt = tilt, co.world_from_robot = station.world_from_robot, co.seed = a.seed;
         co.station_index = si, co.sweep_start_rad = o.tilt.start_rad, co.sweep_steps = o.tilt.steps;
         co.faults = faults;
+        co.Check();  // here, not in the thread, where a throw would end the process
         threads.emplace_back([&, co] { ServeCola(*listener, scene, co, tilt_state, halt, s); });
         address = "127.0.0.1:" + std::to_string(listener->port());
         rig.scanner_protocol = "cola-b", rig.scanner_host = "127.0.0.1", rig.scanner_tcp_port = listener->port();
@@ -83,12 +84,14 @@ std::vector<ServedDevice> ServeDevices(const sim::Scene& scene, const sim::SimOp
           lo.laser = o.laser, lo.tilt = tilt, lo.world_from_robot = station.world_from_robot, lo.seed = a.seed;
           lo.station_index = si, lo.sweep_start_rad = o.tilt.start_rad, lo.sweep_steps = o.tilt.steps;
           lo.pace = a.pace, lo.faults = faults;
+          lo.Check();
           threads.emplace_back([&, fd, lo] { ServeLms2xx(fd, scene, lo, tilt_state, halt, s); });
           rig.scanner_protocol = "lms2xx", rig.scanner_port = address, rig.scanner_baud = 500000;
         } else if (d == "tmcl") {
           TmclEmulatorOptions to;
           to.pace = a.pace, to.faults = faults;
           to.faults.reset_after = -1;  // resets are the scanner's fault here
+          to.Check();
           threads.emplace_back([&, fd, to] { ServeTmcl(fd, to, tilt_state, halt, s); });
           rig.tilt_port = address, rig.tilt_baud = to.baud, rig.microsteps_per_step = a.microsteps_per_step;
           rig.max_speed = 200000;
@@ -97,6 +100,7 @@ std::vector<ServedDevice> ServeDevices(const sim::Scene& scene, const sim::SimOp
           po.pace = a.pace, po.faults = faults;
           po.faults.reset_after = -1;
           po.positions_per_s = 20000;
+          po.Check();
           threads.emplace_back([&, fd, po] { ServePtu(fd, po, ptu_state, halt, s); });
           rig.ptu_port = address, rig.ptu_baud = po.baud;
           rig.camera_device = "emulated";

@@ -200,7 +200,15 @@ CaptureProtocol GuessCaptureProtocol(std::span<const uint8_t> b) {
   return CaptureProtocol::kLms2xx;
 }
 
+void CaptureDecodeOptions::Check() const {
+  if (!ParseLms2xxMeasuringMode(static_cast<uint8_t>(measuring_mode)))
+    throw OptionError("decode: " + std::to_string(static_cast<int>(measuring_mode)) + " is not an LMS2xx measuring mode (0-6, 15, 63)");
+  if (variant.fov_deg != 0 && variant.fov_deg != 100 && variant.fov_deg != 180)
+    throw OptionError("decode: the LMS2xx field of view is 100 or 180 deg (or 0: from the number of values)");
+}
+
 CaptureReport DecodeCapture(std::span<const uint8_t> bytes, CaptureProtocol protocol, const CaptureDecodeOptions& o) {
+  o.Check();
   CaptureReport rep;
   auto bad = [&](const std::string& msg) {
     ++rep.bad_frames;

@@ -37,6 +37,7 @@ CaptureProtocol GuessCaptureProtocol(std::span<const uint8_t> bytes);
 struct CaptureDecodeOptions {
   Lms2xxMeasuringMode measuring_mode = Lms2xxMeasuringMode::k8mFieldsABDazzle;  // LMS2xx only
   Lms2xxVariant variant;                                                          // LMS2xx only
+  void Check() const;  // throws OptionError: a measuring mode the LMS2xx has, a field of view of 0 (from the data), 100 or 180
 };
 
 struct CaptureReport {

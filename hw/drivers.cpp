@@ -211,8 +211,28 @@ Lms2xxStatus Lms2xxDriver::Status() { return DecodeLms2xxStatus(Transact(Lms2xxR
 
 // ---- TMCL ----
 
+namespace {
+// A timeout or an interval a driver can work with: 1 ms to 10 minutes.
+void CheckMillis(Millis m, const char* what) {
+  if (m.count() < 1 || m.count() > 600000) throw OptionError(std::string(what) + " must be 1 ms to 10 min");
+}
+}  // namespace
+
+void TmclDriverOptions::Check() const {
+  CheckMillis(reply_timeout, "TMCL reply_timeout");
+  CheckMillis(move_timeout, "TMCL move_timeout");
+  CheckMillis(poll_interval, "TMCL poll_interval");
+  if (retries < 0 || retries > 100) throw OptionError("TMCL retries must be in [0, 100]");
+  // TMCL axis parameters 4 and 5 (TMCL firmware manual): speeds and
+  // accelerations are 11-bit values times the pulse and ramp divisors.
+  if (max_speed < 1 || max_speed > 2047 * 1000) throw OptionError("TMCL max_speed must be in [1, 2047000] microsteps/s");
+  if (max_accel < 1 || max_accel > 2047 * 1000) throw OptionError("TMCL max_accel must be in [1, 2047000] microsteps/s^2");
+}
+
 TmclDriver::TmclDriver(ByteLink& link, TmclDriverOptions options, DriverLog log)
-    : link_(link), o_(options), log_(std::move(log)) {}
+    : link_(link), o_(options), log_(std::move(log)) {
+  o_.Check();
+}
 
 TmclReply TmclDriver::Transact(const TmclRequest& q) {
   const TmclFrame f = EncodeTmcl(q);
@@ -305,8 +325,16 @@ int32_t TmclDriver::ActualPosition() { return Transact(TmclGetActualPosition(o_.
 
 // ---- PTU ----
 
+void PtuDriverOptions::Check() const {
+  CheckMillis(reply_timeout, "PTU reply_timeout");
+  CheckMillis(move_timeout, "PTU move_timeout");
+  if (retries < 0 || retries > 100) throw OptionError("PTU retries must be in [0, 100]");
+}
+
 PtuDriver::PtuDriver(ByteLink& link, PtuDriverOptions options, DriverLog log)
-    : link_(link), o_(options), log_(std::move(log)) {}
+    : link_(link), o_(options), log_(std::move(log)) {
+  o_.Check();
+}
 
 PtuReply PtuDriver::Ask(const std::string& command, Millis timeout) {
   std::string why;
@@ -387,8 +415,16 @@ long PtuDriver::Position(PtuAxis axis) {
 
 // ---- CoLa ----
 
+void ColaDriverOptions::Check() const {
+  if (flavour != ColaFlavour::kA && flavour != ColaFlavour::kB) throw OptionError("CoLa flavour must be A or B");
+  CheckMillis(reply_timeout, "CoLa reply_timeout");
+  if (retries < 0 || retries > 100) throw OptionError("CoLa retries must be in [0, 100]");
+}
+
 ColaDriver::ColaDriver(ByteLink& link, ColaDriverOptions options, DriverLog log)
-    : link_(link), o_(options), log_(std::move(log)), in_(options.flavour) {}
+    : link_(link), o_(options), log_(std::move(log)), in_(options.flavour) {
+  o_.Check();
+}
 
 ColaScanData ColaDriver::RequestScan() {
   const std::string cmd = "sRN LMDscandata";

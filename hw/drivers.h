@@ -81,6 +81,7 @@ struct TmclDriverOptions {
   int32_t max_accel = 1000;
   Millis move_timeout{20000};  // a move that never reports "reached"
   Millis poll_interval{10};
+  void Check() const;  // throws OptionError
 };
 
 class TmclDriver {
@@ -108,6 +109,7 @@ struct PtuDriverOptions {
   Millis reply_timeout{1000};
   Millis move_timeout{15000};  // the await command's answer
   int retries = 3;
+  void Check() const;  // throws OptionError
 };
 
 class PtuDriver {
@@ -141,6 +143,7 @@ struct ColaDriverOptions {
   ColaFlavour flavour = ColaFlavour::kB;
   Millis reply_timeout{1000};
   int retries = 3;
+  void Check() const;  // throws OptionError
 };
 
 class ColaDriver {

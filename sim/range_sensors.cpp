@@ -43,11 +43,23 @@ RangeImage Cast(const Scene& scene, const Eigen::Vector3d& origin, int rows, int
 
 }  // namespace
 
+void DepthCameraOptions::Check() const {
+  if (width < 1 || height < 1 || width > 8192 || height > 8192) throw OptionError("depth camera: 1 to 8192 pixels each way");
+  if (!(horizontal_fov_deg > 0 && horizontal_fov_deg < 170) || !(min_range_m >= 0 && max_range_m > min_range_m) ||
+      !(noise_scale >= 0) || !std::isfinite(max_range_m) || !std::isfinite(noise_scale))
+    throw OptionError("depth camera: field of view in (0, 170) deg, 0 <= min range < max range, noise >= 0");
+}
+
+void SphericalScanOptions::Check() const {
+  if (!(azimuth_step_deg >= 0.01) || !(elevation_step_deg >= 0.01) || !(elevation_max_deg > elevation_min_deg) ||
+      !(elevation_min_deg >= -90 && elevation_max_deg <= 90) || !(noise_sigma_m >= 0) || !std::isfinite(noise_sigma_m) ||
+      !(min_range_m >= 0 && max_range_m > min_range_m) || !std::isfinite(max_range_m))
+    throw OptionError("spherical scan: steps of at least 0.01 deg, -90 <= elevation min < max <= 90, noise >= 0, ranges ordered");
+}
+
 RangeImage RenderDepthCamera(const Scene& scene, const Eigen::Isometry3d& world_from_camera,
                              const DepthCameraOptions& o, uint64_t seed) {
-  if (!(o.horizontal_fov_deg > 0 && o.horizontal_fov_deg < 170) || !(o.min_range_m >= 0 && o.max_range_m > o.min_range_m) ||
-      !(o.noise_scale >= 0))
-    throw OptionError("depth camera: field of view in (0, 170) deg, 0 <= min range < max range, noise >= 0");
+  o.Check();
   const double f = 0.5 * o.width / std::tan(0.5 * o.horizontal_fov_deg * kDeg);
   const double cx = 0.5 * (o.width - 1), cy = 0.5 * (o.height - 1);
   const Eigen::Matrix3d rot = world_from_camera.linear();
@@ -66,10 +78,7 @@ RangeImage RenderDepthCamera(const Scene& scene, const Eigen::Isometry3d& world_
 }
 
 RangeImage ScanSpherical(const Scene& scene, const Eigen::Vector3d& origin, const SphericalScanOptions& o, uint64_t seed) {
-  if (!(o.azimuth_step_deg > 0) || !(o.elevation_step_deg > 0) || !(o.elevation_max_deg > o.elevation_min_deg) ||
-      !(o.elevation_min_deg >= -90 && o.elevation_max_deg <= 90) || !(o.noise_sigma_m >= 0) ||
-      !(o.min_range_m >= 0 && o.max_range_m > o.min_range_m))
-    throw OptionError("spherical scan: positive steps, -90 <= elevation min < max <= 90, noise >= 0, ranges ordered");
+  o.Check();
   const int rows = static_cast<int>(std::floor((o.elevation_max_deg - o.elevation_min_deg) / o.elevation_step_deg)) + 1;
   const int cols = static_cast<int>(std::lround(360.0 / o.azimuth_step_deg));
   return Cast(

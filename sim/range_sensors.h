@@ -32,6 +32,7 @@ struct DepthCameraOptions {
   // 1.5 - 0.5 z + 0.3 z^2 + 0.1 z^1.5 theta^2 / (pi/2 - theta)^2, z in m,
   // theta the incidence angle; times noise_scale (0: noise-free).
   double noise_scale = 1.0;
+  void Check() const;  // throws OptionError
 };
 
 // A depth image from a camera looking along world_from_camera's +z (x right,
@@ -44,6 +45,7 @@ struct SphericalScanOptions {
   double elevation_min_deg = -60, elevation_max_deg = 85;
   double min_range_m = 0.6, max_range_m = 30.0;
   double noise_sigma_m = 0.002;  // ranging noise of a phase-based TLS (a few mm at 10 m)
+  void Check() const;            // throws OptionError
 };
 
 // A full turn in azimuth about +z at `origin`: rows are elevations, columns azimuths.

@@ -357,9 +357,24 @@ AlignResult AlignPrepared(const GrayImage& a, const GrayImage& b, const Eigen::M
 
 }  // namespace
 
+void AlignOptions::Check() const {
+  if (max_iterations < 1 || max_iterations > 100000) throw OptionError("align: max_iterations in [1, 100000]");
+  if (levels < 1 || levels > 12) throw OptionError("align: levels in [1, 12]");
+  if (!(min_overlap > 0 && min_overlap <= 1)) throw OptionError("align: min_overlap in (0, 1]");
+  if (!(step_tolerance > 0) || !std::isfinite(step_tolerance)) throw OptionError("align: step_tolerance must be positive");
+  if (!(lambda0 > 0) || !std::isfinite(lambda0)) throw OptionError("align: lambda0 must be positive");
+  if (threads < 0 || threads > 256) throw OptionError("align: threads in [0, 256]");
+  if (!(max_corner_sigma_px > 0)) throw OptionError("align: max_corner_sigma_px must be positive");
+  if (!rotation_k.allFinite() || (!rotation_k.isZero() && !(rotation_k(0, 0) > 0 && rotation_k(1, 1) > 0 && rotation_k(2, 2) == 1)))
+    throw OptionError("align: rotation_k must be zero or a camera matrix (fx, fy > 0, K(2, 2) = 1)");
+  if (!(start_check_px >= 0 && start_check_px <= 100)) throw OptionError("align: start_check_px in [0, 100]");
+  if (!(max_start_disagreement_px > 0)) throw OptionError("align: max_start_disagreement_px must be positive");
+  if (!(prefilter_sigma_px >= 0 && prefilter_sigma_px <= 20)) throw OptionError("align: prefilter_sigma_px in [0, 20]");
+}
+
 AlignResult AlignImages(const GrayImage& a_in, const GrayImage& b_in, const Eigen::Matrix3d& initial, const AlignOptions& o) {
+  o.Check();
   if (a_in.width < 2 || a_in.height < 2 || b_in.width < 2 || b_in.height < 2) throw OptionError("align: images must be at least 2 x 2");
-  if (!(o.prefilter_sigma_px >= 0 && o.prefilter_sigma_px <= 20)) throw OptionError("align: prefilter_sigma_px in [0, 20]");
   const bool smooth = o.prefilter_sigma_px > 0;
   const GrayImage a = smooth ? SmoothForAlignment(a_in, o.prefilter_sigma_px) : GrayImage(),
                   b = smooth ? SmoothForAlignment(b_in, o.prefilter_sigma_px) : GrayImage();

@@ -75,6 +75,7 @@ struct AlignOptions {
   // lowers it. Pixels within 3 sigma of the image's border or of a NaN
   // pixel (no data) are left out.
   double prefilter_sigma_px = 1.0;
+  void Check() const;             // throws OptionError
 };
 
 struct AlignResult {

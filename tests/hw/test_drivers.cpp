@@ -7,6 +7,7 @@
 #include <thread>
 
 #include "hw/acquire.h"
+#include "hw/capture.h"
 #include "hw/drivers.h"
 #include "emu/emulators.h"
 #include "hw/transport.h"
@@ -225,6 +226,59 @@ TEST(ColaDriver, ScansOverTcpThroughCorruptionAndADroppedConnectionInBothFlavour
     EXPECT_EQ(stats.resets, 1);
     EXPECT_GE(cola.counters().reconnects, 1);
   }
+}
+
+TEST(Drivers, OptionsTheDevicesCannotWorkWithAreRefused) {
+  TmclDriverOptions t;
+  t.Check();
+  t.reply_timeout = Millis(0);
+  EXPECT_THROW(t.Check(), OptionError);
+  t = {}, t.max_speed = 0;
+  EXPECT_THROW(t.Check(), OptionError);
+  t = {}, t.retries = -1;
+  EXPECT_THROW(t.Check(), OptionError);
+  PtuDriverOptions p;
+  p.Check();
+  p.move_timeout = Millis(3600000);
+  EXPECT_THROW(p.Check(), OptionError);
+  ColaDriverOptions c;
+  c.Check();
+  c.reply_timeout = Millis(-5);
+  EXPECT_THROW(c.Check(), OptionError);
+  // A driver refuses them at construction, before it says a word.
+  PtyPair pty;
+  SerialPort port(pty.slave_path(), 9600);
+  EXPECT_THROW(TmclDriver(port, TmclDriverOptions{.reply_timeout = Millis(0)}), OptionError);
+  CaptureDecodeOptions d;
+  d.Check();
+  d.variant.fov_deg = 90;
+  EXPECT_THROW(d.Check(), OptionError);
+  EXPECT_THROW(DecodeCapture(std::vector<uint8_t>{0x02}, CaptureProtocol::kLms2xx, d), OptionError);
+}
+
+TEST(Emulators, OptionsTheyCannotServeAreRefused) {
+  Lms2xxEmulatorOptions l;
+  l.Check();
+  l.pace = -1;
+  EXPECT_THROW(l.Check(), OptionError);
+  TmclEmulatorOptions t;
+  t.Check();
+  t.baud = 1234;
+  EXPECT_THROW(t.Check(), OptionError);
+  PtuEmulatorOptions p;
+  p.Check();
+  p.positions_per_s = 0;
+  EXPECT_THROW(p.Check(), OptionError);
+  ColaEmulatorOptions c;
+  c.Check();
+  c.sweep_steps = 0;
+  EXPECT_THROW(c.Check(), OptionError);
+  c = {}, c.faults.corrupt_fraction = 0.9;
+  EXPECT_THROW(c.Check(), OptionError);
+  SimulatedCameraOptions s;
+  s.Check();
+  s.world_from_robot.translation().x() = std::nan("");
+  EXPECT_THROW(s.Check(), OptionError);
 }
 
 }  // namespace

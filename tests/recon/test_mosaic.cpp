@@ -230,5 +230,25 @@ TEST(Mosaic, PyramidWeightIsOneAtTheCentreAndZeroOnTheBorder) {
   EXPECT_NEAR(PyramidWeight(100, 50, 640, 480), PyramidWeight(639 - 100, 479 - 50, 640, 480), 1e-12);
 }
 
+TEST(Mosaic, AlignOptionsRefuseNonsense) {
+  AlignOptions o;
+  o.Check();
+  auto refused = [](auto change) {
+    AlignOptions bad;
+    change(bad);
+    EXPECT_THROW(bad.Check(), OptionError);
+    GrayImage a(8, 8, 0.5f), b(8, 8, 0.5f);
+    EXPECT_THROW(AlignImages(a, b, Eigen::Matrix3d::Identity(), bad), OptionError);
+  };
+  refused([](AlignOptions& x) { x.levels = 0; });
+  refused([](AlignOptions& x) { x.max_iterations = 0; });
+  refused([](AlignOptions& x) { x.min_overlap = 0; });
+  refused([](AlignOptions& x) { x.lambda0 = std::numeric_limits<double>::quiet_NaN(); });
+  refused([](AlignOptions& x) { x.threads = -1; });
+  refused([](AlignOptions& x) { x.rotation_k = 2 * Eigen::Matrix3d::Identity(); });  // K(2, 2) must be 1
+  refused([](AlignOptions& x) { x.prefilter_sigma_px = 30; });
+  refused([](AlignOptions& x) { x.max_start_disagreement_px = 0; });
+}
+
 }  // namespace
 }  // namespace envrecon

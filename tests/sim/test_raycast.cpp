@@ -185,5 +185,22 @@ TEST(RangeSensors, ASphericalScanTurnsOnceAndMeasuresTheRoom) {
   EXPECT_EQ(hits, static_cast<long>(img.points.size()));
 }
 
+TEST(RangeSensors, OptionsTheyCannotScanWithAreRefused) {
+  DepthCameraOptions d;
+  d.Check();
+  d.width = 0;
+  EXPECT_THROW(d.Check(), OptionError);
+  d = {}, d.max_range_m = 0.1;  // below the minimum
+  EXPECT_THROW(d.Check(), OptionError);
+  SphericalScanOptions s;
+  s.Check();
+  s.azimuth_step_deg = 1e-6;  // 360 million columns
+  EXPECT_THROW(s.Check(), OptionError);
+  s = {}, s.elevation_max_deg = 95;
+  EXPECT_THROW(s.Check(), OptionError);
+  const Scene scene = test::SceneFromYaml(test::SceneHeader() + test::WallAt(3) + test::OneStation());
+  EXPECT_THROW(ScanSpherical(scene, Eigen::Vector3d::Zero(), s, 1), OptionError);
+}
+
 }  // namespace
 }  // namespace envrecon::sim
