@@ -699,192 +699,171 @@ void SegmentOptions::Check() const {
   if (residual_seed < 0) throw OptionError("segment.residual_seed must be >= 0");
 }
 
-Segmentation SegmentPlanes(const Cloud& cloud, const Normals& nr, const SegmentOptions& o) {
-  o.Check();
-  Segmentation out;
-  const size_t n = cloud.size();
-  out.stats.points = static_cast<long long>(n);
-  out.label.assign(n, -1);
-  if (nr.normal.size() != n) throw std::invalid_argument("SegmentPlanes: normals do not match the cloud");
-  if (n < 3) {
-    out.message = "the cloud has fewer than 3 points";
-    return out;
-  }
-  auto t = Clock::now();
-  const Neighbours nb(cloud, o.knn);
-  std::vector<Region> regions = GrowRegions(cloud, nr, nb, o, out.label, out.stats.curved_regions);
-  out.stats.initial_planes = static_cast<long long>(regions.size());
-  out.stats.initial_discarded = std::count(out.label.begin(), out.label.end(), -1);
-  out.initial_label = out.label;
-  out.stats.grow_s = Since(t);
+namespace {
 
-  t = Clock::now();
-  std::vector<Region> merged;
-  const std::vector<int32_t> map = MergeByVicinity(regions, o, merged);
-  for (auto& l : out.label)
-    if (l >= 0) l = map[l];
-  out.stats.vicinity_planes = static_cast<long long>(merged.size());
-  out.stats.vicinity_s = Since(t);
+// Each plane's points, in point order.
+std::vector<std::vector<int32_t>> MembersOf(const std::vector<int32_t>& label, size_t planes) {
+  std::vector<std::vector<int32_t>> members(planes);
+  for (size_t i = 0; i < label.size(); ++i)
+    if (label[i] >= 0) members[label[i]].push_back(static_cast<int32_t>(i));
+  return members;
+}
 
-  // Stage 3: occupation.
-  t = Clock::now();
-  std::vector<std::vector<int32_t>> members(merged.size());
-  for (size_t i = 0; i < n; ++i)
-    if (out.label[i] >= 0) members[out.label[i]].push_back(static_cast<int32_t>(i));
+// Stage 3, occupation: planes with too few points, or covering too little
+// area, go back to the discarded; the labels follow.
+std::vector<Region> Occupation(const Cloud& cloud, const std::vector<Region>& merged, const SegmentOptions& o,
+                               std::vector<int32_t>& label) {
+  const std::vector<std::vector<int32_t>> members = MembersOf(label, merged.size());
   std::vector<int32_t> keep(merged.size(), -1);
-  std::vector<double> areas;
-  std::vector<int32_t> kept_order;
+  std::vector<Region> planes;
   for (size_t m = 0; m < merged.size(); ++m) {
     if (static_cast<int>(members[m].size()) < o.min_plane_points) continue;
     const double area = CoveredArea(cloud, members[m], merged[m].plane, o.occupation_cell_m);
     if (area < o.min_area_m2) continue;
-    keep[m] = static_cast<int32_t>(kept_order.size());
-    kept_order.push_back(static_cast<int32_t>(m));
+    keep[m] = static_cast<int32_t>(planes.size());
+    planes.push_back(merged[m]);
   }
-  for (auto& l : out.label) l = l >= 0 ? keep[l] : -1;
-  std::vector<Region> planes;
-  for (int32_t m : kept_order) planes.push_back(merged[m]);
-  out.stats.occupation_planes = static_cast<long long>(planes.size());
-  out.stats.occupation_s = Since(t);
+  for (auto& l : label) l = l >= 0 ? keep[l] : -1;
+  return planes;
+}
 
-  // Planes among the discarded points, from the points alone.
-  t = Clock::now();
-  if (o.residual_iterations > 0) {
-    out.stats.residual_planes = ResidualPlanes(cloud, nb, o, out.label, planes, out.stats.curved_regions);
-    if (out.stats.residual_planes > 0) {
-      // A plane found among the discarded points joins the plane beside it
-      // that all but a few of its points (90%) lie within grow_distance_m
-      // of, if the two still fit one plane: a noisy strip's RANSAC plane
-      // may be tilted beyond the merge angle while its points lie on the
-      // other's plane. (Not by vicinity: two door jambs on opposite walls
-      // 2 cm apart would merge through such a piece between them.)
-      members.assign(planes.size(), {});
-      for (size_t i = 0; i < n; ++i)
-        if (out.label[i] >= 0) members[out.label[i]].push_back(static_cast<int32_t>(i));
-      std::vector<int32_t> into(planes.size());
-      std::iota(into.begin(), into.end(), 0);
-      auto root = [&](int32_t p) {
-        while (into[p] != p) p = into[p];
-        return p;
-      };
-      for (size_t r = 0; r < planes.size(); ++r) {
-        if (!planes[r].from_points) continue;
-        // Only a plane beside it (its points within two cells on a grid).
-        std::vector<uint8_t> beside(planes.size(), 0);
-        for (int32_t m : members[r])
-          nb.ForEach(static_cast<size_t>(m), [&](int32_t j) {
-            if (out.label[j] >= 0) beside[root(out.label[j])] = 1;
-          }, 2);
-        size_t best = r;
-        long long best_count = 0;
-        for (size_t p = 0; p < planes.size(); ++p) {
-          if (p == r || into[p] != static_cast<int32_t>(p) || !beside[p]) continue;
-          long long count = 0;
-          for (int32_t m : members[r])
-            count += std::abs(planes[p].plane.Distance(cloud.points[m])) <= o.grow_distance_m;
-          if (count > best_count) best_count = count, best = p;
-        }
-        if (best == r) continue;
-        // ... or the other way round: a plane grown on the strip took in a
-        // few points of the wall and the glass at its creases and tilted.
-        long long back = 0;
-        for (int32_t m : members[best])
-          back += std::abs(planes[r].plane.Distance(cloud.points[m])) <= o.grow_distance_m;
-        if (best_count < static_cast<long long>(0.9 * static_cast<double>(members[r].size())) &&
-            back < static_cast<long long>(0.9 * static_cast<double>(members[best].size())))
-          continue;
-        PlaneSums sums = planes[best].sums;
-        sums.Merge(planes[r].sums);
-        const Eigen::Vector3d view = (planes[best].view_sum + planes[r].view_sum) / static_cast<double>(sums.n);
-        const Plane fit = FitPlane(sums, view);
-        if (fit.rms_m > o.merge_max_rms_m) continue;
-        planes[best].sums = sums;
-        planes[best].view_sum += planes[r].view_sum;
-        planes[best].plane = fit;
-        // Its curvature is then measured on the points: the normals are
-        // what failed to grow all of it.
-        planes[best].from_points = true;
-        for (int32_t m : members[r]) members[best].push_back(m);
-        members[r].clear();
-        into[r] = static_cast<int32_t>(best);
-      }
-      // Chains (a plane merged into one merged later) end at a plane kept.
-      for (size_t p = 0; p < planes.size(); ++p) into[p] = root(static_cast<int32_t>(p));
-      std::vector<int32_t> compact(planes.size(), -1);
-      std::vector<Region> kept;
-      for (size_t p = 0; p < planes.size(); ++p)
-        if (into[p] == static_cast<int32_t>(p)) {
-          compact[p] = static_cast<int32_t>(kept.size());
-          kept.push_back(std::move(planes[p]));
-        }
-      for (auto& l : out.label)
-        if (l >= 0) l = compact[into[l]];
-      planes = std::move(kept);
+// A plane found among the discarded points joins the plane beside it that
+// all but a few of its points (90%) lie within grow_distance_m of, if the
+// two still fit one plane: a noisy strip's RANSAC plane may be tilted
+// beyond the merge angle while its points lie on the other's plane. (Not
+// by vicinity: two door jambs on opposite walls 2 cm apart would merge
+// through such a piece between them.)
+void JoinResidualPlanes(const Cloud& cloud, const Neighbours& nb, const SegmentOptions& o, std::vector<int32_t>& label,
+                        std::vector<Region>& planes) {
+  std::vector<std::vector<int32_t>> members = MembersOf(label, planes.size());
+  std::vector<int32_t> into(planes.size());
+  std::iota(into.begin(), into.end(), 0);
+  auto root = [&](int32_t p) {
+    while (into[p] != p) p = into[p];
+    return p;
+  };
+  for (size_t r = 0; r < planes.size(); ++r) {
+    if (!planes[r].from_points) continue;
+    // Only a plane beside it (its points within two cells on a grid).
+    std::vector<uint8_t> beside(planes.size(), 0);
+    for (int32_t m : members[r])
+      nb.ForEach(static_cast<size_t>(m), [&](int32_t j) {
+        if (label[j] >= 0) beside[root(label[j])] = 1;
+      }, 2);
+    size_t best = r;
+    long long best_count = 0;
+    for (size_t p = 0; p < planes.size(); ++p) {
+      if (p == r || into[p] != static_cast<int32_t>(p) || !beside[p]) continue;
+      long long count = 0;
+      for (int32_t m : members[r])
+        count += std::abs(planes[p].plane.Distance(cloud.points[m])) <= o.grow_distance_m;
+      if (count > best_count) best_count = count, best = p;
     }
+    if (best == r) continue;
+    // ... or the other way round: a plane grown on the strip took in a
+    // few points of the wall and the glass at its creases and tilted.
+    long long back = 0;
+    for (int32_t m : members[best])
+      back += std::abs(planes[r].plane.Distance(cloud.points[m])) <= o.grow_distance_m;
+    if (best_count < static_cast<long long>(0.9 * static_cast<double>(members[r].size())) &&
+        back < static_cast<long long>(0.9 * static_cast<double>(members[best].size())))
+      continue;
+    PlaneSums sums = planes[best].sums;
+    sums.Merge(planes[r].sums);
+    const Eigen::Vector3d view = (planes[best].view_sum + planes[r].view_sum) / static_cast<double>(sums.n);
+    const Plane fit = FitPlane(sums, view);
+    if (fit.rms_m > o.merge_max_rms_m) continue;
+    planes[best].sums = sums;
+    planes[best].view_sum += planes[r].view_sum;
+    planes[best].plane = fit;
+    // Its curvature is then measured on the points: the normals are
+    // what failed to grow all of it.
+    planes[best].from_points = true;
+    for (int32_t m : members[r]) members[best].push_back(m);
+    members[r].clear();
+    into[r] = static_cast<int32_t>(best);
   }
-  out.stats.residual_s = Since(t);
+  // Chains (a plane merged into one merged later) end at a plane kept.
+  for (size_t p = 0; p < planes.size(); ++p) into[p] = root(static_cast<int32_t>(p));
+  std::vector<int32_t> compact(planes.size(), -1);
+  std::vector<Region> kept;
+  for (size_t p = 0; p < planes.size(); ++p)
+    if (into[p] == static_cast<int32_t>(p)) {
+      compact[p] = static_cast<int32_t>(kept.size());
+      kept.push_back(std::move(planes[p]));
+    }
+  for (auto& l : label)
+    if (l >= 0) l = compact[into[l]];
+  planes = std::move(kept);
+}
 
-  // Final: discarded points beside a plane and close to it join it, spreading
-  // breadth first from the planes' points; then every plane is refitted.
-  t = Clock::now();
-  if (o.reassign_distance_m > 0) {
-    std::vector<int32_t> frontier;
-    if (cloud.organised()) {
-      // The grid neighbourhood is symmetric: only planes' points beside a
-      // discarded point can spread (the same points in the same order as
-      // scanning them all, at a fraction of the cost).
-      std::vector<uint8_t> in(n, 0);
-      for (size_t i = 0; i < n; ++i)
-        if (out.label[i] == -1)
-          nb.ForEach(i, [&](int32_t j) {
-            if (out.label[j] >= 0) in[j] = 1;
-          });
-      for (size_t i = 0; i < n; ++i)
-        if (in[i]) frontier.push_back(static_cast<int32_t>(i));
-    } else {
-      for (size_t i = 0; i < n; ++i)
-        if (out.label[i] >= 0) frontier.push_back(static_cast<int32_t>(i));
-    }
-    for (size_t q = 0; q < frontier.size(); ++q) {
-      const int32_t from = frontier[q];
-      const Plane& plane = planes[out.label[from]].plane;
-      nb.ForEach(static_cast<size_t>(from), [&](int32_t j) {
-        if (out.label[j] != -1 || std::abs(plane.Distance(cloud.points[j])) > o.reassign_distance_m) return;
-        out.label[j] = out.label[from];
-        frontier.push_back(j);
-      });
-    }
-  }
-  if (o.boundary_passes > 0 && planes.size() > 1) SettleBoundaries(cloud, nb, planes, o, out.label);
-  {
-    // A curved surface can pass as a plane until here: facets too narrow to
-    // show their curvature (a strip along a cylinder's axis) merge by
-    // vicinity, and only the points joined since make the turn of the
-    // normals measurable. Such a plane is dropped, its points discarded.
-    members.assign(planes.size(), {});
+// Final stage, first step: discarded points beside a plane and close to it
+// join it, spreading breadth first from the planes' points.
+void SpreadIntoDiscarded(const Cloud& cloud, const Neighbours& nb, const std::vector<Region>& planes, const SegmentOptions& o,
+                         std::vector<int32_t>& label) {
+  const size_t n = cloud.size();
+  std::vector<int32_t> frontier;
+  if (cloud.organised()) {
+    // The grid neighbourhood is symmetric: only planes' points beside a
+    // discarded point can spread (the same points in the same order as
+    // scanning them all, at a fraction of the cost).
+    std::vector<uint8_t> in(n, 0);
     for (size_t i = 0; i < n; ++i)
-      if (out.label[i] >= 0) members[out.label[i]].push_back(static_cast<int32_t>(i));
-    std::vector<int32_t> remap(planes.size(), -1);
-    std::vector<Region> flat;
-    for (size_t m = 0; m < planes.size(); ++m) {
-      const double curvature =
-          planes[m].from_points
-              ? PointCurvature(cloud, members[m], planes[m].plane)
-              : RegionCurvature(cloud, nr, members[m], planes[m].plane, static_cast<float>(o.seed_max_flatness),
-                                o.min_curved_turn_rad, 0.5 * o.max_region_curvature);
-      if (curvature > o.max_region_curvature) {
-        ++out.stats.curved_regions;
-        continue;
-      }
-      remap[m] = static_cast<int32_t>(flat.size());
-      flat.push_back(std::move(planes[m]));
-    }
-    for (auto& l : out.label) l = l >= 0 ? remap[l] : -1;
-    planes = std::move(flat);
+      if (label[i] == -1)
+        nb.ForEach(i, [&](int32_t j) {
+          if (label[j] >= 0) in[j] = 1;
+        });
+    for (size_t i = 0; i < n; ++i)
+      if (in[i]) frontier.push_back(static_cast<int32_t>(i));
+  } else {
+    for (size_t i = 0; i < n; ++i)
+      if (label[i] >= 0) frontier.push_back(static_cast<int32_t>(i));
   }
-  // Refit on the final members, and merge once more by vicinity: a piece
-  // whose first fit was tilted (grown from a narrow strip) may only now be
-  // seen to lie on its neighbour's plane.
+  for (size_t q = 0; q < frontier.size(); ++q) {
+    const int32_t from = frontier[q];
+    const Plane& plane = planes[label[from]].plane;
+    nb.ForEach(static_cast<size_t>(from), [&](int32_t j) {
+      if (label[j] != -1 || std::abs(plane.Distance(cloud.points[j])) > o.reassign_distance_m) return;
+      label[j] = label[from];
+      frontier.push_back(j);
+    });
+  }
+}
+
+// A curved surface can pass as a plane until here: facets too narrow to
+// show their curvature (a strip along a cylinder's axis) merge by vicinity,
+// and only the points joined since make the turn of the normals
+// measurable. Such a plane is dropped, its points discarded; returns how many.
+long long DropCurvedPlanes(const Cloud& cloud, const Normals& nr, const SegmentOptions& o, std::vector<int32_t>& label,
+                           std::vector<Region>& planes) {
+  const std::vector<std::vector<int32_t>> members = MembersOf(label, planes.size());
+  std::vector<int32_t> remap(planes.size(), -1);
+  std::vector<Region> flat;
+  long long dropped = 0;
+  for (size_t m = 0; m < planes.size(); ++m) {
+    const double curvature =
+        planes[m].from_points
+            ? PointCurvature(cloud, members[m], planes[m].plane)
+            : RegionCurvature(cloud, nr, members[m], planes[m].plane, static_cast<float>(o.seed_max_flatness),
+                              o.min_curved_turn_rad, 0.5 * o.max_region_curvature);
+    if (curvature > o.max_region_curvature) {
+      ++dropped;
+      continue;
+    }
+    remap[m] = static_cast<int32_t>(flat.size());
+    flat.push_back(std::move(planes[m]));
+  }
+  for (auto& l : label) l = l >= 0 ? remap[l] : -1;
+  planes = std::move(flat);
+  return dropped;
+}
+
+// The last step: every plane refitted on its final points and merged once
+// more by vicinity (a piece whose first fit was tilted, grown from a narrow
+// strip, may only now be seen to lie on its neighbour's plane); the planes
+// given ids by decreasing size, with their fits and covered areas.
+void FinalPlanes(const Cloud& cloud, const SegmentOptions& o, std::vector<Region>& planes, Segmentation& out) {
+  const size_t n = cloud.size();
   for (Region& r : planes) r.sums = PlaneSums{}, r.view_sum.setZero();
   for (size_t i = 0; i < n; ++i)
     if (out.label[i] >= 0) {
@@ -908,13 +887,66 @@ Segmentation SegmentPlanes(const Cloud& cloud, const Normals& nr, const SegmentO
   for (size_t k = 0; k < order.size(); ++k) rank[order[k]] = static_cast<int32_t>(k);
   for (auto& l : out.label)
     if (l >= 0) l = rank[l];
-  members.assign(planes.size(), {});
-  for (size_t i = 0; i < n; ++i)
-    if (out.label[i] >= 0) members[out.label[i]].push_back(static_cast<int32_t>(i));
+  const std::vector<std::vector<int32_t>> members = MembersOf(out.label, planes.size());
   for (int32_t k : order) {
     out.planes.push_back(FitPlane(sums[k], views[k] / static_cast<double>(std::max<long long>(1, sums[k].n))));
     out.area_m2.push_back(CoveredArea(cloud, members[out.planes.size() - 1], out.planes.back(), o.occupation_cell_m));
   }
+}
+
+}  // namespace
+
+// The paper's stages, each with its Table I count and time.
+Segmentation SegmentPlanes(const Cloud& cloud, const Normals& nr, const SegmentOptions& o) {
+  o.Check();
+  Segmentation out;
+  const size_t n = cloud.size();
+  out.stats.points = static_cast<long long>(n);
+  out.label.assign(n, -1);
+  if (nr.normal.size() != n) throw std::invalid_argument("SegmentPlanes: normals do not match the cloud");
+  if (n < 3) {
+    out.message = "the cloud has fewer than 3 points";
+    return out;
+  }
+  // Stage 1: initial planes, grown from the flattest seeds.
+  auto t = Clock::now();
+  const Neighbours nb(cloud, o.knn);
+  std::vector<Region> regions = GrowRegions(cloud, nr, nb, o, out.label, out.stats.curved_regions);
+  out.stats.initial_planes = static_cast<long long>(regions.size());
+  out.stats.initial_discarded = std::count(out.label.begin(), out.label.end(), -1);
+  out.initial_label = out.label;
+  out.stats.grow_s = Since(t);
+
+  // Stage 2: vicinity.
+  t = Clock::now();
+  std::vector<Region> merged;
+  const std::vector<int32_t> map = MergeByVicinity(regions, o, merged);
+  for (auto& l : out.label)
+    if (l >= 0) l = map[l];
+  out.stats.vicinity_planes = static_cast<long long>(merged.size());
+  out.stats.vicinity_s = Since(t);
+
+  // Stage 3: occupation.
+  t = Clock::now();
+  std::vector<Region> planes = Occupation(cloud, merged, o, out.label);
+  out.stats.occupation_planes = static_cast<long long>(planes.size());
+  out.stats.occupation_s = Since(t);
+
+  // Planes among the discarded points, from the points alone (ours).
+  t = Clock::now();
+  if (o.residual_iterations > 0) {
+    out.stats.residual_planes = ResidualPlanes(cloud, nb, o, out.label, planes, out.stats.curved_regions);
+    if (out.stats.residual_planes > 0) JoinResidualPlanes(cloud, nb, o, out.label, planes);
+  }
+  out.stats.residual_s = Since(t);
+
+  // Final: the discarded points near a plane join it, boundaries settle,
+  // curved planes go, every plane is refitted.
+  t = Clock::now();
+  if (o.reassign_distance_m > 0) SpreadIntoDiscarded(cloud, nb, planes, o, out.label);
+  if (o.boundary_passes > 0 && planes.size() > 1) SettleBoundaries(cloud, nb, planes, o, out.label);
+  out.stats.curved_regions += DropCurvedPlanes(cloud, nr, o, out.label, planes);
+  FinalPlanes(cloud, o, planes, out);
   out.stats.final_planes = static_cast<long long>(out.planes.size());
   out.stats.final_discarded = std::count(out.label.begin(), out.label.end(), -1);
   out.stats.final_s = Since(t);
@@ -1003,39 +1035,27 @@ VoxelCloud ReduceToVoxels(const Cloud& cloud, double voxel_m) {
   return out;
 }
 
-Segmentation CarryToPoints(const Cloud& cloud, const VoxelCloud& voxels, const Segmentation& vs, const SegmentOptions& o) {
-  o.Check();
-  if (voxels.voxel_of.size() != cloud.size() || vs.label.size() != voxels.cloud.size())
-    throw std::invalid_argument("CarryToPoints: the voxels do not match the cloud or the segmentation");
-  Segmentation out;
-  out.success = vs.success;
-  out.message = vs.message;
-  out.stats = vs.stats;
-  const size_t n = cloud.size();
-  out.stats.points = static_cast<long long>(n);
-  out.initial_label.resize(n);
-  for (size_t i = 0; i < n; ++i)
-    out.initial_label[i] = vs.initial_label.empty() ? -1 : vs.initial_label[voxels.voxel_of[i]];
-  out.stats.initial_discarded = std::count(out.initial_label.begin(), out.initial_label.end(), -1);
-  out.label.assign(n, -1);
-  if (!vs.success) return out;
-  auto t = Clock::now();
-  const size_t planes = vs.planes.size();
-  std::vector<PlaneSums> sums(planes);
-  std::vector<Eigen::Vector3d> views(planes, Eigen::Vector3d::Zero());
-  // Per voxel the 26 around it (-1: empty), looked up once.
-  const size_t nv = voxels.cloud.size();
-  std::vector<std::array<int32_t, 26>> around(nv);
-  for (size_t v = 0; v < nv; ++v) {
+namespace {
+
+// Per voxel the 26 around it (-1: empty), looked up once.
+std::vector<std::array<int32_t, 26>> VoxelsAround(const VoxelCloud& voxels) {
+  std::vector<std::array<int32_t, 26>> around(voxels.cloud.size());
+  for (size_t v = 0; v < around.size(); ++v) {
     int k = 0;
     for (int dx = -1; dx <= 1; ++dx)
       for (int dy = -1; dy <= 1; ++dy)
         for (int dz = -1; dz <= 1; ++dz)
           if (dx || dy || dz) around[v][k++] = voxels.Find(voxels.cell[v] + Eigen::Vector3i(dx, dy, dz));
   }
-  // Per voxel, the planes of it and of the 26 voxels around it.
-  std::vector<std::array<int32_t, 4>> near(nv);
-  for (size_t v = 0; v < nv; ++v) {
+  return around;
+}
+
+// Each point takes the nearest of the planes of its voxel and the 26 around
+// it, within reassign_distance_m (else it is discarded).
+std::vector<int32_t> CarryNearest(const Cloud& cloud, const VoxelCloud& voxels, const Segmentation& vs,
+                                  const std::vector<std::array<int32_t, 26>>& around, const SegmentOptions& o) {
+  std::vector<std::array<int32_t, 4>> near(voxels.cloud.size());
+  for (size_t v = 0; v < near.size(); ++v) {
     auto& c = near[v];
     c.fill(-1);
     int found = 0;
@@ -1049,31 +1069,37 @@ Segmentation CarryToPoints(const Cloud& cloud, const VoxelCloud& voxels, const S
     for (int32_t w : around[v])
       if (w >= 0) add(vs.label[w]);
   }
-  for (size_t i = 0; i < n; ++i) {
-    int32_t best = -1;
+  std::vector<int32_t> label(cloud.size(), -1);
+  for (size_t i = 0; i < cloud.size(); ++i) {
     double best_d = o.reassign_distance_m;
     for (int32_t l : near[voxels.voxel_of[i]]) {
       if (l < 0) break;
       const double d = std::abs(vs.planes[l].Distance(cloud.points[i]));
-      if (d <= best_d) best_d = d, best = l;
+      if (d <= best_d) best_d = d, label[i] = l;
     }
-    out.label[i] = best;
   }
-  // Where two planes meet, the voxels across the crease hold points of both
-  // faces but carry one label, often the larger plane's for a voxel or two
-  // (their centroids lie between the faces): a point of the other face there
-  // may have no voxel of its own plane around it. Planes spread from the
-  // labels of the points: a point moves to a plane held by points of its
-  // own or the 26 neighbouring voxels that it lies closer to (a discarded
-  // one: within reassign_distance_m), one voxel further per pass.
-  // A point that fits its plane within the noise stays: at an inside corner
-  // the returns within a millimetre or two of the crease lie as close to
-  // either plane.
+  return label;
+}
+
+// Where two planes meet, the voxels across the crease hold points of both
+// faces but carry one label, often the larger plane's for a voxel or two
+// (their centroids lie between the faces): a point of the other face there
+// may have no voxel of its own plane around it. Planes spread from the
+// labels of the points: a point moves to a plane held by points of its
+// own or the 26 neighbouring voxels that it lies closer to (a discarded
+// one: within reassign_distance_m), one voxel further per pass.
+// A point that fits its plane within the noise stays: at an inside corner
+// the returns within a millimetre or two of the crease lie as close to
+// either plane.
+void SpreadAcrossCreases(const Cloud& cloud, const VoxelCloud& voxels, const Segmentation& vs,
+                         const std::vector<std::array<int32_t, 26>>& around, const SegmentOptions& o,
+                         std::vector<int32_t>& label) {
+  const size_t n = cloud.size(), planes = vs.planes.size(), nv = voxels.cloud.size();
   std::vector<double> sq(planes, 0.0), cnt(planes, 0.0);
   for (size_t i = 0; i < n; ++i)
-    if (out.label[i] >= 0) {
-      const double d = vs.planes[out.label[i]].Distance(cloud.points[i]);
-      sq[out.label[i]] += d * d, cnt[out.label[i]] += 1;
+    if (label[i] >= 0) {
+      const double d = vs.planes[label[i]].Distance(cloud.points[i]);
+      sq[label[i]] += d * d, cnt[label[i]] += 1;
     }
   std::vector<double> stay(planes);
   for (size_t k = 0; k < planes; ++k) stay[k] = 2.0 * std::sqrt(sq[k] / std::max(1.0, cnt[k]));
@@ -1082,7 +1108,7 @@ Segmentation CarryToPoints(const Cloud& cloud, const VoxelCloud& voxels, const S
   for (int pass = 0; pass < o.boundary_passes; ++pass) {
     for (auto& h : held) h.fill(-1);
     for (size_t i = 0; i < n; ++i) {
-      const int32_t l = out.label[i];
+      const int32_t l = label[i];
       if (l < 0) continue;
       auto& h = held[voxels.voxel_of[i]];
       for (auto& e : h) {
@@ -1109,10 +1135,10 @@ Segmentation CarryToPoints(const Cloud& cloud, const VoxelCloud& voxels, const S
       for (int32_t w : around[v])
         if (w >= 0) add_all(w);
     }
-    std::vector<int32_t> next = out.label;
+    std::vector<int32_t> next = label;
     size_t moved = 0;
     for (size_t i = 0; i < n; ++i) {
-      const int32_t l = out.label[i];
+      const int32_t l = label[i];
       double best_d = o.reassign_distance_m;
       if (l >= 0) {
         best_d = std::abs(vs.planes[l].Distance(cloud.points[i]));
@@ -1125,17 +1151,23 @@ Segmentation CarryToPoints(const Cloud& cloud, const VoxelCloud& voxels, const S
       }
       moved += next[i] != l;
     }
-    out.label.swap(next);
+    label.swap(next);
     if (!moved) break;
   }
+}
+
+// The planes refitted on the points they hold, ids by decreasing point
+// count as SegmentPlanes gives them; a plane left without points is dropped.
+void RefitOnPoints(const Cloud& cloud, size_t planes, const SegmentOptions& o, Segmentation& out) {
+  const size_t n = cloud.size();
+  std::vector<PlaneSums> sums(planes);
+  std::vector<Eigen::Vector3d> views(planes, Eigen::Vector3d::Zero());
   for (size_t i = 0; i < n; ++i) {
     const int32_t l = out.label[i];
     if (l < 0) continue;
     sums[l].Add(cloud.points[i]);
     views[l] += ViewOf(cloud, i);
   }
-  // Ids by decreasing point count, as SegmentPlanes gives them; a plane left
-  // without points is dropped.
   std::vector<int32_t> order;
   for (size_t k = 0; k < planes; ++k)
     if (sums[k].n >= 3) order.push_back(static_cast<int32_t>(k));
@@ -1144,14 +1176,37 @@ Segmentation CarryToPoints(const Cloud& cloud, const VoxelCloud& voxels, const S
   for (size_t k = 0; k < order.size(); ++k) rank[order[k]] = static_cast<int32_t>(k);
   for (auto& l : out.label)
     if (l >= 0) l = rank[l];
-  std::vector<std::vector<int32_t>> members(order.size());
-  for (size_t i = 0; i < n; ++i)
-    if (out.label[i] >= 0) members[out.label[i]].push_back(static_cast<int32_t>(i));
+  const std::vector<std::vector<int32_t>> members = MembersOf(out.label, order.size());
   for (size_t k = 0; k < order.size(); ++k) {
     const int32_t m = order[k];
     out.planes.push_back(FitPlane(sums[m], views[m] / static_cast<double>(std::max<long long>(1, sums[m].n))));
     out.area_m2.push_back(CoveredArea(cloud, members[k], out.planes.back(), o.occupation_cell_m));
   }
+}
+
+}  // namespace
+
+Segmentation CarryToPoints(const Cloud& cloud, const VoxelCloud& voxels, const Segmentation& vs, const SegmentOptions& o) {
+  o.Check();
+  if (voxels.voxel_of.size() != cloud.size() || vs.label.size() != voxels.cloud.size())
+    throw std::invalid_argument("CarryToPoints: the voxels do not match the cloud or the segmentation");
+  Segmentation out;
+  out.success = vs.success;
+  out.message = vs.message;
+  out.stats = vs.stats;
+  const size_t n = cloud.size();
+  out.stats.points = static_cast<long long>(n);
+  out.initial_label.resize(n);
+  for (size_t i = 0; i < n; ++i)
+    out.initial_label[i] = vs.initial_label.empty() ? -1 : vs.initial_label[voxels.voxel_of[i]];
+  out.stats.initial_discarded = std::count(out.initial_label.begin(), out.initial_label.end(), -1);
+  out.label.assign(n, -1);
+  if (!vs.success) return out;
+  const auto t = Clock::now();
+  const std::vector<std::array<int32_t, 26>> around = VoxelsAround(voxels);
+  out.label = CarryNearest(cloud, voxels, vs, around, o);
+  SpreadAcrossCreases(cloud, voxels, vs, around, o, out.label);
+  RefitOnPoints(cloud, vs.planes.size(), o, out);
   out.stats.final_planes = static_cast<long long>(out.planes.size());
   out.stats.final_discarded = std::count(out.label.begin(), out.label.end(), -1);
   out.stats.final_s += Since(t);
