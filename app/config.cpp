@@ -319,17 +319,25 @@ void ApplySetting(Options& o, const std::string& kv, unsigned scope) {
   k->set(o, value);
 }
 
-void ApplyConfigFile(Options& o, const std::filesystem::path& path, unsigned scope) {
-  const std::string text = ReadWholeFile(path);
+void ApplyConfigText(Options& o, const std::string& text, const std::string& file, unsigned scope) {
   YAML::Node root;
   try {
     root = YAML::Load(text);
   } catch (const YAML::Exception& e) {
-    throw InputError::AtLine(path.string(), e.mark.line + 1, "invalid YAML: " + e.msg);
+    throw InputError::AtLine(file, e.mark.line + 1, "invalid YAML: " + e.msg);
   }
   if (root.IsNull()) return;
-  if (!root.IsMap()) throw InputError::AtLine(path.string(), 1, "a config file is a mapping of settings");
-  ApplyYaml(o, root, "", path.string(), scope);
+  if (!root.IsMap()) throw InputError::AtLine(file, 1, "a config file is a mapping of settings");
+  try {
+    ApplyYaml(o, root, "", file, scope);
+  } catch (const YAML::Exception& e) {
+    // A key or a list item that is not a plain value ("? [a, b]: 1", "k: [[1, 2]]").
+    throw InputError::AtLine(file, e.mark.line + 1, "expected names and values: " + e.msg);
+  }
+}
+
+void ApplyConfigFile(Options& o, const std::filesystem::path& path, unsigned scope) {
+  ApplyConfigText(o, ReadWholeFile(path), path.string(), scope);
 }
 
 nlohmann::json EffectiveConfig(const Options& o, unsigned scope) {

@@ -39,6 +39,8 @@ void ApplySetting(Options& options, const std::string& key_equals_value, unsigne
 
 // A YAML file of nested maps (laser: {fov_deg: 100}); throws InputError with line numbers.
 void ApplyConfigFile(Options& options, const std::filesystem::path& path, unsigned scope);
+// The same from the file's text (`file` names it in messages).
+void ApplyConfigText(Options& options, const std::string& text, const std::string& file, unsigned scope);
 
 // Every key of `scope` with its effective value.
 nlohmann::json EffectiveConfig(const Options& options, unsigned scope);

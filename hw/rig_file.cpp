@@ -20,20 +20,25 @@ namespace {
 constexpr double kDeg = std::numbers::pi / 180.0;
 
 // YAML (or JSON, which is YAML) to JSON: numbers and booleans where the
-// scalar reads as one, so JsonIn's messages name the field.
-json YamlToJson(const YAML::Node& n) {
+// scalar reads as one, so JsonIn's messages name the field. A key that is
+// not a scalar (YAML's "? [a, b]: x") is an InputError at its line.
+json YamlToJson(const YAML::Node& n, const std::string& file) {
   if (n.IsMap()) {
     json o = json::object();
-    for (const auto& kv : n) o[kv.first.as<std::string>()] = YamlToJson(kv.second);
+    for (const auto& kv : n) {
+      if (!kv.first.IsScalar())
+        throw InputError::AtLine(file, kv.first.Mark().line + 1, "a mapping's keys must be names, not lists or mappings");
+      o[kv.first.Scalar()] = YamlToJson(kv.second, file);
+    }
     return o;
   }
   if (n.IsSequence()) {
     json a = json::array();
-    for (const auto& v : n) a.push_back(YamlToJson(v));
+    for (const auto& v : n) a.push_back(YamlToJson(v, file));
     return a;
   }
-  if (n.IsNull()) return nullptr;
-  const std::string s = n.as<std::string>();
+  if (n.IsNull() || !n.IsScalar()) return nullptr;
+  const std::string s = n.Scalar();
   if (s == "true") return true;
   if (s == "false") return false;
   long long i = 0;
@@ -67,7 +72,7 @@ RigFile ParseRigFile(const std::string& text, const std::string& file, const fs:
   } catch (const YAML::Exception& e) {
     throw InputError::AtLine(r.file, e.mark.line + 1, std::string("invalid YAML: ") + e.msg);
   }
-  const json j = YamlToJson(root);
+  const json j = YamlToJson(root, r.file);
   const JsonIn in(j, r.file);
   if (!j.is_object()) in.Fail("a rig file is a mapping with envrecon_rig, scanner, tilt, stations");
   if (in["envrecon_rig"].Int(0, 100) != 1) in["envrecon_rig"].Fail("rig file version 1 expected");

@@ -97,6 +97,11 @@ TEST(Cli, BadInputGetsOneClearLineAndANonzeroExit) {
   r = RunCli("simulate " + (tmp / "ok.yaml").string() + " -o " + (tmp / "o").string() + " --config " + (tmp / "cfg.yaml").string());
   EXPECT_EQ(r.code, 1);
   EXPECT_NE(r.out.find("cfg.yaml:3: unknown setting 'laser.typo_key'"), std::string::npos) << r.out;
+  // A key that is a list is refused at its line, not an unexplained YAML exception.
+  WriteFile(tmp / "cfg.yaml", "laser:\n  ? [a, b]\n  : 3\n");
+  r = RunCli("simulate " + (tmp / "ok.yaml").string() + " -o " + (tmp / "o").string() + " --config " + (tmp / "cfg.yaml").string());
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find("cfg.yaml:2: expected names and values"), std::string::npos) << r.out;
 }
 
 TEST(Cli, HelpExplainsEveryCommandAndSetting) {
