@@ -70,7 +70,7 @@ int RunAcquire(const AcquireArgs& a) {
               {"complete", x.complete}, {"seconds", x.report.seconds},
               {"drivers", {{"scanner", Counters(x.scanner)}, {"tilt", Counters(x.tilt)}}}};
   if (x.ptu) run["drivers"]["ptu"] = Counters(*x.ptu);
-  WriteFileAtomic(req.dir / "run.json", run.dump(2) + "\n");
+  WriteFileAtomic(req.dir / "run.json", RunJsonText(run));
   const Station& st = ds.stations[x.station];
   const bool lms = rig.scanner_protocol == "lms2xx";
   std::printf("%s %s: station %s, %zu lines, %zu photographs in %.1f s (scanner: %ld retries, %ld recoveries)\n",

@@ -59,6 +59,8 @@ void AddSimulation(json& run, const sim::SimulationRun& s) {
 
 }  // namespace
 
+std::string RunJsonText(const json& run) { return run.dump(2, ' ', false, json::error_handler_t::replace) + "\n"; }
+
 ProgressFn MakeProgress(bool quiet) {
   if (quiet) return {};
   const bool tty = ::isatty(2) != 0;
@@ -92,7 +94,7 @@ int RunSimulate(const CommonArgs& args) {
                                                     std::string("envrecon ") + Version() + " simulate", MakeProgress(args.quiet));
   json run = Provenance("simulate", args, options, kSimulation);
   AddSimulation(run, s);
-  WriteFileAtomic(args.out / "run.json", run.dump(2) + "\n");
+  WriteFileAtomic(args.out / "run.json", RunJsonText(run));
   const sim::SimStats& st = s.result.stats;
   std::printf("wrote %s: %zu stations, %lld beams, %s returns; ray casting %.3f s (%.1f M rays/s per core)\n",
               args.out.string().c_str(), s.result.dataset.stations.size(), st.beams, Pct(double(st.returns), double(st.beams)).c_str(),
@@ -108,7 +110,7 @@ int RunReconstruct(const CommonArgs& args) {
   if (!r.success) throw InputError("reconstruction failed: " + r.message);
   PrepareOutputDir(args.out);
   WriteReconstruction(r, args.out);
-  WriteFileAtomic(args.out / "run.json", Provenance("reconstruct", args, options, kReconstruction).dump(2) + "\n");
+  WriteFileAtomic(args.out / "run.json", RunJsonText(Provenance("reconstruct", args, options, kReconstruction)));
   const SegmentStats& s = r.segmentation.stats;
   size_t regions = 0;
   for (const auto& pr : r.regions) regions += pr.regions.size();
@@ -155,7 +157,7 @@ int RunExperiment(const CommonArgs& args) {
   hooks.dataset_written = [&](const sim::SimulationRun& s) {
     json run = Provenance("run", args, options, kSimulation | kReconstruction);
     AddSimulation(run, s);
-    WriteFileAtomic(args.out / "run.json", run.dump(2) + "\n");
+    WriteFileAtomic(args.out / "run.json", RunJsonText(run));
   };
   eval::RunExperiment(scene, o, args.out, hooks);
   std::printf("results: %s (report.md, metrics.json, run.json; dataset manifest.json)\n", args.out.string().c_str());

@@ -7,6 +7,8 @@
 #include <string>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
 #include "app/config.h"
 #include "sim/scene_generate.h"
 
@@ -24,6 +26,10 @@ struct CommonArgs {
 // Options from defaults, then the config file, then --set (later wins);
 // only settings of `scope` (app/config.h) are accepted.
 Options BuildOptions(const CommonArgs& args, unsigned scope);
+
+// run.json's text: its arguments as given, bytes that are not UTF-8 (a
+// path on a disk of another locale) replaced rather than refused.
+std::string RunJsonText(const nlohmann::json& run);
 
 // The progress line on stderr (none when quiet).
 ProgressFn MakeProgress(bool quiet);

@@ -104,8 +104,8 @@ void BM_WholeReconstruct(benchmark::State& state) {
   ReconOptions o;
   o.threads = static_cast<int>(state.range(0));
   for (auto _ : state) {
-    const Cloud cloud = AssembleCloud(Sweep());
-    benchmark::DoNotOptimize(ReconstructCloud(cloud, o).segmentation.label.data());
+    // The assembled cloud moves into the reconstruction (no copy).
+    benchmark::DoNotOptimize(ReconstructCloud(AssembleCloud(Sweep()), o).segmentation.label.data());
   }
 }
 BENCHMARK(BM_WholeReconstruct)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();

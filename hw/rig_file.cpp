@@ -9,6 +9,7 @@
 
 #include "recon/base/error.h"
 #include "recon/base/json_io.h"
+#include "recon/base/text_io.h"
 #include "recon/data/dataset.h"
 
 namespace envrecon::hw {
@@ -28,6 +29,7 @@ json YamlToJson(const YAML::Node& n, const std::string& file) {
     for (const auto& kv : n) {
       if (!kv.first.IsScalar())
         throw InputError::AtLine(file, kv.first.Mark().line + 1, "a mapping's keys must be names, not lists or mappings");
+      if (!IsValidUtf8(kv.first.Scalar())) throw InputError::AtLine(file, kv.first.Mark().line + 1, "a key is not UTF-8 text");
       o[kv.first.Scalar()] = YamlToJson(kv.second, file);
     }
     return o;
@@ -39,6 +41,7 @@ json YamlToJson(const YAML::Node& n, const std::string& file) {
   }
   if (n.IsNull() || !n.IsScalar()) return nullptr;
   const std::string s = n.Scalar();
+  if (!IsValidUtf8(s)) throw InputError::AtLine(file, n.Mark().line + 1, "a value is not UTF-8 text");
   if (s == "true") return true;
   if (s == "false") return false;
   long long i = 0;

@@ -83,4 +83,36 @@ void TextCursor::ExpectEndOfLine() {
 
 void TextCursor::Fail(const std::string& message) const { throw InputError::AtLine(file_, line_no_, message); }
 
+bool IsValidUtf8(std::string_view text) {
+  size_t i = 0;
+  const size_t n = text.size();
+  while (i < n) {
+    const auto c = static_cast<unsigned char>(text[i]);
+    if (c < 0x80) {
+      ++i;
+      continue;
+    }
+    // The sequence's length and the range of its second byte (RFC 3629, sec. 4).
+    int len = 0;
+    unsigned char lo = 0x80, hi = 0xBF;
+    if (c >= 0xC2 && c <= 0xDF) len = 2;
+    else if (c == 0xE0) len = 3, lo = 0xA0;
+    else if ((c >= 0xE1 && c <= 0xEC) || c == 0xEE || c == 0xEF) len = 3;
+    else if (c == 0xED) len = 3, hi = 0x9F;  // no surrogates
+    else if (c == 0xF0) len = 4, lo = 0x90;
+    else if (c >= 0xF1 && c <= 0xF3) len = 4;
+    else if (c == 0xF4) len = 4, hi = 0x8F;  // nothing beyond U+10FFFF
+    else return false;
+    if (i + static_cast<size_t>(len) > n) return false;
+    const auto c1 = static_cast<unsigned char>(text[i + 1]);
+    if (c1 < lo || c1 > hi) return false;
+    for (int k = 2; k < len; ++k) {
+      const auto ck = static_cast<unsigned char>(text[i + static_cast<size_t>(k)]);
+      if (ck < 0x80 || ck > 0xBF) return false;
+    }
+    i += static_cast<size_t>(len);
+  }
+  return true;
+}
+
 }  // namespace envrecon

@@ -15,6 +15,10 @@ std::string FormatDouble(double v);
 void AppendDouble(std::string& out, double v);
 void AppendInt(std::string& out, long long v);
 
+// Whether `text` is well-formed UTF-8 (RFC 3629: no overlong forms, no
+// surrogates, nothing beyond U+10FFFF): text that JSON can carry.
+bool IsValidUtf8(std::string_view text);
+
 // Splits a whole file into lines and the tokens of one line, reporting
 // failures as "file:line: ...". Lines starting with '#' are comments.
 class TextCursor {

@@ -94,6 +94,8 @@ TEST(RigFile, BadFilesAreRefusedNamingWhere) {
   // The fuzzer's find: a key that is a list ("? - ...") was an uncaught
   // YAML exception; it is an error at its line.
   refused("envrecon_rig: 1\nstations:\n ? - {name: a}\n", "rig.yaml:3: a mapping's keys must be names");
+  // ... and a byte that is not UTF-8 text, which JSON cannot carry.
+  refused(head + "stations: [{name: a}]\nsettings: {tilt.steps: [\x9e]}\n", "rig.yaml:5: a value is not UTF-8 text");
 }
 
 }  // namespace
