@@ -33,12 +33,7 @@ using test::WriteFile;
 using Result = test::CliResult;
 using test::RunCli;
 
-const std::string kSmallScene =
-    "envrecon_scene: 1\nname: small\nmaterials:\n  - {name: m, reflectivity: 0.6}\nobjects:\n"
-    "  - {type: polygon, name: floor, material: m, vertices: [[-1, -2, 0], [6, -2, 0], [6, 2, 0], [-1, 2, 0]]}\n"
-    "  - {type: polygon, name: front, material: m, vertices: [[5, -2, 0], [5, 2, 0], [5, 2, 3], [5, -2, 3]]}\n"
-    "  - {type: cylinder, name: post, material: m, base: [3, 1, 0], radius: 0.1, height: 1.5}\n"
-    "stations:\n  - {name: a, position: [0, 0, 0]}\n  - {name: b, position: [1, 0, 0], yaw_deg: 10}\n";
+using test::kSmallScene;
 
 TEST(Cli, SimulateWritesADatasetThatReadsBackWithItsProvenance) {
   TempDir tmp;
