@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <limits>
 #include <numbers>
 #include <sstream>
 
@@ -47,11 +48,17 @@ Eigen::Vector3d ParseVec3(const std::string& key, const std::string& text) {
 }
 
 // A value in the user's units as a person would write it: 15 significant
-// digits, so 86 deg stored as radians reads 86, not 85.99999999999999.
-double AsWritten(double v) {
+// digits (86 deg stored in radians reads 86, not 85.99999999999999) where
+// that text, set again, gives the stored value to a few ulps; all 17 where
+// it would not (1/75 s is 13.333333333333334 ms, not 13.3333333333333), so
+// an effective configuration set again is the configuration that ran.
+double AsWritten(double stored, double scale) {
+  const double v = stored / scale;
   char buf[32];
   std::snprintf(buf, sizeof buf, "%.15g", v);
-  return std::strtod(buf, nullptr);
+  const double short_form = std::strtod(buf, nullptr);
+  const double back = short_form * scale;
+  return std::abs(back - stored) <= 4 * std::numeric_limits<double>::epsilon() * std::abs(stored) ? short_form : v;
 }
 
 // Key builders over an accessor `member(options) -> field&` (const or not).
@@ -60,7 +67,7 @@ template <typename Get>
 ConfigKey Scaled(std::string key, std::string help, Get member, double scale) {
   return {key, std::move(help), 0,
           [=](Options& o, const std::string& v) { member(o) = ParseNumber(key, v) * scale; },
-          [=](const Options& o) { return nlohmann::json(AsWritten(member(o) / scale)); }};
+          [=](const Options& o) { return nlohmann::json(AsWritten(member(o), scale)); }};
 }
 
 template <typename Get>
