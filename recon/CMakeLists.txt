@@ -40,3 +40,11 @@ set_source_files_properties(base/module.cpp PROPERTIES COMPILE_DEFINITIONS
 envrecon_module(envrecon_image SOURCES io/image_module.cpp DEPS OpenImageIO::OpenImageIO)
 add_dependencies(envrecon_recon envrecon_image)
 set_source_files_properties(io/image_io.cpp PROPERTIES COMPILE_DEFINITIONS "ENVRECON_IMAGE_MODULE=\"$<TARGET_FILE:envrecon_image>\"")
+if(ENVRECON_SANITIZE)
+  # The sanitizer build links OpenImageIO at start too (as sim/ does OSMesa):
+  # loaded by the module after threads had run, its libraries' thread-local
+  # storage (Boost's thread_specific_ptr, glib) made LeakSanitizer's tracer
+  # die of a segfault scanning TLS at the exit of `envrecon evaluate`
+  # (Acquire.ThroughTheEmulatorsEqualsTheSimulatorAndScoresTheSame).
+  target_link_libraries(envrecon_recon PRIVATE OpenImageIO::OpenImageIO)
+endif()
