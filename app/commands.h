@@ -21,6 +21,7 @@ struct CommonArgs {
   std::vector<std::string> settings; // --set key=value, in order
   std::string config_file;           // --config
   bool quiet = false;
+  bool allow_partial = false;        // reconstruct: take a station still being acquired
 };
 
 // Options from defaults, then the config file, then --set (later wins);
@@ -36,10 +37,11 @@ ProgressFn MakeProgress(bool quiet);
 
 int RunSimulate(const CommonArgs& args);
 int RunReconstruct(const CommonArgs& args);     // input: a dataset directory or a point-cloud file
-int RunEvaluate(const std::string& dataset, const std::string& recon_dir, const std::filesystem::path& out, bool quiet);
+int RunEvaluate(const std::string& dataset, const std::string& recon_dir, const std::filesystem::path& out, bool quiet,
+                bool allow_partial);
 int RunExperiment(const CommonArgs& args);      // `envrecon run`: simulate, reconstruct, evaluate, report
-int RunSceneGenerate(const sim::CorridorSpec& spec, uint64_t seed, const std::filesystem::path& out);
-int RunSceneCheck(const std::string& path);
+int RunSceneGenerate(const sim::CorridorSpec& spec, uint64_t seed, const std::filesystem::path& out, bool quiet);
+int RunSceneCheck(const std::string& path, bool quiet);
 
 struct CalibrateArgs {
   std::vector<std::string> points;   // control-point files (xw yw zw Xf Yf), one per view

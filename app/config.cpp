@@ -2,6 +2,7 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <cctype>
 #include <charconv>
 #include <cmath>
 #include <cstdio>
@@ -18,11 +19,14 @@ namespace {
 
 constexpr double kDeg = std::numbers::pi / 180.0;
 
+// Numbers a setting can mean: finite and within 1e15 (a larger one is a
+// slip of the keyboard, and would overflow where it is squared).
 double ParseNumber(const std::string& key, const std::string& text) {
   double v = 0;
   auto res = std::from_chars(text.data(), text.data() + text.size(), v);
   if (text.empty() || res.ec != std::errc() || res.ptr != text.data() + text.size() || !std::isfinite(v))
     throw OptionError(key + ": expected a number, got '" + text + "'");
+  if (std::abs(v) > 1e15) throw OptionError(key + ": " + text + " is beyond any meaningful value (at most 1e15)");
   return v;
 }
 
@@ -324,6 +328,48 @@ void ApplySetting(Options& o, const std::string& kv, unsigned scope) {
   if (!(k->scope & scope))
     throw OptionError("--set: '" + key + "' is a " + ScopeNames(k->scope) + " setting, not one of this command");
   k->set(o, value);
+}
+
+namespace {
+
+// The option structs' own name of a key's member, where it stores another
+// unit than the user gives ("laser.noise_sigma_mm" is laser.noise_sigma_m).
+std::string MemberName(const std::string& key) {
+  static const std::pair<const char*, const char*> kUnits[] = {
+      {"_deg_s2", "_rad_s2"}, {"_deg_s", "_rad_s"}, {"_deg", "_rad"}, {"_mm", "_m"}, {"_cm", "_m"}, {"_ms", "_s"}};
+  for (const auto& [user, member] : kUnits) {
+    const std::string u(user);
+    if (key.size() > u.size() && key.compare(key.size() - u.size(), u.size(), u) == 0)
+      return key.substr(0, key.size() - u.size()) + member;
+  }
+  return key;
+}
+
+// A message of the option structs' Check() in the keys the user types.
+std::string InUserKeys(std::string message) {
+  for (const ConfigKey& k : ConfigKeys()) {
+    const std::string member = MemberName(k.key);
+    if (member == k.key) continue;
+    for (size_t at = message.find(member); at != std::string::npos; at = message.find(member, at + k.key.size())) {
+      const size_t end = at + member.size();
+      const bool word_end = end == message.size() || !(std::isalnum(static_cast<unsigned char>(message[end])) || message[end] == '_');
+      const bool word_start = at == 0 || !(std::isalnum(static_cast<unsigned char>(message[at - 1])) || message[at - 1] == '_' || message[at - 1] == '.');
+      if (word_start && word_end) message.replace(at, member.size(), k.key);
+      else at += 1;
+    }
+  }
+  return message;
+}
+
+}  // namespace
+
+void CheckOptions(const Options& o, unsigned scope) {
+  try {
+    if (scope & kSimulation) o.sim.Check();
+    if (scope & kReconstruction) o.recon.Check();
+  } catch (const OptionError& e) {
+    throw OptionError(InUserKeys(e.what()));
+  }
 }
 
 void ApplyConfigText(Options& o, const std::string& text, const std::string& file, unsigned scope) {

@@ -42,6 +42,10 @@ void ApplyConfigFile(Options& options, const std::filesystem::path& path, unsign
 // The same from the file's text (`file` names it in messages).
 void ApplyConfigText(Options& options, const std::string& text, const std::string& file, unsigned scope);
 
+// The option structs' Check() of `scope`, its OptionError naming the keys
+// the user types (laser.noise_sigma_mm, not the member laser.noise_sigma_m).
+void CheckOptions(const Options& options, unsigned scope);
+
 // Every key of `scope` with its effective value.
 nlohmann::json EffectiveConfig(const Options& options, unsigned scope);
 

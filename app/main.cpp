@@ -8,6 +8,8 @@
 
 #include "app/commands.h"
 #include "app/config.h"
+#include "hw/drivers.h"
+#include "hw/transport.h"
 #include "sim/scene_io.h"
 #include "recon/base/error.h"
 #include "recon/base/log.h"
@@ -20,12 +22,22 @@ using envrecon::app::CommonArgs;
 // The options every pipeline command shares; `scope` picks the settings it takes.
 void AddCommonArgs(CLI::App* cmd, CommonArgs& a, unsigned scope) {
   if (scope & envrecon::app::kSimulation)
-    cmd->add_option("--seed", a.seed, "seed of every random draw (noise, dropouts, encoder)")->capture_default_str();
+    cmd->add_option("--seed", a.seed, "seed of every random draw (noise, dropouts, encoder)")
+        ->check(CLI::NonNegativeNumber)
+        ->capture_default_str();
   cmd->add_option("--set", a.settings, "KEY=VALUE setting, repeatable (keys listed below)")->take_all();
   cmd->add_option("--config", a.config_file, "YAML file of settings (nested keys); --set overrides it")->check(CLI::ExistingFile);
   cmd->add_flag("-q,--quiet", a.quiet, "no progress display");
   cmd->footer(envrecon::app::ConfigKeysHelp(scope));
 }
+
+// The exit codes of every command (README, `envrecon --help`).
+constexpr int kExitOk = 0, kExitInput = 1, kExitUsage = 2, kExitDevice = 3;  // 130: interrupted (acquire)
+constexpr const char* kExitCodes =
+    "Exit codes: 0 done; 1 bad input or data (a file, a dataset, a scene: the message names it and where); "
+    "2 bad usage or settings (an option, a --set key or value, a config file's setting); "
+    "3 a device failed (acquire, emulate: the message names the device and the command); "
+    "130 interrupted (Ctrl-C or SIGTERM during acquire: the dataset is valid up to its last line, --resume continues).";
 
 // A subcommand and what runs it once it is parsed.
 struct Command {
@@ -55,6 +67,7 @@ Command Reconstruct(CLI::App& app) {
       ->check(CLI::ExistingPath);
   AddCommonArgs(cmd, *a, kReconstruction);
   cmd->add_option("-o,--output", a->out, "output directory")->required();
+  cmd->add_flag("--allow-partial", a->allow_partial, "reconstruct a station still being acquired as it is (else refused)");
   return {cmd, [a] { return envrecon::app::RunReconstruct(*a); }};
 }
 
@@ -62,7 +75,7 @@ Command Reconstruct(CLI::App& app) {
 Command Evaluate(CLI::App& app) {
   struct Args {
     std::string dataset, recon, out;
-    bool quiet = false;
+    bool quiet = false, allow_partial = false;
   };
   auto a = std::make_shared<Args>();
   auto* cmd = app.add_subcommand("evaluate", "score a reconstruction against its dataset's ground truth: metrics.json");
@@ -70,7 +83,8 @@ Command Evaluate(CLI::App& app) {
   cmd->add_option("recon", a->recon, "directory written by envrecon reconstruct")->required()->check(CLI::ExistingDirectory);
   cmd->add_option("-o,--output", a->out, "output directory")->required();
   cmd->add_flag("-q,--quiet", a->quiet, "no summary lines");
-  return {cmd, [a] { return envrecon::app::RunEvaluate(a->dataset, a->recon, a->out, a->quiet); }};
+  cmd->add_flag("--allow-partial", a->allow_partial, "score a dataset with a station still being acquired (else refused)");
+  return {cmd, [a] { return envrecon::app::RunEvaluate(a->dataset, a->recon, a->out, a->quiet, a->allow_partial); }};
 }
 
 // envrecon run [SCENE] [-o DIR]: the reference experiment
@@ -213,12 +227,13 @@ std::vector<Command> Scene(CLI::App& app) {
     envrecon::sim::CorridorSpec spec;
     uint64_t seed = 1;
     std::string out, check_path;
+    bool quiet = false;
   };
   auto a = std::make_shared<Args>();
   auto* scene = app.add_subcommand("scene", "scene tools");
   scene->require_subcommand(1);
   auto* generate = scene->add_subcommand("generate", "write a random corridor scene for sweeps");
-  generate->add_option("--seed", a->seed, "seed of the random layout")->required();
+  generate->add_option("--seed", a->seed, "seed of the random layout")->required()->check(CLI::NonNegativeNumber);
   generate->add_option("-o,--output", a->out, "scene file to write")->required();
   generate->add_option("--length", a->spec.length_m, "corridor length, m")->capture_default_str();
   generate->add_option("--width", a->spec.width_m, "corridor width, m")->capture_default_str();
@@ -231,10 +246,12 @@ std::vector<Command> Scene(CLI::App& app) {
   generate->add_option("--recess-depth", a->spec.recess_depth_m, "door recess depth, m")->capture_default_str();
   generate->add_option("--station-spacing", a->spec.station_spacing_m, "distance between the two stations, m (0: one)")
       ->capture_default_str();
+  generate->add_flag("-q,--quiet", a->quiet, "no summary line");
   auto* check = scene->add_subcommand("check", "read a scene and list its ground-truth planes");
   check->add_option("scene", a->check_path, "scene file (default: the embedded cartif corridor)");
-  return {{generate, [a] { return envrecon::app::RunSceneGenerate(a->spec, a->seed, a->out); }},
-          {check, [a] { return envrecon::app::RunSceneCheck(a->check_path); }}};
+  check->add_flag("-q,--quiet", a->quiet, "no listing: the exit code says whether the scene is good");
+  return {{generate, [a] { return envrecon::app::RunSceneGenerate(a->spec, a->seed, a->out, a->quiet); }},
+          {check, [a] { return envrecon::app::RunSceneCheck(a->check_path, a->quiet); }}};
 }
 
 }  // namespace
@@ -251,23 +268,32 @@ int main(int argc, char** argv) {
   std::vector<Command> commands = {Simulate(app), Reconstruct(app), Evaluate(app), Run(app), Calibrate(app),
                                    Target(app), Decode(app), Acquire(app), Emulate(app)};
   for (Command& c : Scene(app)) commands.push_back(std::move(c));
+  app.footer(kExitCodes);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    return app.exit(e);
+    // --help and --version are not errors; every other word the parser
+    // refuses is bad usage.
+    return app.exit(e) == 0 ? kExitOk : kExitUsage;
   }
   try {
     for (const Command& c : commands)
       if (c.cmd->parsed()) return c.run();
   } catch (const envrecon::InputError& e) {
     std::fprintf(stderr, "envrecon: error: %s\n", e.what());
-    return 1;
+    return kExitInput;
   } catch (const envrecon::OptionError& e) {
     std::fprintf(stderr, "envrecon: error: %s\n", e.what());
-    return 2;
+    return kExitUsage;
+  } catch (const envrecon::hw::DeviceError& e) {
+    std::fprintf(stderr, "envrecon: error: %s\n", e.what());
+    return kExitDevice;
+  } catch (const envrecon::hw::TransportError& e) {
+    std::fprintf(stderr, "envrecon: error: %s\n", e.what());
+    return kExitDevice;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "envrecon: error: %s\n", e.what());
-    return 1;
+    return kExitInput;
   }
-  return 0;
+  return kExitOk;
 }

@@ -234,13 +234,20 @@ StationSpec ParseStation(const Node& n) {
 
 }  // namespace
 
+constexpr double kMaxSceneCoordinate = 1e6;  // m
+
 void CheckPolygon(const std::vector<Eigen::Vector3d>& v, const std::string& file, long line) {
   auto fail = [&](const std::string& m) { throw InputError::AtLine(file, line, "polygon: " + m); };
   if (v.size() < 3) fail("needs at least 3 vertices, has " + std::to_string(v.size()));
+  // Within a million metres: a scene's coordinates (a larger one overflows
+  // the area below and leaves a plane without a normal).
+  for (size_t i = 0; i < v.size(); ++i)
+    if (!v[i].allFinite() || v[i].cwiseAbs().maxCoeff() > kMaxSceneCoordinate)
+      fail("vertex " + std::to_string(i) + " is not a finite coordinate within 1e6 m");
   Eigen::Vector3d n = Eigen::Vector3d::Zero();
   for (size_t i = 0; i < v.size(); ++i) n += v[i].cross(v[(i + 1) % v.size()]);
   const double area = 0.5 * n.norm();
-  if (area < 1e-8) fail("has no area (collinear or repeated vertices)");
+  if (!(area >= 1e-8)) fail("has no area (collinear or repeated vertices)");
   n.normalize();
   const double d = n.dot(v[0]);
   for (size_t i = 0; i < v.size(); ++i)

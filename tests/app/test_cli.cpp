@@ -3,6 +3,7 @@
 #include <sys/wait.h>
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <array>
 #include <numbers>
 #include <sstream>
@@ -79,7 +80,28 @@ TEST(Cli, BadInputGetsOneClearLineAndANonzeroExit) {
   EXPECT_EQ(r.code, 2);
   EXPECT_NE(r.out.find("tilt.steps: expected an integer"), std::string::npos) << r.out;
   r = RunCli("simulate " + (tmp / "missing.yaml").string() + " -o " + (tmp / "o").string());
-  EXPECT_NE(r.code, 0);
+  EXPECT_EQ(r.code, 1);  // a file that is not there is bad input, named
+  EXPECT_NE(r.out.find("missing.yaml"), std::string::npos) << r.out;
+  // A value the option structs refuse is named by the key the user typed.
+  r = RunCli("simulate " + (tmp / "ok.yaml").string() + " -o " + (tmp / "o").string() + " --set laser.noise_sigma_mm=-1");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.out.find("laser.noise_sigma_mm must be"), std::string::npos) << r.out;
+  EXPECT_EQ(r.out.find("laser.noise_sigma_m "), std::string::npos) << r.out;
+  r = RunCli("simulate " + (tmp / "ok.yaml").string() + " -o " + (tmp / "o").string() + " --set laser.noise_sigma_mm=1e300");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.out.find("beyond any meaningful value"), std::string::npos) << r.out;
+  // A negative seed is refused, not taken as 2^64 - 1.
+  r = RunCli("simulate " + (tmp / "ok.yaml").string() + " -o " + (tmp / "o").string() + " --seed -1");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.out.find("--seed"), std::string::npos) << r.out;
+  EXPECT_EQ(RunCli("scene generate --seed -3 -o " + (tmp / "g.yaml").string()).code, 2);
+  // An option the parser does not know: 2, with its message (not the parser's own code).
+  EXPECT_EQ(RunCli("reconstruct --frobnicate").code, 2);
+  // Every command takes -q.
+  for (const char* cmd : {"simulate", "reconstruct", "evaluate", "run", "calibrate", "target", "decode", "acquire", "emulate",
+                          "scene generate", "scene check"})
+    EXPECT_NE(RunCli(std::string(cmd) + " --help").out.find("-q,--quiet"), std::string::npos) << cmd;
+  EXPECT_NE(RunCli("--help").out.find("Exit codes: 0 done; 1 bad input"), std::string::npos);
 
   // A folder with someone else's files is never written into.
   WriteFile(tmp / "theirs" / "notes.txt", "keep me");
@@ -452,6 +474,29 @@ TEST(Cli, DecodePrintsTheScanLinesOfRealCaptures) {
   EXPECT_NE(r.out.find("text.txt: no scan lines found"), std::string::npos) << r.out;
   r = RunCli("decode " + (tmp / "text.txt").string() + " --measuring-mode 9");
   EXPECT_EQ(r.code, 2);
+  // -o onto a folder: refused before any work, nothing left behind.
+  std::filesystem::create_directories(tmp / "outdir");
+  r = RunCli("decode " + sick + "cola_b_lmdscandata.pcapng -o " + (tmp / "outdir").string());
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.out.find("is a directory"), std::string::npos) << r.out;
+  EXPECT_TRUE(std::filesystem::is_empty(tmp / "outdir"));
+  EXPECT_FALSE(std::filesystem::exists((tmp / "outdir").string() + ".tmp"));
+  // A capture cut short: every frame before the cut, and the cut reported.
+  const std::string whole = ReadFile(sick + "cola_b_lmdscandata.pcapng");
+  WriteFile(tmp / "cut.pcapng", whole.substr(0, whole.size() - 10));
+  r = RunCli("decode " + (tmp / "cut.pcapng").string() + " -q -o " + (tmp / "cut.csv").string());
+  EXPECT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("the capture is cut short at byte"), std::string::npos) << r.out;
+  const std::string cut_csv = ReadFile(tmp / "cut.csv");
+  EXPECT_GE(std::count(cut_csv.begin(), cut_csv.end(), '\n'), 16);  // the header and 15 or 16 lines
+  // Random bytes named .pcd: the message quotes them escaped, not raw.
+  std::string noise(64, '\0');
+  for (size_t k = 0; k < noise.size(); ++k) noise[k] = static_cast<char>(0x80 + (k * 37) % 120);
+  WriteFile(tmp / "noise.pcd", noise);
+  r = RunCli("reconstruct " + (tmp / "noise.pcd").string() + " -o " + (tmp / "nrec").string());
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find("\\x8"), std::string::npos) << r.out;
+  for (char c : r.out) EXPECT_TRUE(c == '\n' || (c >= 0x20 && c < 0x7F)) << "a raw byte in: " << r.out;
 }
 
 // The real-scanner path of the range calibration: the simulated LMS200

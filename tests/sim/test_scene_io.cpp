@@ -37,6 +37,10 @@ TEST(SceneIo, RejectsMalformedScenesWithTheirLineNumbers) {
                    "6", "must be simple");
   ExpectSceneError(SceneHeader() + "  - {type: polygon, name: p, material: m, vertices: [[0,0,0],[1,0,0],[2,0,0]]}\n" + kStations,
                    "6", "no area");
+  // A vertex far beyond any room: its cross products overflowed, and the
+  // polygon passed as a plane with normal (0, 0, 0).
+  ExpectSceneError(SceneHeader() + "  - {type: polygon, name: p, material: m, vertices: [[0,0,0],[1e300,0,0],[0,1,0]]}\n" + kStations,
+                   "6", "vertex 1 is not a finite coordinate within 1e6 m");
   ExpectSceneError(SceneHeader() + "  - {type: torus, name: p, material: m}\n" + kStations, "6", "unknown object type 'torus'");
   ExpectSceneError(SceneHeader() + "  - {type: sphere, name: p, material: m, center: [0, 0, 0], radius: -1}\n" + kStations,
                    "6", "must be positive");
