@@ -1,5 +1,6 @@
 // envrecon decode: what a real scanner sent, as CSV, one row per scan line.
 #include <cstdio>
+#include <filesystem>
 
 #include "app/commands.h"
 #include "hw/capture.h"
@@ -9,6 +10,9 @@
 namespace envrecon::app {
 
 int RunDecode(const DecodeArgs& a) {
+  // The output checked before any work: a folder cannot take the CSV.
+  if (!a.out.empty() && std::filesystem::is_directory(a.out))
+    throw OptionError("decode: -o " + a.out.string() + " is a directory; give the CSV file's name");
   const std::string file = a.capture.string();
   const std::string text = ReadWholeFile(a.capture);
   const std::vector<uint8_t> bytes(text.begin(), text.end());
@@ -25,7 +29,11 @@ int RunDecode(const DecodeArgs& a) {
   if (a.fov_deg != 0 && a.fov_deg != 100 && a.fov_deg != 180) throw OptionError("decode: --fov must be 100 or 180 (or 0: from the data)");
   o.variant.fov_deg = a.fov_deg;
 
-  const std::vector<hw::CaptureSource> sources = hw::DecodeCaptureFile(bytes, file, protocol, o);
+  const hw::CaptureFile capture = hw::DecodeCaptureFile(bytes, file, protocol, o);
+  const std::vector<hw::CaptureSource>& sources = capture.sources;
+  if (!capture.truncated.empty())
+    std::fprintf(stderr, "envrecon: decode: %s: the capture is cut short at %s; every frame before it is decoded\n", file.c_str(),
+                 capture.truncated.c_str());
   size_t lines = 0;
   for (const hw::CaptureSource& src : sources) {
     const hw::CaptureReport& rep = src.report;

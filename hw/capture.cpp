@@ -101,57 +101,21 @@ bool TcpOf(std::span<const uint8_t> frame, uint16_t link, std::string& from, std
 
 }  // namespace
 
-bool LooksLikePcapng(std::span<const uint8_t> f) {
-  return f.size() >= 12 && f[0] == 0x0A && f[1] == 0x0D && f[2] == 0x0D && f[3] == 0x0A;
+namespace {
+
+using Flows = std::map<std::pair<std::string, std::string>, std::vector<Segment>>;
+
+void AddFrame(Flows& flows, std::span<const uint8_t> frame, uint16_t link, double t) {
+  std::string from, to;
+  Segment seg;
+  if (TcpOf(frame, link, from, to, seg)) {
+    seg.t = t;
+    flows[{from, to}].push_back(std::move(seg));
+  }
 }
 
-std::vector<TcpStream> ReadPcapngTcpStreams(std::span<const uint8_t> file, const std::string& where) {
-  if (!LooksLikePcapng(file)) throw InputError::AtByte(where, 0, "not a pcapng file (no section header block)");
-  Reader r{file};
-  std::vector<uint16_t> links;
-  std::map<std::pair<std::string, std::string>, std::vector<Segment>> flows;
-  size_t at = 0;
-  while (at < file.size()) {
-    if (file.size() - at < 12) throw InputError::AtByte(where, static_cast<long long>(at), "truncated block header");
-    if (r.b[at] == 0x0A && r.b[at + 1] == 0x0D && r.b[at + 2] == 0x0D && r.b[at + 3] == 0x0A) {
-      // A new section: its byte-order magic says the endianness of what follows.
-      const uint32_t magic = uint32_t{file[at + 8]} | (uint32_t{file[at + 9]} << 8) | (uint32_t{file[at + 10]} << 16) |
-                             (uint32_t{file[at + 11]} << 24);
-      if (magic == kByteOrderMagic) r.swap = false;
-      else if (magic == __builtin_bswap32(kByteOrderMagic)) r.swap = true;
-      else throw InputError::AtByte(where, static_cast<long long>(at + 8), "section header's byte-order magic is wrong");
-      links.clear();
-    }
-    const uint32_t type = r.U32(at), len = r.U32(at + 4);
-    if (len < 12 || len % 4 != 0 || len > file.size() - at)
-      throw InputError::AtByte(where, static_cast<long long>(at + 4), "block length " + std::to_string(len) + " is impossible here");
-    if (r.U32(at + len - 4) != len)
-      throw InputError::AtByte(where, static_cast<long long>(at + len - 4), "block's trailing length does not match its header");
-    const std::span<const uint8_t> body = file.subspan(at + 8, len - 12);
-    if (type == kSectionHeader) {
-      // handled above
-    } else if (type == kInterface) {
-      if (body.size() < 8) throw InputError::AtByte(where, static_cast<long long>(at), "interface block too short");
-      links.push_back(r.U16(at + 8));
-    } else if (type == kEnhancedPacket || type == kSimplePacket) {
-      const size_t head = type == kEnhancedPacket ? 20 : 4;
-      if (body.size() < head) throw InputError::AtByte(where, static_cast<long long>(at), "packet block too short");
-      const uint32_t iface = type == kEnhancedPacket ? r.U32(at + 8) : 0;
-      const uint32_t cap = type == kEnhancedPacket ? r.U32(at + 20) : std::min<uint32_t>(r.U32(at + 8), static_cast<uint32_t>(body.size() - 4));
-      if (iface >= links.size())
-        throw InputError::AtByte(where, static_cast<long long>(at + 8), "packet on interface " + std::to_string(iface) + ", which no block described");
-      if (cap > body.size() - head) throw InputError::AtByte(where, static_cast<long long>(at + 20), "captured length beyond its block");
-      // Timestamps in microseconds (the default if_tsresol).
-      const double t = type == kEnhancedPacket ? ((uint64_t{r.U32(at + 12)} << 32) | r.U32(at + 16)) * 1e-6 : 0.0;
-      std::string from, to;
-      Segment seg;
-      if (TcpOf(body.subspan(head, cap), links[iface], from, to, seg)) {
-        seg.t = t;
-        flows[{from, to}].push_back(std::move(seg));
-      }
-    }
-    at += len;
-  }
+// Each direction's payload in sequence order; gaps counted, retransmissions dropped.
+std::vector<TcpStream> Assemble(Flows& flows) {
   std::vector<TcpStream> out;
   for (auto& [key, segs] : flows) {
     TcpStream s;
@@ -172,6 +136,110 @@ std::vector<TcpStream> ReadPcapngTcpStreams(std::span<const uint8_t> file, const
     out.push_back(std::move(s));
   }
   return out;
+}
+
+// A file that ends inside its last block or record (a capture cut short:
+// the disk filled, tcpdump killed): what came before it stands.
+void Truncated(std::string* truncated, const std::string& where, size_t at, const std::string& what) {
+  if (!truncated) throw InputError::AtByte(where, static_cast<long long>(at), what);
+  *truncated = "byte " + std::to_string(at) + ": " + what;
+}
+
+// Classic pcap's magic numbers (tcpdump.org pcap-savefile(5)): microsecond
+// and nanosecond timestamps, either byte order.
+constexpr uint32_t kPcapMicro = 0xA1B2C3D4, kPcapNano = 0xA1B23C4D;
+
+}  // namespace
+
+bool LooksLikePcapng(std::span<const uint8_t> f) {
+  return f.size() >= 12 && f[0] == 0x0A && f[1] == 0x0D && f[2] == 0x0D && f[3] == 0x0A;
+}
+
+bool LooksLikePcap(std::span<const uint8_t> f) {
+  if (f.size() < 24) return false;
+  const uint32_t le = uint32_t{f[0]} | (uint32_t{f[1]} << 8) | (uint32_t{f[2]} << 16) | (uint32_t{f[3]} << 24);
+  return le == kPcapMicro || le == kPcapNano || le == __builtin_bswap32(kPcapMicro) || le == __builtin_bswap32(kPcapNano);
+}
+
+std::vector<TcpStream> ReadPcapngTcpStreams(std::span<const uint8_t> file, const std::string& where, std::string* truncated) {
+  if (!LooksLikePcapng(file)) throw InputError::AtByte(where, 0, "not a pcapng file (no section header block)");
+  Reader r{file};
+  std::vector<uint16_t> links;
+  Flows flows;
+  size_t at = 0;
+  while (at < file.size()) {
+    if (file.size() - at < 12) {
+      Truncated(truncated, where, at, "the file ends inside a block header (" + std::to_string(file.size() - at) + " of 12 bytes)");
+      break;
+    }
+    if (r.b[at] == 0x0A && r.b[at + 1] == 0x0D && r.b[at + 2] == 0x0D && r.b[at + 3] == 0x0A) {
+      // A new section: its byte-order magic says the endianness of what follows.
+      const uint32_t magic = uint32_t{file[at + 8]} | (uint32_t{file[at + 9]} << 8) | (uint32_t{file[at + 10]} << 16) |
+                             (uint32_t{file[at + 11]} << 24);
+      if (magic == kByteOrderMagic) r.swap = false;
+      else if (magic == __builtin_bswap32(kByteOrderMagic)) r.swap = true;
+      else throw InputError::AtByte(where, static_cast<long long>(at + 8), "section header's byte-order magic is wrong");
+      links.clear();
+    }
+    const uint32_t type = r.U32(at), len = r.U32(at + 4);
+    if (len < 12 || len % 4 != 0)
+      throw InputError::AtByte(where, static_cast<long long>(at + 4), "block length " + std::to_string(len) + " is impossible");
+    if (len > file.size() - at) {
+      Truncated(truncated, where, at, "the file ends inside a block of " + std::to_string(len) + " bytes (" +
+                                          std::to_string(file.size() - at) + " there)");
+      break;
+    }
+    if (r.U32(at + len - 4) != len)
+      throw InputError::AtByte(where, static_cast<long long>(at + len - 4), "block's trailing length does not match its header");
+    const std::span<const uint8_t> body = file.subspan(at + 8, len - 12);
+    if (type == kSectionHeader) {
+      // handled above
+    } else if (type == kInterface) {
+      if (body.size() < 8) throw InputError::AtByte(where, static_cast<long long>(at), "interface block too short");
+      links.push_back(r.U16(at + 8));
+    } else if (type == kEnhancedPacket || type == kSimplePacket) {
+      const size_t head = type == kEnhancedPacket ? 20 : 4;
+      if (body.size() < head) throw InputError::AtByte(where, static_cast<long long>(at), "packet block too short");
+      const uint32_t iface = type == kEnhancedPacket ? r.U32(at + 8) : 0;
+      const uint32_t cap = type == kEnhancedPacket ? r.U32(at + 20) : std::min<uint32_t>(r.U32(at + 8), static_cast<uint32_t>(body.size() - 4));
+      if (iface >= links.size())
+        throw InputError::AtByte(where, static_cast<long long>(at + 8), "packet on interface " + std::to_string(iface) + ", which no block described");
+      if (cap > body.size() - head) throw InputError::AtByte(where, static_cast<long long>(at + 20), "captured length beyond its block");
+      // Timestamps in microseconds (the default if_tsresol).
+      const double t = type == kEnhancedPacket ? ((uint64_t{r.U32(at + 12)} << 32) | r.U32(at + 16)) * 1e-6 : 0.0;
+      AddFrame(flows, body.subspan(head, cap), links[iface], t);
+    }
+    at += len;
+  }
+  return Assemble(flows);
+}
+
+std::vector<TcpStream> ReadPcapTcpStreams(std::span<const uint8_t> file, const std::string& where, std::string* truncated) {
+  if (!LooksLikePcap(file)) throw InputError::AtByte(where, 0, "not a pcap file (no pcap magic number)");
+  Reader r{file};
+  const uint32_t le = r.U32(0);
+  r.swap = le == __builtin_bswap32(kPcapMicro) || le == __builtin_bswap32(kPcapNano);
+  const double tick = (r.U32(0) == kPcapNano) ? 1e-9 : 1e-6;
+  if (r.U16(4) != 2) throw InputError::AtByte(where, 4, "pcap version " + std::to_string(r.U16(4)) + " (2.4 expected)");
+  const uint32_t link = r.U32(20) & 0xFFFF;  // the upper bits carry FCS flags (pcap-savefile(5))
+  Flows flows;
+  size_t at = 24;
+  while (at < file.size()) {
+    if (file.size() - at < 16) {
+      Truncated(truncated, where, at, "the file ends inside a record header (" + std::to_string(file.size() - at) + " of 16 bytes)");
+      break;
+    }
+    const uint32_t incl = r.U32(at + 8);
+    if (incl > (1u << 26)) throw InputError::AtByte(where, static_cast<long long>(at + 8), "record length " + std::to_string(incl) + " is impossible");
+    if (incl > file.size() - at - 16) {
+      Truncated(truncated, where, at, "the file ends inside a record of " + std::to_string(incl) + " bytes");
+      break;
+    }
+    const double t = r.U32(at) + r.U32(at + 4) * tick;
+    AddFrame(flows, file.subspan(at + 16, incl), static_cast<uint16_t>(link), t);
+    at += 16 + incl;
+  }
+  return Assemble(flows);
 }
 
 std::optional<CaptureProtocol> ParseCaptureProtocol(const std::string& n) {
@@ -260,27 +328,31 @@ CaptureReport DecodeCapture(std::span<const uint8_t> bytes, CaptureProtocol prot
   return rep;
 }
 
-std::vector<CaptureSource> DecodeCaptureFile(std::span<const uint8_t> bytes, const std::string& file,
-                                             std::optional<CaptureProtocol> protocol, const CaptureDecodeOptions& options) {
+CaptureFile DecodeCaptureFile(std::span<const uint8_t> bytes, const std::string& file, std::optional<CaptureProtocol> protocol,
+                              const CaptureDecodeOptions& options) {
+  options.Check();
   struct Stream {
     std::string name;
     std::vector<uint8_t> bytes;
     uint64_t missing = 0;
   };
+  CaptureFile out;
   std::vector<Stream> streams;
-  if (LooksLikePcapng(bytes)) {
-    for (TcpStream& s : ReadPcapngTcpStreams(bytes, file))
-      streams.push_back({file + " (" + s.from + " -> " + s.to + ")", std::move(s.bytes), s.missing_bytes});
+  const bool pcapng = LooksLikePcapng(bytes), pcap = !pcapng && LooksLikePcap(bytes);
+  if (pcapng || pcap) {
+    out.container = pcapng ? "pcapng" : "pcap";
+    std::vector<TcpStream> tcp = pcapng ? ReadPcapngTcpStreams(bytes, file, &out.truncated) : ReadPcapTcpStreams(bytes, file, &out.truncated);
+    for (TcpStream& s : tcp) streams.push_back({file + " (" + s.from + " -> " + s.to + ")", std::move(s.bytes), s.missing_bytes});
   } else {
+    out.container = "raw";
     streams.push_back({file, std::vector<uint8_t>(bytes.begin(), bytes.end()), 0});
   }
-  std::vector<CaptureSource> out;
   for (const Stream& s : streams) {
     const CaptureProtocol p = protocol ? *protocol : GuessCaptureProtocol(s.bytes);
     CaptureReport rep = DecodeCapture(s.bytes, p, options);
-    // A pcapng's other streams (the host's requests, other traffic) stay quiet unless they hold something.
+    // A capture's other streams (the host's requests, other traffic) stay quiet unless they hold something.
     if (rep.scans.empty() && rep.bad_frames == 0 && streams.size() > 1) continue;
-    out.push_back({s.name, p, s.missing, std::move(rep)});
+    out.sources.push_back({s.name, p, s.missing, std::move(rep)});
   }
   return out;
 }

@@ -24,9 +24,17 @@ struct TcpStream {
 
 // pcapng (little- or big-endian sections; Ethernet, raw IP, Linux cooked
 // links; IPv4 and IPv6; retransmissions dropped). InputError naming the byte
-// where the file breaks.
-std::vector<TcpStream> ReadPcapngTcpStreams(std::span<const uint8_t> file, const std::string& where);
+// where the file breaks. A file that ends inside its last block (a capture
+// cut short) gives every stream up to it and says where in `truncated`
+// (without it, that too is an InputError).
+std::vector<TcpStream> ReadPcapngTcpStreams(std::span<const uint8_t> file, const std::string& where,
+                                            std::string* truncated = nullptr);
 bool LooksLikePcapng(std::span<const uint8_t> file);
+// Classic pcap, what `tcpdump -w` writes (pcap-savefile(5): either byte
+// order, microsecond or nanosecond timestamps), likewise.
+std::vector<TcpStream> ReadPcapTcpStreams(std::span<const uint8_t> file, const std::string& where,
+                                          std::string* truncated = nullptr);
+bool LooksLikePcap(std::span<const uint8_t> file);
 
 enum class CaptureProtocol { kLms2xx, kColaA, kColaB };
 std::optional<CaptureProtocol> ParseCaptureProtocol(const std::string& name);  // lms2xx, cola-a, cola-b
@@ -52,18 +60,23 @@ struct CaptureReport {
 // Every scan line in a byte stream of `protocol`; bad frames are counted, never fatal.
 CaptureReport DecodeCapture(std::span<const uint8_t> bytes, CaptureProtocol protocol, const CaptureDecodeOptions& options = {});
 
-// A capture file's scan lines, as `envrecon decode` reads it: a pcapng's TCP
-// streams each decoded on its own (a stream with nothing in it left out when
-// there are several), anything else as the bytes themselves. `protocol`
-// nullopt: guessed per stream. InputError for a broken pcapng.
+// A capture file's scan lines, as `envrecon decode` reads it: a pcapng's or
+// pcap's TCP streams each decoded on its own (a stream with nothing in it
+// left out when there are several), anything else as the bytes themselves.
+// `protocol` nullopt: guessed per stream. InputError for a broken capture.
 struct CaptureSource {
   std::string name;           // the file, and for a pcapng the stream ("file (a -> b)")
   CaptureProtocol protocol = CaptureProtocol::kLms2xx;
   uint64_t missing_bytes = 0; // a pcapng stream's sequence gaps
   CaptureReport report;
 };
-std::vector<CaptureSource> DecodeCaptureFile(std::span<const uint8_t> bytes, const std::string& file,
-                                             std::optional<CaptureProtocol> protocol, const CaptureDecodeOptions& options = {});
+struct CaptureFile {
+  std::string container;  // pcapng, pcap, or raw (the bytes of a port or socket)
+  std::string truncated;  // where a capture ended inside its last block ("byte N: ..."), empty when whole
+  std::vector<CaptureSource> sources;
+};
+CaptureFile DecodeCaptureFile(std::span<const uint8_t> bytes, const std::string& file, std::optional<CaptureProtocol> protocol,
+                              const CaptureDecodeOptions& options = {});
 
 // The scan lines as CSV, one row each: counter, device time (s), start angle
 // and step (deg), the number of ranges, the ranges (m; "nan" where none).

@@ -124,16 +124,26 @@ void WriteFileAtomic(const std::filesystem::path& path, const std::string& conte
       if (errno == EINTR) continue;
       int err = errno;
       ::close(fd);
+      std::error_code ec;
+      std::filesystem::remove(tmp, ec);
       throw InputError(tmp.string() + ": write failed: " + std::strerror(err));
     }
     done += static_cast<size_t>(n);
   }
   const bool synced = ::fsync(fd) == 0;
   const bool closed = ::close(fd) == 0;
-  if (!synced || !closed) throw InputError(tmp.string() + ": fsync/close failed: " + std::strerror(errno));
   std::error_code ec;
+  if (!synced || !closed) {
+    const int err = errno;
+    std::filesystem::remove(tmp, ec);  // nothing left behind on any failure
+    throw InputError(tmp.string() + ": fsync/close failed: " + std::strerror(err));
+  }
   std::filesystem::rename(tmp, path, ec);
-  if (ec) throw InputError(path.string() + ": cannot replace: " + ec.message());
+  if (ec) {
+    const std::string why = ec.message();
+    std::filesystem::remove(tmp, ec);
+    throw InputError(path.string() + ": cannot replace: " + why);
+  }
 }
 
 }  // namespace envrecon

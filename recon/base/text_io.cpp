@@ -61,7 +61,16 @@ double TextCursor::Double(const char* what) {
   double v = 0;
   auto res = std::from_chars(w.data(), w.data() + w.size(), v);
   if (res.ec != std::errc() || res.ptr != w.data() + w.size() || !std::isfinite(v))
-    Fail(std::string("expected ") + what + " (a finite number), found '" + std::string(w) + "'");
+    Fail(std::string("expected ") + what + " (a finite number), found '" + Printable(w) + "'");
+  return v;
+}
+
+double TextCursor::Number(const char* what) {
+  std::string_view w = Word(what);
+  double v = 0;
+  auto res = std::from_chars(w.data(), w.data() + w.size(), v);
+  if (res.ec != std::errc() || res.ptr != w.data() + w.size())
+    Fail(std::string("expected ") + what + " (a number), found '" + Printable(w) + "'");
   return v;
 }
 
@@ -70,7 +79,7 @@ long long TextCursor::Int(const char* what, long long min, long long max) {
   long long v = 0;
   auto res = std::from_chars(w.data(), w.data() + w.size(), v);
   if (res.ec != std::errc() || res.ptr != w.data() + w.size())
-    Fail(std::string("expected ") + what + " (an integer), found '" + std::string(w) + "'");
+    Fail(std::string("expected ") + what + " (an integer), found '" + Printable(w) + "'");
   if (v < min || v > max)
     Fail(std::string(what) + " " + std::to_string(v) + " is outside [" + std::to_string(min) + ", " +
          std::to_string(max) + "]");
@@ -78,10 +87,24 @@ long long TextCursor::Int(const char* what, long long min, long long max) {
 }
 
 void TextCursor::ExpectEndOfLine() {
-  if (!AtEndOfLine()) Fail("unexpected extra text '" + std::string(line_.substr(col_)) + "'");
+  if (!AtEndOfLine()) Fail("unexpected extra text '" + Printable(line_.substr(col_)) + "'");
 }
 
 void TextCursor::Fail(const std::string& message) const { throw InputError::AtLine(file_, line_no_, message); }
+
+std::string Printable(std::string_view text, size_t max_chars) {
+  static const char* kHex = "0123456789ABCDEF";
+  std::string out;
+  size_t shown = 0;
+  for (const char ch : text) {
+    if (shown == max_chars) return out + "...";
+    const auto c = static_cast<unsigned char>(ch);
+    if (c >= 0x20 && c < 0x7F) out += ch;
+    else out += std::string("\\x") + kHex[c >> 4] + kHex[c & 15];
+    ++shown;
+  }
+  return out;
+}
 
 bool IsValidUtf8(std::string_view text) {
   size_t i = 0;

@@ -15,6 +15,10 @@ std::string FormatDouble(double v);
 void AppendDouble(std::string& out, double v);
 void AppendInt(std::string& out, long long v);
 
+// Text from a file as a message may quote it: at most `max_chars`
+// characters ("..." after), bytes that are not printable ASCII as \xNN.
+std::string Printable(std::string_view text, size_t max_chars = 40);
+
 // Whether `text` is well-formed UTF-8 (RFC 3629: no overlong forms, no
 // surrogates, nothing beyond U+10FFFF): text that JSON can carry.
 bool IsValidUtf8(std::string_view text);
@@ -23,7 +27,9 @@ bool IsValidUtf8(std::string_view text);
 // failures as "file:line: ...". Lines starting with '#' are comments.
 class TextCursor {
  public:
-  TextCursor(std::string_view text, std::string file) : text_(text), file_(std::move(file)) {}
+  // `first_line`: the number of the text's first line in its file (a part of a file).
+  TextCursor(std::string_view text, std::string file, long first_line = 1)
+      : text_(text), file_(std::move(file)), line_no_(first_line - 1) {}
 
   // Advances to the next non-empty, non-comment line; false at end of file.
   bool NextLine();
@@ -35,6 +41,7 @@ class TextCursor {
   bool AtEndOfLine();  // skips spaces
   std::string_view Word(const char* what);
   double Double(const char* what);  // finite values only
+  double Number(const char* what);  // any double, "nan" and "inf" too (a cloud's absent points)
   long long Int(const char* what, long long min, long long max);
   void ExpectEndOfLine();
 

@@ -29,6 +29,9 @@ struct Cloud {
   std::vector<int32_t> grid_id;            // per point: which grid (-1: unorganised)
   std::vector<int32_t> row, col;           // per point: grid position
   std::vector<Grid> grids;                 // one per station of an organised cloud
+  // Points a file gave that were not finite (NaN, inf): left out, counted
+  // (every reader, recon/io/cloud_io.h; on a grid they are absent cells).
+  size_t non_finite_skipped = 0;
   size_t size() const { return points.size(); }
   bool organised() const { return !grids.empty(); }
 };

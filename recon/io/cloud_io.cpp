@@ -147,7 +147,7 @@ Cloud ParsePcd(std::string_view bytes, const std::string& file) {
     auto one = [&](long long& v) {
       if (w.size() != 2) fail("expected one number");
       auto r = std::from_chars(w[1].data(), w[1].data() + w[1].size(), v);
-      if (r.ec != std::errc() || v < 0 || v > (1ll << 32)) fail("bad number '" + std::string(w[1]) + "'");
+      if (r.ec != std::errc() || v < 0 || v > (1ll << 32)) fail("bad number '" + Printable(w[1]) + "'");
     };
     if (w[0] == "VERSION") continue;
     else if (w[0] == "FIELDS") for (size_t k = 1; k < w.size(); ++k) fields.emplace_back(w[k]);
@@ -167,9 +167,9 @@ Cloud ParsePcd(std::string_view bytes, const std::string& file) {
     } else if (w[0] == "DATA") {
       if (w.size() != 2) fail("expected DATA ascii, binary or binary_compressed");
       data = std::string(w[1]);
-      if (data != "ascii" && data != "binary" && data != "binary_compressed") fail("unknown DATA '" + data + "'");
+      if (data != "ascii" && data != "binary" && data != "binary_compressed") fail("unknown DATA '" + Printable(data) + "'");
     } else {
-      fail("unknown header line '" + std::string(w[0]) + "'");
+      fail("unknown header line '" + Printable(w[0]) + "'");
     }
   }
   if (counts.empty()) counts.assign(fields.size(), 1);
@@ -215,7 +215,7 @@ Cloud ParsePcd(std::string_view bytes, const std::string& file) {
           if (word == "nan" || word == "NaN") x = std::nan("");
           else {
             auto r = std::from_chars(word.data(), word.data() + word.size(), x);
-            if (r.ec != std::errc()) throw InputError::AtLine(file, line_no + cur.line_number(), "expected a number for " + fields[k] + ", found '" + std::string(word) + "'");
+            if (r.ec != std::errc()) throw InputError::AtLine(file, line_no + cur.line_number(), "expected a number for " + fields[k] + ", found '" + Printable(word) + "'");
           }
           if (c == 0 && static_cast<int>(k) == fx) v[0] = x;
           if (c == 0 && static_cast<int>(k) == fy) v[1] = x;
@@ -263,7 +263,10 @@ Cloud ParsePcd(std::string_view bytes, const std::string& file) {
   Cloud cloud;
   std::vector<int32_t> cell(n, -1);
   for (size_t i = 0; i < n; ++i) {
-    if (!all[i].allFinite()) continue;  // an absent cell
+    if (!all[i].allFinite()) {  // an absent cell (or point)
+      ++cloud.non_finite_skipped;
+      continue;
+    }
     cell[i] = static_cast<int32_t>(cloud.points.size());
     cloud.points.push_back(all[i]);
   }
@@ -279,12 +282,15 @@ Cloud ParseXyz(std::string_view text, const std::string& file) {
   TextCursor cur(text, file);
   while (cur.NextLine()) {
     Eigen::Vector3d p;
-    p.x() = cur.Double("x");
-    p.y() = cur.Double("y");
-    p.z() = cur.Double("z");
-    cloud.points.push_back(p);  // further columns (colour, intensity) are ignored
+    p.x() = cur.Number("x");
+    p.y() = cur.Number("y");
+    p.z() = cur.Number("z");
+    // Further columns (colour, intensity) are ignored; a point that is not finite is left out and counted.
+    if (p.allFinite()) cloud.points.push_back(p);
+    else ++cloud.non_finite_skipped;
   }
-  if (cloud.points.empty()) throw InputError(file + ": no points");
+  if (cloud.points.empty())
+    throw InputError(file + ": no points" + (cloud.non_finite_skipped ? " (" + std::to_string(cloud.non_finite_skipped) + " not finite)" : ""));
   cloud.viewpoint.assign(cloud.size(), Eigen::Vector3d::Zero());
   cloud.grid_id.assign(cloud.size(), -1);
   return cloud;
@@ -301,6 +307,18 @@ Cloud ReadCloudFile(const std::filesystem::path& path) {
     cloud = ParseXyz(bytes, path.string());
   } else if (ext == ".ply") {
     PlyPoints ply = ParsePly(bytes, path.string());
+    // A vertex that is not finite is left out and counted (on a grid: an absent cell).
+    size_t kept = 0;
+    for (size_t i = 0; i < ply.points.size(); ++i) {
+      if (!ply.points[i].allFinite()) continue;
+      ply.points[kept] = ply.points[i];
+      if (!ply.scan.empty()) ply.scan[kept] = ply.scan[i], ply.beam[kept] = ply.beam[i];
+      ++kept;
+    }
+    cloud.non_finite_skipped = ply.points.size() - kept;
+    ply.points.resize(kept);
+    if (!ply.scan.empty()) ply.scan.resize(kept), ply.beam.resize(kept);
+    if (ply.points.empty()) throw InputError(path.string() + ": no finite points");
     cloud.points = std::move(ply.points);
     cloud.viewpoint.assign(cloud.size(), Eigen::Vector3d::Zero());
     cloud.grid_id.assign(cloud.size(), -1);
@@ -324,8 +342,6 @@ Cloud ReadCloudFile(const std::filesystem::path& path) {
   } else {
     throw InputError(path.string() + ": unknown point-cloud extension '" + ext + "' (expected .ply, .pcd or .xyz)");
   }
-  for (size_t i = 0; i < cloud.size(); ++i)
-    if (!cloud.points[i].allFinite()) throw InputError(path.string() + ": point " + std::to_string(i) + " is not finite");
   return cloud;
 }
 

@@ -108,7 +108,7 @@ PlyPoints ParsePly(std::string_view bytes, const std::string& file) {
       if (w[1] == "ascii") format = kAscii;
       else if (w[1] == "binary_little_endian") format = kLittle;
       else if (w[1] == "binary_big_endian") format = kBig;
-      else fail("unknown format '" + std::string(w[1]) + "'");
+      else fail("unknown format '" + Printable(w[1]) + "'");
       have_format = true;
     } else if (w[0] == "element") {
       if (w.size() != 3) fail("expected 'element <name> <count>'");
@@ -116,7 +116,7 @@ PlyPoints ParsePly(std::string_view bytes, const std::string& file) {
       e.name = w[1];
       auto r = std::from_chars(w[2].data(), w[2].data() + w[2].size(), e.count);
       if (r.ec != std::errc() || r.ptr != w[2].data() + w[2].size() || e.count < 0 || e.count > (1ll << 34))
-        fail("bad element count '" + std::string(w[2]) + "'");
+        fail("bad element count '" + Printable(w[2]) + "'");
       elements.push_back(e);
     } else if (w[0] == "property") {
       if (elements.empty()) fail("property before any element");
@@ -126,14 +126,14 @@ PlyPoints ParsePly(std::string_view bytes, const std::string& file) {
         if (!ParseType(w[2], p.count_type) || !ParseType(w[3], p.type)) fail("unknown property type");
         p.name = w[4];
       } else if (w.size() == 3) {
-        if (!ParseType(w[1], p.type)) fail("unknown property type '" + std::string(w[1]) + "'");
+        if (!ParseType(w[1], p.type)) fail("unknown property type '" + Printable(w[1]) + "'");
         p.name = w[2];
       } else {
         fail("expected 'property <type> <name>' or 'property list <count type> <type> <name>'");
       }
       elements.back().props.push_back(p);
     } else {
-      fail("unknown header keyword '" + std::string(w[0]) + "'");
+      fail("unknown header keyword '" + Printable(w[0]) + "'");
     }
   }
   if (!have_format) throw InputError::AtLine(file, line_no, "header has no format line");
@@ -167,21 +167,18 @@ PlyPoints ParsePly(std::string_view bytes, const std::string& file) {
         if (pos >= bytes.size()) throw InputError::AtLine(file, line_no + 1, "file ends after " + std::to_string(r) + " of " + std::to_string(e.count) + " " + e.name + " records");
         size_t end = bytes.find('\n', pos);
         if (end == std::string_view::npos) end = bytes.size();
-        TextCursor cur(bytes.substr(pos, end - pos), file);
+        TextCursor cur(bytes.substr(pos, end - pos), file, line_no + 1);
         pos = end + 1;
         ++line_no;
         if (!cur.NextLine()) throw InputError::AtLine(file, line_no, "empty " + e.name + " record");
         for (size_t k = 0; k < e.props.size(); ++k) {
           if (e.props[k].list) {
             const long long cnt = cur.Int("list count", 0, 1 << 20);
-            for (long long c = 0; c < cnt; ++c) cur.Double("list value");
+            for (long long c = 0; c < cnt; ++c) cur.Number("list value");
             continue;
           }
-          try {
-            v[k] = cur.Double(e.props[k].name.c_str());
-          } catch (const InputError& err) {
-            throw InputError::AtLine(file, line_no, std::string(err.what()).substr(file.size() + 2));
-          }
+          // Any number, NaN too: a point that is not finite is the reader's to skip (recon/io/cloud_io.h).
+          v[k] = cur.Number(e.props[k].name.c_str());
         }
       } else {
         for (size_t k = 0; k < e.props.size(); ++k) {

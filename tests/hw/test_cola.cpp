@@ -149,5 +149,86 @@ TEST(Cola, EmulatorRepliesReadBackInBothFlavours) {
   }
 }
 
+// The real capture's scanner stream put into classic pcap records (what
+// `tcpdump -w` writes), in segments of at most 1448 bytes: Ethernet, IPv4,
+// TCP headers (pcap-savefile(5); RFC 791, 793).
+std::vector<uint8_t> ClassicPcap(const std::vector<uint8_t>& stream, bool big_endian, bool nanoseconds) {
+  std::vector<uint8_t> out;
+  auto u32 = [&](uint32_t v) {
+    for (int k = 0; k < 4; ++k) out.push_back(static_cast<uint8_t>(big_endian ? v >> (24 - 8 * k) : v >> (8 * k)));
+  };
+  auto u16 = [&](uint16_t v) {
+    for (int k = 0; k < 2; ++k) out.push_back(static_cast<uint8_t>(big_endian ? v >> (8 - 8 * k) : v >> (8 * k)));
+  };
+  u32(nanoseconds ? 0xA1B23C4D : 0xA1B2C3D4), u16(2), u16(4), u32(0), u32(0), u32(65535), u32(1);  // LINKTYPE_ETHERNET
+  uint32_t seq = 1000;
+  for (size_t at = 0; at < stream.size(); at += 1448) {
+    const size_t n = std::min<size_t>(1448, stream.size() - at);
+    std::vector<uint8_t> f(14 + 20 + 20 + n, 0);
+    f[12] = 0x08, f[13] = 0x00;                                                           // IPv4
+    f[14] = 0x45, f[16] = static_cast<uint8_t>((40 + n) >> 8), f[17] = static_cast<uint8_t>(40 + n), f[23] = 6;  // TCP
+    const uint8_t src[4] = {192, 168, 0, 1}, dst[4] = {192, 168, 0, 2};
+    std::copy(src, src + 4, f.begin() + 26), std::copy(dst, dst + 4, f.begin() + 30);
+    f[34] = 2112 >> 8, f[35] = 2112 & 0xFF, f[36] = 0xC3, f[37] = 0x50;                   // ports 2112 -> 50000
+    for (int k = 0; k < 4; ++k) f[38 + k] = static_cast<uint8_t>(seq >> (24 - 8 * k));
+    f[46] = 5 << 4;                                                                       // data offset: 20 bytes
+    std::copy(stream.begin() + static_cast<std::ptrdiff_t>(at), stream.begin() + static_cast<std::ptrdiff_t>(at + n), f.begin() + 54);
+    u32(static_cast<uint32_t>(1700000000 + at / 1448)), u32(nanoseconds ? 500000000 : 500000);
+    u32(static_cast<uint32_t>(f.size())), u32(static_cast<uint32_t>(f.size()));
+    out.insert(out.end(), f.begin(), f.end());
+    seq += static_cast<uint32_t>(n);
+  }
+  return out;
+}
+
+TEST(Capture, ClassicPcapInEitherByteOrderGivesTheSameStream) {
+  const std::vector<uint8_t> file = test::ReadBytes("cola_b_lmdscandata.pcapng");
+  std::vector<uint8_t> scanner;
+  for (const auto& s : ReadPcapngTcpStreams(file, "capture"))
+    if (s.from == "192.168.0.1:2112") scanner = s.bytes;
+  ASSERT_FALSE(scanner.empty());
+  for (const bool big : {false, true})
+    for (const bool nano : {false, true}) {
+      const std::vector<uint8_t> pcap = ClassicPcap(scanner, big, nano);
+      ASSERT_TRUE(LooksLikePcap(pcap));
+      EXPECT_FALSE(LooksLikePcapng(pcap));
+      const std::vector<TcpStream> streams = ReadPcapTcpStreams(pcap, "capture.pcap");
+      ASSERT_EQ(streams.size(), 1u);
+      EXPECT_EQ(streams[0].from, "192.168.0.1:2112");
+      EXPECT_EQ(streams[0].bytes, scanner);
+      EXPECT_EQ(streams[0].missing_bytes, 0u);
+      EXPECT_NEAR(streams[0].first_time_s, 1700000000.5, 1e-6);
+      // As `envrecon decode` reads it: the sixteen scans.
+      const CaptureFile decoded = DecodeCaptureFile(pcap, "capture.pcap", std::nullopt);
+      EXPECT_EQ(decoded.container, "pcap");
+      ASSERT_EQ(decoded.sources.size(), 1u);
+      EXPECT_EQ(decoded.sources[0].report.scans.size(), 16u);
+    }
+}
+
+TEST(Capture, ACaptureCutShortKeepsEveryFrameBeforeTheCut) {
+  // The real pcapng without its last 10 bytes (the last block cut): the
+  // frames before it decode, and the cut is reported, not fatal.
+  std::vector<uint8_t> file = test::ReadBytes("cola_b_lmdscandata.pcapng");
+  const size_t whole = DecodeCaptureFile(file, "c.pcapng", std::nullopt).sources.at(0).report.scans.size();
+  file.resize(file.size() - 10);
+  envrecon::test::ExpectInputError([&] { ReadPcapngTcpStreams(file, "c.pcapng"); }, "c.pcapng: byte");
+  const CaptureFile cut = DecodeCaptureFile(file, "c.pcapng", std::nullopt);
+  EXPECT_NE(cut.truncated.find("the file ends inside a block"), std::string::npos) << cut.truncated;
+  size_t scans = 0;
+  for (const auto& s : cut.sources) scans += s.report.scans.size();
+  EXPECT_GE(scans, whole - 1);
+  EXPECT_GT(scans, 0u);
+  // A classic pcap cut inside its last record, likewise.
+  std::vector<uint8_t> scanner;
+  for (const auto& s : ReadPcapngTcpStreams(test::ReadBytes("cola_b_lmdscandata.pcapng"), "capture"))
+    if (s.from == "192.168.0.1:2112") scanner = s.bytes;
+  std::vector<uint8_t> pcap = ClassicPcap(scanner, false, false);
+  pcap.resize(pcap.size() - 100);
+  const CaptureFile cut_pcap = DecodeCaptureFile(pcap, "c.pcap", std::nullopt);
+  EXPECT_NE(cut_pcap.truncated.find("the file ends inside a record"), std::string::npos) << cut_pcap.truncated;
+  EXPECT_EQ(cut_pcap.sources.at(0).report.scans.size(), 15u);
+}
+
 }  // namespace
 }  // namespace envrecon::hw

@@ -121,5 +121,36 @@ TEST(CloudIo, MalformedPcdAndXyzNameTheLineOrByte) {
   EXPECT_FALSE(xyz.organised());
 }
 
+// One rule for points that are not finite, in every reader: left out and
+// counted (docs/dataset.md); the file is not refused for them.
+TEST(CloudIo, PointsThatAreNotFiniteAreLeftOutAndCountedInEveryFormat) {
+  test::TempDir tmp;
+  test::WriteFile(tmp / "c.ply", "ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\nproperty float z\n"
+                                 "end_header\n0 0 0\n1 0 0\nnan 1 0\n0 1 inf\n");
+  const Cloud ply = ReadCloudFile(tmp / "c.ply");
+  EXPECT_EQ(ply.size(), 2u);
+  EXPECT_EQ(ply.non_finite_skipped, 2u);
+  EXPECT_EQ(ply.points[1], Eigen::Vector3d(1, 0, 0));
+  const Cloud xyz = ParseXyz("1 2 3\nnan 2 3\n4 5 6\n-inf 0 0\n", "c.xyz");
+  EXPECT_EQ(xyz.size(), 2u);
+  EXPECT_EQ(xyz.non_finite_skipped, 2u);
+  const Cloud pcd = ParsePcd("FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 3\nHEIGHT 1\nDATA ascii\n1 2 3\nnan nan nan\n4 5 6\n", "c.pcd");
+  EXPECT_EQ(pcd.size(), 2u);
+  EXPECT_EQ(pcd.non_finite_skipped, 1u);
+  // A file of nothing but such points has nothing to reconstruct.
+  test::ExpectInputError([] { ParseXyz("nan nan nan\n", "n.xyz"); }, "n.xyz: no points (1 not finite)");
+  // The message of a word that is no number at all has no doubled separators.
+  test::WriteFile(tmp / "w.ply", "ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nproperty float z\n"
+                                 "end_header\n0 zero 0\n");
+  try {
+    ReadCloudFile(tmp / "w.ply");
+    ADD_FAILURE();
+  } catch (const InputError& e) {
+    const std::string m = e.what();
+    EXPECT_NE(m.find("w.ply:8: expected y (a number), found 'zero'"), std::string::npos) << m;
+    EXPECT_EQ(m.find(": :"), std::string::npos) << m;
+  }
+}
+
 }  // namespace
 }  // namespace envrecon
