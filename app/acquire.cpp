@@ -48,6 +48,7 @@ int RunAcquire(const AcquireArgs& a) {
   for (const std::string& s : rig.settings) ApplySetting(o, s, kSimulation);
   if (!a.common.config_file.empty()) ApplyConfigFile(o, a.common.config_file, kSimulation);
   for (const std::string& s : a.common.settings) ApplySetting(o, s, kSimulation);
+  CheckOptions(o, kSimulation);
   const hw::AcquisitionPlan plan = emu::AcquisitionPlanFor(o.sim, rig);
   hw::AcquisitionRequest req;
   req.station = a.station.empty() ? rig.stations.front().name : a.station;
@@ -68,18 +69,23 @@ int RunAcquire(const AcquireArgs& a) {
               {"versions", sim::Versions()}, {"lines_before", x.report.lines_before},
               {"lines_written", x.report.lines_written}, {"photographs_written", x.report.shots_written},
               {"complete", x.complete}, {"seconds", x.report.seconds},
+              {"lines_reached", ds.stations[x.station].lines.size()},
               {"drivers", {{"scanner", Counters(x.scanner)}, {"tilt", Counters(x.tilt)}}}};
   if (x.ptu) run["drivers"]["ptu"] = Counters(*x.ptu);
+  if (!x.error.empty()) run["error"] = x.error;
   WriteFileAtomic(req.dir / "run.json", RunJsonText(run));
   const Station& st = ds.stations[x.station];
   const bool lms = rig.scanner_protocol == "lms2xx";
+  if (!x.error.empty()) std::fprintf(stderr, "envrecon: error: %s\n", x.error.c_str());
   std::printf("%s %s: station %s, %zu lines, %zu photographs in %.1f s (scanner: %ld retries, %ld recoveries)\n",
               x.complete ? "acquired" : "stopped", req.dir.string().c_str(), req.station.c_str(), st.lines.size(), st.shots.size(),
               x.report.seconds, x.scanner.retries, lms ? x.scanner.recoveries : x.scanner.reconnects);
   if (!x.complete) {
+    // Whatever stopped it (a signal, a device that stopped answering), the
+    // committed lines stay and --resume continues from them.
     std::printf("the dataset is valid up to line %zu; envrecon acquire --rig %s -o %s --station %s --resume continues it\n",
                 st.lines.size(), rig.file.c_str(), req.dir.string().c_str(), req.station.c_str());
-    return 130;
+    return x.error.empty() ? 130 : 3;
   }
   return 0;
 }
@@ -87,6 +93,7 @@ int RunAcquire(const AcquireArgs& a) {
 int RunEmulate(const EmulateArgs& a) {
   const sim::Scene scene = sim::LoadSceneOrEmbedded(a.common.input);
   const Options o = BuildOptions(a.common, kSimulation);
+  CheckOptions(o, kSimulation);
   emu::ServeOptions s;
   s.devices = a.devices, s.station = a.station, s.microsteps_per_step = a.microsteps_per_step, s.pace = a.pace;
   s.port = a.port, s.seed = a.common.seed, s.duration_s = a.duration_s;

@@ -125,6 +125,7 @@ int RunCalibrate(const CalibrateArgs& args) {
 
 int RunTarget(const TargetArgs& args) {
   const Options o = BuildOptions(args.common, kSimulation);
+  CheckOptions(o, kSimulation);
   sim::TargetOptions to;
   to.views = args.views, to.cols = args.cols, to.rows = args.rows, to.square_m = args.square_mm / 1000.0;
   const sim::TargetViews tv = sim::WriteTargetPhotographs(to, o.sim.camera, args.common.seed, args.common.out);

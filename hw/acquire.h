@@ -94,6 +94,10 @@ struct AcquisitionOutcome {
   bool complete = false;
   DriverCounters scanner, tilt;
   std::optional<DriverCounters> ptu;
+  // Why it ended early, where a device failed (DeviceError or TransportError,
+  // naming the device and the command); empty otherwise. The dataset is
+  // valid up to its last committed line.
+  std::string error;
 };
 // The camera of a rig file whose camera.device is "emulated" (emu/acquisition.h).
 using EmulatedCameraFactory = std::function<std::unique_ptr<CameraBackend>(const std::string& station, const TiltInfo& tilt)>;
@@ -101,8 +105,9 @@ using EmulatedCameraFactory = std::function<std::unique_ptr<CameraBackend>(const
 // Opens the dataset (new, added to, or resumed: InputError where the rig
 // differs from the plan's, the station is done already, or there is nothing
 // to resume), connects the devices through their drivers, and runs
-// AcquireStation. DeviceError when a device stops answering; what was
-// acquired up to then stays valid (--resume continues it).
+// AcquireStation. A device that stops answering ends it with the outcome's
+// `error` (not an exception), the drivers' counters and the lines reached;
+// what was acquired up to then stays valid (--resume continues it).
 AcquisitionOutcome AcquireWithRig(const RigFile& rig, const AcquisitionPlan& plan, const AcquisitionRequest& request,
                                   const EmulatedCameraFactory& emulated_camera, const std::atomic<bool>& stop,
                                   const ProgressFn& progress = {}, const DriverLog& log = {});

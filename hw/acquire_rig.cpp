@@ -1,6 +1,7 @@
 // The acquisition of one station on the devices of a rig file: the dataset
 // opened (new, added to, resumed), the drivers connected, AcquireStation run.
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <numbers>
 
@@ -73,75 +74,92 @@ AcquisitionOutcome AcquireWithRig(const RigFile& rig, const AcquisitionPlan& pla
   out.station = OpenDataset(out.dataset, plan, req, *spec);
   Dataset& ds = out.dataset;
 
-  // The scanner: LMS2xx telegrams on a serial port, or CoLa over TCP (its
-  // ranges quantised to LMS2xx words, the dataset's one range format).
-  const double ts = rig.timeout_scale;
+  const long lines_before = static_cast<long>(ds.stations[out.station].lines.size());
   std::unique_ptr<ByteLink> scan_link;
   std::unique_ptr<Lms2xxDriver> lms;
   std::unique_ptr<ColaDriver> cola;
   std::function<std::vector<uint16_t>()> scan;
-  if (rig.scanner_protocol == "lms2xx") {
-    scan_link = std::make_unique<SerialPort>(rig.scanner_port, 9600);
-    Lms2xxDriverOptions lo;
-    lo.baud = rig.scanner_baud;
-    lo.fov_deg = static_cast<int>(std::lround(plan.rig.scanner.fov_rad / kDeg));
-    lo.resolution_deg = plan.rig.scanner.resolution_rad / kDeg;
-    lo.reply_timeout = Scaled(lo.reply_timeout, ts), lo.mode_timeout = Scaled(lo.mode_timeout, ts);
-    lo.config_timeout = Scaled(lo.config_timeout, ts), lo.ack_timeout = Scaled(lo.ack_timeout, ts);
-    lo.find_timeout = Scaled(lo.find_timeout, ts);
-    lms = std::make_unique<Lms2xxDriver>(*scan_link, lo, say);
-    lms->Connect();
-    scan = [&] { return lms->RequestScan().raw; };
-  } else {
-    scan_link = std::make_unique<TcpLink>(rig.scanner_host, rig.scanner_tcp_port, Scaled(Millis(3000), ts));
-    ColaDriverOptions co;
-    co.flavour = rig.scanner_protocol == "cola-a" ? ColaFlavour::kA : ColaFlavour::kB;
-    co.reply_timeout = Scaled(co.reply_timeout, ts);
-    cola = std::make_unique<ColaDriver>(*scan_link, co, say);
-    const RangeUnits units = plan.rig.scanner.units;
-    const int beams = plan.rig.scanner.Beams();
-    scan = [&cola, units, beams] {
-      const ColaScanData d = cola->RequestScan();
-      if (static_cast<int>(d.scan.ranges_m.size()) != beams)
-        throw DeviceError("CoLa scanner sent " + std::to_string(d.scan.ranges_m.size()) + " values, the rig has " +
-                          std::to_string(beams) + " beams");
-      std::vector<uint16_t> w(d.scan.ranges_m.size());
-      for (size_t j = 0; j < w.size(); ++j)
-        w[j] = std::isfinite(d.scan.ranges_m[j]) ? QuantiseRange(d.scan.ranges_m[j], units) : kCodeNoEcho;
-      return w;
-    };
-  }
-  // The tilt's stepper (Trinamic TMCL).
-  SerialPort tilt_port(rig.tilt_port, rig.tilt_baud);
-  TmclDriverOptions to;
-  to.address = static_cast<uint8_t>(rig.tilt_address);
-  to.max_speed = rig.max_speed, to.max_accel = rig.max_accel;
-  to.reply_timeout = Scaled(to.reply_timeout, ts);
-  TmclDriver tmcl(tilt_port, to, say);
-  tmcl.Configure();
-  if (rig.reference_search) tmcl.ReferenceSearch();
-  // The pan-tilt unit and the webcam.
-  std::unique_ptr<SerialPort> ptu_port;
+  std::unique_ptr<SerialPort> tilt_port, ptu_port;
+  std::unique_ptr<TmclDriver> tmcl;
   std::unique_ptr<PtuDriver> ptu;
   std::unique_ptr<CameraBackend> cam;
-  if (camera) {
-    ptu_port = std::make_unique<SerialPort>(rig.ptu_port, rig.ptu_baud);
-    PtuDriverOptions po;
-    po.reply_timeout = Scaled(po.reply_timeout, ts);
-    ptu = std::make_unique<PtuDriver>(*ptu_port, po, say);
-    ptu->Connect();
-    if (rig.camera_device == "emulated") {
-      if (!emulated_camera) throw OptionError(rig.file + ": an emulated camera, and no emulator to render it");
-      cam = emulated_camera(spec->name, ds.rig.tilt);
+  const auto t0 = std::chrono::steady_clock::now();
+  try {
+    // The scanner: LMS2xx telegrams on a serial port, or CoLa over TCP (its
+    // ranges quantised to LMS2xx words, the dataset's one range format).
+    const double ts = rig.timeout_scale;
+    if (rig.scanner_protocol == "lms2xx") {
+      scan_link = std::make_unique<SerialPort>(rig.scanner_port, 9600);
+      Lms2xxDriverOptions lo;
+      lo.baud = rig.scanner_baud;
+      lo.fov_deg = static_cast<int>(std::lround(plan.rig.scanner.fov_rad / kDeg));
+      lo.resolution_deg = plan.rig.scanner.resolution_rad / kDeg;
+      lo.reply_timeout = Scaled(lo.reply_timeout, ts), lo.mode_timeout = Scaled(lo.mode_timeout, ts);
+      lo.config_timeout = Scaled(lo.config_timeout, ts), lo.ack_timeout = Scaled(lo.ack_timeout, ts);
+      lo.find_timeout = Scaled(lo.find_timeout, ts);
+      lms = std::make_unique<Lms2xxDriver>(*scan_link, lo, say);
+      lms->Connect();
+      scan = [&] { return lms->RequestScan().raw; };
     } else {
-      cam = OpenV4l2Camera(rig.camera_device, plan.rig.camera->camera.width, plan.rig.camera->camera.height);
+      scan_link = std::make_unique<TcpLink>(rig.scanner_host, rig.scanner_tcp_port, Scaled(Millis(3000), ts));
+      ColaDriverOptions co;
+      co.flavour = rig.scanner_protocol == "cola-a" ? ColaFlavour::kA : ColaFlavour::kB;
+      co.reply_timeout = Scaled(co.reply_timeout, ts);
+      cola = std::make_unique<ColaDriver>(*scan_link, co, say);
+      const RangeUnits units = plan.rig.scanner.units;
+      const int beams = plan.rig.scanner.Beams();
+      scan = [&cola, units, beams] {
+        const ColaScanData d = cola->RequestScan();
+        if (static_cast<int>(d.scan.ranges_m.size()) != beams)
+          throw DeviceError("CoLa scanner sent " + std::to_string(d.scan.ranges_m.size()) + " values, the rig has " +
+                            std::to_string(beams) + " beams");
+        std::vector<uint16_t> w(d.scan.ranges_m.size());
+        for (size_t j = 0; j < w.size(); ++j)
+          w[j] = std::isfinite(d.scan.ranges_m[j]) ? QuantiseRange(d.scan.ranges_m[j], units) : kCodeNoEcho;
+        return w;
+      };
     }
+    // The tilt's stepper (Trinamic TMCL).
+    tilt_port = std::make_unique<SerialPort>(rig.tilt_port, rig.tilt_baud);
+    TmclDriverOptions to;
+    to.address = static_cast<uint8_t>(rig.tilt_address);
+    to.max_speed = rig.max_speed, to.max_accel = rig.max_accel;
+    to.reply_timeout = Scaled(to.reply_timeout, ts);
+    tmcl = std::make_unique<TmclDriver>(*tilt_port, to, say);
+    tmcl->Configure();
+    if (rig.reference_search) tmcl->ReferenceSearch();
+    // The pan-tilt unit and the webcam.
+    if (camera) {
+      ptu_port = std::make_unique<SerialPort>(rig.ptu_port, rig.ptu_baud);
+      PtuDriverOptions po;
+      po.reply_timeout = Scaled(po.reply_timeout, ts);
+      ptu = std::make_unique<PtuDriver>(*ptu_port, po, say);
+      ptu->Connect();
+      if (rig.camera_device == "emulated") {
+        if (!emulated_camera) throw OptionError(rig.file + ": an emulated camera, and no emulator to render it");
+        cam = emulated_camera(spec->name, ds.rig.tilt);
+      } else {
+        cam = OpenV4l2Camera(rig.camera_device, plan.rig.camera->camera.width, plan.rig.camera->camera.height);
+      }
+    }
+    out.report = AcquireStation(ds, out.station, req.dir, plan.sweep, camera ? plan.shots : ShotPlan{},
+                                {scan, tmcl.get(), ptu.get(), cam.get()}, stop, progress);
+    out.complete = !out.report.stopped;
+  } catch (const DeviceError& e) {
+    out.error = e.what();
+  } catch (const TransportError& e) {
+    out.error = e.what();
   }
-  out.report = AcquireStation(ds, out.station, req.dir, plan.sweep, camera ? plan.shots : ShotPlan{},
-                              {scan, &tmcl, ptu.get(), cam.get()}, stop, progress);
-  out.complete = !out.report.stopped;
-  out.scanner = lms ? lms->counters() : cola->counters();
-  out.tilt = tmcl.counters();
+  if (!out.error.empty()) {
+    // A device that stopped answering: what was committed stays valid.
+    out.complete = false;
+    out.report.lines_before = lines_before;
+    out.report.lines_written = static_cast<long>(ds.stations[out.station].lines.size()) - lines_before;
+    out.report.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  }
+  if (lms) out.scanner = lms->counters();
+  if (cola) out.scanner = cola->counters();
+  if (tmcl) out.tilt = tmcl->counters();
   if (ptu) out.ptu = ptu->counters();
   return out;
 }

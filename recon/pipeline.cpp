@@ -132,6 +132,16 @@ void Texture(Reconstruction& r, std::vector<TextureView> views, const ReconOptio
 Reconstruction FromDataset(const Dataset& input, const ImageSource& read, const std::string& where, const ReconOptions& o) {
   o.Check();
   Reconstruction r;
+  for (const Station& st : input.stations) {
+    if (!st.acquiring) continue;
+    std::string name = where.empty() ? std::string("the dataset") : where;
+    if (name.size() > 1 && name.back() == '/') name.pop_back();
+    if (!o.allow_partial)
+      throw InputError(name + ": station " + st.name + " is incomplete (its acquisition stopped after " +
+                       std::to_string(st.lines.size()) + " lines): `envrecon acquire --resume` completes it, or --allow-partial "
+                       "reconstructs what it has");
+    r.partial_stations.emplace_back(st.name, st.lines.size());
+  }
   auto t = Clock::now();
   r.cloud = AssembleCloud(input);
   r.times.assemble_s = Since(t);

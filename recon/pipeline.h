@@ -41,6 +41,10 @@ struct ReconOptions {
   ViewRefineOptions view_refine;     // ... whose orientations the mosaic alignment refines first
   RegistrationOptions registration;  // a dataset's stations
   int threads = 0;                   // normals and registration (0: all cores)
+  // A station still being acquired (an acquisition that stopped: its lines
+  // so far) is reconstructed as it is, and named in the result; without
+  // this it is an InputError (`envrecon acquire --resume` completes it).
+  bool allow_partial = false;
   void Check() const;                // throws OptionError
 };
 
@@ -83,6 +87,8 @@ struct Reconstruction {
   std::vector<ViewPose> views;
   std::optional<ViewRefineResult> view_refine;
   std::optional<TextureResult> textures;  // where the input had photographs
+  // Stations taken while still being acquired (ReconOptions::allow_partial): name and lines.
+  std::vector<std::pair<std::string, size_t>> partial_stations;
   ReconTimes times;
 };
 
@@ -94,7 +100,8 @@ Reconstruction ReconstructCloud(Cloud cloud, const ReconOptions& options);
 // (RegistrationWanted), then the geometry, then, with a camera, the
 // photographs (read through `images`, by the dataset's file names) refined
 // and made into textures. InputError for photographs that do not match the
-// rig's camera.
+// rig's camera, and for a station still being acquired unless the options
+// allow it.
 Reconstruction ReconstructDataset(const Dataset& dataset, const ImageSource& images, const ReconOptions& options);
 // ... with the photographs read from the dataset's folder.
 Reconstruction ReconstructDataset(const Dataset& dataset, const std::filesystem::path& dataset_dir,

@@ -112,6 +112,12 @@ json StatsJson(const Reconstruction& r, double write_s) {
                  {{"assemble", r.times.assemble_s}, {"register", r.times.register_s}, {"normals", r.times.normals_s},
                   {"grow", s.grow_s}, {"vicinity", s.vicinity_s}, {"occupation", s.occupation_s},
                   {"residual", s.residual_s}, {"final", s.final_s}, {"regions", r.times.regions_s}, {"write", write_s}}}};
+  stats["input"] = {{"points", r.cloud.size()}, {"non_finite_skipped", r.cloud.non_finite_skipped}};
+  if (!r.partial_stations.empty()) {
+    json partial = json::array();
+    for (const auto& [name, lines] : r.partial_stations) partial.push_back({{"station", name}, {"lines", lines}});
+    stats["partial_stations"] = partial;  // taken while still being acquired (--allow-partial)
+  }
   if (r.textures) {
     json planes = json::array();
     for (const PlaneTexture& pt : r.textures->planes)

@@ -50,6 +50,14 @@ class Background {
     pid_ = -1;
     return WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
   }
+  // Waits for it to end by itself; its exit code.
+  int Wait() {
+    if (pid_ <= 0) return -1;
+    int st = 0;
+    ::waitpid(pid_, &st, 0);
+    pid_ = -1;
+    return WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
+  }
   bool running() const { return pid_ > 0; }
 
  private:
@@ -183,6 +191,30 @@ TEST(Acquire, CtrlCStopsAfterTheCurrentLineWithAValidDataset) {
   EXPECT_GE(ds.stations[0].lines.size(), 5u);
 }
 
+// The devices vanish mid-sweep (the emulator killed: its ptys gone, as a
+// USB adapter pulled for good): acquire ends with the device error's exit
+// code, names the device, says how to resume, and keeps its counters.
+TEST(Acquire, ADeviceThatStopsAnsweringEndsWithItsExitCodeARunJsonAndHowToResume) {
+  TempDir tmp;
+  Background* emu = nullptr;
+  const std::string rig = Emulate(tmp, emu, "s0", "--pace 1");
+  Background acq({"acquire --rig", rig, "-o", (tmp / "ds").string(), "--set camera.enabled=false"}, (tmp / "acq.log").string());
+  WaitForLines(tmp / "ds", 5);
+  emu->Kill(SIGKILL);
+  delete emu;
+  EXPECT_EQ(acq.Wait(), 3) << ReadFile(tmp / "acq.log");
+  const std::string log = ReadFile(tmp / "acq.log");
+  EXPECT_NE(log.find("envrecon: error: /dev/pts/"), std::string::npos) << log;
+  EXPECT_NE(log.find("--resume continues it"), std::string::npos) << log;
+  const auto run = nlohmann::json::parse(ReadFile(tmp / "ds" / "run.json"));
+  EXPECT_FALSE(run["complete"].get<bool>());
+  EXPECT_FALSE(run["error"].get<std::string>().empty());
+  const Dataset ds = ReadDataset(tmp / "ds");
+  EXPECT_EQ(run["lines_reached"].get<size_t>(), ds.stations[0].lines.size());
+  EXPECT_GE(ds.stations[0].lines.size(), 5u);
+  EXPECT_GT(run["drivers"]["tilt"]["requests"].get<long>(), 0);
+}
+
 TEST(Acquire, KilledMidSweepLeavesAValidDatasetThatResumes) {
   TempDir tmp;
   Background* emu = nullptr;
@@ -199,6 +231,19 @@ TEST(Acquire, KilledMidSweepLeavesAValidDatasetThatResumes) {
   EXPECT_TRUE(partial.stations[0].acquiring);
   EXPECT_GE(partial.stations[0].lines.size(), 10u);
   EXPECT_LT(partial.stations[0].lines.size(), 60u);
+  // The incomplete station is not reconstructed as if it were whole: refused,
+  // naming it; taken with --allow-partial, and marked so in stats.json.
+  Result rec = RunCli("reconstruct " + out + " -o " + (tmp / "rec").string() + " -q");
+  EXPECT_EQ(rec.code, 1);
+  EXPECT_NE(rec.out.find("station s0 is incomplete"), std::string::npos) << rec.out;
+  EXPECT_NE(rec.out.find("--allow-partial"), std::string::npos) << rec.out;
+  EXPECT_FALSE(std::filesystem::exists(tmp / "rec"));
+  rec = RunCli("reconstruct " + out + " -o " + (tmp / "rec").string() + " -q --allow-partial");
+  ASSERT_EQ(rec.code, 0) << rec.out;
+  const auto stats = nlohmann::json::parse(ReadFile(tmp / "rec" / "stats.json"));
+  ASSERT_EQ(stats["partial_stations"].size(), 1u) << stats.dump();
+  EXPECT_EQ(stats["partial_stations"][0]["station"], "s0");
+  EXPECT_EQ(stats["partial_stations"][0]["lines"].get<size_t>(), partial.stations[0].lines.size());
   // Without --resume the dataset is not overwritten.
   Result r = RunCli("acquire --rig " + rig + " -o " + out + " -q --set camera.enabled=false");
   EXPECT_EQ(r.code, 1);
