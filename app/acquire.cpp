@@ -37,7 +37,8 @@ void CatchStopSignals() {
 
 json Counters(const hw::DriverCounters& c) {
   return json{{"requests", c.requests}, {"retries", c.retries}, {"timeouts", c.timeouts},
-              {"bad_frames", c.bad_frames}, {"recoveries", c.recoveries}, {"reconnects", c.reconnects}};
+              {"bad_frames", c.bad_frames}, {"recoveries", c.recoveries}, {"reconnects", c.reconnects},
+              {"waited_s", c.waited_s}};
 }
 
 }  // namespace

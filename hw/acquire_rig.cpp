@@ -104,7 +104,7 @@ AcquisitionOutcome AcquireWithRig(const RigFile& rig, const AcquisitionPlan& pla
       scan_link = std::make_unique<TcpLink>(rig.scanner_host, rig.scanner_tcp_port, Scaled(Millis(3000), ts));
       ColaDriverOptions co;
       co.flavour = rig.scanner_protocol == "cola-a" ? ColaFlavour::kA : ColaFlavour::kB;
-      co.reply_timeout = Scaled(co.reply_timeout, ts);
+      co.reply_timeout = Scaled(co.reply_timeout, ts), co.patience = Scaled(co.patience, ts);
       cola = std::make_unique<ColaDriver>(*scan_link, co, say);
       const RangeUnits units = plan.rig.scanner.units;
       const int beams = plan.rig.scanner.Beams();
@@ -124,7 +124,7 @@ AcquisitionOutcome AcquireWithRig(const RigFile& rig, const AcquisitionPlan& pla
     TmclDriverOptions to;
     to.address = static_cast<uint8_t>(rig.tilt_address);
     to.max_speed = rig.max_speed, to.max_accel = rig.max_accel;
-    to.reply_timeout = Scaled(to.reply_timeout, ts);
+    to.reply_timeout = Scaled(to.reply_timeout, ts), to.patience = Scaled(to.patience, ts);
     tmcl = std::make_unique<TmclDriver>(*tilt_port, to, say);
     tmcl->Configure();
     if (rig.reference_search) tmcl->ReferenceSearch();
@@ -132,7 +132,7 @@ AcquisitionOutcome AcquireWithRig(const RigFile& rig, const AcquisitionPlan& pla
     if (camera) {
       ptu_port = std::make_unique<SerialPort>(rig.ptu_port, rig.ptu_baud);
       PtuDriverOptions po;
-      po.reply_timeout = Scaled(po.reply_timeout, ts);
+      po.reply_timeout = Scaled(po.reply_timeout, ts), po.patience = Scaled(po.patience, ts);
       ptu = std::make_unique<PtuDriver>(*ptu_port, po, say);
       ptu->Connect();
       if (rig.camera_device == "emulated") {

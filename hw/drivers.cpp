@@ -15,6 +15,32 @@ Millis Left(Clock::time_point deadline) {
   return std::max(Millis(0), std::chrono::duration_cast<Millis>(deadline - Clock::now()));
 }
 
+// The tries of one request: at least `min_tries`, then more for as long as
+// `patience` lasts since the first, with a pause before each that starts at
+// 25 ms and doubles to 800 ms (counted in waited_s).
+class Tries {
+ public:
+  Tries(int min_tries, Millis patience, DriverCounters& c)
+      : min_(min_tries), deadline_(Clock::now() + patience), c_(c) {}
+  // Before try `n` (0: the first): whether to make it, after the pause.
+  bool Next(int n) {
+    if (n == 0) return true;
+    if (n >= min_ && Clock::now() >= deadline_) return false;
+    const auto t0 = Clock::now();
+    std::this_thread::sleep_for(pause_);
+    c_.waited_s += std::chrono::duration<double>(Clock::now() - t0).count();
+    pause_ = std::min(pause_ * 2, Millis(800));
+    ++c_.retries;
+    return true;
+  }
+
+ private:
+  int min_;
+  Clock::time_point deadline_;
+  DriverCounters& c_;
+  Millis pause_{25};
+};
+
 // The link failed: open it again (counted); a failure to reopen is left to the next try.
 void TryReopen(ByteLink& link, DriverCounters& c) {
   try {
@@ -223,6 +249,7 @@ void TmclDriverOptions::Check() const {
   CheckMillis(move_timeout, "TMCL move_timeout");
   CheckMillis(poll_interval, "TMCL poll_interval");
   if (retries < 0 || retries > 100) throw OptionError("TMCL retries must be in [0, 100]");
+  if (patience.count() < 0 || patience.count() > 600000) throw OptionError("TMCL patience must be 0 to 10 min");
   // TMCL axis parameters 4 and 5 (TMCL firmware manual): speeds and
   // accelerations are 11-bit values times the pulse and ramp divisors.
   if (max_speed < 1 || max_speed > 2047 * 1000) throw OptionError("TMCL max_speed must be in [1, 2047000] microsteps/s");
@@ -237,12 +264,18 @@ TmclDriver::TmclDriver(ByteLink& link, TmclDriverOptions options, DriverLog log)
 TmclReply TmclDriver::Transact(const TmclRequest& q) {
   const TmclFrame f = EncodeTmcl(q);
   std::string why;
-  for (int attempt = 0; attempt <= o_.retries; ++attempt) {
+  Tries tries(o_.retries + 1, o_.patience, c_);
+  int attempt = 0;
+  for (; tries.Next(attempt); ++attempt) {
     if (attempt > 0) {
-      ++c_.retries;
-      // Let the module's receiver time out its partial command, drop what came.
-      std::this_thread::sleep_for(Millis(25));
-      link_.DiscardInput();
+      // The pause let the module's receiver time out a partial command; drop what came.
+      try {
+        link_.DiscardInput();
+      } catch (const TransportError& e) {
+        why = e.what();
+        TryReopen(link_, c_);
+        continue;
+      }
     }
     ++c_.requests;
     try {
@@ -286,7 +319,7 @@ TmclReply TmclDriver::Transact(const TmclRequest& q) {
     }
   }
   throw DeviceError(link_.Name() + ": TMCL module gave no answer to command " + std::to_string(f[1]) + " after " +
-                    std::to_string(o_.retries + 1) + " tries (" + why + ")");
+                    std::to_string(attempt) + " tries (" + why + ")");
 }
 
 void TmclDriver::Configure() {
@@ -329,6 +362,7 @@ void PtuDriverOptions::Check() const {
   CheckMillis(reply_timeout, "PTU reply_timeout");
   CheckMillis(move_timeout, "PTU move_timeout");
   if (retries < 0 || retries > 100) throw OptionError("PTU retries must be in [0, 100]");
+  if (patience.count() < 0 || patience.count() > 600000) throw OptionError("PTU patience must be 0 to 10 min");
 }
 
 PtuDriver::PtuDriver(ByteLink& link, PtuDriverOptions options, DriverLog log)
@@ -338,11 +372,18 @@ PtuDriver::PtuDriver(ByteLink& link, PtuDriverOptions options, DriverLog log)
 
 PtuReply PtuDriver::Ask(const std::string& command, Millis timeout) {
   std::string why;
-  for (int attempt = 0; attempt <= o_.retries; ++attempt) {
+  Tries tries(o_.retries + 1, o_.patience, c_);
+  int attempt = 0;
+  for (; tries.Next(attempt); ++attempt) {
     if (attempt > 0) {
-      ++c_.retries;
-      link_.DiscardInput();
       lines_ = PtuLines();
+      try {
+        link_.DiscardInput();
+      } catch (const TransportError& e) {
+        why = e.what();
+        TryReopen(link_, c_);
+        continue;
+      }
     }
     ++c_.requests;
     try {
@@ -372,7 +413,7 @@ PtuReply PtuDriver::Ask(const std::string& command, Millis timeout) {
       TryReopen(link_, c_);
     }
   }
-  throw DeviceError(link_.Name() + ": pan-tilt unit gave no answer to \"" + command + "\" after " + std::to_string(o_.retries + 1) +
+  throw DeviceError(link_.Name() + ": pan-tilt unit gave no answer to \"" + command + "\" after " + std::to_string(attempt) +
                     " tries (" + why + ")");
 }
 
@@ -419,6 +460,7 @@ void ColaDriverOptions::Check() const {
   if (flavour != ColaFlavour::kA && flavour != ColaFlavour::kB) throw OptionError("CoLa flavour must be A or B");
   CheckMillis(reply_timeout, "CoLa reply_timeout");
   if (retries < 0 || retries > 100) throw OptionError("CoLa retries must be in [0, 100]");
+  if (patience.count() < 0 || patience.count() > 600000) throw OptionError("CoLa patience must be 0 to 10 min");
 }
 
 ColaDriver::ColaDriver(ByteLink& link, ColaDriverOptions options, DriverLog log)
@@ -432,8 +474,9 @@ ColaScanData ColaDriver::RequestScan() {
                                            ? BuildColaA(cmd)
                                            : BuildColaB(std::vector<uint8_t>(cmd.begin(), cmd.end()));
   std::string why;
-  for (int attempt = 0; attempt <= o_.retries; ++attempt) {
-    if (attempt > 0) ++c_.retries;
+  Tries tries(o_.retries + 1, o_.patience, c_);
+  int attempt = 0;
+  for (; tries.Next(attempt); ++attempt) {
     ++c_.requests;
     try {
       link_.Write(request);
@@ -474,19 +517,15 @@ ColaScanData ColaDriver::RequestScan() {
       why = e.what();
       if (log_) log_(why + "; reconnecting");
       in_ = ColaStream(o_.flavour);
-      for (int k = 0; k < 3; ++k) {
-        try {
-          link_.Reopen();
-          ++c_.reconnects;
-          break;
-        } catch (const TransportError& again) {
-          why = again.what();
-          std::this_thread::sleep_for(Millis(100));
-        }
+      try {
+        link_.Reopen();  // a failure is the next try's (the pauses grow meanwhile)
+        ++c_.reconnects;
+      } catch (const TransportError& again) {
+        why = again.what();
       }
     }
   }
-  throw DeviceError(link_.Name() + ": CoLa scanner gave no scan after " + std::to_string(o_.retries + 1) + " tries (" + why + ")");
+  throw DeviceError(link_.Name() + ": CoLa scanner gave no scan after " + std::to_string(attempt) + " tries (" + why + ")");
 }
 
 }  // namespace envrecon::hw

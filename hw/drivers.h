@@ -29,6 +29,7 @@ class DeviceError : public std::runtime_error {
 
 struct DriverCounters {
   long requests = 0, retries = 0, timeouts = 0, bad_frames = 0, recoveries = 0, reconnects = 0;
+  double waited_s = 0;  // spent in the pauses between retries
 };
 
 // What the drivers say while they recover (a log line each); empty: quiet.
@@ -77,6 +78,12 @@ struct TmclDriverOptions {
   uint8_t address = 1, motor = 0;
   Millis reply_timeout{200};
   int retries = 5;
+  // How long a request is retried, with growing pauses between tries
+  // (backoff from 25 ms, doubling to 800 ms), before the device counts as
+  // gone: seconds, as a person at the robot would wait, long enough for a
+  // burst of line noise to pass or a USB adapter to be plugged back in
+  // (it re-enumerates within 1-2 s). At least `retries` + 1 tries are made.
+  Millis patience{10000};
   int32_t max_speed = 2000;  // microsteps/s
   int32_t max_accel = 1000;
   Millis move_timeout{20000};  // a move that never reports "reached"
@@ -109,6 +116,12 @@ struct PtuDriverOptions {
   Millis reply_timeout{1000};
   Millis move_timeout{15000};  // the await command's answer
   int retries = 3;
+  // How long a request is retried, with growing pauses between tries
+  // (backoff from 25 ms, doubling to 800 ms), before the device counts as
+  // gone: seconds, as a person at the robot would wait, long enough for a
+  // burst of line noise to pass or a USB adapter to be plugged back in
+  // (it re-enumerates within 1-2 s). At least `retries` + 1 tries are made.
+  Millis patience{10000};
   void Check() const;  // throws OptionError
 };
 
@@ -143,6 +156,12 @@ struct ColaDriverOptions {
   ColaFlavour flavour = ColaFlavour::kB;
   Millis reply_timeout{1000};
   int retries = 3;
+  // How long a request is retried, with growing pauses between tries
+  // (backoff from 25 ms, doubling to 800 ms), before the device counts as
+  // gone: seconds, as a person at the robot would wait, long enough for a
+  // burst of line noise to pass or a USB adapter to be plugged back in
+  // (it re-enumerates within 1-2 s). At least `retries` + 1 tries are made.
+  Millis patience{10000};
   void Check() const;  // throws OptionError
 };
 

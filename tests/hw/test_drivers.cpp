@@ -2,6 +2,7 @@
 // pairs: the bytes cross a real tty, at the baud rate the driver sets.
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <cmath>
 #include <numbers>
 #include <thread>
@@ -168,6 +169,42 @@ TEST(TmclDriver, MovesTheTiltAndReadsBackThePositionThroughCorruptedBytes) {
     EXPECT_EQ(b.tilt.Position(), target);
   }
   EXPECT_GT(tmcl.counters().retries, 0);
+}
+
+// A module silent for 0.6 s (a noise burst, a cable reseated): the driver
+// retries with growing pauses for its patience, not for a fixed few tries
+// 25 ms apart; with no patience it gives up after its tries, naming the command.
+TEST(TmclDriver, WaitsOutASilenceWithinItsPatienceAndNamesTheCommandBeyondIt) {
+  for (const bool patient : {true, false}) {
+    Bench b;
+    PtyPair pty;
+    EmulatorStats stats;
+    TmclEmulatorOptions eo;
+    eo.pace = 0;
+    Running emu(b.stop, [&] {
+      std::this_thread::sleep_for(std::chrono::milliseconds(600));
+      ServeTmcl(pty.master(), eo, b.tilt, b.stop, stats);
+    });
+    SerialPort port(pty.slave_path(), 9600);
+    TmclDriverOptions o;
+    o.reply_timeout = Millis(50);
+    o.retries = 1;  // two tries: 0.1 s without patience
+    o.patience = patient ? Millis(3000) : Millis(0);
+    TmclDriver tmcl(port, o);
+    if (patient) {
+      tmcl.Configure();
+      EXPECT_EQ(tmcl.MoveAndWait(160), 160);
+      EXPECT_GT(tmcl.counters().retries, 1);
+      EXPECT_GT(tmcl.counters().waited_s, 0.1);
+    } else {
+      try {
+        tmcl.Configure();
+        ADD_FAILURE() << "no error";
+      } catch (const DeviceError& e) {
+        EXPECT_NE(std::string(e.what()).find("gave no answer to command 5 after 2 tries"), std::string::npos) << e.what();
+      }
+    }
+  }
 }
 
 TEST(PtuDriver, ReadsResolutionAndLimitsMovesAndRefusesPosesBeyondThem) {
