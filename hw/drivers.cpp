@@ -50,6 +50,19 @@ void TryReopen(ByteLink& link, DriverCounters& c) {
   }
 }
 
+// Before a retry: what came since is dropped; a link that fails doing so is
+// reopened and the try skipped (false, `why` says what failed).
+bool DiscardBeforeRetry(ByteLink& link, DriverCounters& c, std::string& why) {
+  try {
+    link.DiscardInput();
+    return true;
+  } catch (const TransportError& e) {
+    why = e.what();
+    TryReopen(link, c);
+    return false;
+  }
+}
+
 }  // namespace
 
 void Lms2xxDriverOptions::Check() const {
@@ -267,16 +280,8 @@ TmclReply TmclDriver::Transact(const TmclRequest& q) {
   Tries tries(o_.retries + 1, o_.patience, c_);
   int attempt = 0;
   for (; tries.Next(attempt); ++attempt) {
-    if (attempt > 0) {
-      // The pause let the module's receiver time out a partial command; drop what came.
-      try {
-        link_.DiscardInput();
-      } catch (const TransportError& e) {
-        why = e.what();
-        TryReopen(link_, c_);
-        continue;
-      }
-    }
+    // The pause let the module's receiver time out a partial command; drop what came.
+    if (attempt > 0 && !DiscardBeforeRetry(link_, c_, why)) continue;
     ++c_.requests;
     try {
       link_.Write(f);
@@ -377,13 +382,7 @@ PtuReply PtuDriver::Ask(const std::string& command, Millis timeout) {
   for (; tries.Next(attempt); ++attempt) {
     if (attempt > 0) {
       lines_ = PtuLines();
-      try {
-        link_.DiscardInput();
-      } catch (const TransportError& e) {
-        why = e.what();
-        TryReopen(link_, c_);
-        continue;
-      }
+      if (!DiscardBeforeRetry(link_, c_, why)) continue;
     }
     ++c_.requests;
     try {
