@@ -44,12 +44,13 @@ class Node {
     if (!n_.IsMap()) Fail("expected a mapping");
     for (auto it = n_.begin(); it != n_.end(); ++it) {
       const std::string key = it->first.as<std::string>();
+      if (!IsValidUtf8(key)) Node(it->first, file_, path_).Fail("a key is not UTF-8 text");
       bool ok = false;
       for (const char* a : allowed) ok = ok || key == a;
       if (!ok) {
         std::string list;
         for (const char* a : allowed) list += std::string(list.empty() ? "" : ", ") + a;
-        Node(it->first, file_, path_).Fail("unknown key '" + key + "' (expected one of: " + list + ")");
+        Node(it->first, file_, path_).Fail("unknown key '" + Printable(key) + "' (expected one of: " + list + ")");
       }
     }
   }
@@ -59,7 +60,7 @@ class Node {
     double v = 0;
     auto res = std::from_chars(s.data(), s.data() + s.size(), v);
     if (res.ec != std::errc() || res.ptr != s.data() + s.size() || !std::isfinite(v))
-      Fail("expected a finite number, found '" + s + "'");
+      Fail("expected a finite number, found '" + Printable(s) + "'");
     return v;
   }
   double Positive() const {
@@ -72,11 +73,12 @@ class Node {
     const std::string s = n_.Scalar();
     long long v = 0;
     auto res = std::from_chars(s.data(), s.data() + s.size(), v);
-    if (res.ec != std::errc() || res.ptr != s.data() + s.size()) Fail("expected an integer, found '" + s + "'");
+    if (res.ec != std::errc() || res.ptr != s.data() + s.size()) Fail("expected an integer, found '" + Printable(s) + "'");
     return v;
   }
   std::string Str() const {
     if (!n_.IsScalar()) Fail("expected a string");
+    if (!IsValidUtf8(n_.Scalar())) Fail("is not UTF-8 text");
     return n_.Scalar();
   }
   Eigen::Vector3d Vec3() const {

@@ -64,6 +64,10 @@ TEST(SceneIo, RejectsMalformedScenesWithTheirLineNumbers) {
                    "5", "must be perpendicular to u");
   ExpectSceneError("envrecon_scene: 1\nname: [unclosed\n", "3", "invalid YAML");
   ExpectSceneError(SceneHeader() + WallAt(1) + kStations + "extra_key: 1\n", "9", "unknown key 'extra_key'");
+  // Bytes that are not UTF-8 text, in a name and in a key: named, never echoed raw.
+  ExpectSceneError(SceneHeader() + "  - {type: sphere, name: p\xff\xfe, material: m, center: [0, 0, 0], radius: 1}\n" + kStations,
+                   "6", "is not UTF-8 text");
+  ExpectSceneError(SceneHeader() + WallAt(1) + kStations + "k\xc3: 1\n", "9", "a key is not UTF-8 text");
 }
 
 TEST(SceneIo, ReadsObjMeshesAndRejectsBadIndicesByLine) {
