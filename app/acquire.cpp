@@ -98,9 +98,10 @@ int RunEmulate(const EmulateArgs& a) {
   emu::ServeOptions s;
   s.devices = a.devices, s.station = a.station, s.microsteps_per_step = a.microsteps_per_step, s.pace = a.pace;
   s.port = a.port, s.seed = a.common.seed, s.duration_s = a.duration_s;
-  s.faults.corrupt_fraction = a.corrupt, s.faults.burst_bytes = a.burst, s.faults.drop_fraction = a.drop;
+  s.faults.corrupt_probability = a.corrupt, s.faults.burst_s = a.burst_ms / 1000.0, s.faults.drop_probability = a.drop;
   s.faults.stall_probability = a.stall, s.faults.stall_s = a.stall_s;
   s.faults.reset_after = a.reset_after, s.faults.disconnect_after = a.reset_after;
+  s.replug_after = a.replug_after, s.replug_s = a.replug_s;
   s.write_rig = a.write_rig;
   s.scene_file = a.common.input.empty() ? "" : fs::absolute(a.common.input).string();
   s.settings = EffectiveConfig(o, kSimulation);
@@ -112,8 +113,8 @@ int RunEmulate(const EmulateArgs& a) {
   });
   if (!a.common.quiet)
     for (const emu::ServedDevice& d : served)
-      std::fprintf(stderr, "envrecon: emulate: %s: %ld requests, %ld replies, %ld scans, %ld resets, %ld stalls\n",
-                   d.device.c_str(), d.requests, d.replies, d.scans, d.resets, d.stalls);
+      std::fprintf(stderr, "envrecon: emulate: %s: %ld requests, %ld replies, %ld scans, %ld resets, %ld stalls, %ld re-plugs\n",
+                   d.device.c_str(), d.requests, d.replies, d.scans, d.resets, d.stalls, d.replugs);
   return 0;
 }
 

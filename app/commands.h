@@ -100,10 +100,12 @@ struct EmulateArgs {
   int microsteps_per_step = 16;
   double pace = 1.0;                 // 1: the real baud rates; 0: as fast as possible
   int port = 0;                      // CoLa's TCP port (0: any free one)
-  double corrupt = 0, drop = 0, stall = 0;
-  double stall_s = 0.5;              // a stall's length before the late answer (0: never answered)
-  int burst = 32;
+  double corrupt = 0, drop = 0, stall = 0;  // per reply, per reply, per request
+  double stall_s = 0;                // a stall's length before the late answer (0: never answered)
+  double burst_ms = 1;               // a burst of line noise or loss
   long reset_after = -1;             // the scanner resets (CoLa: disconnects) once after this many scans
+  long replug_after = -1;            // the serial lines are unplugged once after this many scans
+  double replug_s = 2;               // for this long
   double duration_s = 0;             // 0: until Ctrl-C
   double timeout_scale = 1.0;        // written into the rig file for acquire
   std::filesystem::path write_rig;   // a rig file naming the emulated devices, for acquire

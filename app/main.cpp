@@ -207,14 +207,19 @@ Command Emulate(CLI::App& app) {
   cmd->add_option("--pace", a->pace, "1: bytes at the real baud rates; 0: as fast as possible")->capture_default_str();
   cmd->add_option("--microsteps", a->microsteps_per_step, "stepper microsteps per tilt step")->capture_default_str();
   cmd->add_option("--port", a->port, "TCP port of sick-cola (0: any free one)")->capture_default_str();
-  cmd->add_option("--corrupt", a->corrupt, "fault: fraction of the bytes sent that are corrupted (in bursts)")->capture_default_str();
-  cmd->add_option("--burst", a->burst, "fault: bytes per burst of corruption or loss")->capture_default_str();
-  cmd->add_option("--drop", a->drop, "fault: fraction of the bytes sent that are lost (in bursts)")->capture_default_str();
-  cmd->add_option("--stall", a->stall, "fault: probability that a request stalls the device")->capture_default_str();
-  cmd->add_option("--stall-s", a->stall_s, "fault: a stall's length before the device answers after all, s (0: never)")
+  cmd->add_option("--corrupt", a->corrupt, "fault: probability that line noise hits a reply (a burst of --burst-ms)")
+      ->capture_default_str();
+  cmd->add_option("--drop", a->drop, "fault: probability that a reply loses the bytes of a burst")->capture_default_str();
+  cmd->add_option("--burst-ms", a->burst_ms, "fault: a burst's length, ms (1 ms: 1 byte at 9600 baud, 50 at 500000)")
+      ->capture_default_str();
+  cmd->add_option("--stall", a->stall, "fault: probability that the device misses a request")->capture_default_str();
+  cmd->add_option("--stall-s", a->stall_s, "fault: a missed request's answer comes this late after all, s (0: never)")
       ->capture_default_str();
   cmd->add_option("--reset-after", a->reset_after, "fault: the scanner resets once after this many scans "
                                                         "(CoLa: drops the connection); -1: never")->capture_default_str();
+  cmd->add_option("--replug-after", a->replug_after, "fault: every serial line is unplugged once after this many scans "
+                                                          "(a USB re-plug; needs --write-rig); -1: never")->capture_default_str();
+  cmd->add_option("--replug-s", a->replug_s, "fault: how long the lines stay unplugged, s")->capture_default_str();
   cmd->add_option("--timeout-scale", a->timeout_scale, "the drivers' timeouts in the rig file, times the devices' documented ones")
       ->capture_default_str();
   cmd->add_option("--duration", a->duration_s, "seconds to serve (0: until Ctrl-C)")->capture_default_str();

@@ -38,6 +38,10 @@ uint64_t Mix(uint64_t x) {  // SplitMix64
 
 // Waits up to `ms` for input; reads what came. -1: the peer is gone.
 long ReadSome(int fd, uint8_t* buf, size_t n, int ms) {
+  if (fd < 0) {  // unplugged: nothing comes
+    std::this_thread::sleep_for(std::chrono::milliseconds(ms));
+    return 0;
+  }
   pollfd p{fd, POLLIN, 0};
   const int r = ::poll(&p, 1, ms);
   if (r <= 0) return 0;
@@ -53,6 +57,7 @@ long ReadSome(int fd, uint8_t* buf, size_t n, int ms) {
 
 // Writes all bytes, paced at `baud` x pace; false when the peer is gone.
 bool Send(int fd, const std::vector<uint8_t>& bytes, int baud, double pace, const std::atomic<bool>& stop) {
+  if (fd < 0) return true;  // the line is unplugged: the bytes are lost
   constexpr size_t kChunk = 64;
   for (size_t at = 0; at < bytes.size() && !stop;) {
     const size_t n = std::min(kChunk, bytes.size() - at);
@@ -75,6 +80,7 @@ bool Send(int fd, const std::vector<uint8_t>& bytes, int baud, double pace, cons
 // The baud rate the other end has set on a pty (its termios is shared); 0 for a socket.
 int LineBaud(int fd) {
   termios t{};
+  if (fd < 0) return 0;
   if (::tcgetattr(fd, &t) != 0) return 0;
   return BaudFromConstant(static_cast<unsigned>(::cfgetospeed(&t)));
 }
@@ -82,13 +88,13 @@ int LineBaud(int fd) {
 }  // namespace
 
 void EmulatorFaults::Check() const {
-  auto frac = [](double v, const char* n) {
+  auto prob = [](double v, const char* n) {
     if (!(v >= 0 && v <= 0.5)) throw OptionError(std::string("emulator fault ") + n + " must be in [0, 0.5]");
   };
-  frac(corrupt_fraction, "corrupt_fraction");
-  frac(drop_fraction, "drop_fraction");
-  frac(stall_probability, "stall_probability");
-  if (burst_bytes < 1 || burst_bytes > 4096) throw OptionError("emulator fault burst_bytes must be in [1, 4096]");
+  prob(corrupt_probability, "corrupt_probability");
+  prob(drop_probability, "drop_probability");
+  prob(stall_probability, "stall_probability");
+  if (!(burst_s > 0 && burst_s <= 1)) throw OptionError("emulator fault burst_s must be in (0, 1] s");
   if (!(reset_silence_s >= 0 && reset_silence_s < 60)) throw OptionError("emulator fault reset_silence_s must be in [0, 60) s");
   if (!(stall_s >= 0 && stall_s < 60)) throw OptionError("emulator fault stall_s must be in [0, 60) s");
 }
@@ -146,28 +152,34 @@ void SimulatedCameraOptions::Check() const {
 
 FaultInjector::FaultInjector(const EmulatorFaults& f) : f_(f), rng_(Mix(f.seed ^ 0xFA017ull)) { f_.Check(); }
 
-std::vector<uint8_t> FaultInjector::Apply(std::vector<uint8_t> bytes) {
-  if (f_.corrupt_fraction <= 0 && f_.drop_fraction <= 0) return bytes;
+size_t FaultInjector::BurstBytes(int baud) const {
+  // 10 bits a byte on an 8N1 line; a socket as 100 Mbit/s Ethernet.
+  const double bytes_per_s = baud > 0 ? baud / 10.0 : 12.5e6;
+  return static_cast<size_t>(std::max(1.0, std::round(f_.burst_s * bytes_per_s)));
+}
+
+std::vector<uint8_t> FaultInjector::Apply(std::vector<uint8_t> reply, int baud) {
+  if (reply.empty() || (f_.corrupt_probability <= 0 && f_.drop_probability <= 0)) return reply;
   std::uniform_real_distribution<double> u(0, 1);
-  // A burst starts at a byte with probability fraction / burst length, so
-  // the fraction of bytes hit is the configured one.
-  const double start_corrupt = f_.corrupt_fraction / f_.burst_bytes, start_drop = f_.drop_fraction / f_.burst_bytes;
-  std::vector<uint8_t> out;
-  out.reserve(bytes.size());
-  for (uint8_t b : bytes) {
-    if (drop_left_ == 0 && start_drop > 0 && u(rng_) < start_drop) drop_left_ = f_.burst_bytes;
-    if (drop_left_ > 0) {
-      --drop_left_, ++dropped;
-      continue;
-    }
-    if (corrupt_left_ == 0 && start_corrupt > 0 && u(rng_) < start_corrupt) corrupt_left_ = f_.burst_bytes;
-    if (corrupt_left_ > 0) {
-      --corrupt_left_, ++corrupted;
-      b = static_cast<uint8_t>(b ^ (1 + rng_() % 255));
-    }
-    out.push_back(b);
+  const size_t burst = std::min(BurstBytes(baud), reply.size());
+  // Where a burst starts: anywhere it still covers a byte of the reply (it
+  // may begin before the reply's first byte or outlast its last).
+  auto span = [&] {
+    const long first = static_cast<long>(rng_() % (reply.size() + burst - 1)) - static_cast<long>(burst - 1);
+    return std::pair<size_t, size_t>(static_cast<size_t>(std::max(0L, first)),
+                                     std::min(reply.size(), static_cast<size_t>(first + static_cast<long>(burst))));
+  };
+  if (f_.corrupt_probability > 0 && u(rng_) < f_.corrupt_probability) {
+    const auto [a, b] = span();
+    for (size_t i = a; i < b; ++i) reply[i] = static_cast<uint8_t>(reply[i] ^ (1 + rng_() % 255));
+    corrupted += static_cast<long>(b - a);
   }
-  return out;
+  if (f_.drop_probability > 0 && u(rng_) < f_.drop_probability) {
+    const auto [a, b] = span();
+    reply.erase(reply.begin() + static_cast<long>(a), reply.begin() + static_cast<long>(b));
+    dropped += static_cast<long>(b - a);
+  }
+  return reply;
 }
 
 bool FaultInjector::Stall() {
@@ -175,6 +187,44 @@ bool FaultInjector::Stall() {
   const bool s = std::uniform_real_distribution<double>(0, 1)(rng_) < f_.stall_probability;
   stalls += s;
   return s;
+}
+
+PluggableLine::PluggableLine(std::filesystem::path link) : link_(std::move(link)) {
+  if (link_.empty()) throw OptionError("a pluggable line needs the path of its link");
+  Plug();
+}
+
+PluggableLine::~PluggableLine() {
+  std::error_code ec;
+  std::filesystem::remove(link_, ec);
+}
+
+void PluggableLine::Plug() {
+  pty_ = std::make_unique<PtyPair>();
+  // The link replaced in one step: the driver never sees a half-made name.
+  std::filesystem::path tmp = link_;
+  tmp += ".new";
+  std::error_code ec;
+  std::filesystem::remove(tmp, ec);
+  std::filesystem::create_symlink(pty_->slave_path(), tmp);
+  std::filesystem::rename(tmp, link_);
+}
+
+void PluggableLine::Unplug(double seconds) { unplug_s_ = std::max(0.0, seconds); }
+
+int PluggableLine::Fd() {
+  if (const double s = unplug_s_.exchange(-1); s >= 0 && pty_) {
+    std::error_code ec;
+    std::filesystem::remove(link_, ec);
+    pty_.reset();  // the driver's port hangs up
+    back_at_ = Clock::now() + std::chrono::microseconds(static_cast<long long>(s * 1e6));
+  }
+  if (!pty_) {
+    if (Clock::now() < back_at_) return -1;
+    Plug();
+    ++replugs_;
+  }
+  return pty_->master();
 }
 
 void TiltState::MoveTo(int32_t target, double speed) {
@@ -206,8 +256,8 @@ void TiltState::Reset(int32_t p) {
 
 // ---- SICK LMS2xx ----
 
-void ServeLms2xx(int fd, const sim::Scene& scene, const Lms2xxEmulatorOptions& o, TiltState& tilt, std::atomic<bool>& stop,
-                 EmulatorStats& stats) {
+void ServeLms2xx(SerialLine& serial, const sim::Scene& scene, const Lms2xxEmulatorOptions& o, TiltState& tilt,
+                 std::atomic<bool>& stop, EmulatorStats& stats) {
   o.Check();
   FaultInjector faults(o.faults);
   sim::LaserOptions laser = o.laser;
@@ -222,11 +272,12 @@ void ServeLms2xx(int fd, const sim::Scene& scene, const Lms2xxEmulatorOptions& o
   bool was_silent = false;
   Lms2xxStream in;
   uint8_t buf[2048];
+  int fd = serial.Fd();
   auto send = [&](std::vector<uint8_t> bytes) {
     // A line set to another speed than the device's reads garbage.
     if (LineBaud(fd) != 0 && LineBaud(fd) != baud)
       for (auto& b : bytes) b = static_cast<uint8_t>(b * 37 + 11);
-    return Send(fd, faults.Apply(std::move(bytes)), baud, o.pace, stop);
+    return Send(fd, faults.Apply(std::move(bytes), baud), baud, o.pace, stop);
   };
   auto reply = [&](std::vector<uint8_t> payload) {
     payload.push_back(0x10);  // status: no error (the real device's reply in tests/data/sick)
@@ -253,6 +304,7 @@ void ServeLms2xx(int fd, const sim::Scene& scene, const Lms2xxEmulatorOptions& o
     return ok;
   };
   while (!stop) {
+    fd = serial.Fd();
     const long n = ReadSome(fd, buf, sizeof buf, 5);
     if (n < 0) return;
     if (Clock::now() < silent_until) {  // resetting: deaf and mute
@@ -291,7 +343,7 @@ void ServeLms2xx(int fd, const sim::Scene& scene, const Lms2xxEmulatorOptions& o
         else if (mode == 0x24) continuous = true, next_scan = Clock::now();
         else if (mode == 0x25) continuous = false;
         else if (mode != 0x00) { ++stats.bad_requests; send({kNak}); continue; }
-        send({kAck});
+        send({kAck});  // at once (within 60 ms, the telegram listing), the reply when it is ready
         ok = reply({0xA0, 0x00});
         if (new_baud) baud = new_baud;  // after the reply, at the old speed
       } else if (cmd == 0x30 && data.size() == 1 && data[0] == 0x01) {
@@ -341,7 +393,7 @@ void ServeLms2xx(int fd, const sim::Scene& scene, const Lms2xxEmulatorOptions& o
 
 // ---- Trinamic TMCL ----
 
-void ServeTmcl(int fd, const TmclEmulatorOptions& o, TiltState& tilt, std::atomic<bool>& stop, EmulatorStats& stats) {
+void ServeTmcl(SerialLine& serial, const TmclEmulatorOptions& o, TiltState& tilt, std::atomic<bool>& stop, EmulatorStats& stats) {
   o.Check();
   FaultInjector faults(o.faults);
   std::vector<uint8_t> rx;
@@ -351,6 +403,7 @@ void ServeTmcl(int fd, const TmclEmulatorOptions& o, TiltState& tilt, std::atomi
   bool was_moving = false, referencing = false;
   uint8_t buf[256];
   while (!stop) {
+    const int fd = serial.Fd();
     const long n = ReadSome(fd, buf, sizeof buf, 5);
     if (n < 0) return;
     // A gap between bytes ends a partial command (how the modules resynchronise).
@@ -411,24 +464,25 @@ void ServeTmcl(int fd, const TmclEmulatorOptions& o, TiltState& tilt, std::atomi
       }
       ++stats.replies;
       const TmclFrame out = EncodeTmcl(r);
-      if (!Send(fd, faults.Apply(std::vector<uint8_t>(out.begin(), out.end())), o.baud, o.pace, stop)) return;
+      if (!Send(fd, faults.Apply(std::vector<uint8_t>(out.begin(), out.end()), o.baud), o.baud, o.pace, stop)) return;
     }
   }
 }
 
 // ---- pan-tilt unit ----
 
-void ServePtu(int fd, const PtuEmulatorOptions& o, PtuState& s, std::atomic<bool>& stop, EmulatorStats& stats) {
+void ServePtu(SerialLine& serial, const PtuEmulatorOptions& o, PtuState& s, std::atomic<bool>& stop, EmulatorStats& stats) {
   o.Check();
   FaultInjector faults(o.faults);
   bool terse = false, echo = false;
   std::string word;
   Clock::time_point done_at = Clock::now();
   uint8_t buf[256];
+  int fd = serial.Fd();
   auto say = [&](const std::string& cmd, const std::string& line) {
     ++stats.replies;
     const std::string text = (echo ? cmd + " " : std::string()) + line + "\r\n";
-    return Send(fd, faults.Apply(std::vector<uint8_t>(text.begin(), text.end())), o.baud, o.pace, stop);
+    return Send(fd, faults.Apply(std::vector<uint8_t>(text.begin(), text.end()), o.baud), o.baud, o.pace, stop);
   };
   auto handle = [&](const std::string& c) -> bool {
     ++stats.requests;
@@ -474,6 +528,7 @@ void ServePtu(int fd, const PtuEmulatorOptions& o, PtuState& s, std::atomic<bool
     return say(c, "! Illegal command");
   };
   while (!stop) {
+    fd = serial.Fd();
     const long n = ReadSome(fd, buf, sizeof buf, 5);
     if (n < 0) return;
     if (LineBaud(fd) != 0 && LineBaud(fd) != o.baud) continue;
@@ -548,7 +603,7 @@ void ServeCola(TcpListener& listener, const sim::Scene& scene, const ColaEmulato
             out = f == ColaFlavour::kA ? BuildColaA(err) : BuildColaB(std::vector<uint8_t>(err.begin(), err.end()));
           }
           ++stats.replies;
-          if (!Send(fd, faults.Apply(std::move(out)), 0, 0, stop)) open = false;
+          if (!Send(fd, faults.Apply(std::move(out), 0), 0, 0, stop)) open = false;
           if (!disconnected && o.faults.disconnect_after >= 0 && stats.scans >= o.faults.disconnect_after) {
             disconnected = true;
             ++stats.resets;

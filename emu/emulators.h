@@ -10,6 +10,7 @@
 #include <atomic>
 #include <chrono>
 #include <cstdint>
+#include <filesystem>
 #include <memory>
 #include <mutex>
 #include <numbers>
@@ -25,19 +26,26 @@
 
 namespace envrecon::hw {
 class TcpListener;
+class PtyPair;
 class CameraBackend;
 }  // namespace envrecon::hw
 
 namespace envrecon::emu {
 
+// Faults where the real ones are (docs/hardware.md, "Fault model"):
+// line noise and a USB adapter's lost bytes hit a reply as one burst of a
+// length in time, a device misses a request, resets once, or its port is
+// unplugged and plugged back (ServeOptions).
 struct EmulatorFaults {
-  // Corrupted bytes as a fraction of all bytes sent, arriving in bursts of
-  // `burst_bytes` (line noise hits runs of bytes; at 1% of single bytes an
-  // LMS2xx's 732-byte scan would almost never arrive whole).
-  double corrupt_fraction = 0.0;
-  int burst_bytes = 32;
-  double drop_fraction = 0.0;      // bytes lost, likewise in bursts
-  double stall_probability = 0.0;  // a request stalls the device: no answer, or a late one
+  // The probability that a reply is hit by a burst of line noise: the bytes
+  // the burst covers arrive corrupted. A burst lasts `burst_s` (an impulse of
+  // noise, as a relay or a motor driver switching makes: 1 ms is 1 byte at
+  // 9600 baud, 4 at 38400, 50 at 500 kbaud) and starts anywhere in the reply;
+  // it ends with the reply, never reaching the next one, which is sent later.
+  double corrupt_probability = 0.0;
+  double drop_probability = 0.0;   // likewise, the bytes a burst covers are lost (an adapter's overrun)
+  double burst_s = 0.001;
+  double stall_probability = 0.0;  // a request the device never heard: no answer, or a late one
   double stall_s = 0.0;            // how long a stall lasts before the device answers after all (0: it never does)
   long reset_after = -1;           // the device resets once after this many scans/moves (-1: never)
   double reset_silence_s = 0.3;    // how long it is gone
@@ -46,20 +54,67 @@ struct EmulatorFaults {
   void Check() const;
 };
 
-// Faults applied to the bytes a device sends.
+// Faults applied to the replies a device sends and the requests it gets.
 class FaultInjector {
  public:
   explicit FaultInjector(const EmulatorFaults& f);
-  // The bytes as they arrive at the other end.
-  std::vector<uint8_t> Apply(std::vector<uint8_t> bytes);
+  // The reply's bytes as they arrive at the other end of a line at `baud`
+  // (0: a socket, taken as 100 Mbit/s Ethernet).
+  std::vector<uint8_t> Apply(std::vector<uint8_t> reply, int baud);
   bool Stall();
   const EmulatorFaults& faults() const { return f_; }
-  long corrupted = 0, dropped = 0, stalls = 0;
+  long corrupted = 0, dropped = 0, stalls = 0;  // bytes, bytes, requests
 
  private:
+  // The bytes a burst covers at `baud`: at least one.
+  size_t BurstBytes(int baud) const;
   EmulatorFaults f_;
   std::mt19937_64 rng_;
-  int corrupt_left_ = 0, drop_left_ = 0;
+};
+
+// The emulator's end of a serial line: a pty master, or none (-1) while the
+// line is unplugged (reads see nothing, what the device sends is lost). Only
+// the device's own thread calls Fd().
+class SerialLine {
+ public:
+  virtual ~SerialLine() = default;
+  virtual int Fd() = 0;
+};
+
+// A line that stays plugged in: a pty master (or a connected socket).
+class FixedLine : public SerialLine {
+ public:
+  explicit FixedLine(int fd) : fd_(fd) {}
+  int Fd() override { return fd_; }
+
+ private:
+  int fd_;
+};
+
+// A pty behind a stable symlink, as udev's /dev/serial/by-id/ names a USB
+// serial adapter. Unplug(s) pulls the adapter: the pty is closed (the
+// driver's open port hangs up) and the link removed; after s seconds a new
+// pty is made and the link points at it, so the driver finds the device again
+// by the same name.
+class PluggableLine : public SerialLine {
+ public:
+  explicit PluggableLine(std::filesystem::path link);  // makes the pty and the link (replacing a stale one)
+  ~PluggableLine() override;                            // removes the link
+  PluggableLine(const PluggableLine&) = delete;
+  PluggableLine& operator=(const PluggableLine&) = delete;
+  int Fd() override;
+  // Asks for an unplug of `seconds`: done at the device thread's next Fd().
+  void Unplug(double seconds);
+  const std::filesystem::path& link() const { return link_; }
+  long replugs() const { return replugs_; }
+
+ private:
+  void Plug();
+  std::filesystem::path link_;
+  std::unique_ptr<hw::PtyPair> pty_;
+  std::atomic<double> unplug_s_{-1};
+  std::chrono::steady_clock::time_point back_at_{};
+  std::atomic<long> replugs_{0};
 };
 
 // The tilt as the emulated stepper moves it, read by the emulated SICK.
@@ -88,7 +143,7 @@ struct EmulatorStats {
   std::atomic<long> requests{0}, replies{0}, scans{0}, bad_requests{0}, resets{0}, stalls{0};
 };
 
-// Runs until `stop` is set; reads and writes `fd` (a pty master or a
+// Runs until `stop` is set; reads and writes the line's fd (a pty master or a
 // connected socket, non-blocking). Baud rates are paced (pace 0: as fast as
 // possible). Each Serve* returns when stop is set or the peer is gone.
 struct Lms2xxEmulatorOptions {
@@ -107,7 +162,7 @@ struct Lms2xxEmulatorOptions {
   EmulatorFaults faults;
   void Check() const;               // throws OptionError
 };
-void ServeLms2xx(int fd, const sim::Scene& scene, const Lms2xxEmulatorOptions& o, TiltState& tilt, std::atomic<bool>& stop,
+void ServeLms2xx(SerialLine& line, const sim::Scene& scene, const Lms2xxEmulatorOptions& o, TiltState& tilt, std::atomic<bool>& stop,
                  EmulatorStats& stats);
 
 struct TmclEmulatorOptions {
@@ -118,7 +173,7 @@ struct TmclEmulatorOptions {
   EmulatorFaults faults;
   void Check() const;       // throws OptionError
 };
-void ServeTmcl(int fd, const TmclEmulatorOptions& o, TiltState& tilt, std::atomic<bool>& stop, EmulatorStats& stats);
+void ServeTmcl(SerialLine& line, const TmclEmulatorOptions& o, TiltState& tilt, std::atomic<bool>& stop, EmulatorStats& stats);
 
 // The pan-tilt unit's state, read by the emulated camera.
 struct PtuState {
@@ -133,7 +188,7 @@ struct PtuEmulatorOptions {
   EmulatorFaults faults;
   void Check() const;       // throws OptionError
 };
-void ServePtu(int fd, const PtuEmulatorOptions& o, PtuState& state, std::atomic<bool>& stop, EmulatorStats& stats);
+void ServePtu(SerialLine& line, const PtuEmulatorOptions& o, PtuState& state, std::atomic<bool>& stop, EmulatorStats& stats);
 
 // CoLa over TCP: accepts one client at a time on `listener`, answers
 // "sRN LMDscandata" with a scan (CoLa-A or CoLa-B as the client frames it).

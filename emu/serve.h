@@ -23,6 +23,12 @@ struct ServeOptions {
   double pace = 1.0;                 // 1: the real baud rates; 0: as fast as possible
   int port = 0;                      // CoLa's TCP port (0: any free one)
   EmulatorFaults faults;             // every device's; resets are the scanner's only
+  // A USB re-plug: every serial line (each a pty behind a stable link beside
+  // the rig file, PluggableLine) is unplugged for `replug_s` once the scanner
+  // has made `replug_after` scans (without a scanner: the first device's
+  // requests); -1: never. Needs write_rig.
+  long replug_after = -1;
+  double replug_s = 2.0;
   double duration_s = 0;             // serve this long (0: until stopped)
   uint64_t seed = 1;                 // the simulator's noise (and the device's systematic error)
   // The rig file to write (empty: none), naming the devices, the station,
@@ -38,8 +44,8 @@ struct ServeOptions {
 // What each device served, when it stopped.
 struct ServedDevice {
   std::string device;
-  std::string address;  // its pty's path, or host:port
-  long requests = 0, replies = 0, scans = 0, resets = 0, stalls = 0;
+  std::string address;  // its pty's path (with write_rig: a stable link to it), or host:port
+  long requests = 0, replies = 0, scans = 0, resets = 0, stalls = 0, replugs = 0;
 };
 
 // Serves until `stop` is set (or the duration is over); `ready(device, address)` is called as each

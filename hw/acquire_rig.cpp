@@ -96,7 +96,8 @@ AcquisitionOutcome AcquireWithRig(const RigFile& rig, const AcquisitionPlan& pla
       lo.resolution_deg = plan.rig.scanner.resolution_rad / kDeg;
       lo.reply_timeout = Scaled(lo.reply_timeout, ts), lo.mode_timeout = Scaled(lo.mode_timeout, ts);
       lo.config_timeout = Scaled(lo.config_timeout, ts), lo.ack_timeout = Scaled(lo.ack_timeout, ts);
-      lo.find_timeout = Scaled(lo.find_timeout, ts);
+      lo.find_timeout = Scaled(lo.find_timeout, ts), lo.patience = Scaled(lo.patience, ts);
+      lo.gap_timeout = Scaled(lo.gap_timeout, ts);
       lms = std::make_unique<Lms2xxDriver>(*scan_link, lo, say);
       lms->Connect();
       scan = [&] { return lms->RequestScan().raw; };
@@ -125,6 +126,7 @@ AcquisitionOutcome AcquireWithRig(const RigFile& rig, const AcquisitionPlan& pla
     to.address = static_cast<uint8_t>(rig.tilt_address);
     to.max_speed = rig.max_speed, to.max_accel = rig.max_accel;
     to.reply_timeout = Scaled(to.reply_timeout, ts), to.patience = Scaled(to.patience, ts);
+    to.gap_timeout = Scaled(to.gap_timeout, ts);
     tmcl = std::make_unique<TmclDriver>(*tilt_port, to, say);
     tmcl->Configure();
     if (rig.reference_search) tmcl->ReferenceSearch();
@@ -133,6 +135,7 @@ AcquisitionOutcome AcquireWithRig(const RigFile& rig, const AcquisitionPlan& pla
       ptu_port = std::make_unique<SerialPort>(rig.ptu_port, rig.ptu_baud);
       PtuDriverOptions po;
       po.reply_timeout = Scaled(po.reply_timeout, ts), po.patience = Scaled(po.patience, ts);
+      po.gap_timeout = Scaled(po.gap_timeout, ts);
       ptu = std::make_unique<PtuDriver>(*ptu_port, po, say);
       ptu->Connect();
       if (rig.camera_device == "emulated") {

@@ -70,13 +70,25 @@ void Lms2xxDriverOptions::Check() const {
   Lms2xxSetVariant(fov_deg, resolution_deg);
   if (retries < 0 || retries > 100 || recoveries < 0 || recoveries > 10)
     throw OptionError("LMS2xx driver: retries in [0, 100], recoveries in [0, 10]");
+  if (patience.count() < 0 || patience.count() > 600000) throw OptionError("LMS2xx patience must be 0 to 10 min");
+  if (gap_timeout.count() < 1 || gap_timeout.count() > 10000) throw OptionError("LMS2xx gap_timeout must be 1 ms to 10 s");
 }
 
 // ---- LMS2xx ----
 
 Lms2xxDriver::Lms2xxDriver(ByteLink& link, Lms2xxDriverOptions options, DriverLog log)
-    : link_(link), o_(options), log_(std::move(log)) {
+    : link_(link), o_(options), log_(std::move(log)), baud_(options.baud) {
   o_.Check();
+}
+
+void Lms2xxDriver::SetBaud(int baud) {
+  link_.SetBaud(baud);
+  baud_ = baud;
+}
+
+Millis Lms2xxDriver::Gap() const {
+  // Two USB packets of 62 bytes at 10 bits a byte.
+  return o_.gap_timeout + Millis(2 * 62 * 10 * 1000 / std::max(baud_, 1) + 1);
 }
 
 bool Lms2xxDriver::TryOnce(const std::vector<uint8_t>& request, uint8_t reply_cmd, Millis timeout, Lms2xxReply& out,
@@ -84,6 +96,7 @@ bool Lms2xxDriver::TryOnce(const std::vector<uint8_t>& request, uint8_t reply_cm
   ++c_.requests;
   link_.Write(request);
   const Clock::time_point ack_deadline = Clock::now() + o_.ack_timeout, deadline = Clock::now() + timeout;
+  Clock::time_point last_byte = Clock::now();
   bool acked = false;
   uint8_t buf[1024];
   const uint64_t bad_before = in_.stats().bad_crc;
@@ -102,11 +115,23 @@ bool Lms2xxDriver::TryOnce(const std::vector<uint8_t>& request, uint8_t reply_cm
       out = ParseLms2xxReply(e->telegram);
       return true;
     }
-    c_.bad_frames += static_cast<long>(in_.stats().bad_crc - bad_before);
+    if (const uint64_t bad = in_.stats().bad_crc - bad_before; bad > 0 && acked) {
+      // The answer came, hit by line noise: ask again now, not after the timeout.
+      c_.bad_frames += static_cast<long>(bad);
+      why = "a reply failed its CRC";
+      return false;
+    }
     if (!acked && Clock::now() > ack_deadline && in_.Pending() == 0) {
       // No ACK: the device did not take the request (garbled, wrong speed, busy).
       why = "no ACK within " + std::to_string(o_.ack_timeout.count()) + " ms";
       ++c_.timeouts;
+      return false;
+    }
+    if (in_.Pending() > 0 && Clock::now() - last_byte > Gap()) {
+      // A reply that stopped part way: its lost bytes will not come.
+      ++c_.bad_frames;
+      why = "a reply cut short (" + std::to_string(in_.Pending()) + " bytes, then nothing for " + std::to_string(Gap().count()) + " ms)";
+      in_.GiveUpPartial();
       return false;
     }
     const Millis left = Left(acked ? deadline : std::min(deadline, ack_deadline + Millis(1)));
@@ -116,66 +141,76 @@ bool Lms2xxDriver::TryOnce(const std::vector<uint8_t>& request, uint8_t reply_cm
       in_.GiveUpPartial();
       return false;
     }
-    const size_t n = link_.Read(buf, std::min(left, Millis(50)));
-    if (n > 0) in_.Feed(std::span<const uint8_t>(buf, n));
-    else if (in_.Pending() > 0 && Left(deadline).count() == 0) in_.GiveUpPartial();
+    const size_t n = link_.Read(buf, std::min(left, in_.Pending() > 0 ? Gap() : Millis(50)));
+    if (n > 0) {
+      in_.Feed(std::span<const uint8_t>(buf, n));
+      last_byte = Clock::now();
+    }
   }
 }
 
 Lms2xxReply Lms2xxDriver::Transact(const std::vector<uint8_t>& request, uint8_t reply_cmd, Millis timeout, bool recover) {
   std::string why;
   Lms2xxReply r;
-  for (int rec = 0; rec <= (recover ? o_.recoveries : 0); ++rec) {
-    for (int attempt = 0; attempt <= o_.retries; ++attempt) {
-      if (attempt > 0 || rec > 0) ++c_.retries;
-      try {
-        if (TryOnce(request, reply_cmd, timeout, r, why)) return r;
-      } catch (const TransportError& e) {
-        why = e.what();
-        if (log_) log_(link_.Name() + ": " + why + "; reopening");
-        std::this_thread::sleep_for(Millis(100));
-        TryReopen(link_, c_);
+  int recoveries = 0;
+  bool broken = false;  // the port failed: open it again before the next try
+  Tries tries(o_.retries + 1, o_.patience, c_);
+  int attempt = 0;
+  for (; tries.Next(attempt); ++attempt) {
+    try {
+      if (broken) {
+        link_.Reopen();
+        ++c_.reconnects;
+        broken = false;
+        if (log_) log_(link_.Name() + ": open again");
+        if (!Resync()) continue;
       }
-      if (!Resync()) break;  // nothing answers at this speed: find the scanner again
-    }
-    if (recover && rec < o_.recoveries) {
-      char cmd[8];
-      std::snprintf(cmd, sizeof cmd, "%02X", request[4]);
-      if (log_) log_(link_.Name() + ": LMS2xx request 0x" + cmd + " failed (" + why + "); finding the scanner again");
-      try {
+      if (TryOnce(request, reply_cmd, timeout, r, why)) return r;
+      if (Resync()) continue;  // in step again: ask again
+      // Nothing answers at this speed (a reset LMS2xx is back at 9600 baud):
+      // find the scanner again and set it up.
+      if (recover && recoveries < o_.recoveries) {
+        ++recoveries;
+        char cmd[8];
+        std::snprintf(cmd, sizeof cmd, "%02X", request[4]);
+        if (log_) log_(link_.Name() + ": LMS2xx request 0x" + cmd + " failed (" + why + "); finding the scanner again");
         Recover();
-      } catch (const DeviceError& e) {
-        why = e.what();
       }
+    } catch (const TransportError& e) {
+      if (!broken && log_) log_(link_.Name() + ": " + e.what() + "; opening it again");
+      why = e.what();
+      broken = true;
+    } catch (const DeviceError& e) {  // the search for the scanner found nothing (yet)
+      why = e.what();
     }
   }
-  throw DeviceError(link_.Name() + ": LMS2xx gave no answer to request 0x" + [&] {
-    char b[8];
-    std::snprintf(b, sizeof b, "%02X", request[4]);
-    return std::string(b);
-  }() + " after " + std::to_string(o_.retries + 1) + " tries and " + std::to_string(recover ? o_.recoveries : 0) + " recoveries (" + why + ")");
+  char cmd[8];
+  std::snprintf(cmd, sizeof cmd, "%02X", request[4]);
+  throw DeviceError(link_.Name() + ": LMS2xx gave no answer to request 0x" + cmd + " after " + std::to_string(attempt) +
+                    " tries and " + std::to_string(recoveries) + " recoveries (" + why + ")");
 }
 
 bool Lms2xxDriver::Resync() {
   // The reply to a request we gave up on may still be on its way, and would
   // pass for the answer to the next one (0xB0 replies carry no request id).
   // The scanner answers in order: ask for its status and drop everything
-  // that comes before that answer; a stalled scanner gets a few reply times.
+  // that comes before that answer. While bytes keep coming the wait goes on
+  // (a stale scan still arriving); a line quiet for the ACK's time and a gap
+  // means nothing answers at this speed.
   in_ = Lms2xxStream();
   uint8_t buf[1024];
   for (int i = 0; i < 2; ++i) {
-    try {
-      ++c_.requests;
-      link_.Write(Lms2xxRequestStatus());
-      const Clock::time_point deadline = Clock::now() + std::max(Millis(500), 4 * o_.reply_timeout);
-      while (Left(deadline).count() > 0) {
-        const size_t n = link_.Read(buf, std::min(Left(deadline), Millis(50)));
-        in_.Feed(std::span<const uint8_t>(buf, n));
-        while (auto e = in_.Next())
-          if (e->kind == Lms2xxEvent::Kind::kTelegram && e->telegram[1] >= 0x80 && e->telegram[4] == 0xB1) return true;
-      }
-    } catch (const TransportError&) {
-      return false;
+    ++c_.requests;
+    link_.Write(Lms2xxRequestStatus());
+    const Clock::time_point give_up = Clock::now() + std::max(Millis(500), 4 * o_.reply_timeout);
+    Clock::time_point quiet_until = Clock::now() + o_.ack_timeout + Gap();
+    while (Clock::now() < std::min(give_up, quiet_until)) {
+      const size_t n = link_.Read(buf, std::max(Millis(1), std::min(Left(give_up), Left(quiet_until))));
+      if (n == 0) continue;
+      quiet_until = Clock::now() + Gap();
+      in_.Feed(std::span<const uint8_t>(buf, n));
+      while (auto e = in_.Next())
+        if (e->kind == Lms2xxEvent::Kind::kTelegram && e->telegram[1] >= 0x80 && e->telegram[4] == 0xB1) return true;
     }
   }
   return false;
@@ -196,7 +231,7 @@ void Lms2xxDriver::Connect() {
   for (int round = 0; round < 8; ++round) {
     int found_at = 0;
     for (int b : {o_.baud, 9600, 38400, 19200, 500000}) {
-      link_.SetBaud(b);
+      SetBaud(b);
       link_.DiscardInput();
       in_ = Lms2xxStream();
       Lms2xxReply r;
@@ -261,6 +296,7 @@ void TmclDriverOptions::Check() const {
   CheckMillis(reply_timeout, "TMCL reply_timeout");
   CheckMillis(move_timeout, "TMCL move_timeout");
   CheckMillis(poll_interval, "TMCL poll_interval");
+  CheckMillis(gap_timeout, "TMCL gap_timeout");
   if (retries < 0 || retries > 100) throw OptionError("TMCL retries must be in [0, 100]");
   if (patience.count() < 0 || patience.count() > 600000) throw OptionError("TMCL patience must be 0 to 10 min");
   // TMCL axis parameters 4 and 5 (TMCL firmware manual): speeds and
@@ -288,13 +324,22 @@ TmclReply TmclDriver::Transact(const TmclRequest& q) {
       std::vector<uint8_t> got;
       const Clock::time_point deadline = Clock::now() + o_.reply_timeout;
       uint8_t buf[64];
-      while (got.size() < 9 && Left(deadline).count() > 0) {
-        const size_t n = link_.Read(buf, Left(deadline));
+      // The first byte within the reply timeout, each next one within the gap.
+      while (got.size() < 9) {
+        const Millis wait = got.empty() ? Left(deadline) : o_.gap_timeout;
+        if (wait.count() == 0) break;
+        const size_t n = link_.Read(buf, wait);
+        if (n == 0 && !got.empty()) break;
         got.insert(got.end(), buf, buf + n);
       }
-      if (got.size() < 9) {
+      if (got.empty()) {
         ++c_.timeouts;
         why = "no reply within " + std::to_string(o_.reply_timeout.count()) + " ms";
+        continue;
+      }
+      if (got.size() < 9) {  // bytes lost on the way
+        ++c_.bad_frames;
+        why = "a reply cut short (" + std::to_string(got.size()) + " of 9 bytes)";
         continue;
       }
       if (got.size() > 9) {  // more than one reply: out of step
@@ -366,6 +411,7 @@ int32_t TmclDriver::ActualPosition() { return Transact(TmclGetActualPosition(o_.
 void PtuDriverOptions::Check() const {
   CheckMillis(reply_timeout, "PTU reply_timeout");
   CheckMillis(move_timeout, "PTU move_timeout");
+  CheckMillis(gap_timeout, "PTU gap_timeout");
   if (retries < 0 || retries > 100) throw OptionError("PTU retries must be in [0, 100]");
   if (patience.count() < 0 || patience.count() > 600000) throw OptionError("PTU patience must be 0 to 10 min");
 }
@@ -404,7 +450,14 @@ PtuReply PtuDriver::Ask(const std::string& command, Millis timeout) {
           why = "no reply within " + std::to_string(timeout.count()) + " ms";
           break;
         }
-        const size_t n = link_.Read(buf, Left(deadline));
+        // A line begun and not ended within the gap lost its end (bytes dropped).
+        const bool partial = lines_.Pending() > 0;
+        const size_t n = link_.Read(buf, partial ? std::min(Left(deadline), o_.gap_timeout) : Left(deadline));
+        if (n == 0 && partial && Left(deadline).count() > 0) {
+          ++c_.bad_frames;
+          why = "a reply cut short";
+          break;
+        }
         lines_.Feed(std::string_view(reinterpret_cast<const char*>(buf), n));
       }
     } catch (const TransportError& e) {

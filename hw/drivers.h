@@ -45,8 +45,16 @@ struct Lms2xxDriverOptions {
   Millis config_timeout{15000};  // configuration
   Millis ack_timeout{100};       // the ACK, sent at once (the telegram listing: within 60 ms)
   Millis find_timeout{30000};    // how long Connect looks for the scanner (a reset LMS2xx is silent while it restarts)
-  int retries = 3;               // per request, before recovering the link
+  // A reply that stops coming part way (bytes lost on the line) is given up
+  // after this much silence, plus two USB packets' time (62 bytes at the line's
+  // speed: a USB serial adapter passes bytes on in packets, or every 16 ms,
+  // FTDI's default latency timer), not after the whole reply timeout.
+  Millis gap_timeout{25};
+  int retries = 3;               // per request, at least; then more while the patience lasts
   int recoveries = 2;            // per request: find the device's speed again and set it up
+  // As the TMCL driver's: how long a request is retried (pauses from 25 ms
+  // doubling to 800 ms) before the scanner counts as gone.
+  Millis patience{10000};
   void Check() const;
 };
 
@@ -66,9 +74,12 @@ class Lms2xxDriver {
   bool TryOnce(const std::vector<uint8_t>& request, uint8_t reply_cmd, Millis timeout, Lms2xxReply& out, std::string& why);
   void Recover();
   bool Resync();  // false when the scanner did not answer
+  void SetBaud(int baud);
+  Millis Gap() const;  // the silence that ends a reply cut short
   ByteLink& link_;
   Lms2xxDriverOptions o_;
   DriverLog log_;
+  int baud_ = 0;  // the line's speed now
   Lms2xxStream in_;
   DriverCounters c_;
   uint8_t last_status_ = 0x10;  // the status byte of the last reply
@@ -76,7 +87,11 @@ class Lms2xxDriver {
 
 struct TmclDriverOptions {
   uint8_t address = 1, motor = 0;
-  Millis reply_timeout{200};
+  Millis reply_timeout{200};  // the first byte of a reply
+  // The rest of a reply that stops part way (bytes lost): a USB adapter
+  // passes bytes on at least every 16 ms (FTDI's default latency timer) and
+  // the 9 bytes take 9.4 ms at 9600 baud.
+  Millis gap_timeout{40};
   int retries = 5;
   // How long a request is retried, with growing pauses between tries
   // (backoff from 25 ms, doubling to 800 ms), before the device counts as
@@ -114,6 +129,8 @@ class TmclDriver {
 
 struct PtuDriverOptions {
   Millis reply_timeout{1000};
+  // The rest of a reply line that stops part way, as the TMCL's.
+  Millis gap_timeout{40};
   Millis move_timeout{15000};  // the await command's answer
   int retries = 3;
   // How long a request is retried, with growing pauses between tries

@@ -48,6 +48,7 @@ class PtuLines {
   // the limit is dropped (counted) up to its LF.
   std::optional<std::string> Next();
   uint64_t dropped() const { return dropped_; }
+  size_t Pending() const { return buf_.size(); }  // bytes of a line not yet ended
 
  private:
   size_t max_;

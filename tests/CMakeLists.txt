@@ -38,3 +38,14 @@ add_dependencies(test_app envrecon)
 find_package(Python3 REQUIRED COMPONENTS Interpreter)
 add_test(NAME Layering.NoIncludeClimbsALayer COMMAND Python3::Interpreter ${PROJECT_SOURCE_DIR}/scripts/check-layers ${PROJECT_SOURCE_DIR})
 add_test(NAME Layering.TheCheckFailsOnEachKindOfViolation COMMAND Python3::Interpreter ${PROJECT_SOURCE_DIR}/scripts/check-layers --self-test)
+
+# The soak test (issue 22, docs/hardware.md): sweeps through the emulated
+# scanner and stepper at the fault rates and at 4x them, a scanner reset and
+# a re-plug in each, every line checked against envrecon simulate's. The
+# documented benchmark runs it at 1000 lines against clean runs.
+foreach(scale 1 4)
+  add_test(NAME Soak.ThreeSweepsThroughTheEmulatorsAt${scale}xTheFaultRatesEqualSimulate
+           COMMAND Python3::Interpreter ${PROJECT_SOURCE_DIR}/scripts/soak --lines 30 --runs 3 --scale ${scale}
+                   --no-clean --replug-s 1 --envrecon $<TARGET_FILE:envrecon>)
+  set_tests_properties(Soak.ThreeSweepsThroughTheEmulatorsAt${scale}xTheFaultRatesEqualSimulate PROPERTIES TIMEOUT 600)
+endforeach()

@@ -123,10 +123,10 @@ TEST(Acquire, ThroughTheEmulatorsEqualsTheSimulatorAndScoresTheSame) {
     EXPECT_NEAR(a[k].get<double>(), d[k].get<double>(), 0.05 * d[k].get<double>()) << k;
 }
 
-TEST(Acquire, LosesNoLineThroughCorruptedAndLostBytesStallsAndAScannerReset) {
+TEST(Acquire, LosesNoLineThroughNoiseLostBytesMissedRequestsAndAScannerReset) {
   TempDir tmp;
   Background* emu = nullptr;
-  const std::string rig = Emulate(tmp, emu, "s0", "--pace 0 --corrupt 0.01 --drop 0.005 --stall 0.02 --reset-after 25");
+  const std::string rig = Emulate(tmp, emu, "s0", "--pace 0 --corrupt 0.05 --drop 0.03 --stall 0.05 --reset-after 25");
   const Result r = RunCli("acquire --rig " + rig + " -o " + (tmp / "ds").string() + " --set camera.enabled=false");
   delete emu;
   ASSERT_EQ(r.code, 0) << r.out;
@@ -204,7 +204,8 @@ TEST(Acquire, ADeviceThatStopsAnsweringEndsWithItsExitCodeARunJsonAndHowToResume
   delete emu;
   EXPECT_EQ(acq.Wait(), 3) << ReadFile(tmp / "acq.log");
   const std::string log = ReadFile(tmp / "acq.log");
-  EXPECT_NE(log.find("envrecon: error: /dev/pts/"), std::string::npos) << log;
+  // Named by the stable link the rig file gives (as udev's /dev/serial/by-id/).
+  EXPECT_NE(log.find("envrecon: error: " + (tmp / "rig_s0-").string()), std::string::npos) << log;
   EXPECT_NE(log.find("--resume continues it"), std::string::npos) << log;
   const auto run = nlohmann::json::parse(ReadFile(tmp / "ds" / "run.json"));
   EXPECT_FALSE(run["complete"].get<bool>());

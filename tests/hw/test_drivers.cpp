@@ -6,6 +6,7 @@
 #include <cmath>
 #include <numbers>
 #include <thread>
+#include <tuple>
 
 #include "hw/acquire.h"
 #include "hw/capture.h"
@@ -69,7 +70,10 @@ TEST(Lms2xxDriver, FindsThePowerOnSpeedSwitchesTo500kAndScansTheWall) {
   PtyPair pty;
   EmulatorStats stats;
   const Lms2xxEmulatorOptions eo = b.Lms(false);
-  Running emu(b.stop, [&] { ServeLms2xx(pty.master(), b.scene, eo, b.tilt, b.stop, stats); });
+  Running emu(b.stop, [&] {
+    FixedLine line(pty.master());
+    ServeLms2xx(line, b.scene, eo, b.tilt, b.stop, stats);
+  });
   SerialPort port(pty.slave_path(), 500000);  // the device is at 9600: the driver must find it
   Lms2xxDriver lms(port, FastLms());
   lms.Connect();
@@ -97,16 +101,22 @@ TEST(Lms2xxDriver, NoScanIsLostOrCorruptedThroughNoiseStallsAndAReset) {
   EmulatorStats stats, clean_stats;
   Lms2xxEmulatorOptions eo = b.Lms(false);
   const Lms2xxEmulatorOptions clean_o = eo;
-  eo.faults.corrupt_fraction = 0.01;  // 1% of the bytes, in bursts of 32
-  eo.faults.drop_fraction = 0.005;
+  eo.faults.corrupt_probability = 0.15;  // of the replies, a burst of 1 ms (50 bytes at 500 kbaud)
+  eo.faults.drop_probability = 0.08;
   eo.faults.stall_probability = 0.08;
   eo.faults.stall_s = 0.1;            // then answers, after the driver gave up: a late reply
   eo.faults.reset_after = 12;         // the scanner resets after its 12th scan: back to 9600 baud
   eo.faults.reset_silence_s = 0.2;
   eo.faults.seed = 5;
   std::atomic<bool> stop_clean{false};
-  Running emu(b.stop, [&] { ServeLms2xx(pty.master(), b.scene, eo, b.tilt, b.stop, stats); });
-  Running ref_emu(stop_clean, [&] { ServeLms2xx(clean_pty.master(), b.scene, clean_o, b.tilt, stop_clean, clean_stats); });
+  Running emu(b.stop, [&] {
+    FixedLine line(pty.master());
+    ServeLms2xx(line, b.scene, eo, b.tilt, b.stop, stats);
+  });
+  Running ref_emu(stop_clean, [&] {
+    FixedLine line(clean_pty.master());
+    ServeLms2xx(line, b.scene, clean_o, b.tilt, stop_clean, clean_stats);
+  });
   SerialPort port(pty.slave_path(), 9600), clean_port(clean_pty.slave_path(), 9600);
   Lms2xxDriverOptions o = FastLms();
   o.reply_timeout = Millis(60);  // tight: late replies happen, and must not pass for the next line's
@@ -153,10 +163,13 @@ TEST(TmclDriver, MovesTheTiltAndReadsBackThePositionThroughCorruptedBytes) {
   TmclEmulatorOptions eo;
   eo.pace = 0;
   eo.settle_s = 0.005;
-  eo.faults.corrupt_fraction = 0.01;
-  eo.faults.burst_bytes = 4;
+  eo.faults.corrupt_probability = 0.1;
+  eo.faults.drop_probability = 0.05;
   eo.faults.stall_probability = 0.03;
-  Running emu(b.stop, [&] { ServeTmcl(pty.master(), eo, b.tilt, b.stop, stats); });
+  Running emu(b.stop, [&] {
+    FixedLine line(pty.master());
+    ServeTmcl(line, eo, b.tilt, b.stop, stats);
+  });
   SerialPort port(pty.slave_path(), 9600);
   TmclDriverOptions o;
   o.reply_timeout = Millis(60);
@@ -183,7 +196,8 @@ TEST(TmclDriver, WaitsOutASilenceWithinItsPatienceAndNamesTheCommandBeyondIt) {
     eo.pace = 0;
     Running emu(b.stop, [&] {
       std::this_thread::sleep_for(std::chrono::milliseconds(600));
-      ServeTmcl(pty.master(), eo, b.tilt, b.stop, stats);
+      FixedLine line(pty.master());
+      ServeTmcl(line, eo, b.tilt, b.stop, stats);
     });
     SerialPort port(pty.slave_path(), 9600);
     TmclDriverOptions o;
@@ -207,6 +221,103 @@ TEST(TmclDriver, WaitsOutASilenceWithinItsPatienceAndNamesTheCommandBeyondIt) {
   }
 }
 
+// A USB adapter pulled and plugged back (PluggableLine: the pty closed, its
+// link gone for 0.5 s, then a new pty behind the same link): the driver's
+// port hangs up, it opens the link again within its patience and goes on.
+TEST(TmclDriver, FindsTheModuleAgainByItsLinkAfterARePlug) {
+  Bench b;
+  envrecon::test::TempDir dir;
+  PluggableLine line(dir / "tmcl.tty");
+  EmulatorStats stats;
+  TmclEmulatorOptions eo;
+  eo.pace = 0;
+  eo.settle_s = 0.002;
+  Running emu(b.stop, [&] { ServeTmcl(line, eo, b.tilt, b.stop, stats); });
+  SerialPort port(line.link().string(), 9600);
+  TmclDriverOptions o;
+  o.reply_timeout = Millis(50);
+  o.max_speed = 200000;
+  o.patience = Millis(3000);
+  TmclDriver tmcl(port, o);
+  tmcl.Configure();
+  for (int k = 0; k < 12; ++k) {
+    if (k == 5) line.Unplug(0.5);
+    EXPECT_EQ(tmcl.MoveAndWait(16 * k), 16 * k) << "move " << k;
+    EXPECT_EQ(b.tilt.Position(), 16 * k);
+  }
+  EXPECT_EQ(line.replugs(), 1);
+  EXPECT_GE(tmcl.counters().reconnects, 1);
+  EXPECT_GT(tmcl.counters().waited_s, 0.4);  // it waited the re-plug out
+}
+
+TEST(Lms2xxDriver, ScansGoOnUnchangedAfterARePlug) {
+  Bench b;
+  envrecon::test::TempDir dir;
+  PluggableLine line(dir / "lms.tty");
+  PtyPair clean_pty;
+  EmulatorStats stats, clean_stats;
+  const Lms2xxEmulatorOptions eo = b.Lms(false);
+  std::atomic<bool> stop_clean{false};
+  Running emu(b.stop, [&] { ServeLms2xx(line, b.scene, eo, b.tilt, b.stop, stats); });
+  Running ref_emu(stop_clean, [&] {
+    FixedLine clean(clean_pty.master());
+    ServeLms2xx(clean, b.scene, eo, b.tilt, stop_clean, clean_stats);
+  });
+  SerialPort port(line.link().string(), 9600), clean_port(clean_pty.slave_path(), 9600);
+  Lms2xxDriverOptions o = FastLms();
+  o.patience = Millis(3000);
+  Lms2xxDriver lms(port, o), ref(clean_port, FastLms());
+  lms.Connect();
+  ref.Connect();
+  for (int k = 0; k < 16; ++k) {
+    if (k == 6) line.Unplug(0.5);
+    b.tilt.Reset(static_cast<int32_t>(16 * (k - 8)));
+    ASSERT_EQ(lms.RequestScan().raw, ref.RequestScan().raw) << "scan " << k;
+  }
+  EXPECT_EQ(line.replugs(), 1);
+  EXPECT_GE(lms.counters().reconnects, 1);
+  EXPECT_EQ(port.baud(), 500000);  // the scanner kept its speed: only the adapter was unplugged
+}
+
+// Line noise hits a reply with the configured probability, as one burst of
+// 1 ms: 1 byte at 9600 baud, 50 at 500 kbaud, never more, however many
+// replies follow each other (a burst ends with its reply).
+TEST(Emulators, NoiseHitsAReplyWithItsProbabilityInOneBurstAsLongInTime) {
+  EmulatorFaults f;
+  f.corrupt_probability = 0.1;
+  f.drop_probability = 0.05;
+  f.seed = 3;
+  FaultInjector inj(f);
+  const int n = 20000;
+  for (const auto& [baud, size, burst] : {std::tuple{9600, size_t{9}, size_t{1}}, std::tuple{500000, size_t{732}, size_t{50}}}) {
+    const std::vector<uint8_t> reply = [&] {
+      std::vector<uint8_t> r(size);
+      for (size_t i = 0; i < size; ++i) r[i] = static_cast<uint8_t>(i * 7 + 1);
+      return r;
+    }();
+    int hit = 0, lost = 0, whole_bursts = 0;
+    for (int i = 0; i < n; ++i) {
+      const std::vector<uint8_t> got = inj.Apply(reply, baud);
+      ASSERT_LE(reply.size() - got.size(), burst);
+      if (got.size() < reply.size()) {
+        ++lost;
+        continue;  // which bytes went is not told apart from which changed
+      }
+      size_t changed = 0;
+      for (size_t j = 0; j < size; ++j) changed += got[j] != reply[j];
+      ASSERT_LE(changed, burst);
+      hit += changed > 0;
+      whole_bursts += changed == burst;
+    }
+    // Binomial: within 4 standard deviations of n p (corruption counted on the replies that kept their length).
+    const double kept = n - lost, p_hit = 0.1, p_lost = 0.05;
+    EXPECT_NEAR(hit, kept * p_hit, 4 * std::sqrt(kept * p_hit * (1 - p_hit))) << baud;
+    EXPECT_NEAR(lost, n * p_lost, 4 * std::sqrt(n * p_lost * (1 - p_lost))) << baud;
+    // Most bursts lie inside the reply; those at its ends are cut by it.
+    EXPECT_GT(whole_bursts, hit * (size - burst) / (size + burst) - 4 * std::sqrt(hit)) << baud;
+  }
+}
+
 TEST(PtuDriver, ReadsResolutionAndLimitsMovesAndRefusesPosesBeyondThem) {
   Bench b;
   PtyPair pty;
@@ -215,7 +326,10 @@ TEST(PtuDriver, ReadsResolutionAndLimitsMovesAndRefusesPosesBeyondThem) {
   PtuEmulatorOptions eo;
   eo.pace = 0;
   eo.positions_per_s = 20000;
-  Running emu(b.stop, [&] { ServePtu(pty.master(), eo, state, b.stop, stats); });
+  Running emu(b.stop, [&] {
+    FixedLine line(pty.master());
+    ServePtu(line, eo, state, b.stop, stats);
+  });
   SerialPort port(pty.slave_path(), 9600);
   PtuDriver ptu(port, {});
   ptu.Connect();
@@ -244,7 +358,7 @@ TEST(ColaDriver, ScansOverTcpThroughCorruptionAndADroppedConnectionInBothFlavour
     ColaEmulatorOptions eo;
     eo.laser = b.Lms(false).laser;
     eo.tilt = b.Lms(false).tilt;
-    eo.faults.corrupt_fraction = 0.005;
+    eo.faults.corrupt_probability = 0.1;
     eo.faults.disconnect_after = 6;  // the scanner drops the connection once
     Running emu(b.stop, [&] { ServeCola(listener, b.scene, eo, b.tilt, b.stop, stats); });
     TcpLink link("127.0.0.1", listener.port());
@@ -310,7 +424,7 @@ TEST(Emulators, OptionsTheyCannotServeAreRefused) {
   c.Check();
   c.sweep_steps = 0;
   EXPECT_THROW(c.Check(), OptionError);
-  c = {}, c.faults.corrupt_fraction = 0.9;
+  c = {}, c.faults.corrupt_probability = 0.9;
   EXPECT_THROW(c.Check(), OptionError);
   SimulatedCameraOptions s;
   s.Check();
