@@ -1,6 +1,6 @@
-# app: the command line, the only place that reads flags and config files.
+# app: the command line, the only place that reads flags.
 envrecon_library(envrecon_app
-  SOURCES config.cpp commands.cpp calibrate.cpp decode.cpp acquire.cpp
+  SOURCES commands.cpp calibrate.cpp decode.cpp acquire.cpp sweep.cpp
   DEPS envrecon_recon envrecon_sim envrecon_eval envrecon_hw envrecon_emu
   PRIVATE_DEPS yaml-cpp)
 

@@ -21,12 +21,11 @@ namespace envrecon::app {
 namespace fs = std::filesystem;
 using json = nlohmann::json;
 
-namespace {
-
 std::atomic<bool> g_stop{false};
+namespace {
 extern "C" void OnSignal(int) { g_stop = true; }
+}  // namespace
 
-// Ctrl-C and SIGTERM end the current line cleanly instead of killing the process.
 void CatchStopSignals() {
   struct sigaction sa {};
   sa.sa_handler = OnSignal;
@@ -34,6 +33,8 @@ void CatchStopSignals() {
   ::sigaction(SIGINT, &sa, nullptr);
   ::sigaction(SIGTERM, &sa, nullptr);
 }
+
+namespace {
 
 json Counters(const hw::DriverCounters& c) {
   return json{{"requests", c.requests}, {"retries", c.retries}, {"timeouts", c.timeouts},

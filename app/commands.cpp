@@ -7,7 +7,7 @@
 #include <cstdio>
 #include <memory>
 
-#include "app/config.h"
+#include "eval/settings.h"
 #include "eval/evaluate.h"
 #include "eval/experiment.h"
 #include "recon/base/error.h"
@@ -130,19 +130,7 @@ int RunReconstruct(const CommonArgs& args) {
 }
 
 int RunEvaluate(const std::string& dataset, const std::string& recon_dir, const fs::path& out, bool quiet, bool allow_partial) {
-  const Dataset ds = ReadDataset(dataset);
-  for (const Station& st : ds.stations)
-    if (st.acquiring && !allow_partial)
-      throw InputError(dataset + ": station " + st.name + " is incomplete (its acquisition stopped after " +
-                       std::to_string(st.lines.size()) + " lines): `envrecon acquire --resume` completes it, or --allow-partial "
-                       "scores what it has");
-  if (!ds.truth) throw InputError(dataset + ": the dataset has no ground truth: evaluate needs a simulated (or emulated) dataset");
-  const ReconFolder folder = ReadReconstruction(recon_dir);
-  const std::vector<PlaneTexture> textures = ReadTextures(folder);
-  std::optional<sim::Scene> scene;
-  if (!textures.empty()) scene = sim::LoadScene(fs::path(dataset) / ds.truth->scene_file);
-  const eval::Evaluation e = eval::Evaluate(ds, folder, textures, scene ? &*scene : nullptr,
-                                            [&](const std::string& f) { return ReadImage8(fs::path(dataset) / f); });
+  const eval::Evaluation e = eval::EvaluateFolders(dataset, recon_dir, allow_partial);
   fs::create_directories(out);
   WriteFileAtomic(out / "metrics.json", eval::ToJson(e).dump(2) + "\n");
   if (quiet) return 0;

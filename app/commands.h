@@ -2,6 +2,7 @@
 // library, prints, and writes the run's provenance (run.json).
 #pragma once
 
+#include <atomic>
 #include <cstdint>
 #include <filesystem>
 #include <string>
@@ -9,10 +10,24 @@
 
 #include <nlohmann/json.hpp>
 
-#include "app/config.h"
+#include "eval/settings.h"
 #include "sim/scene_generate.h"
 
 namespace envrecon::app {
+
+// The settings are the library's (eval/settings.h); the commands name them unqualified.
+using eval::ApplyConfigFile;
+using eval::ApplyConfigText;
+using eval::ApplySetting;
+using eval::CheckOptions;
+using eval::ConfigKey;
+using eval::ConfigKeys;
+using eval::ConfigKeysHelp;
+using eval::EffectiveConfig;
+using eval::kReconstruction;
+using eval::kSimulation;
+using eval::Options;
+using eval::Scope;
 
 struct CommonArgs {
   std::string input;                 // scene file (empty: the embedded corridor) or dataset directory
@@ -25,7 +40,7 @@ struct CommonArgs {
 };
 
 // Options from defaults, then the config file, then --set (later wins);
-// only settings of `scope` (app/config.h) are accepted.
+// only settings of `scope` (eval/settings.h) are accepted.
 Options BuildOptions(const CommonArgs& args, unsigned scope);
 
 // run.json's text: its arguments as given, bytes that are not UTF-8 (a
@@ -111,6 +126,20 @@ struct EmulateArgs {
   std::filesystem::path write_rig;   // a rig file naming the emulated devices, for acquire
 };
 int RunEmulate(const EmulateArgs& args);
+
+// Ctrl-C and SIGTERM set g_stop instead of killing the process: the command
+// ends its current step cleanly (acquire: the line; sweep: the running cells).
+extern std::atomic<bool> g_stop;
+void CatchStopSignals();
+
+struct SweepArgs {
+  std::filesystem::path spec;       // SPEC.yaml
+  std::filesystem::path out;        // the sweep folder
+  std::filesystem::path aggregate;  // --aggregate DIR: only the summary and report, from the cells there
+  int jobs = 0;                     // 0: the core count
+  bool resume = false, quiet = false;
+};
+int RunSweep(const SweepArgs& args);
 
 std::string VersionString();
 

@@ -7,7 +7,7 @@
 #include <vector>
 
 #include "app/commands.h"
-#include "app/config.h"
+#include "eval/settings.h"
 #include "hw/drivers.h"
 #include "hw/transport.h"
 #include "sim/scene_io.h"
@@ -37,7 +37,7 @@ constexpr const char* kExitCodes =
     "Exit codes: 0 done; 1 bad input or data (a file, a dataset, a scene: the message names it and where); "
     "2 bad usage or settings (an option, a --set key or value, a config file's setting); "
     "3 a device failed (acquire, emulate: the message names the device and the command); "
-    "130 interrupted (Ctrl-C or SIGTERM during acquire: the dataset is valid up to its last line, --resume continues).";
+    "130 interrupted (Ctrl-C or SIGTERM during acquire or sweep: what was done stays valid, --resume continues).";
 
 // A subcommand and what runs it once it is parsed.
 struct Command {
@@ -226,6 +226,26 @@ Command Emulate(CLI::App& app) {
   return {cmd, [a] { return envrecon::app::RunEmulate(*a); }};
 }
 
+// envrecon sweep SPEC.yaml -o DIR
+Command Sweep(CLI::App& app) {
+  auto a = std::make_shared<envrecon::app::SweepArgs>();
+  auto* cmd = app.add_subcommand("sweep", "a parameter sweep: the experiment at every cell of a spec's axes, seeds and scenes; "
+                                              "summary.csv, report.html (docs/sweeps.md)");
+  cmd->add_option("spec", a->spec, "the sweep's spec (YAML)")->check(CLI::ExistingFile);
+  cmd->add_option("-o,--out", a->out, "the sweep's folder (cells/, sims/, summary.csv, report.html)");
+  cmd->add_option("--jobs", a->jobs, "cells at a time (0: the core count)")->check(CLI::Range(0, 1024))->capture_default_str();
+  cmd->add_flag("--resume", a->resume, "continue a stopped sweep: only the cells not done (and those that failed) run");
+  cmd->add_option("--aggregate", a->aggregate, "only write the summary and report again, from the cells in this sweep folder")
+      ->check(CLI::ExistingDirectory);
+  cmd->add_flag("-q,--quiet", a->quiet, "no progress display");
+  cmd->callback([a, cmd] {
+    if (a->aggregate.empty() && (a->spec.empty() || a->out.empty()))
+      throw CLI::ValidationError("sweep", "needs SPEC and -o DIR (or --aggregate DIR)");
+    (void)cmd;
+  });
+  return {cmd, [a] { return envrecon::app::RunSweep(*a); }};
+}
+
 // envrecon scene generate | check
 std::vector<Command> Scene(CLI::App& app) {
   struct Args {
@@ -271,7 +291,7 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   app.set_version_flag("--version", envrecon::app::VersionString());
   std::vector<Command> commands = {Simulate(app), Reconstruct(app), Evaluate(app), Run(app), Calibrate(app),
-                                   Target(app), Decode(app), Acquire(app), Emulate(app)};
+                                   Target(app), Decode(app), Acquire(app), Emulate(app), Sweep(app)};
   for (Command& c : Scene(app)) commands.push_back(std::move(c));
   app.footer(kExitCodes);
   try {

@@ -5,6 +5,10 @@
 #include <numbers>
 
 #include "recon/base/error.h"
+#include "recon/data/dataset.h"
+#include "recon/io/image_io.h"
+#include "recon/io/recon_files.h"
+#include "sim/scene_io.h"
 #include "recon/data/cloud.h"
 
 namespace envrecon::eval {
@@ -236,6 +240,22 @@ json ToJson(const Evaluation& e) {
   if (e.mosaic_8_parameter) m["mosaic_8_parameter"] = ToJson(*e.mosaic_8_parameter, false);
   if (e.texture) m["texture"] = ToJson(*e.texture);
   return m;
+}
+
+Evaluation EvaluateFolders(const std::filesystem::path& dataset, const std::filesystem::path& recon_dir, bool allow_partial) {
+  const Dataset ds = ReadDataset(dataset);
+  for (const Station& st : ds.stations)
+    if (st.acquiring && !allow_partial)
+      throw InputError(dataset.string() + ": station " + st.name + " is incomplete (its acquisition stopped after " +
+                       std::to_string(st.lines.size()) + " lines): `envrecon acquire --resume` completes it, or --allow-partial "
+                       "scores what it has");
+  if (!ds.truth)
+    throw InputError(dataset.string() + ": the dataset has no ground truth: evaluate needs a simulated (or emulated) dataset");
+  const ReconFolder folder = ReadReconstruction(recon_dir);
+  const std::vector<PlaneTexture> textures = ReadTextures(folder);
+  std::optional<sim::Scene> scene;
+  if (!textures.empty()) scene = sim::LoadScene(dataset / ds.truth->scene_file);
+  return Evaluate(ds, folder, textures, scene ? &*scene : nullptr, [&](const std::string& f) { return ReadImage8(dataset / f); });
 }
 
 }  // namespace envrecon::eval

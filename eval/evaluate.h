@@ -6,6 +6,8 @@
 // true homographies, and the textures against the true ones.
 #pragma once
 
+#include <filesystem>
+
 #include <Eigen/Geometry>
 #include <nlohmann/json.hpp>
 #include <optional>
@@ -108,6 +110,13 @@ struct Evaluation {
 // the folder does not belong to the dataset.
 Evaluation Evaluate(const Dataset& dataset, const ReconFolder& folder, const std::vector<PlaneTexture>& textures,
                     const sim::Scene* scene, const ImageSource& images, const EvaluateOptions& options = {});
+
+// `envrecon evaluate`: the dataset and the reconstruction folder as on disk,
+// the textures from their files, the true scene the dataset's ground truth
+// names. InputError for a station still being acquired unless
+// `allow_partial`, and for a dataset without ground truth.
+Evaluation EvaluateFolders(const std::filesystem::path& dataset, const std::filesystem::path& recon_dir,
+                           bool allow_partial = false);
 
 // metrics.json's parts.
 nlohmann::json ToJson(const HooverScore& score);

@@ -16,9 +16,9 @@ foreach(target fuzz_lms2xx fuzz_cola fuzz_capture fuzz_tmcl_ptu fuzz_rig_file)
   target_link_options(${target} PRIVATE -fsanitize=fuzzer,address,undefined)
   target_link_libraries(${target} PRIVATE envrecon_hw)
 endforeach()
-# The command line's settings (app/config.h).
+# The command line's settings (eval/settings.h).
 add_executable(fuzz_config fuzz_config.cpp)
 envrecon_target_settings(fuzz_config)
 target_compile_options(fuzz_config PRIVATE -fsanitize=fuzzer,address,undefined)
 target_link_options(fuzz_config PRIVATE -fsanitize=fuzzer,address,undefined)
-target_link_libraries(fuzz_config PRIVATE envrecon_app)
+target_link_libraries(fuzz_config PRIVATE envrecon_eval)

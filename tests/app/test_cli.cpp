@@ -11,7 +11,7 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
 
-#include "app/config.h"
+#include "eval/settings.h"
 #include "recon/data/dataset.h"
 #include "recon/base/error.h"
 #include "recon/io/image_io.h"
@@ -127,8 +127,8 @@ TEST(Cli, HelpExplainsEveryCommandAndSetting) {
   for (const char* cmd : {"simulate", "run", "scene"}) EXPECT_NE(r.out.find(cmd), std::string::npos) << cmd;
   r = RunCli("simulate --help");
   EXPECT_EQ(r.code, 0);
-  for (const auto& key : app::ConfigKeys())
-    if (key.scope & app::kSimulation) {
+  for (const auto& key : eval::ConfigKeys())
+    if (key.scope & eval::kSimulation) {
       EXPECT_NE(r.out.find(key.key), std::string::npos) << key.key;
     }
   EXPECT_NE(RunCli("scene generate --help").out.find("--clutter"), std::string::npos);
@@ -232,28 +232,28 @@ TEST(Cli, RunWritesAReportBesideTheDataset) {
 }
 
 TEST(Config, KeysConvertUserUnitsIntoTheOptionStructs) {
-  app::Options o;
-  const unsigned sim = app::kSimulation, all = app::kSimulation | app::kReconstruction;
-  app::ApplySetting(o, "laser.fov_deg=100", sim);
-  app::ApplySetting(o, "laser.noise_sigma_mm=3", sim);
-  app::ApplySetting(o, "tilt.mode=continuous", sim);
-  app::ApplySetting(o, "mount.tilt_axis=1,0,0", sim);
-  app::ApplySetting(o, "segment.grow_angle_deg=4", all);
+  eval::Options o;
+  const unsigned sim = eval::kSimulation, all = eval::kSimulation | eval::kReconstruction;
+  eval::ApplySetting(o, "laser.fov_deg=100", sim);
+  eval::ApplySetting(o, "laser.noise_sigma_mm=3", sim);
+  eval::ApplySetting(o, "tilt.mode=continuous", sim);
+  eval::ApplySetting(o, "mount.tilt_axis=1,0,0", sim);
+  eval::ApplySetting(o, "segment.grow_angle_deg=4", all);
   EXPECT_NEAR(o.sim.laser.fov_rad, 100 * std::numbers::pi / 180, 1e-15);
   EXPECT_DOUBLE_EQ(o.sim.laser.noise_sigma_m, 0.003);
   EXPECT_EQ(o.sim.tilt.mode, sim::TiltMode::kContinuous);
   EXPECT_EQ(o.sim.mount.tilt_axis, Eigen::Vector3d::UnitX());
   EXPECT_NEAR(o.recon.segment.grow_angle_rad, 4 * std::numbers::pi / 180, 1e-15);
-  EXPECT_THROW(app::ApplySetting(o, "mount.tilt_axis=1,0", sim), OptionError);
-  EXPECT_THROW(app::ApplySetting(o, "tilt.mode=sideways", sim), OptionError);
-  EXPECT_THROW(app::ApplySetting(o, "laser.fov_deg", sim), OptionError);
-  EXPECT_THROW(app::ApplySetting(o, "segment.grow_angle_deg=4", sim), OptionError);  // not a simulation setting
+  EXPECT_THROW(eval::ApplySetting(o, "mount.tilt_axis=1,0", sim), OptionError);
+  EXPECT_THROW(eval::ApplySetting(o, "tilt.mode=sideways", sim), OptionError);
+  EXPECT_THROW(eval::ApplySetting(o, "laser.fov_deg", sim), OptionError);
+  EXPECT_THROW(eval::ApplySetting(o, "segment.grow_angle_deg=4", sim), OptionError);  // not a simulation setting
   // Every key reads back what it set.
-  const auto cfg = app::EffectiveConfig(o, all);
+  const auto cfg = eval::EffectiveConfig(o, all);
   EXPECT_NEAR(cfg["laser.fov_deg"].get<double>(), 100.0, 1e-12);
   EXPECT_NEAR(cfg["laser.noise_sigma_mm"].get<double>(), 3.0, 1e-12);
   EXPECT_NEAR(cfg["segment.grow_angle_deg"].get<double>(), 4.0, 1e-12);
-  EXPECT_EQ(cfg.size(), app::ConfigKeys().size());
+  EXPECT_EQ(cfg.size(), eval::ConfigKeys().size());
 }
 
 }  // namespace

@@ -1,6 +1,6 @@
-// The simulation's user-facing settings: every key `--set` and `--config`
-// accept, converted into the option structs (whose defaults are the single
-// source of truth). Degrees and millimetres live only here.
+// The user-facing settings: every key `--set` and `--config` accept (and a
+// sweep's axes), converted into the option structs (whose defaults are the
+// single source of truth). Degrees and millimetres live only here.
 #pragma once
 
 #include <filesystem>
@@ -12,7 +12,7 @@
 #include "recon/pipeline.h"
 #include "sim/simulate.h"
 
-namespace envrecon::app {
+namespace envrecon::eval {
 
 // Every option a command line can set, simulation and reconstruction.
 struct Options {
@@ -52,4 +52,4 @@ nlohmann::json EffectiveConfig(const Options& options, unsigned scope);
 // The help text that lists every key of `scope` with its default.
 std::string ConfigKeysHelp(unsigned scope);
 
-}  // namespace envrecon::app
+}  // namespace envrecon::eval

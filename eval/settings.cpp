@@ -1,4 +1,4 @@
-#include "app/config.h"
+#include "eval/settings.h"
 
 #include <yaml-cpp/yaml.h>
 
@@ -14,7 +14,7 @@
 #include "recon/base/error.h"
 #include "recon/base/json_io.h"
 
-namespace envrecon::app {
+namespace envrecon::eval {
 namespace {
 
 constexpr double kDeg = std::numbers::pi / 180.0;
@@ -411,4 +411,4 @@ std::string ConfigKeysHelp(unsigned scope) {
   return out;
 }
 
-}  // namespace envrecon::app
+}  // namespace envrecon::eval
