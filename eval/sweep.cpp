@@ -2,6 +2,7 @@
 
 #include <fcntl.h>
 #include <signal.h>
+#include <sys/prctl.h>
 #include <sys/wait.h>
 #include <unistd.h>
 #include <yaml-cpp/yaml.h>
@@ -266,13 +267,16 @@ json CellIdentity(const SweepSpec& spec, const SweepCell& c) {
 
 }  // namespace
 
-SweepSpec ReadSweepSpec(const fs::path& file) {
+SweepSpec ReadSweepSpec(const fs::path& file) { return ParseSweepSpec(ReadText(file), file); }
+
+SweepSpec ParseSweepSpec(const std::string& text, const fs::path& file) {
   SweepSpec spec;
   spec.file = fs::absolute(file);
-  const std::string name = file.string();
+  spec.text = text;
+  const std::string name = spec.file.string();
   YAML::Node root;
   try {
-    root = YAML::Load(ReadText(file));
+    root = YAML::Load(text);
   } catch (const YAML::Exception& e) {
     throw InputError::AtLine(name, e.mark.line + 1, std::string("invalid YAML: ") + e.msg);
   }
@@ -300,12 +304,14 @@ SweepSpec ReadSweepSpec(const fs::path& file) {
       for (const auto& [sk, sv] : v.Map()) {
         CheckSetting(sv, sk, sv.Str());
         spec.settings.emplace_back(sk, sv.Str());
+        spec.lines[sk] = sv.Line();
       }
     } else if (k == "axes") {
       for (const auto& [ak, av] : v.Map()) {
         SweepAxis a{ak, AxisValues(av)};
         for (const std::string& x : a.values) CheckSetting(av, ak, x);
         spec.axes.push_back(a);
+        spec.lines[ak] = av.Line();
       }
     } else if (k == "zip") {
       for (const SpecNode& group : v.List()) {
@@ -313,6 +319,7 @@ SweepSpec ReadSweepSpec(const fs::path& file) {
         for (const auto& [ak, av] : group.Map()) {
           SweepAxis a{ak, AxisValues(av)};
           for (const std::string& x : a.values) CheckSetting(av, ak, x);
+          spec.lines[ak] = av.Line();
           if (!g.empty() && a.values.size() != g.front().values.size())
             av.Fail("the axes of a zip vary together: " + std::to_string(a.values.size()) + " values here, " +
                     std::to_string(g.front().values.size()) + " for " + g.front().key);
@@ -359,9 +366,13 @@ SweepSpec ReadSweepSpec(const fs::path& file) {
   for (const SweepAxis& a : spec.axes) axis_key(a.key);
   for (const auto& g : spec.zips)
     for (const SweepAxis& a : g) axis_key(a.key);
+  // Counted before they are made: a sweep beyond 100000 cells is a slip (or two sweeps).
+  double count = double(spec.scenes.size()) * double(spec.seeds.size());
+  for (const SweepAxis& a : spec.axes) count *= double(a.values.size());
+  for (const auto& g : spec.zips) count *= double(g.front().values.size());
+  if (count > 100000) top.Fail("a sweep of " + NumberText(count) + " cells (at most 100000: split it)");
   // Every cell's options checked together (a combination its command refuses), before anything runs.
-  const std::vector<SweepCell> cells = ExpandSweep(spec);
-  if (cells.size() > 1000000) top.Fail("more than a million cells");
+  ExpandSweep(spec);
   return spec;
 }
 
@@ -397,7 +408,12 @@ std::vector<SweepCell> ExpandSweep(const SweepSpec& spec) {
         } catch (const OptionError& e) {
           std::string where;
           for (const auto& [k, v] : combo) where += (where.empty() ? "" : ", ") + k + "=" + v;
-          throw InputError(spec.file.string() + ": the cell " + (where.empty() ? "of the base settings" : where) + ": " + e.what());
+          // At the line of the setting the message names (the checks name the keys users type).
+          long line = 0;
+          for (const auto& [k, l] : spec.lines)
+            if (std::string(e.what()).find(k) != std::string::npos) line = l;
+          const std::string m = "the cell " + (where.empty() ? std::string("of the base settings") : where) + ": " + e.what();
+          throw line > 0 ? InputError::AtLine(spec.file.string(), line, m) : InputError(spec.file.string() + ": " + m);
         }
         c.sim_config = EffectiveConfig(o, kSimulation);
         c.recon_config = EffectiveConfig(o, kReconstruction);
@@ -479,7 +495,7 @@ void PrepareSweepDir(const SweepSpec& spec, const fs::path& dir, bool resume) {
   fs::create_directories(dir / "cells");
   fs::create_directories(dir / "sims");
   fs::create_directories(dir / "failed");
-  WriteFileAtomic(dir / "spec.yaml", ReadText(spec.file));
+  WriteFileAtomic(dir / "spec.yaml", spec.text);
   WriteFileAtomic(dir / "sweep.json", json{{"spec", spec.file.string()}, {"versions", sim::Versions()}, {"utc", UtcNow()}}.dump(2) + "\n");
 }
 
@@ -500,9 +516,14 @@ struct Job {
 // Forks a child that runs `work`; its output goes to `log`. The child never returns.
 pid_t Spawn(const fs::path& log, const fs::path& error_file, const std::function<void()>& work) {
   std::fflush(stdout), std::fflush(stderr);
+  const pid_t parent = ::getpid();
   const pid_t pid = ::fork();
   if (pid < 0) throw InputError(std::string("fork failed: ") + std::strerror(errno));
   if (pid > 0) return pid;
+  // A sweep killed (even by SIGKILL) takes its cells with it: none finishes
+  // behind a resumed sweep's back.
+  ::prctl(PR_SET_PDEATHSIG, SIGKILL);
+  if (::getppid() != parent) ::_exit(1);
   const int fd = ::open(log.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
   if (fd >= 0) ::dup2(fd, 1), ::dup2(fd, 2);
   int code = 0;

@@ -20,6 +20,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <functional>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
@@ -45,6 +46,7 @@ struct SweepAxis {
 
 struct SweepSpec {
   std::filesystem::path file;  // relative paths in it are from its folder
+  std::string text;            // as read
   std::string name;
   std::vector<SweepScene> scenes;
   std::filesystem::path config_file;  // base settings from a --config file (empty: none)
@@ -56,12 +58,15 @@ struct SweepSpec {
   std::vector<std::string> metrics;          // metrics.json paths the report plots (dotted)
   double time_limit_s = 0;                   // per cell and per simulation (0: none)
   int slurm_max_tasks = 0;                   // the job array's %K (0: no limit)
+  std::map<std::string, long> lines;         // each setting's and axis's line in the file, for messages
 };
 
 // Reads and checks a spec: every error (an unknown key, a value of the
 // wrong type, an empty axis, a setting its command refuses) an InputError
 // naming the file and line, before anything runs.
 SweepSpec ReadSweepSpec(const std::filesystem::path& file);
+// The same from the spec's text; `file` names it (and its folder the relative paths).
+SweepSpec ParseSweepSpec(const std::string& text, const std::filesystem::path& file);
 
 struct SweepCell {
   std::string key;      // 16 hex digits

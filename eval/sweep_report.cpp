@@ -160,6 +160,9 @@ void AggregateSweep(const SweepSpec& spec, const fs::path& dir) {
       r.status = "done";
       if (fs::exists(cd / "metrics.json"))
         for (const auto& [k, v] : FlattenScalars(ReadJsonFile(cd / "metrics.json"))) add(r, k, v);
+      // The reconstruction's Table I (the paper's stages), then the stage timings.
+      if (fs::exists(cd / "recon" / "stats.json"))
+        for (const auto& [k, v] : FlattenScalars(ReadJsonFile(cd / "recon" / "stats.json")["table_i"], "table_i")) add(r, k, v);
       for (const auto& [k, v] : FlattenScalars(ReadJsonFile(cd / "run.json")["times_s"], "times_s")) add(r, k, v);
     } else if (fs::exists(failed)) {
       r.status = "failed";

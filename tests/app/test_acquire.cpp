@@ -26,43 +26,8 @@ using test::ReadFile;
 using test::TempDir;
 
 using Result = test::CliResult;
+using test::Background;
 using test::RunCli;
-
-// A command running beside the test until it ends or is killed.
-class Background {
- public:
-  explicit Background(const std::vector<std::string>& args, const std::string& log) {
-    std::vector<std::string> a = {"/bin/sh", "-c", std::string(ENVRECON_BINARY)};
-    for (const auto& s : args) a[2] += " " + s;
-    a[2] = "exec " + a[2] + " > " + log + " 2>&1";
-    std::vector<char*> argv;
-    for (auto& s : a) argv.push_back(s.data());
-    argv.push_back(nullptr);
-    if (posix_spawn(&pid_, "/bin/sh", nullptr, nullptr, argv.data(), environ) != 0) pid_ = -1;
-  }
-  ~Background() { Kill(SIGTERM); }
-  // Sends `sig` and waits; the exit code (128 + signal when killed by one).
-  int Kill(int sig) {
-    if (pid_ <= 0) return -1;
-    ::kill(pid_, sig);
-    int st = 0;
-    ::waitpid(pid_, &st, 0);
-    pid_ = -1;
-    return WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
-  }
-  // Waits for it to end by itself; its exit code.
-  int Wait() {
-    if (pid_ <= 0) return -1;
-    int st = 0;
-    ::waitpid(pid_, &st, 0);
-    pid_ = -1;
-    return WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
-  }
-  bool running() const { return pid_ > 0; }
-
- private:
-  pid_t pid_ = -1;
-};
 
 // Waits for a file the background command writes (the emulator's rig file).
 bool WaitFor(const std::filesystem::path& p, double seconds) {

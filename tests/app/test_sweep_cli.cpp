@@ -1,0 +1,104 @@
+// envrecon sweep as a user runs it: killed (SIGKILL) about half way and
+// resumed, it gives the summary an uninterrupted sweep gives and runs no cell
+// twice; a bad spec is refused with its line before anything runs.
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <fstream>
+#include <map>
+#include <sstream>
+#include <thread>
+
+#include "recon/base/json_io.h"
+#include "tests/support/cli.h"
+#include "tests/support/test_support.h"
+
+namespace envrecon {
+namespace {
+namespace fs = std::filesystem;
+using test::Background;
+using test::RunCli;
+using test::TempDir;
+
+// 12 cells: 6 noise levels x 2 seeds, each simulated (no shared simulations).
+const char* kSpec = R"(envrecon_sweep: 1
+name: kill_and_resume
+set: {camera.enabled: false, tilt.steps: 120, tilt.step_deg: 0.75}
+axes:
+  laser.noise_sigma_mm: {from: 5, to: 30, step: 5}
+seeds: 2
+)";
+
+size_t CellsDone(const fs::path& dir) {
+  size_t n = 0;
+  if (!fs::exists(dir / "cells")) return 0;
+  for (const auto& e : fs::directory_iterator(dir / "cells")) n += e.path().filename().string()[0] != '.';
+  return n;
+}
+
+// summary.csv without its timing columns (times_s.*): what must not change.
+std::string CsvWithoutTimes(const fs::path& csv) {
+  std::ifstream in(csv);
+  std::string line, out;
+  std::vector<bool> keep;
+  bool header = true;
+  while (std::getline(in, line)) {
+    std::stringstream ls(line);
+    std::string f;
+    for (size_t i = 0; std::getline(ls, f, ','); ++i) {
+      if (header) keep.push_back(f.rfind("times_s.", 0) != 0);
+      if (i < keep.size() && keep[i]) out += f + ",";
+    }
+    header = false;
+    out += "\n";
+  }
+  return out;
+}
+
+TEST(SweepCli, KilledHalfWayThenResumedGivesTheSameSummaryAndRunsNoCellTwice) {
+  TempDir tmp;
+  test::WriteFile(tmp / "spec.yaml", kSpec);
+  const std::string spec = (tmp / "spec.yaml").string();
+  ASSERT_EQ(RunCli("sweep " + spec + " -o " + (tmp / "whole").string() + " -q --jobs 2").code, 0);
+  {
+    Background sweep({"sweep", spec, "-o", (tmp / "killed").string(), "-q --jobs 2"}, (tmp / "killed.log").string());
+    const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(120);
+    while (CellsDone(tmp / "killed") < 6 && std::chrono::steady_clock::now() < end)
+      std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    EXPECT_EQ(sweep.Kill(SIGKILL), 128 + SIGKILL);
+  }
+  const size_t before = CellsDone(tmp / "killed");
+  ASSERT_GE(before, 6u);
+  ASSERT_LT(before, 12u) << "the sweep ended before it was killed";
+  // What each finished cell recorded when it ran: a cell run again would change it.
+  std::map<std::string, std::string> utc;
+  for (const auto& e : fs::directory_iterator(tmp / "killed" / "cells"))
+    if (e.path().filename().string()[0] != '.') utc[e.path().filename().string()] = ReadJsonFile(e.path() / "run.json")["utc"];
+  // Without --resume the folder is refused, named.
+  const test::CliResult refused = RunCli("sweep " + spec + " -o " + (tmp / "killed").string() + " -q");
+  EXPECT_EQ(refused.code, 1);
+  EXPECT_NE(refused.out.find("--resume"), std::string::npos) << refused.out;
+  const test::CliResult resumed = RunCli("sweep " + spec + " -o " + (tmp / "killed").string() + " -q --resume --jobs 2");
+  ASSERT_EQ(resumed.code, 0) << resumed.out;
+  EXPECT_NE(resumed.out.find(std::to_string(12 - before) + " run now, " + std::to_string(before) + " done before"), std::string::npos)
+      << resumed.out;
+  for (const auto& [key, when] : utc) EXPECT_EQ(ReadJsonFile(tmp / "killed" / "cells" / key / "run.json")["utc"], when) << key;
+  EXPECT_EQ(CsvWithoutTimes(tmp / "killed" / "summary.csv"), CsvWithoutTimes(tmp / "whole" / "summary.csv"));
+  // --aggregate writes the same summary again from the cells on disk.
+  fs::remove(tmp / "whole" / "summary.csv");
+  ASSERT_EQ(RunCli("sweep --aggregate " + (tmp / "whole").string()).code, 0);
+  EXPECT_EQ(CsvWithoutTimes(tmp / "killed" / "summary.csv"), CsvWithoutTimes(tmp / "whole" / "summary.csv"));
+}
+
+TEST(SweepCli, ABadSpecIsRefusedWithItsLineAndNothingIsMade) {
+  TempDir tmp;
+  test::WriteFile(tmp / "spec.yaml", "envrecon_sweep: 1\naxes:\n  laser.noise_sigma_mm: [5, -1]\n");
+  const test::CliResult r = RunCli("sweep " + (tmp / "spec.yaml").string() + " -o " + (tmp / "out").string());
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find((tmp / "spec.yaml").string() + ":3:"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("laser.noise_sigma_mm"), std::string::npos) << r.out;
+  EXPECT_FALSE(fs::exists(tmp / "out"));
+}
+
+}  // namespace
+}  // namespace envrecon
