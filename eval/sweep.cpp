@@ -424,11 +424,12 @@ std::vector<SweepCell> ExpandSweep(const SweepSpec& spec) {
   return cells;
 }
 
-void RunSweepSimulation(const SweepSpec& spec, const SweepCell& cell, const fs::path& dir) {
+void RunSweepSimulation(const SweepSpec& spec, const SweepCell& cell, const fs::path& dir, int threads) {
   const fs::path target = dir / "sims" / cell.sim_key;
   if (fs::exists(target)) return;
   fs::create_directories(target.parent_path());
-  const Options o = CellOptions(spec, cell);
+  Options o = CellOptions(spec, cell);
+  if (o.sim.threads == 0) o.sim.threads = threads;
   const sim::Scene scene = LoadSweepScene(spec.scenes[cell.scene]);
   Atomically(target, [&](const fs::path& tmp) {
     const auto t0 = Clock::now();
@@ -442,11 +443,12 @@ void RunSweepSimulation(const SweepSpec& spec, const SweepCell& cell, const fs::
   });
 }
 
-void RunSweepCell(const SweepSpec& spec, const SweepCell& cell, const fs::path& dir) {
+void RunSweepCell(const SweepSpec& spec, const SweepCell& cell, const fs::path& dir, int threads) {
   const fs::path dataset = dir / "sims" / cell.sim_key, target = dir / "cells" / cell.key;
   if (!fs::exists(dataset)) throw InputError(dataset.string() + ": the cell's simulation is not there");
   fs::create_directories(target.parent_path());
-  const Options o = CellOptions(spec, cell);
+  Options o = CellOptions(spec, cell);
+  if (o.recon.threads == 0) o.recon.threads = threads;
   const json sim_run = ReadJsonFile(dataset / "sim_run.json");
   Atomically(target, [&](const fs::path& tmp) {
     json times = {{"simulate", sim_run["times_s"]["simulate"]}};
@@ -470,6 +472,7 @@ void RunSweepCell(const SweepSpec& spec, const SweepCell& cell, const fs::path& 
     for (const auto& [k, v] : cell.settings) settings[k] = v;
     run["settings"] = settings, run["config_file"] = spec.config_file.string();
     run["config"] = cell.recon_config, run["versions"] = sim::Versions(), run["times_s"] = times;
+    run["threads"] = o.recon.threads;  // as run (0: all cores); the key leaves it out
     WriteFileAtomic(tmp / "run.json", run.dump(2) + "\n");
     // The cell's own page: what it was, and what it measured.
     std::string md = "# Sweep cell " + cell.key + "\n\nScene " + spec.scenes[cell.scene].label + ", seed " + std::to_string(cell.seed) +
@@ -548,7 +551,9 @@ std::string Describe(int status) {
 SweepOutcome RunSweepLocal(const SweepSpec& spec, const fs::path& dir, const SweepRunOptions& ro) {
   const auto t0 = Clock::now();
   const std::vector<SweepCell> cells = ExpandSweep(spec);
-  const int jobs = ro.jobs > 0 ? ro.jobs : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  const int cores = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  const int jobs = ro.jobs > 0 ? ro.jobs : cores;
+  const int threads = std::max(1, cores / jobs);  // jobs x threads within the cores: no two cells fight for one
   PrepareSweepDir(spec, dir, ro.resume);
   SweepOutcome out;
   out.cells = cells.size();
@@ -611,14 +616,14 @@ SweepOutcome RunSweepLocal(const SweepSpec& spec, const fs::path& dir, const Swe
         const SweepCell& c = cells[job.cell];
         const fs::path err = dir / "cells" / ("." + c.key + ".error");
         fs::remove(err);
-        running[Spawn(dir / "cells" / ("." + c.key + ".log"), err, [&] { RunSweepCell(spec, c, dir); })] = job;
+        running[Spawn(dir / "cells" / ("." + c.key + ".log"), err, [&] { RunSweepCell(spec, c, dir, threads); })] = job;
       } else {
         job.sim = true;
         job.cell = by_sim[sims_to_run[next_sim++]].front();
         const SweepCell& c = cells[job.cell];
         const fs::path err = dir / "sims" / ("." + c.sim_key + ".error");
         fs::remove(err);
-        running[Spawn(dir / "sims" / ("." + c.sim_key + ".log"), err, [&] { RunSweepSimulation(spec, c, dir); })] = job;
+        running[Spawn(dir / "sims" / ("." + c.sim_key + ".log"), err, [&] { RunSweepSimulation(spec, c, dir, threads); })] = job;
       }
     }
     report();
@@ -632,7 +637,7 @@ SweepOutcome RunSweepLocal(const SweepSpec& spec, const fs::path& dir, const Swe
       if (spec.time_limit_s > 0)
         for (auto& [q, job] : running)
           if (std::chrono::duration<double>(Clock::now() - job.start).count() > spec.time_limit_s) ::kill(q, SIGKILL);
-      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+      std::this_thread::sleep_for(std::chrono::milliseconds(2));
     }
     if (pid <= 0) continue;
     const Job job = running[pid];

@@ -82,9 +82,12 @@ struct SweepCell {
 std::vector<SweepCell> ExpandSweep(const SweepSpec& spec);
 
 // The cell's shared simulation into dir/sims/<sim key>, unless it is there.
-void RunSweepSimulation(const SweepSpec& spec, const SweepCell& cell, const std::filesystem::path& dir);
+// `threads`: the worker threads of a simulation or reconstruction whose
+// settings leave them at 0 (all cores); the results do not depend on it
+// (recon/base/parallel.h), so neither does the key.
+void RunSweepSimulation(const SweepSpec& spec, const SweepCell& cell, const std::filesystem::path& dir, int threads = 0);
 // The cell's stages after the simulation (which must be there) into dir/cells/<key>.
-void RunSweepCell(const SweepSpec& spec, const SweepCell& cell, const std::filesystem::path& dir);
+void RunSweepCell(const SweepSpec& spec, const SweepCell& cell, const std::filesystem::path& dir, int threads = 0);
 
 // The sweep folder for `spec`: made (refused when it holds anything), or for
 // resume one a sweep made; spec.yaml is the spec as run, sweep.json names
@@ -100,7 +103,7 @@ struct SweepProgress {
 };
 
 struct SweepRunOptions {
-  int jobs = 0;         // cells at a time (0: the core count)
+  int jobs = 0;         // cells at a time (0: the core count); each gets the cores / jobs threads its settings leave to it
   bool resume = false;  // run only what is not done (and what failed before)
   std::function<void(const SweepProgress&)> progress;
   const std::atomic<bool>* stop = nullptr;  // set: the running cells are ended, the rest left for --resume
