@@ -32,6 +32,15 @@ std::string Fixed(double v, int digits) {
 
 }  // namespace
 
+namespace {
+// A floor's cell: the floor, and whether this run meets it, marked where it does not.
+std::string Floor(bool met, const std::string& floor) { return floor + (met ? " (met)" : " (**NOT MET**)"); }
+// A value under its floor, marked in place (the tables of single planes).
+std::string Under(const std::string& value, bool under, const std::string& floor) {
+  return under ? "**" + value + "** (under " + floor + ")" : value;
+}
+}  // namespace
+
 std::string ExperimentReport(const sim::Scene& scene, const ExperimentOptions& o, const ExperimentResult& x,
                              const std::string& utc) {
   const Dataset& ds = x.simulation.result.dataset;
@@ -98,14 +107,16 @@ std::string ExperimentReport(const sim::Scene& scene, const ExperimentOptions& o
     r += "## Planes against the ground truth (Hoover et al. 1996, T = " + Fixed(score.tolerance, 1) + ")\n\n";
   r += "| | this run | the paper | floor |\n|---|---|---|---|\n";
   r += "| true planes with at least " + std::to_string(score.min_true_points) + " returns | " + std::to_string(score.true_regions) + " | 18 in the scene | |\n";
-  r += "| correctly detected | " + std::to_string(score.correct) + " (" + Pct(score.correct, score.true_regions) + ") | about 80% located | at least 95% |\n";
+  r += "| correctly detected | " + std::to_string(score.correct) + " (" + Pct(score.correct, score.true_regions) + ") | about 80% located | " + Floor(score.correct >= 0.95 * score.true_regions, "at least 95%") + " |\n";
   r += "| over- / under-segmented, missed, noise | " + std::to_string(score.over) + " / " + std::to_string(score.under) + ", " +
        std::to_string(score.missed) + ", " + std::to_string(score.noise) + " | | |\n";
-  r += "| mean normal error | " + Fixed(score.mean_normal_error_rad * kDegPerRad, 3) + " deg (max " + Fixed(score.max_normal_error_rad * kDegPerRad, 3) + ") | | at most 0.5 deg |\n";
-  r += "| mean offset error | " + Fixed(score.mean_offset_error_m * 1000, 1) + " mm (max " + Fixed(score.max_offset_error_m * 1000, 1) + ") | | at most 10 mm |\n";
-  r += "| mean dimension error (true extents of the pieces seen whole) | " + Fixed(score.mean_dimension_error_m * 1000, 1) + " mm (max " + Fixed(score.max_dimension_error_m * 1000, 1) + ") | under 4 cm | at most 20 mm |\n";
-  r += "| returns on true planes discarded | " + Pct(double(score.on_true_planes_discarded), double(score.on_true_planes)) + " | | at most 10% |\n";
-  r += "| free-form returns put on planes | " + Pct(double(score.free_form_on_planes), double(score.free_form)) + " | | at most 10% |\n\n";
+  r += "| mean normal error | " + Fixed(score.mean_normal_error_rad * kDegPerRad, 3) + " deg (max " + Fixed(score.max_normal_error_rad * kDegPerRad, 3) + ") | | " + Floor(score.mean_normal_error_rad * kDegPerRad <= 0.5, "at most 0.5 deg") + " |\n";
+  r += "| mean offset error | " + Fixed(score.mean_offset_error_m * 1000, 1) + " mm (max " + Fixed(score.max_offset_error_m * 1000, 1) + ") | | " + Floor(score.mean_offset_error_m <= 0.010, "at most 10 mm") + " |\n";
+  r += "| mean dimension error (true extents of the pieces seen whole) | " + Fixed(score.mean_dimension_error_m * 1000, 1) + " mm (max " + Fixed(score.max_dimension_error_m * 1000, 1) + ") | under 4 cm | " + Floor(score.mean_dimension_error_m <= 0.020, "at most 20 mm") + " |\n";
+  r += "| returns on true planes discarded | " + Pct(double(score.on_true_planes_discarded), double(score.on_true_planes)) + " | | " +
+       Floor(double(score.on_true_planes_discarded) <= 0.10 * double(score.on_true_planes), "at most 10%") + " |\n";
+  r += "| free-form returns put on planes | " + Pct(double(score.free_form_on_planes), double(score.free_form)) + " | | " +
+       Floor(double(score.free_form_on_planes) <= 0.10 * double(score.free_form), "at most 10%") + " |\n\n";
   r += "Reconstruction timing: assembly " + Fixed(rec.times.assemble_s, 3) + " s, normals " + Fixed(rec.times.normals_s, 3) +
        " s, grouping " + Fixed(rec.times.segment_s, 3) + " s (growing " + Fixed(ts.grow_s, 3) + ", vicinity " + Fixed(ts.vicinity_s, 3) +
        ", occupation " + Fixed(ts.occupation_s, 3) + ", among the discarded " + Fixed(ts.residual_s, 3) + ", final " + Fixed(ts.final_s, 3) + "), regions and contours " +
@@ -137,11 +148,12 @@ std::string ExperimentReport(const sim::Scene& scene, const ExperimentOptions& o
          " rendered photographs of a 9 x 6 chessboard; the texturing uses the calibrated camera.\n\n";
     r += "| | error | floor |\n|---|---|---|\n";
     r += "| fx, fy | " + Fixed(100 * cc["fx_relative_error"].get<double>(), 3) + "%, " + Fixed(100 * cc["fy_relative_error"].get<double>(), 3) +
-         "% | within 0.3% |\n";
+         "% | " + Floor(std::abs(cc["fx_relative_error"].get<double>()) <= 0.003 && std::abs(cc["fy_relative_error"].get<double>()) <= 0.003, "within 0.3%") + " |\n";
     r += "| principal point | (" + Fixed(cc["cx_error_px"].get<double>(), 3) + ", " + Fixed(cc["cy_error_px"].get<double>(), 3) +
-         ") px | within 1 px |\n";
+         ") px | " + Floor(std::abs(cc["cx_error_px"].get<double>()) <= 1 && std::abs(cc["cy_error_px"].get<double>()) <= 1, "within 1 px") + " |\n";
     r += "| k1, k2 | " + Fixed(cc["k1_error"].get<double>(), 4) + ", " + Fixed(cc["k2_error"].get<double>(), 4) + " | |\n";
-    r += "| reprojection RMS | " + Fixed(cc["reprojection_rms_px"].get<double>(), 3) + " px | at most 0.3 px |\n\n";
+    r += "| reprojection RMS | " + Fixed(cc["reprojection_rms_px"].get<double>(), 3) + " px | " +
+         Floor(cc["reprojection_rms_px"].get<double>() <= 0.3, "at most 0.3 px") + " |\n\n";
   }
   if (mosaic && mosaic8) {
     r += "## Mosaic registration against the true homographies\n\n";
@@ -153,7 +165,7 @@ std::string ExperimentReport(const sim::Scene& scene, const ExperimentOptions& o
     for (const auto* ms : {&*mosaic, &*mosaic8})
       r += std::string(ms == &*mosaic ? "| camera turn K R K^-1, 3 angles" : "| 8-parameter homography (the paper's)") + " | " +
            std::to_string(ms->pairs.size() - static_cast<size_t>(ms->failed)) + " of " + std::to_string(ms->pairs.size()) + " | " +
-           Fixed(ms->rms_px, 3) + " px | " + Fixed(ms->all_rms_px, 3) + " px | at most 0.3 px |\n";
+           Fixed(ms->rms_px, 3) + " px | " + Fixed(ms->all_rms_px, 3) + " px | " + Floor(ms->rms_px <= 0.3, "at most 0.3 px (accepted pairs)") + " |\n";
     r += "\n";
   }
   if (tex_score) {
@@ -168,8 +180,8 @@ std::string ExperimentReport(const sim::Scene& scene, const ExperimentOptions& o
          std::to_string(tr.overlap_pairs) + " overlapping pairs and blended (eq. 14) in " + Fixed(tr.seconds, 2) +
          " s. One brightness scale for the whole model: " + Fixed(tex_score->scale, 3) + ".\n\n";
     r += "| | this run | floor |\n|---|---|---|\n";
-    r += "| PSNR, textured walls, floor and ceiling | " + Fixed(tex_score->psnr_db, 2) + " dB over " + std::to_string(tex_score->texels) + " texels | at least 28 dB |\n";
-    r += "| SSIM, the same | " + Fixed(tex_score->ssim, 3) + " | at least 0.85 |\n\n";
+    r += "| PSNR, textured walls, floor and ceiling | " + Fixed(tex_score->psnr_db, 2) + " dB over " + std::to_string(tex_score->texels) + " texels | " + Floor(tex_score->psnr_db >= 28, "at least 28 dB") + " |\n";
+    r += "| SSIM, the same | " + Fixed(tex_score->ssim, 3) + " | " + Floor(tex_score->ssim >= 0.85, "at least 0.85") + " |\n\n";
     if (metrics.contains("view_orientations")) {
       const json& vo = metrics["view_orientations"];
       r += "Before texturing, the photographs' orientations were refined by aligning neighbouring photographs (the camera-turn "
@@ -184,7 +196,8 @@ std::string ExperimentReport(const sim::Scene& scene, const ExperimentOptions& o
     r += "| plane | true plane | texels | PSNR (dB) | SSIM | recovered (left), true (right) |\n|---|---|---|---|---|---|\n";
     for (const auto& p : tex_score->planes)
       r += "| " + std::to_string(p.plane) + " | " + gt.planes[p.true_plane].name + (p.true_textured ? "" : " (flat colour)") + " | " +
-           std::to_string(p.texels) + " | " + Fixed(p.psnr_db, 2) + " | " + Fixed(p.ssim, 3) + " | ![plane " + std::to_string(p.plane) +
+           std::to_string(p.texels) + " | " + Under(Fixed(p.psnr_db, 2), p.psnr_db < 28, "the 28 dB floor") + " | " +
+           Under(Fixed(p.ssim, 3), p.ssim < 0.85, "the 0.85 floor") + " | ![plane " + std::to_string(p.plane) +
            "](report/plane_" + std::to_string(p.plane) + ".png) |\n";
     r += "\nTextured model: `recon/model.wrl` (ImageTexture), `recon/model.obj` (map_Kd), textures in `recon/textures/`.\n\n";
   }

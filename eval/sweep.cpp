@@ -99,13 +99,11 @@ struct SpecNode {
   }
 };
 
-// A number as a setting's value: as short as it reads back exactly.
-std::string NumberText(double v) {
+// A range's value as a person writes it: 12 significant digits, so steps of
+// 0.1 give 0.3, not 0.30000000000000004.
+std::string RangeValue(double v) {
   char buf[32];
-  for (int digits = 6; digits <= 17; ++digits) {
-    std::snprintf(buf, sizeof buf, "%.*g", digits, v);
-    if (std::strtod(buf, nullptr) == v) break;
-  }
+  std::snprintf(buf, sizeof buf, "%.12g", v);
   return buf;
 }
 
@@ -126,12 +124,12 @@ std::vector<std::string> AxisValues(const SpecNode& v) {
     }
     if (!has_from || !has_to || (step == 0) == (count == 0)) v.Fail("a range needs from, to, and one of step or count");
     if (count > 0) {
-      for (long long i = 0; i < count; ++i) out.push_back(NumberText(count == 1 ? from : from + (to - from) * double(i) / double(count - 1)));
+      for (long long i = 0; i < count; ++i) out.push_back(RangeValue(count == 1 ? from : from + (to - from) * double(i) / double(count - 1)));
     } else {
       if ((to - from) / step < 0) v.Fail("the step goes away from 'to'");
       const long long n = static_cast<long long>(std::floor((to - from) / step + 1e-9)) + 1;
       if (n > 100000) v.Fail("a range of more than 100000 values");
-      for (long long i = 0; i < n; ++i) out.push_back(NumberText(from + double(i) * step));
+      for (long long i = 0; i < n; ++i) out.push_back(RangeValue(from + double(i) * step));
     }
   } else {
     v.Fail("an axis is a list of values or a range {from, to, step | count}");
@@ -370,7 +368,7 @@ SweepSpec ParseSweepSpec(const std::string& text, const fs::path& file) {
   double count = double(spec.scenes.size()) * double(spec.seeds.size());
   for (const SweepAxis& a : spec.axes) count *= double(a.values.size());
   for (const auto& g : spec.zips) count *= double(g.front().values.size());
-  if (count > 100000) top.Fail("a sweep of " + NumberText(count) + " cells (at most 100000: split it)");
+  if (count > 100000) top.Fail("a sweep of " + FormatDouble(count) + " cells (at most 100000: split it)");
   // Every cell's options checked together (a combination its command refuses), before anything runs.
   ExpandSweep(spec);
   return spec;
@@ -483,7 +481,7 @@ void RunSweepCell(const SweepSpec& spec, const SweepCell& cell, const fs::path& 
       for (const auto& [k, v] : FlattenScalars(ReadJsonFile(tmp / "metrics.json"))) md += "| " + k + " | " + v.dump() + " |\n";
     }
     md += "\n| time | s |\n| --- | --- |\n";
-    for (const auto& [k, v] : times.items()) md += "| " + k + " | " + NumberText(v.get<double>()) + " |\n";
+    for (const auto& [k, v] : times.items()) md += "| " + k + " | " + FormatDouble(v.get<double>()) + " |\n";
     WriteFileAtomic(tmp / "report.md", md);
   });
 }
@@ -648,7 +646,7 @@ SweepOutcome RunSweepLocal(const SweepSpec& spec, const fs::path& dir, const Swe
     const bool timed_out = spec.time_limit_s > 0 && seconds > spec.time_limit_s && WIFSIGNALED(status) && WTERMSIG(status) == SIGKILL;
     const fs::path err = dir / (job.sim ? "sims" : "cells") / ("." + (job.sim ? c.sim_key : c.key) + ".error");
     std::string why = fs::exists(err) ? ReadText(err) : "";
-    if (timed_out) why = "passed the time limit of " + NumberText(spec.time_limit_s) + " s";
+    if (timed_out) why = "passed the time limit of " + FormatDouble(spec.time_limit_s) + " s";
     if (why.empty() && !(WIFEXITED(status) && WEXITSTATUS(status) == 0)) why = "crashed (" + Describe(status) + ")";
     fs::remove(err);
     if (job.sim) {

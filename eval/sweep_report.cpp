@@ -11,21 +11,13 @@
 #include "eval/sweep.h"
 #include "recon/base/error.h"
 #include "recon/base/json_io.h"
+#include "recon/base/text_io.h"
 
 namespace envrecon::eval {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
 namespace {
-
-std::string Num(double v) {
-  char buf[32];
-  for (int digits = 6; digits <= 17; ++digits) {
-    std::snprintf(buf, sizeof buf, "%.*g", digits, v);
-    if (std::strtod(buf, nullptr) == v) break;
-  }
-  return buf;
-}
 
 std::string Short(double v) {
   char buf[32];
@@ -111,32 +103,32 @@ std::string Plot(const std::string& axis, const std::vector<std::string>& xs, co
   auto px = [&](double x) { return L + (x - x0) / (x1 - x0) * (W - L - R); };
   auto py = [&](double y) { return H - B - (y - y0) / (y1 - y0) * (H - T - B); };
   static const char* const kColours[] = {"#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#e377c2", "#17becf"};
-  std::string s = "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" + Num(W) + "\" height=\"" + Num(H) +
+  std::string s = "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" + FormatDouble(W) + "\" height=\"" + FormatDouble(H) +
                   "\" font-family=\"sans-serif\" font-size=\"11\">\n<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n";
-  s += "<text x=\"" + Num(W / 2) + "\" y=\"18\" text-anchor=\"middle\" font-size=\"13\">" + Html(metric) + " against " + Html(axis) + "</text>\n";
-  s += "<line x1=\"" + Num(L) + "\" y1=\"" + Num(H - B) + "\" x2=\"" + Num(W - R) + "\" y2=\"" + Num(H - B) + "\" stroke=\"black\"/>\n";
-  s += "<line x1=\"" + Num(L) + "\" y1=\"" + Num(T) + "\" x2=\"" + Num(L) + "\" y2=\"" + Num(H - B) + "\" stroke=\"black\"/>\n";
+  s += "<text x=\"" + FormatDouble(W / 2) + "\" y=\"18\" text-anchor=\"middle\" font-size=\"13\">" + Html(metric) + " against " + Html(axis) + "</text>\n";
+  s += "<line x1=\"" + FormatDouble(L) + "\" y1=\"" + FormatDouble(H - B) + "\" x2=\"" + FormatDouble(W - R) + "\" y2=\"" + FormatDouble(H - B) + "\" stroke=\"black\"/>\n";
+  s += "<line x1=\"" + FormatDouble(L) + "\" y1=\"" + FormatDouble(T) + "\" x2=\"" + FormatDouble(L) + "\" y2=\"" + FormatDouble(H - B) + "\" stroke=\"black\"/>\n";
   for (size_t i = 0; i < xs.size(); ++i)
-    s += "<text x=\"" + Num(px(xv[i])) + "\" y=\"" + Num(H - B + 16) + "\" text-anchor=\"middle\">" + Html(xs[i]) + "</text>\n";
+    s += "<text x=\"" + FormatDouble(px(xv[i])) + "\" y=\"" + FormatDouble(H - B + 16) + "\" text-anchor=\"middle\">" + Html(xs[i]) + "</text>\n";
   for (int k = 0; k <= 4; ++k) {
     const double y = y0 + (y1 - y0) * k / 4;
-    s += "<text x=\"" + Num(L - 6) + "\" y=\"" + Num(py(y) + 4) + "\" text-anchor=\"end\">" + Short(y) + "</text>\n";
-    s += "<line x1=\"" + Num(L) + "\" y1=\"" + Num(py(y)) + "\" x2=\"" + Num(W - R) + "\" y2=\"" + Num(py(y)) + "\" stroke=\"#ddd\"/>\n";
+    s += "<text x=\"" + FormatDouble(L - 6) + "\" y=\"" + FormatDouble(py(y) + 4) + "\" text-anchor=\"end\">" + Short(y) + "</text>\n";
+    s += "<line x1=\"" + FormatDouble(L) + "\" y1=\"" + FormatDouble(py(y)) + "\" x2=\"" + FormatDouble(W - R) + "\" y2=\"" + FormatDouble(py(y)) + "\" stroke=\"#ddd\"/>\n";
   }
-  s += "<text x=\"" + Num((L + W - R) / 2) + "\" y=\"" + Num(H - 12) + "\" text-anchor=\"middle\">" + Html(axis) + "</text>\n";
+  s += "<text x=\"" + FormatDouble((L + W - R) / 2) + "\" y=\"" + FormatDouble(H - 12) + "\" text-anchor=\"middle\">" + Html(axis) + "</text>\n";
   for (size_t si = 0; si < series.size(); ++si) {
     const std::string c = kColours[si % 8];
     std::string path;
     for (const auto& [i, v] : series[si].at) {
       const double m = Mean(v), d = Sd(v);
-      path += (path.empty() ? "M" : " L") + Num(px(xv[i])) + " " + Num(py(m));
-      s += "<line x1=\"" + Num(px(xv[i])) + "\" y1=\"" + Num(py(m - d)) + "\" x2=\"" + Num(px(xv[i])) + "\" y2=\"" + Num(py(m + d)) +
+      path += (path.empty() ? "M" : " L") + FormatDouble(px(xv[i])) + " " + FormatDouble(py(m));
+      s += "<line x1=\"" + FormatDouble(px(xv[i])) + "\" y1=\"" + FormatDouble(py(m - d)) + "\" x2=\"" + FormatDouble(px(xv[i])) + "\" y2=\"" + FormatDouble(py(m + d)) +
            "\" stroke=\"" + c + "\"/>\n";
-      s += "<circle cx=\"" + Num(px(xv[i])) + "\" cy=\"" + Num(py(m)) + "\" r=\"3.5\" fill=\"" + c + "\"/>\n";
+      s += "<circle cx=\"" + FormatDouble(px(xv[i])) + "\" cy=\"" + FormatDouble(py(m)) + "\" r=\"3.5\" fill=\"" + c + "\"/>\n";
     }
     s += "<path d=\"" + path + "\" fill=\"none\" stroke=\"" + c + "\"/>\n";
     if (series.size() > 1 || !series[si].label.empty())
-      s += "<text x=\"" + Num(L + 10) + "\" y=\"" + Num(T + 12 + 13 * double(si)) + "\" fill=\"" + c + "\">" + Html(series[si].label) + "</text>\n";
+      s += "<text x=\"" + FormatDouble(L + 10) + "\" y=\"" + FormatDouble(T + 12 + 13 * double(si)) + "\" fill=\"" + c + "\">" + Html(series[si].label) + "</text>\n";
   }
   return s + "</svg>\n";
 }
@@ -198,7 +190,7 @@ void AggregateSweep(const SweepSpec& spec, const fs::path& dir) {
       const auto it = r.values.find(m);
       csv += ",";
       if (it == r.values.end()) continue;
-      csv += it->second.is_boolean() ? (it->second.get<bool>() ? "true" : "false") : Num(it->second.get<double>());
+      csv += it->second.is_boolean() ? (it->second.get<bool>() ? "true" : "false") : FormatDouble(it->second.get<double>());
       mv[m] = it->second;
     }
     csv += "," + CsvField(r.error) + "\n";

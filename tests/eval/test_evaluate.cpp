@@ -165,6 +165,14 @@ TEST(Evaluate, ADatasetReconstructedWrittenAndReadBackIsScoredLikeTheExperiment)
   const std::string report = test::ReadFile(tmp / "report.md");
   EXPECT_NE(report.find("## Planes: the paper's Table I"), std::string::npos);
   EXPECT_TRUE(std::filesystem::exists(tmp / "report" / "plane_0.png"));
+  // Every floor says whether this run meets it; a value under its floor is marked where it stands.
+  EXPECT_NE(report.find("| at least 95% (met) |"), std::string::npos) << report;  // 2 of 2 planes
+  for (const auto& p : x.evaluation.texture->planes) {
+    char v[32];
+    std::snprintf(v, sizeof v, "%.2f", p.psnr_db);
+    const bool marked = report.find("**" + std::string(v) + "** (under the 28 dB floor)") != std::string::npos;
+    EXPECT_EQ(marked, p.psnr_db < 28) << "plane " << p.plane << " at " << v << " dB";
+  }
 
   // `envrecon evaluate`'s path: the folder read back, its textures from
   // their files (8 bits), the photographs and the dataset from its folder

@@ -66,6 +66,9 @@ zip:
 seeds: [3, 7]
 )"));
   EXPECT_EQ((std::vector<std::string>{"5", "10", "15"}), spec.axes[0].values);
+  // A range of steps of 0.1 reads as written (0.3, not 0.30000000000000004).
+  const SweepSpec tenths = ReadSweepSpec(Spec(t, "envrecon_sweep: 1\naxes: {laser.noise_sigma_mm: {from: 0.1, to: 0.5, step: 0.1}}\n", "tenths.yaml"));
+  EXPECT_EQ((std::vector<std::string>{"0.1", "0.2", "0.3", "0.4", "0.5"}), tenths.axes[0].values);
   const std::vector<SweepCell> cells = ExpandSweep(spec);
   ASSERT_EQ(cells.size(), 3u * 2 * 2 * 2);
   std::set<std::string> keys, sims;
@@ -167,11 +170,12 @@ TEST(SweepLocal, SharesSimulationsAggregatesAndResumesOnlyWhatIsNotDone) {
 // the others run, and --resume runs it again.
 TEST(SweepLocal, ACellPastItsTimeLimitFailsAloneNamedWithItsError) {
   TempDir t;
-  // 5000 tilt steps take the simulation far past 0.5 s; 90 do not.
+  // 20000 tilt steps (14 million beams) take the simulation or the cell far
+  // past 3 s on any machine of today; 90 steps take a fraction of a second.
   const SweepSpec spec = ReadSweepSpec(Spec(t, R"(envrecon_sweep: 1
 set: {camera.enabled: false}
 zip:
-  - {tilt.steps: [90, 5000], tilt.step_deg: [1.0, 0.018]}
+  - {tilt.steps: [90, 20000], tilt.step_deg: [1.0, 0.0045]}
 time_limit_s: 3
 )"));
   SweepRunOptions o;
@@ -183,7 +187,7 @@ time_limit_s: 3
   EXPECT_EQ(summary["done"], 1);
   EXPECT_EQ(summary["failed"], 1);
   const auto f = ReadJsonFile(t / "sw" / "failed" / (r.failed[0].first + ".json"));
-  EXPECT_EQ(f["axes"]["tilt.steps"], "5000");
+  EXPECT_EQ(f["axes"]["tilt.steps"], "20000");
   const std::string md = ReadWholeFile(t / "sw" / "report.md");
   EXPECT_NE(md.find("## Failed cells"), std::string::npos);
   EXPECT_NE(md.find("passed the time limit"), std::string::npos);
