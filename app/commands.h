@@ -138,6 +138,14 @@ struct SweepArgs {
   std::filesystem::path aggregate;  // --aggregate DIR: only the summary and report, from the cells there
   int jobs = 0;                     // 0: the core count
   bool resume = false, quiet = false;
+  std::string backend = "local";    // local | slurm
+  int max_tasks = 0, cpus_per_task = 1;
+  std::string partition;
+  std::vector<std::string> sbatch_args;
+  bool dry_run = false, wait = false;
+  std::string task;  // a SLURM task: "sim" or "cell", with index and threads
+  long index = -1;
+  int threads = 0;
 };
 int RunSweep(const SweepArgs& args);
 

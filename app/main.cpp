@@ -238,10 +238,29 @@ Command Sweep(CLI::App& app) {
   cmd->add_option("--aggregate", a->aggregate, "only write the summary and report again, from the cells in this sweep folder")
       ->check(CLI::ExistingDirectory);
   cmd->add_flag("-q,--quiet", a->quiet, "no progress display");
-  cmd->callback([a, cmd] {
-    if (a->aggregate.empty() && (a->spec.empty() || a->out.empty()))
+  cmd->add_option("--backend", a->backend, "local (this machine) or slurm (job arrays through sbatch; SLURM_CONF names the cluster)")
+      ->check(CLI::IsMember({"local", "slurm"}))
+      ->capture_default_str();
+  cmd->add_option("--max-tasks", a->max_tasks, "slurm: the arrays' %K, tasks at a time (0: the spec's slurm.max_tasks, or no limit)")
+      ->check(CLI::Range(0, 100000));
+  cmd->add_option("--cpus-per-task", a->cpus_per_task, "slurm: cores (and threads) of each task")->check(CLI::Range(1, 1024))->capture_default_str();
+  cmd->add_option("--partition", a->partition, "slurm: the partition (default: the cluster's)");
+  cmd->add_option("--sbatch-arg", a->sbatch_args, "slurm: one more sbatch option for every job, e.g. --sbatch-arg=--account=lab (repeatable)");
+  cmd->add_flag("--dry-run", a->dry_run, "slurm: print the batch scripts and the sbatch commands; submit nothing, write nothing");
+  cmd->add_flag("--wait", a->wait, "slurm: return when the sweep has ended (its aggregation job), with the local backend's exit status");
+  cmd->add_option("--task", a->task, "(a SLURM task's own entry) run one 'sim' or 'cell' of the sweep in -o DIR")
+      ->check(CLI::IsMember({"sim", "cell"}));
+  cmd->add_option("--index", a->index, "(with --task) the line of DIR/slurm/sims.txt or cells.txt, from 0");
+  cmd->add_option("--threads", a->threads, "(with --task) worker threads for settings that leave them at 0 (0: all cores)")
+      ->check(CLI::Range(0, 1024));
+  cmd->callback([a] {
+    if (!a->task.empty()) {
+      if (a->out.empty() || a->index < 0) throw CLI::ValidationError("sweep", "--task needs --index I and -o DIR");
+    } else if (a->aggregate.empty() && (a->spec.empty() || a->out.empty())) {
       throw CLI::ValidationError("sweep", "needs SPEC and -o DIR (or --aggregate DIR)");
-    (void)cmd;
+    }
+    if (a->backend != "slurm" && (a->dry_run || a->wait || a->max_tasks || !a->partition.empty() || !a->sbatch_args.empty()))
+      throw CLI::ValidationError("sweep", "--dry-run, --wait, --max-tasks, --partition and --sbatch-arg are for --backend slurm");
   });
   return {cmd, [a] { return envrecon::app::RunSweep(*a); }};
 }

@@ -6,6 +6,7 @@
 #include "app/commands.h"
 #include "eval/sweep.h"
 #include "recon/base/error.h"
+#include "recon/base/json_io.h"
 
 namespace envrecon::app {
 namespace fs = std::filesystem;
@@ -23,7 +24,48 @@ std::string Duration(double s) {
 
 }  // namespace
 
+int RunSlurm(const SweepArgs& a, const eval::SweepSpec& spec) {
+  eval::SlurmOptions so;
+  so.executable = fs::read_symlink("/proc/self/exe");
+  so.max_tasks = a.max_tasks, so.cpus_per_task = a.cpus_per_task, so.partition = a.partition, so.sbatch_args = a.sbatch_args;
+  so.resume = a.resume;
+  eval::SlurmPlan plan = eval::PlanSlurmSweep(spec, a.out, so);
+  if (a.dry_run) {
+    for (const auto& [path, text] : plan.files)
+      if (path.extension() == ".sh") std::printf("# ---- %s\n%s\n", path.string().c_str(), text.c_str());
+    std::printf("# ---- submitted as (%zu simulations, %zu cells; %zu cells done before)\n%s", plan.sims, plan.cells, plan.skipped,
+                eval::SlurmCommands(plan).c_str());
+    return 0;
+  }
+  eval::SubmitSlurmSweep(spec, a.out, plan, a.wait);
+  std::string ids;
+  for (const auto& s : plan.submissions) ids += " " + s.job_id;
+  std::printf("sweep %s: %zu simulations and %zu cells submitted (%zu done before); jobs%s\n", a.out.string().c_str(), plan.sims,
+              plan.cells, plan.skipped, ids.c_str());
+  if (!a.wait) {
+    std::printf("squeue shows them; the last writes %s/report.html and summary.csv when the cells have ended\n", a.out.string().c_str());
+    return 0;
+  }
+  // Ended: the same account as the local backend's.
+  const nlohmann::json sum = ReadJsonFile(a.out / "summary.json");
+  const size_t done = sum.value("done", 0), failed = sum.value("failed", 0), total = sum.value("total", 0);
+  std::printf("sweep %s: %zu cells, %zu done, %zu failed: %s/report.html, summary.csv\n", a.out.string().c_str(), total, done, failed,
+              a.out.string().c_str());
+  if (done < total) {
+    for (const auto& e : fs::directory_iterator(a.out / "failed"))
+      if (e.path().extension() == ".json") {
+        const nlohmann::json f = ReadJsonFile(e.path());
+        std::fprintf(stderr, "envrecon: cell %s failed: %s\n", f.value("key", std::string("?")).c_str(), f.value("error", std::string("?")).c_str());
+      }
+    std::fprintf(stderr, "envrecon: error: %zu of %zu cells failed or did not run (%s/failed/, %s/slurm/logs/): --resume runs them again\n",
+                 total - done, total, a.out.string().c_str(), a.out.string().c_str());
+    return 1;
+  }
+  return 0;
+}
+
 int RunSweep(const SweepArgs& a) {
+  if (!a.task.empty()) return eval::RunSweepTask(a.out, a.task == "sim", static_cast<size_t>(a.index), a.threads) ? 0 : 1;
   if (!a.aggregate.empty()) {
     const eval::SweepSpec spec = eval::ReadSweepSpec(eval::SweepSpecOf(a.aggregate));
     eval::AggregateSweep(spec, a.aggregate);
@@ -32,6 +74,7 @@ int RunSweep(const SweepArgs& a) {
   }
   if (a.out.empty()) throw OptionError("sweep: -o DIR names the sweep's folder");
   const eval::SweepSpec spec = eval::ReadSweepSpec(a.spec);
+  if (a.backend == "slurm") return RunSlurm(a, spec);
   eval::SweepRunOptions o;
   o.jobs = a.jobs, o.resume = a.resume;
   const bool bar = !a.quiet && ::isatty(2);  // a progress bar on a terminal, nothing in a log

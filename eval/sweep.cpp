@@ -18,6 +18,7 @@
 #include <thread>
 
 #include "eval/evaluate.h"
+#include "eval/sweep_detail.h"
 #include "eval/settings.h"
 #include "recon/base/error.h"
 #include "recon/base/json_io.h"
@@ -486,13 +487,21 @@ void RunSweepCell(const SweepSpec& spec, const SweepCell& cell, const fs::path& 
   });
 }
 
-void PrepareSweepDir(const SweepSpec& spec, const fs::path& dir, bool resume) {
+namespace detail {
+
+void CheckSweepDir(const fs::path& dir, bool resume) {
   if (!resume) {
     if (fs::exists(dir) && !fs::is_empty(dir))
       throw InputError(dir.string() + ": exists and is not empty (--resume continues a sweep there)");
   } else if (!fs::exists(dir / "spec.yaml")) {
     throw InputError(dir.string() + ": no sweep to resume there (no spec.yaml)");
   }
+}
+
+}  // namespace detail
+
+void PrepareSweepDir(const SweepSpec& spec, const fs::path& dir, bool resume) {
+  detail::CheckSweepDir(dir, resume);
   fs::create_directories(dir / "cells");
   fs::create_directories(dir / "sims");
   fs::create_directories(dir / "failed");
@@ -506,15 +515,8 @@ fs::path SweepSpecOf(const fs::path& dir) {
   return !own.empty() && fs::exists(own) ? own : dir / "spec.yaml";
 }
 
-namespace {
+namespace detail {
 
-struct Job {
-  bool sim = false;
-  size_t cell = 0;  // a cell of that simulation, or the cell
-  Clock::time_point start;
-};
-
-// Forks a child that runs `work`; its output goes to `log`. The child never returns.
 pid_t Spawn(const fs::path& log, const fs::path& error_file, const std::function<void()>& work) {
   std::fflush(stdout), std::fflush(stderr);
   const pid_t parent = ::getpid();
@@ -544,48 +546,79 @@ std::string Describe(int status) {
   return "status " + std::to_string(status);
 }
 
+std::string WhyEnded(const SweepSpec& spec, int status, double seconds, const fs::path& error_file) {
+  const bool timed_out = spec.time_limit_s > 0 && seconds > spec.time_limit_s && WIFSIGNALED(status) && WTERMSIG(status) == SIGKILL;
+  std::string why = fs::exists(error_file) ? ReadText(error_file) : "";
+  if (timed_out) why = "passed the time limit of " + FormatDouble(spec.time_limit_s) + " s";
+  if (why.empty() && !(WIFEXITED(status) && WEXITSTATUS(status) == 0)) why = "crashed (" + Describe(status) + ")";
+  fs::remove(error_file);
+  return why;
+}
+
+void RecordFailure(const SweepSpec& spec, const fs::path& dir, const SweepCell& cell, const std::string& why, const std::string& status,
+                   double seconds) {
+  json f = CellIdentity(spec, cell);
+  f["error"] = why, f["status"] = status, f["seconds"] = seconds;
+  WriteFileAtomic(dir / "failed" / (cell.key + ".json"), f.dump(2) + "\n");
+}
+
+SweepWork PendingWork(const SweepSpec& spec, const fs::path& dir, bool tidy) {
+  SweepWork w;
+  w.cells = ExpandSweep(spec);
+  // What was left half-made is made again.
+  if (tidy)
+    for (const auto& sub : {"cells", "sims"})
+      for (const auto& e : fs::directory_iterator(dir / sub))
+        if (e.path().filename().string().front() == '.') fs::remove_all(e.path());
+  for (size_t i = 0; i < w.cells.size(); ++i) {
+    if (fs::exists(dir / "cells" / w.cells[i].key)) {
+      ++w.skipped;
+      continue;
+    }
+    if (tidy) fs::remove(dir / "failed" / (w.cells[i].key + ".json"));
+    if (!w.by_sim.count(w.cells[i].sim_key)) w.sim_order.push_back(w.cells[i].sim_key);
+    w.by_sim[w.cells[i].sim_key].push_back(i);
+  }
+  for (const std::string& k : w.sim_order) {
+    if (fs::exists(dir / "sims" / k)) w.ready.insert(w.ready.end(), w.by_sim[k].begin(), w.by_sim[k].end());
+    else w.sims_to_run.push_back(k);
+  }
+  return w;
+}
+
+}  // namespace detail
+
+namespace {
+
+struct Job {
+  bool sim = false;
+  size_t cell = 0;  // a cell of that simulation, or the cell
+  Clock::time_point start;
+};
+
 }  // namespace
 
 SweepOutcome RunSweepLocal(const SweepSpec& spec, const fs::path& dir, const SweepRunOptions& ro) {
   const auto t0 = Clock::now();
-  const std::vector<SweepCell> cells = ExpandSweep(spec);
   const int cores = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   const int jobs = ro.jobs > 0 ? ro.jobs : cores;
   const int threads = std::max(1, cores / jobs);  // jobs x threads within the cores: no two cells fight for one
   PrepareSweepDir(spec, dir, ro.resume);
+  detail::SweepWork w = detail::PendingWork(spec, dir);
+  const std::vector<SweepCell>& cells = w.cells;
+  auto& by_sim = w.by_sim;
+  auto& ready = w.ready;
+  const auto& sims_to_run = w.sims_to_run;
   SweepOutcome out;
-  out.cells = cells.size();
-  // What is there already; what was left half-made is made again.
-  for (const auto& sub : {"cells", "sims"})
-    for (const auto& e : fs::directory_iterator(dir / sub))
-      if (e.path().filename().string().front() == '.') fs::remove_all(e.path());
-  std::map<std::string, std::vector<size_t>> by_sim;  // sim key -> its cells not done
-  std::vector<std::string> sim_order;
-  for (size_t i = 0; i < cells.size(); ++i) {
-    if (fs::exists(dir / "cells" / cells[i].key)) {
-      ++out.skipped;
-      continue;
-    }
-    fs::remove(dir / "failed" / (cells[i].key + ".json"));
-    if (!by_sim.count(cells[i].sim_key)) sim_order.push_back(cells[i].sim_key);
-    by_sim[cells[i].sim_key].push_back(i);
-  }
-  std::vector<size_t> ready;         // cells whose simulation is there
-  std::vector<std::string> sims_to_run;
-  for (const std::string& k : sim_order) {
-    if (fs::exists(dir / "sims" / k)) ready.insert(ready.end(), by_sim[k].begin(), by_sim[k].end());
-    else sims_to_run.push_back(k);
-  }
+  out.cells = cells.size(), out.skipped = w.skipped;
   SweepProgress p;
-  p.cells = cells.size(), p.done = out.skipped, p.sims = sim_order.size(), p.sims_done = sim_order.size() - sims_to_run.size();
+  p.cells = cells.size(), p.done = out.skipped, p.sims = w.sim_order.size(), p.sims_done = w.sim_order.size() - sims_to_run.size();
   std::map<pid_t, Job> running;
   size_t next_sim = 0, next_cell = 0;
   double work_s = 0;  // summed wall time of what finished, for the estimate
   size_t finished = 0;
   auto fail = [&](size_t i, const std::string& why, const std::string& status, double seconds) {
-    json f = CellIdentity(spec, cells[i]);
-    f["error"] = why, f["status"] = status, f["seconds"] = seconds;
-    WriteFileAtomic(dir / "failed" / (cells[i].key + ".json"), f.dump(2) + "\n");
+    detail::RecordFailure(spec, dir, cells[i], why, status, seconds);
     out.failed.emplace_back(cells[i].key, why);
     ++p.failed;
   };
@@ -614,14 +647,14 @@ SweepOutcome RunSweepLocal(const SweepSpec& spec, const fs::path& dir, const Swe
         const SweepCell& c = cells[job.cell];
         const fs::path err = dir / "cells" / ("." + c.key + ".error");
         fs::remove(err);
-        running[Spawn(dir / "cells" / ("." + c.key + ".log"), err, [&] { RunSweepCell(spec, c, dir, threads); })] = job;
+        running[detail::Spawn(dir / "cells" / ("." + c.key + ".log"), err, [&] { RunSweepCell(spec, c, dir, threads); })] = job;
       } else {
         job.sim = true;
         job.cell = by_sim[sims_to_run[next_sim++]].front();
         const SweepCell& c = cells[job.cell];
         const fs::path err = dir / "sims" / ("." + c.sim_key + ".error");
         fs::remove(err);
-        running[Spawn(dir / "sims" / ("." + c.sim_key + ".log"), err, [&] { RunSweepSimulation(spec, c, dir, threads); })] = job;
+        running[detail::Spawn(dir / "sims" / ("." + c.sim_key + ".log"), err, [&] { RunSweepSimulation(spec, c, dir, threads); })] = job;
       }
     }
     report();
@@ -643,12 +676,7 @@ SweepOutcome RunSweepLocal(const SweepSpec& spec, const fs::path& dir, const Swe
     const double seconds = std::chrono::duration<double>(Clock::now() - job.start).count();
     work_s += seconds, ++finished;
     const SweepCell& c = cells[job.cell];
-    const bool timed_out = spec.time_limit_s > 0 && seconds > spec.time_limit_s && WIFSIGNALED(status) && WTERMSIG(status) == SIGKILL;
-    const fs::path err = dir / (job.sim ? "sims" : "cells") / ("." + (job.sim ? c.sim_key : c.key) + ".error");
-    std::string why = fs::exists(err) ? ReadText(err) : "";
-    if (timed_out) why = "passed the time limit of " + FormatDouble(spec.time_limit_s) + " s";
-    if (why.empty() && !(WIFEXITED(status) && WEXITSTATUS(status) == 0)) why = "crashed (" + Describe(status) + ")";
-    fs::remove(err);
+    const std::string why = detail::WhyEnded(spec, status, seconds, dir / (job.sim ? "sims" : "cells") / ("." + (job.sim ? c.sim_key : c.key) + ".error"));
     if (job.sim) {
       ++p.sims_done;
       const std::vector<size_t>& mine = by_sim[c.sim_key];
@@ -656,13 +684,13 @@ SweepOutcome RunSweepLocal(const SweepSpec& spec, const fs::path& dir, const Swe
         fs::remove(dir / "sims" / ("." + c.sim_key + ".log"));
         ready.insert(ready.end(), mine.begin(), mine.end());
       } else {
-        for (size_t i : mine) fail(i, "its simulation " + c.sim_key + " failed: " + why, Describe(status), seconds);
+        for (size_t i : mine) fail(i, "its simulation " + c.sim_key + " failed: " + why, detail::Describe(status), seconds);
       }
     } else if (why.empty() && fs::exists(dir / "cells" / c.key)) {
       fs::remove(dir / "cells" / ("." + c.key + ".log"));
       ++p.done, ++out.ran;
     } else {
-      fail(job.cell, why, Describe(status), seconds);
+      fail(job.cell, why, detail::Describe(status), seconds);
       ++out.ran;
     }
   }

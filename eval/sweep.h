@@ -122,6 +122,52 @@ struct SweepOutcome {
 // thread pools of its own (Embree's TBB), as `envrecon sweep` does.
 SweepOutcome RunSweepLocal(const SweepSpec& spec, const std::filesystem::path& dir, const SweepRunOptions& options);
 
+// The SLURM backend (docs/sweeps.md): the work left is written as job
+// arrays, one task per simulation and one per cell (cells after every
+// simulation ended: --dependency=afterany), then an aggregation job after
+// the cells (afterany). Each task is `envrecon sweep --task sim|cell
+// --index I DIR`: RunSweepTask, the same supervised child as the local
+// backend's, so a crash or a time limit is recorded the same way.
+struct SlurmOptions {
+  std::filesystem::path executable;  // the envrecon each task runs (absolute)
+  int max_tasks = 0;                 // the arrays' %K: tasks at a time (0: the spec's slurm.max_tasks, or no limit)
+  int cpus_per_task = 1;             // --cpus-per-task, and the threads of each task
+  std::string partition;             // --partition (empty: the cluster's default)
+  std::vector<std::string> sbatch_args;  // more sbatch options, each as one argument ("--account=x")
+  size_t array_chunk = 1000;         // tasks in one array at most (SLURM's MaxArraySize is 1001 by default); more chain
+  bool resume = false;
+};
+
+struct SlurmSubmission {
+  std::filesystem::path script;    // the batch script it submits
+  std::vector<std::string> args;   // sbatch's arguments before the script (--array, --dependency=afterany:<jobs of...>)
+  std::vector<size_t> after;       // the submissions (indices) it waits for; their job ids fill its --dependency
+  std::string job_id;              // once submitted
+};
+
+struct SlurmPlan {
+  std::vector<std::pair<std::filesystem::path, std::string>> files;  // the scripts and task lists, by path, with their text
+  std::vector<SlurmSubmission> submissions;                          // in the order they are submitted
+  size_t sims = 0, cells = 0, skipped = 0;                           // tasks, and cells done before
+  bool resume = false;
+};
+
+// The scripts and sbatch calls for the work left in `dir` (a new sweep
+// folder, or with options.resume one a sweep made); nothing is written.
+SlurmPlan PlanSlurmSweep(const SweepSpec& spec, const std::filesystem::path& dir, const SlurmOptions& options);
+// The sbatch command lines of a plan, as a shell would run them (job ids as $JOB_<n>).
+std::string SlurmCommands(const SlurmPlan& plan);
+// Prepares the folder as RunSweepLocal does, writes the plan's files and
+// submits it with `sbatch` (found on PATH; SLURM_CONF names the cluster),
+// filling the job ids. `wait`: returns when the aggregation job has ended
+// (throws if it failed), so the sweep's summary is there.
+void SubmitSlurmSweep(const SweepSpec& spec, const std::filesystem::path& dir, SlurmPlan& plan, bool wait);
+
+// One task of a SLURM sweep: the index-th line of DIR/slurm/sims.txt or
+// cells.txt, run in a supervised child (the spec's time limit); a failure
+// is recorded in DIR/failed/ as the local backend does. Returns whether it succeeded.
+bool RunSweepTask(const std::filesystem::path& dir, bool sim, size_t index, int threads);
+
 // summary.csv, summary.json, report.md and report.html from the cells on disk.
 void AggregateSweep(const SweepSpec& spec, const std::filesystem::path& dir);
 

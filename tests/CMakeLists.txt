@@ -5,7 +5,7 @@ include(GoogleTest)
 # (tests/data/README.md): a clone needs nothing beside it.
 set(ENVRECON_TEST_DATA "${CMAKE_CURRENT_SOURCE_DIR}/data")
 function(envrecon_test name)
-  cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
+  cmake_parse_arguments(ARG "" "" "SOURCES;DEPS;PROPERTIES" ${ARGN})
   add_executable(${name} ${ARG_SOURCES})
   envrecon_target_settings(${name})
   target_link_libraries(${name} PRIVATE ${ARG_DEPS} GTest::gtest GTest::gtest_main)
@@ -15,7 +15,7 @@ function(envrecon_test name)
     ENVRECON_BINARY="$<TARGET_FILE:envrecon>")
   # Mesa's own allocations outlive its contexts: tests/lsan.supp says why.
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600
-                       ENVIRONMENT "LSAN_OPTIONS=suppressions=${PROJECT_SOURCE_DIR}/tests/lsan.supp")
+                       ENVIRONMENT "LSAN_OPTIONS=suppressions=${PROJECT_SOURCE_DIR}/tests/lsan.supp" ${ARG_PROPERTIES})
 endfunction()
 
 envrecon_test(test_recon
@@ -31,6 +31,18 @@ envrecon_test(test_hw SOURCES hw/test_lms2xx_frame.cpp hw/test_lms2xx.cpp hw/tes
 envrecon_test(test_eval SOURCES eval/test_foreign_clouds.cpp eval/test_evaluate.cpp eval/test_sweep.cpp DEPS envrecon_eval envrecon_recon envrecon_sim)
 envrecon_test(test_app SOURCES app/test_cli.cpp app/test_acquire.cpp app/test_sweep_cli.cpp DEPS envrecon_app opencv_core)
 add_dependencies(test_app envrecon)
+
+# The SLURM backend against a real one-node cluster (Debian's slurm-wlm and
+# munge), started before these tests and stopped after them, even when they
+# fail, by scripts/slurm-cluster (ctest fixture "slurm").
+set(ENVRECON_SLURM_DIR "${CMAKE_CURRENT_BINARY_DIR}/slurm-cluster")
+add_test(NAME Slurm.ClusterStart COMMAND ${PROJECT_SOURCE_DIR}/scripts/slurm-cluster start ${ENVRECON_SLURM_DIR})
+add_test(NAME Slurm.ClusterStop COMMAND ${PROJECT_SOURCE_DIR}/scripts/slurm-cluster stop ${ENVRECON_SLURM_DIR})
+set_tests_properties(Slurm.ClusterStart PROPERTIES FIXTURES_SETUP slurm TIMEOUT 120)
+set_tests_properties(Slurm.ClusterStop PROPERTIES FIXTURES_CLEANUP slurm TIMEOUT 120)
+envrecon_test(test_slurm SOURCES app/test_sweep_slurm.cpp DEPS envrecon_app
+  PROPERTIES FIXTURES_REQUIRED slurm ENVIRONMENT_MODIFICATION "SLURM_CONF=set:${ENVRECON_SLURM_DIR}/slurm.conf")
+add_dependencies(test_slurm envrecon)
 
 # The layering check (docs/architecture.md): no include climbs a layer, and
 # app/ sees only the libraries' public API; its self-test makes sure it

@@ -11,12 +11,14 @@
 
 #include "recon/base/json_io.h"
 #include "tests/support/cli.h"
+#include "tests/support/sweep_csv.h"
 #include "tests/support/test_support.h"
 
 namespace envrecon {
 namespace {
 namespace fs = std::filesystem;
 using test::Background;
+using test::CsvWithoutTimes;
 using test::RunCli;
 using test::TempDir;
 
@@ -34,25 +36,6 @@ size_t CellsDone(const fs::path& dir) {
   if (!fs::exists(dir / "cells")) return 0;
   for (const auto& e : fs::directory_iterator(dir / "cells")) n += e.path().filename().string()[0] != '.';
   return n;
-}
-
-// summary.csv without its timing columns (times_s.*): what must not change.
-std::string CsvWithoutTimes(const fs::path& csv) {
-  std::ifstream in(csv);
-  std::string line, out;
-  std::vector<bool> keep;
-  bool header = true;
-  while (std::getline(in, line)) {
-    std::stringstream ls(line);
-    std::string f;
-    for (size_t i = 0; std::getline(ls, f, ','); ++i) {
-      if (header) keep.push_back(f.rfind("times_s.", 0) != 0);
-      if (i < keep.size() && keep[i]) out += f + ",";
-    }
-    header = false;
-    out += "\n";
-  }
-  return out;
 }
 
 TEST(SweepCli, KilledHalfWayThenResumedGivesTheSameSummaryAndRunsNoCellTwice) {
@@ -98,6 +81,24 @@ TEST(SweepCli, ABadSpecIsRefusedWithItsLineAndNothingIsMade) {
   EXPECT_NE(r.out.find((tmp / "spec.yaml").string() + ":3:"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("laser.noise_sigma_mm"), std::string::npos) << r.out;
   EXPECT_FALSE(fs::exists(tmp / "out"));
+}
+
+TEST(SweepCli, SlurmDryRunPrintsTheArraysAndTheirDependenciesAndWritesNothing) {
+  TempDir tmp;
+  test::WriteFile(tmp / "spec.yaml", std::string(kSpec) + "slurm: {max_tasks: 3}\ntime_limit_s: 90\n");
+  const fs::path out = tmp / "out";
+  const test::CliResult r = RunCli("sweep " + (tmp / "spec.yaml").string() + " -o " + out.string() +
+                                   " --backend slurm --dry-run --cpus-per-task 2 --partition lab --sbatch-arg=--account=x");
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_FALSE(fs::exists(out));
+  // 12 cells, none sharing a simulation: two arrays of 12 tasks at most 3 at a time, cells after every simulation, the aggregation after the cells.
+  for (const char* want : {"(12 simulations, 12 cells; 0 cells done before)", "JOB_0=$(sbatch --parsable '--array=0-11%3' ",
+                           "JOB_1=$(sbatch --parsable '--array=0-11%3' --dependency=afterany:$JOB_0 ",
+                           "JOB_2=$(sbatch --parsable --dependency=afterany:$JOB_1 ", "#SBATCH --cpus-per-task=2\n", "#SBATCH --partition=lab\n",
+                           "#SBATCH --account=x\n", "#SBATCH --time=3\n", " sweep --task cell --index ", " sweep -q --aggregate "})
+    EXPECT_NE(r.out.find(want), std::string::npos) << want << "\n" << r.out;
+  // The local backend refuses SLURM's options.
+  EXPECT_NE(RunCli("sweep " + (tmp / "spec.yaml").string() + " -o " + out.string() + " --dry-run").code, 0);
 }
 
 }  // namespace

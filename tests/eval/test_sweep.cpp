@@ -10,6 +10,7 @@
 #include "eval/sweep.h"
 #include "recon/base/error.h"
 #include "recon/base/json_io.h"
+#include "tests/support/sweep_csv.h"
 #include "tests/support/test_support.h"
 
 namespace envrecon::eval {
@@ -102,25 +103,7 @@ axes:
 seeds: 2
 )";
 
-std::vector<std::string> CsvWithoutTimes(const fs::path& csv) {
-  // The timing columns (times_s.*) differ between runs; everything else must not.
-  std::ifstream in(csv);
-  std::string header, line;
-  std::getline(in, header);
-  std::vector<bool> keep;
-  std::stringstream hs(header);
-  std::string col;
-  std::vector<std::string> out = {""};
-  while (std::getline(hs, col, ',')) keep.push_back(col.rfind("times_s.", 0) != 0), out[0] += keep.back() ? col + "," : "";
-  while (std::getline(in, line)) {
-    std::stringstream ls(line);
-    std::string row, f;
-    for (size_t i = 0; std::getline(ls, f, ','); ++i)
-      if (i >= keep.size() || keep[i]) row += f + ",";
-    out.push_back(row);
-  }
-  return out;
-}
+using test::CsvWithoutTimes;
 
 TEST(SweepLocal, SharesSimulationsAggregatesAndResumesOnlyWhatIsNotDone) {
   TempDir t;
