@@ -43,7 +43,8 @@ find_package(OpenImageIO 2.4 REQUIRED)  # image files: scene textures, camera fr
 find_package(mujoco 2.2 REQUIRED)  # the robot: tilt dynamics, driving between stations (sim/robot.cpp alone)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(CMINPACK REQUIRED IMPORTED_TARGET cminpack)  # MINPACK's lmdif: Tsai staged as Willson's reference code (recon/calib/tsai.cpp)
-pkg_check_modules(OSMESA REQUIRED IMPORTED_TARGET osmesa)  # the virtual webcam's offscreen renderer (sim/webcam.cpp)
+pkg_check_modules(OSMESA REQUIRED IMPORTED_TARGET osmesa)
+pkg_check_modules(CMARK REQUIRED IMPORTED_TARGET libcmark-gfm)  # report.html from report.md (eval/html.cpp)  # the virtual webcam's offscreen renderer (sim/webcam.cpp)
 
 add_subdirectory(recon)
 add_subdirectory(sim)

@@ -9,6 +9,7 @@
 
 #include "eval/settings.h"
 #include "eval/evaluate.h"
+#include "eval/folder_report.h"
 #include "eval/experiment.h"
 #include "recon/base/error.h"
 #include "recon/base/json_io.h"
@@ -126,6 +127,14 @@ int RunReconstruct(const CommonArgs& args) {
               args.out.string().c_str(), s.points, s.initial_planes, s.vicinity_planes, s.occupation_planes,
               s.residual_planes, s.final_planes, regions, s.final_discarded, Pct(double(s.final_discarded), double(s.points)).c_str(),
               r.times.normals_s, r.times.segment_s, r.times.regions_s);
+  return 0;
+}
+
+int RunReport(const std::string& recon_dir, const std::string& dataset, const fs::path& out, bool quiet) {
+  const eval::FolderReportResult r = eval::WriteFolderReport(recon_dir, dataset, out);
+  if (!quiet)
+    std::printf("report: %s and %s with %zu pictures (%s)\n", r.markdown.string().c_str(), r.html.string().c_str(), r.pictures,
+                r.scored ? "scored against the ground truth" : "no ground truth: not scored");
   return 0;
 }
 

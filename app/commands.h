@@ -51,7 +51,8 @@ std::string RunJsonText(const nlohmann::json& run);
 ProgressFn MakeProgress(bool quiet);
 
 int RunSimulate(const CommonArgs& args);
-int RunReconstruct(const CommonArgs& args);     // input: a dataset directory or a point-cloud file
+int RunReconstruct(const CommonArgs& args);
+int RunReport(const std::string& recon_dir, const std::string& dataset, const std::filesystem::path& out, bool quiet);     // input: a dataset directory or a point-cloud file
 int RunEvaluate(const std::string& dataset, const std::string& recon_dir, const std::filesystem::path& out, bool quiet,
                 bool allow_partial);
 int RunExperiment(const CommonArgs& args);      // `envrecon run`: simulate, reconstruct, evaluate, report

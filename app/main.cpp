@@ -87,6 +87,23 @@ Command Evaluate(CLI::App& app) {
   return {cmd, [a] { return envrecon::app::RunEvaluate(a->dataset, a->recon, a->out, a->quiet, a->allow_partial); }};
 }
 
+// envrecon report RECON_DIR [DATASET] [-o DIR]
+Command Report(CLI::App& app) {
+  struct Args {
+    std::string recon, dataset, out;
+    bool quiet = false;
+  };
+  auto a = std::make_shared<Args>();
+  auto* cmd = app.add_subcommand("report", "report.md and report.html with pictures for a reconstruction folder; scored when its "
+                                           "dataset has a ground truth");
+  cmd->add_option("recon", a->recon, "directory written by envrecon reconstruct")->required()->check(CLI::ExistingDirectory);
+  cmd->add_option("dataset", a->dataset, "its dataset (the views from its stations; the scores, with a ground truth)")
+      ->check(CLI::ExistingDirectory);
+  cmd->add_option("-o,--output", a->out, "where report.md, report.html and report/ go (default: the reconstruction's folder)");
+  cmd->add_flag("-q,--quiet", a->quiet, "no summary line");
+  return {cmd, [a] { return envrecon::app::RunReport(a->recon, a->dataset, a->out.empty() ? a->recon : a->out, a->quiet); }};
+}
+
 // envrecon run [SCENE] [-o DIR]: the reference experiment
 Command Run(CLI::App& app) {
   struct Args : CommonArgs {
@@ -309,7 +326,7 @@ int main(int argc, char** argv) {
                "Simulation-first: virtual SICK LMS2xx on a tilt platform, datasets with ground truth."};
   app.require_subcommand(1);
   app.set_version_flag("--version", envrecon::app::VersionString());
-  std::vector<Command> commands = {Simulate(app), Reconstruct(app), Evaluate(app), Run(app), Calibrate(app),
+  std::vector<Command> commands = {Simulate(app), Reconstruct(app), Evaluate(app), Report(app), Run(app), Calibrate(app),
                                    Target(app), Decode(app), Acquire(app), Emulate(app), Sweep(app)};
   for (Command& c : Scene(app)) commands.push_back(std::move(c));
   app.footer(kExitCodes);

@@ -1,5 +1,9 @@
 #include "eval/experiment.h"
 
+#include <chrono>
+
+#include "eval/figures.h"
+#include "eval/html.h"
 #include "eval/report.h"
 #include "recon/base/error.h"
 #include "recon/base/json_io.h"
@@ -63,8 +67,22 @@ ExperimentResult RunExperiment(const sim::Scene& scene, const ExperimentOptions&
   if (!x.simulation.camera_calibration.is_null()) x.metrics["camera_calibration"] = x.simulation.camera_calibration;
   if (!x.simulation.range_calibration.is_null()) x.metrics["range_calibration"] = x.simulation.range_calibration;
   if (x.evaluation.texture) WriteTexturePictures(*x.evaluation.texture, textures, dir / "report");
+  // The pictures: the model and the truth rendered, the cloud, the contours, Table I, Fig. 17.
+  const auto t_fig = std::chrono::steady_clock::now();
+  FigureInputs fi;
+  fi.dataset = &ds, fi.recon = &folder, fi.truth = &scene, fi.evaluation = &x.evaluation;
+  x.figures = WriteReportFigures(fi, dir / "report", "report/");
+  x.figures_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_fig).count();
+  if (!x.figures.fig17.empty()) {
+    nlohmann::json f = {{"plane", x.figures.fig17_plane}, {"views", nlohmann::json::array()}};
+    for (const ViewAgreement& v : x.figures.fig17)
+      f["views"].push_back({{"view", v.view}, {"angle_deg", v.angle_deg}, {"coverage", v.coverage}, {"psnr_db", v.psnr_db}, {"ssim", v.ssim}});
+    x.metrics["fig17"] = f;
+  }
   WriteFileAtomic(dir / "metrics.json", x.metrics.dump(2) + "\n");
-  WriteFileAtomic(dir / "report.md", ExperimentReport(scene, o, x, UtcNow()));
+  const std::string md = ExperimentReport(scene, o, x, UtcNow()) + FiguresMarkdown(x.figures, 28.0, 0.85);
+  WriteFileAtomic(dir / "report.md", md);
+  WriteFileAtomic(dir / "report.html", MarkdownToHtmlPage(md, "envrecon run: " + scene.name));
   return x;
 }
 

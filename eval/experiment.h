@@ -4,7 +4,7 @@
 //
 //   DIR/            the dataset (manifest.json, scans/, images/, ground_truth/)
 //   DIR/recon/      the reconstruction (recon/io/recon_files.h)
-//   DIR/metrics.json, DIR/report.md, DIR/report/plane_K.png
+//   DIR/metrics.json, DIR/report.md, DIR/report.html, DIR/report/*.png (eval/figures.h)
 //
 // run.json (the provenance) is the caller's: `dataset_written` is called as
 // soon as the dataset is on disk, so a folder interrupted later is still
@@ -18,6 +18,7 @@
 #include <string>
 
 #include "eval/evaluate.h"
+#include "eval/figures.h"
 #include "eval/scan_metrics.h"
 #include "recon/base/log.h"
 #include "recon/pipeline.h"
@@ -41,6 +42,8 @@ struct ExperimentResult {
   double recon_write_s = 0;  // writing DIR/recon/
   Evaluation evaluation;
   nlohmann::json metrics;  // metrics.json as written
+  ReportFigures figures;   // the report's pictures (DIR/report/), Fig. 17's measurements
+  double figures_s = 0;    // making them
 };
 
 struct ExperimentHooks {

@@ -41,6 +41,40 @@ std::string Under(const std::string& value, bool under, const std::string& floor
 }
 }  // namespace
 
+std::string TableIMarkdown(const SegmentStats& ts) {
+  const double pts = static_cast<double>(std::max<long long>(1, ts.points));
+  std::string r;
+  r += "## Planes: the paper's Table I\n\n";
+  r += "| stage | parameter | the paper | this run |\n|---|---|---|---|\n";
+  r += "| initial | scene points | 32400 | " + std::to_string(ts.points) + " |\n";
+  r += "| | initial planes | 56 | " + std::to_string(ts.initial_planes) + " |\n";
+  r += "| | discarded points | 6510 (40%) | " + std::to_string(ts.initial_discarded) + " (" + Pct(double(ts.initial_discarded), pts) + ") |\n";
+  r += "| simplification | vicinity | 18 planes | " + std::to_string(ts.vicinity_planes) + " planes |\n";
+  r += "| | occupation | 15 planes | " + std::to_string(ts.occupation_planes) + " planes |\n";
+  r += "| | found among the discarded points (ours) | | " + std::to_string(ts.residual_planes) + " planes |\n";
+  r += "| final result | located planes | 14 | " + std::to_string(ts.final_planes) + " |\n";
+  r += "| | discarded points | 4120 (25.4%) | " + std::to_string(ts.final_discarded) + " (" + Pct(double(ts.final_discarded), pts) + ") |\n\n";
+  return r;
+}
+
+std::string PlaneScoreMarkdown(const HooverScore& score) {
+  std::string r;
+  r += "## Planes against the ground truth (Hoover et al. 1996, T = " + Fixed(score.tolerance, 1) + ")\n\n";
+  r += "| | this run | the paper | floor |\n|---|---|---|---|\n";
+  r += "| true planes with at least " + std::to_string(score.min_true_points) + " returns | " + std::to_string(score.true_regions) + " | 18 in the scene | |\n";
+  r += "| correctly detected | " + std::to_string(score.correct) + " (" + Pct(score.correct, score.true_regions) + ") | about 80% located | " + Floor(score.correct >= 0.95 * score.true_regions, "at least 95%") + " |\n";
+  r += "| over- / under-segmented, missed, noise | " + std::to_string(score.over) + " / " + std::to_string(score.under) + ", " +
+       std::to_string(score.missed) + ", " + std::to_string(score.noise) + " | | |\n";
+  r += "| mean normal error | " + Fixed(score.mean_normal_error_rad * kDegPerRad, 3) + " deg (max " + Fixed(score.max_normal_error_rad * kDegPerRad, 3) + ") | | " + Floor(score.mean_normal_error_rad * kDegPerRad <= 0.5, "at most 0.5 deg") + " |\n";
+  r += "| mean offset error | " + Fixed(score.mean_offset_error_m * 1000, 1) + " mm (max " + Fixed(score.max_offset_error_m * 1000, 1) + ") | | " + Floor(score.mean_offset_error_m <= 0.010, "at most 10 mm") + " |\n";
+  r += "| mean dimension error (true extents of the pieces seen whole) | " + Fixed(score.mean_dimension_error_m * 1000, 1) + " mm (max " + Fixed(score.max_dimension_error_m * 1000, 1) + ") | under 4 cm | " + Floor(score.mean_dimension_error_m <= 0.020, "at most 20 mm") + " |\n";
+  r += "| returns on true planes discarded | " + Pct(double(score.on_true_planes_discarded), double(score.on_true_planes)) + " | | " +
+       Floor(double(score.on_true_planes_discarded) <= 0.10 * double(score.on_true_planes), "at most 10%") + " |\n";
+  r += "| free-form returns put on planes | " + Pct(double(score.free_form_on_planes), double(score.free_form)) + " | | " +
+       Floor(double(score.free_form_on_planes) <= 0.10 * double(score.free_form), "at most 10%") + " |\n\n";
+  return r;
+}
+
 std::string ExperimentReport(const sim::Scene& scene, const ExperimentOptions& o, const ExperimentResult& x,
                              const std::string& utc) {
   const Dataset& ds = x.simulation.result.dataset;
@@ -91,32 +125,11 @@ std::string ExperimentReport(const sim::Scene& scene, const ExperimentOptions& o
   r += "## Timing\n\n";
   r += "Ray casting " + Fixed(s.cast_wall_s, 3) + " s wall on " + std::to_string(s.threads) + " threads for " +
        std::to_string(s.rays) + " rays (" + Fixed(s.cast_cpu_s > 0 ? s.rays / s.cast_cpu_s / 1e6 : 0, 2) +
-       " M rays/s per core); whole simulation " + Fixed(s.total_wall_s, 3) + " s.\n\n";
+       " M rays/s per core); whole simulation " + Fixed(s.total_wall_s, 3) + " s. The report's pictures (rendered with OSMesa) took " +
+       Fixed(x.figures_s, 2) + " s.\n\n";
   const SegmentStats& ts = rec.segmentation.stats;
-  const double pts = static_cast<double>(std::max<long long>(1, ts.points));
-  r += "## Planes: the paper's Table I\n\n";
-  r += "| stage | parameter | the paper | this run |\n|---|---|---|---|\n";
-  r += "| initial | scene points | 32400 | " + std::to_string(ts.points) + " |\n";
-  r += "| | initial planes | 56 | " + std::to_string(ts.initial_planes) + " |\n";
-  r += "| | discarded points | 6510 (40%) | " + std::to_string(ts.initial_discarded) + " (" + Pct(double(ts.initial_discarded), pts) + ") |\n";
-  r += "| simplification | vicinity | 18 planes | " + std::to_string(ts.vicinity_planes) + " planes |\n";
-  r += "| | occupation | 15 planes | " + std::to_string(ts.occupation_planes) + " planes |\n";
-  r += "| | found among the discarded points (ours) | | " + std::to_string(ts.residual_planes) + " planes |\n";
-  r += "| final result | located planes | 14 | " + std::to_string(ts.final_planes) + " |\n";
-  r += "| | discarded points | 4120 (25.4%) | " + std::to_string(ts.final_discarded) + " (" + Pct(double(ts.final_discarded), pts) + ") |\n\n";
-    r += "## Planes against the ground truth (Hoover et al. 1996, T = " + Fixed(score.tolerance, 1) + ")\n\n";
-  r += "| | this run | the paper | floor |\n|---|---|---|---|\n";
-  r += "| true planes with at least " + std::to_string(score.min_true_points) + " returns | " + std::to_string(score.true_regions) + " | 18 in the scene | |\n";
-  r += "| correctly detected | " + std::to_string(score.correct) + " (" + Pct(score.correct, score.true_regions) + ") | about 80% located | " + Floor(score.correct >= 0.95 * score.true_regions, "at least 95%") + " |\n";
-  r += "| over- / under-segmented, missed, noise | " + std::to_string(score.over) + " / " + std::to_string(score.under) + ", " +
-       std::to_string(score.missed) + ", " + std::to_string(score.noise) + " | | |\n";
-  r += "| mean normal error | " + Fixed(score.mean_normal_error_rad * kDegPerRad, 3) + " deg (max " + Fixed(score.max_normal_error_rad * kDegPerRad, 3) + ") | | " + Floor(score.mean_normal_error_rad * kDegPerRad <= 0.5, "at most 0.5 deg") + " |\n";
-  r += "| mean offset error | " + Fixed(score.mean_offset_error_m * 1000, 1) + " mm (max " + Fixed(score.max_offset_error_m * 1000, 1) + ") | | " + Floor(score.mean_offset_error_m <= 0.010, "at most 10 mm") + " |\n";
-  r += "| mean dimension error (true extents of the pieces seen whole) | " + Fixed(score.mean_dimension_error_m * 1000, 1) + " mm (max " + Fixed(score.max_dimension_error_m * 1000, 1) + ") | under 4 cm | " + Floor(score.mean_dimension_error_m <= 0.020, "at most 20 mm") + " |\n";
-  r += "| returns on true planes discarded | " + Pct(double(score.on_true_planes_discarded), double(score.on_true_planes)) + " | | " +
-       Floor(double(score.on_true_planes_discarded) <= 0.10 * double(score.on_true_planes), "at most 10%") + " |\n";
-  r += "| free-form returns put on planes | " + Pct(double(score.free_form_on_planes), double(score.free_form)) + " | | " +
-       Floor(double(score.free_form_on_planes) <= 0.10 * double(score.free_form), "at most 10%") + " |\n\n";
+  r += TableIMarkdown(ts);
+  r += PlaneScoreMarkdown(score);
   r += "Reconstruction timing: assembly " + Fixed(rec.times.assemble_s, 3) + " s, normals " + Fixed(rec.times.normals_s, 3) +
        " s, grouping " + Fixed(rec.times.segment_s, 3) + " s (growing " + Fixed(ts.grow_s, 3) + ", vicinity " + Fixed(ts.vicinity_s, 3) +
        ", occupation " + Fixed(ts.occupation_s, 3) + ", among the discarded " + Fixed(ts.residual_s, 3) + ", final " + Fixed(ts.final_s, 3) + "), regions and contours " +

@@ -11,6 +11,11 @@
 
 namespace envrecon::eval {
 
+// The paper's Table I beside this reconstruction's (a section of report.md).
+std::string TableIMarkdown(const SegmentStats& stats);
+// The planes against the ground truth (Hoover et al.), each floor marked met or not.
+std::string PlaneScoreMarkdown(const HooverScore& score);
+
 // report.md's text; `utc` the time of the run as it should be printed.
 std::string ExperimentReport(const sim::Scene& scene, const ExperimentOptions& options, const ExperimentResult& result,
                              const std::string& utc);

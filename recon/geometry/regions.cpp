@@ -303,4 +303,26 @@ std::vector<PlaneRegions> ExtractRegions(const Cloud& cloud, const std::vector<i
   return out;
 }
 
+void MeshRegion(PlaneRegion& region, const Eigen::Vector3d& normal) {
+  region.mesh_vertices.clear(), region.mesh_triangles.clear();
+  if (region.outer.size() < 3) return;
+  Eigen::Vector3d u, v;
+  PlaneBasis(normal.normalized(), u, v);
+  const Eigen::Vector3d o = region.outer.front();
+  const double d = normal.normalized().dot(o);
+  auto to2d = [&](const std::vector<Eigen::Vector3d>& ring) {
+    Ring r;
+    for (const auto& p : ring) r.emplace_back((p - o).dot(u), (p - o).dot(v));
+    return r;
+  };
+  std::vector<Ring> holes;
+  for (const auto& h : region.holes)
+    if (h.size() >= 3) holes.push_back(to2d(h));
+  std::vector<Eigen::Vector2d> mv;
+  MeshPolygon(to2d(region.outer), holes, mv, region.mesh_triangles);
+  // Back on the plane itself (the rings' points lie on it within rounding).
+  const Eigen::Vector3d n = normal.normalized(), base = o + (d - n.dot(o)) * n;
+  for (const auto& q : mv) region.mesh_vertices.push_back(base + q.x() * u + q.y() * v);
+}
+
 }  // namespace envrecon

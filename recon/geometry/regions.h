@@ -56,6 +56,11 @@ struct PlaneRegions {
 std::vector<PlaneRegions> ExtractRegions(const Cloud& cloud, const std::vector<int32_t>& label,
                                          const std::vector<Plane>& planes, const RegionOptions& options);
 
+// The region's mesh (mesh_vertices, mesh_triangles) from its outer ring and
+// holes on the plane of `normal`: the triangulation ExtractRegions makes,
+// for regions read back from planes.json (which holds no mesh).
+void MeshRegion(PlaneRegion& region, const Eigen::Vector3d& normal);
+
 // A 2D frame on the plane: u, v orthonormal, u x v = normal.
 void PlaneBasis(const Eigen::Vector3d& normal, Eigen::Vector3d& u, Eigen::Vector3d& v);
 

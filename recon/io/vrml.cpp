@@ -17,7 +17,8 @@ void AppendPoint(std::string& out, const Eigen::Vector3d& p) {
   out += ",\n";
 }
 
-// Distinct, stable colours per plane (golden-ratio hue steps).
+}  // namespace
+
 Eigen::Vector3d PlaneColour(size_t id) {
   const double h = std::fmod(0.13 + 0.618033988749895 * static_cast<double>(id), 1.0) * 6.0;
   const double x = 1.0 - std::abs(std::fmod(h, 2.0) - 1.0);
@@ -33,7 +34,6 @@ Eigen::Vector3d PlaneColour(size_t id) {
   return 0.35 + 0.55 * c.array();
 }
 
-}  // namespace
 
 std::string ModelToVrml(const std::vector<PlaneRegions>& planes, const std::vector<ModelTexture>& textures) {
   std::string out = "#VRML V2.0 utf8\n# envrecon model: plane regions (faces) and their contours (lines)\n";

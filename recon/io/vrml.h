@@ -20,6 +20,10 @@ struct ModelTexture {
 
 // With `textures` (one per plane, or empty), textured regions get an
 // ImageTexture and a TextureCoordinate per vertex.
+// Each plane's colour in the models and the report's pictures: distinct and
+// stable (golden-ratio hue steps), linear RGB in [0.35, 0.9].
+Eigen::Vector3d PlaneColour(size_t id);
+
 std::string ModelToVrml(const std::vector<PlaneRegions>& planes, const std::vector<ModelTexture>& textures = {});
 void WriteVrml(const std::filesystem::path& path, const std::vector<PlaneRegions>& planes,
                const std::vector<ModelTexture>& textures = {});

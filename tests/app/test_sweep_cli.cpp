@@ -2,6 +2,7 @@
 // resumed, it gives the summary an uninterrupted sweep gives and runs no cell
 // twice; a bad spec is refused with its line before anything runs.
 #include <gtest/gtest.h>
+#include <signal.h>
 
 #include <chrono>
 #include <fstream>
@@ -81,6 +82,49 @@ TEST(SweepCli, ABadSpecIsRefusedWithItsLineAndNothingIsMade) {
   EXPECT_NE(r.out.find((tmp / "spec.yaml").string() + ":3:"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("laser.noise_sigma_mm"), std::string::npos) << r.out;
   EXPECT_FALSE(fs::exists(tmp / "out"));
+}
+
+// The running children of `pid` (Linux's /proc/PID/task/PID/children).
+std::vector<pid_t> Children(pid_t pid) {
+  std::ifstream in("/proc/" + std::to_string(pid) + "/task/" + std::to_string(pid) + "/children");
+  std::vector<pid_t> out;
+  for (pid_t c; in >> c;) out.push_back(c);
+  return out;
+}
+
+TEST(SweepCli, ACellThatCrashesIsRecordedWithItsSignalAndTheOthersFinish) {
+  TempDir tmp;
+  test::WriteFile(tmp / "spec.yaml", "envrecon_sweep: 1\nset: {camera.enabled: false}\naxes:\n  segment.grow_angle_deg: [4, 6, 8, 10]\n");
+  const fs::path out = tmp / "out";
+  Background sweep({"sweep", (tmp / "spec.yaml").string(), "-o", out.string(), "-q --jobs 1"}, (tmp / "log").string());
+  // The first cell's child (after the one shared simulation), crashed by a segmentation fault.
+  std::string victim;
+  const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(120);
+  while (victim.empty() && std::chrono::steady_clock::now() < end) {
+    if (fs::exists(out / "cells"))
+      for (const auto& e : fs::directory_iterator(out / "cells")) {
+        const std::string name = e.path().filename().string();
+        if (name.size() > 5 && name.front() == '.' && name.substr(name.size() - 4) == ".log") victim = name.substr(1, name.size() - 5);
+      }
+    if (victim.empty()) std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  }
+  ASSERT_FALSE(victim.empty()) << "no cell started";
+  const std::vector<pid_t> kids = Children(sweep.pid());
+  ASSERT_EQ(kids.size(), 1u);
+  ::kill(kids[0], SIGSEGV);
+  EXPECT_EQ(sweep.Wait(), 1);
+  const fs::path record = out / "failed" / (victim + ".json");
+  ASSERT_TRUE(fs::exists(record)) << ReadWholeFile(tmp / "log");
+  const nlohmann::json f = ReadJsonFile(record);
+  // Killed by its SIGSEGV (under AddressSanitizer, whose handler takes the signal: by the abort it ends with).
+  EXPECT_NE(f["error"].get<std::string>().find("crashed (killed by signal "), std::string::npos) << f.dump();
+  EXPECT_NE(f["status"].get<std::string>().find("killed by signal "), std::string::npos) << f.dump();
+  EXPECT_EQ(CellsDone(out), 3u);
+  EXPECT_NE(ReadWholeFile(tmp / "log").find("cell " + victim + " failed: crashed"), std::string::npos) << ReadWholeFile(tmp / "log");
+  // --resume runs only it.
+  const test::CliResult again = RunCli("sweep " + (tmp / "spec.yaml").string() + " -o " + out.string() + " -q --resume");
+  EXPECT_EQ(again.code, 0) << again.out;
+  EXPECT_NE(again.out.find("4 cells, 1 run now, 3 done before, 0 failed"), std::string::npos) << again.out;
 }
 
 TEST(SweepCli, SlurmDryRunPrintsTheArraysAndTheirDependenciesAndWritesNothing) {

@@ -1,0 +1,66 @@
+// The report's pictures (PNG files beside report.md and report.html):
+//
+//   model_<view>.png    the textured model rendered (OSMesa, sim/webcam.h)
+//                       beside the true scene from the same viewpoint: from
+//                       each station and from above (the ceiling cut away)
+//   cloud_<view>.png    the points coloured by plane (discarded ones grey)
+//   contours.png        the plane regions' contours, the paper's Fig. 14
+//   table_i.png         the paper's Table I as a chart, this run beside the paper
+//   fig17.png, fig17_views.png
+//                       the paper's Fig. 17 as a measurement: the textured
+//                       model and the truth rendered from viewpoints frontal
+//                       to lateral of the largest textured wall (and the
+//                       stations' own), PSNR and SSIM of each view
+//
+// Everything that needs the truth is left out without it.
+#pragma once
+
+#include <Eigen/Geometry>
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "eval/evaluate.h"
+#include "recon/data/camera.h"
+#include "recon/data/dataset.h"
+#include "recon/io/recon_files.h"
+#include "sim/scene.h"
+
+namespace envrecon::eval {
+
+struct FigureInputs {
+  const Dataset* dataset = nullptr;   // its stations, camera and photographs' poses (without: the views from above only)
+  const ReconFolder* recon = nullptr;  // required; its textures are read from recon->dir
+  const sim::Scene* truth = nullptr;   // the true scene, where known
+  const Evaluation* evaluation = nullptr;  // the texture brightness scale and the plane scores, where scored
+  int width = 960;                     // of the rendered views
+};
+
+struct ViewAgreement {
+  std::string view;        // "frontal", "30 deg", "s0", ...
+  double angle_deg = 0;    // between the view's axis and the wall's normal
+  double coverage = 0;     // fraction of the image the model covers with texture
+  double psnr_db = 0, ssim = 0;  // over the covered pixels
+};
+
+struct ReportFigures {
+  std::vector<std::pair<std::string, std::string>> pictures;  // file (relative to the report's folder), caption
+  std::vector<ViewAgreement> fig17;                          // empty without truth or textures
+  int fig17_plane = -1;                                      // the wall the views look at
+};
+
+// Writes the pictures into `dir` (made if needed); file names in the result
+// are `prefix` + name (the folder as report.md links it, e.g. "report/").
+ReportFigures WriteReportFigures(const FigureInputs& in, const std::filesystem::path& dir, const std::string& prefix);
+
+// The figures' section of report.md: every picture with its caption, and
+// Fig. 17's table (PSNR and SSIM per view, each under its floor marked).
+std::string FiguresMarkdown(const ReportFigures& figures, double psnr_floor_db, double ssim_floor);
+
+// The model as a scene the webcam renders: each plane's regions as a mesh
+// with its texture (unseen texels black); `untextured` the colour of planes
+// without one.
+sim::Scene ModelScene(const ReconFolder& recon, const Eigen::Vector3d& untextured);
+
+}  // namespace envrecon::eval

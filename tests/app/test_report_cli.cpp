@@ -1,0 +1,117 @@
+// The reports as a user meets them: `envrecon run` and `envrecon report`
+// write report.md and report.html with their pictures; Debian's Chromium
+// loads the page, every picture in it loads, and a screenshot of it is not
+// blank. Every floor is marked met or not, alike in both files.
+#include <gtest/gtest.h>
+
+#include <set>
+
+#include "recon/base/json_io.h"
+#include "recon/io/image_io.h"
+#include "tests/support/browser.h"
+#include "tests/support/cli.h"
+#include "tests/support/test_support.h"
+
+namespace envrecon {
+namespace {
+namespace fs = std::filesystem;
+using test::RunCli;
+using test::TempDir;
+
+size_t Count(const std::string& text, const std::string& what) {
+  size_t n = 0;
+  for (size_t at = text.find(what); at != std::string::npos; at = text.find(what, at + 1)) ++n;
+  return n;
+}
+
+// The page loads in Chromium with every picture, and its screenshot shows them.
+void ExpectLoadsInChromium(const fs::path& html, const fs::path& scratch) {
+  ASSERT_TRUE(fs::exists(test::kChromium)) << test::kChromium << " is missing: scripts/install-deps installs Debian's chromium";
+  const std::string page = ReadWholeFile(html);
+  const size_t images = Count(page, "<img ");
+  ASSERT_GE(images, 5u) << html;
+  const std::string dom = test::LoadedDom(html, scratch / "profile");
+  EXPECT_NE(dom.find("data-images=\"" + std::to_string(images) + "/" + std::to_string(images) + "\""), std::string::npos)
+      << "not every picture loaded: " << dom.substr(0, std::min<size_t>(dom.size(), 600));
+  EXPECT_EQ(dom.find("<p id=\"broken\">"), std::string::npos) << "the page names pictures that did not load";
+  const fs::path shot = scratch / "shot.png";
+  test::Screenshot(html, shot, scratch / "profile", 1280, 2400);
+  ASSERT_TRUE(fs::exists(shot));
+  const Image8 img = ReadImage8(shot);
+  ASSERT_EQ(img.width, 1280);
+  // Not blank: much of it is not white, and the pictures bring many colours.
+  size_t ink = 0;
+  std::set<uint32_t> colours;
+  for (int y = 0; y < img.height; ++y)
+    for (int x = 0; x < img.width; ++x) {
+      const uint8_t r = img.at(x, y, 0), g = img.at(x, y, 1), b = img.at(x, y, 2);
+      ink += r < 240 || g < 240 || b < 240;
+      colours.insert((uint32_t(r) << 16) | (uint32_t(g) << 8) | b);
+    }
+  EXPECT_GT(double(ink) / (double(img.width) * img.height), 0.05);
+  EXPECT_GT(colours.size(), 500u);
+}
+
+// One small experiment (250 tilt steps, textures at 40 texels/m, no
+// calibrations): its report, then `envrecon report` of its reconstruction
+// with and without the dataset.
+TEST(Reports, RunAndReportWriteHtmlReportsWhosePicturesAllLoadInChromium) {
+  TempDir tmp;
+  const test::CliResult r = RunCli("run -o " + (tmp / "run").string() +
+                                   " -q --set tilt.steps=250 --set tilt.step_deg=0.36 --set camera.calibration_views=0 "
+                                   "--set laser.range_calibration_distances=0 --set texture.pixels_per_m=40 --set texture.refine_orientations=false");
+  ASSERT_EQ(r.code, 0) << r.out;
+  const fs::path run = tmp / "run";
+  for (const char* f : {"report.md", "report.html", "report/model_s0.png", "report/model_s1.png", "report/model_above.png",
+                        "report/cloud_oblique.png", "report/cloud_above.png", "report/contours.png", "report/table_i.png", "report/fig17.png",
+                        "report/fig17_views.png"})
+    EXPECT_TRUE(fs::exists(run / f)) << f;
+  const std::string md = ReadWholeFile(run / "report.md"), html = ReadWholeFile(run / "report.html");
+  // Each floor marked in both, alike.
+  EXPECT_GE(Count(md, "(met)"), 5u);
+  EXPECT_EQ(Count(html, "(met)"), Count(md, "(met)"));
+  EXPECT_EQ(Count(html, "NOT MET"), Count(md, "NOT MET"));
+  EXPECT_EQ(Count(html, "under the floor"), Count(md, "under the floor"));
+  // Fig. 17 measured: frontal to lateral and the stations' own views; the frontal view meets the texture floor.
+  const nlohmann::json m = ReadJsonFile(run / "metrics.json");
+  ASSERT_TRUE(m.contains("fig17"));
+  const auto& views = m["fig17"]["views"];
+  ASSERT_EQ(views.size(), 8u);
+  EXPECT_EQ(views[0]["view"], "frontal");
+  EXPECT_GE(views[0]["psnr_db"].get<double>(), 28.0);
+  EXPECT_GE(views[0]["coverage"].get<double>(), 0.9);
+  EXPECT_EQ(views[5]["angle_deg"].get<double>(), 75.0);
+  ExpectLoadsInChromium(run / "report.html", tmp / "chromium_run");
+
+  // envrecon report with the dataset: scored, with the stations' views and Fig. 17.
+  const test::CliResult with = RunCli("report " + (run / "recon").string() + " " + run.string() + " -o " + (tmp / "scored").string());
+  ASSERT_EQ(with.code, 0) << with.out;
+  EXPECT_NE(with.out.find("scored against the ground truth"), std::string::npos) << with.out;
+  const std::string scored = ReadWholeFile(tmp / "scored" / "report.md");
+  EXPECT_NE(scored.find("## Planes against the ground truth"), std::string::npos);
+  EXPECT_NE(scored.find("report/fig17.png"), std::string::npos);
+  EXPECT_NE(scored.find("report/model_s0.png"), std::string::npos);
+  // Without the dataset: no scores, no station views, the planes as found.
+  const test::CliResult bare = RunCli("report " + (run / "recon").string() + " -o " + (tmp / "bare").string());
+  ASSERT_EQ(bare.code, 0) << bare.out;
+  const std::string bare_md = ReadWholeFile(tmp / "bare" / "report.md");
+  EXPECT_EQ(bare_md.find("## Planes against the ground truth"), std::string::npos);
+  EXPECT_NE(bare_md.find("## Planes\n"), std::string::npos);
+  EXPECT_NE(bare_md.find("## Planes: the paper's Table I"), std::string::npos);
+  EXPECT_FALSE(fs::exists(tmp / "bare" / "report" / "model_s0.png"));
+  EXPECT_TRUE(fs::exists(tmp / "bare" / "report" / "model_above.png"));
+  ExpectLoadsInChromium(tmp / "bare" / "report.html", tmp / "chromium_bare");
+}
+
+TEST(Reports, AFolderThatIsNoReconstructionIsRefusedNamingTheFileAndNothingIsWritten) {
+  TempDir tmp;
+  const fs::path empty = tmp / "empty";
+  fs::create_directories(empty);
+  const test::CliResult r = RunCli("report " + empty.string() + " -o " + (tmp / "none").string());
+  EXPECT_NE(r.code, 0);
+  EXPECT_NE(r.out.find((empty / "labels.ply").string()), std::string::npos) << r.out;
+  EXPECT_FALSE(fs::exists(tmp / "none" / "report.html"));
+}
+
+}  // namespace
+}  // namespace envrecon
