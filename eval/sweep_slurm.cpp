@@ -15,7 +15,6 @@
 #include <chrono>
 #include <cmath>
 #include <cstring>
-#include <regex>
 #include <sstream>
 #include <thread>
 
@@ -154,23 +153,38 @@ std::string Supervised(const SweepSpec& spec, const fs::path& log, const fs::pat
   return detail::WhyEnded(spec, status, *seconds, err);
 }
 
+// The job id sbatch --parsable printed: a line "<id>" or "<id>;<cluster>" ("" if none).
+std::string ParsableJobId(const std::string& output) {
+  std::istringstream in(output);
+  for (std::string line; std::getline(in, line);) {
+    std::string id = line.substr(0, line.find(';'));
+    while (!id.empty() && (id.back() == ' ' || id.back() == '\r' || id.back() == '\t')) id.pop_back();
+    if (!id.empty() && id.find_first_not_of("0123456789") == std::string::npos) return id;
+  }
+  return "";
+}
+
+// The value of `key=` in scontrol's one-line output ("" if absent).
+std::string Field(const std::string& text, const std::string& key) {
+  const size_t at = text.find(key + "=");
+  if (at == std::string::npos || (at > 0 && text[at - 1] != ' ' && text[at - 1] != '\n')) return "";
+  const size_t from = at + key.size() + 1;
+  return text.substr(from, text.find_first_of(" \n", from) - from);
+}
+
 // Polls the controller (scontrol, twice a second: sbatch --wait's own
 // polling backs off to 10 s) until the job has ended; throws if it failed.
 void WaitForSlurmJob(const std::string& job, const fs::path& log) {
-  static const std::regex state(R"(JobState=(\S+))"), code(R"(ExitCode=(\d+):(\d+))");
   for (int lost = 0;;) {
     const Command c = Run({"scontrol", "show", "job", "-o", job});
-    std::smatch m;
-    if (!std::regex_search(c.output, m, state)) {
+    const std::string st = Field(c.output, "JobState");
+    if (st.empty()) {
       // Gone from the controller (it keeps ended jobs for MinJobAge), or the controller is not answering.
       if (++lost >= 20) throw InputError("job " + job + ": the controller no longer knows it: " + OneLine(c.output));
     } else {
       lost = 0;
-      const std::string st = m[1];
       if (st != "PENDING" && st != "RUNNING" && st != "CONFIGURING" && st != "COMPLETING" && st != "SUSPENDED" && st != "REQUEUED") {
-        std::smatch e;
-        const bool zero = std::regex_search(c.output, e, code) && e[1] == "0" && e[2] == "0";
-        if (st != "COMPLETED" || !zero) throw InputError("the aggregation job " + job + " ended " + st + ": see " + log.string());
+        if (st != "COMPLETED" || Field(c.output, "ExitCode") != "0:0") throw InputError("the aggregation job " + job + " ended " + st + ": see " + log.string());
         return;
       }
     }
@@ -237,7 +251,6 @@ void SubmitSlurmSweep(const SweepSpec& spec, const fs::path& dir, SlurmPlan& pla
     if (path.extension() == ".sh") fs::permissions(path, fs::perms::owner_exec | fs::perms::group_exec, fs::perm_options::add);
   }
   fs::create_directories(dir / "slurm" / "logs");
-  static const std::regex id(R"((?:^|\n)(\d+)(?:;\S*)?\s*(?:\n|$))");
   for (size_t i = 0; i < plan.submissions.size(); ++i) {
     SlurmSubmission& s = plan.submissions[i];
     std::vector<std::string> argv = {"sbatch", "--parsable"};
@@ -246,14 +259,13 @@ void SubmitSlurmSweep(const SweepSpec& spec, const fs::path& dir, SlurmPlan& pla
     if (!d.empty()) argv.push_back(d);
     argv.push_back(s.script.string());
     const Command c = Run(argv);
-    std::smatch m;
-    if (!std::regex_search(c.output, m, id)) {
+    s.job_id = ParsableJobId(c.output);
+    if (s.job_id.empty()) {
       std::string done;
       for (size_t j = 0; j < i; ++j) done += (done.empty() ? "" : " ") + plan.submissions[j].job_id;
       throw InputError("sbatch " + s.script.string() + " failed (" + detail::Describe(c.status) + "): " + OneLine(c.output) +
                        (done.empty() ? "; nothing submitted (--resume submits it)" : "; jobs already submitted: " + done + " (scancel them, then --resume)"));
     }
-    s.job_id = m[1];
   }
   if (wait) WaitForSlurmJob(plan.submissions.back().job_id, dir / "slurm" / "logs" / ("aggregate-" + plan.submissions.back().job_id + ".out"));
 }
