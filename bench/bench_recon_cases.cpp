@@ -1,0 +1,104 @@
+// The reconstruction on the scans users bring, beyond the reference corridor
+// (issue 20): each case's whole pipeline (ReconstructCloud, cloud in,
+// labelled planes and their regions out) with its stages' own times as
+// counters (normals_ms, grouping_ms, regions_ms: one thread), and on two threads.
+//
+//   corridor_mm      the reference corridor, station s0, 1000 x 361, mm mode (5 mm noise)
+//   corridor_cm      the same in cm mode: 1 cm quantisation, 1 cm noise
+//   generated_mm     a generated corridor (seed 7: 3 doors, 2 pillars, 4 pieces of clutter), s0
+//   generated_cm     the same in cm mode
+//   unorganised      corridor_mm without its scan grid (as a PLY without scan and beam gives it)
+//   dataset_3m       the corridor from both stations at 0.25 deg beams (100 deg field of view) and
+//                    4000 tilt steps of 0.0225 deg: 3.2 M points
+#include <benchmark/benchmark.h>
+
+#include <functional>
+#include <map>
+#include <numbers>
+#include <string>
+
+#include "recon/data/cloud.h"
+#include "recon/pipeline.h"
+#include "sim/scene_generate.h"
+#include "sim/scene_io.h"
+#include "sim/simulate.h"
+
+namespace {
+
+using namespace envrecon;
+
+constexpr double kDeg = std::numbers::pi / 180.0;
+
+Cloud Simulated(sim::Scene scene, bool cm, size_t stations, double resolution_deg = 0.5, int steps = 1000) {
+  scene.stations.resize(std::min(stations, scene.stations.size()));
+  sim::SimOptions o;
+  o.camera.enabled = false;
+  if (cm) o.laser.units = RangeUnits::kCentimetre, o.laser.noise_sigma_m = 0.01;
+  if (resolution_deg < 0.5) o.laser.fov_rad = 100 * kDeg;
+  o.laser.resolution_rad = resolution_deg * kDeg;
+  o.tilt.steps = steps;
+  o.tilt.step_rad = 90.0 * kDeg / steps;
+  return AssembleCloud(sim::Simulate(scene, o, 1).dataset);
+}
+
+sim::Scene Corridor() { return sim::ParseScene(sim::EmbeddedCartifCorridor(), "cartif_corridor.yaml", "."); }
+sim::Scene Generated() {
+  sim::CorridorSpec s;
+  s.doors = 3, s.pillars = 2, s.clutter = 4;
+  return sim::GenerateCorridor(s, 7);
+}
+
+const Cloud& Case(const std::string& name) {
+  static std::map<std::string, Cloud> made;
+  auto it = made.find(name);
+  if (it != made.end()) return it->second;
+  Cloud c;
+  if (name == "corridor_mm") c = Simulated(Corridor(), false, 1);
+  else if (name == "corridor_cm") c = Simulated(Corridor(), true, 1);
+  else if (name == "generated_mm") c = Simulated(Generated(), false, 1);
+  else if (name == "generated_cm") c = Simulated(Generated(), true, 1);
+  else if (name == "unorganised") {
+    c = Case("corridor_mm");
+    c.grids.clear(), c.grid_id.clear(), c.row.clear(), c.col.clear();
+    c.grid_id.assign(c.size(), -1);
+  } else if (name == "dataset_3m") {
+    c = Simulated(Corridor(), false, 2, 0.25, 4000);
+  }
+  return made.emplace(name, std::move(c)).first->second;
+}
+
+void BM_Reconstruct(benchmark::State& state, const std::string& name, int threads) {
+  const Cloud& cloud = Case(name);
+  ReconOptions o;
+  o.threads = threads;
+  double normals = 0, grouping = 0, regions = 0;
+  long long planes = 0;
+  for (auto _ : state) {
+    state.PauseTiming();
+    Cloud copy = cloud;
+    state.ResumeTiming();
+    const Reconstruction r = ReconstructCloud(std::move(copy), o);
+    normals += r.times.normals_s, grouping += r.times.segment_s, regions += r.times.regions_s;
+    planes = r.segmentation.stats.final_planes;
+    benchmark::DoNotOptimize(r.segmentation.label.data());
+  }
+  const double n = static_cast<double>(state.iterations());
+  state.counters["points"] = static_cast<double>(cloud.size());
+  state.counters["planes"] = static_cast<double>(planes);
+  state.counters["normals_ms"] = 1000 * normals / n;
+  state.counters["grouping_ms"] = 1000 * grouping / n;
+  state.counters["regions_ms"] = 1000 * regions / n;
+  state.counters["ns_per_point"] = 1e9 * (normals + grouping + regions) / n / std::max<double>(1, static_cast<double>(cloud.size()));
+}
+
+const bool kRegistered = [] {
+  for (const char* name : {"corridor_mm", "corridor_cm", "generated_mm", "generated_cm", "unorganised", "dataset_3m"})
+    for (int threads : {1, 2})
+      benchmark::RegisterBenchmark(("BM_Reconstruct/" + std::string(name) + "/threads:" + std::to_string(threads)).c_str(),
+                                   [name, threads](benchmark::State& s) { BM_Reconstruct(s, name, threads); })
+          ->Unit(benchmark::kMillisecond)
+          ->UseRealTime();
+  return true;
+}();
+
+}  // namespace
