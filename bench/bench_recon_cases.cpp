@@ -12,12 +12,17 @@
 //                    4000 tilt steps of 0.0225 deg: 3.2 M points
 #include <benchmark/benchmark.h>
 
+#include <cstring>
+#include <filesystem>
+#include <fstream>
 #include <functional>
 #include <map>
 #include <numbers>
 #include <string>
 
 #include "recon/data/cloud.h"
+#include "recon/io/cloud_io.h"
+#include "recon/io/recon_files.h"
 #include "recon/pipeline.h"
 #include "sim/scene_generate.h"
 #include "sim/scene_io.h"
@@ -91,7 +96,55 @@ void BM_Reconstruct(benchmark::State& state, const std::string& name, int thread
   state.counters["ns_per_point"] = 1e9 * (normals + grouping + regions) / n / std::max<double>(1, static_cast<double>(cloud.size()));
 }
 
+// A sweep as another tool writes it: binary little-endian PLY, float x y z,
+// int scan and beam (the grid position), in a temporary file.
+const std::filesystem::path& SweepPly() {
+  static const std::filesystem::path path = [] {
+    const Cloud& c = Case("corridor_mm");
+    const std::filesystem::path p = std::filesystem::temp_directory_path() / "envrecon_bench_sweep.ply";
+    std::string out = "ply\nformat binary_little_endian 1.0\nelement vertex " + std::to_string(c.size()) +
+                      "\nproperty float x\nproperty float y\nproperty float z\nproperty int scan\nproperty int beam\nend_header\n";
+    const size_t head = out.size();
+    out.resize(head + 20 * c.size());
+    for (size_t i = 0; i < c.size(); ++i) {
+      const float xyz[3] = {static_cast<float>(c.points[i].x()), static_cast<float>(c.points[i].y()), static_cast<float>(c.points[i].z())};
+      const int32_t rc[2] = {c.row[i], c.col[i]};
+      std::memcpy(&out[head + 20 * i], xyz, 12);
+      std::memcpy(&out[head + 20 * i + 12], rc, 8);
+    }
+    std::ofstream(p, std::ios::binary) << out;
+    return p;
+  }();
+  return path;
+}
+
+// Issue 20's I/O floors: reading such a PLY and building the grid at most 20 ms.
+void BM_ReadPly(benchmark::State& state) {
+  size_t n = 0;
+  for (auto _ : state) {
+    const Cloud c = ReadCloudFile(SweepPly());
+    n = c.size();
+    benchmark::DoNotOptimize(c.points.data());
+  }
+  state.counters["points"] = static_cast<double>(n);
+  state.counters["MB"] = static_cast<double>(std::filesystem::file_size(SweepPly())) / 1e6;
+}
+
+// ... and writing labels.ply and the models at most 20 ms.
+void BM_WriteReconstruction(benchmark::State& state) {
+  ReconOptions o;
+  o.threads = 1;
+  Cloud copy = Case("corridor_mm");
+  const Reconstruction r = ReconstructCloud(std::move(copy), o);
+  const std::filesystem::path dir = std::filesystem::temp_directory_path() / "envrecon_bench_write";
+  std::filesystem::create_directories(dir);
+  for (auto _ : state) WriteReconstruction(r, dir);
+  std::filesystem::remove_all(dir);
+}
+
 const bool kRegistered = [] {
+  benchmark::RegisterBenchmark("BM_ReadPly/sweep_binary", BM_ReadPly)->Unit(benchmark::kMillisecond)->UseRealTime();
+  benchmark::RegisterBenchmark("BM_WriteReconstruction/corridor_mm", BM_WriteReconstruction)->Unit(benchmark::kMillisecond)->UseRealTime();
   for (const char* name : {"corridor_mm", "corridor_cm", "generated_mm", "generated_cm", "unorganised", "dataset_3m"})
     for (int threads : {1, 2})
       benchmark::RegisterBenchmark(("BM_Reconstruct/" + std::string(name) + "/threads:" + std::to_string(threads)).c_str(),

@@ -91,6 +91,20 @@ nlohmann::ordered_json PoseToJson(const Eigen::Isometry3d& pose) {
 std::string ReadWholeFile(const std::filesystem::path& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError(path.string() + ": cannot open: " + std::strerror(errno));
+  // A regular file in one read of its size; anything else (a pipe) as it streams.
+  std::error_code ec;
+  const auto size = std::filesystem::is_regular_file(path, ec) ? std::filesystem::file_size(path, ec) : 0;
+  if (!ec && size > 0) {
+    std::string s(static_cast<size_t>(size), '\0');
+    in.read(s.data(), static_cast<std::streamsize>(size));
+    s.resize(static_cast<size_t>(in.gcount()));
+    if (in.bad()) throw InputError(path.string() + ": read error");
+    if (in.gcount() == static_cast<std::streamsize>(size) && in.peek() == std::char_traits<char>::eof()) return s;
+    std::ostringstream rest;  // it grew while read: the rest as it streams
+    in.clear();
+    rest << in.rdbuf();
+    return s + rest.str();
+  }
   std::ostringstream ss;
   ss << in.rdbuf();
   if (in.bad()) throw InputError(path.string() + ": read error");

@@ -161,6 +161,48 @@ PlyPoints ParsePly(std::string_view bytes, const std::string& file) {
       if (iscan >= 0 && ibeam >= 0) out.scan.reserve(can), out.beam.reserve(can);
       if (iplane >= 0) out.plane.reserve(can);
     }
+    // Binary records of fixed size (no lists): the needed fields read at
+    // their offsets, the file's length checked once.
+    const bool fixed = format != kAscii && std::none_of(e.props.begin(), e.props.end(), [](const Property& p) { return p.list; });
+    if (fixed) {
+      std::vector<size_t> offset(e.props.size());
+      size_t stride = 0;
+      for (size_t k = 0; k < e.props.size(); ++k) offset[k] = stride, stride += Size(e.props[k].type);
+      const size_t left = bytes.size() - pos;
+      if (stride > 0 && static_cast<unsigned long long>(e.count) > left / stride) {
+        const long long whole = static_cast<long long>(left / stride);
+        // The byte of the first field the file ends inside, as the record-by-record reading names it.
+        size_t at = pos + static_cast<size_t>(whole) * stride, rem = left % stride;
+        for (size_t k = 0; k < e.props.size() && offset[k] + Size(e.props[k].type) <= rem; ++k) at = pos + static_cast<size_t>(whole) * stride + offset[k] + Size(e.props[k].type);
+        throw InputError::AtByte(file, static_cast<long long>(at),
+                                 "file ends inside " + e.name + " record " + std::to_string(whole) + " of " + std::to_string(e.count) +
+                                     " (truncated)");
+      }
+      if (vertex) {
+        const char* base = bytes.data() + pos;
+        const size_t n = static_cast<size_t>(e.count);
+        auto field = [&](int k, size_t r) { return ReadBinary(base + r * stride + offset[k], e.props[k].type, swap); };
+        out.points.resize(n);
+        const bool grid = iscan >= 0 && ibeam >= 0;
+        if (grid) out.scan.resize(n), out.beam.resize(n);
+        if (iplane >= 0) out.plane.resize(n);
+        const bool f32 = !swap && e.props[ix].type == Type::kF32 && e.props[iy].type == Type::kF32 && e.props[iz].type == Type::kF32 &&
+                         offset[iy] == offset[ix] + 4 && offset[iz] == offset[ix] + 8;
+        for (size_t r = 0; r < n; ++r) {
+          if (f32) {  // the common case: float x y z side by side, the file's byte order the machine's
+            float xyz[3];
+            std::memcpy(xyz, base + r * stride + offset[ix], 12);
+            out.points[r] = Eigen::Vector3d(xyz[0], xyz[1], xyz[2]);
+          } else {
+            out.points[r] = Eigen::Vector3d(field(ix, r), field(iy, r), field(iz, r));
+          }
+          if (grid) out.scan[r] = static_cast<int32_t>(field(iscan, r)), out.beam[r] = static_cast<int32_t>(field(ibeam, r));
+          if (iplane >= 0) out.plane[r] = static_cast<int32_t>(field(iplane, r));
+        }
+      }
+      pos += static_cast<size_t>(e.count) * stride;
+      continue;
+    }
     std::vector<double> v(e.props.size());
     for (long long r = 0; r < e.count; ++r) {
       if (format == kAscii) {

@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstring>
 
 #include "recon/base/error.h"
@@ -39,6 +40,35 @@ TEST(Ply, AsciiAndBigEndianWithGridAndOtherElements) {
     for (int s = 24; s >= 0; s -= 8) be.push_back(static_cast<char>((u >> s) & 0xFF));
   }
   EXPECT_EQ(ParsePly(be, "be.ply").points[0], Eigen::Vector3d(1, 2, 3));
+}
+
+// Binary records of fixed size are read at their fields' offsets: every
+// scalar type, fields in any order, other properties and a face element with
+// lists skipped, in both byte orders; the same points as the ascii file.
+TEST(Ply, FixedSizeBinaryRecordsOfEveryTypeReadAsTheAsciiOnes) {
+  for (const bool big : {false, true}) {
+    std::string f = std::string("ply\nformat ") + (big ? "binary_big_endian" : "binary_little_endian") +
+                    " 1.0\nelement vertex 2\nproperty uchar red\nproperty double z\nproperty short beam\nproperty float x\n"
+                    "property uint scan\nproperty int y\nproperty char plane\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n";
+    auto put = [&](const auto v) {
+      char b[sizeof v];
+      std::memcpy(b, &v, sizeof v);
+      if (big) std::reverse(b, b + sizeof v);
+      f.append(b, sizeof v);
+    };
+    for (int r = 0; r < 2; ++r) {
+      put(uint8_t(200)), put(double(3.25 + r)), put(int16_t(5 + r)), put(float(-1.5f - float(r))), put(uint32_t(7 + r)), put(int32_t(-4 + r)),
+          put(int8_t(r - 1));
+    }
+    put(uint8_t(3)), put(int32_t(0)), put(int32_t(1)), put(int32_t(0));
+    const PlyPoints p = ParsePly(f, "b.ply");
+    ASSERT_EQ(p.points.size(), 2u) << big;
+    EXPECT_EQ(p.points[0], Eigen::Vector3d(-1.5, -4, 3.25));
+    EXPECT_EQ(p.points[1], Eigen::Vector3d(-2.5, -3, 4.25));
+    EXPECT_EQ(p.scan, (std::vector<int32_t>{7, 8}));
+    EXPECT_EQ(p.beam, (std::vector<int32_t>{5, 6}));
+    EXPECT_EQ(p.plane, (std::vector<int32_t>{-1, 0}));
+  }
 }
 
 void ExpectPlyError(const std::string& text, const std::string& where) {
