@@ -1,7 +1,7 @@
 // The reconstruction on the scans users bring, beyond the reference corridor
 // (issue 20): each case's whole pipeline (ReconstructCloud, cloud in,
 // labelled planes and their regions out) with its stages' own times as
-// counters (normals_ms, grouping_ms, regions_ms: one thread), and on two threads.
+// counters (normals_ms, grouping_ms, regions_ms, objects_ms: one thread), and on two threads.
 //
 //   corridor_mm      the reference corridor, station s0, 1000 x 361, mm mode (5 mm noise)
 //   corridor_cm      the same in cm mode: 1 cm quantisation, 1 cm noise
@@ -76,14 +76,14 @@ void BM_Reconstruct(benchmark::State& state, const std::string& name, int thread
   const Cloud& cloud = Case(name);
   ReconOptions o;
   o.threads = threads;
-  double normals = 0, grouping = 0, regions = 0;
+  double normals = 0, grouping = 0, regions = 0, objects = 0;
   long long planes = 0;
   for (auto _ : state) {
     state.PauseTiming();
     Cloud copy = cloud;
     state.ResumeTiming();
     const Reconstruction r = ReconstructCloud(std::move(copy), o);
-    normals += r.times.normals_s, grouping += r.times.segment_s, regions += r.times.regions_s;
+    normals += r.times.normals_s, grouping += r.times.segment_s, regions += r.times.regions_s, objects += r.times.objects_s;
     planes = r.segmentation.stats.final_planes;
     benchmark::DoNotOptimize(r.segmentation.label.data());
   }
@@ -93,6 +93,7 @@ void BM_Reconstruct(benchmark::State& state, const std::string& name, int thread
   state.counters["normals_ms"] = 1000 * normals / n;
   state.counters["grouping_ms"] = 1000 * grouping / n;
   state.counters["regions_ms"] = 1000 * regions / n;
+  state.counters["objects_ms"] = 1000 * objects / n;
   state.counters["ns_per_point"] = 1e9 * (normals + grouping + regions) / n / std::max<double>(1, static_cast<double>(cloud.size()));
 }
 

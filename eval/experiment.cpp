@@ -63,6 +63,11 @@ ExperimentResult RunExperiment(const sim::Scene& scene, const ExperimentOptions&
   x.metrics["scan"] = ToJson(x.scan);
   x.metrics["simulation"] = sim::ToJson(x.simulation.result.stats);
   x.metrics["table_i"] = TableIToJson(x.reconstruction.segmentation.stats);
+  {
+    const ObjectStats& os = x.reconstruction.objects.stats;
+    x.metrics["objects"] = {{"objects", x.reconstruction.objects.objects.size()}, {"free_returns", os.free_returns}, {"in_objects", os.in_objects},
+                            {"left_out", os.left_out}, {"small_clusters", os.small_clusters}};
+  }
   // The calibrations' own reports say more than the camera's errors alone.
   if (!x.simulation.camera_calibration.is_null()) x.metrics["camera_calibration"] = x.simulation.camera_calibration;
   if (!x.simulation.range_calibration.is_null()) x.metrics["range_calibration"] = x.simulation.range_calibration;

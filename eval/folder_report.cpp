@@ -74,6 +74,15 @@ FolderReportResult WriteFolderReport(const fs::path& recon_dir, const fs::path& 
                                                               : "No dataset given: nothing is scored, and the views from the stations are left out.") +
        "\n\n";
   r += TableIMarkdown(ts);
+  if (fs::exists(recon_dir / "objects.json")) {
+    const nlohmann::json oj = ReadJsonFile(recon_dir / "objects.json");
+    if (oj.contains("objects") && oj["objects"].is_array()) {
+      long long returns = 0;
+      for (const auto& o : oj["objects"]) returns += o.value("returns", 0ll);
+      r += "Free-form objects (the returns on no plane, clustered): " + std::to_string(oj["objects"].size()) + " objects of " +
+           std::to_string(returns) + " returns (`objects.json`).\n\n";
+    }
+  }
   // The planes as found: what a real scan's report can say without truth.
   r += "## Planes\n\n| plane | points | normal | d (m) | RMS residual (mm) | area (m2) | regions | extent (m) | texture seen |\n"
        "|---|---|---|---|---|---|---|---|---|\n";

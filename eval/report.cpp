@@ -129,6 +129,14 @@ std::string ExperimentReport(const sim::Scene& scene, const ExperimentOptions& o
        Fixed(x.figures_s, 2) + " s.\n\n";
   const SegmentStats& ts = rec.segmentation.stats;
   r += TableIMarkdown(ts);
+  {
+    const ObjectStats& os = rec.objects.stats;
+    r += "Free-form objects (the returns on no plane, clustered on the scan grid: recon/geometry/objects.h): " +
+         std::to_string(rec.objects.objects.size()) + " objects of " + std::to_string(os.in_objects) + " returns, in `recon/objects.json`; of the " +
+         std::to_string(os.free_returns) + " returns on no plane " + std::to_string(os.left_out) + " were left out (isolated returns, mixed pixels) and " +
+         std::to_string(os.in_small_clusters) + " were in " + std::to_string(os.small_clusters) + " clusters of fewer than " +
+         std::to_string(o.recon.objects.min_returns) + " returns.\n\n";
+  }
   r += PlaneScoreMarkdown(score);
   r += "Reconstruction timing: assembly " + Fixed(rec.times.assemble_s, 3) + " s, normals " + Fixed(rec.times.normals_s, 3) +
        " s, grouping " + Fixed(rec.times.segment_s, 3) + " s (growing " + Fixed(ts.grow_s, 3) + ", vicinity " + Fixed(ts.vicinity_s, 3) +

@@ -233,6 +233,11 @@ std::vector<ConfigKey> BuildKeys() {
   k.push_back(Scaled("regions.simplify_m", "Douglas-Peucker tolerance of the contours, m", M(regions.simplify_m), 1.0));
   k.push_back(Integer("regions.ray_fit_iterations", "planes refitted along the sensor rays (range residuals) before the outlines: iterations (0: off)", M(regions.ray_fit_iterations)));
   k.push_back(Scaled("regions.ray_fit_bearing_per_range", "... noise model: sigma_bearing / sigma_range, 1/m (0: range noise only)", M(regions.ray_fit_bearing_per_range), 1.0));
+  k.push_back(Integer("objects.min_returns", "free-form objects: the fewest returns of one", M(objects.min_returns)));
+  k.push_back(Scaled("objects.max_gap_m", "free-form objects: scan-grid neighbours join when nearer than this, m ...", M(objects.max_gap_m), 1.0));
+  k.push_back(Scaled("objects.gap_per_range", "... or this fraction of their range", M(objects.gap_per_range), 1.0));
+  k.push_back(Integer("objects.min_neighbours", "free-form objects: near free grid neighbours a return needs to join (fewer: noise, mixed pixels)", M(objects.min_neighbours)));
+  k.push_back(Scaled("objects.voxel_m", "free-form objects of unorganised clouds: voxels of this size, m", M(objects.voxel_m), 1.0));
   k.push_back(Scaled("texture.pixels_per_m", "texel density of the plane textures, texels/m", M(texture.pixels_per_m), 1.0));
   k.push_back(Integer("texture.max_side_px", "longest side of a texture, texels (the density drops to fit)", M(texture.max_side_px)));
   k.push_back(Scaled("texture.max_view_incidence_deg", "photographs that see a plane more obliquely than this are not used, deg",

@@ -60,6 +60,9 @@ void Geometry(Reconstruction& r, const ReconOptions& o, const Normals* normals) 
   }
   r.regions = ExtractRegions(cloud, r.segmentation.label, r.segmentation.planes, o.regions);
   r.times.regions_s = Since(t);
+  t = Clock::now();
+  r.objects = ClusterObjects(cloud, r.segmentation.label, o.objects);
+  r.times.objects_s = Since(t);
   r.success = true;
   r.message = "ok";
 }
@@ -170,6 +173,7 @@ void ReconOptions::Check() const {
   normals.Check();
   segment.Check();
   regions.Check();
+  objects.Check();
   texture.Check();
   view_refine.Check();
   registration.Check();

@@ -21,6 +21,7 @@
 #include "recon/data/cloud.h"
 #include "recon/data/dataset.h"
 #include "recon/geometry/normals.h"
+#include "recon/geometry/objects.h"
 #include "recon/geometry/regions.h"
 #include "recon/geometry/segment.h"
 #include "recon/io/image_io.h"
@@ -37,6 +38,7 @@ struct ReconOptions {
   NormalOptions normals;
   SegmentOptions segment;
   RegionOptions regions;
+  ObjectOptions objects;             // free-form objects from the points on no plane
   TextureOptions texture;            // where the input has photographs (a dataset with images)
   ViewRefineOptions view_refine;     // ... whose orientations the mosaic alignment refines first
   RegistrationOptions registration;  // a dataset's stations
@@ -67,7 +69,7 @@ struct ViewPose {
 
 // The time of each step, seconds (the grouping's stages: segmentation.stats).
 struct ReconTimes {
-  double assemble_s = 0, register_s = 0, normals_s = 0, segment_s = 0, regions_s = 0;
+  double assemble_s = 0, register_s = 0, normals_s = 0, segment_s = 0, regions_s = 0, objects_s = 0;
   double read_images_s = 0, view_refine_s = 0, texture_s = 0;
 };
 
@@ -80,6 +82,7 @@ struct Reconstruction {
   Normals normals;                     // per point
   Segmentation segmentation;           // labels, planes and the paper's Table I (segmentation.stats)
   std::vector<PlaneRegions> regions;   // per plane
+  ObjectClusters objects;              // the free-form objects (recon/geometry/objects.h)
   // Per station, where the stations were registered (empty otherwise).
   std::vector<StationPose> stations;
   // Per photograph (a dataset with a camera), and the mosaic alignment's

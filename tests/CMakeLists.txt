@@ -20,7 +20,7 @@ endfunction()
 
 envrecon_test(test_recon
   SOURCES recon/test_range_word.cpp recon/test_rig.cpp recon/test_dataset.cpp recon/test_json_regressions.cpp
-          recon/test_segment.cpp recon/test_ply.cpp recon/test_cloud_io.cpp recon/test_tsai.cpp recon/test_planar_calib.cpp recon/test_mosaic.cpp recon/test_view_refine.cpp
+          recon/test_segment.cpp recon/test_objects.cpp recon/test_ply.cpp recon/test_cloud_io.cpp recon/test_tsai.cpp recon/test_planar_calib.cpp recon/test_mosaic.cpp recon/test_view_refine.cpp
           recon/test_plane.cpp recon/test_model_export.cpp recon/test_recon_files.cpp recon/test_registration.cpp recon/test_range_calib.cpp
   DEPS envrecon_recon envrecon_sim envrecon_eval)
 envrecon_test(test_sim

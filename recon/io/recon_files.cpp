@@ -105,13 +105,28 @@ json RegistrationJson(const Reconstruction& r) {
   return {{"format", kRegistrationFormat}, {"version", 1}, {"stations", stations}};
 }
 
+// objects.json: each free-form object's returns, centroid and bounds, largest first.
+json ObjectsJson(const Reconstruction& r) {
+  json objects = json::array();
+  for (const FreeFormObject& o : r.objects.objects) {
+    auto v = [](const Eigen::Vector3d& x) { return json::array({x.x(), x.y(), x.z()}); };
+    objects.push_back({{"returns", o.points.size()}, {"centroid", v(o.centroid)}, {"min", v(o.box.min())}, {"max", v(o.box.max())},
+                       {"station_grid", o.grid}});
+  }
+  return {{"format", "envrecon-recon-objects"}, {"version", 1}, {"objects", objects}};
+}
+
 json StatsJson(const Reconstruction& r, double write_s) {
   const SegmentStats& s = r.segmentation.stats;
   json stats = {{"table_i", TableIToJson(s)},
                 {"times_s",
                  {{"assemble", r.times.assemble_s}, {"register", r.times.register_s}, {"normals", r.times.normals_s},
                   {"grow", s.grow_s}, {"vicinity", s.vicinity_s}, {"occupation", s.occupation_s},
-                  {"residual", s.residual_s}, {"final", s.final_s}, {"regions", r.times.regions_s}, {"write", write_s}}}};
+                  {"residual", s.residual_s}, {"final", s.final_s}, {"regions", r.times.regions_s},
+                  {"objects", r.times.objects_s}, {"write", write_s}}}};
+  const ObjectStats& os = r.objects.stats;
+  stats["objects"] = {{"objects", r.objects.objects.size()}, {"free_returns", os.free_returns}, {"in_objects", os.in_objects},
+                      {"left_out", os.left_out}, {"small_clusters", os.small_clusters}, {"in_small_clusters", os.in_small_clusters}};
   stats["input"] = {{"points", r.cloud.size()}, {"non_finite_skipped", r.cloud.non_finite_skipped}};
   if (!r.partial_stations.empty()) {
     json partial = json::array();
@@ -189,7 +204,7 @@ void PrepareOutputDir(const fs::path& dir) {
       // Everything an earlier envrecon command wrote here, so nothing stale stays beside new results.
       for (const char* part : {"scans", "images", "ground_truth", "manifest.json", kRunFile, "report.md", "report",
                                "metrics.json", "recon", "labels.ply", "planes.json", "model.wrl", "model.obj", "model.mtl",
-                               "model.glb", "textures", "stats.json", "registration.json", "views.json"})
+                               "model.glb", "textures", "stats.json", "registration.json", "views.json", "objects.json"})
         fs::remove_all(dir / part);
   }
   fs::create_directories(dir);
@@ -202,6 +217,7 @@ double WriteReconstruction(const Reconstruction& r, const fs::path& dir) {
   WriteLabelsPly(dir / "labels.ply", r.cloud.points, r.segmentation.label);
   WriteModel(r, dir);
   WriteFileAtomic(dir / "planes.json", PlanesJson(r).dump(1) + "\n");
+  WriteFileAtomic(dir / "objects.json", ObjectsJson(r).dump(1) + "\n");
   const double write_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
   if (r.view_refine) WriteFileAtomic(dir / "views.json", ViewsJson(r).dump(1) + "\n");
   if (!r.stations.empty()) WriteFileAtomic(dir / "registration.json", RegistrationJson(r).dump(2) + "\n");

@@ -2,6 +2,7 @@
 //
 //   labels.ply          every point with its plane (-1 discarded), binary PLY
 //   planes.json         planes (Hessian normal form), their region polygons, textures
+//   objects.json        the free-form objects: returns, centroid, bounds (recon/geometry/objects.h)
 //   stats.json          the paper's Table I and the time of each step
 //   model.wrl           VRML 2.0 (the paper's), model.obj + model.mtl, model.glb
 //   textures/plane_K.png  each textured plane's texture (RGBA, alpha the mask)

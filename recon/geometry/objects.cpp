@@ -1,0 +1,184 @@
+#include "recon/geometry/objects.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+#include <unordered_map>
+
+#include "recon/base/error.h"
+
+namespace envrecon {
+
+namespace {
+
+struct UnionFind {
+  std::vector<int32_t> parent;
+  explicit UnionFind(size_t n) : parent(n) { std::iota(parent.begin(), parent.end(), 0); }
+  int32_t Find(int32_t x) {
+    while (parent[x] != x) x = parent[x] = parent[parent[x]];
+    return x;
+  }
+  void Join(int32_t a, int32_t b) {
+    a = Find(a), b = Find(b);
+    if (a != b) parent[std::max(a, b)] = std::min(a, b);
+  }
+};
+
+int64_t VoxelKey(const Eigen::Vector3d& p, double size) {
+  const auto c = [&](double v) { return static_cast<int64_t>(std::floor(v / size)) & 0x1FFFFF; };
+  return (c(p.x()) << 42) | (c(p.y()) << 21) | c(p.z());
+}
+
+}  // namespace
+
+void ObjectOptions::Check() const {
+  if (min_returns < 3 || min_returns > 100000000) throw OptionError("objects.min_returns must be in [3, 1e8]");
+  if (!(max_gap_m > 0 && max_gap_m <= 10)) throw OptionError("objects.max_gap_m must be in (0, 10]");
+  if (!(gap_per_range >= 0 && gap_per_range <= 1)) throw OptionError("objects.gap_per_range must be in [0, 1]");
+  if (min_neighbours < 0 || min_neighbours > 8) throw OptionError("objects.min_neighbours must be in [0, 8]");
+  if (!(voxel_m > 0 && voxel_m <= 10)) throw OptionError("objects.voxel_m must be in (0, 10]");
+}
+
+ObjectClusters ClusterObjects(const Cloud& cloud, const std::vector<int32_t>& label, const ObjectOptions& o) {
+  o.Check();
+  if (label.size() != cloud.size()) throw InputError("objects: " + std::to_string(label.size()) + " labels for " + std::to_string(cloud.size()) + " points");
+  ObjectClusters out;
+  const size_t n = cloud.size();
+  UnionFind uf(n);
+  std::vector<uint8_t> joins(n, 0);  // 1: a free return that takes part
+  for (size_t i = 0; i < n; ++i) out.stats.free_returns += label[i] < 0 && cloud.points[i].allFinite();
+  auto free_at = [&](int32_t i) { return i >= 0 && label[i] < 0 && cloud.points[i].allFinite(); };
+  auto near = [&](int32_t i, int32_t j) {
+    const Eigen::Vector3d& vi = cloud.viewpoint.empty() ? Eigen::Vector3d::Zero() : cloud.viewpoint[i];
+    const double range = (cloud.points[i] - vi).norm();
+    return (cloud.points[i] - cloud.points[j]).norm() < std::max(o.max_gap_m, o.gap_per_range * range);
+  };
+  // On each grid: the eight neighbours.
+  for (const Grid& g : cloud.grids) {
+    for (int r = 0; r < g.rows; ++r)
+      for (int c = 0; c < g.cols; ++c) {
+        const int32_t i = g.At(r, c);
+        if (!free_at(i)) continue;
+        int count = 0;
+        for (int dr = -1; dr <= 1; ++dr)
+          for (int dc = -1; dc <= 1; ++dc) {
+            if ((dr == 0 && dc == 0) || r + dr < 0 || r + dr >= g.rows || c + dc < 0 || c + dc >= g.cols) continue;
+            const int32_t j = g.At(r + dr, c + dc);
+            count += free_at(j) && near(i, j);
+          }
+        joins[i] = count >= o.min_neighbours;
+      }
+    for (int r = 0; r < g.rows; ++r)
+      for (int c = 0; c < g.cols; ++c) {
+        const int32_t i = g.At(r, c);
+        if (i < 0 || !joins[i]) continue;
+        // Forward neighbours only: each pair once.
+        for (const auto& [dr, dc] : {std::pair{0, 1}, {1, -1}, {1, 0}, {1, 1}}) {
+          if (r + dr >= g.rows || c + dc < 0 || c + dc >= g.cols) continue;
+          const int32_t j = g.At(r + dr, c + dc);
+          if (j >= 0 && joins[j] && near(i, j)) uf.Join(i, j);
+        }
+      }
+  }
+  // Unorganised points: voxels, each joined with its occupied neighbours.
+  std::unordered_map<int64_t, int32_t> voxel;  // key -> a member
+  std::vector<int32_t> loose;
+  for (size_t i = 0; i < n; ++i) {
+    const bool on_grid = !cloud.grid_id.empty() && cloud.grid_id[i] >= 0 && static_cast<size_t>(cloud.grid_id[i]) < cloud.grids.size();
+    if (on_grid || !free_at(static_cast<int32_t>(i))) continue;
+    loose.push_back(static_cast<int32_t>(i));
+    auto [it, fresh] = voxel.try_emplace(VoxelKey(cloud.points[i], o.voxel_m), static_cast<int32_t>(i));
+    if (!fresh) uf.Join(it->second, static_cast<int32_t>(i));
+  }
+  if (!loose.empty()) {
+    std::unordered_map<int64_t, int> occupancy;
+    for (int32_t i : loose) ++occupancy[VoxelKey(cloud.points[i], o.voxel_m)];
+    for (const auto& [key, member] : voxel) {
+      const Eigen::Vector3d p = cloud.points[member];
+      int neighbours = 0;
+      for (int dx = -1; dx <= 1; ++dx)
+        for (int dy = -1; dy <= 1; ++dy)
+          for (int dz = -1; dz <= 1; ++dz) {
+            if (!dx && !dy && !dz) continue;
+            const auto it = voxel.find(VoxelKey(p + o.voxel_m * Eigen::Vector3d(dx, dy, dz), o.voxel_m));
+            if (it == voxel.end()) continue;
+            ++neighbours;
+            uf.Join(member, it->second);
+          }
+      // A lone voxel of a lone return: noise.
+      if (neighbours == 0 && occupancy[key] < 2) joins[member] = 0;
+      else joins[member] = 1;
+    }
+    for (int32_t i : loose) joins[i] = joins[voxel[VoxelKey(cloud.points[i], o.voxel_m)]];
+  }
+  // The clusters.
+  std::unordered_map<int32_t, size_t> index;
+  std::vector<FreeFormObject> clusters;
+  for (size_t i = 0; i < n; ++i) {
+    if (!joins[i]) continue;
+    const int32_t root = uf.Find(static_cast<int32_t>(i));
+    auto [it, fresh] = index.try_emplace(root, clusters.size());
+    if (fresh) clusters.emplace_back();
+    clusters[it->second].points.push_back(static_cast<int32_t>(i));
+  }
+  for (size_t i = 0; i < n; ++i) out.stats.left_out += free_at(static_cast<int32_t>(i)) && !joins[i];
+  // One object however many stations saw it: clusters of different grids
+  // (or voxels) that touch (a point of one within the gap of a point of the
+  // other, on a hash of voxels of the gap's size) are one.
+  if (clusters.size() > 1) {
+    const double cell = std::max(o.max_gap_m, 0.05);
+    std::unordered_map<int64_t, std::vector<int32_t>> owner;  // voxel -> clusters with points there
+    for (size_t k = 0; k < clusters.size(); ++k)
+      for (int32_t i : clusters[k].points) {
+        auto& v = owner[VoxelKey(cloud.points[i], cell)];
+        if (v.empty() || v.back() != static_cast<int32_t>(k)) v.push_back(static_cast<int32_t>(k));
+      }
+    UnionFind cuf(clusters.size());
+    const auto grid_of = [&](int32_t i) { return cloud.grid_id.empty() ? -1 : cloud.grid_id[i]; };
+    for (size_t k = 0; k < clusters.size(); ++k)
+      for (int32_t i : clusters[k].points)
+        for (int dx = -1; dx <= 1; ++dx)
+          for (int dy = -1; dy <= 1; ++dy)
+            for (int dz = -1; dz <= 1; ++dz) {
+              const auto it = owner.find(VoxelKey(cloud.points[i] + cell * Eigen::Vector3d(dx, dy, dz), cell));
+              if (it == owner.end()) continue;
+              for (int32_t other : it->second) {
+                if (other == static_cast<int32_t>(k) || cuf.Find(other) == cuf.Find(static_cast<int32_t>(k))) continue;
+                // Clusters of one grid stay apart (the grid already said they do not touch).
+                if (grid_of(clusters[other].points.front()) == grid_of(i) && grid_of(i) >= 0) continue;
+                for (int32_t j : clusters[other].points)
+                  if ((cloud.points[j] - cloud.points[i]).squaredNorm() < cell * cell) {
+                    cuf.Join(static_cast<int32_t>(k), other);
+                    break;
+                  }
+              }
+            }
+    std::vector<FreeFormObject> merged;
+    std::unordered_map<int32_t, size_t> at;
+    for (size_t k = 0; k < clusters.size(); ++k) {
+      auto [it, fresh] = at.try_emplace(cuf.Find(static_cast<int32_t>(k)), merged.size());
+      if (fresh) merged.emplace_back();
+      auto& pts = merged[it->second].points;
+      pts.insert(pts.end(), clusters[k].points.begin(), clusters[k].points.end());
+    }
+    for (auto& m : merged) std::sort(m.points.begin(), m.points.end());
+    clusters = std::move(merged);
+  }
+  for (FreeFormObject& c : clusters) {
+    if (static_cast<int>(c.points.size()) < o.min_returns) {
+      ++out.stats.small_clusters, out.stats.in_small_clusters += static_cast<long long>(c.points.size());
+      continue;
+    }
+    for (int32_t i : c.points) c.centroid += cloud.points[i], c.box.extend(cloud.points[i]);
+    c.centroid /= static_cast<double>(c.points.size());
+    c.grid = cloud.grid_id.empty() ? -1 : cloud.grid_id[c.points.front()];
+    for (int32_t i : c.points)
+      if (cloud.grid_id.empty() || cloud.grid_id[i] != c.grid) c.grid = -1;
+    out.stats.in_objects += static_cast<long long>(c.points.size());
+    out.objects.push_back(std::move(c));
+  }
+  std::stable_sort(out.objects.begin(), out.objects.end(), [](const auto& a, const auto& b) { return a.points.size() > b.points.size(); });
+  return out;
+}
+
+}  // namespace envrecon

@@ -1,0 +1,161 @@
+// Free-form objects from the returns on no plane, against the simulator's
+// truth: the corridor's fire extinguisher (the one free-form object of the
+// reference scene) is one object, of its own returns, on the scan grid and
+// without it (voxels); a scene of planes only gives none; isolated returns
+// are left out.
+#include <gtest/gtest.h>
+
+#include <map>
+#include <optional>
+
+#include "recon/geometry/objects.h"
+#include "recon/pipeline.h"
+#include "sim/scene_generate.h"
+#include "sim/scene_io.h"
+#include "sim/simulate.h"
+
+namespace envrecon {
+namespace {
+
+struct Scanned {
+  Dataset ds;
+  Reconstruction r;
+  std::vector<int32_t> truth;  // per point: its true surface
+};
+
+Scanned Scan(size_t stations, std::optional<sim::Scene> given = std::nullopt) {
+  {
+    Scanned x;
+    sim::Scene scene = given ? *given : sim::ParseScene(sim::EmbeddedCartifCorridor(), "cartif_corridor.yaml", ".");
+    scene.stations.resize(stations);
+    sim::SimOptions o;
+    o.camera.enabled = false;
+    x.ds = sim::Simulate(scene, o, 1).dataset;
+    x.truth = TruthSurfaces(x.ds);
+    ReconOptions ro;
+    ro.threads = 2;
+    x.r = ReconstructCloud(AssembleCloud(x.ds), ro);
+    return x;
+  }
+}
+
+const Scanned& Corridor() {
+  static const Scanned s = Scan(1);
+  return s;
+}
+
+// The share of `object`'s returns on free-form truth, and of the free returns on free-form truth it holds.
+std::pair<double, double> PrecisionRecall(const Scanned& s, const FreeFormObject& object) {
+  const auto free_form = [&](int32_t i) { return s.truth[i] >= 0 && !s.ds.truth->surfaces[s.truth[i]].planar; };
+  long long hit = 0, total = 0;
+  for (int32_t i : object.points) hit += free_form(i);
+  for (size_t i = 0; i < s.truth.size(); ++i) total += free_form(static_cast<int32_t>(i)) && s.r.segmentation.label[i] < 0;
+  return {double(hit) / double(object.points.size()), total ? double(hit) / double(total) : 0.0};
+}
+
+TEST(Objects, TheExtinguisherIsOneObjectOfItsOwnReturnsOnTheGrid) {
+  const Scanned& s = Corridor();
+  ASSERT_TRUE(s.r.success);
+  const ObjectClusters c = ClusterObjects(s.r.cloud, s.r.segmentation.label, ObjectOptions{});
+  ASSERT_FALSE(c.objects.empty());
+  const auto [precision, recall] = PrecisionRecall(s, c.objects.front());
+  EXPECT_GE(precision, 0.95) << c.objects.front().points.size() << " returns";
+  EXPECT_GE(recall, 0.85);
+  EXPECT_EQ(c.objects.front().grid, 0);
+  // No other object is of the extinguisher, and each has at least 50 returns.
+  for (size_t k = 1; k < c.objects.size(); ++k) {
+    EXPECT_LT(PrecisionRecall(s, c.objects[k]).second, 0.05) << k;
+    EXPECT_GE(c.objects[k].points.size(), 50u);
+  }
+  EXPECT_EQ(c.stats.in_objects + c.stats.in_small_clusters + c.stats.left_out, c.stats.free_returns);
+  // Its centroid is where the scene hangs it (scenes/cartif_corridor.yaml): the body's axis at x 5.5, y 0.99,
+  // radius 0.09 m, seen from s0 down the corridor, so on the half of it toward -x.
+  const Eigen::Vector3d& m = c.objects.front().centroid;
+  EXPECT_GT(m.x(), 5.41);
+  EXPECT_LT(m.x(), 5.5);
+  EXPECT_NEAR(m.y(), 0.99, 0.04);
+  EXPECT_GT(m.z(), 0.6);
+  EXPECT_LT(m.z(), 1.17);
+}
+
+TEST(Objects, SeenFromBothStationsItIsStillOneObject) {
+  const Scanned s = Scan(2);
+  ASSERT_TRUE(s.r.success);
+  const ObjectClusters c = ClusterObjects(s.r.cloud, s.r.segmentation.label, ObjectOptions{});
+  ASSERT_EQ(c.objects.size(), 1u);
+  const auto [precision, recall] = PrecisionRecall(s, c.objects.front());
+  EXPECT_GE(precision, 0.95);
+  EXPECT_GE(recall, 0.9);
+  EXPECT_EQ(c.objects.front().grid, -1);  // both stations' grids
+}
+
+TEST(Objects, EachPieceOfClutterOfAGeneratedCorridorIsAnObjectOfItsOwn) {
+  sim::CorridorSpec spec;
+  spec.clutter = 6, spec.pillars = 2;
+  const Scanned s = Scan(2, sim::GenerateCorridor(spec, 11));
+  ASSERT_TRUE(s.r.success);
+  const ObjectClusters c = ClusterObjects(s.r.cloud, s.r.segmentation.label, ObjectOptions{});
+  // Per free-form true surface (one piece of clutter): its free returns, and the object that holds most of them.
+  std::map<int32_t, long long> free_of;
+  for (size_t i = 0; i < s.truth.size(); ++i)
+    if (s.truth[i] >= 0 && !s.ds.truth->surfaces[s.truth[i]].planar && s.r.segmentation.label[i] < 0) ++free_of[s.truth[i]];
+  int scored = 0;
+  for (const auto& [surface, count] : free_of) {
+    if (count < 300) continue;
+    ++scored;
+    double best_recall = 0, its_precision = 0;
+    for (const FreeFormObject& o : c.objects) {
+      long long mine = 0;
+      for (int32_t i : o.points) mine += s.truth[i] == surface;
+      if (double(mine) / double(count) > best_recall) best_recall = double(mine) / double(count), its_precision = double(mine) / double(o.points.size());
+    }
+    EXPECT_GE(best_recall, 0.85) << s.ds.truth->surfaces[surface].name;
+    EXPECT_GE(its_precision, 0.9) << s.ds.truth->surfaces[surface].name;
+  }
+  EXPECT_GE(scored, 3);
+}
+
+TEST(Objects, WithoutTheGridVoxelsFindTheSameObject) {
+  const Scanned& s = Corridor();
+  Cloud loose = s.r.cloud;
+  loose.grids.clear(), loose.row.clear(), loose.col.clear();
+  loose.grid_id.assign(loose.size(), -1);
+  const ObjectClusters c = ClusterObjects(loose, s.r.segmentation.label, ObjectOptions{});
+  ASSERT_FALSE(c.objects.empty());
+  const auto [precision, recall] = PrecisionRecall(s, c.objects.front());
+  EXPECT_GE(precision, 0.9);
+  EXPECT_GE(recall, 0.85);
+  EXPECT_EQ(c.objects.front().grid, -1);
+}
+
+TEST(Objects, IsolatedReturnsAndPlanesGiveNoObject) {
+  // A 20 x 20 grid, every return labelled a plane but a scattering of single free returns far apart.
+  Cloud cloud;
+  Grid g;
+  g.rows = g.cols = 20;
+  g.row_step_rad = g.col_step_rad = 0.01;
+  std::vector<int32_t> label;
+  for (int r = 0; r < 20; ++r)
+    for (int c = 0; c < 20; ++c) {
+      g.cell.push_back(static_cast<int32_t>(cloud.points.size()));
+      const bool lone = r % 5 == 2 && c % 5 == 2;
+      cloud.points.emplace_back(0.01 * c, 0.01 * r, lone ? 0.5 : 2.0);  // a lone return stands 1.5 m before the plane
+      cloud.grid_id.push_back(0), cloud.row.push_back(r), cloud.col.push_back(c);
+      label.push_back(lone ? -1 : 0);
+    }
+  cloud.viewpoint.assign(cloud.size(), Eigen::Vector3d(0, 0, -1));
+  cloud.grids.push_back(g);
+  const ObjectClusters c = ClusterObjects(cloud, label, ObjectOptions{});
+  EXPECT_TRUE(c.objects.empty());
+  EXPECT_EQ(c.stats.free_returns, 16);
+  EXPECT_EQ(c.stats.left_out, 16);
+  // An empty cloud, and labels that do not fit it.
+  EXPECT_TRUE(ClusterObjects(Cloud{}, {}, ObjectOptions{}).objects.empty());
+  EXPECT_THROW(ClusterObjects(cloud, {1, 2}, ObjectOptions{}), InputError);
+  ObjectOptions bad;
+  bad.min_returns = 0;
+  EXPECT_THROW(ClusterObjects(cloud, label, bad), OptionError);
+}
+
+}  // namespace
+}  // namespace envrecon
