@@ -506,13 +506,13 @@ void PrepareSweepDir(const SweepSpec& spec, const fs::path& dir, bool resume) {
   fs::create_directories(dir / "sims");
   fs::create_directories(dir / "failed");
   WriteFileAtomic(dir / "spec.yaml", spec.text);
-  WriteFileAtomic(dir / "sweep.json", json{{"spec", spec.file.string()}, {"versions", sim::Versions()}, {"utc", UtcNow()}}.dump(2) + "\n");
+  WriteFileAtomic(dir / "sweep.json", json{{"spec", spec.file.empty() ? std::string() : fs::absolute(spec.file).lexically_normal().string()}, {"versions", sim::Versions()}, {"utc", UtcNow()}}.dump(2) + "\n");
 }
 
 fs::path SweepSpecOf(const fs::path& dir) {
   if (!fs::exists(dir / "sweep.json")) throw InputError(dir.string() + ": not a sweep folder (no sweep.json)");
   const fs::path own = ReadJsonFile(dir / "sweep.json").value("spec", std::string());
-  return !own.empty() && fs::exists(own) ? own : dir / "spec.yaml";
+  return !own.empty() && fs::is_regular_file(own) ? own : dir / "spec.yaml";
 }
 
 namespace detail {
