@@ -105,7 +105,7 @@ FolderReportResult WriteFolderReport(const fs::path& recon_dir, const fs::path& 
     r += "\n\n";
   }
   if (ev) {
-    r += PlaneScoreMarkdown(ev->planes);
+    r += PlaneScoreMarkdown(ev->planes, &*ds->truth);
     if (ev->texture) {
       const TextureScore& t = *ev->texture;
       r += "## Textures against the true textures\n\n| | this reconstruction | floor |\n|---|---|---|\n";

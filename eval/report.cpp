@@ -57,7 +57,7 @@ std::string TableIMarkdown(const SegmentStats& ts) {
   return r;
 }
 
-std::string PlaneScoreMarkdown(const HooverScore& score) {
+std::string PlaneScoreMarkdown(const HooverScore& score, const GroundTruth* gt) {
   std::string r;
   r += "## Planes against the ground truth (Hoover et al. 1996, T = " + Fixed(score.tolerance, 1) + ")\n\n";
   r += "| | this run | the paper | floor |\n|---|---|---|---|\n";
@@ -72,6 +72,29 @@ std::string PlaneScoreMarkdown(const HooverScore& score) {
        Floor(double(score.on_true_planes_discarded) <= 0.10 * double(score.on_true_planes), "at most 10%") + " |\n";
   r += "| free-form returns put on planes | " + Pct(double(score.free_form_on_planes), double(score.free_form)) + " | | " +
        Floor(double(score.free_form_on_planes) <= 0.10 * double(score.free_form), "at most 10%") + " |\n\n";
+  // Each plane found against its true plane; a value over the floor of the
+  // mean (or, for the dimensions, over the paper's 4 cm) marked where it stands.
+  if (!score.matches.empty()) {
+    auto over = [](const std::string& v, bool is_over, const std::string& floor) {
+      return is_over ? "**" + v + " (over " + floor + ")**" : v;
+    };
+    r += "| plane | true plane | returns (true, found, shared) | normal error (deg) | offset error (mm) | dimension error (mm) |\n"
+         "|---|---|---|---|---|---|\n";
+    std::vector<PlaneMatch> m = score.matches;
+    std::sort(m.begin(), m.end(), [](const PlaneMatch& a, const PlaneMatch& b) { return a.est_plane < b.est_plane; });
+    for (const PlaneMatch& p : m) {
+      const std::string name = gt && p.true_plane >= 0 && static_cast<size_t>(p.true_plane) < gt->planes.size() ? gt->planes[p.true_plane].name
+                                                                                                             : std::to_string(p.true_plane);
+      r += "| " + std::to_string(p.est_plane) + " | " + name + " | " + std::to_string(p.true_points) + ", " + std::to_string(p.est_points) + ", " +
+           std::to_string(p.overlap) + " | " + over(Fixed(p.normal_error_rad * kDegPerRad, 3), p.normal_error_rad * kDegPerRad > 0.5, "0.5 deg") +
+           " | " + over(Fixed(p.offset_error_m * 1000, 1), p.offset_error_m > 0.010, "10 mm") + " | " +
+           (p.dimension_error_m < 0 ? std::string("not measured")
+                                    : over(Fixed(p.dimension_error_m * 1000, 1), p.dimension_error_m > 0.040, "the paper's 4 cm") +
+                                          " (" + std::to_string(p.dimensions_measured) + " extents)") +
+           " |\n";
+    }
+    r += "\n";
+  }
   return r;
 }
 
@@ -137,7 +160,7 @@ std::string ExperimentReport(const sim::Scene& scene, const ExperimentOptions& o
          std::to_string(os.in_small_clusters) + " were in " + std::to_string(os.small_clusters) + " clusters of fewer than " +
          std::to_string(o.recon.objects.min_returns) + " returns.\n\n";
   }
-  r += PlaneScoreMarkdown(score);
+  r += PlaneScoreMarkdown(score, &gt);
   r += "Reconstruction timing: assembly " + Fixed(rec.times.assemble_s, 3) + " s, normals " + Fixed(rec.times.normals_s, 3) +
        " s, grouping " + Fixed(rec.times.segment_s, 3) + " s (growing " + Fixed(ts.grow_s, 3) + ", vicinity " + Fixed(ts.vicinity_s, 3) +
        ", occupation " + Fixed(ts.occupation_s, 3) + ", among the discarded " + Fixed(ts.residual_s, 3) + ", final " + Fixed(ts.final_s, 3) + "), regions and contours " +

@@ -13,8 +13,9 @@ namespace envrecon::eval {
 
 // The paper's Table I beside this reconstruction's (a section of report.md).
 std::string TableIMarkdown(const SegmentStats& stats);
-// The planes against the ground truth (Hoover et al.), each floor marked met or not.
-std::string PlaneScoreMarkdown(const HooverScore& score);
+// The planes against the ground truth (Hoover et al.), each floor marked met
+// or not, and each plane's errors (true planes named from `gt`, where given).
+std::string PlaneScoreMarkdown(const HooverScore& score, const GroundTruth* gt = nullptr);
 
 // report.md's text; `utc` the time of the run as it should be printed.
 std::string ExperimentReport(const sim::Scene& scene, const ExperimentOptions& options, const ExperimentResult& result,

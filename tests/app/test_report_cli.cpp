@@ -67,6 +67,10 @@ TEST(Reports, RunAndReportWriteHtmlReportsWhosePicturesAllLoadInChromium) {
                         "report/fig17_views.png"})
     EXPECT_TRUE(fs::exists(run / f)) << f;
   const std::string md = ReadWholeFile(run / "report.md"), html = ReadWholeFile(run / "report.html");
+  // Each plane's errors against its true plane, by name.
+  EXPECT_NE(md.find("| plane | true plane | returns (true, found, shared) | normal error (deg) | offset error (mm) | dimension error (mm) |"),
+            std::string::npos);
+  EXPECT_NE(md.find(" | left_wall_0 | "), std::string::npos);
   // Each floor marked in both, alike.
   EXPECT_GE(Count(md, "(met)"), 5u);
   EXPECT_EQ(Count(html, "(met)"), Count(md, "(met)"));
