@@ -4,6 +4,7 @@
 // blank. Every floor is marked met or not, alike in both files.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <set>
 
 #include "recon/base/json_io.h"
@@ -35,20 +36,23 @@ void ExpectLoadsInChromium(const fs::path& html, const fs::path& scratch) {
       << "not every picture loaded: " << dom.substr(0, std::min<size_t>(dom.size(), 600));
   EXPECT_EQ(dom.find("<p id=\"broken\">"), std::string::npos) << "the page names pictures that did not load";
   const fs::path shot = scratch / "shot.png";
-  test::Screenshot(html, shot, scratch / "profile", 1280, 2400);
+  test::Screenshot(html, shot, scratch / "profile", 1280, 8000);  // tall enough for the pictures below the tables
   ASSERT_TRUE(fs::exists(shot));
   const Image8 img = ReadImage8(shot);
   ASSERT_EQ(img.width, 1280);
-  // Not blank: much of it is not white, and the pictures bring many colours.
-  size_t ink = 0;
+  // Not blank: much of it is not white, and the pictures bring many colours
+  // (text and tables are grey: a pixel of strong colour is a picture's).
+  size_t ink = 0, colourful = 0;
   std::set<uint32_t> colours;
   for (int y = 0; y < img.height; ++y)
     for (int x = 0; x < img.width; ++x) {
       const uint8_t r = img.at(x, y, 0), g = img.at(x, y, 1), b = img.at(x, y, 2);
       ink += r < 240 || g < 240 || b < 240;
+      colourful += std::max({r, g, b}) - std::min({r, g, b}) > 60;
       colours.insert((uint32_t(r) << 16) | (uint32_t(g) << 8) | b);
     }
   EXPECT_GT(double(ink) / (double(img.width) * img.height), 0.05);
+  EXPECT_GT(double(colourful) / (double(img.width) * img.height), 0.01);
   EXPECT_GT(colours.size(), 500u);
 }
 
