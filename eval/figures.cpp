@@ -487,7 +487,8 @@ ReportFigures WriteReportFigures(const FigureInputs& in, const fs::path& dir, co
   };
   // The model and the truth, side by side, from each station and from above.
   Renderers gl;
-  for (const View& v : Views(in, box, W)) {
+  const std::vector<View> views = Views(in, box, W);
+  for (const View& v : views) {
     const cv::Mat m = ToMat(gl.Get(v.cutaway ? model_cut : model, v.camera, 2).Render(v.pose), gain);
     cv::Mat t;
     if (in.truth) t = ToMat(gl.Get(v.cutaway ? *truth_cut : *in.truth, v.camera, 2).Render(v.pose), 1.0);
@@ -497,7 +498,7 @@ ReportFigures WriteReportFigures(const FigureInputs& in, const fs::path& dir, co
   }
   const View ob = Oblique(in, box, W);
   add("cloud_" + ob.name + ".png", Cloud(r, ob, cut), "The points coloured by plane (grey: discarded), " + ob.title + ", the ceiling cut away.");
-  for (const View& v : Views(in, box, W))
+  for (const View& v : views)
     if (v.name == "above") add("cloud_above.png", Cloud(r, v, cut), "The points coloured by plane, from above, the ceiling cut away.");
   add("contours.png", Contours(r, ob), "The contours of the plane regions (the paper's Fig. 14), each plane's number at its centroid.");
   add("table_i.png", TableIChart(r.stats.table_i), "The paper's Table I as a chart: this run beside the paper's numbers.");
@@ -519,7 +520,7 @@ ReportFigures WriteReportFigures(const FigureInputs& in, const fs::path& dir, co
   Eigen::Vector3d n = pw.plane.normal.normalized();
   Eigen::Vector3d eye0 = Eigen::Vector3d::Zero();
   int n_st = 0;
-  for (const View& v : Views(in, box, W))
+  for (const View& v : views)
     if (v.name != "above") eye0 += v.pose.translation(), ++n_st;
   eye0 /= std::max(1, n_st);
   if (n.dot(eye0 - pw.plane.centroid) < 0) n = -n;

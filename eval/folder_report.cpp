@@ -22,11 +22,6 @@ namespace fs = std::filesystem;
 
 namespace {
 
-std::string F(double v, int digits) {
-  char b[64];
-  std::snprintf(b, sizeof b, "%.*f", digits, v);
-  return b;
-}
 
 // The plane's extent: the regions' outer rings in the plane's own frame, width x height.
 std::pair<double, double> Extent(const PlaneRecord& p) {
@@ -91,16 +86,16 @@ FolderReportResult WriteFolderReport(const fs::path& recon_dir, const fs::path& 
     const auto [w, h] = Extent(pr);
     std::string tex = "none";
     if (pr.texture && pr.texture->width > 0)
-      tex = F(100.0 * double(pr.texture->texels_seen) / (double(pr.texture->width) * pr.texture->height), 0) + "% of " +
+      tex = Fixed(100.0 * double(pr.texture->texels_seen) / (double(pr.texture->width) * pr.texture->height), 0) + "% of " +
             std::to_string(pr.texture->width) + " x " + std::to_string(pr.texture->height);
-    r += "| " + std::to_string(p) + " | " + std::to_string(pr.plane.count) + " | (" + F(pr.plane.normal.x(), 3) + ", " + F(pr.plane.normal.y(), 3) + ", " +
-         F(pr.plane.normal.z(), 3) + ") | " + F(pr.plane.d, 3) + " | " + F(pr.plane.rms_m * 1000, 2) + " | " + F(pr.area_m2, 2) + " | " +
-         std::to_string(pr.regions.size()) + " | " + F(w, 2) + " x " + F(h, 2) + " | " + tex + " |\n";
+    r += "| " + std::to_string(p) + " | " + std::to_string(pr.plane.count) + " | (" + Fixed(pr.plane.normal.x(), 3) + ", " + Fixed(pr.plane.normal.y(), 3) + ", " +
+         Fixed(pr.plane.normal.z(), 3) + ") | " + Fixed(pr.plane.d, 3) + " | " + Fixed(pr.plane.rms_m * 1000, 2) + " | " + Fixed(pr.area_m2, 2) + " | " +
+         std::to_string(pr.regions.size()) + " | " + Fixed(w, 2) + " x " + Fixed(h, 2) + " | " + tex + " |\n";
   }
   r += "\n";
   if (!folder.stats.times_s.empty()) {
     r += "Reconstruction times (s):";
-    for (const auto& [k, v] : folder.stats.times_s) r += " " + k + " " + F(v, 3) + ",";
+    for (const auto& [k, v] : folder.stats.times_s) r += " " + k + " " + Fixed(v, 3) + ",";
     r.back() = '.';
     r += "\n\n";
   }
@@ -109,14 +104,14 @@ FolderReportResult WriteFolderReport(const fs::path& recon_dir, const fs::path& 
     if (ev->texture) {
       const TextureScore& t = *ev->texture;
       r += "## Textures against the true textures\n\n| | this reconstruction | floor |\n|---|---|---|\n";
-      r += "| PSNR, textured planes | " + F(t.psnr_db, 2) + " dB over " + std::to_string(t.texels) + " texels | at least 28 dB" +
-           (t.psnr_db >= 28 ? " (met)" : " (**NOT MET**)") + " |\n";
-      r += "| SSIM, the same | " + F(t.ssim, 3) + " | at least 0.85" + (t.ssim >= 0.85 ? " (met)" : " (**NOT MET**)") + " |\n\n";
+      r += "| PSNR, textured planes | " + Fixed(t.psnr_db, 2) + " dB over " + std::to_string(t.texels) + " texels | " +
+           Floor(t.psnr_db >= 28, "at least 28 dB") + " |\n";
+      r += "| SSIM, the same | " + Fixed(t.ssim, 3) + " | " + Floor(t.ssim >= 0.85, "at least 0.85") + " |\n\n";
       r += "| plane | texels | PSNR (dB) | SSIM |\n|---|---|---|---|\n";
       for (const auto& p : t.planes)
         r += "| " + std::to_string(p.plane) + " | " + std::to_string(p.texels) + " | " +
-             (p.psnr_db < 28 ? "**" + F(p.psnr_db, 2) + " (under the 28 dB floor)**" : F(p.psnr_db, 2)) + " | " +
-             (p.ssim < 0.85 ? "**" + F(p.ssim, 3) + " (under the 0.85 floor)**" : F(p.ssim, 3)) + " |\n";
+             Under(Fixed(p.psnr_db, 2), p.psnr_db < 28, "the 28 dB floor") + " | " + Under(Fixed(p.ssim, 3), p.ssim < 0.85, "the 0.85 floor") +
+             " |\n";
       r += "\n";
     }
   }

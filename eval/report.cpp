@@ -24,22 +24,20 @@ std::string Pct(double num, double den) {
   return buf;
 }
 
+}  // namespace
+
 std::string Fixed(double v, int digits) {
   char buf[48];
   std::snprintf(buf, sizeof buf, "%.*f", digits, v);
   return buf;
 }
 
-}  // namespace
-
-namespace {
 // A floor's cell: the floor, and whether this run meets it, marked where it does not.
 std::string Floor(bool met, const std::string& floor) { return floor + (met ? " (met)" : " (**NOT MET**)"); }
 // A value under its floor, marked in place (the tables of single planes).
 std::string Under(const std::string& value, bool under, const std::string& floor) {
   return under ? "**" + value + "** (under " + floor + ")" : value;
 }
-}  // namespace
 
 std::string TableIMarkdown(const SegmentStats& ts) {
   const double pts = static_cast<double>(std::max<long long>(1, ts.points));

@@ -11,6 +11,13 @@
 
 namespace envrecon::eval {
 
+// The report's cells: a number with `digits` decimals; a floor and whether
+// it is met ("at most 10 mm (met)", "... (**NOT MET**)"); a value marked in
+// place where it is under its floor.
+std::string Fixed(double v, int digits);
+std::string Floor(bool met, const std::string& floor);
+std::string Under(const std::string& value, bool under, const std::string& floor);
+
 // The paper's Table I beside this reconstruction's (a section of report.md).
 std::string TableIMarkdown(const SegmentStats& stats);
 // The planes against the ground truth (Hoover et al.), each floor marked met
