@@ -63,6 +63,9 @@ void Geometry(Reconstruction& r, const ReconOptions& o, const Normals* normals) 
   t = Clock::now();
   r.objects = ClusterObjects(cloud, r.segmentation.label, o.objects);
   r.times.objects_s = Since(t);
+  t = Clock::now();
+  r.object_meshes = MeshObjects(cloud, r.objects, o.object_mesh);
+  r.times.object_mesh_s = Since(t);
   r.success = true;
   r.message = "ok";
 }
@@ -92,6 +95,26 @@ Normals RegisterStationsOf(Dataset& ds, Reconstruction& r, const ReconOptions& o
   return normals;
 }
 
+// Which views a station took, and its forward axis.
+struct StationViews {
+  std::string name;
+  std::vector<int> views;
+  Eigen::Vector3d forward = Eigen::Vector3d::UnitX();
+};
+
+std::vector<StationViews> ViewsByStation(const Dataset& ds) {
+  std::vector<StationViews> out;
+  int k = 0;
+  for (const Station& st : ds.stations) {
+    StationViews sv;
+    sv.name = st.name;
+    sv.forward = st.world_from_robot.linear().col(0);
+    for (size_t i = 0; i < st.shots.size(); ++i) sv.views.push_back(k++);
+    out.push_back(std::move(sv));
+  }
+  return out;
+}
+
 // The photographs as texture views, posed by the rig from each station's
 // pose; `images` keeps their pixels (the views point into it).
 std::vector<TextureView> ReadViews(const Dataset& ds, const ImageSource& read, const std::string& where,
@@ -114,7 +137,8 @@ std::vector<TextureView> ReadViews(const Dataset& ds, const ImageSource& read, c
 
 // The photographs' orientations refined (where the options ask), then the
 // textures; the points on no plane occlude as the regions do.
-void Texture(Reconstruction& r, std::vector<TextureView> views, const ReconOptions& o) {
+void Texture(Reconstruction& r, std::vector<TextureView> views, const std::vector<StationViews>& station_views,
+             const ReconOptions& o) {
   std::vector<Eigen::Vector3d> occluders;
   for (size_t i = 0; i < r.segmentation.label.size(); ++i)
     if (r.segmentation.label[i] < 0) occluders.push_back(r.cloud.points[i]);
@@ -130,6 +154,26 @@ void Texture(Reconstruction& r, std::vector<TextureView> views, const ReconOptio
   }
   r.textures = TexturePlanes(r.segmentation.planes, r.regions, views, o.texture, occluders);
   r.times.texture_s = r.textures->seconds;
+  // Each station's spherical mosaic, where its objects are (the free-form
+  // objects' textures; none with ReconOptions::sphere_mosaics off).
+  if (!o.sphere_mosaics || station_views.empty()) return;
+  const auto t = Clock::now();
+  std::vector<bool> wanted(station_views.size(), o.sphere_mosaics_everywhere);
+  for (const ObjectMesh& m : r.object_meshes)
+    for (int g : m.stations)
+      if (g >= 0 && static_cast<size_t>(g) < wanted.size()) wanted[g] = true;
+  for (size_t s = 0; s < station_views.size(); ++s) {
+    if (!wanted[s] || station_views[s].views.empty()) continue;
+    std::vector<Eigen::Vector3d> pts;
+    for (size_t i = 0; i < r.cloud.size(); ++i)
+      if (r.cloud.grid_id.empty() || r.cloud.grid_id[i] == static_cast<int32_t>(s)) pts.push_back(r.cloud.points[i]);
+    SphereMosaicOptions so = o.sphere;
+    if (so.threads == 0) so.threads = o.threads;
+    r.spheres.push_back(StitchSphere(views, station_views[s].views, r.textures->gains, station_views[s].forward, so, pts,
+                                     station_views[s].name));
+    r.sphere_station.push_back(static_cast<int>(s));
+  }
+  r.times.sphere_s = Since(t);
 }
 
 Reconstruction FromDataset(const Dataset& input, const ImageSource& read, const std::string& where, const ReconOptions& o) {
@@ -163,7 +207,7 @@ Reconstruction FromDataset(const Dataset& input, const ImageSource& read, const 
     r.times.read_images_s = Since(t);
   }
   Geometry(r, o, normals ? &*normals : nullptr);
-  if (r.success && !views.empty()) Texture(r, std::move(views), o);
+  if (r.success && !views.empty()) Texture(r, std::move(views), ViewsByStation(ds), o);
   return r;
 }
 
@@ -177,6 +221,8 @@ void ReconOptions::Check() const {
   texture.Check();
   view_refine.Check();
   registration.Check();
+  object_mesh.Check();
+  sphere.Check();
   if (threads < 0 || threads > 256) throw OptionError("recon threads must be in [0, 256]");
 }
 

@@ -21,11 +21,13 @@
 #include "recon/data/cloud.h"
 #include "recon/data/dataset.h"
 #include "recon/geometry/normals.h"
+#include "recon/geometry/object_mesh.h"
 #include "recon/geometry/objects.h"
 #include "recon/geometry/regions.h"
 #include "recon/geometry/segment.h"
 #include "recon/io/image_io.h"
 #include "recon/registration/registration.h"
+#include "recon/texture/sphere_mosaic.h"
 #include "recon/texture/texture.h"
 #include "recon/texture/view_refine.h"
 
@@ -39,6 +41,13 @@ struct ReconOptions {
   SegmentOptions segment;
   RegionOptions regions;
   ObjectOptions objects;             // free-form objects from the points on no plane
+  ObjectMeshOptions object_mesh;     // ... triangulated on the sphere of their station
+  // Each station's photographs stitched on a sphere (the objects'
+  // textures): for the stations that see an object, or with
+  // sphere_mosaics_everywhere for every station with photographs.
+  bool sphere_mosaics = true;
+  bool sphere_mosaics_everywhere = false;
+  SphereMosaicOptions sphere;
   TextureOptions texture;            // where the input has photographs (a dataset with images)
   ViewRefineOptions view_refine;     // ... whose orientations the mosaic alignment refines first
   RegistrationOptions registration;  // a dataset's stations
@@ -69,8 +78,8 @@ struct ViewPose {
 
 // The time of each step, seconds (the grouping's stages: segmentation.stats).
 struct ReconTimes {
-  double assemble_s = 0, register_s = 0, normals_s = 0, segment_s = 0, regions_s = 0, objects_s = 0;
-  double read_images_s = 0, view_refine_s = 0, texture_s = 0;
+  double assemble_s = 0, register_s = 0, normals_s = 0, segment_s = 0, regions_s = 0, objects_s = 0, object_mesh_s = 0;
+  double read_images_s = 0, view_refine_s = 0, texture_s = 0, sphere_s = 0;
 };
 
 // What the reconstruction gives. Starts as a failure; success once every
@@ -83,6 +92,11 @@ struct Reconstruction {
   Segmentation segmentation;           // labels, planes and the paper's Table I (segmentation.stats)
   std::vector<PlaneRegions> regions;   // per plane
   ObjectClusters objects;              // the free-form objects (recon/geometry/objects.h)
+  std::vector<ObjectMesh> object_meshes;  // per object its mesh (recon/geometry/object_mesh.h)
+  // The spherical mosaics (recon/texture/sphere_mosaic.h), and each one's
+  // station (its index in the dataset, which is the station's grid).
+  std::vector<SphereMosaic> spheres;
+  std::vector<int> sphere_station;
   // Per station, where the stations were registered (empty otherwise).
   std::vector<StationPose> stations;
   // Per photograph (a dataset with a camera), and the mosaic alignment's

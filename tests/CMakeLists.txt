@@ -20,7 +20,7 @@ endfunction()
 
 envrecon_test(test_recon
   SOURCES recon/test_range_word.cpp recon/test_rig.cpp recon/test_dataset.cpp recon/test_json_regressions.cpp
-          recon/test_segment.cpp recon/test_objects.cpp recon/test_ply.cpp recon/test_cloud_io.cpp recon/test_tsai.cpp recon/test_planar_calib.cpp recon/test_mosaic.cpp recon/test_view_refine.cpp
+          recon/test_segment.cpp recon/test_objects.cpp recon/test_object_mesh.cpp recon/test_sphere_mosaic.cpp recon/test_ply.cpp recon/test_cloud_io.cpp recon/test_tsai.cpp recon/test_planar_calib.cpp recon/test_mosaic.cpp recon/test_view_refine.cpp
           recon/test_plane.cpp recon/test_model_export.cpp recon/test_recon_files.cpp recon/test_registration.cpp recon/test_range_calib.cpp
   DEPS envrecon_recon envrecon_sim envrecon_eval)
 envrecon_test(test_sim
@@ -28,7 +28,7 @@ envrecon_test(test_sim
   DEPS envrecon_sim)
 envrecon_test(test_hw SOURCES hw/test_lms2xx_frame.cpp hw/test_lms2xx.cpp hw/test_cola.cpp hw/test_tmcl_ptu.cpp hw/test_drivers.cpp hw/test_rig_file.cpp
   DEPS envrecon_hw envrecon_emu envrecon_sim)
-envrecon_test(test_eval SOURCES eval/test_foreign_clouds.cpp eval/test_evaluate.cpp eval/test_sweep.cpp eval/test_figures.cpp DEPS envrecon_eval envrecon_recon envrecon_sim)
+envrecon_test(test_eval SOURCES eval/test_foreign_clouds.cpp eval/test_evaluate.cpp eval/test_sweep.cpp eval/test_figures.cpp eval/test_object_metrics.cpp DEPS envrecon_eval envrecon_recon envrecon_sim)
 envrecon_test(test_app SOURCES app/test_cli.cpp app/test_acquire.cpp app/test_sweep_cli.cpp app/test_report_cli.cpp DEPS envrecon_app opencv_core)
 add_dependencies(test_app envrecon)
 

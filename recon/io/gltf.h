@@ -13,6 +13,6 @@ namespace envrecon {
 // `textures[p].url` must name a PNG file, relative to `path`'s folder,
 // already written (its bytes are embedded). InputError if it cannot write.
 void WriteGlb(const std::filesystem::path& path, const std::vector<PlaneRegions>& planes,
-              const std::vector<ModelTexture>& textures = {});
+              const std::vector<ModelTexture>& textures = {}, const std::vector<ModelObject>& objects = {});
 
 }  // namespace envrecon

@@ -1,5 +1,8 @@
 #include "recon/io/recon_files.h"
 
+#include <array>
+#include <cctype>
+#include <unordered_map>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -46,10 +49,63 @@ void WriteModel(const Reconstruction& r, const fs::path& dir) {
       textures[t.plane] = {&t, url};
     }
   }
-  WriteVrml(dir / "model.wrl", r.regions, textures);
-  WriteObj(dir / "model.obj", r.regions, textures);
-  WriteGlb(dir / "model.glb", r.regions, textures);
+  if (!r.spheres.empty()) fs::create_directories(dir / "textures");
+  for (size_t k = 0; k < r.spheres.size(); ++k) WriteImage(dir / SphereTextureFile(r, k), r.spheres[k].Rgba());
+  const std::vector<ModelObject> objects = ObjectModels(r);
+  WriteVrml(dir / "model.wrl", r.regions, textures, objects);
+  WriteObj(dir / "model.obj", r.regions, textures, objects);
+  WriteGlb(dir / "model.glb", r.regions, textures, objects);
 }
+
+}  // namespace
+
+std::string SphereTextureFile(const Reconstruction& r, size_t k) {
+  std::string name = r.spheres.at(k).station;
+  for (char& c : name)
+    if (!std::isalnum(static_cast<unsigned char>(c)) && c != '-' && c != '_') c = '_';
+  return "textures/sphere_" + std::to_string(r.sphere_station.at(k)) + (name.empty() ? "" : "_" + name) + ".png";
+}
+
+std::vector<ModelObject> ObjectModels(const Reconstruction& r) {
+  std::vector<ModelObject> out;
+  for (size_t k = 0; k < r.object_meshes.size(); ++k) {
+    const ObjectMesh& mesh = r.object_meshes[k];
+    if (mesh.triangles.empty()) continue;
+    // One part per station the triangles came from: its mosaic is its texture.
+    for (int grid : mesh.stations) {
+      ModelObject o;
+      o.name = "object" + std::to_string(k) + (mesh.stations.size() > 1 ? "_station" + std::to_string(grid) : "");
+      const SphereMosaic* sphere = nullptr;
+      for (size_t s = 0; s < r.spheres.size(); ++s)
+        if (r.sphere_station[s] == grid) sphere = &r.spheres[s], o.url = SphereTextureFile(r, s);
+      std::unordered_map<int32_t, int> local;
+      for (size_t t = 0; t < mesh.triangles.size(); ++t) {
+        if (mesh.triangle_station[t] != grid) continue;
+        Eigen::Vector3i tri;
+        for (int c = 0; c < 3; ++c) {
+          const int32_t point = mesh.vertices[mesh.triangles[t][c]];
+          auto [it, fresh] = local.try_emplace(point, static_cast<int>(o.vertices.size()));
+          if (fresh) o.vertices.push_back(r.cloud.points[point]);
+          tri[c] = it->second;
+        }
+        o.triangles.push_back(tri);
+        if (!sphere) continue;
+        std::array<Eigen::Vector2d, 3> st;
+        for (int c = 0; c < 3; ++c) st[c] = sphere->St(o.vertices[tri[c]]);
+        // Across the seam of a mosaic that closes the circle: the corners on one side.
+        const double lo = std::min({st[0].x(), st[1].x(), st[2].x()}), hi = std::max({st[0].x(), st[1].x(), st[2].x()});
+        if (sphere->FullCircle() && hi - lo > 0.5)
+          for (auto& c : st)
+            if (c.x() < 0.5) c.x() += 1.0;
+        for (const auto& c : st) o.corner_st.push_back(c);
+      }
+      out.push_back(std::move(o));
+    }
+  }
+  return out;
+}
+
+namespace {
 
 json PlanesJson(const Reconstruction& r) {
   const Segmentation& seg = r.segmentation;
@@ -107,13 +163,32 @@ json RegistrationJson(const Reconstruction& r) {
 
 // objects.json: each free-form object's returns, centroid and bounds, largest first.
 json ObjectsJson(const Reconstruction& r) {
+  const auto v3 = [](const Eigen::Vector3d& x) { return json::array({x.x(), x.y(), x.z()}); };
   json objects = json::array();
   for (const FreeFormObject& o : r.objects.objects) {
     auto v = [](const Eigen::Vector3d& x) { return json::array({x.x(), x.y(), x.z()}); };
     objects.push_back({{"returns", o.points.size()}, {"centroid", v(o.centroid)}, {"min", v(o.box.min())}, {"max", v(o.box.max())},
                        {"station_grid", o.grid}});
+    const size_t k = objects.size() - 1;
+    if (k < r.object_meshes.size()) {
+      const ObjectMesh& m = r.object_meshes[k];
+      json mesh = {{"vertices", m.vertices.size()}, {"triangles", m.triangles.size()}, {"stations", m.stations},
+                   {"dropped", {{"gap", m.dropped_gap}, {"depth_step", m.dropped_depth}, {"oblique", m.dropped_oblique},
+                                {"seen_from_a_better_station", m.dropped_covered}}}};
+      if (!m.skipped.empty()) mesh["skipped"] = m.skipped;
+      objects.back()["mesh"] = mesh;
+    }
   }
-  return {{"format", "envrecon-recon-objects"}, {"version", 1}, {"objects", objects}};
+  json spheres = json::array();
+  for (size_t s = 0; s < r.spheres.size(); ++s) {
+    const SphereMosaic& m = r.spheres[s];
+    const Eigen::Vector3d c = m.world_from_sphere.translation(), x = m.world_from_sphere.linear().col(0);
+    spheres.push_back({{"station", m.station}, {"file", SphereTextureFile(r, s)}, {"centre", v3(c)}, {"forward", v3(x)},
+                       {"radius_px", m.radius_px}, {"theta_max_rad", m.theta_max}, {"phi_max_rad", m.phi_max},
+                       {"dtheta_rad", m.dtheta}, {"dphi_rad", m.dphi}, {"width", m.rgb.width}, {"height", m.rgb.height},
+                       {"views", m.views.size()}, {"seconds", m.seconds}});
+  }
+  return {{"format", "envrecon-recon-objects"}, {"version", 1}, {"objects", objects}, {"spheres", spheres}};
 }
 
 json StatsJson(const Reconstruction& r, double write_s) {
@@ -123,10 +198,23 @@ json StatsJson(const Reconstruction& r, double write_s) {
                  {{"assemble", r.times.assemble_s}, {"register", r.times.register_s}, {"normals", r.times.normals_s},
                   {"grow", s.grow_s}, {"vicinity", s.vicinity_s}, {"occupation", s.occupation_s},
                   {"residual", s.residual_s}, {"final", s.final_s}, {"regions", r.times.regions_s},
-                  {"objects", r.times.objects_s}, {"write", write_s}}}};
+                  {"objects", r.times.objects_s}, {"object_mesh", r.times.object_mesh_s}, {"spheres", r.times.sphere_s},
+                  {"write", write_s}}}};
   const ObjectStats& os = r.objects.stats;
   stats["objects"] = {{"objects", r.objects.objects.size()}, {"free_returns", os.free_returns}, {"in_objects", os.in_objects},
                       {"left_out", os.left_out}, {"small_clusters", os.small_clusters}, {"in_small_clusters", os.in_small_clusters}};
+  {
+    json skipped = json::array();
+    long long meshed = 0, triangles = 0;
+    for (size_t k = 0; k < r.object_meshes.size(); ++k) {
+      const ObjectMesh& m = r.object_meshes[k];
+      if (!m.skipped.empty()) skipped.push_back({{"object", k}, {"reason", m.skipped}});
+      else ++meshed, triangles += static_cast<long long>(m.triangles.size());
+    }
+    stats["objects"]["meshed"] = meshed;
+    stats["objects"]["triangles"] = triangles;
+    stats["objects"]["skipped"] = skipped;  // objects with no mesh, and why
+  }
   stats["input"] = {{"points", r.cloud.size()}, {"non_finite_skipped", r.cloud.non_finite_skipped}};
   if (!r.partial_stations.empty()) {
     json partial = json::array();

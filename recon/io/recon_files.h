@@ -6,6 +6,7 @@
 //   stats.json          the paper's Table I and the time of each step
 //   model.wrl           VRML 2.0 (the paper's), model.obj + model.mtl, model.glb
 //   textures/plane_K.png  each textured plane's texture (RGBA, alpha the mask)
+//   textures/sphere_S_NAME.png  station S's spherical mosaic (equirectangular, RGBA)
 //   views.json          the photographs' poses, as given and as refined (with a camera)
 //   registration.json   the stations' poses, as given and as registered (when registered)
 //
@@ -25,6 +26,7 @@
 #include "recon/geometry/regions.h"
 #include "recon/geometry/segment.h"
 #include "recon/pipeline.h"
+#include "recon/io/vrml.h"
 #include "recon/texture/texture.h"
 
 namespace envrecon {
@@ -42,6 +44,12 @@ void CheckOutputDir(const std::filesystem::path& dir);
 // Writes every file of `r` into `dir` (which must exist); stats.json, last,
 // holds the time it took (times_s.write), which is also returned.
 double WriteReconstruction(const Reconstruction& r, const std::filesystem::path& dir);
+
+// The free-form objects' meshes for the models: one part per object and
+// station, textured by that station's spherical mosaic where it has one.
+std::vector<ModelObject> ObjectModels(const Reconstruction& r);
+// The file of r.spheres[k] in the folder (textures/sphere_S_NAME.png).
+std::string SphereTextureFile(const Reconstruction& r, size_t k);
 
 // The paper's Table I as stats.json (and metrics.json) give it: the counts
 // of each stage, the discarded points also as fractions.

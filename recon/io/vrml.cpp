@@ -35,7 +35,8 @@ Eigen::Vector3d PlaneColour(size_t id) {
 }
 
 
-std::string ModelToVrml(const std::vector<PlaneRegions>& planes, const std::vector<ModelTexture>& textures) {
+std::string ModelToVrml(const std::vector<PlaneRegions>& planes, const std::vector<ModelTexture>& textures,
+                        const std::vector<ModelObject>& objects) {
   std::string out = "#VRML V2.0 utf8\n# envrecon model: plane regions (faces) and their contours (lines)\n";
   for (size_t p = 0; p < planes.size(); ++p) {
     const Eigen::Vector3d c = PlaneColour(p);
@@ -93,16 +94,52 @@ std::string ModelToVrml(const std::vector<PlaneRegions>& planes, const std::vect
       out += "    ] }\n    coordIndex [\n" + index + "    ]\n  }\n}\n";
     }
   }
+  for (const ModelObject& o : objects) {
+    if (o.triangles.empty()) continue;
+    const bool tex = !o.corner_st.empty();
+    out += "DEF " + o.name + " Shape {\n";
+    if (tex) {
+      out += "  appearance Appearance {\n    material Material { diffuseColor 1 1 1 }\n";
+      out += "    texture ImageTexture { url \"" + o.url + "\" repeatS TRUE repeatT FALSE }\n  }\n";
+    } else {
+      out += "  appearance Appearance { material Material { diffuseColor ";
+      out += FormatDouble(o.colour.x()) + " " + FormatDouble(o.colour.y()) + " " + FormatDouble(o.colour.z()) + " } }\n";
+    }
+    out += "  geometry IndexedFaceSet {\n    solid FALSE\n    coord Coordinate { point [\n";
+    for (const auto& v : o.vertices) AppendPoint(out, v);
+    out += "    ] }\n";
+    if (tex) {
+      out += "    texCoord TextureCoordinate { point [\n";
+      for (const auto& st : o.corner_st) {
+        AppendDouble(out, std::round(st.x() * 1e6) / 1e6);
+        out += ' ';
+        AppendDouble(out, std::round((1 - st.y()) * 1e6) / 1e6);
+        out += ",\n";
+      }
+      out += "    ] }\n    texCoordIndex [\n";
+      for (size_t t = 0; t < o.triangles.size(); ++t) {
+        for (int k = 0; k < 3; ++k) AppendInt(out, static_cast<int>(3 * t + k)), out += ' ';
+        out += "-1,\n";
+      }
+      out += "    ]\n";
+    }
+    out += "    coordIndex [\n";
+    for (const auto& t : o.triangles) {
+      for (int k = 0; k < 3; ++k) AppendInt(out, t[k]), out += ' ';
+      out += "-1,\n";
+    }
+    out += "    ]\n  }\n}\n";
+  }
   return out;
 }
 
 void WriteVrml(const std::filesystem::path& path, const std::vector<PlaneRegions>& planes,
-               const std::vector<ModelTexture>& textures) {
-  WriteFileAtomic(path, ModelToVrml(planes, textures));
+               const std::vector<ModelTexture>& textures, const std::vector<ModelObject>& objects) {
+  WriteFileAtomic(path, ModelToVrml(planes, textures, objects));
 }
 
 void WriteObj(const std::filesystem::path& path, const std::vector<PlaneRegions>& planes,
-              const std::vector<ModelTexture>& textures) {
+              const std::vector<ModelTexture>& textures, const std::vector<ModelObject>& objects) {
   const std::string mtl_name = path.stem().string() + ".mtl";
   std::string obj = "# envrecon model: plane regions\nmtllib " + mtl_name + "\n", mtl = "# envrecon materials\n";
   long long v_base = 1, vt_base = 1;
@@ -140,6 +177,34 @@ void WriteObj(const std::filesystem::path& path, const std::vector<PlaneRegions>
       v_base += static_cast<long long>(reg.mesh_vertices.size());
       if (tex) vt_base += static_cast<long long>(reg.mesh_vertices.size());
     }
+  }
+  for (const ModelObject& o : objects) {
+    if (o.triangles.empty()) continue;
+    const bool tex = !o.corner_st.empty();
+    const Eigen::Vector3d c = tex ? Eigen::Vector3d::Ones() : o.colour;
+    mtl += "newmtl " + o.name + "\nKa 0 0 0\nKd " + FormatDouble(c.x()) + " " + FormatDouble(c.y()) + " " + FormatDouble(c.z()) +
+           "\nKs 0 0 0\nillum 1\n";
+    if (tex) mtl += "map_Kd " + o.url + "\n";
+    mtl += "\n";
+    obj += "o " + o.name + "\nusemtl " + o.name + "\n";
+    for (const auto& v : o.vertices) {
+      obj += "v ";
+      AppendPoint(obj, v);
+      obj.erase(obj.size() - 2);
+      obj += "\n";
+    }
+    for (const auto& st : o.corner_st)
+      obj += "vt " + FormatDouble(std::round(st.x() * 1e6) / 1e6) + " " + FormatDouble(std::round((1 - st.y()) * 1e6) / 1e6) + "\n";
+    for (size_t t = 0; t < o.triangles.size(); ++t) {
+      obj += "f";
+      for (int k = 0; k < 3; ++k) {
+        obj += ' ' + std::to_string(v_base + o.triangles[t][k]);
+        if (tex) obj += '/' + std::to_string(vt_base + static_cast<long long>(3 * t + k));
+      }
+      obj += "\n";
+    }
+    v_base += static_cast<long long>(o.vertices.size());
+    if (tex) vt_base += static_cast<long long>(o.corner_st.size());
   }
   WriteFileAtomic(path.parent_path() / mtl_name, mtl);
   WriteFileAtomic(path, obj);

@@ -4,13 +4,16 @@
 // own library.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstring>
+#include <numbers>
 #include <nlohmann/json.hpp>
 
 #include "recon/io/gltf.h"
 #include "recon/base/error.h"
 #include "recon/io/image_io.h"
 #include "recon/base/module.h"
+#include "recon/io/recon_files.h"
 #include "recon/io/vrml.h"
 #include "tests/support/test_support.h"
 
@@ -110,6 +113,62 @@ TEST(ModelExport, VrmlAndObjMapTheTexture) {
   // Without textures: flat colours, no texture coordinates.
   const std::string plain = ModelToVrml(w.planes);
   EXPECT_EQ(plain.find("ImageTexture"), std::string::npos);
+}
+
+// A free-form object's mesh with each corner's texture coordinate on a
+// station's spherical mosaic: in all three formats beside the planes, and
+// a triangle across the mosaic's seam keeps its corners on one side.
+TEST(ModelExport, ObjectsCarryTheirCornersTextureCoordinatesOnTheSphere) {
+  test::TempDir tmp;
+  Reconstruction r;
+  // Three points behind the station (theta about pi), one triangle.
+  r.cloud.points = {{-2, 0.05, 0}, {-2, -0.05, 0}, {-2, 0, 0.1}};
+  r.object_meshes.resize(1);
+  r.object_meshes[0].vertices = {0, 1, 2};
+  r.object_meshes[0].triangles = {{0, 1, 2}};
+  r.object_meshes[0].triangle_station = {0};
+  r.object_meshes[0].stations = {0};
+  SphereMosaic m;
+  m.station = "s0";
+  m.rgb = ImageF(64, 32, 3, 0.5f);
+  m.mask = Image8(64, 32, 1, 255);
+  m.theta_max = std::numbers::pi, m.dtheta = 2 * std::numbers::pi / 64, m.phi_max = 0.8, m.dphi = 0.05;
+  r.spheres = {m};
+  r.sphere_station = {0};
+  const std::vector<ModelObject> objects = ObjectModels(r);
+  ASSERT_EQ(objects.size(), 1u);
+  const ModelObject& o = objects[0];
+  ASSERT_EQ(o.triangles.size(), 1u);
+  ASSERT_EQ(o.corner_st.size(), 3u);
+  EXPECT_EQ(o.url, SphereTextureFile(r, 0));
+  // Column 0 is theta = pi: (-2, 0.05) at theta = pi - 0.025 is s = 0.004, moved to 1.004 beside
+  // (-2, -0.05) at theta = -pi + 0.025, s = 0.996.
+  const double ds = 0.05 / 2 / (2 * std::numbers::pi);
+  EXPECT_NEAR(o.corner_st[0].x(), 1 + std::atan(0.025) / (2 * std::numbers::pi), 1e-9);
+  EXPECT_NEAR(o.corner_st[1].x(), 1 - std::atan(0.025) / (2 * std::numbers::pi), 1e-9);
+  EXPECT_LT(std::abs(o.corner_st[1].x() - o.corner_st[0].x()), 4 * ds);
+  EXPECT_NEAR(o.corner_st[2].x(), 1.0, 1e-9);
+  EXPECT_NEAR(o.corner_st[0].y(), 0.8 / (32 * 0.05), 1e-9);  // phi 0: 16 rows of 32 down
+  // VRML: its own ImageTexture, repeating in s, and texCoordIndex per corner.
+  const std::string vrml = ModelToVrml({}, {}, objects);
+  EXPECT_NE(vrml.find("DEF object0 Shape"), std::string::npos);
+  EXPECT_NE(vrml.find("url \"" + o.url + "\" repeatS TRUE"), std::string::npos);
+  EXPECT_NE(vrml.find("texCoordIndex [\n0 1 2 -1,"), std::string::npos);
+  WriteObj(tmp / "model.obj", {}, {}, objects);
+  const std::string obj = test::ReadFile(tmp / "model.obj"), mtl = test::ReadFile(tmp / "model.mtl");
+  EXPECT_NE(obj.find("o object0\nusemtl object0"), std::string::npos);
+  EXPECT_NE(obj.find("f 1/1 2/2 3/3"), std::string::npos);
+  EXPECT_NE(mtl.find("map_Kd " + o.url), std::string::npos);
+  std::filesystem::create_directories(tmp / "textures");
+  WriteImage(tmp / o.url, m.Rgba());
+  WriteGlb(tmp / "model.glb", {}, {}, objects);
+  const std::string b = test::ReadFile(tmp / "model.glb");
+  const nlohmann::json j = nlohmann::json::parse(b.substr(20, U32(b, 12)));
+  ASSERT_EQ(j["meshes"].size(), 1u);
+  EXPECT_EQ(j["meshes"][0]["name"], "object0");
+  const auto& prim = j["meshes"][0]["primitives"][0];
+  EXPECT_EQ(j["accessors"][prim["attributes"]["TEXCOORD_0"].get<int>()]["count"], 3);
+  EXPECT_EQ(j["samplers"][j["textures"][0]["sampler"].get<int>()]["wrapS"], 10497);  // REPEAT
 }
 
 }  // namespace

@@ -1,0 +1,56 @@
+// Free-form objects as triangle meshes (issue 19, deliverable 4; the
+// paper's section III.B.6, eq. 16 and Fig. 11, "under development" when it
+// was published): each object's points are triangulated by their
+// directions from the station that measured them, a Delaunay triangulation
+// on the sphere (CGAL's Delaunay_triangulation_on_sphere_2 with its
+// projection traits: the points need not lie on the sphere, their
+// directions from its centre are triangulated), so the triangles are
+// spherical triangles (eq. 16) whose vertices are the measured 3D points.
+// A triangle is left out where it spans a gap in the scan (an edge longer
+// than the scan's spacing allows) or a depth discontinuity (an edge whose
+// ends' ranges differ by more than a share of their range, or a triangle
+// seen edge-on: two surfaces, the nearer one's border and the farther one).
+//
+// An object seen from several stations: each station's triangulation is
+// made from its own points; the station with the most returns on the
+// object (the finest sampling, so usually the nearest and most frontal)
+// gives its whole mesh, and each other station adds its triangles only
+// where no earlier mesh has a vertex within the gap (the parts the first
+// did not see), so no surface is covered twice.
+#pragma once
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "recon/data/cloud.h"
+#include "recon/geometry/objects.h"
+
+namespace envrecon {
+
+struct ObjectMeshOptions {
+  bool enabled = true;
+  double max_edge_m = 0.04;          // an edge is a gap when longer than this ...
+  double max_edge_per_range = 0.025; // ... and than this fraction of its nearer end's range
+  double max_depth_step = 0.08;      // ... or when its ends' ranges differ by this fraction of the nearer
+  double max_incidence_rad = 1.48;   // a triangle seen more obliquely than this (85 deg) is left out
+  void Check() const;                // throws OptionError
+};
+
+struct ObjectMesh {
+  std::vector<int32_t> vertices;          // indices into the cloud (the measured points)
+  std::vector<Eigen::Vector3i> triangles; // into `vertices`, counter-clockwise seen from the station
+  std::vector<int> triangle_station;      // per triangle: the grid (station) it was made from (-1: unorganised)
+  std::vector<int> stations;              // the grids that gave triangles, in the order they were taken
+  long long dropped_gap = 0, dropped_depth = 0, dropped_oblique = 0, dropped_covered = 0;
+  std::string skipped;                    // why the object has no mesh (empty: it has one)
+};
+
+// One mesh per object of `objects` (in its order). The station of a point
+// is its grid; its sphere's centre the mean of its points' viewpoints. An
+// object is skipped with the reason (collinear points, no viewpoints, every
+// triangle left out), never an error.
+std::vector<ObjectMesh> MeshObjects(const Cloud& cloud, const ObjectClusters& objects, const ObjectMeshOptions& options);
+
+}  // namespace envrecon

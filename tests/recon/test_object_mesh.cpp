@@ -1,0 +1,122 @@
+// Free-form objects triangulated on the sphere of their station
+// (recon/geometry/object_mesh.h) on clouds whose surfaces are known: a
+// sphere's patch gives a mesh of its measured points facing the station,
+// two surfaces one behind the other are not joined, and the bad cases
+// (collinear directions, no viewpoints, points around the sphere's pole)
+// are skipped with their reason or meshed without harm.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "recon/base/error.h"
+#include "recon/geometry/object_mesh.h"
+
+namespace envrecon {
+namespace {
+
+// An organised cloud of one station at the origin: rows x cols directions
+// (elevation, azimuth) from `el0`, `az0` in `step` rad, each at range(el, az).
+template <typename Range>
+Cloud ScanGrid(int rows, int cols, double el0, double az0, double step, Range range) {
+  Cloud c;
+  envrecon::Grid g;
+  g.rows = rows, g.cols = cols, g.row_step_rad = g.col_step_rad = step;
+  g.cell.assign(static_cast<size_t>(rows) * cols, -1);
+  for (int r = 0; r < rows; ++r)
+    for (int k = 0; k < cols; ++k) {
+      const double el = el0 + r * step, az = az0 + k * step, d = range(el, az);
+      if (!(d > 0)) continue;
+      g.cell[static_cast<size_t>(r) * cols + k] = static_cast<int32_t>(c.points.size());
+      c.points.push_back(d * Eigen::Vector3d(std::cos(el) * std::cos(az), std::cos(el) * std::sin(az), std::sin(el)));
+      c.viewpoint.push_back(Eigen::Vector3d::Zero());
+      c.grid_id.push_back(0), c.row.push_back(r), c.col.push_back(k);
+    }
+  c.grids.push_back(std::move(g));
+  c.viewpoint_measured = true;
+  return c;
+}
+
+ObjectClusters AllOneObject(const Cloud& c) {
+  ObjectClusters o;
+  o.objects.emplace_back();
+  for (size_t i = 0; i < c.size(); ++i) o.objects[0].points.push_back(static_cast<int32_t>(i));
+  return o;
+}
+
+TEST(ObjectMesh, ASpheresPatchIsAMeshOfItsMeasuredPointsFacingTheStation) {
+  // A ball of radius 0.3 m centred 2 m ahead: the ray's first hit.
+  const Eigen::Vector3d centre(2, 0, 0);
+  const double radius = 0.3;
+  const Cloud c = ScanGrid(40, 40, -0.15, -0.15, 0.0075, [&](double el, double az) {
+    const Eigen::Vector3d d(std::cos(el) * std::cos(az), std::cos(el) * std::sin(az), std::sin(el));
+    const double b = d.dot(centre), disc = b * b - centre.squaredNorm() + radius * radius;
+    return disc > 0 ? b - std::sqrt(disc) : -1.0;
+  });
+  ASSERT_GT(c.size(), 900u);
+  const std::vector<ObjectMesh> meshes = MeshObjects(c, AllOneObject(c), ObjectMeshOptions{});
+  ASSERT_EQ(meshes.size(), 1u);
+  const ObjectMesh& m = meshes[0];
+  EXPECT_TRUE(m.skipped.empty()) << m.skipped;
+  EXPECT_EQ(m.stations, std::vector<int>{0});
+  // Nearly every point is a vertex, the triangles about two per grid cell.
+  EXPECT_GT(m.vertices.size(), c.size() * 95 / 100);
+  EXPECT_GT(m.triangles.size(), c.size() * 17 / 10);
+  for (const Eigen::Vector3i& t : m.triangles) {
+    const Eigen::Vector3d a = c.points[m.vertices[t[0]]], b = c.points[m.vertices[t[1]]], d = c.points[m.vertices[t[2]]];
+    const Eigen::Vector3d n = (b - a).cross(d - a);
+    EXPECT_LT(n.dot((a + b + d) / 3.0), 0.0);  // counter-clockwise from the station: the normal towards it
+    // The vertices lie on the ball; no edge is longer than a gap.
+    EXPECT_NEAR((a - centre).norm(), radius, 1e-9);
+    EXPECT_LE((b - a).norm(), std::max(0.04, 0.025 * std::min(a.norm(), b.norm())));
+  }
+}
+
+TEST(ObjectMesh, TwoSurfacesOneBehindTheOtherAreNotJoined) {
+  // Left half at 1 m, right half at 2 m: the triangles across the step are left out.
+  const Cloud c = ScanGrid(20, 20, -0.05, -0.05, 0.005, [](double, double az) { return az < 0 ? 1.0 : 2.0; });
+  const ObjectMesh m = MeshObjects(c, AllOneObject(c), ObjectMeshOptions{})[0];
+  ASSERT_TRUE(m.skipped.empty());
+  EXPECT_GT(m.dropped_depth, 0);
+  for (const Eigen::Vector3i& t : m.triangles) {
+    const double r0 = c.points[m.vertices[t[0]]].norm(), r1 = c.points[m.vertices[t[1]]].norm(), r2 = c.points[m.vertices[t[2]]].norm();
+    EXPECT_NEAR(r0, r1, 1e-9);
+    EXPECT_NEAR(r0, r2, 1e-9);
+  }
+}
+
+TEST(ObjectMesh, PointsAroundTheSpheresPoleAreMeshed) {
+  // A ceiling patch straight above the station: directions all round the zenith.
+  Cloud c;
+  envrecon::Grid g;
+  g.rows = 30, g.cols = 30, g.cell.assign(900, -1);
+  for (int r = 0; r < 30; ++r)
+    for (int k = 0; k < 30; ++k) {
+      g.cell[r * 30 + k] = static_cast<int32_t>(c.points.size());
+      c.points.emplace_back(-0.15 + 0.01 * k, -0.15 + 0.01 * r, 2.5);
+      c.viewpoint.push_back(Eigen::Vector3d::Zero()), c.grid_id.push_back(0), c.row.push_back(r), c.col.push_back(k);
+    }
+  c.grids.push_back(g);
+  const ObjectMesh m = MeshObjects(c, AllOneObject(c), ObjectMeshOptions{})[0];
+  EXPECT_TRUE(m.skipped.empty()) << m.skipped;
+  EXPECT_EQ(m.vertices.size(), 900u);
+  EXPECT_EQ(m.triangles.size(), 2u * 29 * 29);  // a regular grid's Delaunay triangulation
+}
+
+TEST(ObjectMesh, CollinearDirectionsAndMissingViewpointsAreSkippedWithTheirReason) {
+  // One scan line: every direction on one great circle.
+  const Cloud line = ScanGrid(1, 80, 0.0, -0.2, 0.005, [](double, double) { return 2.0; });
+  const ObjectMesh m = MeshObjects(line, AllOneObject(line), ObjectMeshOptions{})[0];
+  EXPECT_TRUE(m.triangles.empty());
+  EXPECT_NE(m.skipped.find("collinear"), std::string::npos) << m.skipped;
+  Cloud blind = ScanGrid(10, 10, 0, 0, 0.005, [](double, double) { return 2.0; });
+  blind.viewpoint.clear();
+  const ObjectMesh b = MeshObjects(blind, AllOneObject(blind), ObjectMeshOptions{})[0];
+  EXPECT_TRUE(b.triangles.empty());
+  EXPECT_NE(b.skipped.find("viewpoint"), std::string::npos) << b.skipped;
+  ObjectMeshOptions bad;
+  bad.max_edge_m = std::nan("");
+  EXPECT_THROW(MeshObjects(blind, AllOneObject(blind), bad), OptionError);
+}
+
+}  // namespace
+}  // namespace envrecon
