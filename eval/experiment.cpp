@@ -67,6 +67,10 @@ ExperimentResult RunExperiment(const sim::Scene& scene, const ExperimentOptions&
     const ObjectStats& os = x.reconstruction.objects.stats;
     x.metrics["objects"] = {{"objects", x.reconstruction.objects.objects.size()}, {"free_returns", os.free_returns}, {"in_objects", os.in_objects},
                             {"left_out", os.left_out}, {"small_clusters", os.small_clusters}};
+    ObjectMeshScoreOptions so;
+    so.seed = o.seed;
+    x.object_scores = ScoreObjectMeshes(scene, ds, x.reconstruction, so);
+    x.metrics["objects"]["meshes"] = ToJson(x.object_scores);
   }
   // The calibrations' own reports say more than the camera's errors alone.
   if (!x.simulation.camera_calibration.is_null()) x.metrics["camera_calibration"] = x.simulation.camera_calibration;
@@ -77,6 +81,7 @@ ExperimentResult RunExperiment(const sim::Scene& scene, const ExperimentOptions&
   FigureInputs fi;
   fi.dataset = &ds, fi.recon = &folder, fi.truth = &scene, fi.evaluation = &x.evaluation;
   x.figures = WriteReportFigures(fi, dir / "report", "report/");
+  if (auto fig8 = WriteSphereFigure(x.reconstruction, dir / "report", "report/")) x.figures.pictures.push_back(*fig8);
   x.figures_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_fig).count();
   if (!x.figures.fig17.empty()) {
     nlohmann::json f = {{"plane", x.figures.fig17_plane}, {"views", nlohmann::json::array()}};

@@ -18,6 +18,7 @@
 #include <string>
 
 #include "eval/evaluate.h"
+#include "eval/object_metrics.h"
 #include "eval/figures.h"
 #include "eval/scan_metrics.h"
 #include "recon/base/log.h"
@@ -41,6 +42,7 @@ struct ExperimentResult {
   Reconstruction reconstruction;
   double recon_write_s = 0;  // writing DIR/recon/
   Evaluation evaluation;
+  std::vector<ObjectMeshScore> object_scores;  // the free-form objects' meshes against their true surfaces
   nlohmann::json metrics;  // metrics.json as written
   ReportFigures figures;   // the report's pictures (DIR/report/), Fig. 17's measurements
   double figures_s = 0;    // making them

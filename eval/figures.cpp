@@ -584,6 +584,72 @@ ReportFigures WriteReportFigures(const FigureInputs& in, const fs::path& dir, co
   return out;
 }
 
+std::optional<std::pair<std::string, std::string>> WriteSphereFigure(const Reconstruction& r, const fs::path& dir,
+                                                                     const std::string& prefix) {
+  for (size_t k = 0; k < r.object_meshes.size(); ++k) {  // the objects are largest first
+    const ObjectMesh& mesh = r.object_meshes[k];
+    if (mesh.triangles.empty()) continue;
+    const int grid = mesh.stations.front();
+    const SphereMosaic* sphere = nullptr;
+    for (size_t s = 0; s < r.spheres.size(); ++s)
+      if (r.sphere_station[s] == grid) sphere = &r.spheres[s];
+    if (!sphere) continue;
+    // The object's vertices of that station on the mosaic's grid, and the crop around them.
+    std::vector<Eigen::Vector2d> at;
+    for (size_t t = 0; t < mesh.triangles.size(); ++t)
+      if (mesh.triangle_station[t] == grid)
+        for (int c = 0; c < 3; ++c) at.push_back(sphere->GridOf(r.cloud.points[mesh.vertices[mesh.triangles[t][c]]]));
+    Eigen::AlignedBox2d box;
+    for (const auto& g : at) box.extend(g);
+    if (box.isEmpty() || box.sizes().maxCoeff() > sphere->rgb.width / 2.0) continue;  // across the seam: not this one
+    const Eigen::Vector2d margin = 0.3 * box.sizes() + Eigen::Vector2d::Constant(8);
+    const int x0 = std::max(0, static_cast<int>(box.min().x() - margin.x())), y0 = std::max(0, static_cast<int>(box.min().y() - margin.y()));
+    const int x1 = std::min(sphere->rgb.width - 1, static_cast<int>(box.max().x() + margin.x()));
+    const int y1 = std::min(sphere->rgb.height - 1, static_cast<int>(box.max().y() + margin.y()));
+    if (x1 <= x0 || y1 <= y0) continue;
+    // Brightness: the crop's 99th percentile to white, as a display gamma of 2.2.
+    std::vector<float> lum;
+    for (int y = y0; y <= y1; ++y)
+      for (int x = x0; x <= x1; ++x)
+        if (sphere->mask.at(x, y)) lum.push_back(std::max({sphere->rgb.at(x, y, 0), sphere->rgb.at(x, y, 1), sphere->rgb.at(x, y, 2)}));
+    float white = 1;
+    if (!lum.empty()) {
+      std::nth_element(lum.begin(), lum.begin() + lum.size() * 99 / 100, lum.end());
+      white = std::max(1e-3f, lum[lum.size() * 99 / 100]);
+    }
+    // Side by side: the mosaic alone, and with the points; each about 560 pixels tall.
+    const int cw = x1 - x0 + 1, ch = y1 - y0 + 1;
+    const int scale = std::max(2, static_cast<int>(std::ceil(560.0 / std::max(cw, ch))));
+    const int gap = 8;
+    cv::Mat img(ch * scale, 2 * cw * scale + gap, CV_8UC3, cv::Scalar(255, 255, 255));
+    for (int y = 0; y < ch * scale; ++y)
+      for (int x = 0; x < cw * scale; ++x) {
+        const int sx = x0 + x / scale, sy = y0 + y / scale;
+        cv::Vec3b px;
+        for (int c = 0; c < 3; ++c)
+          px[2 - c] = sphere->mask.at(sx, sy) ? static_cast<uint8_t>(std::lround(255 * std::pow(std::clamp(sphere->rgb.at(sx, sy, c) / white, 0.0f, 1.0f), 1 / 2.2f))) : 0;
+        img.at<cv::Vec3b>(y, x) = px;
+        img.at<cv::Vec3b>(y, x + cw * scale + gap) = px;
+      }
+    for (const auto& g : at)
+      cv::circle(img, cv::Point(static_cast<int>((g.x() - x0) * scale) + cw * scale + gap, static_cast<int>((g.y() - y0) * scale)),
+                 std::max(1, scale / 4), cv::Scalar(255, 255, 0), cv::FILLED);
+    fs::create_directories(dir);
+    Image8 out(img.cols, img.rows, 3);
+    for (int y = 0; y < img.rows; ++y)
+      for (int x = 0; x < img.cols; ++x)
+        for (int c = 0; c < 3; ++c) out.at(x, y, c) = img.at<cv::Vec3b>(y, x)[2 - c];
+    WriteImage(dir / "fig8.png", out);
+    char caption[400];
+    std::snprintf(caption, sizeof caption,
+                  "The paper's Fig. 8: object %zu's image on station %s's sphere (left) and its points on it (right: cyan, %zu vertices of its mesh) "
+                  "(the spherical mosaic, theta across, phi up; %.2f mrad a pixel)",
+                  k, sphere->station.c_str(), mesh.vertices.size(), 1000 * sphere->dtheta);
+    return std::pair{prefix + "fig8.png", std::string(caption)};
+  }
+  return std::nullopt;
+}
+
 std::string FiguresMarkdown(const ReportFigures& f, double psnr_floor_db, double ssim_floor) {
   std::string md = "## Figures\n\n";
   for (const auto& [file, caption] : f.pictures) md += caption + "\n\n![" + caption + "](" + file + ")\n\n";

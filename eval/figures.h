@@ -25,6 +25,7 @@
 #include "recon/data/camera.h"
 #include "recon/data/dataset.h"
 #include "recon/io/recon_files.h"
+#include "recon/pipeline.h"
 #include "sim/scene.h"
 
 namespace envrecon::eval {
@@ -56,6 +57,14 @@ ReportFigures WriteReportFigures(const FigureInputs& in, const std::filesystem::
 
 // The figures' section of report.md: every picture with its caption, and
 // Fig. 17's table (PSNR and SSIM per view, each under its floor marked).
+// The paper's Fig. 8: the largest free-form object's points and its
+// image on the sphere: the station's spherical mosaic around the object,
+// with the mesh's vertices drawn at their (theta, phi). Written as `dir`/
+// fig8.png; returns its (prefix + file, caption), or nothing where no
+// object has a mesh on a station's mosaic.
+std::optional<std::pair<std::string, std::string>> WriteSphereFigure(const Reconstruction& r, const std::filesystem::path& dir,
+                                                                     const std::string& prefix);
+
 std::string FiguresMarkdown(const ReportFigures& figures, double psnr_floor_db, double ssim_floor);
 
 // The model as a scene the webcam renders: each plane's regions as a mesh

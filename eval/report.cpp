@@ -33,6 +33,24 @@ std::string Fixed(double v, int digits) {
 }
 
 // A floor's cell: the floor, and whether this run meets it, marked where it does not.
+std::string ObjectScoreMarkdown(const std::vector<ObjectMeshScore>& scores) {
+  if (scores.empty()) return "";
+  std::string r = "Each free-form object's mesh (its points triangulated on the sphere of the station that saw it best: "
+                  "recon/geometry/object_mesh.h) against its true surface: accuracy (mesh to truth) and completeness (the surface the beams "
+                  "reached, to the mesh), medians, and the F-score at 1 and 2 cm (Knapitsch et al. 2017). Floors, for every object a station "
+                  "sees with at least 500 returns: F at 2 cm at least 0.90, at 1 cm at least 0.75.\n\n";
+  r += "| true object | returns (most from one station) | triangles | accuracy, mm | completeness, mm | F at 1 cm | F at 2 cm |\n";
+  r += "| --- | ---: | ---: | ---: | ---: | ---: | ---: |\n";
+  for (const ObjectMeshScore& s : scores) {
+    const bool floored = s.most_from_one_station >= 500;
+    r += "| " + s.name + " | " + std::to_string(s.returns) + " (" + std::to_string(s.most_from_one_station) + ") | " +
+         std::to_string(s.triangles) + " | " + Fixed(s.accuracy_median_m * 1000, 1) + " | " + Fixed(s.completeness_median_m * 1000, 1) +
+         " | " + Under(Fixed(s.f_1cm, 3), floored && s.f_1cm < 0.75, "0.75") + " | " + Under(Fixed(s.f_2cm, 3), floored && s.f_2cm < 0.90, "0.90") +
+         " |\n";
+  }
+  return r + "\n";
+}
+
 std::string Floor(bool met, const std::string& floor) { return floor + (met ? " (met)" : " (**NOT MET**)"); }
 // A value under its floor, marked in place (the tables of single planes).
 std::string Under(const std::string& value, bool under, const std::string& floor) {
@@ -157,6 +175,7 @@ std::string ExperimentReport(const sim::Scene& scene, const ExperimentOptions& o
          std::to_string(os.free_returns) + " returns on no plane " + std::to_string(os.left_out) + " were left out (isolated returns, mixed pixels) and " +
          std::to_string(os.in_small_clusters) + " were in " + std::to_string(os.small_clusters) + " clusters of fewer than " +
          std::to_string(o.recon.objects.min_returns) + " returns.\n\n";
+    r += ObjectScoreMarkdown(x.object_scores);
   }
   r += PlaneScoreMarkdown(score, &gt);
   r += "Reconstruction timing: assembly " + Fixed(rec.times.assemble_s, 3) + " s, normals " + Fixed(rec.times.normals_s, 3) +

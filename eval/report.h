@@ -15,6 +15,8 @@ namespace envrecon::eval {
 // it is met ("at most 10 mm (met)", "... (**NOT MET**)"); a value marked in
 // place where it is under its floor.
 std::string Fixed(double v, int digits);
+// The free-form objects' mesh scores as report.md's table.
+std::string ObjectScoreMarkdown(const std::vector<ObjectMeshScore>& scores);
 std::string Floor(bool met, const std::string& floor);
 std::string Under(const std::string& value, bool under, const std::string& floor);
 

@@ -238,6 +238,17 @@ std::vector<ConfigKey> BuildKeys() {
   k.push_back(Scaled("objects.gap_per_range", "... or this fraction of their range", M(objects.gap_per_range), 1.0));
   k.push_back(Integer("objects.min_neighbours", "free-form objects: near free grid neighbours a return needs to join (fewer: noise, mixed pixels)", M(objects.min_neighbours)));
   k.push_back(Scaled("objects.voxel_m", "free-form objects of unorganised clouds: voxels of this size, m", M(objects.voxel_m), 1.0));
+  k.push_back(Boolean("object_mesh.enabled", "free-form objects triangulated on their station's sphere: true or false", M(object_mesh.enabled)));
+  k.push_back(Scaled("object_mesh.max_edge_m", "an object mesh's edge is a gap when longer than this, m ...", M(object_mesh.max_edge_m), 1.0));
+  k.push_back(Scaled("object_mesh.max_edge_per_range", "... and than this fraction of its nearer end's range", M(object_mesh.max_edge_per_range), 1.0));
+  k.push_back(Scaled("object_mesh.max_depth_step", "an edge spans a depth step when its ends' ranges differ by this fraction of the nearer", M(object_mesh.max_depth_step), 1.0));
+  k.push_back(Scaled("object_mesh.max_incidence_deg", "object triangles seen more obliquely than this are left out, deg", M(object_mesh.max_incidence_rad), kDeg));
+  k.push_back(Boolean("sphere.enabled", "each station's photographs stitched on a sphere (the objects' textures): true or false", M(sphere_mosaics)));
+  k.push_back(Boolean("sphere.every_station", "... for every station with photographs, not only those that see an object: true or false", M(sphere_mosaics_everywhere)));
+  k.push_back(Scaled("sphere.radius_px", "the sphere's radius R in photograph pixels (0: the focal length)", M(sphere.radius_px), 1.0));
+  k.push_back(Scaled("sphere.theta_step", "the (theta, phi) grid's theta step on the sphere of radius R, in its units", M(sphere.theta_step), 1.0));
+  k.push_back(Scaled("sphere.phi_step", "... and its phi step", M(sphere.phi_step), 1.0));
+  k.push_back(Integer("sphere.max_side_px", "the spherical mosaic's longest side, pixels (the steps grow to fit)", M(sphere.max_side_px)));
   k.push_back(Scaled("texture.pixels_per_m", "texel density of the plane textures, texels/m", M(texture.pixels_per_m), 1.0));
   k.push_back(Integer("texture.max_side_px", "longest side of a texture, texels (the density drops to fit)", M(texture.max_side_px)));
   k.push_back(Scaled("texture.max_view_incidence_deg", "photographs that see a plane more obliquely than this are not used, deg",

@@ -1,6 +1,8 @@
 #include "sim/analytic.h"
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 
 namespace envrecon::sim {
 namespace {
@@ -119,6 +121,67 @@ std::vector<Eigen::Vector3i> TriangulatePolygon(const std::vector<Eigen::Vector3
   }
   for (size_t k = 1; k + 1 < idx.size(); ++k) tris.emplace_back(idx[0], idx[k], idx[k + 1]);
   return tris;
+}
+
+Eigen::Vector3d ClosestPointOnTriangle(const Eigen::Vector3d& p, const Eigen::Vector3d& a, const Eigen::Vector3d& b,
+                                       const Eigen::Vector3d& c) {
+  const Eigen::Vector3d ab = b - a, ac = c - a, ap = p - a;
+  const double d1 = ab.dot(ap), d2 = ac.dot(ap);
+  if (d1 <= 0 && d2 <= 0) return a;
+  const Eigen::Vector3d bp = p - b;
+  const double d3 = ab.dot(bp), d4 = ac.dot(bp);
+  if (d3 >= 0 && d4 <= d3) return b;
+  const double vc = d1 * d4 - d3 * d2;
+  if (vc <= 0 && d1 >= 0 && d3 <= 0) return a + (d1 / (d1 - d3)) * ab;
+  const Eigen::Vector3d cp = p - c;
+  const double d5 = ab.dot(cp), d6 = ac.dot(cp);
+  if (d6 >= 0 && d5 <= d6) return c;
+  const double vb = d5 * d2 - d1 * d6;
+  if (vb <= 0 && d2 >= 0 && d6 <= 0) return a + (d2 / (d2 - d6)) * ac;
+  const double va = d3 * d6 - d5 * d4;
+  if (va <= 0 && (d4 - d3) >= 0 && (d5 - d6) >= 0) return b + ((d4 - d3) / ((d4 - d3) + (d5 - d6))) * (c - b);
+  const double den = va + vb + vc;
+  if (!(std::abs(den) > 0)) return a;  // degenerate: a point or a segment's end
+  return a + ab * (vb / den) + ac * (vc / den);
+}
+
+namespace {
+
+double DistanceToSegment(const Eigen::Vector3d& p, const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+  const Eigen::Vector3d ab = b - a;
+  const double len2 = ab.squaredNorm();
+  const double t = len2 > 0 ? std::clamp((p - a).dot(ab) / len2, 0.0, 1.0) : 0.0;
+  return (p - (a + t * ab)).norm();
+}
+
+}  // namespace
+
+double DistanceToShape(const Shape& shape, const Eigen::Vector3d& p) {
+  if (const auto* s = std::get_if<SphereShape>(&shape)) return std::abs((p - s->center).norm() - s->radius);
+  if (const auto* c = std::get_if<CylinderShape>(&shape)) {
+    const Eigen::Vector3d axis = c->axis.normalized();
+    const Eigen::Vector3d q = p - c->base;
+    const double h = q.dot(axis), rho = (q - h * axis).norm();
+    const double dh = h < 0 ? -h : h > c->height ? h - c->height : 0.0;  // beyond a disc's plane
+    if (dh > 0) return rho <= c->radius ? dh : std::hypot(rho - c->radius, dh);
+    if (rho >= c->radius) return rho - c->radius;
+    return std::min({c->radius - rho, h, c->height - h});  // inside: the wall or a disc
+  }
+  if (const auto* k = std::get_if<CapsuleShape>(&shape)) return std::abs(DistanceToSegment(p, k->p0, k->p1) - k->radius);
+  if (const auto* b = std::get_if<BoxShape>(&shape)) {
+    const Eigen::Vector3d q = (b->rotation.transpose() * (p - b->center)).cwiseAbs() - 0.5 * b->size;
+    const double outside = q.cwiseMax(0.0).norm();
+    return outside > 0 ? outside : -q.maxCoeff();
+  }
+  double best = std::numeric_limits<double>::infinity();
+  if (const auto* m = std::get_if<MeshShape>(&shape)) {
+    for (const Eigen::Vector3i& t : m->triangles)
+      best = std::min(best, (p - ClosestPointOnTriangle(p, m->vertices[t[0]], m->vertices[t[1]], m->vertices[t[2]])).norm());
+  } else if (const auto* poly = std::get_if<PolygonShape>(&shape)) {
+    for (const Eigen::Vector3i& t : TriangulatePolygon(poly->vertices))
+      best = std::min(best, (p - ClosestPointOnTriangle(p, poly->vertices[t[0]], poly->vertices[t[1]], poly->vertices[t[2]])).norm());
+  }
+  return best;
 }
 
 }  // namespace envrecon::sim

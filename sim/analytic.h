@@ -22,6 +22,16 @@ std::optional<AnalyticHit> IntersectCylinder(const CylinderShape& c, const Eigen
 std::optional<AnalyticHit> IntersectCapsule(const CapsuleShape& c, const Eigen::Vector3d& o, const Eigen::Vector3d& d,
                                             double t_min, double t_max);
 
+// The point of triangle (a, b, c) nearest to p (Ericson, "Real-Time
+// Collision Detection", 2005, sec. 5.1.5: by the Voronoi regions of the
+// triangle's vertices, edges and face).
+Eigen::Vector3d ClosestPointOnTriangle(const Eigen::Vector3d& p, const Eigen::Vector3d& a, const Eigen::Vector3d& b,
+                                       const Eigen::Vector3d& c);
+// The distance from p to an object's true surface: analytic for spheres,
+// closed cylinders (their discs included), capsules and boxes, over every
+// triangle for meshes, the polygon for a polygon.
+double DistanceToShape(const Shape& shape, const Eigen::Vector3d& p);
+
 // Ear-clipping triangulation of a simple planar polygon (indices into it).
 std::vector<Eigen::Vector3i> TriangulatePolygon(const std::vector<Eigen::Vector3d>& polygon);
 

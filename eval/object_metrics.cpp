@@ -1,0 +1,155 @@
+#include "eval/object_metrics.h"
+
+#include <algorithm>
+#include <map>
+#include <random>
+
+#include "recon/base/error.h"
+#include "recon/base/kdtree.h"
+#include "recon/data/cloud.h"
+#include "sim/analytic.h"
+
+namespace envrecon {
+
+namespace {
+
+double Mean(const std::vector<double>& v) {
+  double s = 0;
+  for (double x : v) s += x;
+  return v.empty() ? 0.0 : s / static_cast<double>(v.size());
+}
+
+double Median(std::vector<double> v) {
+  if (v.empty()) return 0.0;
+  std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+  return v[v.size() / 2];
+}
+
+double Within(const std::vector<double>& v, double d) {
+  if (v.empty()) return 0.0;
+  return static_cast<double>(std::count_if(v.begin(), v.end(), [&](double x) { return x <= d; })) / static_cast<double>(v.size());
+}
+
+double F(double p, double r) { return p + r > 0 ? 2 * p * r / (p + r) : 0.0; }
+
+}  // namespace
+
+std::vector<ObjectMeshScore> ScoreObjectMeshes(const sim::Scene& scene, const Dataset& ds, const Reconstruction& r,
+                                               const ObjectMeshScoreOptions& o) {
+  if (!ds.truth) throw InputError("scoring the objects needs the dataset's ground truth");
+  if (!(o.sample_spacing_m > 0)) throw OptionError("the objects' sample spacing must be positive");
+  const std::vector<int32_t> truth = TruthSurfaces(ds);
+  if (truth.size() != r.cloud.size())
+    throw InputError("scoring the objects: the reconstruction has " + std::to_string(r.cloud.size()) + " points, the dataset's truth " +
+                     std::to_string(truth.size()));
+  const std::vector<sim::Surface> surfaces = sim::SceneSurfaces(scene);
+  const std::vector<Eigen::Vector3d> true_points = TruthPoints(ds, r.cloud);
+  auto free_form = [&](int32_t s) { return s >= 0 && static_cast<size_t>(s) < surfaces.size() && !surfaces[s].planar; };
+  // The true free-form surfaces reached, with their returns per station.
+  std::map<int, std::map<int, long long>> per_station;
+  for (size_t i = 0; i < truth.size(); ++i)
+    if (free_form(truth[i])) ++per_station[truth[i]][r.cloud.grid_id.empty() ? -1 : r.cloud.grid_id[i]];
+  // Each reconstructed object's true surface: where most of its returns are.
+  std::vector<int> object_surface(r.objects.objects.size(), -1);
+  for (size_t k = 0; k < r.objects.objects.size(); ++k) {
+    std::map<int, long long> votes;
+    for (int32_t i : r.objects.objects[k].points) ++votes[truth[i]];
+    long long best = 0;
+    for (const auto& [s, n] : votes)
+      if (n > best) best = n, object_surface[k] = s;
+    if (!free_form(object_surface[k])) object_surface[k] = -1;
+  }
+  // Each triangle's: where two or three of its vertices are, when that is
+  // a free-form surface (an object of two parts, the extinguisher's body and
+  // top, is scored part by part); else its object's (a triangle on a wall
+  // counts against its object's accuracy).
+  std::vector<std::vector<int>> triangle_surface(r.object_meshes.size());
+  for (size_t k = 0; k < r.object_meshes.size() && k < r.objects.objects.size(); ++k) {
+    const ObjectMesh& m = r.object_meshes[k];
+    for (const Eigen::Vector3i& t : m.triangles) {
+      const int a = truth[m.vertices[t[0]]], b = truth[m.vertices[t[1]]], c = truth[m.vertices[t[2]]];
+      const int major = (a == b || a == c) ? a : (b == c ? b : -1);
+      triangle_surface[k].push_back(free_form(major) ? major : object_surface[k]);
+    }
+  }
+  std::mt19937_64 rng(o.seed);
+  std::vector<ObjectMeshScore> out;
+  for (const auto& [surface, stations] : per_station) {
+    ObjectMeshScore sc;
+    sc.surface = surface;
+    sc.name = surfaces[surface].name;
+    for (const auto& [g, n] : stations) sc.returns += n, sc.most_from_one_station = std::max(sc.most_from_one_station, n);
+    const sim::Shape& shape = scene.objects.at(surfaces[surface].object).shape;
+    // The meshes of the objects on this surface: samples on them, and their triangles.
+    std::vector<double> accuracy;
+    std::vector<std::array<Eigen::Vector3d, 3>> triangles;
+    for (size_t k = 0; k < triangle_surface.size(); ++k) {
+      const ObjectMesh& m = r.object_meshes[k];
+      bool any = false;
+      for (size_t ti = 0; ti < m.triangles.size(); ++ti) {
+        if (triangle_surface[k][ti] != surface) continue;
+        any = true;
+        const Eigen::Vector3i& t = m.triangles[ti];
+        const std::array<Eigen::Vector3d, 3> v = {r.cloud.points[m.vertices[t[0]]], r.cloud.points[m.vertices[t[1]]],
+                                                  r.cloud.points[m.vertices[t[2]]]};
+        triangles.push_back(v);
+        const double area = 0.5 * (v[1] - v[0]).cross(v[2] - v[0]).norm();
+        const double expected = area / (o.sample_spacing_m * o.sample_spacing_m);
+        long long n = static_cast<long long>(expected);
+        if (std::uniform_real_distribution<double>(0, 1)(rng) < expected - static_cast<double>(n)) ++n;
+        for (long long s = 0; s < n; ++s) {
+          double a = std::uniform_real_distribution<double>(0, 1)(rng), b = std::uniform_real_distribution<double>(0, 1)(rng);
+          if (a + b > 1) a = 1 - a, b = 1 - b;
+          accuracy.push_back(sim::DistanceToShape(shape, v[0] + a * (v[1] - v[0]) + b * (v[2] - v[0])));
+        }
+      }
+      if (any) sc.objects.push_back(static_cast<int>(k));
+    }
+    sc.triangles = static_cast<long long>(triangles.size());
+    std::vector<double> completeness;
+    if (!triangles.empty()) {
+      std::vector<Eigen::Vector3d> centroids;
+      for (const auto& t : triangles) centroids.push_back((t[0] + t[1] + t[2]) / 3.0);
+      PointsAdaptor adaptor{centroids};
+      KdTree tree(3, adaptor, nanoflann::KDTreeSingleIndexAdaptorParams(16));
+      tree.buildIndex();
+      const size_t k = std::min<size_t>(16, centroids.size());
+      std::vector<uint32_t> idx(k);
+      std::vector<double> d2(k);
+      for (size_t i = 0; i < truth.size(); ++i) {
+        if (truth[i] != surface) continue;
+        const Eigen::Vector3d& p = true_points[i];
+        const size_t found = tree.knnSearch(p.data(), k, idx.data(), d2.data());
+        double best = std::numeric_limits<double>::infinity();
+        for (size_t j = 0; j < found; ++j) {
+          const auto& t = triangles[idx[j]];
+          best = std::min(best, (p - sim::ClosestPointOnTriangle(p, t[0], t[1], t[2])).norm());
+        }
+        completeness.push_back(best);
+      }
+    } else {
+      for (size_t i = 0; i < truth.size(); ++i)
+        if (truth[i] == surface) completeness.push_back(std::numeric_limits<double>::infinity());
+    }
+    sc.accuracy_mean_m = Mean(accuracy), sc.accuracy_median_m = Median(accuracy);
+    sc.completeness_mean_m = triangles.empty() ? 0.0 : Mean(completeness), sc.completeness_median_m = triangles.empty() ? 0.0 : Median(completeness);
+    sc.precision_1cm = Within(accuracy, 0.01), sc.recall_1cm = Within(completeness, 0.01), sc.f_1cm = F(sc.precision_1cm, sc.recall_1cm);
+    sc.precision_2cm = Within(accuracy, 0.02), sc.recall_2cm = Within(completeness, 0.02), sc.f_2cm = F(sc.precision_2cm, sc.recall_2cm);
+    out.push_back(std::move(sc));
+  }
+  return out;
+}
+
+nlohmann::json ToJson(const std::vector<ObjectMeshScore>& scores) {
+  nlohmann::json a = nlohmann::json::array();
+  for (const ObjectMeshScore& s : scores)
+    a.push_back({{"surface", s.surface}, {"name", s.name}, {"returns", s.returns}, {"most_returns_from_one_station", s.most_from_one_station},
+                 {"objects", s.objects}, {"triangles", s.triangles},
+                 {"accuracy_mean_m", s.accuracy_mean_m}, {"accuracy_median_m", s.accuracy_median_m},
+                 {"completeness_mean_m", s.completeness_mean_m}, {"completeness_median_m", s.completeness_median_m},
+                 {"precision_1cm", s.precision_1cm}, {"recall_1cm", s.recall_1cm}, {"f_score_1cm", s.f_1cm},
+                 {"precision_2cm", s.precision_2cm}, {"recall_2cm", s.recall_2cm}, {"f_score_2cm", s.f_2cm}});
+  return a;
+}
+
+}  // namespace envrecon

@@ -1,0 +1,58 @@
+// The free-form objects' meshes scored against the true surfaces (issue
+// 19, deliverable 6): accuracy and completeness both ways, and the F-score
+// at a distance as Knapitsch, Park, Zhou and Koltun define it ("Tanks and
+// Temples: benchmarking large-scale scene reconstruction", ACM TOG 36(4),
+// 2017, sec. 4: precision the share of the reconstruction within d of the
+// truth, recall the share of the truth within d of the reconstruction,
+// F = 2 P R / (P + R)).
+//
+// The reconstruction's side: points sampled uniformly on each object mesh's
+// triangles (seeded); their distance to the true surface is exact
+// (sim::DistanceToShape). The truth's side: the surface the stations' beams
+// reached, sampled where they reached it, i.e. every return whose true
+// surface is the object, moved to its noise-free range (TruthPoints); its
+// distance to the meshes is to their nearest triangles (exact on the 16
+// triangles with the nearest centroids). Completeness is thus of the
+// visible surface: the back of a bin against a wall, which no beam reached,
+// is no part of it.
+#pragma once
+
+#include <cstdint>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "recon/data/dataset.h"
+#include "recon/pipeline.h"
+#include "sim/scene.h"
+
+namespace envrecon {
+
+struct ObjectMeshScore {
+  int surface = -1;               // the true free-form surface
+  std::string name;
+  long long returns = 0;          // the stations' returns on it
+  long long most_from_one_station = 0;
+  std::vector<int> objects;       // the reconstruction's objects with triangles on it (most of their vertices' returns)
+  long long triangles = 0;
+  double accuracy_mean_m = 0, accuracy_median_m = 0;          // reconstruction to truth
+  double completeness_mean_m = 0, completeness_median_m = 0;  // truth to reconstruction
+  double precision_1cm = 0, recall_1cm = 0, f_1cm = 0;
+  double precision_2cm = 0, recall_2cm = 0, f_2cm = 0;
+};
+
+struct ObjectMeshScoreOptions {
+  double sample_spacing_m = 0.003;  // the reconstruction's samples: one per this squared
+  uint64_t seed = 1;
+};
+
+// One score per true free-form surface that any return reached (a surface
+// no mesh covers scores precision 0, recall 0). `reconstruction` made from
+// `dataset` (its cloud in AssembleCloud's order), `scene` its truth.
+std::vector<ObjectMeshScore> ScoreObjectMeshes(const sim::Scene& scene, const Dataset& dataset,
+                                               const Reconstruction& reconstruction,
+                                               const ObjectMeshScoreOptions& options = {});
+
+nlohmann::json ToJson(const std::vector<ObjectMeshScore>& scores);
+
+}  // namespace envrecon
