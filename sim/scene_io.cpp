@@ -1,6 +1,7 @@
 #include "sim/scene_io.h"
 #include "sim/texture.h"
 
+#include <algorithm>
 #include <yaml-cpp/yaml.h>
 
 #include <cmath>
@@ -300,7 +301,16 @@ MeshShape ParseObj(std::string_view text, const std::string& file) {
         idx.push_back(static_cast<int>(i - 1));
       }
       if (idx.size() < 3) cur.Fail("a face needs at least 3 vertices");
-      for (size_t k = 1; k + 1 < idx.size(); ++k) mesh.triangles.emplace_back(idx[0], idx[k], idx[k + 1]);
+      for (size_t k = 1; k + 1 < idx.size(); ++k) {
+        // A triangle of no area (a repeated vertex, three in a line) has no
+        // normal: the ray caster's and the scoring's surfaces need one.
+        const Eigen::Vector3d& a = mesh.vertices[idx[0]], &b = mesh.vertices[idx[k]], &c = mesh.vertices[idx[k + 1]];
+        const double scale = std::max({(b - a).squaredNorm(), (c - a).squaredNorm(), (c - b).squaredNorm()});
+        if (!((b - a).cross(c - a).squaredNorm() > 1e-18 * scale * scale) || !(scale > 0))
+          cur.Fail("face " + std::to_string(mesh.triangles.size() + 1) + " is degenerate (vertices " + std::to_string(idx[0] + 1) + ", " +
+                   std::to_string(idx[k] + 1) + ", " + std::to_string(idx[k + 1] + 1) + " coincide or lie on one line)");
+        mesh.triangles.emplace_back(idx[0], idx[k], idx[k + 1]);
+      }
     }
     // Other records (vt, vn, o, g, s, usemtl, mtllib) carry nothing the laser needs.
   }

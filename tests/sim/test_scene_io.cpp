@@ -90,6 +90,16 @@ TEST(SceneIo, ReadsObjMeshesAndRejectsBadIndicesByLine) {
     EXPECT_NE(std::string(e.what()).find("bad.obj:3:"), std::string::npos) << e.what();
   }
   EXPECT_THROW(ParseObj("v 0 0\n", "short.obj"), InputError);
+  // Degenerate triangles: a repeated vertex, three vertices on a line.
+  for (const char* text : {"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 2\n", "v 0 0 0\nv 1 0 0\nv 2 0 0\nf 1 2 3\n"}) {
+    try {
+      ParseObj(text, "flat.obj");
+      ADD_FAILURE() << text;
+    } catch (const InputError& e) {
+      EXPECT_NE(std::string(e.what()).find("flat.obj:4:"), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find("degenerate"), std::string::npos) << e.what();
+    }
+  }
 }
 
 TEST(SceneIo, CorridorPlanesAreStableAndCoplanarPiecesShareOne) {
