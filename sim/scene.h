@@ -54,6 +54,11 @@ struct MeshShape {
   double scale = 1.0;
   std::vector<Eigen::Vector3d> vertices;   // world frame, after the scene's transform
   std::vector<Eigen::Vector3i> triangles;
+  // Texture coordinates of each triangle's corners (3 per triangle: s
+  // across, t down the image; the OBJ's vt with its v flipped), or none.
+  // With them, the material's texture image is mapped by them, not by its
+  // world map.
+  std::vector<Eigen::Vector2d> corner_uv;
 };
 
 using Shape = std::variant<PolygonShape, BoxShape, CylinderShape, SphereShape, CapsuleShape, MeshShape>;

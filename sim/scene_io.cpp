@@ -278,6 +278,8 @@ void CheckPolygon(const std::vector<Eigen::Vector3d>& v, const std::string& file
 
 MeshShape ParseObj(std::string_view text, const std::string& file) {
   MeshShape mesh;
+  std::vector<Eigen::Vector2d> uvs;
+  bool all_uv = true;
   TextCursor cur(text, file);
   while (cur.NextLine()) {
     const std::string_view kind = cur.Word("record type");
@@ -286,11 +288,30 @@ MeshShape ParseObj(std::string_view text, const std::string& file) {
       for (int k = 0; k < 3; ++k) p[k] = cur.Double("vertex coordinate");
       while (!cur.AtEndOfLine()) cur.Double("vertex weight or colour");
       mesh.vertices.push_back(p);
+    } else if (kind == "vt") {
+      Eigen::Vector2d uv;
+      for (int k = 0; k < 2; ++k) uv[k] = cur.Double("texture coordinate");
+      while (!cur.AtEndOfLine()) cur.Double("texture coordinate w");
+      uvs.emplace_back(uv.x(), 1.0 - uv.y());  // OBJ's v runs up the image, our t down
     } else if (kind == "f") {
-      std::vector<int> idx;
+      std::vector<int> idx, tidx;
       while (!cur.AtEndOfLine()) {
         std::string_view w = cur.Word("face index");
-        w = w.substr(0, w.find('/'));  // "v/vt/vn" -> "v"
+        const size_t slash = w.find('/');
+        if (slash != std::string_view::npos) {  // "v/vt/vn", "v/vt", "v//vn"
+          std::string_view vt = w.substr(slash + 1);
+          vt = vt.substr(0, vt.find('/'));
+          if (!vt.empty()) {
+            long long j = 0;
+            auto rj = std::from_chars(vt.data(), vt.data() + vt.size(), j);
+            const long long nt = static_cast<long long>(uvs.size());
+            if (rj.ec != std::errc() || rj.ptr != vt.data() + vt.size() || j == 0) cur.Fail("expected a texture coordinate index, found '" + std::string(vt) + "'");
+            if (j < 0) j = nt + j + 1;
+            if (j < 1 || j > nt) cur.Fail("texture coordinate index " + std::to_string(j) + " refers to none of the " + std::to_string(nt) + " so far");
+            tidx.push_back(static_cast<int>(j - 1));
+          }
+        }
+        w = w.substr(0, slash);  // "v/vt/vn" -> "v"
         long long i = 0;
         auto res = std::from_chars(w.data(), w.data() + w.size(), i);
         if (res.ec != std::errc() || res.ptr != w.data() + w.size() || i == 0)
@@ -301,6 +322,9 @@ MeshShape ParseObj(std::string_view text, const std::string& file) {
         idx.push_back(static_cast<int>(i - 1));
       }
       if (idx.size() < 3) cur.Fail("a face needs at least 3 vertices");
+      if (!tidx.empty() && tidx.size() != idx.size()) cur.Fail("some of the face's corners have texture coordinates and some not");
+      // A mesh is mapped by its texture coordinates only if every face has them.
+      if (tidx.empty()) all_uv = false;
       for (size_t k = 1; k + 1 < idx.size(); ++k) {
         // A triangle of no area (a repeated vertex, three in a line) has no
         // normal: the ray caster's and the scoring's surfaces need one.
@@ -310,11 +334,13 @@ MeshShape ParseObj(std::string_view text, const std::string& file) {
           cur.Fail("face " + std::to_string(mesh.triangles.size() + 1) + " is degenerate (vertices " + std::to_string(idx[0] + 1) + ", " +
                    std::to_string(idx[k] + 1) + ", " + std::to_string(idx[k + 1] + 1) + " coincide or lie on one line)");
         mesh.triangles.emplace_back(idx[0], idx[k], idx[k + 1]);
+        if (all_uv) mesh.corner_uv.insert(mesh.corner_uv.end(), {uvs[tidx[0]], uvs[tidx[k]], uvs[tidx[k + 1]]});
       }
     }
-    // Other records (vt, vn, o, g, s, usemtl, mtllib) carry nothing the laser needs.
+    // Other records (vn, o, g, s, usemtl, mtllib) carry nothing the laser needs; the texture image is the material's.
   }
   if (mesh.triangles.empty()) throw InputError(file + ": OBJ file has no faces");
+  if (!all_uv) mesh.corner_uv.clear();
   return mesh;
 }
 

@@ -215,6 +215,16 @@ Webcam::Webcam(const Scene& scene, const PinholeCamera& camera, int supersample)
     if (s.planar) {
       for (const auto& t : TriangulatePolygon(s.polygon)) tv.insert(tv.end(), {s.polygon[t[0]], s.polygon[t[1]], s.polygon[t[2]]});
     } else if (auto* mesh = std::get_if<MeshShape>(&obj.shape)) {
+      if (scene.materials[obj.material].texture && mesh->corner_uv.size() == 3 * mesh->triangles.size() && !mesh->triangles.empty()) {
+        // Mapped by its own texture coordinates.
+        const int material = obj.material;
+        if (batch_of[material] < 0) batch_of[material] = static_cast<int>(m.batches.size()), m.batches.push_back({material, {}});
+        Batch& b = m.batches[batch_of[material]];
+        for (size_t t = 0; t < mesh->triangles.size(); ++t)
+          for (int c = 0; c < 3; ++c)
+            b.vertices.push_back({mesh->vertices[mesh->triangles[t][c]].cast<float>(), mesh->corner_uv[3 * t + c].cast<float>()});
+        continue;
+      }
       for (const auto& t : mesh->triangles) tv.insert(tv.end(), {mesh->vertices[t[0]], mesh->vertices[t[1]], mesh->vertices[t[2]]});
     } else {
       Tessellate(obj.shape, tv);

@@ -90,6 +90,17 @@ TEST(SceneIo, ReadsObjMeshesAndRejectsBadIndicesByLine) {
     EXPECT_NE(std::string(e.what()).find("bad.obj:3:"), std::string::npos) << e.what();
   }
   EXPECT_THROW(ParseObj("v 0 0\n", "short.obj"), InputError);
+  // Texture coordinates: each triangle's corners from the faces' vt
+  // indices, OBJ's v flipped to our t (down the image); where some faces
+  // have none, the mesh has none (the material's world map textures it).
+  const MeshShape uv = ParseObj("v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nf 1/1 2/2 3/3 4/4\n", "uv.obj");
+  ASSERT_EQ(uv.triangles.size(), 2u);
+  ASSERT_EQ(uv.corner_uv.size(), 6u);
+  EXPECT_TRUE(uv.corner_uv[0].isApprox(Eigen::Vector2d(0, 1)));
+  EXPECT_TRUE(uv.corner_uv[2].isApprox(Eigen::Vector2d(1, 0)));
+  EXPECT_TRUE(uv.corner_uv[5].isApprox(Eigen::Vector2d(0, 0)));
+  EXPECT_TRUE(ParseObj("v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nvt 0 0\nf 1/1 2/1 3/1\nf 1 3 4\n", "mixed.obj").corner_uv.empty());
+  EXPECT_THROW(ParseObj("v 0 0 0\nv 1 0 0\nv 1 1 0\nvt 0 0\nf 1/1 2/2 3/1\n", "vt_range.obj"), InputError);
   // Degenerate triangles: a repeated vertex, three vertices on a line.
   for (const char* text : {"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 2\n", "v 0 0 0\nv 1 0 0\nv 2 0 0\nf 1 2 3\n"}) {
     try {

@@ -3,6 +3,10 @@
 // ray, computed independently of OpenGL.
 #include <gtest/gtest.h>
 
+#include "recon/io/image_io.h"
+
+#include "tests/support/test_support.h"
+
 #include <algorithm>
 #include <cmath>
 #include <numbers>
@@ -120,6 +124,44 @@ TEST(Webcam, RenderedPixelsAreTheAlbedoAlongTheirDistortedRays) {
   straight.k1 = straight.k2 = 0;
   const std::vector<double> wrong = Errors(scene, img, straight, 0.8);
   EXPECT_GT(std::accumulate(wrong.begin(), wrong.end(), 0.0) / wrong.size(), 3 * mean);
+}
+
+// A mesh with its own texture coordinates shows its texture image by them,
+// not by the material's world map: a quad whose corners take the image
+// mirrored left to right shows its left half's colour on the right.
+TEST(Webcam, AMeshIsTexturedByItsCornersTextureCoordinates) {
+  test::TempDir tmp;
+  Image8 img(8, 8, 3);
+  for (int y = 0; y < 8; ++y)
+    for (int x = 0; x < 8; ++x) {
+      img.at(x, y, 0) = x < 4 ? 200 : 20;  // left half red, right half blue
+      img.at(x, y, 2) = x < 4 ? 20 : 200;
+    }
+  WriteImage(tmp / "uv.png", img);
+  sim::Scene scene;
+  sim::Material m;
+  m.name = "uv", m.color = Eigen::Vector3d::Ones();
+  sim::TextureMap t;
+  t.image = (tmp / "uv.png").string();
+  m.texture = t;
+  scene.materials.push_back(m);
+  sim::MeshShape q;  // the wall x = 2, y in [-1, 1], z in [-1, 1]; seen from the origin, +y is image left
+  q.vertices = {{2, 1, 1}, {2, -1, 1}, {2, -1, -1}, {2, 1, -1}};
+  q.triangles = {{0, 1, 2}, {0, 2, 3}};
+  // Mirrored: the image's left (s = 0) on the wall's right (y = -1).
+  const Eigen::Vector2d tl(1, 0), tr(0, 0), br(0, 1), bl(1, 1);
+  q.corner_uv = {tl, tr, br, tl, br, bl};
+  scene.objects.push_back({"quad", 0, q, 0});
+  PinholeCamera cam;
+  cam.width = 64, cam.height = 64, cam.fx = cam.fy = 32, cam.cx = cam.cy = 31.5;
+  const sim::Webcam webcam(scene, cam, 1);
+  Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
+  pose.linear() << 0, 0, 1, -1, 0, 0, 0, -1, 0;  // optical z along +x, image x along -y, image y along -z
+  const ImageF out = webcam.Render(pose);
+  EXPECT_NEAR(out.at(24, 32, 0), 20 / 255.0, 2 / 255.0);   // image left (+y; the wall spans columns 16-47): the image's right half, blue
+  EXPECT_NEAR(out.at(24, 32, 2), 200 / 255.0, 2 / 255.0);
+  EXPECT_NEAR(out.at(40, 32, 0), 200 / 255.0, 2 / 255.0);  // image right: red
+  EXPECT_NEAR(out.at(40, 32, 2), 20 / 255.0, 2 / 255.0);
 }
 
 TEST(Webcam, ExposeAddsSeededNoiseOfTheGivenSigmaAndQuantises) {
