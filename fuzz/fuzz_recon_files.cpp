@@ -1,5 +1,5 @@
 // libFuzzer: the readers of the reconstruction's output folder (planes.json,
-// stats.json, views.json, registration.json; recon/io/recon_files.h), each
+// stats.json, views.json, registration.json, object_meshes.json; recon/io/recon_files.h), each
 // given every input: bad input is an InputError, never a crash or a hang.
 #include <cstddef>
 #include <cstdint>
@@ -24,6 +24,10 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   }
   try {
     envrecon::ParseRegistrationJson(text, "registration.json");
+  } catch (const envrecon::InputError&) {
+  }
+  try {
+    envrecon::ParseObjectMeshesJson(text, "object_meshes.json");
   } catch (const envrecon::InputError&) {
   }
   return 0;

@@ -34,7 +34,10 @@ struct ObjectMeshOptions {
   double max_edge_m = 0.04;          // an edge is a gap when longer than this ...
   double max_edge_per_range = 0.025; // ... and than this fraction of its nearer end's range
   double max_depth_step = 0.08;      // ... or when its ends' ranges differ by this fraction of the nearer
-  double max_incidence_rad = 1.48;   // a triangle seen more obliquely than this (85 deg) is left out
+  // A triangle seen more obliquely than this is left out (90 deg: only
+  // degenerate ones; range noise tilts the small triangles between
+  // neighbouring scan lines at random, so a tighter cut makes holes).
+  double max_incidence_rad = 1.5707963267948966;
   void Check() const;                // throws OptionError
 };
 

@@ -25,9 +25,11 @@ constexpr double kDegPerRad = 180.0 / std::numbers::pi;
 constexpr const char* kRunFile = "run.json";
 constexpr const char* kPlanesFormat = "envrecon-recon-planes";
 constexpr const char* kViewsFormat = "envrecon-recon-views";
+constexpr const char* kObjectMeshesFormat = "envrecon-recon-object-meshes";
 constexpr const char* kRegistrationFormat = "envrecon-registration";
 
 json Point(const Eigen::Vector3d& p) { return {p.x(), p.y(), p.z()}; }
+void CheckFormat(const JsonIn& in, const char* format);
 
 json Ring(const std::vector<Eigen::Vector3d>& ring) {
   json pts = json::array();
@@ -59,6 +61,54 @@ void WriteModel(const Reconstruction& r, const fs::path& dir) {
 
 }  // namespace
 
+nlohmann::json ObjectMeshesJson(const std::vector<ModelObject>& objects) {
+  json parts = json::array();
+  for (const ModelObject& o : objects) {
+    json v = json::array(), t = json::array(), st = json::array();
+    for (const auto& x : o.vertices)
+      for (int k = 0; k < 3; ++k) v.push_back(std::round(x[k] * 1e5) / 1e5);
+    for (const auto& x : o.triangles)
+      for (int k = 0; k < 3; ++k) t.push_back(x[k]);
+    for (const auto& x : o.corner_st)
+      for (int k = 0; k < 2; ++k) st.push_back(std::round(x[k] * 1e6) / 1e6);
+    parts.push_back({{"name", o.name}, {"texture", o.url}, {"vertices", v}, {"triangles", t}, {"corner_st", st}});
+  }
+  return {{"format", kObjectMeshesFormat}, {"version", 1}, {"parts", parts}};
+}
+
+std::vector<ModelObject> ParseObjectMeshesJson(const std::string& text, const std::string& file) {
+  const json doc = ParseJson(text, file);
+  const JsonIn in(doc, file);
+  CheckFormat(in, kObjectMeshesFormat);
+  std::vector<ModelObject> out;
+  const JsonIn parts = in["parts"];
+  for (size_t i = 0; i < parts.Size(); ++i) {
+    const JsonIn p = parts.At(i);
+    ModelObject o;
+    o.name = p["name"].Str();
+    if (o.name.empty() || o.name.size() > 200 ||
+        !std::all_of(o.name.begin(), o.name.end(), [](char c) { return std::isalnum(static_cast<unsigned char>(c)) || c == '_'; }))
+      p["name"].Fail("expected a name of letters, digits and _");
+    o.url = p["texture"].Str();
+    if (!o.url.empty() && (o.url.front() == '/' || o.url.find("..") != std::string::npos || o.url.find('"') != std::string::npos))
+      p["texture"].Fail("expected a file inside the folder");
+    const JsonIn v = p["vertices"], t = p["triangles"], st = p["corner_st"];
+    if (v.Size() % 3) v.Fail("expected x, y, z for each vertex (a multiple of 3 numbers)");
+    if (t.Size() % 3) t.Fail("expected three vertex indices for each triangle");
+    for (size_t k = 0; k < v.Size(); k += 3) o.vertices.emplace_back(v.At(k).Num(), v.At(k + 1).Num(), v.At(k + 2).Num());
+    const long long nv = static_cast<long long>(o.vertices.size());
+    for (size_t k = 0; k < t.Size(); k += 3)
+      o.triangles.emplace_back(static_cast<int>(t.At(k).Int(0, nv - 1)), static_cast<int>(t.At(k + 1).Int(0, nv - 1)),
+                               static_cast<int>(t.At(k + 2).Int(0, nv - 1)));
+    if (st.Size() != 0 && st.Size() != 6 * o.triangles.size())
+      st.Fail("expected s, t for each triangle's three corners (" + std::to_string(6 * o.triangles.size()) + " numbers) or none");
+    for (size_t k = 0; k < st.Size(); k += 2) o.corner_st.emplace_back(st.At(k).Num(), st.At(k + 1).Num());
+    if (!o.corner_st.empty() && o.url.empty()) p["texture"].Fail("texture coordinates without a texture file");
+    out.push_back(std::move(o));
+  }
+  return out;
+}
+
 std::string SphereTextureFile(const Reconstruction& r, size_t k) {
   std::string name = r.spheres.at(k).station;
   for (char& c : name)
@@ -71,16 +121,35 @@ std::vector<ModelObject> ObjectModels(const Reconstruction& r) {
   for (size_t k = 0; k < r.object_meshes.size(); ++k) {
     const ObjectMesh& mesh = r.object_meshes[k];
     if (mesh.triangles.empty()) continue;
-    // One part per station the triangles came from: its mosaic is its texture.
+    // One part per station the triangles came from, its mosaic its
+    // texture; the triangles with a corner off that mosaic (a part no
+    // photograph took) in a part of their own, untextured.
     for (int grid : mesh.stations) {
-      ModelObject o;
-      o.name = "object" + std::to_string(k) + (mesh.stations.size() > 1 ? "_station" + std::to_string(grid) : "");
       const SphereMosaic* sphere = nullptr;
+      std::string url;
       for (size_t s = 0; s < r.spheres.size(); ++s)
-        if (r.sphere_station[s] == grid) sphere = &r.spheres[s], o.url = SphereTextureFile(r, s);
-      std::unordered_map<int32_t, int> local;
+        if (r.sphere_station[s] == grid) sphere = &r.spheres[s], url = SphereTextureFile(r, s);
+      const std::string base = "object" + std::to_string(k) + (mesh.stations.size() > 1 ? "_station" + std::to_string(grid) : "");
+      ModelObject textured, plain;
+      textured.name = base, textured.url = url;
+      plain.name = sphere ? base + "_untextured" : base;
+      std::unordered_map<int32_t, int> local_t, local_p;
       for (size_t t = 0; t < mesh.triangles.size(); ++t) {
         if (mesh.triangle_station[t] != grid) continue;
+        std::array<Eigen::Vector2d, 3> st;
+        bool inside = sphere != nullptr;
+        if (sphere) {
+          for (int c = 0; c < 3; ++c) st[c] = sphere->St(r.cloud.points[mesh.vertices[mesh.triangles[t][c]]]);
+          // Across the seam of a mosaic that closes the circle: the corners on one side.
+          const double lo = std::min({st[0].x(), st[1].x(), st[2].x()}), hi = std::max({st[0].x(), st[1].x(), st[2].x()});
+          if (sphere->FullCircle() && hi - lo > 0.5)
+            for (auto& c : st)
+              if (c.x() < 0.5) c.x() += 1.0;
+          for (const auto& c : st)
+            inside = inside && c.y() >= 0 && c.y() <= 1 && (sphere->FullCircle() || (c.x() >= 0 && c.x() <= 1));
+        }
+        ModelObject& o = inside ? textured : plain;
+        auto& local = inside ? local_t : local_p;
         Eigen::Vector3i tri;
         for (int c = 0; c < 3; ++c) {
           const int32_t point = mesh.vertices[mesh.triangles[t][c]];
@@ -89,17 +158,11 @@ std::vector<ModelObject> ObjectModels(const Reconstruction& r) {
           tri[c] = it->second;
         }
         o.triangles.push_back(tri);
-        if (!sphere) continue;
-        std::array<Eigen::Vector2d, 3> st;
-        for (int c = 0; c < 3; ++c) st[c] = sphere->St(o.vertices[tri[c]]);
-        // Across the seam of a mosaic that closes the circle: the corners on one side.
-        const double lo = std::min({st[0].x(), st[1].x(), st[2].x()}), hi = std::max({st[0].x(), st[1].x(), st[2].x()});
-        if (sphere->FullCircle() && hi - lo > 0.5)
-          for (auto& c : st)
-            if (c.x() < 0.5) c.x() += 1.0;
-        for (const auto& c : st) o.corner_st.push_back(c);
+        if (inside)
+          for (const auto& c : st) o.corner_st.push_back(c);
       }
-      out.push_back(std::move(o));
+      if (!textured.triangles.empty()) out.push_back(std::move(textured));
+      if (!plain.triangles.empty()) out.push_back(std::move(plain));
     }
   }
   return out;
@@ -292,7 +355,8 @@ void PrepareOutputDir(const fs::path& dir) {
       // Everything an earlier envrecon command wrote here, so nothing stale stays beside new results.
       for (const char* part : {"scans", "images", "ground_truth", "manifest.json", kRunFile, "report.md", "report",
                                "metrics.json", "recon", "labels.ply", "planes.json", "model.wrl", "model.obj", "model.mtl",
-                               "model.glb", "textures", "stats.json", "registration.json", "views.json", "objects.json"})
+                               "model.glb", "textures", "stats.json", "registration.json", "views.json", "objects.json",
+                               "object_meshes.json"})
         fs::remove_all(dir / part);
   }
   fs::create_directories(dir);
@@ -306,6 +370,7 @@ double WriteReconstruction(const Reconstruction& r, const fs::path& dir) {
   WriteModel(r, dir);
   WriteFileAtomic(dir / "planes.json", PlanesJson(r).dump(1) + "\n");
   WriteFileAtomic(dir / "objects.json", ObjectsJson(r).dump(1) + "\n");
+  WriteFileAtomic(dir / "object_meshes.json", ObjectMeshesJson(ObjectModels(r)).dump() + "\n");
   const double write_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
   if (r.view_refine) WriteFileAtomic(dir / "views.json", ViewsJson(r).dump(1) + "\n");
   if (!r.stations.empty()) WriteFileAtomic(dir / "registration.json", RegistrationJson(r).dump(2) + "\n");
@@ -478,6 +543,8 @@ ReconFolder ReadReconstruction(const fs::path& dir) {
   if (fs::exists(dir / "views.json")) f.views = ParseViewsJson(ReadWholeFile(dir / "views.json"), (dir / "views.json").string());
   if (fs::exists(dir / "registration.json"))
     f.stations = ParseRegistrationJson(ReadWholeFile(dir / "registration.json"), (dir / "registration.json").string());
+  if (fs::exists(dir / "object_meshes.json"))
+    f.objects = ParseObjectMeshesJson(ReadWholeFile(dir / "object_meshes.json"), (dir / "object_meshes.json").string());
   return f;
 }
 

@@ -2,7 +2,8 @@
 //
 //   labels.ply          every point with its plane (-1 discarded), binary PLY
 //   planes.json         planes (Hessian normal form), their region polygons, textures
-//   objects.json        the free-form objects: returns, centroid, bounds (recon/geometry/objects.h)
+//   objects.json        the free-form objects: returns, centroid, bounds, mesh counts; the spherical mosaics
+//   object_meshes.json  the objects' meshes with their texture coordinates (as in the models)
 //   stats.json          the paper's Table I and the time of each step
 //   model.wrl           VRML 2.0 (the paper's), model.obj + model.mtl, model.glb
 //   textures/plane_K.png  each textured plane's texture (RGBA, alpha the mask)
@@ -48,6 +49,10 @@ double WriteReconstruction(const Reconstruction& r, const std::filesystem::path&
 // The free-form objects' meshes for the models: one part per object and
 // station, textured by that station's spherical mosaic where it has one.
 std::vector<ModelObject> ObjectModels(const Reconstruction& r);
+// object_meshes.json: those meshes, each part's vertices, triangles, the
+// corners' texture coordinates and its mosaic's file (flat arrays).
+nlohmann::json ObjectMeshesJson(const std::vector<ModelObject>& objects);
+std::vector<ModelObject> ParseObjectMeshesJson(const std::string& text, const std::string& file);
 // The file of r.spheres[k] in the folder (textures/sphere_S_NAME.png).
 std::string SphereTextureFile(const Reconstruction& r, size_t k);
 
@@ -108,6 +113,7 @@ struct ReconFolder {
   StatsRecord stats;
   std::optional<ViewsRecord> views;     // views.json, where written
   std::vector<StationPose> stations;    // registration.json, where written (empty otherwise)
+  std::vector<ModelObject> objects;     // object_meshes.json, where written: the free-form objects' meshes
   std::vector<Plane> Planes() const;
 };
 

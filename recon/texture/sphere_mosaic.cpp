@@ -81,6 +81,24 @@ Eigen::Vector2d SphereMosaic::St(const Eigen::Vector3d& x) const {
   return {g.x() / rgb.width, g.y() / rgb.height};
 }
 
+bool SphereMosaic::Sample(const Eigen::Vector3d& d, Eigen::Vector3f& out) const {
+  const Eigen::Vector2d a = SphereAngles(world_from_sphere.linear().transpose() * d);
+  const double gx = Wrap2Pi(theta_max - a.x()) / dtheta - 0.5, gy = (phi_max - a.y()) / dphi - 0.5;  // pixel centres at integers
+  const int x0 = static_cast<int>(std::floor(gx)), y0 = static_cast<int>(std::floor(gy));
+  const bool full = FullCircle();
+  if (y0 < 0 || y0 + 1 >= rgb.height || (!full && (x0 < 0 || x0 + 1 >= rgb.width))) return false;
+  const auto col = [&](int x) { return full ? (x % rgb.width + rgb.width) % rgb.width : x; };
+  const int xa = col(x0), xb = col(x0 + 1);
+  if (!mask.at(xa, y0) || !mask.at(xb, y0) || !mask.at(xa, y0 + 1) || !mask.at(xb, y0 + 1)) return false;
+  const float ax = static_cast<float>(gx - x0), ay = static_cast<float>(gy - y0);
+  for (int c = 0; c < 3; ++c) {
+    const float top = rgb.at(xa, y0, c) + ax * (rgb.at(xb, y0, c) - rgb.at(xa, y0, c));
+    const float bottom = rgb.at(xa, y0 + 1, c) + ax * (rgb.at(xb, y0 + 1, c) - rgb.at(xa, y0 + 1, c));
+    out[c] = top + ay * (bottom - top);
+  }
+  return true;
+}
+
 Image8 SphereMosaic::Rgba() const {
   Image8 out(rgb.width, rgb.height, 4);
   for (int y = 0; y < rgb.height; ++y)

@@ -74,6 +74,9 @@ struct SphereMosaic {
   Eigen::Vector2d St(const Eigen::Vector3d& world_point) const;
   bool FullCircle() const { return rgb.width * dtheta > 2 * 3.14159265358979 - 1e-9; }
   Image8 Rgba() const;                // the mosaic with its mask as alpha
+  // The mosaic's colour in a world direction (bilinear; across the seam
+  // where it closes the circle); false where a photograph did not see it.
+  bool Sample(const Eigen::Vector3d& world_direction, Eigen::Vector3f& out) const;
 };
 
 // (theta, phi) of a direction in the sphere's frame (x forward, y left, z up).

@@ -152,6 +152,42 @@ TEST(ReconFiles, MalformedFilesAreRefusedNamingTheFileAndTheField) {
       "stations[0].covariance_rotation_translation");
 }
 
+// object_meshes.json: the objects' parts read back as written; malformed
+// ones refused naming the field.
+TEST(ReconFiles, ObjectMeshesReadBackAndMalformedOnesAreRefused) {
+  ModelObject o;
+  o.name = "object0", o.url = "textures/sphere_0_s0.png";
+  o.vertices = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0.5}};
+  o.triangles = {{0, 1, 2}};
+  o.corner_st = {{0.1, 0.2}, {0.3, 0.2}, {1.05, 0.4}};
+  const std::string text = ObjectMeshesJson({o}).dump();
+  const std::vector<ModelObject> back = ParseObjectMeshesJson(text, "m.json");
+  ASSERT_EQ(back.size(), 1u);
+  EXPECT_EQ(back[0].name, "object0");
+  EXPECT_EQ(back[0].url, o.url);
+  ASSERT_EQ(back[0].vertices.size(), 3u);
+  EXPECT_LT((back[0].vertices[2] - o.vertices[2]).norm(), 1e-9);
+  EXPECT_EQ(back[0].triangles[0], o.triangles[0]);
+  ASSERT_EQ(back[0].corner_st.size(), 3u);
+  EXPECT_NEAR(back[0].corner_st[2].x(), 1.05, 1e-9);
+  auto doc = [](const std::string& part) {
+    return R"({"format": "envrecon-recon-object-meshes", "version": 1, "parts": [)" + part + "]}";
+  };
+  const std::string v = R"("vertices": [0,0,0, 1,0,0, 0,1,0])";
+  test::ExpectInputError([&] { ParseObjectMeshesJson(doc(R"({"name": "a", "texture": "", )" + v + R"(, "triangles": [0,1,3], "corner_st": []})"), "m.json"); },
+                         "parts[0].triangles[2]");
+  test::ExpectInputError([&] { ParseObjectMeshesJson(doc(R"({"name": "a", "texture": "", )" + v + R"(, "triangles": [0,1], "corner_st": []})"), "m.json"); },
+                         "parts[0].triangles");
+  test::ExpectInputError([&] { ParseObjectMeshesJson(doc(R"({"name": "a", "texture": "t.png", )" + v + R"(, "triangles": [0,1,2], "corner_st": [0,0]})"), "m.json"); },
+                         "parts[0].corner_st");
+  test::ExpectInputError([&] { ParseObjectMeshesJson(doc(R"({"name": "a", "texture": "../x.png", )" + v + R"(, "triangles": [0,1,2], "corner_st": []})"), "m.json"); },
+                         "parts[0].texture");
+  test::ExpectInputError([&] { ParseObjectMeshesJson(doc(R"({"name": "a b", "texture": "", )" + v + R"(, "triangles": [0,1,2], "corner_st": []})"), "m.json"); },
+                         "parts[0].name");
+  test::ExpectInputError([&] { ParseObjectMeshesJson(doc(R"({"name": "a", "texture": "", "vertices": [0,0], "triangles": [], "corner_st": []})"), "m.json"); },
+                         "parts[0].vertices");
+}
+
 TEST(ReconFiles, AFolderWithALabelNoPlaneHasIsRefused) {
   const Reconstruction r = CornerReconstruction();
   ASSERT_TRUE(r.success) << r.message;
