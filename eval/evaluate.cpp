@@ -3,8 +3,10 @@
 #include <algorithm>
 #include <cmath>
 #include <numbers>
+#include <set>
 
 #include "recon/base/error.h"
+#include "recon/base/json_io.h"
 #include "recon/data/dataset.h"
 #include "recon/io/image_io.h"
 #include "recon/io/recon_files.h"
@@ -155,6 +157,42 @@ Evaluation Evaluate(const Dataset& ds, const ReconFolder& folder, const std::vec
     e.mosaic_8_parameter = ScoreMosaics(ds, images, o.mosaic_start_error_px, o.seed, 0, false);
   }
   if (!textures.empty()) e.texture = ScoreTextures(*scene, *ds.truth, e.planes, textures);
+  // The spherical mosaics' settings, as the reconstruction wrote them, through the round trip.
+  const std::filesystem::path objects_file = folder.dir / "objects.json";
+  if (ds.rig.camera && images && !folder.dir.empty() && std::filesystem::exists(objects_file)) {
+    const json oj = ReadJsonFile(objects_file);
+    const JsonIn in(oj, objects_file.string());
+    if (in.Has("spheres") && in["spheres"].Size() > 0) {
+      const JsonIn s0 = in["spheres"].At(0);
+      SphereMosaicOptions so;
+      so.radius_px = s0["radius_px"].Num();
+      so.theta_step = s0["dtheta_rad"].Num() * so.radius_px, so.phi_step = s0["dphi_rad"].Num() * so.radius_px;
+      const std::string station = s0["station"].Str();
+      // The station's photographs, posed as the texturing used them (views.json) or as the dataset gives them.
+      std::vector<std::pair<std::string, Eigen::Isometry3d>> shots_of;
+      for (const Station& st : ds.stations)
+        if (st.name == station)
+          for (const CameraShot& c : st.shots) {
+            Eigen::Isometry3d pose = WorldFromCamera(ds.rig, st, c);
+            if (folder.views)
+              for (const ViewPose& vp : folder.views->views)
+                if (vp.file == c.file) pose = vp.used;
+            shots_of.emplace_back(c.file, pose);
+          }
+      SphereRoundTrip sum;
+      int n = 0;
+      for (size_t k = 0; k < shots_of.size(); k += std::max<size_t>(1, shots_of.size() / 4)) {
+        const Image8 img = images(shots_of[k].first);
+        const SphereRoundTrip t = SphereResampling({&img, ds.rig.camera->camera, shots_of[k].second, shots_of[k].first}, so);
+        sum.radius_px = t.radius_px, sum.radius_over_image = t.radius_over_image, sum.theta_step = t.theta_step, sum.phi_step = t.phi_step;
+        sum.pixels += t.pixels, sum.rms += t.rms, sum.psnr_db += t.psnr_db, ++n;
+      }
+      if (n) {
+        sum.rms /= n, sum.psnr_db /= n;
+        e.sphere = sum;
+      }
+    }
+  }
   return e;
 }
 
@@ -239,6 +277,10 @@ json ToJson(const Evaluation& e) {
   if (e.mosaic) m["mosaic"] = ToJson(*e.mosaic, true);
   if (e.mosaic_8_parameter) m["mosaic_8_parameter"] = ToJson(*e.mosaic_8_parameter, false);
   if (e.texture) m["texture"] = ToJson(*e.texture);
+  if (e.sphere)
+    m["sphere"] = {{"radius_px", e.sphere->radius_px}, {"radius_over_image", e.sphere->radius_over_image},
+                   {"theta_step", e.sphere->theta_step}, {"phi_step", e.sphere->phi_step},
+                   {"round_trip_psnr_db", e.sphere->psnr_db}, {"round_trip_rms", e.sphere->rms}, {"round_trip_pixels", e.sphere->pixels}};
   return m;
 }
 

@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "eval/mosaic_metrics.h"
+#include "eval/object_metrics.h"
 #include "eval/segmentation_metrics.h"
 #include "eval/texture_metrics.h"
 #include "recon/data/dataset.h"
@@ -101,6 +102,10 @@ struct Evaluation {
   std::optional<ViewOrientationScore> view_orientations;
   std::optional<MosaicScore> mosaic, mosaic_8_parameter;  // the camera-turn and the paper's 8-parameter model
   std::optional<TextureScore> texture;
+  // The spherical mosaics' round trip (Fig. 18; eval/object_metrics.h) at
+  // the folder's R and steps (objects.json), over up to four photographs of
+  // the first mosaic's station; the mean PSNR.
+  std::optional<SphereRoundTrip> sphere;
 };
 
 // `folder` read back from the reconstruction's output; `textures` its

@@ -367,6 +367,81 @@ ViewAgreement Agreement(const ImageF& model, double gain, const ImageF& truth) {
   return a;
 }
 
+// Agreement over a mask of pixels (the object's, in the truth): PSNR of the
+// mean squared error and SSIM averaged over them; `covered_only` leaves out
+// the pixels the model has no texture at (black), for the texture's own score.
+ViewAgreement MaskedAgreement(const ImageF& model, double gain, const ImageF& truth, const cv::Mat& object, bool covered_only) {
+  ViewAgreement a;
+  cv::Mat m(model.height, model.width, CV_32FC3), t(model.height, model.width, CV_32FC3), mask(model.height, model.width, CV_8U);
+  cv::Mat covered(model.height, model.width, CV_8U), inner = object.clone();
+  for (int y = 0; y < model.height; ++y)
+    for (int x = 0; x < model.width; ++x)
+      covered.at<uint8_t>(y, x) = model.at(x, y, 0) + model.at(x, y, 1) + model.at(x, y, 2) > 1e-5f ? 255 : 0;
+  if (covered_only) {
+    // The texture's own score: the object's interior (2 pixels in from its
+    // true outline) where the model's texture covers a whole neighbourhood
+    // (1 pixel in from its own), so the outlines, which the F-score scores,
+    // do not count twice.
+    cv::erode(object, inner, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(5, 5)));
+    cv::erode(covered, covered, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(3, 3)));
+  }
+  long long in_object = 0, used = 0;
+  for (int y = 0; y < model.height; ++y)
+    for (int x = 0; x < model.width; ++x) {
+      const bool obj = inner.at<uint8_t>(y, x) != 0;
+      const bool ok = obj && (covered.at<uint8_t>(y, x) || !covered_only);
+      mask.at<uint8_t>(y, x) = ok ? 255 : 0;
+      in_object += obj, used += ok;
+      for (int k = 0; k < 3; ++k) {
+        const float tv = std::clamp(truth.at(x, y, k), 0.0f, 1.0f);
+        t.at<cv::Vec3f>(y, x)[k] = 255.0f * tv;
+        m.at<cv::Vec3f>(y, x)[k] = ok ? 255.0f * std::clamp(static_cast<float>(gain) * model.at(x, y, k), 0.0f, 1.0f) : 255.0f * tv;
+      }
+    }
+  a.coverage = in_object ? double(used) / double(in_object) : 0.0;
+  if (used == 0) return a;
+  long long n = 0;
+  const double mse = Mse(m, t, mask, &n) / (255.0 * 255.0);
+  a.psnr_db = mse > 0 ? 10 * std::log10(1.0 / mse) : 99.0;
+  cv::Mat map;
+  cv::quality::QualitySSIM::compute(t, m, map);
+  std::vector<cv::Mat> ch;
+  cv::split(map, ch);
+  a.ssim = cv::mean((ch[0] + ch[1] + ch[2]) / 3.0, mask)[0];
+  return a;
+}
+
+// The truth with one object white and everything else black, untextured:
+// its render is the object's mask.
+sim::Scene ObjectMaskScene(const sim::Scene& truth, size_t object) {
+  sim::Scene s = truth;
+  for (sim::Material& m : s.materials) m.color = Eigen::Vector3d::Zero(), m.texture.reset();
+  sim::Material white;
+  white.name = "mask_white", white.color = Eigen::Vector3d::Ones();
+  s.materials.push_back(white);
+  s.objects[object].material = static_cast<int>(s.materials.size()) - 1;
+  return s;
+}
+
+cv::Mat MaskOf(const ImageF& img) {
+  cv::Mat m(img.height, img.width, CV_8U);
+  for (int y = 0; y < img.height; ++y)
+    for (int x = 0; x < img.width; ++x) m.at<uint8_t>(y, x) = img.at(x, y, 0) > 0.5f ? 255 : 0;
+  return m;
+}
+
+// A point inside a free-form shape, and its size.
+std::pair<Eigen::Vector3d, double> ShapeCentre(const sim::Shape& shape) {
+  if (const auto* s = std::get_if<sim::SphereShape>(&shape)) return {s->center, 2 * s->radius};
+  if (const auto* c = std::get_if<sim::CylinderShape>(&shape)) return {c->base + 0.5 * c->height * c->axis.normalized(), std::max(c->height, 2 * c->radius)};
+  if (const auto* k = std::get_if<sim::CapsuleShape>(&shape)) return {0.5 * (k->p0 + k->p1), (k->p1 - k->p0).norm() + 2 * k->radius};
+  Eigen::AlignedBox3d box;
+  if (const auto* m = std::get_if<sim::MeshShape>(&shape))
+    for (const auto& v : m->vertices) box.extend(v);
+  if (box.isEmpty()) return {Eigen::Vector3d::Zero(), 0.0};
+  return {box.center(), box.sizes().maxCoeff()};
+}
+
 // PSNR and SSIM against the view angle, two panels.
 cv::Mat Fig17Plot(const std::vector<ViewAgreement>& sweep, const std::vector<ViewAgreement>& stations) {
   const int W = 860, H = 340, L = 60, R = 20, T = 40, B = 50, gap = 60;
@@ -431,7 +506,7 @@ class Renderers {
 
 }  // namespace
 
-sim::Scene ModelScene(const ReconFolder& recon, const Eigen::Vector3d& untextured) {
+sim::Scene ModelScene(const ReconFolder& recon, const Eigen::Vector3d& untextured, bool with_objects) {
   sim::Scene s;
   s.name = "model";
   sim::Material grey;
@@ -463,8 +538,160 @@ sim::Scene ModelScene(const ReconFolder& recon, const Eigen::Vector3d& untexture
       s.objects.push_back(std::move(o));
     }
   }
+  if (!with_objects) return s;
+  for (const ModelObject& mo : recon.objects) {
+    if (mo.triangles.empty()) continue;
+    int material = 0;
+    sim::MeshShape mesh;
+    mesh.vertices = mo.vertices, mesh.triangles = mo.triangles;
+    if (!mo.corner_st.empty() && !mo.url.empty()) {
+      sim::Material m;
+      m.name = mo.name, m.color = Eigen::Vector3d::Ones();
+      sim::TextureMap t;
+      t.image = fs::absolute(recon.dir / mo.url).string();
+      m.texture = t;
+      material = static_cast<int>(s.materials.size());
+      s.materials.push_back(m);
+      mesh.corner_uv = mo.corner_st;
+    }
+    sim::Object o;
+    o.name = mo.name, o.material = material, o.shape = std::move(mesh);
+    s.objects.push_back(std::move(o));
+  }
   return s;
 }
+
+namespace {
+
+ObjectView ScoreObjectView(const sim::Webcam& model, const sim::Webcam& planes_only, const sim::Webcam& truth, const sim::Webcam& mask,
+                           const Eigen::Isometry3d& pose, double gain, ImageF* model_img = nullptr, ImageF* planes_img = nullptr,
+                           ImageF* truth_img = nullptr) {
+  ObjectView v;
+  const cv::Mat obj = MaskOf(mask.Render(pose));
+  v.pixels = cv::countNonZero(obj);
+  const bool pictures = model_img || planes_img || truth_img;
+  if (v.pixels == 0 && !pictures) return v;
+  const ImageF mi = model.Render(pose), pi = planes_only.Render(pose), ti = truth.Render(pose);
+  if (model_img) *model_img = mi;
+  if (planes_img) *planes_img = pi;
+  if (truth_img) *truth_img = ti;
+  if (v.pixels == 0) return v;
+  const ViewAgreement tex = MaskedAgreement(mi, gain, ti, obj, true), all = MaskedAgreement(mi, gain, ti, obj, false),
+                      flat = MaskedAgreement(pi, gain, ti, obj, false);
+  v.coverage = tex.coverage, v.psnr_db = tex.psnr_db, v.ssim = tex.ssim;
+  v.psnr_all_db = all.psnr_db, v.ssim_all = all.ssim;
+  v.planes_only_psnr_db = flat.psnr_db, v.planes_only_ssim = flat.ssim;
+  return v;
+}
+
+void ObjectFigures(const FigureInputs& in, const sim::Scene& model, const sim::Scene& planes_only, double gain, Renderers& gl,
+                   const fs::path& dir, const std::string& prefix, ReportFigures& out) {
+  const Dataset& ds = *in.dataset;
+  const sim::Scene& truth = *in.truth;
+  if (!ds.rig.camera) return;
+  const PinholeCamera& cam = ds.rig.camera->camera;
+  const sim::Webcam& mw = gl.Get(model, cam, 1);
+  const sim::Webcam& pw = gl.Get(planes_only, cam, 1);
+  const sim::Webcam& tw = gl.Get(truth, cam, 1);
+  size_t largest = truth.objects.size();
+  long long largest_pixels = 0;
+  std::vector<cv::Mat> crops;
+  Eigen::Vector3d eyes = Eigen::Vector3d::Zero();
+  int n_eyes = 0;
+  for (size_t k = 0; k < truth.objects.size(); ++k) {
+    const sim::Shape& shape = truth.objects[k].shape;
+    if (std::holds_alternative<sim::PolygonShape>(shape) || std::holds_alternative<sim::BoxShape>(shape)) continue;
+    const auto [centre, size] = ShapeCentre(shape);
+    const sim::Scene mask_scene = ObjectMaskScene(truth, k);
+    const sim::Webcam mask(mask_scene, cam, 1);
+    for (const Station& st : ds.stations) {
+      // The station's photograph whose optical axis points nearest the object.
+      double best = -2;
+      Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
+      for (const CameraShot& shot : st.shots) {
+        const Eigen::Isometry3d p = WorldFromCamera(ds.rig, st, shot);
+        const double c = p.linear().col(2).dot((centre - p.translation()).normalized());
+        if (c > best) best = c, pose = p;
+      }
+      if (best < 0.5) continue;
+      ImageF mi, ti;
+      ObjectView v = ScoreObjectView(mw, pw, tw, mask, pose, gain, &mi, nullptr, &ti);
+      if (v.pixels < 100) continue;  // too small to score
+      if (crops.size() < 6) {  // the object's box in the view, with a margin: the truth beside the model
+        const cv::Rect box = cv::boundingRect(MaskOf(mask.Render(pose)));
+        const int mx = box.width / 3 + 8, my = box.height / 3 + 8;
+        const cv::Rect roi = cv::Rect(box.x - mx, box.y - my, box.width + 2 * mx, box.height + 2 * my) & cv::Rect(0, 0, mi.width, mi.height);
+        cv::Mat t = ToMat(ti, 1.0)(roi).clone(), m = ToMat(mi, gain)(roi).clone();
+        const double zoom = 240.0 / std::max(1, roi.height);
+        cv::resize(t, t, cv::Size(), zoom, zoom, cv::INTER_NEAREST);
+        cv::resize(m, m, cv::Size(), zoom, zoom, cv::INTER_NEAREST);
+        char cap[160];
+        std::snprintf(cap, sizeof cap, "model: %.1f dB", v.psnr_db);
+        crops.push_back(SideBySide(t, truth.objects[k].name + " from " + st.name, m, cap));
+      }
+      v.object = truth.objects[k].name, v.view = st.name, v.angle_deg = std::acos(std::clamp(best, -1.0, 1.0)) / kDeg;
+      out.object_views.push_back(v);
+      if (v.pixels > largest_pixels) largest_pixels = v.pixels, largest = k;
+      eyes += pose.translation(), ++n_eyes;
+    }
+  }
+  if (!crops.empty()) {
+    int width = 0;
+    for (const cv::Mat& c : crops) width = std::max(width, c.cols);
+    for (cv::Mat& c : crops)
+      if (c.cols < width) cv::copyMakeBorder(c, c, 0, 0, 0, width - c.cols, cv::BORDER_CONSTANT, cv::Scalar(255, 255, 255));
+    cv::Mat grid;
+    cv::vconcat(crops, grid);
+    Write(dir / "objects_views.png", grid);
+    out.pictures.emplace_back(prefix + "objects_views.png",
+                              "The free-form objects from the stations' photographs that see them best: the truth (left) and the model, "
+                              "its objects textured from the spherical mosaics (the texture's PSNR over the pixels it covers).");
+  }
+  if (largest >= truth.objects.size()) return;
+  // Fig. 17 for the largest: level views at three object sizes' distance,
+  // frontal (towards the stations' cameras) and 45 deg to each side.
+  const auto [centre, size] = ShapeCentre(truth.objects[largest].shape);
+  // Frontal: along the normal of the model's nearest wall (within 1 m),
+  // towards the cameras; without one, towards the cameras.
+  const Eigen::Vector3d eye = eyes / std::max(1, n_eyes);
+  Eigen::Vector3d n = eye - centre;
+  double nearest = 1.0;
+  for (const PlaneRecord& pr : in.recon->planes) {
+    if (std::abs(pr.plane.normal.z()) > 0.3) continue;
+    const double d = std::abs(pr.plane.normal.dot(centre) - pr.plane.d);
+    if (d < nearest) nearest = d, n = pr.plane.normal * (pr.plane.normal.dot(eye - centre) < 0 ? -1.0 : 1.0);
+  }
+  n.z() = 0;
+  if (n.norm() < 1e-6) n = -Eigen::Vector3d::UnitX();
+  n.normalize();
+  const double dist = std::max(0.8, 3.0 * size);
+  const sim::Scene mask_scene = ObjectMaskScene(truth, largest);
+  const sim::Webcam mask(mask_scene, cam, 1);
+  std::vector<cv::Mat> rows;
+  for (const auto& [name, a] : {std::pair{"frontal", 0.0}, {"left lateral", 45.0}, {"right lateral", -45.0}}) {
+    const Eigen::Vector3d dir_a = Eigen::AngleAxisd(a * kDeg, Eigen::Vector3d::UnitZ()) * n;
+    const Eigen::Isometry3d pose = LookAt(centre + dist * dir_a, centre, Eigen::Vector3d::UnitZ());
+    ImageF mi, pi, ti;
+    ObjectView v = ScoreObjectView(mw, pw, tw, mask, pose, gain, &mi, &pi, &ti);
+    v.object = truth.objects[largest].name, v.view = name, v.angle_deg = a;
+    out.fig17_objects.push_back(v);
+    char cp[96], cm[96];
+    std::snprintf(cp, sizeof cp, "planes only: %.1f dB", v.planes_only_psnr_db);
+    std::snprintf(cm, sizeof cm, "with objects: %.1f dB", v.psnr_all_db);
+    cv::Mat row = SideBySide(ToMat(ti, 1.0), std::string("true, ") + name, SideBySide(ToMat(pi, gain), cp, ToMat(mi, gain), cm), "");
+    rows.push_back(row);
+  }
+  cv::Mat grid;
+  cv::vconcat(rows, grid);
+  cv::resize(grid, grid, cv::Size(), 0.5, 0.5, cv::INTER_AREA);
+  Write(dir / "fig17_objects.png", grid);
+  out.pictures.emplace_back(prefix + "fig17_objects.png",
+                            "The paper's Fig. 17 for its extinguisher: the largest free-form object (" + truth.objects[largest].name +
+                                ") from frontal, left and right lateral viewpoints: the truth, the planes-only model and the model with its "
+                                "objects textured from the spherical mosaics; PSNR over the object's pixels.");
+}
+
+}  // namespace
 
 ReportFigures WriteReportFigures(const FigureInputs& in, const fs::path& dir, const std::string& prefix) {
   if (!in.recon) throw InputError("report figures: need the reconstruction");
@@ -503,6 +730,10 @@ ReportFigures WriteReportFigures(const FigureInputs& in, const fs::path& dir, co
   add("contours.png", Contours(r, ob), "The contours of the plane regions (the paper's Fig. 14), each plane's number at its centroid.");
   add("table_i.png", TableIChart(r.stats.table_i), "The paper's Table I as a chart: this run beside the paper's numbers.");
 
+  if (in.truth && in.dataset && !r.objects.empty()) {
+    const sim::Scene planes_only = ModelScene(r, textured ? Eigen::Vector3d::Zero() : Eigen::Vector3d(0.75, 0.75, 0.75), false);
+    ObjectFigures(in, model, planes_only, gain, gl, dir, prefix, out);
+  }
   // The paper's Fig. 17 (with the truth and the stations): the largest textured wall seen from frontal to lateral.
   if (!in.truth || !textured || !in.dataset) return out;
   int wall = -1;
@@ -667,6 +898,34 @@ std::string FiguresMarkdown(const ReportFigures& f, double psnr_floor_db, double
     }
     std::snprintf(b, sizeof b, "\nFloors as for the textures: PSNR at least %.0f dB, SSIM at least %.2f.\n\n", psnr_floor_db, ssim_floor);
     md += b;
+  }
+  if (!f.object_views.empty()) {
+    char b[400];
+    md += "### The free-form objects' textures\n\n";
+    md += "Each true free-form object rendered from the model (its mesh textured from the spherical mosaic) and from the true scene, "
+          "through the webcam from each station's photograph that sees it best; the texture's PSNR and SSIM over the object's interior "
+          "(2 pixels in from its true outline) where the model's texture covers it (1 pixel in from its own outline; floors: PSNR at "
+          "least 28 dB, SSIM at least 0.85), and over all its pixels (uncovered ones black) against the planes-only model.\n\n| object | view | pixels | covered | PSNR | SSIM | all pixels: with objects | planes only |\n"
+          "|---|---|---:|---:|---:|---:|---:|---:|\n";
+    for (const ObjectView& v : f.object_views) {
+      std::snprintf(b, sizeof b, "| %s | %s | %lld | %.0f%% | %s%.2f dB%s | %s%.3f%s | %.2f dB | %.2f dB |\n", v.object.c_str(), v.view.c_str(),
+                    v.pixels, 100 * v.coverage, v.psnr_db < 28 ? "**" : "", v.psnr_db, v.psnr_db < 28 ? " (under the floor)**" : "",
+                    v.ssim < 0.85 ? "**" : "", v.ssim, v.ssim < 0.85 ? " (under the floor)**" : "", v.psnr_all_db, v.planes_only_psnr_db);
+      md += b;
+    }
+    md += "\n";
+  }
+  if (!f.fig17_objects.empty()) {
+    char b[400];
+    md += "### The paper's Fig. 17 for the extinguisher: the model with objects against the planes-only model\n\n"
+          "| object | view | pixels | with objects: PSNR | SSIM | planes only: PSNR | SSIM | better |\n|---|---|---:|---:|---:|---:|---:|---|\n";
+    for (const ObjectView& v : f.fig17_objects) {
+      const bool better = v.psnr_all_db > v.planes_only_psnr_db;
+      std::snprintf(b, sizeof b, "| %s | %s | %lld | %.2f dB | %.3f | %.2f dB | %.3f | %s |\n", v.object.c_str(), v.view.c_str(), v.pixels,
+                    v.psnr_all_db, v.ssim_all, v.planes_only_psnr_db, v.planes_only_ssim, better ? "yes" : "**no**");
+      md += b;
+    }
+    md += "\n";
   }
   return md;
 }

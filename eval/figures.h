@@ -38,6 +38,17 @@ struct FigureInputs {
   int width = 960;                     // of the rendered views
 };
 
+// One free-form object seen from one viewpoint, over its pixels in the truth.
+struct ObjectView {
+  std::string object, view;
+  double angle_deg = 0;       // from the frontal view (Fig. 17's) or the optical axis (a station's)
+  long long pixels = 0;       // the object's, in the true render
+  double coverage = 0;        // of those, the share the model's texture covers
+  double psnr_db = 0, ssim = 0;            // the texture: over the covered pixels
+  double psnr_all_db = 0, ssim_all = 0;    // over all the object's pixels (uncovered ones black)
+  double planes_only_psnr_db = 0, planes_only_ssim = 0;  // the planes-only model over all of them
+};
+
 struct ViewAgreement {
   std::string view;        // "frontal", "30 deg", "s0", ...
   double angle_deg = 0;    // between the view's axis and the wall's normal
@@ -48,6 +59,12 @@ struct ViewAgreement {
 struct ReportFigures {
   std::vector<std::pair<std::string, std::string>> pictures;  // file (relative to the report's folder), caption
   std::vector<ViewAgreement> fig17;                          // empty without truth or textures
+  // The free-form objects' textures (where the model has objects and the
+  // truth is known): each true object from each station's photograph that
+  // sees it best, and the largest from frontal, left and right lateral
+  // viewpoints (the paper's Fig. 17 for its extinguisher), the model with
+  // its objects against the planes-only model.
+  std::vector<ObjectView> object_views, fig17_objects;
   int fig17_plane = -1;                                      // the wall the views look at
 };
 
@@ -55,8 +72,6 @@ struct ReportFigures {
 // are `prefix` + name (the folder as report.md links it, e.g. "report/").
 ReportFigures WriteReportFigures(const FigureInputs& in, const std::filesystem::path& dir, const std::string& prefix);
 
-// The figures' section of report.md: every picture with its caption, and
-// Fig. 17's table (PSNR and SSIM per view, each under its floor marked).
 // The paper's Fig. 8: the largest free-form object's points and its
 // image on the sphere: the station's spherical mosaic around the object,
 // with the mesh's vertices drawn at their (theta, phi). Written as `dir`/
@@ -65,11 +80,13 @@ ReportFigures WriteReportFigures(const FigureInputs& in, const std::filesystem::
 std::optional<std::pair<std::string, std::string>> WriteSphereFigure(const Reconstruction& r, const std::filesystem::path& dir,
                                                                      const std::string& prefix);
 
+// The figures' section of report.md: every picture with its caption, and
+// Fig. 17's table (PSNR and SSIM per view, each under its floor marked).
 std::string FiguresMarkdown(const ReportFigures& figures, double psnr_floor_db, double ssim_floor);
 
 // The model as a scene the webcam renders: each plane's regions as a mesh
 // with its texture (unseen texels black); `untextured` the colour of planes
 // without one.
-sim::Scene ModelScene(const ReconFolder& recon, const Eigen::Vector3d& untextured);
+sim::Scene ModelScene(const ReconFolder& recon, const Eigen::Vector3d& untextured, bool with_objects = true);
 
 }  // namespace envrecon::eval

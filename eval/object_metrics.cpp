@@ -1,6 +1,7 @@
 #include "eval/object_metrics.h"
 
 #include <algorithm>
+#include <cmath>
 #include <map>
 #include <random>
 
@@ -150,6 +151,31 @@ nlohmann::json ToJson(const std::vector<ObjectMeshScore>& scores) {
                  {"precision_1cm", s.precision_1cm}, {"recall_1cm", s.recall_1cm}, {"f_score_1cm", s.f_1cm},
                  {"precision_2cm", s.precision_2cm}, {"recall_2cm", s.recall_2cm}, {"f_score_2cm", s.f_2cm}});
   return a;
+}
+
+SphereRoundTrip SphereResampling(const TextureView& view, const SphereMosaicOptions& options) {
+  if (!view.image) throw OptionError("the sphere's round trip needs a photograph");
+  const SphereMosaic m = StitchSphere({view}, {0}, {}, view.world_from_camera.linear().col(2), options);
+  SphereRoundTrip out;
+  out.radius_px = m.radius_px, out.radius_over_image = m.radius_px / view.camera.width;
+  out.theta_step = m.dtheta * m.radius_px, out.phi_step = m.dphi * m.radius_px;
+  const int border = static_cast<int>(std::ceil(options.border_px)) + 1;
+  double sq = 0;
+  const Image8& img = *view.image;
+  for (int y = border; y < img.height - border; ++y)
+    for (int x = border; x < img.width - border; ++x) {
+      Eigen::Vector3f c;
+      if (!m.Sample(view.world_from_camera.linear() * view.camera.Ray({x, y}), c)) continue;
+      for (int k = 0; k < 3; ++k) {
+        const double e = c[k] - img.at(x, y, std::min(k, img.channels - 1)) / 255.0;
+        sq += e * e;
+      }
+      ++out.pixels;
+    }
+  if (out.pixels == 0) return out;
+  out.rms = std::sqrt(sq / (3.0 * static_cast<double>(out.pixels)));
+  out.psnr_db = out.rms > 0 ? 20 * std::log10(1.0 / out.rms) : 99.0;
+  return out;
 }
 
 }  // namespace envrecon

@@ -24,6 +24,7 @@
 
 #include "recon/data/dataset.h"
 #include "recon/pipeline.h"
+#include "recon/texture/sphere_mosaic.h"
 #include "sim/scene.h"
 
 namespace envrecon {
@@ -54,5 +55,19 @@ std::vector<ObjectMeshScore> ScoreObjectMeshes(const sim::Scene& scene, const Da
                                                const ObjectMeshScoreOptions& options = {});
 
 nlohmann::json ToJson(const std::vector<ObjectMeshScore>& scores);
+
+// The paper's Fig. 18 as a measurement (section IV: "we have first mapped a
+// regular (theta, phi) discrete grid on a regular image (through the inverse
+// transformation)"): one photograph stitched alone on the sphere about its
+// own optical centre with the given R and grid steps, then mapped back onto
+// its own pixels (bilinear both ways); the round trip's error over the
+// pixels inside the photograph's border, as PSNR. R/A is the radius over
+// the image's width.
+struct SphereRoundTrip {
+  double radius_px = 0, radius_over_image = 0, theta_step = 0, phi_step = 0;
+  long long pixels = 0;
+  double rms = 0, psnr_db = 0;  // of the colours in [0, 1]
+};
+SphereRoundTrip SphereResampling(const TextureView& view, const SphereMosaicOptions& options);
 
 }  // namespace envrecon

@@ -89,6 +89,23 @@ TEST(Reports, RunAndReportWriteHtmlReportsWhosePicturesAllLoadInChromium) {
   EXPECT_GE(views[0]["psnr_db"].get<double>(), 28.0);
   EXPECT_GE(views[0]["coverage"].get<double>(), 0.9);
   EXPECT_EQ(views[5]["angle_deg"].get<double>(), 75.0);
+  // The extinguisher: meshed, textured from the spherical mosaics, its texture's floors met from the
+  // stations' photographs, and in the paper's Fig. 17 views the model with it beats the planes-only model.
+  for (const char* f : {"report/fig8.png", "report/fig17_objects.png", "report/objects_views.png"})
+    EXPECT_TRUE(fs::exists(run / f)) << f;
+  ASSERT_TRUE(m["objects"].contains("textures"));
+  // (This run is coarse, for speed: 250 tilt steps, no refinement of the
+  // photographs' orientations. The floors, PSNR 28 dB and SSIM 0.85, are
+  // the reference run's: results/cartif_corridor.)
+  for (const auto& v : m["objects"]["textures"]) {
+    EXPECT_GE(v["psnr_db"].get<double>(), 20.0) << v.dump();
+    EXPECT_GE(v["coverage"].get<double>(), 0.6) << v.dump();
+    EXPECT_GT(v["psnr_all_pixels_db"].get<double>(), v["planes_only_psnr_db"].get<double>()) << v.dump();
+  }
+  ASSERT_EQ(m["objects"]["fig17"].size(), 3u);
+  for (const auto& v : m["objects"]["fig17"])
+    EXPECT_GT(v["psnr_all_pixels_db"].get<double>(), v["planes_only_psnr_db"].get<double>()) << v.dump();
+  EXPECT_NE(md.find("### The paper's Fig. 17 for the extinguisher"), std::string::npos);
   ExpectLoadsInChromium(run / "report.html", tmp / "chromium_run");
 
   // envrecon report with the dataset: scored, with the stations' views and Fig. 17.

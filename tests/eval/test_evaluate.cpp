@@ -162,6 +162,18 @@ TEST(Evaluate, ADatasetReconstructedWrittenAndReadBackIsScoredLikeTheExperiment)
   EXPECT_EQ(ReadJsonFile(tmp / "metrics.json"), x.metrics);
   for (const char* key : {"planes", "poses", "scan", "simulation", "table_i", "texture", "mosaic", "mosaic_8_parameter"})
     EXPECT_TRUE(x.metrics.contains(key)) << key;
+  // The post (the free-form object): its mesh scored against the true
+  // cylinder. This rig's photographs look away from it (down and back), so
+  // it has no texture: its model part is untextured and no view scores it.
+  ASSERT_EQ(x.object_scores.size(), 1u);
+  EXPECT_EQ(x.object_scores[0].name, "post");
+  EXPECT_GT(x.object_scores[0].triangles, 100);
+  EXPECT_GT(x.object_scores[0].f_2cm, 0.9);
+  ASSERT_TRUE(x.metrics["objects"].contains("meshes"));
+  EXPECT_TRUE(x.figures.object_views.empty());
+  const std::vector<ModelObject> parts = ParseObjectMeshesJson(test::ReadFile(tmp / "recon/object_meshes.json"), "object_meshes.json");
+  ASSERT_FALSE(parts.empty());
+  for (const ModelObject& p : parts) EXPECT_TRUE(p.corner_st.empty()) << p.name;
   const std::string report = test::ReadFile(tmp / "report.md");
   EXPECT_NE(report.find("## Planes: the paper's Table I"), std::string::npos);
   EXPECT_TRUE(std::filesystem::exists(tmp / "report" / "plane_0.png"));
