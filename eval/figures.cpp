@@ -435,6 +435,8 @@ std::pair<Eigen::Vector3d, double> ShapeCentre(const sim::Shape& shape) {
   if (const auto* s = std::get_if<sim::SphereShape>(&shape)) return {s->center, 2 * s->radius};
   if (const auto* c = std::get_if<sim::CylinderShape>(&shape)) return {c->base + 0.5 * c->height * c->axis.normalized(), std::max(c->height, 2 * c->radius)};
   if (const auto* k = std::get_if<sim::CapsuleShape>(&shape)) return {0.5 * (k->p0 + k->p1), (k->p1 - k->p0).norm() + 2 * k->radius};
+  if (const auto* k = std::get_if<sim::ConeShape>(&shape))
+    return {k->base + 0.5 * k->height * k->axis.normalized(), std::max(k->height, 2 * std::max(k->radius, k->top_radius))};
   Eigen::AlignedBox3d box;
   if (const auto* m = std::get_if<sim::MeshShape>(&shape))
     for (const auto& v : m->vertices) box.extend(v);

@@ -79,6 +79,47 @@ std::optional<AnalyticHit> IntersectCapsule(const CapsuleShape& c, const Eigen::
   return best;
 }
 
+std::optional<AnalyticHit> IntersectCone(const ConeShape& c, const Eigen::Vector3d& o, const Eigen::Vector3d& d,
+                                         double t_min, double t_max) {
+  // The side: |w|^2 - s^2 = r(s)^2 with w = o + t d - base, s = w . axis,
+  // r(s) = radius + k s, k = (top_radius - radius) / height: a quadratic in t.
+  const Eigen::Vector3d& a = c.axis;
+  const double k = (c.top_radius - c.radius) / c.height;
+  const Eigen::Vector3d W = o - c.base;
+  const double S = W.dot(a), D = d.dot(a), R0 = c.radius + k * S;
+  const double qa = d.squaredNorm() - D * D - k * k * D * D;
+  const double qb = 2 * (W.dot(d) - S * D - k * D * R0);
+  const double qc = W.squaredNorm() - S * S - R0 * R0;
+  std::optional<AnalyticHit> best;
+  auto side = [&](double t) {
+    const double s = S + t * D;
+    return s >= 0 && s <= c.height && c.radius + k * s >= 0;
+  };
+  std::optional<double> t;
+  // (a < 0 for a ray steeper than the side: the same roots with the signs turned.)
+  if (std::abs(qa) > 1e-300) t = qa > 0 ? QuadraticRoot(qa, qb, qc, t_min, t_max, side) : QuadraticRoot(-qa, -qb, -qc, t_min, t_max, side);
+  else if (std::abs(qb) > 1e-300) {  // a ray parallel to the side: one root
+    const double tt = -qc / qb;
+    if (tt > t_min && tt < t_max && side(tt)) t = tt;
+  }
+  if (t) {
+    const Eigen::Vector3d w = W + *t * d;
+    const double s = w.dot(a);
+    const Eigen::Vector3d radial = w - s * a;
+    best = AnalyticHit{*t, (radial.normalized() * 1.0 - k * a).normalized()};
+  }
+  // The discs.
+  if (std::abs(D) > 1e-15)
+    for (const auto& [s, r] : {std::pair{0.0, c.radius}, {c.height, c.top_radius}}) {
+      if (!(r > 0)) continue;
+      const double tt = (s - S) / D;
+      if (tt <= t_min || tt >= t_max) continue;
+      const Eigen::Vector3d p = W + tt * d;
+      if ((p - p.dot(a) * a).squaredNorm() <= r * r) KeepNearest(best, AnalyticHit{tt, s == 0.0 ? Eigen::Vector3d(-a) : a});
+    }
+  return best;
+}
+
 std::vector<Eigen::Vector3i> TriangulatePolygon(const std::vector<Eigen::Vector3d>& poly) {
   std::vector<Eigen::Vector3i> tris;
   const int n = static_cast<int>(poly.size());
@@ -168,6 +209,16 @@ double DistanceToShape(const Shape& shape, const Eigen::Vector3d& p) {
     return std::min({c->radius - rho, h, c->height - h});  // inside: the wall or a disc
   }
   if (const auto* k = std::get_if<CapsuleShape>(&shape)) return std::abs(DistanceToSegment(p, k->p0, k->p1) - k->radius);
+  if (const auto* c = std::get_if<ConeShape>(&shape)) {
+    // In the meridian half-plane (rho, h): the profile's three edges (base disc, side, top disc).
+    const Eigen::Vector3d axis = c->axis.normalized(), q = p - c->base;
+    const double h = q.dot(axis), rho = (q - h * axis).norm();
+    const Eigen::Vector3d x(rho, h, 0);
+    const Eigen::Vector3d a0(0, 0, 0), a1(c->radius, 0, 0), a2(c->top_radius, c->height, 0), a3(0, c->height, 0);
+    double best = std::min(DistanceToSegment(x, a0, a1), DistanceToSegment(x, a1, a2));
+    if (c->top_radius > 0) best = std::min(best, DistanceToSegment(x, a2, a3));
+    return best;
+  }
   if (const auto* b = std::get_if<BoxShape>(&shape)) {
     const Eigen::Vector3d q = (b->rotation.transpose() * (p - b->center)).cwiseAbs() - 0.5 * b->size;
     const double outside = q.cwiseMax(0.0).norm();

@@ -19,6 +19,8 @@ std::optional<AnalyticHit> IntersectSphere(const SphereShape& s, const Eigen::Ve
                                            double t_min, double t_max);
 std::optional<AnalyticHit> IntersectCylinder(const CylinderShape& c, const Eigen::Vector3d& o, const Eigen::Vector3d& d,
                                              double t_min, double t_max);
+std::optional<AnalyticHit> IntersectCone(const ConeShape& c, const Eigen::Vector3d& o, const Eigen::Vector3d& d,
+                                         double t_min, double t_max);
 std::optional<AnalyticHit> IntersectCapsule(const CapsuleShape& c, const Eigen::Vector3d& o, const Eigen::Vector3d& d,
                                             double t_min, double t_max);
 

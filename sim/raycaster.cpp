@@ -13,7 +13,7 @@ namespace envrecon::sim {
 namespace {
 
 struct AnalyticPrim {
-  std::variant<SphereShape, CylinderShape, CapsuleShape> shape;
+  std::variant<SphereShape, CylinderShape, CapsuleShape, ConeShape> shape;
   int surface = -1;
 };
 
@@ -24,6 +24,7 @@ std::optional<AnalyticHit> IntersectPrim(const AnalyticPrim& p, const Eigen::Vec
         using T = std::decay_t<decltype(s)>;
         if constexpr (std::is_same_v<T, SphereShape>) return IntersectSphere(s, o, d, t0, t1);
         else if constexpr (std::is_same_v<T, CylinderShape>) return IntersectCylinder(s, o, d, t0, t1);
+        else if constexpr (std::is_same_v<T, ConeShape>) return IntersectCone(s, o, d, t0, t1);
         else return IntersectCapsule(s, o, d, t0, t1);
       },
       p.shape);
@@ -147,6 +148,8 @@ RayCaster::RayCaster(const Scene& scene) : impl_(std::make_unique<Impl>()) {
       m.prims.push_back({*cy, s.id});
     } else if (auto* ca = std::get_if<CapsuleShape>(&obj.shape)) {
       m.prims.push_back({*ca, s.id});
+    } else if (auto* co = std::get_if<ConeShape>(&obj.shape)) {
+      m.prims.push_back({*co, s.id});
     }
   }
   if (!tris.empty()) {

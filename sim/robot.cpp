@@ -127,6 +127,10 @@ std::string RobotMjcf(const Scene& scene, const RobotOptions& o, const RobotMoun
     } else if (const auto* c = std::get_if<CylinderShape>(&obj.shape)) {
       world << "    <geom name=\"" << name << "\" type=\"cylinder\" fromto=\"" << V(c->base) << " "
             << V(c->base + c->height * c->axis) << "\" size=\"" << c->radius << "\"/>\n";
+    } else if (const auto* co = std::get_if<ConeShape>(&obj.shape)) {
+      // (MuJoCo has no cone geom: the cylinder about it stands in for the wheels' contacts.)
+      world << "    <geom name=\"" << name << "\" type=\"cylinder\" fromto=\"" << V(co->base) << " "
+            << V(co->base + co->height * co->axis) << "\" size=\"" << std::max(co->radius, co->top_radius) << "\"/>\n";
     } else if (const auto* s = std::get_if<SphereShape>(&obj.shape)) {
       world << "    <geom name=\"" << name << "\" type=\"sphere\" pos=\"" << V(s->center) << "\" size=\"" << s->radius << "\"/>\n";
     } else if (const auto* cap = std::get_if<CapsuleShape>(&obj.shape)) {

@@ -135,6 +135,10 @@ Eigen::AlignedBox3d SceneBounds(const Scene& scene) {
           } else if constexpr (std::is_same_v<T, CapsuleShape>) {
             const Eigen::Vector3d r = Eigen::Vector3d::Constant(s.radius);
             box.extend(s.p0 - r).extend(s.p0 + r).extend(s.p1 - r).extend(s.p1 + r);
+          } else if constexpr (std::is_same_v<T, ConeShape>) {
+            const Eigen::Vector3d r = Eigen::Vector3d::Constant(std::max(s.radius, s.top_radius));
+            box.extend(s.base - r).extend(s.base + r);
+            box.extend(s.base + s.height * s.axis - r).extend(s.base + s.height * s.axis + r);
           } else {
             for (const auto& v : s.vertices) box.extend(v);
           }

@@ -45,6 +45,15 @@ struct CylinderShape {                     // closed by two discs
   double radius = 0.1;
   double height = 1.0;
 };
+// A cone or a truncated one, closed by its discs: radius `radius` at the
+// base, `top_radius` (0: an apex) at `height` along the axis.
+struct ConeShape {
+  Eigen::Vector3d base = Eigen::Vector3d::Zero();
+  Eigen::Vector3d axis = Eigen::Vector3d::UnitZ();  // unit
+  double radius = 0.1;
+  double top_radius = 0.0;
+  double height = 0.3;
+};
 struct SphereShape { Eigen::Vector3d center = Eigen::Vector3d::Zero(); double radius = 0.1; };
 struct CapsuleShape { Eigen::Vector3d p0 = Eigen::Vector3d::Zero(), p1 = Eigen::Vector3d::UnitZ(); double radius = 0.1; };
 struct MeshShape {
@@ -61,7 +70,7 @@ struct MeshShape {
   std::vector<Eigen::Vector2d> corner_uv;
 };
 
-using Shape = std::variant<PolygonShape, BoxShape, CylinderShape, SphereShape, CapsuleShape, MeshShape>;
+using Shape = std::variant<PolygonShape, BoxShape, CylinderShape, SphereShape, CapsuleShape, MeshShape, ConeShape>;
 
 struct Object {
   std::string name;

@@ -190,6 +190,18 @@ Object ParseObject(const Node& n, const std::string& file, const fs::path& base,
     c.radius = n["radius"].Positive();
     c.height = n["height"].Positive();
     obj.shape = c;
+  } else if (type == "cone") {
+    n.OnlyKeys({"type", "name", "material", "base", "axis", "radius", "top_radius", "height"});
+    ConeShape c;
+    c.base = n["base"].Vec3();
+    c.axis = n.Has("axis") ? n["axis"].UnitVec3() : Eigen::Vector3d::UnitZ();
+    c.radius = n["radius"].Positive();
+    if (n.Has("top_radius")) {
+      c.top_radius = n["top_radius"].Num();
+      if (!(c.top_radius >= 0 && std::isfinite(c.top_radius))) n["top_radius"].Fail("must be 0 (an apex) or positive");
+    }
+    c.height = n["height"].Positive();
+    obj.shape = c;
   } else if (type == "sphere") {
     n.OnlyKeys({"type", "name", "material", "center", "radius"});
     obj.shape = SphereShape{n["center"].Vec3(), n["radius"].Positive()};
@@ -220,7 +232,7 @@ Object ParseObject(const Node& n, const std::string& file, const fs::path& base,
     scene.asset_files.push_back(rel);
     obj.shape = std::move(mesh);
   } else {
-    n["type"].Fail("unknown object type '" + type + "' (expected polygon, box, cylinder, sphere, capsule or mesh)");
+    n["type"].Fail("unknown object type '" + type + "' (expected polygon, box, cylinder, cone, sphere, capsule or mesh)");
   }
   return obj;
 }

@@ -96,6 +96,15 @@ std::string SceneToYaml(const Scene& scene) {
             out << YAML::Key << "center" << YAML::Value;
             EmitVec(out, s.center);
             out << YAML::Key << "radius" << YAML::Value << FormatDouble(s.radius);
+          } else if constexpr (std::is_same_v<T, ConeShape>) {
+            head("cone");
+            out << YAML::Key << "base" << YAML::Value;
+            EmitVec(out, s.base);
+            out << YAML::Key << "axis" << YAML::Value;
+            EmitVec(out, s.axis);
+            out << YAML::Key << "radius" << YAML::Value << FormatDouble(s.radius);
+            out << YAML::Key << "top_radius" << YAML::Value << FormatDouble(s.top_radius);
+            out << YAML::Key << "height" << YAML::Value << FormatDouble(s.height);
           } else if constexpr (std::is_same_v<T, CapsuleShape>) {
             head("capsule");
             out << YAML::Key << "p0" << YAML::Value;

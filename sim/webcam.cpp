@@ -102,6 +102,13 @@ void Tessellate(const Shape& shape, std::vector<Eigen::Vector3d>& out) {
       if (t > 0.9) return std::pair{c->radius * (1 - t) / 0.1, c->height};
       return std::pair{c->radius, c->height * (t - 0.1) / 0.8};
     });
+  } else if (auto* co = std::get_if<ConeShape>(&shape)) {
+    revolve(co->base, co->axis, [&](double t) {
+      if (t < 0.1) return std::pair{co->radius * t / 0.1, 0.0};
+      if (t > 0.9) return std::pair{co->top_radius * (1 - t) / 0.1, co->height};
+      const double u = (t - 0.1) / 0.8;
+      return std::pair{co->radius + (co->top_radius - co->radius) * u, co->height * u};
+    });
   } else if (auto* k = std::get_if<CapsuleShape>(&shape)) {
     const Eigen::Vector3d axis = (k->p1 - k->p0).normalized();
     const double len = (k->p1 - k->p0).norm();

@@ -32,6 +32,10 @@ TEST(ObjectMetrics, DistancesToTheTrueSurfacesAreTheAnalyticOnes) {
   const sim::CapsuleShape k{{0, 0, 0}, {0, 0, 1}, 0.1};
   EXPECT_NEAR(sim::DistanceToShape(k, {0, 0, 1.5}), 0.4, 1e-12);
   EXPECT_NEAR(sim::DistanceToShape(k, {0.3, 0, 0.5}), 0.2, 1e-12);
+  const sim::ConeShape cone{{0, 0, 0}, {0, 0, 1}, 0.5, 0.0, 1.0};  // slant: rho + h / 2 = 0.5
+  EXPECT_NEAR(sim::DistanceToShape(cone, {1, 0, 0.5}), (1 + 0.25 - 0.5) / std::sqrt(1.25), 1e-12);
+  EXPECT_NEAR(sim::DistanceToShape(cone, {0.1, 0, -0.3}), 0.3, 1e-12);  // below the base disc
+  EXPECT_NEAR(sim::DistanceToShape(cone, {0, 0, 1.5}), 0.5, 1e-12);     // above the apex
   sim::MeshShape m;
   m.vertices = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}};
   m.triangles = {{0, 1, 2}};
@@ -90,6 +94,20 @@ TEST(ObjectMetrics, TheCorridorsExtinguisherFromBothStationsMeetsTheFScoreFloors
   ASSERT_FALSE(x.r.object_meshes.empty());
   EXPECT_EQ(x.r.object_meshes[0].stations.size(), 2u);
   EXPECT_GT(x.r.object_meshes[0].dropped_covered, 0);
+}
+
+// A traffic cone and a truncated cone (a bin) added to the reference corridor.
+TEST(ObjectMetrics, ConesInTheCorridorMeetTheFScoreFloors) {
+  sim::Scene scene = sim::ParseScene(sim::EmbeddedCartifCorridor(), "cartif_corridor.yaml", ".");
+  scene.objects.push_back({"traffic_cone", 0, sim::ConeShape{{2.5, -0.8, 0}, {0, 0, 1}, 0.18, 0.0, 0.5}, 0});
+  scene.objects.push_back({"bin", 0, sim::ConeShape{{6.0, 0.75, 0}, {0, 0, 1}, 0.15, 0.2, 0.45}, 0});
+  const Scanned x = Scan(std::move(scene));
+  ASSERT_TRUE(x.r.success);
+  const std::vector<ObjectMeshScore> scores = ScoreObjectMeshes(x.scene, x.ds, x.r);
+  int cones = 0;
+  for (const ObjectMeshScore& s : scores) cones += s.name == "traffic_cone" || s.name == "bin";
+  EXPECT_EQ(cones, 2);
+  EXPECT_GE(CheckFloors(x, scores), 3);  // the extinguisher's body and both cones
 }
 
 // (Seed 13's corridor fails: a cylinder of 0.12 m radius standing by the

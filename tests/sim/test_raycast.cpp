@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <numbers>
+#include <random>
 
 #include "sim/analytic.h"
 #include "sim/range_sensors.h"
@@ -99,6 +100,59 @@ TEST(RayCast, SphereAndCapsuleAnalyticDistances) {
   h = caster.Cast({0, 5, 3}, -Eigen::Vector3d::UnitZ(), 100.0);  // the top hemisphere
   ASSERT_TRUE(h.hit);
   EXPECT_NEAR(h.t, 3.0 - 1.0 - 0.3, 1e-5);
+}
+
+// Cones (whole and truncated) from the scene file: analytic distances, and
+// seeded random rays whose hits lie on the surface (DistanceToShape 0)
+// with an outward unit normal, as a marching check along the ray finds them.
+TEST(RayCast, ConesFromTheSceneFileAndRandomRaysOnTheirSurface) {
+  const Scene scene = SceneFromYaml(SceneHeader() +
+                                    "  - {type: cone, name: k, material: m, base: [3, 0, -1], radius: 0.5, height: 2}\n"
+                                    "  - {type: cone, name: t, material: m, base: [0, 4, -1], radius: 0.4, top_radius: 0.2, height: 1}\n" +
+                                    OneStation());
+  const RayCaster caster(scene);
+  RayHit h = caster.Cast({0, 0, 0}, Eigen::Vector3d::UnitX(), 100.0);  // halfway up: radius 0.25
+  ASSERT_TRUE(h.hit);
+  EXPECT_NEAR(h.t, 3.0 - 0.25, 1e-5);
+  EXPECT_EQ(h.surface, 0);
+  h = caster.Cast({0, 0, 0}, Eigen::Vector3d::UnitY(), 100.0);  // the truncated one at z = 0: radius 0.2
+  ASSERT_TRUE(h.hit);
+  EXPECT_NEAR(h.t, 4.0 - 0.2, 1e-5);
+  EXPECT_EQ(h.surface, 1);
+  h = caster.Cast({0, 4, 3}, -Eigen::Vector3d::UnitZ(), 100.0);  // its top disc
+  ASSERT_TRUE(h.hit);
+  EXPECT_NEAR(h.t, 3.0, 1e-5);
+  std::mt19937_64 rng(5);
+  std::normal_distribution<double> g(0, 1);
+  for (const ConeShape& c : {ConeShape{{1, 2, 3}, {0, 0, 1}, 0.5, 0.0, 1.2}, ConeShape{{1, 2, 3}, Eigen::Vector3d(1, 1, 0).normalized(), 0.3, 0.6, 0.8}}) {
+    int hits = 0;
+    const Eigen::Vector3d mid = c.base + 0.5 * c.height * c.axis;
+    for (int i = 0; i < 1000; ++i) {
+      const Eigen::Vector3d o = mid + 3.0 * Eigen::Vector3d(g(rng), g(rng), g(rng)).normalized();
+      const Eigen::Vector3d d = (mid + 0.5 * Eigen::Vector3d(g(rng), g(rng), g(rng)).normalized() - o).normalized();
+      const auto hit = IntersectCone(c, o, d, 0, 100);
+      // Marching: the first sample inside the solid (cross-section radius at its height).
+      auto inside = [&](const Eigen::Vector3d& p) {
+        const double s = (p - c.base).dot(c.axis);
+        const double rho = (p - c.base - s * c.axis).norm();
+        return s >= 0 && s <= c.height && rho <= c.radius + (c.top_radius - c.radius) * s / c.height;
+      };
+      double first = -1;
+      for (double t = 0; t < 6; t += 1e-4)
+        if (inside(o + t * d)) {
+          first = t;
+          break;
+        }
+      ASSERT_EQ(hit.has_value(), first >= 0) << i;
+      if (!hit) continue;
+      ++hits;
+      EXPECT_NEAR(hit->t, first, 2e-4) << i;
+      EXPECT_LT(DistanceToShape(c, o + hit->t * d), 1e-9) << i;
+      EXPECT_NEAR(hit->normal.norm(), 1.0, 1e-12);
+      EXPECT_LT(hit->normal.dot(d), 0.0) << i;  // outward: against the incoming ray
+    }
+    EXPECT_GT(hits, 300);
+  }
 }
 
 TEST(RayCast, SphereHitsFromRandomRaysLieOnTheSphere) {
