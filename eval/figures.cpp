@@ -335,6 +335,19 @@ double Mse(const cv::Mat& a, const cv::Mat& b, const cv::Mat& mask, long long* n
   return *n ? sq / (3.0 * double(*n)) : 0;
 }
 
+// PSNR of the mean squared error and SSIM (Wang et al. 2004, OpenCV's
+// quality module) averaged over `mask`'s pixels of two 0-255 float images.
+void PsnrSsim(const cv::Mat& m, const cv::Mat& t, const cv::Mat& mask, ViewAgreement& a) {
+  long long n = 0;
+  const double mse = Mse(m, t, mask, &n) / (255.0 * 255.0);
+  a.psnr_db = mse > 0 ? 10 * std::log10(1.0 / mse) : 99.0;
+  cv::Mat map;
+  cv::quality::QualitySSIM::compute(t, m, map);
+  std::vector<cv::Mat> ch;
+  cv::split(map, ch);
+  a.ssim = cv::mean((ch[0] + ch[1] + ch[2]) / 3.0, mask)[0];
+}
+
 // The model's render against the truth's over the pixels the model covers
 // with texture (not black): PSNR of the mean squared error, SSIM (Wang et
 // al. 2004, OpenCV's quality module) averaged over them; outside them the
@@ -356,14 +369,7 @@ ViewAgreement Agreement(const ImageF& model, double gain, const ImageF& truth) {
     }
   a.coverage = double(covered) / (double(model.width) * model.height);
   if (covered == 0) return a;
-  long long n = 0;
-  const double mse = Mse(m, t, mask, &n) / (255.0 * 255.0);
-  a.psnr_db = mse > 0 ? 10 * std::log10(1.0 / mse) : 99.0;
-  cv::Mat map;
-  cv::quality::QualitySSIM::compute(t, m, map);
-  std::vector<cv::Mat> ch;
-  cv::split(map, ch);
-  a.ssim = cv::mean((ch[0] + ch[1] + ch[2]) / 3.0, mask)[0];
+  PsnrSsim(m, t, mask, a);
   return a;
 }
 
@@ -400,14 +406,7 @@ ViewAgreement MaskedAgreement(const ImageF& model, double gain, const ImageF& tr
     }
   a.coverage = in_object ? double(used) / double(in_object) : 0.0;
   if (used == 0) return a;
-  long long n = 0;
-  const double mse = Mse(m, t, mask, &n) / (255.0 * 255.0);
-  a.psnr_db = mse > 0 ? 10 * std::log10(1.0 / mse) : 99.0;
-  cv::Mat map;
-  cv::quality::QualitySSIM::compute(t, m, map);
-  std::vector<cv::Mat> ch;
-  cv::split(map, ch);
-  a.ssim = cv::mean((ch[0] + ch[1] + ch[2]) / 3.0, mask)[0];
+  PsnrSsim(m, t, mask, a);
   return a;
 }
 

@@ -64,6 +64,17 @@ Image8 ToImage8(const ImageF& f) {
   return out;
 }
 
+Image8 ToRgba8(const ImageF& rgb, const Image8& alpha) {
+  Image8 out(rgb.width, rgb.height, 4);
+  for (int y = 0; y < rgb.height; ++y)
+    for (int x = 0; x < rgb.width; ++x) {
+      for (int k = 0; k < 3; ++k)
+        out.at(x, y, k) = static_cast<uint8_t>(std::lround(std::clamp(rgb.at(x, y, std::min(k, rgb.channels - 1)), 0.0f, 1.0f) * 255.0f));
+      out.at(x, y, 3) = alpha.at(x, y);
+    }
+  return out;
+}
+
 ImageF ToImageF(const Image8& b) {
   ImageF out(b.width, b.height, b.channels);
   for (size_t i = 0; i < b.data.size(); ++i) out.data[i] = b.data[i] / 255.0f;

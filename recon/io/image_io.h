@@ -38,5 +38,7 @@ using ImageSource = std::function<Image8(const std::string& file)>;
 // Float [0, 1] to 8 bits, rounded and clamped; and back.
 Image8 ToImage8(const ImageF& image);
 ImageF ToImageF(const Image8& image);
+// Three float [0, 1] channels and an 8-bit mask as one RGBA image (alpha the mask).
+Image8 ToRgba8(const ImageF& rgb, const Image8& alpha);
 
 }  // namespace envrecon

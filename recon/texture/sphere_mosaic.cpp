@@ -99,15 +99,7 @@ bool SphereMosaic::Sample(const Eigen::Vector3d& d, Eigen::Vector3f& out) const 
   return true;
 }
 
-Image8 SphereMosaic::Rgba() const {
-  Image8 out(rgb.width, rgb.height, 4);
-  for (int y = 0; y < rgb.height; ++y)
-    for (int x = 0; x < rgb.width; ++x) {
-      for (int k = 0; k < 3; ++k) out.at(x, y, k) = static_cast<uint8_t>(std::lround(std::clamp(rgb.at(x, y, k), 0.0f, 1.0f) * 255.0f));
-      out.at(x, y, 3) = mask.at(x, y);
-    }
-  return out;
-}
+Image8 SphereMosaic::Rgba() const { return ToRgba8(rgb, mask); }
 
 SphereMosaic StitchSphere(const std::vector<TextureView>& views, const std::vector<int>& station_views,
                           const std::vector<double>& gains, const Eigen::Vector3d& forward,

@@ -225,15 +225,7 @@ void ParallelRows(int rows, int threads, F f) {
 
 }  // namespace
 
-Image8 PlaneTexture::Rgba() const {
-  Image8 out(rgb.width, rgb.height, 4);
-  for (int y = 0; y < rgb.height; ++y)
-    for (int x = 0; x < rgb.width; ++x) {
-      for (int k = 0; k < 3; ++k) out.at(x, y, k) = static_cast<uint8_t>(std::lround(std::clamp(rgb.at(x, y, k), 0.0f, 1.0f) * 255.0f));
-      out.at(x, y, 3) = mask.at(x, y);
-    }
-  return out;
-}
+Image8 PlaneTexture::Rgba() const { return ToRgba8(rgb, mask); }
 
 void TextureOptions::Check() const {
   if (!(pixels_per_m > 0 && pixels_per_m <= 10000)) throw OptionError("texture.pixels_per_m must be in (0, 10000]");
