@@ -11,8 +11,11 @@ function(envrecon_target_settings target)
   target_include_directories(${target} PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>
                                               $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/envrecon>)
   if(ENVRECON_BUILD_FUZZERS)
-    # Coverage for libFuzzer in every library the targets call, plus ASan/UBSan.
-    target_compile_options(${target} PRIVATE -fsanitize=fuzzer-no-link,address,undefined)
+    # ASan/UBSan everywhere; libFuzzer's coverage only in the parsers' own
+    # sources (envrecon_fuzz_coverage below), so the sanitizer build's tests
+    # do not pay its 2x in the rest (the tests ran 2.2x slower with it on
+    # every library).
+    target_compile_options(${target} PRIVATE -fsanitize=address,undefined)
     target_link_options(${target} PUBLIC -fsanitize=address,undefined)
   endif()
   if(ENVRECON_SANITIZE)
@@ -37,4 +40,24 @@ function(envrecon_module name)
   add_library(${name} MODULE ${ARG_SOURCES})
   envrecon_target_settings(${name})
   target_link_libraries(${name} PRIVATE ${ARG_DEPS})
+endfunction()
+
+# libFuzzer's coverage (-fsanitize=fuzzer-no-link) for the sources of the
+# libraries whose names match one of the patterns (paths relative to the
+# library's folder): what the fuzz targets parse and the helpers they parse with.
+function(envrecon_fuzz_coverage target)
+  get_target_property(sources ${target} SOURCES)
+  get_target_property(dir ${target} SOURCE_DIR)
+  set(covered "")
+  foreach(src ${sources})
+    foreach(pattern ${ARGN})
+      if(src MATCHES "${pattern}")
+        list(APPEND covered ${dir}/${src})
+        break()
+      endif()
+    endforeach()
+  endforeach()
+  if(covered)
+    set_source_files_properties(${covered} TARGET_DIRECTORY ${target} PROPERTIES COMPILE_OPTIONS -fsanitize=fuzzer-no-link)
+  endif()
 endfunction()

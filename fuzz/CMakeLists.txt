@@ -1,4 +1,4 @@
-# libFuzzer targets for every parser (build with clang: scripts/build fuzz).
+# libFuzzer targets for every parser (clang; built in the sanitizer build: scripts/build asan).
 if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
   message(FATAL_ERROR "ENVRECON_BUILD_FUZZERS needs clang++ (libFuzzer): cmake -DCMAKE_CXX_COMPILER=clang++")
 endif()

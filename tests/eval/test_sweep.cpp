@@ -154,18 +154,19 @@ TEST(SweepLocal, SharesSimulationsAggregatesAndResumesOnlyWhatIsNotDone) {
 TEST(SweepLocal, ACellPastItsTimeLimitFailsAloneNamedWithItsError) {
   TempDir t;
   // 20000 tilt steps (14 million beams) take the simulation or the cell far
-  // past 3 s on any machine of today; 90 steps take a fraction of a second.
+  // past 8 s on any machine of today; 90 steps take a fraction of a second
+  // (3-5 s in the sanitizer build, with the other cell running beside it).
   const SweepSpec spec = ReadSweepSpec(Spec(t, R"(envrecon_sweep: 1
 set: {camera.enabled: false}
 zip:
   - {tilt.steps: [90, 20000], tilt.step_deg: [1.0, 0.0045]}
-time_limit_s: 3
+time_limit_s: 8
 )"));
   SweepRunOptions o;
   o.jobs = 2;
   const SweepOutcome r = RunSweepLocal(spec, t / "sw", o);
   ASSERT_EQ(r.failed.size(), 1u);
-  EXPECT_NE(r.failed[0].second.find("passed the time limit of 3 s"), std::string::npos) << r.failed[0].second;
+  EXPECT_NE(r.failed[0].second.find("passed the time limit of 8 s"), std::string::npos) << r.failed[0].second;
   const auto summary = ReadJsonFile(t / "sw" / "summary.json");
   EXPECT_EQ(summary["done"], 1);
   EXPECT_EQ(summary["failed"], 1);

@@ -290,11 +290,8 @@ TEST(Emulators, NoiseHitsAReplyWithItsProbabilityInOneBurstAsLongInTime) {
   FaultInjector inj(f);
   const int n = 20000;
   for (const auto& [baud, size, burst] : {std::tuple{9600, size_t{9}, size_t{1}}, std::tuple{500000, size_t{732}, size_t{50}}}) {
-    const std::vector<uint8_t> reply = [&] {
-      std::vector<uint8_t> r(size);
-      for (size_t i = 0; i < size; ++i) r[i] = static_cast<uint8_t>(i * 7 + 1);
-      return r;
-    }();
+    std::vector<uint8_t> reply(size);  // (a loop, not a lambda: clang 14 captures no structured bindings)
+    for (size_t i = 0; i < size; ++i) reply[i] = static_cast<uint8_t>(i * 7 + 1);
     int hit = 0, lost = 0, whole_bursts = 0;
     for (int i = 0; i < n; ++i) {
       const std::vector<uint8_t> got = inj.Apply(reply, baud);
