@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <map>
+#include <optional>
 #include <random>
 
 #include "recon/base/error.h"
@@ -48,8 +49,13 @@ std::vector<ObjectMeshScore> ScoreObjectMeshes(const sim::Scene& scene, const Da
   auto free_form = [&](int32_t s) { return s >= 0 && static_cast<size_t>(s) < surfaces.size() && !surfaces[s].planar; };
   // The true free-form surfaces reached, with their returns per station.
   std::map<int, std::map<int, long long>> per_station;
+  std::map<int, long long> on_planes;
+  const std::vector<int32_t>& label = r.segmentation.label;
   for (size_t i = 0; i < truth.size(); ++i)
-    if (free_form(truth[i])) ++per_station[truth[i]][r.cloud.grid_id.empty() ? -1 : r.cloud.grid_id[i]];
+    if (free_form(truth[i])) {
+      ++per_station[truth[i]][r.cloud.grid_id.empty() ? -1 : r.cloud.grid_id[i]];
+      if (i < label.size() && label[i] >= 0) ++on_planes[truth[i]];
+    }
   // Each reconstructed object's true surface: where most of its returns are.
   std::vector<int> object_surface(r.objects.objects.size(), -1);
   for (size_t k = 0; k < r.objects.objects.size(); ++k) {
@@ -80,7 +86,13 @@ std::vector<ObjectMeshScore> ScoreObjectMeshes(const sim::Scene& scene, const Da
     sc.surface = surface;
     sc.name = surfaces[surface].name;
     for (const auto& [g, n] : stations) sc.returns += n, sc.most_from_one_station = std::max(sc.most_from_one_station, n);
+    sc.on_planes = on_planes[surface];
     const sim::Shape& shape = scene.objects.at(surfaces[surface].object).shape;
+    // A true mesh's distances through its grid of triangles (the same exact
+    // distances as DistanceToShape's, without visiting every triangle).
+    std::optional<sim::MeshDistance> mesh_distance;
+    if (const auto* mesh = std::get_if<sim::MeshShape>(&shape)) mesh_distance.emplace(mesh->vertices, mesh->triangles);
+    auto distance = [&](const Eigen::Vector3d& q) { return mesh_distance ? (*mesh_distance)(q) : sim::DistanceToShape(shape, q); };
     // The meshes of the objects on this surface: samples on them, and their triangles.
     std::vector<double> accuracy;
     std::vector<std::array<Eigen::Vector3d, 3>> triangles;
@@ -101,7 +113,7 @@ std::vector<ObjectMeshScore> ScoreObjectMeshes(const sim::Scene& scene, const Da
         for (long long s = 0; s < n; ++s) {
           double a = std::uniform_real_distribution<double>(0, 1)(rng), b = std::uniform_real_distribution<double>(0, 1)(rng);
           if (a + b > 1) a = 1 - a, b = 1 - b;
-          accuracy.push_back(sim::DistanceToShape(shape, v[0] + a * (v[1] - v[0]) + b * (v[2] - v[0])));
+          accuracy.push_back(distance(v[0] + a * (v[1] - v[0]) + b * (v[2] - v[0])));
         }
       }
       if (any) sc.objects.push_back(static_cast<int>(k));
@@ -145,6 +157,7 @@ nlohmann::json ToJson(const std::vector<ObjectMeshScore>& scores) {
   nlohmann::json a = nlohmann::json::array();
   for (const ObjectMeshScore& s : scores)
     a.push_back({{"surface", s.surface}, {"name", s.name}, {"returns", s.returns}, {"most_returns_from_one_station", s.most_from_one_station},
+                 {"returns_on_planes", s.on_planes},
                  {"objects", s.objects}, {"triangles", s.triangles},
                  {"accuracy_mean_m", s.accuracy_mean_m}, {"accuracy_median_m", s.accuracy_median_m},
                  {"completeness_mean_m", s.completeness_mean_m}, {"completeness_median_m", s.completeness_median_m},

@@ -34,6 +34,7 @@ struct ObjectMeshScore {
   std::string name;
   long long returns = 0;          // the stations' returns on it
   long long most_from_one_station = 0;
+  long long on_planes = 0;        // of those returns, the ones the grouping put on a plane (the mesh cannot cover them)
   std::vector<int> objects;       // the reconstruction's objects with triangles on it (most of their vertices' returns)
   long long triangles = 0;
   double accuracy_mean_m = 0, accuracy_median_m = 0;          // reconstruction to truth

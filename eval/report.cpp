@@ -38,12 +38,14 @@ std::string ObjectScoreMarkdown(const std::vector<ObjectMeshScore>& scores) {
   std::string r = "Each free-form object's mesh (its points triangulated on the sphere of the station that saw it best: "
                   "recon/geometry/object_mesh.h) against its true surface: accuracy (mesh to truth) and completeness (the surface the beams "
                   "reached, to the mesh), medians, and the F-score at 1 and 2 cm (Knapitsch et al. 2017). Floors, for every object a station "
-                  "sees with at least 500 returns: F at 2 cm at least 0.90, at 1 cm at least 0.75.\n\n";
-  r += "| true object | returns (most from one station) | triangles | accuracy, mm | completeness, mm | F at 1 cm | F at 2 cm |\n";
-  r += "| --- | ---: | ---: | ---: | ---: | ---: | ---: |\n";
+                  "sees with at least 500 returns: F at 2 cm at least 0.90, at 1 cm at least 0.75. Returns the grouping put on planes "
+                  "are not the object's any more: its mesh cannot cover them.\n\n";
+  r += "| true object | returns (most from one station) | on planes | triangles | accuracy, mm | completeness, mm | F at 1 cm | F at 2 cm |\n";
+  r += "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |\n";
   for (const ObjectMeshScore& s : scores) {
     const bool floored = s.most_from_one_station >= 500;
     r += "| " + s.name + " | " + std::to_string(s.returns) + " (" + std::to_string(s.most_from_one_station) + ") | " +
+         Fixed(s.returns > 0 ? 100.0 * static_cast<double>(s.on_planes) / static_cast<double>(s.returns) : 0.0, 1) + "% | " +
          std::to_string(s.triangles) + " | " + Fixed(s.accuracy_median_m * 1000, 1) + " | " + Fixed(s.completeness_median_m * 1000, 1) +
          " | " + Under(Fixed(s.f_1cm, 3), floored && s.f_1cm < 0.75, "0.75") + " | " + Under(Fixed(s.f_2cm, 3), floored && s.f_2cm < 0.90, "0.90") +
          " |\n";

@@ -235,4 +235,74 @@ double DistanceToShape(const Shape& shape, const Eigen::Vector3d& p) {
   return best;
 }
 
+MeshDistance::MeshDistance(const std::vector<Eigen::Vector3d>& vertices, const std::vector<Eigen::Vector3i>& triangles)
+    : vertices_(&vertices), triangles_(&triangles) {
+  if (triangles.empty()) return;
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
+  for (const Eigen::Vector3i& t : triangles)
+    for (int c = 0; c < 3; ++c) lo = lo.cwiseMin(vertices[t[c]]), hi = hi.cwiseMax(vertices[t[c]]);
+  const Eigen::Vector3d extent = (hi - lo).cwiseMax(1e-9);
+  // About one triangle a cell, never more than 2^21 cells.
+  const double n = static_cast<double>(std::min<size_t>(triangles.size(), size_t{1} << 21));
+  cell_ = std::max(std::cbrt(extent.prod() / n), extent.maxCoeff() / 128.0);
+  origin_ = lo;
+  for (int a = 0; a < 3; ++a) dims_[a] = std::max(1, static_cast<int>(std::ceil(extent[a] / cell_)));
+  auto index = [&](const Eigen::Vector3d& q, int a) {
+    return std::clamp(static_cast<int>(std::floor((q[a] - origin_[a]) / cell_)), 0, dims_[a] - 1);
+  };
+  const size_t cells = static_cast<size_t>(dims_.x()) * dims_.y() * dims_.z();
+  std::vector<uint32_t> count(cells + 1, 0);
+  for (int pass = 0; pass < 2; ++pass) {
+    if (pass == 1) {
+      start_.assign(cells + 1, 0);
+      for (size_t c = 0; c < cells; ++c) start_[c + 1] = start_[c] + count[c];
+      items_.resize(start_[cells]);
+      std::fill(count.begin(), count.end(), 0);
+    }
+    for (size_t t = 0; t < triangles.size(); ++t) {
+      Eigen::Vector3d tlo = vertices[triangles[t][0]], thi = tlo;
+      for (int c = 1; c < 3; ++c) tlo = tlo.cwiseMin(vertices[triangles[t][c]]), thi = thi.cwiseMax(vertices[triangles[t][c]]);
+      for (int z = index(tlo, 2); z <= index(thi, 2); ++z)
+        for (int y = index(tlo, 1); y <= index(thi, 1); ++y)
+          for (int x = index(tlo, 0); x <= index(thi, 0); ++x) {
+            const size_t c = (static_cast<size_t>(z) * dims_.y() + y) * dims_.x() + x;
+            if (pass == 1) items_[start_[c] + count[c]] = static_cast<uint32_t>(t);
+            ++count[c];
+          }
+    }
+  }
+}
+
+double MeshDistance::operator()(const Eigen::Vector3d& p) const {
+  double best = std::numeric_limits<double>::infinity();
+  if (start_.empty()) return best;
+  // The point's cell, or the nearest cell of the grid: for a point outside,
+  // its projection q onto the grid's box is no farther from any point of
+  // the box than p is, so the shells' bounds hold for it too.
+  Eigen::Vector3i c;
+  for (int a = 0; a < 3; ++a) c[a] = std::clamp(static_cast<int>(std::floor((p[a] - origin_[a]) / cell_)), 0, dims_[a] - 1);
+  const int max_r = dims_.maxCoeff();
+  for (int r = 0; r <= max_r; ++r) {
+    // Cells r steps away (Chebyshev) are at least (r - 1) cells from the
+    // point's: once the best is within that, no farther shell can beat it.
+    if (best <= (r - 1) * cell_) break;
+    for (int z = c.z() - r; z <= c.z() + r; ++z) {
+      if (z < 0 || z >= dims_.z()) continue;
+      for (int y = c.y() - r; y <= c.y() + r; ++y) {
+        if (y < 0 || y >= dims_.y()) continue;
+        const bool face = std::abs(z - c.z()) == r || std::abs(y - c.y()) == r;
+        for (int x = c.x() - r; x <= c.x() + r; x += (face || r == 0) ? 1 : 2 * r) {
+          if (x < 0 || x >= dims_.x()) continue;
+          const size_t cell = (static_cast<size_t>(z) * dims_.y() + y) * dims_.x() + x;
+          for (uint32_t k = start_[cell]; k < start_[cell + 1]; ++k) {
+            const Eigen::Vector3i& t = (*triangles_)[items_[k]];
+            best = std::min(best, (p - ClosestPointOnTriangle(p, (*vertices_)[t[0]], (*vertices_)[t[1]], (*vertices_)[t[2]])).norm());
+          }
+        }
+      }
+    }
+  }
+  return best;
+}
+
 }  // namespace envrecon::sim

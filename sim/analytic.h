@@ -2,6 +2,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <cstdint>
 #include <optional>
 #include <vector>
 
@@ -33,6 +34,25 @@ Eigen::Vector3d ClosestPointOnTriangle(const Eigen::Vector3d& p, const Eigen::Ve
 // closed cylinders (their discs included), capsules and boxes, over every
 // triangle for meshes, the polygon for a polygon.
 double DistanceToShape(const Shape& shape, const Eigen::Vector3d& p);
+
+// Exact distances from many points to one triangle mesh: its triangles in
+// a uniform grid (each in every cell its bounding box meets, about one
+// triangle a cell), searched in shells of cells round the point's until no
+// unsearched cell can be nearer than the nearest triangle found.
+class MeshDistance {
+ public:
+  MeshDistance(const std::vector<Eigen::Vector3d>& vertices, const std::vector<Eigen::Vector3i>& triangles);
+  double operator()(const Eigen::Vector3d& p) const;
+
+ private:
+  const std::vector<Eigen::Vector3d>* vertices_;
+  const std::vector<Eigen::Vector3i>* triangles_;
+  Eigen::Vector3d origin_ = Eigen::Vector3d::Zero();
+  double cell_ = 1.0;
+  Eigen::Vector3i dims_ = Eigen::Vector3i::Ones();
+  std::vector<uint32_t> start_;    // per cell, into items_ (CSR)
+  std::vector<uint32_t> items_;    // triangle indices
+};
 
 // Ear-clipping triangulation of a simple planar polygon (indices into it).
 std::vector<Eigen::Vector3i> TriangulatePolygon(const std::vector<Eigen::Vector3d>& polygon);
