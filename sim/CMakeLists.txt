@@ -6,7 +6,7 @@ file(READ ${ENVRECON_EMBEDDED_SCENE} ENVRECON_SCENE_TEXT)
 configure_file(embedded_scene.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/embedded_scene.cpp @ONLY)
 
 envrecon_library(envrecon_sim
-  SOURCES scene.cpp scene_io.cpp scene_yaml_write.cpp scene_generate.cpp analytic.cpp raycaster.cpp
+  SOURCES scene.cpp scene_io.cpp scene_yaml_write.cpp scene_generate.cpp furniture.cpp analytic.cpp raycaster.cpp
           laser.cpp line_caster.cpp tilt.cpp odometry.cpp robot.cpp target.cpp calibration.cpp simulate.cpp simulate_dataset.cpp range_sensors.cpp texture.cpp webcam.cpp ${CMAKE_CURRENT_BINARY_DIR}/embedded_scene.cpp
   DEPS envrecon_recon
   PRIVATE_DEPS mujoco::mujoco yaml-cpp embree Threads::Threads ${CMAKE_DL_LIBS})

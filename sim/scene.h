@@ -24,6 +24,9 @@ struct TextureMap {
   Eigen::Vector3d u_axis = Eigen::Vector3d::UnitX();
   Eigen::Vector3d v_axis = Eigen::Vector3d::UnitZ();
   Eigen::Vector2d size_m{1.0, 1.0};
+  // False when the scene file gave no u, v, size_m: only meshes with their
+  // own texture coordinates may use the material then.
+  bool world_map = true;
 };
 
 struct Material {

@@ -1,11 +1,13 @@
 #include "sim/scene_generate.h"
 
 #include <algorithm>
+#include <numbers>
 #include <random>
 #include <string>
 
 #include "recon/base/error.h"
 #include "recon/data/rig.h"
+#include "sim/furniture.h"
 
 namespace envrecon::sim {
 namespace {
@@ -134,20 +136,54 @@ Scene GenerateCorridor(const CorridorSpec& s, uint64_t seed) {
     box.size = {p.x1 - p.x0, depth, h};
     b.Add("pillar_" + std::to_string(k++), metal, box);
   }
+  // Clutter along the walls: analytic shapes and the meshes of
+  // sim/furniture.h, kept off the pillars and off each other.
+  std::vector<Opening> taken = pillars;
+  int furniture_material[3] = {-1, -1, -1};
   for (int i = 0; i < s.clutter; ++i) {
-    const double x = x0 + 0.5 + u01(rng) * (x1 - x0 - 1.0);
+    const double kind = u01(rng);
     const int side = u01(rng) < 0.5 ? 1 : -1;
     const double r = 0.05 + 0.1 * u01(rng);
-    const double y = side * (w - r - 0.02);
-    const double kind = u01(rng);
+    const double size = 0.5 * u01(rng) + 0.5;  // in [0.5, 1): a length or a scale
+    const int f = kind < 0.55 ? -1 : kind < 0.7 ? 0 : kind < 0.85 ? 1 : 2;  // furniture kind, or none
+    const auto fk = static_cast<FurnitureKind>(std::max(f, 0));
+    const double scale = 0.9 + 0.2 * size;
+    const double reach = f < 0 ? r : scale * FurnitureSize(fk).head<2>().norm();  // radius in plan
+    double x = 0;
+    bool placed = false;
+    for (int tries = 0; tries < 50 && !placed; ++tries) {
+      x = x0 + 0.5 + u01(rng) * (x1 - x0 - 1.0);
+      placed = true;
+      for (const Opening& o : taken)
+        if (o.side == side && x - reach < o.x1 + 0.05 && x + reach > o.x0 - 0.05) placed = false;
+    }
+    if (!placed) continue;  // no room left on that wall: fewer objects, never overlapping ones
+    taken.push_back({x - reach, x + reach, side});
     const std::string name = "clutter_" + std::to_string(i);
-    if (kind < 0.4) {
-      b.Add(name, plastic, CylinderShape{{x, y, 0}, V::UnitZ(), r, 0.3 + 0.9 * u01(rng)});
-    } else if (kind < 0.7) {
-      b.Add(name, plastic, SphereShape{{x, y, r + 0.6 * u01(rng)}, r});
+    if (f >= 0) {
+      if (furniture_material[f] < 0) {
+        const std::string kn(FurnitureName(fk));
+        furniture_material[f] = b.Material(kn, f == 1 ? 0.3 : 0.45, {1, 1, 1});
+        TextureMap tex;
+        tex.pattern = kn;
+        tex.seed = seed + f;
+        tex.world_map = false;  // mapped by the mesh's own texture coordinates
+        b.scene.materials.back().texture = tex;
+      }
+      // Its back to the wall, its front towards the corridor, turned a little.
+      const double yaw = -side * std::numbers::pi / 2 + 0.35 * (u01(rng) - 0.5);
+      const double y = side * (w - reach - 0.02);
+      b.Add(name, furniture_material[f], PlaceMesh(MakeFurniture(fk), {x, y, 0}, yaw, scale));
+      continue;
+    }
+    const double y = side * (w - r - 0.02);
+    if (kind < 0.25) {
+      b.Add(name, plastic, CylinderShape{{x, y, 0}, V::UnitZ(), r, 0.3 + 1.8 * (size - 0.5)});
+    } else if (kind < 0.4) {
+      b.Add(name, plastic, SphereShape{{x, y, r + 1.2 * (size - 0.5)}, r});
     } else {
       const double z = 0.3 + 1.2 * u01(rng);
-      b.Add(name, plastic, CapsuleShape{{x, y, z}, {x, y, z + 0.2 + 0.5 * u01(rng)}, r});
+      b.Add(name, plastic, CapsuleShape{{x, y, z}, {x, y, z + 0.2 + (size - 0.5)}, r});
     }
   }
   b.scene.stations.push_back({"s0", MakePose({0.5, 0, 0}, 0)});

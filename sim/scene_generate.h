@@ -13,7 +13,8 @@ struct CorridorSpec {
   double height_m = 2.7;
   int doors = 3;             // door recesses, spread over both walls
   int pillars = 0;           // boxes standing out of the walls
-  int clutter = 0;           // free-form objects (cylinders, spheres, capsules) along the walls
+  int clutter = 0;           // free-form objects along the walls: cylinders, spheres, capsules and
+                             // the meshes of sim/furniture.h (chairs, plant pots, rounded boxes)
   double door_width_m = 0.9;
   double door_height_m = 2.1;
   double recess_depth_m = 0.2;

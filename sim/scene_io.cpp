@@ -148,11 +148,16 @@ Material ParseMaterial(const Node& n, const fs::path& base, Scene& scene) {
       }
     }
     tex.origin = t.Has("origin") ? t["origin"].Vec3() : Eigen::Vector3d::Zero();
-    tex.u_axis = t["u"].UnitVec3();
-    tex.v_axis = t["v"].UnitVec3();
-    if (std::abs(tex.u_axis.dot(tex.v_axis)) > 1e-6) t["v"].Fail("must be perpendicular to u");
-    tex.size_m = t["size_m"].Vec2();
-    if (tex.size_m.minCoeff() <= 0) t["size_m"].Fail("must be positive");
+    // A mesh with texture coordinates is mapped by them; its material's
+    // world map (u, v, size_m: all three) may then be left out.
+    tex.world_map = t.Has("u") || t.Has("v") || t.Has("size_m");
+    if (tex.world_map) {
+      tex.u_axis = t["u"].UnitVec3();
+      tex.v_axis = t["v"].UnitVec3();
+      if (std::abs(tex.u_axis.dot(tex.v_axis)) > 1e-6) t["v"].Fail("must be perpendicular to u");
+      tex.size_m = t["size_m"].Vec2();
+      if (tex.size_m.minCoeff() <= 0) t["size_m"].Fail("must be positive");
+    }
     m.texture = tex;
   }
   return m;
@@ -382,6 +387,11 @@ Scene ParseScene(std::string_view yaml_text, const std::string& file, const fs::
     for (const Node& o : r["objects"].Items()) {
       Object obj = ParseObject(o, file, base_dir, scene);
       if (!names.insert(obj.name).second) o["name"].Fail("duplicate object name '" + obj.name + "'");
+      const Material& mat = scene.materials[obj.material];
+      const auto* mesh = std::get_if<MeshShape>(&obj.shape);
+      if (mat.texture && !mat.texture->world_map && !(mesh && !mesh->corner_uv.empty()))
+        o["material"].Fail("material '" + mat.name +
+                           "' has no world map for its texture (u, v, size_m): only meshes with texture coordinates can use it");
       scene.objects.push_back(std::move(obj));
     }
     if (scene.objects.empty()) r["objects"].Fail("a scene needs at least one object");

@@ -1,6 +1,7 @@
 // SceneToYaml: the inverse of ParseScene, used by `envrecon scene generate`.
 #include <yaml-cpp/yaml.h>
 #include <numbers>
+#include <cmath>
 
 #include "recon/base/text_io.h"
 #include "sim/scene_io.h"
@@ -17,7 +18,13 @@ void EmitVec(YAML::Emitter& out, const Eigen::Vector3d& v) {
 
 void EmitRotation(YAML::Emitter& out, const Eigen::Matrix3d& r) {
   if (r.isIdentity(1e-15)) return;
-  const Eigen::Vector3d ypr = r.eulerAngles(2, 1, 0);  // z-y-x intrinsic, as MakePose
+  Eigen::Vector3d ypr = r.eulerAngles(2, 1, 0);  // z-y-x intrinsic, as MakePose
+  // Eigen gives yaw in [0, pi]; the same rotation with the pitch in
+  // [-pi/2, pi/2] reads better (a turn of -100 deg, not 80 deg upside down).
+  if (std::abs(ypr[1]) > std::numbers::pi / 2) {
+    auto wrap = [](double a) { return std::remainder(a, 2 * std::numbers::pi); };
+    ypr = {wrap(ypr[0] + std::numbers::pi), wrap(std::numbers::pi - ypr[1]), wrap(ypr[2] + std::numbers::pi)};
+  }
   out << YAML::Key << "yaw_deg" << YAML::Value << FormatDouble(ypr[0] * kRadToDeg);
   out << YAML::Key << "pitch_deg" << YAML::Value << FormatDouble(ypr[1] * kRadToDeg);
   out << YAML::Key << "roll_deg" << YAML::Value << FormatDouble(ypr[2] * kRadToDeg);
@@ -48,14 +55,16 @@ std::string SceneToYaml(const Scene& scene) {
         out << YAML::Key << "pixels" << YAML::Value << YAML::Flow << YAML::BeginSeq << t.pixels.x() << t.pixels.y()
             << YAML::EndSeq;
       }
-      out << YAML::Key << "origin" << YAML::Value;
-      EmitVec(out, t.origin);
-      out << YAML::Key << "u" << YAML::Value;
-      EmitVec(out, t.u_axis);
-      out << YAML::Key << "v" << YAML::Value;
-      EmitVec(out, t.v_axis);
-      out << YAML::Key << "size_m" << YAML::Value << YAML::Flow << YAML::BeginSeq << FormatDouble(t.size_m.x())
-          << FormatDouble(t.size_m.y()) << YAML::EndSeq;
+      if (t.world_map) {
+        out << YAML::Key << "origin" << YAML::Value;
+        EmitVec(out, t.origin);
+        out << YAML::Key << "u" << YAML::Value;
+        EmitVec(out, t.u_axis);
+        out << YAML::Key << "v" << YAML::Value;
+        EmitVec(out, t.v_axis);
+        out << YAML::Key << "size_m" << YAML::Value << YAML::Flow << YAML::BeginSeq << FormatDouble(t.size_m.x())
+            << FormatDouble(t.size_m.y()) << YAML::EndSeq;
+      }
       out << YAML::EndMap;
     }
     out << YAML::EndMap;

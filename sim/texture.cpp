@@ -56,12 +56,13 @@ void Put(ImageF& img, int x, int y, const Eigen::Vector3d& c) {
 }  // namespace
 
 bool IsPatternKind(const std::string& k) {
-  return k == "plaster" || k == "tiles" || k == "posters" || k == "wood" || k == "checkerboard";
+  return k == "plaster" || k == "tiles" || k == "posters" || k == "wood" || k == "checkerboard" || k == "chair" ||
+         k == "plant_pot" || k == "rounded_box";
 }
 
 ImageF MakePattern(const std::string& kind, uint64_t seed, int w, int h) {
   if (!IsPatternKind(kind))
-    throw OptionError("texture pattern '" + kind + "': expected plaster, tiles, posters, wood or checkerboard");
+    throw OptionError("texture pattern '" + kind + "': expected plaster, tiles, posters, wood, checkerboard, chair, plant_pot or rounded_box");
   if (w < 8 || h < 8 || w > 8192 || h > 8192) throw OptionError("texture pattern: pixels must be in [8, 8192]");
   ImageF img(w, h, 3);
   if (kind == "checkerboard") {
@@ -110,6 +111,39 @@ ImageF MakePattern(const std::string& kind, uint64_t seed, int w, int h) {
       } else if (kind == "wood") {
         const double grain = std::sin(2 * std::numbers::pi * (u * 18 + 3 * Fbm(u, v, 2, 3, seed + 3)));
         c = Eigen::Vector3d(0.55, 0.38, 0.22) * (0.8 + 0.15 * grain + 0.2 * mottle);
+      } else if (kind == "chair") {
+        // The furniture atlases (sim/furniture.h): wood in s < 0.5, a woven
+        // fabric with a check in s >= 0.5.
+        if (u < 0.5) {
+          const double grain = std::sin(2 * std::numbers::pi * (u * 36 + 3 * Fbm(u, v, 2, 3, seed + 3)));
+          c = Eigen::Vector3d(0.5, 0.32, 0.18) * (0.8 + 0.15 * grain + 0.2 * mottle);
+        } else {
+          const double weave = std::sin(2 * std::numbers::pi * u * 96) * std::sin(2 * std::numbers::pi * v * 96);
+          const bool check = (static_cast<int>(u * 12) + static_cast<int>(v * 12)) % 2 == 0;
+          c = (check ? Eigen::Vector3d(0.18, 0.42, 0.48) : Eigen::Vector3d(0.55, 0.62, 0.5)) * (0.85 + 0.08 * weave + 0.25 * mottle);
+        }
+      } else if (kind == "plant_pot") {
+        // Terracotta with painted bands and a zigzag in t < 0.5; soil and leaves below.
+        if (v < 0.5) {
+          const double band = std::fmod(v * 10, 1.0);
+          const double zig = std::abs(std::fmod(u * 24, 2.0) - 1.0);
+          const bool paint = (band > 0.45 && band < 0.6) || std::abs(std::fmod(v * 10, 5.0) - 2.5 - 0.8 * (zig - 0.5)) < 0.12;
+          c = paint ? Eigen::Vector3d(0.92, 0.86, 0.7) * (0.9 + 0.1 * mottle) : Eigen::Vector3d(0.72, 0.38, 0.24) * (0.8 + 0.3 * mottle);
+        } else if (u < 0.5) {
+          c = Eigen::Vector3d(0.3, 0.2, 0.12) * (0.5 + 0.9 * Fbm(u, v, 16, 3, seed + 7));
+        } else {
+          const double veins = std::abs(std::sin(2 * std::numbers::pi * (u * 20 + 2 * Fbm(u, v, 4, 2, seed + 9))));
+          c = Eigen::Vector3d(0.2, 0.5, 0.15) * (0.5 + 0.5 * Fbm(u, v, 12, 3, seed + 13) + 0.3 * veins);
+        }
+      } else if (kind == "rounded_box") {
+        // Orange plastic with ribs, a white label with lines of print, one per face chart (3 x 2).
+        const double fu = std::fmod(u * 3, 1.0), fv = std::fmod(v * 2, 1.0);
+        const bool rib = std::fmod(fv * 12, 1.0) < 0.12;
+        c = Eigen::Vector3d(0.88, 0.52, 0.14) * ((rib ? 0.7 : 0.9) + 0.2 * mottle);
+        if (fu > 0.25 && fu < 0.75 && fv > 0.3 && fv < 0.7) {
+          const bool print = std::fmod((fv - 0.3) * 25, 1.0) < 0.45 && Lattice(static_cast<int>(fu * 40), static_cast<int>(fv * 25), seed + 21) < 0.7;
+          c = print ? Eigen::Vector3d(0.1, 0.1, 0.12) : Eigen::Vector3d(0.93, 0.93, 0.9);
+        }
       } else {  // posters
         c = Eigen::Vector3d::Constant(0.6 + 0.3 * mottle);
         for (const Sheet& s : sheets) {

@@ -16,7 +16,9 @@ namespace envrecon::sim {
 
 // A procedural pattern: "plaster" (soft mottling), "tiles" (square tiles
 // with grout and per-tile tone), "posters" (coloured sheets and discs on a
-// mottled wall), "wood" (grain stripes). Width x height pixels, seeded.
+// mottled wall), "wood" (grain stripes); the texture atlases of the meshes
+// of sim/furniture.h: "chair", "plant_pot", "rounded_box". Width x height
+// pixels, seeded.
 // "checkerboard": black squares on white, kCheckerSquarePx a square, a white
 // margin one square wide (width and height multiples of it; a calibration target).
 inline constexpr int kCheckerSquarePx = 64;

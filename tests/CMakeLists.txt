@@ -24,7 +24,7 @@ envrecon_test(test_recon
           recon/test_plane.cpp recon/test_model_export.cpp recon/test_recon_files.cpp recon/test_registration.cpp recon/test_range_calib.cpp
   DEPS envrecon_recon envrecon_sim envrecon_eval)
 envrecon_test(test_sim
-  SOURCES sim/test_raycast.cpp sim/test_laser.cpp sim/test_scene_io.cpp sim/test_webcam.cpp sim/test_robot.cpp
+  SOURCES sim/test_raycast.cpp sim/test_laser.cpp sim/test_scene_io.cpp sim/test_webcam.cpp sim/test_robot.cpp sim/test_furniture.cpp
   DEPS envrecon_sim)
 envrecon_test(test_hw SOURCES hw/test_lms2xx_frame.cpp hw/test_lms2xx.cpp hw/test_cola.cpp hw/test_tmcl_ptu.cpp hw/test_drivers.cpp hw/test_rig_file.cpp
   DEPS envrecon_hw envrecon_emu envrecon_sim)

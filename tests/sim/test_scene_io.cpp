@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 
 #include "recon/base/error.h"
+#include "sim/furniture.h"
 #include "sim/scene_generate.h"
 #include "sim/scene_io.h"
 #include "tests/support/test_support.h"
@@ -147,7 +148,9 @@ TEST(SceneGenerate, SameSeedSameSceneAndItReadsBack) {
   EXPECT_EQ(a, b);
   EXPECT_NE(a, SceneToYaml(GenerateCorridor(spec, 8)));
   const Scene original = GenerateCorridor(spec, 7);
-  const Scene back = ParseScene(a, "gen.yaml", ".");
+  TempDir dir;  // the furniture among the clutter reads its OBJ files from beside the scene
+  WriteFurnitureFiles(original, dir.path());
+  const Scene back = ParseScene(a, (dir / "gen.yaml").string(), dir.path());
   const GroundTruth g1 = SceneGroundTruth(original), g2 = SceneGroundTruth(back);
   ASSERT_EQ(g1.planes.size(), g2.planes.size());
   ASSERT_EQ(g1.surfaces.size(), g2.surfaces.size());
