@@ -540,19 +540,27 @@ sim::Scene ModelScene(const ReconFolder& recon, const Eigen::Vector3d& untexture
     }
   }
   if (!with_objects) return s;
+  // One material per spherical mosaic, shared by the objects textured from
+  // it: a material per object loaded (and gave the renderer) the station's
+  // whole mosaic once per object, 5.6 GB at the peak of a run on a
+  // corridor with 10 pieces of clutter.
+  std::map<std::string, int> mosaic_material;
   for (const ModelObject& mo : recon.objects) {
     if (mo.triangles.empty()) continue;
     int material = 0;
     sim::MeshShape mesh;
     mesh.vertices = mo.vertices, mesh.triangles = mo.triangles;
     if (!mo.corner_st.empty() && !mo.url.empty()) {
-      sim::Material m;
-      m.name = mo.name, m.color = Eigen::Vector3d::Ones();
-      sim::TextureMap t;
-      t.image = fs::absolute(recon.dir / mo.url).string();
-      m.texture = t;
-      material = static_cast<int>(s.materials.size());
-      s.materials.push_back(m);
+      auto [it, added] = mosaic_material.try_emplace(mo.url, static_cast<int>(s.materials.size()));
+      if (added) {
+        sim::Material m;
+        m.name = "sphere:" + mo.url, m.color = Eigen::Vector3d::Ones();
+        sim::TextureMap t;
+        t.image = fs::absolute(recon.dir / mo.url).string();
+        m.texture = t;
+        s.materials.push_back(m);
+      }
+      material = it->second;
       mesh.corner_uv = mo.corner_st;
     }
     sim::Object o;
