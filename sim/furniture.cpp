@@ -206,9 +206,13 @@ Eigen::Vector3d FurnitureSize(FurnitureKind kind) {
   throw std::logic_error("FurnitureSize: unknown kind");
 }
 
+namespace {
+std::string FileOf(FurnitureKind kind) { return "objects/" + std::string(FurnitureName(kind)) + ".obj"; }
+}  // namespace
+
 MeshShape MakeFurniture(FurnitureKind kind) {
   MeshShape m = kind == FurnitureKind::kChair ? Chair() : kind == FurnitureKind::kPlantPot ? PlantPot() : RoundedBox();
-  m.file = "objects/" + std::string(FurnitureName(kind)) + ".obj";
+  m.file = FileOf(kind);
   return m;
 }
 
@@ -223,12 +227,14 @@ MeshShape PlaceMesh(const MeshShape& local, const Eigen::Vector3d& position, dou
 
 std::vector<std::string> WriteFurnitureFiles(const Scene& scene, const std::filesystem::path& dir) {
   std::vector<std::string> written;
-  for (const Object& o : scene.objects) {
-    const auto* mesh = std::get_if<MeshShape>(&o.shape);
-    if (!mesh) continue;
-    for (FurnitureKind k : {FurnitureKind::kChair, FurnitureKind::kPlantPot, FurnitureKind::kRoundedBox}) {
+  for (FurnitureKind k : {FurnitureKind::kChair, FurnitureKind::kPlantPot, FurnitureKind::kRoundedBox}) {
+    const std::string file = FileOf(k);
+    const bool used = std::any_of(scene.objects.begin(), scene.objects.end(), [&](const Object& o) {
+      const auto* mesh = std::get_if<MeshShape>(&o.shape);
+      return mesh && mesh->file == file;
+    });
+    if (used) {
       const MeshShape local = MakeFurniture(k);
-      if (mesh->file != local.file || std::find(written.begin(), written.end(), local.file) != written.end()) continue;
       std::filesystem::create_directories((dir / local.file).parent_path());
       WriteFileAtomic(dir / local.file, ObjText(local, "envrecon sim::MakeFurniture: " + std::string(FurnitureName(k)) +
                                                            " (texture atlas: the pattern '" + std::string(FurnitureName(k)) + "')"));
