@@ -85,7 +85,7 @@ if(ENVRECON_BUILD_BENCH)
 endif()
 if(ENVRECON_BUILD_FUZZERS)
   # The parsers the fuzz targets call (fuzz/) and their helpers.
-  envrecon_fuzz_coverage(envrecon_recon "^base/" "^io/(ply|cloud_io|recon_files)" "^data/" "^calib/(tsai|range_calib)")
+  envrecon_fuzz_coverage(envrecon_recon "^base/" "^io/(ply|cloud_io|recon_files|scan3dtk)" "^data/" "^calib/(tsai|range_calib)")
   envrecon_fuzz_coverage(envrecon_sim "^scene_io")
   envrecon_fuzz_coverage(envrecon_hw "^(lms2xx|cola|tmcl|ptu|capture|rig_file)")
   envrecon_fuzz_coverage(envrecon_eval "^(settings|sweep)\\.cpp")

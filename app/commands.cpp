@@ -15,6 +15,7 @@
 #include "recon/base/json_io.h"
 #include "recon/base/version.h"
 #include "recon/io/recon_files.h"
+#include "recon/io/scan3dtk.h"
 #include "recon/pipeline.h"
 #include "sim/furniture.h"
 #include "sim/scene_generate.h"
@@ -44,6 +45,7 @@ json Provenance(const std::string& command, const CommonArgs& args, const Option
     run["input"] = args.input;
   }
   if (args.allow_partial) run["allow_partial"] = true;
+  if (args.frames_3dtk) run["frames_3dtk"] = true;
   run["config_file"] = args.config_file;
   run["settings"] = args.settings;
   run["config"] = EffectiveConfig(options, scope);
@@ -108,6 +110,7 @@ int RunSimulate(const CommonArgs& args) {
 int RunReconstruct(const CommonArgs& args) {
   Options options = BuildOptions(args, kReconstruction);
   options.recon.allow_partial = args.allow_partial;
+  options.recon.frames_3dtk = args.frames_3dtk;
   CheckOptions(options, kReconstruction);
   CheckOutputDir(args.out);
   const Reconstruction r = Reconstruct(args.input, options.recon);
@@ -128,6 +131,45 @@ int RunReconstruct(const CommonArgs& args) {
               args.out.string().c_str(), s.points, s.initial_planes, s.vicinity_planes, s.occupation_planes,
               s.residual_planes, s.final_planes, regions, s.final_discarded, Pct(double(s.final_discarded), double(s.points)).c_str(),
               r.times.normals_s, r.times.segment_s, r.times.regions_s);
+  return 0;
+}
+
+int RunExport3dtk(const std::string& dataset_dir, const fs::path& out, bool quiet) {
+  const Dataset ds = ReadDataset(dataset_dir);
+  const std::vector<Scan3dtk> scans = ScansFromDataset(ds);
+  Write3dtkDirectory(out, scans);
+  if (quiet) return 0;
+  size_t points = 0;
+  for (const Scan3dtk& s : scans) points += s.points.size();
+  std::printf("wrote %s: %zu scans (scan%03d.3d ...), %zu points, in 3DTK's frames (left-handed, cm)\n", out.string().c_str(),
+              scans.size(), 0, points);
+  for (size_t k = 0; k < scans.size(); ++k)
+    std::printf("  %s: station %s\n", Scan3dtkFileName(scans[k].number, "").c_str(), ds.stations[k].name.c_str());
+  return 0;
+}
+
+int RunImport3dtk(const std::string& scan_dir, const std::string& rig_file, const fs::path& out, bool frames, bool quiet) {
+  // Into a new or empty folder only: a dataset is never mixed with other files.
+  if (fs::exists(out) && !(fs::is_directory(out) && fs::is_empty(out)))
+    throw InputError(out.string() + ": exists and is not an empty directory; the dataset needs a new one");
+  const Rig rig = ReadRigJson(rig_file);
+  const std::vector<Scan3dtk> scans = Read3dtkDirectory(scan_dir, {.frames = frames});
+  Import3dtkReport report;
+  Dataset ds = DatasetFrom3dtk(scans, rig, &report);
+  ds.created_by = std::string("envrecon ") + Version() + " import 3dtk";
+  WriteDataset(ds, out);
+  const json run = {{"command", "import 3dtk"}, {"utc", UtcNow()},         {"input", scan_dir},
+                    {"rig", rig_file},         {"frames", frames},        {"points", report.points},
+                    {"no_range_points", report.no_range},
+                    {"max_beam_offset_rad", report.max_beam_offset_rad}, {"versions", sim::Versions()}};
+  WriteFileAtomic(out / "run.json", RunJsonText(run));
+  if (quiet) return 0;
+  size_t lines = 0;
+  for (const Station& st : ds.stations) lines += st.lines.size();
+  std::printf("wrote %s: %zu stations, %zu scan lines, %zu points on the rig's grid (largest offset from a beam %.4f deg)",
+              out.string().c_str(), ds.stations.size(), lines, report.points, report.max_beam_offset_rad * 180 / 3.14159265358979323846);
+  if (report.no_range) std::printf(", %zu points at the origin left out", report.no_range);
+  std::printf("\n");
   return 0;
 }
 

@@ -37,6 +37,7 @@ struct CommonArgs {
   std::string config_file;           // --config
   bool quiet = false;
   bool allow_partial = false;        // reconstruct: take a station still being acquired
+  bool frames_3dtk = false;          // reconstruct: a 3DTK directory's poses from scanNNN.frames
 };
 
 // Options from defaults, then the config file, then --set (later wins);
@@ -56,6 +57,10 @@ int RunReport(const std::string& recon_dir, const std::string& dataset, const st
 int RunEvaluate(const std::string& dataset, const std::string& recon_dir, const std::filesystem::path& out, bool quiet,
                 bool allow_partial);
 int RunExperiment(const CommonArgs& args);      // `envrecon run`: simulate, reconstruct, evaluate, report
+// `envrecon export 3dtk DATASET -o DIR` and `envrecon import 3dtk DIR --rig FILE -o DATASET`.
+int RunExport3dtk(const std::string& dataset_dir, const std::filesystem::path& out, bool quiet);
+int RunImport3dtk(const std::string& scan_dir, const std::string& rig_file, const std::filesystem::path& out, bool frames,
+                  bool quiet);
 int RunSceneGenerate(const sim::CorridorSpec& spec, uint64_t seed, const std::filesystem::path& out, bool quiet);
 int RunSceneCheck(const std::string& path, bool quiet);
 

@@ -62,12 +62,14 @@ Command Simulate(CLI::App& app) {
 Command Reconstruct(CLI::App& app) {
   auto a = std::make_shared<CommonArgs>();
   auto* cmd = app.add_subcommand("reconstruct", "find the planes of a dataset: labels.ply, planes.json, model.wrl, stats.json");
-  cmd->add_option("input", a->input, "dataset directory, or a point cloud (.ply, .pcd, .xyz)")
+  cmd->add_option("input", a->input, "dataset directory, 3DTK scan directory (scanNNN.3d, scanNNN.pose), or a point cloud (.ply, .pcd, .xyz)")
       ->required()
       ->check(CLI::ExistingPath);
   AddCommonArgs(cmd, *a, kReconstruction);
   cmd->add_option("-o,--output", a->out, "output directory")->required();
   cmd->add_flag("--allow-partial", a->allow_partial, "reconstruct a station still being acquired as it is (else refused)");
+  cmd->add_flag("--frames", a->frames_3dtk, "a 3DTK scan directory's poses from scanNNN.frames (slam6d's registration) "
+                                             "instead of scanNNN.pose");
   return {cmd, [a] { return envrecon::app::RunReconstruct(*a); }};
 }
 
@@ -315,6 +317,36 @@ std::vector<Command> Scene(CLI::App& app) {
           {check, [a] { return envrecon::app::RunSceneCheck(a->check_path, a->quiet); }}};
 }
 
+// envrecon export 3dtk | import 3dtk: other tools' scan formats
+std::vector<Command> ImportExport(CLI::App& app) {
+  struct Args {
+    std::string input, rig, out;
+    bool frames = false, quiet = false;
+  };
+  auto a = std::make_shared<Args>();
+  auto* exp = app.add_subcommand("export", "write a dataset in another tool's format");
+  exp->require_subcommand(1);
+  auto* exp3 = exp->add_subcommand("3dtk", "a dataset as a 3DTK scan directory: scanNNN.3d and scanNNN.pose per station "
+                                           "(3DTK's left-handed centimetre frames; docs/dataset.md)");
+  exp3->add_option("dataset", a->input, "dataset directory")->required()->check(CLI::ExistingDirectory);
+  exp3->add_option("-o,--output", a->out, "directory to write the scans into (scan files already there are not overwritten)")
+      ->required();
+  exp3->add_flag("-q,--quiet", a->quiet, "no summary line");
+  auto* imp = app.add_subcommand("import", "make a dataset of another tool's scans");
+  imp->require_subcommand(1);
+  auto* imp3 = imp->add_subcommand("3dtk", "a 3DTK scan directory (scanNNN.3d, scanNNN.pose) put back on a tilting scanner's "
+                                           "grid: a dataset whose scan lines the reconstruction uses (docs/dataset.md)");
+  imp3->add_option("scans", a->input, "the 3DTK scan directory")->required()->check(CLI::ExistingDirectory);
+  imp3->add_option("--rig", a->rig, "the scanner and tilt that took the scans: a dataset's manifest.json, or a JSON file "
+                                     "with its rig section")
+      ->required()->check(CLI::ExistingFile);
+  imp3->add_option("-o,--output", a->out, "dataset directory to write (new or empty)")->required();
+  imp3->add_flag("--frames", a->frames, "poses from scanNNN.frames (slam6d's registration) instead of scanNNN.pose");
+  imp3->add_flag("-q,--quiet", a->quiet, "no summary line");
+  return {{exp3, [a] { return envrecon::app::RunExport3dtk(a->input, a->out, a->quiet); }},
+          {imp3, [a] { return envrecon::app::RunImport3dtk(a->input, a->rig, a->out, a->frames, a->quiet); }}};
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -329,6 +361,7 @@ int main(int argc, char** argv) {
   std::vector<Command> commands = {Simulate(app), Reconstruct(app), Evaluate(app), Report(app), Run(app), Calibrate(app),
                                    Target(app), Decode(app), Acquire(app), Emulate(app), Sweep(app)};
   for (Command& c : Scene(app)) commands.push_back(std::move(c));
+  for (Command& c : ImportExport(app)) commands.push_back(std::move(c));
   app.footer(kExitCodes);
   try {
     app.parse(argc, argv);

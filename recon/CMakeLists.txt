@@ -21,7 +21,7 @@ add_custom_target(envrecon_git_commit
 envrecon_library(envrecon_recon
   SOURCES base/error.cpp base/version.cpp ${ENVRECON_GIT_COMMIT_CPP} base/log.cpp base/memory.cpp base/module.cpp base/text_io.cpp base/json_io.cpp
           data/range_word.cpp data/rig.cpp data/camera.cpp data/dataset.cpp data/cloud.cpp
-          io/ply.cpp io/cloud_io.cpp io/image_io.cpp io/vrml.cpp io/gltf.cpp io/recon_files.cpp
+          io/ply.cpp io/cloud_io.cpp io/image_io.cpp io/vrml.cpp io/gltf.cpp io/recon_files.cpp io/scan3dtk.cpp
           geometry/normals.cpp geometry/plane.cpp geometry/segment.cpp geometry/regions.cpp geometry/objects.cpp geometry/object_mesh.cpp
           registration/registration.cpp
           texture/texture.cpp texture/mosaic.cpp texture/view_refine.cpp texture/sphere_mosaic.cpp

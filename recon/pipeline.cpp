@@ -5,6 +5,7 @@
 #include "recon/base/log.h"
 #include "recon/base/parallel.h"
 #include "recon/io/cloud_io.h"
+#include "recon/io/scan3dtk.h"
 
 namespace envrecon {
 namespace {
@@ -246,9 +247,11 @@ Reconstruction ReconstructDataset(const Dataset& dataset, const std::filesystem:
 
 Reconstruction Reconstruct(const std::filesystem::path& input, const ReconOptions& options) {
   options.Check();
-  if (std::filesystem::is_directory(input)) return ReconstructDataset(ReadDataset(input), input, options);
   const auto t = Clock::now();
-  Cloud cloud = ReadCloudFile(input);
+  Cloud cloud;
+  if (Is3dtkDirectory(input)) cloud = CloudFrom3dtk(Read3dtkDirectory(input, {.frames = options.frames_3dtk}));
+  else if (std::filesystem::is_directory(input)) return ReconstructDataset(ReadDataset(input), input, options);
+  else cloud = ReadCloudFile(input);
   const double assemble_s = Since(t);
   Reconstruction r = ReconstructCloud(std::move(cloud), options);
   r.times.assemble_s = assemble_s;

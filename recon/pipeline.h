@@ -56,6 +56,9 @@ struct ReconOptions {
   // so far) is reconstructed as it is, and named in the result; without
   // this it is an InputError (`envrecon acquire --resume` completes it).
   bool allow_partial = false;
+  // A 3DTK scan directory as input: the poses from scanNNN.frames (slam6d's
+  // registration) rather than scanNNN.pose (recon/io/scan3dtk.h).
+  bool frames_3dtk = false;
   void Check() const;                // throws OptionError
 };
 
@@ -124,7 +127,8 @@ Reconstruction ReconstructDataset(const Dataset& dataset, const ImageSource& ima
 Reconstruction ReconstructDataset(const Dataset& dataset, const std::filesystem::path& dataset_dir,
                                   const ReconOptions& options);
 
-// `input` a dataset folder (ReadDataset) or a point-cloud file (ReadCloudFile).
+// `input` a dataset folder (ReadDataset), a 3DTK scan directory
+// (Read3dtkDirectory, as an unorganised cloud) or a point-cloud file (ReadCloudFile).
 Reconstruction Reconstruct(const std::filesystem::path& input, const ReconOptions& options);
 
 }  // namespace envrecon

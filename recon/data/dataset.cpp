@@ -473,6 +473,21 @@ void WriteManifest(const Dataset& ds, const fs::path& dir) {
   WriteFileAtomic(dir / kManifest, manifest.dump(2) + "\n");
 }
 
+Rig RigFromJson(const JsonIn& j) {
+  Rig rig;
+  rig.scanner = ScannerFromJson(j["scanner"]);
+  rig.tilt = TiltFromJson(j["tilt"]);
+  if (j.Has("camera")) rig.camera = CameraFromJson(j["camera"]);
+  return rig;
+}
+
+Rig ReadRigJson(const fs::path& path) {
+  const nlohmann::json doc = ReadJsonFile(path);
+  JsonIn j(doc, path.string());
+  if (!doc.is_object()) j.Fail("expected a JSON object: a dataset's manifest.json, or its rig section");
+  return RigFromJson(j.Has("rig") ? j["rig"] : j);
+}
+
 Dataset ReadDataset(const fs::path& dir) {
   if (!fs::is_directory(dir)) throw InputError(dir.string() + ": not a dataset directory");
   return ReadDatasetFrom([&](const std::string& rel) { return ReadWholeFile(dir / rel); }, dir.string());
@@ -491,9 +506,7 @@ Dataset ReadDatasetFrom(const DatasetFileSource& read, const std::string& where)
     m["version"].Fail("format version " + std::to_string(ds.format_version) + " is not one this envrecon reads (1 to " +
                       std::to_string(kDatasetFormatVersion) + ")");
   ds.created_by = m["created_by"].Str();
-  ds.rig.scanner = ScannerFromJson(m["rig"]["scanner"]);
-  ds.rig.tilt = TiltFromJson(m["rig"]["tilt"]);
-  if (m["rig"].Has("camera")) ds.rig.camera = CameraFromJson(m["rig"]["camera"]);
+  ds.rig = RigFromJson(m["rig"]);
   const int beams = ds.rig.scanner.Beams();
   JsonIn stations = m["stations"];
   for (size_t i = 0; i < stations.Size(); ++i) {

@@ -127,6 +127,14 @@ RangeCorrection RangeCorrectionFromJson(const JsonIn& json);
 
 void WriteDataset(const Dataset& dataset, const std::filesystem::path& dir);
 
+// The manifest's rig section (rig.scanner, rig.tilt, optional rig.camera),
+// checked; InputError naming the member.
+Rig RigFromJson(const JsonIn& rig);
+// A rig from a JSON file: a dataset's manifest.json (its "rig") or a file
+// holding just the rig section, so a scan grid can be given to data that
+// came without one (import 3dtk).
+Rig ReadRigJson(const std::filesystem::path& path);
+
 // Reads and checks a dataset: a missing, truncated or inconsistent part
 // raises InputError naming the file and the line or field.
 Dataset ReadDataset(const std::filesystem::path& dir);

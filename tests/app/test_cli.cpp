@@ -12,6 +12,7 @@
 #include <opencv2/core.hpp>
 
 #include "eval/settings.h"
+#include "recon/data/cloud.h"
 #include "recon/data/dataset.h"
 #include "recon/base/error.h"
 #include "recon/io/image_io.h"
@@ -310,6 +311,98 @@ TEST(Cli, ReconstructAndEvaluateADatasetAndACloudFile) {
   r = RunCli("evaluate " + (tmp / "ds").string() + " " + (tmp / "ds").string() + " -o " + (tmp / "ev2").string());
   EXPECT_EQ(r.code, 1);
   EXPECT_NE(r.out.find("labels.ply"), std::string::npos) << r.out;
+}
+
+// 3DTK both ways: a simulated dataset exported as scanNNN.3d/.pose, read by
+// reconstruct as it is and imported back onto the rig's grid, which then
+// reconstructs exactly as the original did.
+TEST(Cli, ThreeDtkExportImportAndReconstruct) {
+  TempDir tmp;
+  WriteFile(tmp / "small.yaml", kSmallScene);
+  ASSERT_EQ(RunCli("simulate " + (tmp / "small.yaml").string() + " -o " + (tmp / "ds").string() +
+                   " --set tilt.steps=300 --set tilt.step_deg=0.3 --set camera.enabled=false -q").code, 0);
+  Result r = RunCli("export 3dtk " + (tmp / "ds").string() + " -o " + (tmp / "tk").string());
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("scan001: station b"), std::string::npos) << r.out;
+  for (const char* f : {"scan000.3d", "scan000.pose", "scan001.3d", "scan001.pose"})
+    EXPECT_TRUE(std::filesystem::exists(tmp / "tk" / f)) << f;
+  // Not over a scan already there.
+  r = RunCli("export 3dtk " + (tmp / "ds").string() + " -o " + (tmp / "tk").string());
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find("scan000.3d: exists"), std::string::npos) << r.out;
+
+  r = RunCli("import 3dtk " + (tmp / "tk").string() + " --rig " + (tmp / "ds" / "manifest.json").string() + " -o " +
+             (tmp / "back").string());
+  ASSERT_EQ(r.code, 0) << r.out;
+  const Dataset a = ReadDataset(tmp / "ds"), b = ReadDataset(tmp / "back");
+  ASSERT_EQ(b.stations.size(), a.stations.size());
+  const Cloud ca = AssembleCloud(a), cb = AssembleCloud(b);
+  ASSERT_EQ(cb.size(), ca.size());
+  double worst = 0;
+  for (size_t i = 0; i < ca.size(); ++i) worst = std::max(worst, (ca.points[i] - cb.points[i]).norm());
+  EXPECT_LT(worst, 1e-6);
+  for (size_t s = 0; s < a.stations.size(); ++s) {
+    EXPECT_LT((a.stations[s].world_from_robot.matrix() - b.stations[s].world_from_robot.matrix()).cwiseAbs().maxCoeff(), 1e-9);
+    // Every line that saw something (3DTK keeps no empty ones).
+    size_t seen = 0;
+    for (const ScanLine& l : a.stations[s].lines)
+      seen += std::any_of(l.raw.begin(), l.raw.end(), [&](uint16_t w) { return DecodeRange(w, a.rig.scanner.units).valid; });
+    EXPECT_EQ(b.stations[s].lines.size(), seen);
+  }
+  EXPECT_TRUE(std::filesystem::exists(tmp / "back" / "run.json"));
+
+  // The imported dataset reconstructs as the original (same grid, the
+  // stations left where they are); the 3DTK directory itself, unorganised, finds the same walls.
+  ASSERT_EQ(RunCli("reconstruct " + (tmp / "ds").string() + " -o " + (tmp / "ra").string() + " -q").code, 0);
+  ASSERT_EQ(RunCli("reconstruct " + (tmp / "back").string() + " -o " + (tmp / "rb").string() +
+                   " --set registration.mode=off -q").code, 0);
+  // (The sweeps' first lines, which saw only sky, are not in the scans: the
+  // grids differ by those rows, the labels and planes do not.)
+  const PlyPoints la = ReadPly(tmp / "ra" / "labels.ply"), lb = ReadPly(tmp / "rb" / "labels.ply");
+  ASSERT_EQ(la.plane.size(), lb.plane.size());
+  EXPECT_TRUE(la.plane == lb.plane);
+  const auto pa = nlohmann::json::parse(ReadFile(tmp / "ra" / "planes.json"))["planes"];
+  const auto pb = nlohmann::json::parse(ReadFile(tmp / "rb" / "planes.json"))["planes"];
+  ASSERT_EQ(pa.size(), pb.size());
+  for (size_t k = 0; k < pa.size(); ++k) {
+    EXPECT_NEAR(pa[k]["d"].get<double>(), pb[k]["d"].get<double>(), 1e-9);
+    for (int c = 0; c < 3; ++c) EXPECT_NEAR(pa[k]["normal"][c].get<double>(), pb[k]["normal"][c].get<double>(), 1e-9);
+  }
+  r = RunCli("reconstruct " + (tmp / "tk").string() + " -o " + (tmp / "rt").string() + " -q");
+  ASSERT_EQ(r.code, 0) << r.out;
+  const auto planes = nlohmann::json::parse(ReadFile(tmp / "rt" / "planes.json"))["planes"];
+  ASSERT_TRUE(a.truth.has_value());
+  for (const PlaneTruth& t : a.truth->planes) {
+    bool found = false;
+    for (const auto& p : planes) {
+      const Eigen::Vector3d n(p["normal"][0].get<double>(), p["normal"][1].get<double>(), p["normal"][2].get<double>());
+      if (std::abs(n.dot(t.normal)) > std::cos(1.0 * std::numbers::pi / 180) &&
+          std::abs(p["d"].get<double>() - t.d * (n.dot(t.normal) > 0 ? 1 : -1)) < 0.02)
+        found = true;
+    }
+    EXPECT_TRUE(found) << t.name;
+  }
+
+  // Bad input: one line naming the file and line, exit 1, no dataset left.
+  WriteFile(tmp / "tk" / "scan001.3d", "100 20 30\n100 zz 30\n");
+  r = RunCli("import 3dtk " + (tmp / "tk").string() + " --rig " + (tmp / "ds" / "manifest.json").string() + " -o " +
+             (tmp / "bad").string());
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find("scan001.3d:2: expected y (cm)"), std::string::npos) << r.out;
+  EXPECT_EQ(std::count(r.out.begin(), r.out.end(), '\n'), 1) << r.out;
+  EXPECT_FALSE(std::filesystem::exists(tmp / "bad" / "manifest.json"));
+  r = RunCli("reconstruct " + (tmp / "tk").string() + " -o " + (tmp / "rbad").string());
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find("scan001.3d:2:"), std::string::npos) << r.out;
+  std::filesystem::remove(tmp / "tk" / "scan001.pose");
+  r = RunCli("reconstruct " + (tmp / "tk").string() + " -o " + (tmp / "rbad").string());
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find("scan001.pose: missing"), std::string::npos) << r.out;
+  // Into a folder that holds something else: refused before anything is read.
+  r = RunCli("import 3dtk " + (tmp / "tk").string() + " --rig " + (tmp / "ds" / "manifest.json").string() + " -o " +
+             (tmp / "ds").string());
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find("not an empty directory"), std::string::npos) << r.out;
 }
 
 // Calibration through the CLI, read back the way an OpenCV user would.
