@@ -44,6 +44,34 @@ find_package(mujoco 2.2 REQUIRED)  # the robot: tilt dynamics, driving between s
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(CMINPACK REQUIRED IMPORTED_TARGET cminpack)  # MINPACK's lmdif: Tsai staged as Willson's reference code (recon/calib/tsai.cpp)
 pkg_check_modules(OSMESA REQUIRED IMPORTED_TARGET osmesa)
+# ROS 1 bags (recon/io/bag_module.cpp alone, a module loaded on first use):
+# Debian's librosbag-storage-dev, libsensor-msgs-dev, libtf2-dev, libtf2-msgs-dev.
+# Their pkg-config files name a pluginlib.pc Debian does not ship, so the
+# libraries are found one by one.
+set(ENVRECON_ROS_LIBRARIES "")
+foreach(lib rosbag_storage roscpp_serialization rostime cpp_common tf2 console_bridge)
+  find_library(ENVRECON_ROS_${lib} ${lib})
+  if(NOT ENVRECON_ROS_${lib})
+    message(FATAL_ERROR "lib${lib} not found: scripts/install-deps installs librosbag-storage-dev, libsensor-msgs-dev, libtf2-dev and libtf2-msgs-dev")
+  endif()
+  list(APPEND ENVRECON_ROS_LIBRARIES ${ENVRECON_ROS_${lib}})
+endforeach()
+foreach(header rosbag/bag.h sensor_msgs/LaserScan.h sensor_msgs/JointState.h tf2_msgs/TFMessage.h tf2/buffer_core.h)
+  string(MAKE_C_IDENTIFIER ${header} id)
+  find_path(ENVRECON_ROS_${id} ${header})
+  if(NOT ENVRECON_ROS_${id})
+    message(FATAL_ERROR "${header} not found: scripts/install-deps installs librosbag-storage-dev, libsensor-msgs-dev, libtf2-dev and libtf2-msgs-dev")
+  endif()
+endforeach()
+# rosbag/bag.h reaches pluginlib, whose Debian package (ROS 2 layout) keeps
+# its headers one folder down, as do those it includes.
+set(ENVRECON_ROS_INCLUDE_DIRS "")
+foreach(dir pluginlib class_loader rcpputils rcutils ament_index_cpp)
+  if(NOT EXISTS /usr/include/${dir}/${dir})
+    message(FATAL_ERROR "/usr/include/${dir}/${dir} not found: scripts/install-deps installs librosbag-storage-dev (and with it ${dir})")
+  endif()
+  list(APPEND ENVRECON_ROS_INCLUDE_DIRS /usr/include/${dir})
+endforeach()
 pkg_check_modules(CMARK REQUIRED IMPORTED_TARGET libcmark-gfm)  # report.html from report.md (eval/html.cpp)  # the virtual webcam's offscreen renderer (sim/webcam.cpp)
 
 add_subdirectory(recon)
@@ -63,7 +91,7 @@ foreach(lib recon sim hw emu eval)
 endforeach()
 install(TARGETS envrecon_recon envrecon_sim envrecon_hw envrecon_emu envrecon_eval EXPORT envreconTargets
         ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
-install(TARGETS envrecon_image envrecon_v4l2 LIBRARY DESTINATION ${ENVRECON_MODULE_DIR})
+install(TARGETS envrecon_image envrecon_bag envrecon_v4l2 LIBRARY DESTINATION ${ENVRECON_MODULE_DIR})
 install(TARGETS envrecon RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(DIRECTORY recon sim hw emu eval DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/envrecon FILES_MATCHING PATTERN "*.h")
 install(EXPORT envreconTargets NAMESPACE envrecon:: DESTINATION ${ENVRECON_CMAKE_DIR})

@@ -16,6 +16,7 @@
 #include "recon/base/version.h"
 #include "recon/io/recon_files.h"
 #include "recon/io/scan3dtk.h"
+#include "recon/io/bag.h"
 #include "recon/pipeline.h"
 #include "sim/furniture.h"
 #include "sim/scene_generate.h"
@@ -170,6 +171,56 @@ int RunImport3dtk(const std::string& scan_dir, const std::string& rig_file, cons
               out.string().c_str(), ds.stations.size(), lines, report.points, report.max_beam_offset_rad * 180 / 3.14159265358979323846);
   if (report.no_range) std::printf(", %zu points at the origin left out", report.no_range);
   std::printf("\n");
+  return 0;
+}
+
+int RunExportBag(const std::string& dataset_dir, const fs::path& out, const BagExportOptions& options, bool quiet) {
+  const Dataset ds = ReadDataset(dataset_dir);
+  ExportBag(ds, out, options);
+  if (quiet) return 0;
+  size_t lines = 0;
+  for (const Station& st : ds.stations) lines += st.lines.size();
+  std::printf("wrote %s: %zu stations, %zu LaserScans on %s, the tilt as %s on %s and as tf %s <- %s, stations as tf %s <- %s\n",
+              out.string().c_str(), ds.stations.size(), lines, options.scan_topic.c_str(), options.tilt_joint.c_str(),
+              options.joint_topic.c_str(), options.base_frame.c_str(), options.tilt_frame.c_str(), options.fixed_frame.c_str(),
+              options.base_frame.c_str());
+  return 0;
+}
+
+int RunImportBag(const ImportBagArgs& a) {
+  if (fs::exists(a.out) && !(fs::is_directory(a.out) && fs::is_empty(a.out)))
+    throw InputError(a.out.string() + ": exists and is not an empty directory; the dataset needs a new one");
+  BagImportOptions o = a.options;
+  if (!a.rig_file.empty()) o.rig = ReadRigJson(a.rig_file);
+  BagImportReport report;
+  Dataset ds = ImportBag(a.bag, o, &report);
+  ds.created_by = std::string("envrecon ") + Version() + " import bag";
+  WriteDataset(ds, a.out);
+  const json run = {{"command", "import bag"},
+                    {"utc", UtcNow()},
+                    {"input", a.bag},
+                    {"scan_topic", o.scan_topic},
+                    {"tilt_joint", o.tilt_joint},
+                    {"tilt_frame", o.tilt_frame},
+                    {"base_frame", o.base_frame},
+                    {"fixed_frame", o.fixed_frame},
+                    {"rig", a.rig_file},
+                    {"station_gap_s", o.station_gap_s},
+                    {"scans", report.scans},
+                    {"lines", report.lines},
+                    {"skipped_no_tilt", report.skipped_no_tilt},
+                    {"skipped_no_pose", report.skipped_no_pose},
+                    {"skipped_moving", report.skipped_moving},
+                    {"reordered", report.reordered},
+                    {"first_skip", report.first_skip_reason},
+                    {"versions", sim::Versions()}};
+  WriteFileAtomic(a.out / "run.json", RunJsonText(run));
+  const size_t skipped = report.skipped_no_tilt + report.skipped_no_pose + report.skipped_moving;
+  if (skipped) std::fprintf(stderr, "envrecon: %zu of %zu scans left out; the first: %s\n", skipped, report.scans, report.first_skip_reason.c_str());
+  if (report.reordered) std::fprintf(stderr, "envrecon: %s: the scans were not in stamp order in the bag; taken in stamp order\n", a.bag.c_str());
+  if (!a.quiet)
+    std::printf("wrote %s: %zu stations, %zu scan lines of %zu scans (%d beams, %s)\n", a.out.string().c_str(), ds.stations.size(),
+                report.lines, report.scans, ds.rig.scanner.Beams(), ToString(ds.rig.scanner.units).c_str());
   return 0;
 }
 

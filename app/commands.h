@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include "eval/settings.h"
+#include "recon/io/bag.h"
 #include "sim/scene_generate.h"
 
 namespace envrecon::app {
@@ -61,6 +62,15 @@ int RunExperiment(const CommonArgs& args);      // `envrecon run`: simulate, rec
 int RunExport3dtk(const std::string& dataset_dir, const std::filesystem::path& out, bool quiet);
 int RunImport3dtk(const std::string& scan_dir, const std::string& rig_file, const std::filesystem::path& out, bool frames,
                   bool quiet);
+// `envrecon export bag DATASET -o BAG` and `envrecon import bag BAG -o DATASET ...`.
+int RunExportBag(const std::string& dataset_dir, const std::filesystem::path& out, const BagExportOptions& options, bool quiet);
+struct ImportBagArgs {
+  std::string bag, rig_file;
+  std::filesystem::path out;
+  BagImportOptions options;
+  bool quiet = false;
+};
+int RunImportBag(const ImportBagArgs& args);
 int RunSceneGenerate(const sim::CorridorSpec& spec, uint64_t seed, const std::filesystem::path& out, bool quiet);
 int RunSceneCheck(const std::string& path, bool quiet);
 

@@ -317,7 +317,7 @@ std::vector<Command> Scene(CLI::App& app) {
           {check, [a] { return envrecon::app::RunSceneCheck(a->check_path, a->quiet); }}};
 }
 
-// envrecon export 3dtk | import 3dtk: other tools' scan formats
+// envrecon export 3dtk|bag, import 3dtk|bag: other tools' scan formats
 std::vector<Command> ImportExport(CLI::App& app) {
   struct Args {
     std::string input, rig, out;
@@ -343,8 +343,41 @@ std::vector<Command> ImportExport(CLI::App& app) {
   imp3->add_option("-o,--output", a->out, "dataset directory to write (new or empty)")->required();
   imp3->add_flag("--frames", a->frames, "poses from scanNNN.frames (slam6d's registration) instead of scanNNN.pose");
   imp3->add_flag("-q,--quiet", a->quiet, "no summary line");
+  // bag
+  auto eb = std::make_shared<envrecon::BagExportOptions>();
+  auto* expb = exp->add_subcommand("bag", "a dataset as a ROS 1 bag: LaserScan, the tilt as JointState and tf, the stations as tf "
+                                          "(docs/dataset.md, \"ROS bags\")");
+  expb->add_option("dataset", a->input, "dataset directory")->required()->check(CLI::ExistingDirectory);
+  expb->add_option("-o,--output", a->out, "bag file to write (not overwritten)")->required();
+  expb->add_option("--scan-topic", eb->scan_topic, "LaserScan topic")->capture_default_str();
+  expb->add_option("--joint-topic", eb->joint_topic, "JointState topic")->capture_default_str();
+  expb->add_option("--tilt-joint", eb->tilt_joint, "the tilt's joint name")->capture_default_str();
+  expb->add_option("--fixed-frame", eb->fixed_frame, "tf frame of the stations' poses")->capture_default_str();
+  expb->add_option("--base-frame", eb->base_frame, "tf frame of the robot")->capture_default_str();
+  expb->add_option("--tilt-frame", eb->tilt_frame, "tf frame turned by the tilt")->capture_default_str();
+  expb->add_option("--laser-frame", eb->laser_frame, "the LaserScans' frame")->capture_default_str();
+  expb->add_option("--compression", eb->compression, "the bag's chunks")->check(CLI::IsMember({"none", "lz4", "bz2"}))->capture_default_str();
+  expb->add_flag("-q,--quiet", a->quiet, "no summary line");
+  auto ib = std::make_shared<envrecon::app::ImportBagArgs>();
+  auto* impb = imp->add_subcommand("bag", "a tilting-laser robot's ROS 1 bag (LaserScan, the tilt as JointState or tf) as a dataset "
+                                          "(docs/dataset.md, \"ROS bags\")");
+  impb->add_option("bag", ib->bag, "the bag file")->required()->check(CLI::ExistingFile);
+  impb->add_option("-o,--output", ib->out, "dataset directory to write (new or empty)")->required();
+  impb->add_option("--scan-topic", ib->options.scan_topic, "LaserScan topic")->capture_default_str();
+  auto* joint = impb->add_option("--tilt-joint", ib->options.tilt_joint, "the tilt is this joint's position (sensor_msgs/JointState)");
+  auto* frame = impb->add_option("--tilt-frame", ib->options.tilt_frame, "the tilt is this tf frame's turn in the base frame (and, "
+                                                                         "without --rig, the geometry comes from tf)");
+  (void)joint, (void)frame;
+  impb->add_option("--base-frame", ib->options.base_frame, "the robot's tf frame")->capture_default_str();
+  impb->add_option("--fixed-frame", ib->options.fixed_frame, "pose the stations by tf FIXED <- base, and split them where the base moves");
+  impb->add_option("--station-gap", ib->options.station_gap_s, "a new station after a pause in the scans this long, s")->capture_default_str();
+  impb->add_option("--rig", ib->rig_file, "the scanner and tilt geometry: a dataset's manifest.json, or a JSON file with its rig section")
+      ->check(CLI::ExistingFile);
+  impb->add_flag("-q,--quiet", ib->quiet, "no summary line");
   return {{exp3, [a] { return envrecon::app::RunExport3dtk(a->input, a->out, a->quiet); }},
-          {imp3, [a] { return envrecon::app::RunImport3dtk(a->input, a->rig, a->out, a->frames, a->quiet); }}};
+          {imp3, [a] { return envrecon::app::RunImport3dtk(a->input, a->rig, a->out, a->frames, a->quiet); }},
+          {expb, [a, eb] { return envrecon::app::RunExportBag(a->input, a->out, *eb, a->quiet); }},
+          {impb, [ib] { return envrecon::app::RunImportBag(*ib); }}};
 }
 
 }  // namespace

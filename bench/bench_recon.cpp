@@ -5,8 +5,10 @@
 
 #include <Eigen/Dense>
 #include <cmath>
+#include <filesystem>
 
 #include "recon/data/cloud.h"
+#include "recon/io/bag.h"
 #include "recon/texture/mosaic.h"
 #include "recon/pipeline.h"
 #include "sim/scene_io.h"
@@ -69,6 +71,27 @@ const envrecon::Cloud& envrecon::bench::SweepCloud() {
 }
 
 namespace {
+
+// Issue 21's floor: a 1,000-line sweep bag (361 beams) imported at least 10x
+// faster than the LMS2xx took to record it (26.7 s): under 2.7 s. The bag is
+// the reference sweep exported once (LaserScan, JointState, tf); each
+// iteration reads it with rosbag, interpolates the tilt and writes nothing.
+void BM_ImportBag(benchmark::State& state) {
+  const std::filesystem::path bag = std::filesystem::temp_directory_path() / "envrecon_bench_sweep.bag";
+  std::filesystem::remove(bag);
+  ExportBag(Sweep(), bag);
+  BagImportOptions o;
+  o.tilt_joint = "tilt_joint";
+  o.fixed_frame = "world";
+  o.rig = Sweep().rig;
+  if (state.range(0)) o.tilt_frame = "tilt_link", o.rig.reset();  // the geometry from tf
+  size_t lines = 0;
+  for (auto _ : state) lines = ImportBag(bag, o).stations.at(0).lines.size();
+  state.counters["lines"] = static_cast<double>(lines);
+  state.counters["bag_MB"] = static_cast<double>(std::filesystem::file_size(bag)) / 1e6;
+  std::filesystem::remove(bag);
+}
+BENCHMARK(BM_ImportBag)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond);
 
 void BM_Assemble(benchmark::State& state) {
   for (auto _ : state) benchmark::DoNotOptimize(AssembleCloud(Sweep()).points.data());

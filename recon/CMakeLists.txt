@@ -21,7 +21,7 @@ add_custom_target(envrecon_git_commit
 envrecon_library(envrecon_recon
   SOURCES base/error.cpp base/version.cpp ${ENVRECON_GIT_COMMIT_CPP} base/log.cpp base/memory.cpp base/module.cpp base/text_io.cpp base/json_io.cpp
           data/range_word.cpp data/rig.cpp data/camera.cpp data/dataset.cpp data/cloud.cpp
-          io/ply.cpp io/cloud_io.cpp io/image_io.cpp io/vrml.cpp io/gltf.cpp io/recon_files.cpp io/scan3dtk.cpp
+          io/ply.cpp io/cloud_io.cpp io/image_io.cpp io/vrml.cpp io/gltf.cpp io/recon_files.cpp io/scan3dtk.cpp io/bag.cpp
           geometry/normals.cpp geometry/plane.cpp geometry/segment.cpp geometry/regions.cpp geometry/objects.cpp geometry/object_mesh.cpp
           registration/registration.cpp
           texture/texture.cpp texture/mosaic.cpp texture/view_refine.cpp texture/sphere_mosaic.cpp
@@ -39,6 +39,14 @@ set_source_files_properties(base/module.cpp PROPERTIES COMPILE_DEFINITIONS
 # shared libraries took 0.4 s of every start).
 envrecon_module(envrecon_image SOURCES io/image_module.cpp DEPS OpenImageIO::OpenImageIO)
 add_dependencies(envrecon_recon envrecon_image)
+
+# ROS bags in a module of their own too (rosbag and tf2: 24 shared libraries).
+envrecon_module(envrecon_bag SOURCES io/bag_module.cpp DEPS ${ENVRECON_ROS_LIBRARIES})
+target_include_directories(envrecon_bag SYSTEM PRIVATE ${ENVRECON_ROS_INCLUDE_DIRS})
+# ROS 1's generated message headers use std::allocator<void>::rebind, gone in C++20.
+set_target_properties(envrecon_bag PROPERTIES CXX_STANDARD 17)
+add_dependencies(envrecon_recon envrecon_bag)
+set_source_files_properties(io/bag.cpp PROPERTIES COMPILE_DEFINITIONS "ENVRECON_BAG_MODULE=\"$<TARGET_FILE:envrecon_bag>\"")
 set_source_files_properties(io/image_io.cpp PROPERTIES COMPILE_DEFINITIONS "ENVRECON_IMAGE_MODULE=\"$<TARGET_FILE:envrecon_image>\"")
 if(ENVRECON_SANITIZE)
   # The sanitizer build links OpenImageIO at start too (as sim/ does OSMesa):

@@ -4,6 +4,9 @@
 // command that never reads an image or opens a webcam does not pay for it.
 #pragma once
 
+#include <algorithm>
+#include <cstddef>
+#include <cstring>
 #include <string>
 
 namespace envrecon {
@@ -16,5 +19,17 @@ namespace envrecon {
 // naming every place tried and why it failed.
 void* ModuleSymbol(const std::string& built_path, const std::string& subdir, const std::string& file_name,
                    const std::string& symbol);
+
+// For a module's entry points, which return 0 or 1 with a message (no
+// exception crosses the module's edge): `text` into message[size], cut to
+// fit and terminated; returns 1.
+inline int ModuleFail(const std::string& text, char* message, size_t size) {
+  if (size > 0) {
+    const size_t n = std::min(size - 1, text.size());
+    std::memcpy(message, text.data(), n);
+    message[n] = '\0';
+  }
+  return 1;
+}
 
 }  // namespace envrecon

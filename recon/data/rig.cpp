@@ -30,7 +30,26 @@ double ScannerInfo::BeamTimeOffset(int beam) const {
 
 double ScannerInfo::LineDuration() const { return interlace * revolution_period_s; }
 
+bool ScannerInfo::IsLms2xx() const { return model.rfind("LMS", 0) == 0; }
+
 void ScannerInfo::Check() const {
+  if (!(revolution_period_s > 0.0) || !std::isfinite(revolution_period_s))
+    throw OptionError("scanner revolution period must be positive");
+  if (!IsLms2xx()) {
+    // Another scanner (a ROS LaserScan's): any field of view up to a full
+    // turn, divided into whole steps of its resolution.
+    if (!(fov_rad > 0) || fov_rad > 2 * kPi + 1e-9)
+      throw OptionError("scanner field of view must be in (0, 360] deg, got " + std::to_string(fov_rad / kDeg));
+    if (!(resolution_rad > 0) || resolution_rad > fov_rad)
+      throw OptionError("scanner resolution must be in (0, fov], got " + std::to_string(resolution_rad / kDeg) + " deg");
+    const double steps = fov_rad / resolution_rad;
+    if (std::abs(steps - std::round(steps)) > 1e-6 * std::max(1.0, steps) || steps > 100000)
+      throw OptionError("scanner field of view must be a whole number of resolution steps (up to 100000), got " +
+                        std::to_string(steps));
+    if (interlace < 1 || interlace > 4) throw OptionError("scanner interlace must be 1 to 4");
+    range_correction.Check();
+    return;
+  }
   const bool fov180 = Near(fov_rad, 180 * kDeg), fov100 = Near(fov_rad, 100 * kDeg);
   if (!fov180 && !fov100) throw OptionError("scanner field of view must be 180 or 100 deg, got " + std::to_string(fov_rad / kDeg));
   const bool r1 = Near(resolution_rad, 1 * kDeg), r05 = Near(resolution_rad, 0.5 * kDeg),
@@ -42,8 +61,6 @@ void ScannerInfo::Check() const {
   if (interlace != expected_interlace)
     throw OptionError("scanner interlace must be " + std::to_string(expected_interlace) + " at this resolution, got " +
                       std::to_string(interlace));
-  if (!(revolution_period_s > 0.0) || !std::isfinite(revolution_period_s))
-    throw OptionError("scanner revolution period must be positive");
   range_correction.Check();
 }
 

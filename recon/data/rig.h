@@ -52,7 +52,11 @@ struct ScannerInfo {
   // within a revolution the mirror turns 360 deg per period.
   double BeamTimeOffset(int beam) const;
   double LineDuration() const;        // interlace * revolution period
-  // Throws OptionError for a field of view, resolution or interlace the LMS2xx does not have.
+  // An LMS2xx (model "LMS..."): its fields of view, resolutions and
+  // interlacing only. Any other model is a scanner of any field of view (up
+  // to 360 deg) in whole steps of its resolution (a ROS LaserScan's).
+  bool IsLms2xx() const;
+  // Throws OptionError for a field of view, resolution or interlace the scanner cannot have.
   void Check() const;
 };
 

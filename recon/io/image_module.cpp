@@ -8,16 +8,11 @@
 #include <cstring>
 #include <string>
 
+#include "recon/base/module.h"
+
 namespace {
 
-int Fail(const std::string& text, char* message, size_t size) {
-  if (size > 0) {
-    const size_t n = std::min(size - 1, text.size());
-    std::memcpy(message, text.data(), n);
-    message[n] = '\0';
-  }
-  return 1;
-}
+int Fail(const std::string& text, char* message, size_t size) { return envrecon::ModuleFail(text, message, size); }
 
 }  // namespace
 

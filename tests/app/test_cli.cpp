@@ -5,6 +5,7 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <array>
+#include <limits>
 #include <numbers>
 #include <sstream>
 #include <cstdio>
@@ -313,14 +314,28 @@ TEST(Cli, ReconstructAndEvaluateADatasetAndACloudFile) {
   EXPECT_NE(r.out.find("labels.ply"), std::string::npos) << r.out;
 }
 
+// The small scene's two stations (300 lines each, no photographs) in tmp/ds.
+void SimulateSmallSweep(const TempDir& tmp) {
+  WriteFile(tmp / "small.yaml", kSmallScene);
+  ASSERT_EQ(RunCli("simulate " + (tmp / "small.yaml").string() + " -o " + (tmp / "ds").string() +
+                   " --set tilt.steps=300 --set tilt.step_deg=0.3 --set camera.enabled=false -q").code, 0);
+}
+
+// The largest distance between the two datasets' points (infinite if their counts differ).
+double WorstPointError(const Dataset& a, const Dataset& b) {
+  const Cloud ca = AssembleCloud(a), cb = AssembleCloud(b);
+  if (ca.size() != cb.size()) return std::numeric_limits<double>::infinity();
+  double worst = 0;
+  for (size_t i = 0; i < ca.size(); ++i) worst = std::max(worst, (ca.points[i] - cb.points[i]).norm());
+  return worst;
+}
+
 // 3DTK both ways: a simulated dataset exported as scanNNN.3d/.pose, read by
 // reconstruct as it is and imported back onto the rig's grid, which then
 // reconstructs exactly as the original did.
 TEST(Cli, ThreeDtkExportImportAndReconstruct) {
   TempDir tmp;
-  WriteFile(tmp / "small.yaml", kSmallScene);
-  ASSERT_EQ(RunCli("simulate " + (tmp / "small.yaml").string() + " -o " + (tmp / "ds").string() +
-                   " --set tilt.steps=300 --set tilt.step_deg=0.3 --set camera.enabled=false -q").code, 0);
+  ASSERT_NO_FATAL_FAILURE(SimulateSmallSweep(tmp));
   Result r = RunCli("export 3dtk " + (tmp / "ds").string() + " -o " + (tmp / "tk").string());
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_NE(r.out.find("scan001: station b"), std::string::npos) << r.out;
@@ -336,11 +351,7 @@ TEST(Cli, ThreeDtkExportImportAndReconstruct) {
   ASSERT_EQ(r.code, 0) << r.out;
   const Dataset a = ReadDataset(tmp / "ds"), b = ReadDataset(tmp / "back");
   ASSERT_EQ(b.stations.size(), a.stations.size());
-  const Cloud ca = AssembleCloud(a), cb = AssembleCloud(b);
-  ASSERT_EQ(cb.size(), ca.size());
-  double worst = 0;
-  for (size_t i = 0; i < ca.size(); ++i) worst = std::max(worst, (ca.points[i] - cb.points[i]).norm());
-  EXPECT_LT(worst, 1e-6);
+  EXPECT_LT(WorstPointError(a, b), 1e-6);
   for (size_t s = 0; s < a.stations.size(); ++s) {
     EXPECT_LT((a.stations[s].world_from_robot.matrix() - b.stations[s].world_from_robot.matrix()).cwiseAbs().maxCoeff(), 1e-9);
     // Every line that saw something (3DTK keeps no empty ones).
@@ -403,6 +414,43 @@ TEST(Cli, ThreeDtkExportImportAndReconstruct) {
              (tmp / "ds").string());
   EXPECT_EQ(r.code, 1);
   EXPECT_NE(r.out.find("not an empty directory"), std::string::npos) << r.out;
+}
+
+// ROS bags through the CLI: a simulated dataset exported, imported back with
+// the tilt and the geometry from tf, and reconstructed to the same planes;
+// a truncated bag is one error line and no dataset.
+TEST(Cli, BagExportImportAndReconstruct) {
+  TempDir tmp;
+  ASSERT_NO_FATAL_FAILURE(SimulateSmallSweep(tmp));
+  Result r = RunCli("export bag " + (tmp / "ds").string() + " -o " + (tmp / "s.bag").string());
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("600 LaserScans on /scan"), std::string::npos) << r.out;
+  r = RunCli("import bag " + (tmp / "s.bag").string() + " -o " + (tmp / "back").string() +
+             " --tilt-frame tilt_link --fixed-frame world --rig " + (tmp / "ds" / "manifest.json").string());
+  ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_NE(r.out.find("2 stations, 600 scan lines of 600 scans (361 beams, mm)"), std::string::npos) << r.out;
+  const Dataset a = ReadDataset(tmp / "ds"), b = ReadDataset(tmp / "back");
+  EXPECT_LT(WorstPointError(a, b), 1e-6);
+  const auto run = nlohmann::json::parse(ReadFile(tmp / "back" / "run.json"));
+  EXPECT_EQ(run["lines"], 600);
+  EXPECT_EQ(run["tilt_frame"], "tilt_link");
+  // Same grid, same stations: the same labels as the original.
+  ASSERT_EQ(RunCli("reconstruct " + (tmp / "ds").string() + " -o " + (tmp / "ra").string() + " -q").code, 0);
+  ASSERT_EQ(RunCli("reconstruct " + (tmp / "back").string() + " -o " + (tmp / "rb").string() + " --set registration.mode=off -q").code, 0);
+  EXPECT_TRUE(ReadPly(tmp / "ra" / "labels.ply").plane == ReadPly(tmp / "rb" / "labels.ply").plane);
+  // Usage errors exit 2; a truncated bag exits 1 with one line naming it, and leaves no dataset.
+  r = RunCli("import bag " + (tmp / "s.bag").string() + " -o " + (tmp / "x").string());
+  EXPECT_EQ(r.code, 2) << r.out;
+  const std::string whole = ReadFile(tmp / "s.bag");
+  WriteFile(tmp / "cut.bag", whole.substr(0, whole.size() * 2 / 3));
+  r = RunCli("import bag " + (tmp / "cut.bag").string() + " -o " + (tmp / "cut").string() + " --tilt-frame tilt_link");
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find("cut.bag: not a"), std::string::npos) << r.out;
+  EXPECT_EQ(std::count(r.out.begin(), r.out.end(), '\n'), 1) << r.out;
+  EXPECT_FALSE(std::filesystem::exists(tmp / "cut" / "manifest.json"));
+  r = RunCli("export bag " + (tmp / "ds").string() + " -o " + (tmp / "s.bag").string());
+  EXPECT_EQ(r.code, 1);
+  EXPECT_NE(r.out.find("s.bag: exists"), std::string::npos) << r.out;
 }
 
 // Calibration through the CLI, read back the way an OpenCV user would.
