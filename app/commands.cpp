@@ -6,6 +6,7 @@
 
 #include <cstdio>
 #include <memory>
+#include <numbers>
 
 #include "eval/settings.h"
 #include "eval/evaluate.h"
@@ -52,6 +53,13 @@ json Provenance(const std::string& command, const CommonArgs& args, const Option
   run["config"] = EffectiveConfig(options, scope);
   run["versions"] = sim::Versions();
   return run;
+}
+
+// An imported dataset goes into a new or empty folder only: never mixed
+// with other files. Checked before anything is read.
+void CheckNewDatasetDir(const fs::path& out) {
+  if (fs::exists(out) && !(fs::is_directory(out) && fs::is_empty(out)))
+    throw InputError(out.string() + ": exists and is not an empty directory; the dataset needs a new one");
 }
 
 // What a simulation adds to run.json.
@@ -142,17 +150,15 @@ int RunExport3dtk(const std::string& dataset_dir, const fs::path& out, bool quie
   if (quiet) return 0;
   size_t points = 0;
   for (const Scan3dtk& s : scans) points += s.points.size();
-  std::printf("wrote %s: %zu scans (scan%03d.3d ...), %zu points, in 3DTK's frames (left-handed, cm)\n", out.string().c_str(),
-              scans.size(), 0, points);
+  std::printf("wrote %s: %zu scans, %zu points, in 3DTK's frames (left-handed, cm)\n", out.string().c_str(), scans.size(),
+              points);
   for (size_t k = 0; k < scans.size(); ++k)
     std::printf("  %s: station %s\n", Scan3dtkFileName(scans[k].number, "").c_str(), ds.stations[k].name.c_str());
   return 0;
 }
 
 int RunImport3dtk(const std::string& scan_dir, const std::string& rig_file, const fs::path& out, bool frames, bool quiet) {
-  // Into a new or empty folder only: a dataset is never mixed with other files.
-  if (fs::exists(out) && !(fs::is_directory(out) && fs::is_empty(out)))
-    throw InputError(out.string() + ": exists and is not an empty directory; the dataset needs a new one");
+  CheckNewDatasetDir(out);
   const Rig rig = ReadRigJson(rig_file);
   const std::vector<Scan3dtk> scans = Read3dtkDirectory(scan_dir, {.frames = frames});
   Import3dtkReport report;
@@ -168,7 +174,7 @@ int RunImport3dtk(const std::string& scan_dir, const std::string& rig_file, cons
   size_t lines = 0;
   for (const Station& st : ds.stations) lines += st.lines.size();
   std::printf("wrote %s: %zu stations, %zu scan lines, %zu points on the rig's grid (largest offset from a beam %.4f deg)",
-              out.string().c_str(), ds.stations.size(), lines, report.points, report.max_beam_offset_rad * 180 / 3.14159265358979323846);
+              out.string().c_str(), ds.stations.size(), lines, report.points, report.max_beam_offset_rad * 180 / std::numbers::pi);
   if (report.no_range) std::printf(", %zu points at the origin left out", report.no_range);
   std::printf("\n");
   return 0;
@@ -188,8 +194,7 @@ int RunExportBag(const std::string& dataset_dir, const fs::path& out, const BagE
 }
 
 int RunImportBag(const ImportBagArgs& a) {
-  if (fs::exists(a.out) && !(fs::is_directory(a.out) && fs::is_empty(a.out)))
-    throw InputError(a.out.string() + ": exists and is not an empty directory; the dataset needs a new one");
+  CheckNewDatasetDir(a.out);
   BagImportOptions o = a.options;
   if (!a.rig_file.empty()) o.rig = ReadRigJson(a.rig_file);
   BagImportReport report;

@@ -150,6 +150,52 @@ double AngleAbout(const Eigen::Matrix3d& r, const Eigen::Vector3d& a) {
   return aa.angle() * (aa.axis().dot(a) >= 0 ? 1.0 : -1.0);
 }
 
+// The tilt's geometry from tf, without a rig: the scanner's mounting
+// (tilt_frame <- the scans' frame), and the tilt frame's axis and zero from
+// its poses in the base frame over the scans (`r0`, at the lines' starts):
+// the axis of its largest turn from the first pose; the zero where the
+// joint reads 0 (`tilt0`, with a joint) or at the first scan (without).
+TiltInfo TiltFromTf(const bag::Contents& c, const BagImportOptions& o, const bag::Scan& first,
+                    const std::vector<std::optional<Eigen::Isometry3d>>& r0, const std::vector<std::optional<double>>& tilt0,
+                    const std::string& file) {
+  std::string why;
+  const auto mount = Lookup(c, o.tilt_frame, first.frame_id, {first.stamp}, &why);
+  if (!mount[0]) throw InputError(file + ": tf gives no " + o.tilt_frame + " <- " + first.frame_id + " (the scanner's mounting): " + why);
+  const bool joint = !o.tilt_joint.empty();
+  size_t ref = 0;
+  while (ref < r0.size() && !(r0[ref] && (!joint || tilt0[ref]))) ++ref;
+  if (ref == r0.size()) throw InputError(file + ": tf gives no " + o.base_frame + " <- " + o.tilt_frame + " at any scan");
+  const Eigen::Matrix3d rref = r0[ref]->linear();
+  size_t far = ref;
+  double far_angle = 0;
+  for (size_t i = ref; i < r0.size(); ++i) {
+    if (!r0[i]) continue;
+    const double a = joint ? (tilt0[i] ? std::abs(*tilt0[i] - *tilt0[ref]) : 0.0)
+                           : Eigen::AngleAxisd(rref.transpose() * r0[i]->linear()).angle();
+    if (a > far_angle) far_angle = a, far = i;
+  }
+  if (far_angle < 1e-4)
+    throw InputError(file + ": the tilt never turns (" + o.base_frame + " <- " + o.tilt_frame + "): no axis to find; give --rig");
+  const Eigen::AngleAxisd turn(rref.transpose() * r0[far]->linear());
+  Eigen::Vector3d axis = turn.axis();
+  double ref_tilt = 0;
+  if (!joint) {
+    if (axis.y() < 0) axis = -axis;  // positive tilt about +y pitches down (docs/dataset.md)
+  } else {
+    if (*tilt0[far] - *tilt0[ref] < 0) axis = -axis;
+    if (std::abs(turn.angle() - far_angle) > 1e-3)
+      throw InputError(file + ": " + o.tilt_frame + " turns " + FormatDouble(turn.angle() / kDeg) + " deg where joint " +
+                       o.tilt_joint + " moved " + FormatDouble(far_angle / kDeg) + " deg: the joint is not that frame's tilt");
+    ref_tilt = *tilt0[ref];
+  }
+  TiltInfo t;
+  t.axis_in_tilt = axis;
+  t.robot_from_tilt = *r0[ref];
+  t.robot_from_tilt.linear() = rref * Eigen::AngleAxisd(-ref_tilt, axis).toRotationMatrix();
+  t.tilt_from_scanner = *mount[0];
+  return t;
+}
+
 }  // namespace
 
 Dataset ImportBag(const fs::path& path, const BagImportOptions& o, BagImportReport* report_out) {
@@ -217,65 +263,31 @@ Dataset ImportBag(const fs::path& path, const BagImportOptions& o, BagImportRepo
       tilt0[i] = Interpolate(js, starts[i], o.max_tilt_gap_s), tilt1[i] = Interpolate(js, ends[i], o.max_tilt_gap_s);
     why = "no " + o.tilt_joint + " position within " + FormatDouble(o.max_tilt_gap_s) + " s on both sides";
   }
-  if (o.rig) {
-    ds.rig.tilt = o.rig->tilt;
-    if (o.tilt_joint.empty()) {
-      const auto r0 = Lookup(c, o.base_frame, o.tilt_frame, starts, &why), r1 = Lookup(c, o.base_frame, o.tilt_frame, ends, nullptr);
-      const Eigen::Matrix3d zero = ds.rig.tilt.robot_from_tilt.linear().transpose();
-      for (size_t i = 0; i < scans.size(); ++i) {
-        if (r0[i]) tilt0[i] = AngleAbout(zero * r0[i]->linear(), ds.rig.tilt.axis_in_tilt);
-        if (r1[i]) tilt1[i] = AngleAbout(zero * r1[i]->linear(), ds.rig.tilt.axis_in_tilt);
-      }
+  // The tilt frame in the base frame at each line's start and end, where tf
+  // gives the tilt or the geometry.
+  using Poses = std::vector<std::optional<Eigen::Isometry3d>>;
+  Poses r0(scans.size()), r1(scans.size());
+  if (o.tilt_joint.empty() || !o.rig) {
+    std::string tf_why;
+    r0 = Lookup(c, o.base_frame, o.tilt_frame, starts, &tf_why), r1 = Lookup(c, o.base_frame, o.tilt_frame, ends, nullptr);
+    if (o.tilt_joint.empty()) why = tf_why;
+  }
+  ds.rig.tilt = o.rig ? o.rig->tilt : TiltFromTf(c, o, first, r0, tilt0, file);
+  const Eigen::Vector3d& axis = ds.rig.tilt.axis_in_tilt;
+  if (o.tilt_joint.empty()) {
+    const Eigen::Matrix3d zero = ds.rig.tilt.robot_from_tilt.linear().transpose();
+    for (size_t i = 0; i < scans.size(); ++i) {
+      if (r0[i]) tilt0[i] = AngleAbout(zero * r0[i]->linear(), axis);
+      if (r1[i]) tilt1[i] = AngleAbout(zero * r1[i]->linear(), axis);
     }
-  } else {
-    // From tf: the scanner in the tilt frame, and the tilt frame's turns in the base frame.
-    const auto mount = Lookup(c, o.tilt_frame, first.frame_id, {first.stamp}, &why);
-    if (!mount[0]) throw InputError(file + ": tf gives no " + o.tilt_frame + " <- " + first.frame_id + " (the scanner's mounting): " + why);
-    const auto r0 = Lookup(c, o.base_frame, o.tilt_frame, starts, &why), r1 = Lookup(c, o.base_frame, o.tilt_frame, ends, nullptr);
-    size_t ref = 0;
-    while (ref < scans.size() && !(r0[ref] && (o.tilt_joint.empty() || tilt0[ref]))) ++ref;
-    if (ref == scans.size())
-      throw InputError(file + ": tf gives no " + o.base_frame + " <- " + o.tilt_frame + " at any scan: " + why);
-    const Eigen::Matrix3d rref = r0[ref]->linear();
-    // The axis: of the largest turn from the reference.
-    size_t far = ref;
-    double far_angle = 0;
-    for (size_t i = ref; i < scans.size(); ++i) {
-      if (!r0[i]) continue;
-      const double a = o.tilt_joint.empty() ? Eigen::AngleAxisd(rref.transpose() * r0[i]->linear()).angle()
-                                            : (tilt0[i] ? std::abs(*tilt0[i] - *tilt0[ref]) : 0.0);
-      if (a > far_angle) far_angle = a, far = i;
-    }
-    if (far_angle < 1e-4)
-      throw InputError(file + ": the tilt never turns (" + o.base_frame + " <- " + o.tilt_frame + "): no axis to find; give --rig");
-    const Eigen::AngleAxisd turn(rref.transpose() * r0[far]->linear());
-    Eigen::Vector3d axis = turn.axis();
-    double ref_tilt = 0;
-    if (o.tilt_joint.empty()) {
-      if (axis.y() < 0) axis = -axis;  // positive tilt about +y pitches down (docs/dataset.md)
-    } else {
-      if (*tilt0[far] - *tilt0[ref] < 0) axis = -axis;
-      if (std::abs(turn.angle() - far_angle) > 1e-3)
-        throw InputError(file + ": " + o.tilt_frame + " turns " + FormatDouble(turn.angle() / kDeg) + " deg where joint " +
-                         o.tilt_joint + " moved " + FormatDouble(far_angle / kDeg) + " deg: the joint is not that frame's tilt");
-      ref_tilt = *tilt0[ref];
-    }
-    ds.rig.tilt.axis_in_tilt = axis;
-    ds.rig.tilt.robot_from_tilt = *r0[ref];
-    ds.rig.tilt.robot_from_tilt.linear() = rref * Eigen::AngleAxisd(-ref_tilt, axis).toRotationMatrix();
-    ds.rig.tilt.tilt_from_scanner = *mount[0];
-    if (o.tilt_joint.empty()) {
-      const Eigen::Matrix3d zero = ds.rig.tilt.robot_from_tilt.linear().transpose();
-      for (size_t i = 0; i < scans.size(); ++i) {
-        if (r0[i]) tilt0[i] = AngleAbout(zero * r0[i]->linear(), axis);
-        if (r1[i]) tilt1[i] = AngleAbout(zero * r1[i]->linear(), axis);
-      }
-    }
+  }
+  if (!o.rig) {
     // Every pose of the tilt frame is a turn about that axis.
     for (size_t i = 0; i < scans.size(); ++i) {
       if (!r0[i] || !tilt0[i]) continue;
       const Eigen::Matrix3d model = ds.rig.tilt.robot_from_tilt.linear() * Eigen::AngleAxisd(*tilt0[i], axis).toRotationMatrix();
-      if ((model - r0[i]->linear()).cwiseAbs().maxCoeff() > 1e-3 || (r0[i]->translation() - r0[ref]->translation()).norm() > 1e-3)
+      if ((model - r0[i]->linear()).cwiseAbs().maxCoeff() > 1e-3 ||
+          (r0[i]->translation() - ds.rig.tilt.robot_from_tilt.translation()).norm() > 1e-3)
         throw InputError(where(*scans[i]) + ": " + o.tilt_frame + " is not turned about one fixed axis in " + o.base_frame +
                          " (a tilt joint's frame is)");
     }
