@@ -21,7 +21,7 @@ endfunction()
 envrecon_test(test_recon
   SOURCES recon/test_range_word.cpp recon/test_rig.cpp recon/test_dataset.cpp recon/test_json_regressions.cpp
           recon/test_segment.cpp recon/test_objects.cpp recon/test_object_mesh.cpp recon/test_sphere_mosaic.cpp recon/test_ply.cpp recon/test_cloud_io.cpp recon/test_tsai.cpp recon/test_planar_calib.cpp recon/test_mosaic.cpp recon/test_view_refine.cpp
-          recon/test_plane.cpp recon/test_model_export.cpp recon/test_recon_files.cpp recon/test_registration.cpp recon/test_range_calib.cpp recon/test_scan3dtk.cpp recon/test_bag.cpp
+          recon/test_plane.cpp recon/test_model_export.cpp recon/test_recon_files.cpp recon/test_registration.cpp recon/test_range_calib.cpp recon/test_scan3dtk.cpp recon/test_bag.cpp recon/test_memory.cpp
   DEPS envrecon_recon envrecon_sim envrecon_eval)
 envrecon_test(test_sim
   SOURCES sim/test_raycast.cpp sim/test_laser.cpp sim/test_scene_io.cpp sim/test_webcam.cpp sim/test_robot.cpp sim/test_furniture.cpp

@@ -1,5 +1,10 @@
 #include "recon/base/memory.h"
 
+// <cstddef> brings in the C library's <features.h>, which defines __GLIBC__:
+// tested before any C library header (as this file did until session 17),
+// __GLIBC__ is undefined and the function compiled to `return false`, so
+// the setting never took effect.
+#include <cstddef>
 #if defined(__GLIBC__)
 #include <malloc.h>
 #endif
