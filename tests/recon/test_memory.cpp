@@ -38,8 +38,10 @@ TEST(Memory, KeepFreedMemoryForReuseKeepsA32MegabyteBlockInTheHeap) {
   std::memset(p, 1, kBytes);
   // From the heap, not a mapping of its own ...
   EXPECT_EQ(mallinfo2().hblkhd, mapped_before);
+  const size_t heap = mallinfo2().arena;
   std::free(p);
-  // ... and kept there when freed (not trimmed back to the kernel).
+  // ... and kept there when freed: the heap not trimmed back to the kernel.
+  EXPECT_EQ(mallinfo2().arena, heap);
   EXPECT_GE(mallinfo2().fordblks, kBytes);
 }
 #else
