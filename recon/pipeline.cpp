@@ -59,7 +59,7 @@ void Geometry(Reconstruction& r, const ReconOptions& o, const Normals* normals) 
       r.segmentation.planes[p] = FitPlaneAlongRays(r.segmentation.planes[p], cloud.points, cloud.viewpoint, members[p],
                                                    o.regions.ray_fit_bearing_per_range, o.regions.ray_fit_iterations);
   }
-  r.regions = ExtractRegions(cloud, r.segmentation.label, r.segmentation.planes, o.regions);
+  r.regions = ExtractRegions(cloud, r.segmentation.label, r.segmentation.planes, o.regions, threads);
   r.times.regions_s = Since(t);
   t = Clock::now();
   r.objects = ClusterObjects(cloud, r.segmentation.label, o.objects);

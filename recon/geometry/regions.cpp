@@ -10,9 +10,11 @@
 #include <algorithm>
 #include <cmath>
 #include <map>
+#include <numeric>
 #include <unordered_map>
 
 #include "recon/base/error.h"
+#include "recon/base/parallel.h"
 
 namespace envrecon {
 namespace {
@@ -145,7 +147,7 @@ void PlaneBasis(const Eigen::Vector3d& n, Eigen::Vector3d& u, Eigen::Vector3d& v
 }
 
 std::vector<PlaneRegions> ExtractRegions(const Cloud& cloud, const std::vector<int32_t>& label,
-                                         const std::vector<Plane>& planes, const RegionOptions& o) {
+                                         const std::vector<Plane>& planes, const RegionOptions& o, int threads) {
   o.Check();
   std::vector<std::vector<int32_t>> members(planes.size());
   for (size_t i = 0; i < label.size(); ++i)
@@ -154,7 +156,21 @@ std::vector<PlaneRegions> ExtractRegions(const Cloud& cloud, const std::vector<i
   // The coarsest angular step of the sensor grids (0 for unorganised clouds).
   double step = 0;
   for (const Grid& g : cloud.grids) step = std::max({step, g.row_step_rad, g.col_step_rad});
-  for (size_t p = 0; p < planes.size(); ++p) {
+  // A plane's regions depend on its own points alone: the planes are shared
+  // among the workers, largest first, each to the least loaded (by points),
+  // so the assignment and every result are the same whatever the timing.
+  const int workers = std::max(1, std::min<int>(ThreadCount(threads), static_cast<int>(planes.size())));
+  std::vector<size_t> order(planes.size());
+  std::iota(order.begin(), order.end(), size_t{0});
+  std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) { return members[a].size() > members[b].size(); });
+  std::vector<std::vector<size_t>> share(static_cast<size_t>(workers));
+  std::vector<size_t> load(static_cast<size_t>(workers), 0);
+  for (size_t p : order) {
+    const size_t w = static_cast<size_t>(std::min_element(load.begin(), load.end()) - load.begin());
+    share[w].push_back(p);
+    load[w] += members[p].size() + 1;
+  }
+  auto one_plane = [&](size_t p) {
     const Plane& plane = planes[p];
     Eigen::Vector3d u, v;
     PlaneBasis(plane.normal, u, v);
@@ -169,7 +185,7 @@ std::vector<PlaneRegions> ExtractRegions(const Cloud& cloud, const std::vector<i
       const int64_t a = static_cast<int64_t>(std::floor(xy.x() / o.cell_m)), b = static_cast<int64_t>(std::floor(xy.y() / o.cell_m));
       cells.emplace((a << 32) ^ (b & 0xFFFFFFFFll), std::make_pair(xy, i));
     }
-    if (cells.size() < 3) continue;
+    if (cells.size() < 3) return;
     std::vector<std::pair<P2, int>> pts;
     std::vector<Eigen::Vector2d> xy;
     std::vector<double> spacing;  // the sensor's sampling distance on the plane at each vertex
@@ -184,7 +200,7 @@ std::vector<PlaneRegions> ExtractRegions(const Cloud& cloud, const std::vector<i
     std::vector<double> lens;
     for (auto e = dt.finite_edges_begin(); e != dt.finite_edges_end(); ++e)
       lens.push_back(std::sqrt(dt.segment(*e).squared_length()));
-    if (lens.empty()) continue;
+    if (lens.empty()) return;
     if (step <= 0) {
       // No sensor grid to tell the sampling (an unorganised cloud): the
       // local spacing at a vertex is the median of its Delaunay edges, so
@@ -299,7 +315,11 @@ std::vector<PlaneRegions> ExtractRegions(const Cloud& cloud, const std::vector<i
       out[p].area_m2 += region.area_m2;
       out[p].regions.push_back(std::move(region));
     }
-  }
+  };
+  ParallelFor(static_cast<size_t>(workers), workers, 1, [&](size_t b, size_t e, int) {
+    for (size_t w = b; w < e; ++w)
+      for (size_t p : share[w]) one_plane(p);
+  });
   return out;
 }
 

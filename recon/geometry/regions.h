@@ -52,9 +52,11 @@ struct PlaneRegions {
   double edge_limit_m = 0;  // the limit used
 };
 
-// One entry per plane: the regions of the points labelled with it.
+// One entry per plane: the regions of the points labelled with it. The
+// planes are shared among `threads` workers (0: every core); the result does
+// not depend on their number.
 std::vector<PlaneRegions> ExtractRegions(const Cloud& cloud, const std::vector<int32_t>& label,
-                                         const std::vector<Plane>& planes, const RegionOptions& options);
+                                         const std::vector<Plane>& planes, const RegionOptions& options, int threads = 1);
 
 // The region's mesh (mesh_vertices, mesh_triangles) from its outer ring and
 // holes on the plane of `normal`: the triangulation ExtractRegions makes,

@@ -8,6 +8,7 @@
 #include "recon/data/cloud.h"
 #include "recon/io/cloud_io.h"
 #include "recon/base/error.h"
+#include "recon/geometry/regions.h"
 #include "recon/pipeline.h"
 #include "recon/io/vrml.h"
 #include "sim/range_sensors.h"
@@ -119,6 +120,38 @@ TEST(Segment, ABoxRoomBecomesItsFivePlanesWithTheRightParameters) {
   EXPECT_GE(st.vicinity_planes, st.occupation_planes);
   EXPECT_EQ(st.occupation_planes, st.final_planes);
   EXPECT_LE(st.final_discarded, st.initial_discarded);
+}
+
+// The planes' regions are shared among the workers: the same regions, ring
+// for ring, on 1, 2 and 3 threads. Each of the five is a part of its wall
+// (the floor and ceiling 6 x 4 m, the side walls 6 x 2.5 m, the front 4 x
+// 2.5 m: at most 24 m2), over 5 m2 of it seen (10-18 m2 here).
+TEST(Regions, TheSameOnOneTwoAndThreeThreads) {
+  const Scanned s = Scan(kBoxRoom, 0.005);
+  const Reconstruction r = ReconstructCloud(s.cloud, ReconOptions{});
+  ASSERT_EQ(r.segmentation.planes.size(), 5u);
+  const std::vector<PlaneRegions> one = ExtractRegions(r.cloud, r.segmentation.label, r.segmentation.planes, RegionOptions{}, 1);
+  for (int threads : {2, 3}) {
+    const std::vector<PlaneRegions> many = ExtractRegions(r.cloud, r.segmentation.label, r.segmentation.planes, RegionOptions{}, threads);
+    ASSERT_EQ(many.size(), one.size());
+    for (size_t p = 0; p < one.size(); ++p) {
+      EXPECT_EQ(many[p].area_m2, one[p].area_m2) << threads << " threads, plane " << p;
+      EXPECT_EQ(many[p].edge_limit_m, one[p].edge_limit_m);
+      ASSERT_EQ(many[p].regions.size(), one[p].regions.size());
+      for (size_t k = 0; k < one[p].regions.size(); ++k) {
+        EXPECT_EQ(many[p].regions[k].outer, one[p].regions[k].outer);
+        EXPECT_EQ(many[p].regions[k].holes, one[p].regions[k].holes);
+        EXPECT_EQ(many[p].regions[k].mesh_triangles, one[p].regions[k].mesh_triangles);
+      }
+    }
+  }
+  double total = 0;
+  for (const PlaneRegions& pr : one) {
+    EXPECT_GT(pr.area_m2, 5.0);
+    EXPECT_LT(pr.area_m2, 24.0);
+    total += pr.area_m2;
+  }
+  EXPECT_GT(total, 40.0);
 }
 
 // The scan's one true plane found, and nothing else: the free-form
