@@ -245,6 +245,13 @@ int RunEvaluate(const std::string& dataset, const std::string& recon_dir, const 
   if (e.texture)
     std::printf("textures: PSNR %.2f dB, SSIM %.3f over %lld texels of textured true planes\n", e.texture->psnr_db,
                 e.texture->ssim, e.texture->texels);
+  if (!e.object_textures.empty()) {
+    double p = 0, q = 0;
+    for (const eval::ObjectView& v : e.object_textures) p += v.psnr_db, q += v.ssim;
+    const double n = static_cast<double>(e.object_textures.size());
+    std::printf("free-form objects' textures: PSNR %.2f dB, SSIM %.3f, the mean over %zu views from the stations' photographs\n", p / n,
+                q / n, e.object_textures.size());
+  }
   const eval::HooverScore& h = e.planes;
   std::printf("wrote %s: %d of %d true planes correct (T = %.1f), %d over, %d under, %d missed, %d noise\n",
               (out / "metrics.json").string().c_str(), h.correct, h.true_regions, h.tolerance, h.over, h.under, h.missed,

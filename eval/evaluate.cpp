@@ -5,6 +5,7 @@
 #include <numbers>
 #include <set>
 
+#include "eval/figures.h"
 #include "recon/base/error.h"
 #include "recon/base/json_io.h"
 #include "recon/data/dataset.h"
@@ -193,6 +194,9 @@ Evaluation Evaluate(const Dataset& ds, const ReconFolder& folder, const std::vec
       }
     }
   }
+  // The free-form objects' textures, rendered against the truth.
+  if (o.object_textures && scene && ds.rig.camera && !folder.objects.empty())
+    e.object_textures = ScoreObjectTextures(ds, folder, *scene, e.texture ? e.texture->scale : 1.0);
   return e;
 }
 
@@ -281,7 +285,28 @@ json ToJson(const Evaluation& e) {
     m["sphere"] = {{"radius_px", e.sphere->radius_px}, {"radius_over_image", e.sphere->radius_over_image},
                    {"theta_step", e.sphere->theta_step}, {"phi_step", e.sphere->phi_step},
                    {"round_trip_psnr_db", e.sphere->psnr_db}, {"round_trip_rms", e.sphere->rms}, {"round_trip_pixels", e.sphere->pixels}};
+  if (!e.object_textures.empty()) {
+    m["objects"]["textures"] = ToJson(e.object_textures);
+    AddObjectTextureMeans(e.object_textures, m["sphere"]);
+  }
   return m;
+}
+
+json ToJson(const std::vector<ObjectView>& views) {
+  json a = json::array();
+  for (const ObjectView& v : views)
+    a.push_back({{"object", v.object}, {"view", v.view}, {"angle_deg", v.angle_deg}, {"pixels", v.pixels}, {"coverage", v.coverage},
+                 {"psnr_db", v.psnr_db}, {"ssim", v.ssim}, {"psnr_all_pixels_db", v.psnr_all_db}, {"ssim_all_pixels", v.ssim_all},
+                 {"planes_only_psnr_db", v.planes_only_psnr_db}, {"planes_only_ssim", v.planes_only_ssim}});
+  return a;
+}
+
+void AddObjectTextureMeans(const std::vector<ObjectView>& views, json& sphere) {
+  if (views.empty()) return;
+  double p = 0, q = 0;
+  for (const ObjectView& v : views) p += v.psnr_db, q += v.ssim;
+  sphere["objects_texture_psnr_db"] = p / static_cast<double>(views.size());
+  sphere["objects_texture_ssim"] = q / static_cast<double>(views.size());
 }
 
 Evaluation EvaluateFolders(const std::filesystem::path& dataset, const std::filesystem::path& recon_dir, bool allow_partial) {
@@ -295,8 +320,9 @@ Evaluation EvaluateFolders(const std::filesystem::path& dataset, const std::file
     throw InputError(dataset.string() + ": the dataset has no ground truth: evaluate needs a simulated (or emulated) dataset");
   const ReconFolder folder = ReadReconstruction(recon_dir);
   const std::vector<PlaneTexture> textures = ReadTextures(folder);
+  // The true scene: for the planes' textures, and for the free-form objects'.
   std::optional<sim::Scene> scene;
-  if (!textures.empty()) scene = sim::LoadScene(dataset / ds.truth->scene_file);
+  if (!textures.empty() || (!folder.objects.empty() && ds.rig.camera)) scene = sim::LoadScene(dataset / ds.truth->scene_file);
   return Evaluate(ds, folder, textures, scene ? &*scene : nullptr, [&](const std::string& f) { return ReadImage8(dataset / f); });
 }
 

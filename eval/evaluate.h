@@ -91,7 +91,19 @@ ViewOrientationScore ScoreViewOrientations(const Dataset& dataset, const ViewsRe
 struct EvaluateOptions {
   uint64_t seed = 1;             // the mosaic scoring's corner errors
   double mosaic_start_error_px = 3.0;
+  bool object_textures = true;   // render the model's free-form objects against the truth (envrecon run takes them from its figures)
   void Check() const;            // throws OptionError
+};
+
+// One free-form object seen from one viewpoint, over its pixels in the truth.
+struct ObjectView {
+  std::string object, view;
+  double angle_deg = 0;       // from the frontal view (Fig. 17's) or the optical axis (a station's)
+  long long pixels = 0;       // the object's, in the true render
+  double coverage = 0;        // of those, the share the model's texture covers
+  double psnr_db = 0, ssim = 0;            // the texture: over the covered pixels
+  double psnr_all_db = 0, ssim_all = 0;    // over all the object's pixels (uncovered ones black)
+  double planes_only_psnr_db = 0, planes_only_ssim = 0;  // the planes-only model over all of them
 };
 
 // Everything `envrecon evaluate` measures.
@@ -106,6 +118,11 @@ struct Evaluation {
   // the folder's R and steps (objects.json), over up to four photographs of
   // the first mosaic's station; the mean PSNR.
   std::optional<SphereRoundTrip> sphere;
+  // The free-form objects' textures from the stations' photographs
+  // (ScoreObjectTextures, eval/figures.h), where the model has textured
+  // objects and the scene is given; metrics.json's objects.textures and
+  // their means sphere.objects_texture_psnr_db and _ssim.
+  std::vector<ObjectView> object_textures;
 };
 
 // `folder` read back from the reconstruction's output; `textures` its
@@ -131,5 +148,8 @@ nlohmann::json ToJson(const ViewOrientationScore& score);
 nlohmann::json ToJson(const MosaicScore& score, bool rotation_model);
 nlohmann::json ToJson(const TextureScore& score);
 nlohmann::json ToJson(const Evaluation& evaluation);  // {"planes", "poses", ...}: the parts present
+nlohmann::json ToJson(const std::vector<ObjectView>& views);  // one object per view, every figure
+// metrics.json's sphere.objects_texture_psnr_db and _ssim: the views' means (nothing without views).
+void AddObjectTextureMeans(const std::vector<ObjectView>& views, nlohmann::json& sphere);
 
 }  // namespace envrecon::eval

@@ -57,6 +57,7 @@ ExperimentResult RunExperiment(const sim::Scene& scene, const ExperimentOptions&
   const std::vector<PlaneTexture>& textures = x.reconstruction.textures ? x.reconstruction.textures->planes : none;
   EvaluateOptions eo;
   eo.seed = o.seed;
+  eo.object_textures = false;  // the report's figures score them (and picture them) below
   x.evaluation = Evaluate(ds, folder, textures, &scene, from_memory, eo);
 
   x.metrics = ToJson(x.evaluation);
@@ -89,23 +90,12 @@ ExperimentResult RunExperiment(const sim::Scene& scene, const ExperimentOptions&
       f["views"].push_back({{"view", v.view}, {"angle_deg", v.angle_deg}, {"coverage", v.coverage}, {"psnr_db", v.psnr_db}, {"ssim", v.ssim}});
     x.metrics["fig17"] = f;
   }
-  auto object_views = [](const std::vector<ObjectView>& views) {
-    nlohmann::json a = nlohmann::json::array();
-    for (const ObjectView& v : views)
-      a.push_back({{"object", v.object}, {"view", v.view}, {"angle_deg", v.angle_deg}, {"pixels", v.pixels}, {"coverage", v.coverage},
-                   {"psnr_db", v.psnr_db}, {"ssim", v.ssim}, {"psnr_all_pixels_db", v.psnr_all_db}, {"ssim_all_pixels", v.ssim_all},
-                   {"planes_only_psnr_db", v.planes_only_psnr_db}, {"planes_only_ssim", v.planes_only_ssim}});
-    return a;
-  };
-  if (!x.figures.object_views.empty()) x.metrics["objects"]["textures"] = object_views(x.figures.object_views);
-  // The free-form objects' textures beside the spherical mosaics' round trip (metrics "sphere", from Evaluate).
   if (!x.figures.object_views.empty()) {
-    double p = 0, q = 0;
-    for (const ObjectView& v : x.figures.object_views) p += v.psnr_db, q += v.ssim;
-    x.metrics["sphere"]["objects_texture_psnr_db"] = p / static_cast<double>(x.figures.object_views.size());
-    x.metrics["sphere"]["objects_texture_ssim"] = q / static_cast<double>(x.figures.object_views.size());
+    x.metrics["objects"]["textures"] = ToJson(x.figures.object_views);
+    // The free-form objects' textures beside the spherical mosaics' round trip (metrics "sphere", from Evaluate).
+    AddObjectTextureMeans(x.figures.object_views, x.metrics["sphere"]);
   }
-  if (!x.figures.fig17_objects.empty()) x.metrics["objects"]["fig17"] = object_views(x.figures.fig17_objects);
+  if (!x.figures.fig17_objects.empty()) x.metrics["objects"]["fig17"] = ToJson(x.figures.fig17_objects);
   WriteFileAtomic(dir / "metrics.json", x.metrics.dump(2) + "\n");
   const std::string md = ExperimentReport(scene, o, x, UtcNow()) + FiguresMarkdown(x.figures, 28.0, 0.85);
   WriteFileAtomic(dir / "report.md", md);

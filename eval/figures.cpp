@@ -593,20 +593,19 @@ ObjectView ScoreObjectView(const sim::Webcam& model, const sim::Webcam& planes_o
   return v;
 }
 
-void ObjectFigures(const FigureInputs& in, const sim::Scene& model, const sim::Scene& planes_only, double gain, Renderers& gl,
-                   const fs::path& dir, const std::string& prefix, ReportFigures& out) {
-  const Dataset& ds = *in.dataset;
-  const sim::Scene& truth = *in.truth;
-  if (!ds.rig.camera) return;
+// Each true free-form object from each station's photograph whose optical
+// axis points nearest it: scored into `views`; with `crops`, the first six
+// as pictures (the truth beside the model). `largest` the object seen by the
+// most pixels (truth.objects.size() for none), `eyes` the sum of the
+// photographs' centres used, `n_eyes` their number.
+void StationObjectViews(const Dataset& ds, const sim::Scene& truth, const sim::Webcam& mw, const sim::Webcam& pw, const sim::Webcam& tw,
+                        double gain, std::vector<ObjectView>& views, std::vector<cv::Mat>* crops, size_t& largest, Eigen::Vector3d& eyes,
+                        int& n_eyes) {
   const PinholeCamera& cam = ds.rig.camera->camera;
-  const sim::Webcam& mw = gl.Get(model, cam, 1);
-  const sim::Webcam& pw = gl.Get(planes_only, cam, 1);
-  const sim::Webcam& tw = gl.Get(truth, cam, 1);
-  size_t largest = truth.objects.size();
+  largest = truth.objects.size();
   long long largest_pixels = 0;
-  std::vector<cv::Mat> crops;
-  Eigen::Vector3d eyes = Eigen::Vector3d::Zero();
-  int n_eyes = 0;
+  eyes = Eigen::Vector3d::Zero();
+  n_eyes = 0;
   for (size_t k = 0; k < truth.objects.size(); ++k) {
     const sim::Shape& shape = truth.objects[k].shape;
     if (std::holds_alternative<sim::PolygonShape>(shape) || std::holds_alternative<sim::BoxShape>(shape)) continue;
@@ -624,9 +623,10 @@ void ObjectFigures(const FigureInputs& in, const sim::Scene& model, const sim::S
       }
       if (best < 0.5) continue;
       ImageF mi, ti;
-      ObjectView v = ScoreObjectView(mw, pw, tw, mask, pose, gain, &mi, nullptr, &ti);
+      const bool picture = crops && crops->size() < 6;
+      ObjectView v = ScoreObjectView(mw, pw, tw, mask, pose, gain, picture ? &mi : nullptr, nullptr, picture ? &ti : nullptr);
       if (v.pixels < 100) continue;  // too small to score
-      if (crops.size() < 6) {  // the object's box in the view, with a margin: the truth beside the model
+      if (picture) {  // the object's box in the view, with a margin: the truth beside the model
         const cv::Rect box = cv::boundingRect(MaskOf(mask.Render(pose)));
         const int mx = box.width / 3 + 8, my = box.height / 3 + 8;
         const cv::Rect roi = cv::Rect(box.x - mx, box.y - my, box.width + 2 * mx, box.height + 2 * my) & cv::Rect(0, 0, mi.width, mi.height);
@@ -636,14 +636,30 @@ void ObjectFigures(const FigureInputs& in, const sim::Scene& model, const sim::S
         cv::resize(m, m, cv::Size(), zoom, zoom, cv::INTER_NEAREST);
         char cap[160];
         std::snprintf(cap, sizeof cap, "model: %.1f dB", v.psnr_db);
-        crops.push_back(SideBySide(t, truth.objects[k].name + " from " + st.name, m, cap));
+        crops->push_back(SideBySide(t, truth.objects[k].name + " from " + st.name, m, cap));
       }
       v.object = truth.objects[k].name, v.view = st.name, v.angle_deg = std::acos(std::clamp(best, -1.0, 1.0)) / kDeg;
-      out.object_views.push_back(v);
+      views.push_back(v);
       if (v.pixels > largest_pixels) largest_pixels = v.pixels, largest = k;
       eyes += pose.translation(), ++n_eyes;
     }
   }
+}
+
+void ObjectFigures(const FigureInputs& in, const sim::Scene& model, const sim::Scene& planes_only, double gain, Renderers& gl,
+                   const fs::path& dir, const std::string& prefix, ReportFigures& out) {
+  const Dataset& ds = *in.dataset;
+  const sim::Scene& truth = *in.truth;
+  if (!ds.rig.camera) return;
+  const PinholeCamera& cam = ds.rig.camera->camera;
+  const sim::Webcam& mw = gl.Get(model, cam, 1);
+  const sim::Webcam& pw = gl.Get(planes_only, cam, 1);
+  const sim::Webcam& tw = gl.Get(truth, cam, 1);
+  size_t largest = truth.objects.size();
+  std::vector<cv::Mat> crops;
+  Eigen::Vector3d eyes = Eigen::Vector3d::Zero();
+  int n_eyes = 0;
+  StationObjectViews(ds, truth, mw, pw, tw, gain, out.object_views, &crops, largest, eyes, n_eyes);
   if (!crops.empty()) {
     int width = 0;
     for (const cv::Mat& c : crops) width = std::max(width, c.cols);
@@ -701,6 +717,24 @@ void ObjectFigures(const FigureInputs& in, const sim::Scene& model, const sim::S
 }
 
 }  // namespace
+
+std::vector<ObjectView> ScoreObjectTextures(const Dataset& dataset, const ReconFolder& recon, const sim::Scene& truth, double gain) {
+  std::vector<ObjectView> views;
+  if (!dataset.rig.camera || recon.objects.empty()) return views;
+  // As the report's model: a plane without a texture is black where the
+  // model is textured, grey where nothing is.
+  const bool textured = std::any_of(recon.planes.begin(), recon.planes.end(), [](const PlaneRecord& p) { return p.texture.has_value(); });
+  const Eigen::Vector3d untextured = textured ? Eigen::Vector3d::Zero() : Eigen::Vector3d(0.75, 0.75, 0.75);
+  const sim::Scene model = ModelScene(recon, untextured), planes_only = ModelScene(recon, untextured, false);
+  Renderers gl;
+  const PinholeCamera& cam = dataset.rig.camera->camera;
+  size_t largest = 0;
+  Eigen::Vector3d eyes;
+  int n_eyes = 0;
+  StationObjectViews(dataset, truth, gl.Get(model, cam, 1), gl.Get(planes_only, cam, 1), gl.Get(truth, cam, 1), gain, views, nullptr, largest,
+                     eyes, n_eyes);
+  return views;
+}
 
 ReportFigures WriteReportFigures(const FigureInputs& in, const fs::path& dir, const std::string& prefix) {
   if (!in.recon) throw InputError("report figures: need the reconstruction");

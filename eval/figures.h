@@ -38,17 +38,6 @@ struct FigureInputs {
   int width = 960;                     // of the rendered views
 };
 
-// One free-form object seen from one viewpoint, over its pixels in the truth.
-struct ObjectView {
-  std::string object, view;
-  double angle_deg = 0;       // from the frontal view (Fig. 17's) or the optical axis (a station's)
-  long long pixels = 0;       // the object's, in the true render
-  double coverage = 0;        // of those, the share the model's texture covers
-  double psnr_db = 0, ssim = 0;            // the texture: over the covered pixels
-  double psnr_all_db = 0, ssim_all = 0;    // over all the object's pixels (uncovered ones black)
-  double planes_only_psnr_db = 0, planes_only_ssim = 0;  // the planes-only model over all of them
-};
-
 struct ViewAgreement {
   std::string view;        // "frontal", "30 deg", "s0", ...
   double angle_deg = 0;    // between the view's axis and the wall's normal
@@ -71,6 +60,15 @@ struct ReportFigures {
 // Writes the pictures into `dir` (made if needed); file names in the result
 // are `prefix` + name (the folder as report.md links it, e.g. "report/").
 ReportFigures WriteReportFigures(const FigureInputs& in, const std::filesystem::path& dir, const std::string& prefix);
+
+// The free-form objects' textures scored without pictures, as the report's
+// objects_views.png shows them: each true free-form object from each
+// station's photograph whose optical axis points nearest it (within 60 deg,
+// at least 100 of its pixels), the model (its objects textured from the
+// spherical mosaics, `recon`'s files) rendered against the truth; `gain`
+// the textures' brightness scale against the truth's (TextureScore::scale,
+// 1 where unknown). Empty without a camera or free-form objects.
+std::vector<ObjectView> ScoreObjectTextures(const Dataset& dataset, const ReconFolder& recon, const sim::Scene& truth, double gain = 1.0);
 
 // The paper's Fig. 8: the largest free-form object's points and its
 // image on the sphere: the station's spherical mosaic around the object,

@@ -5,7 +5,10 @@
 # (theta, phi) grid's step on that sphere. Each cell scores the mosaic's
 # round trip: four photographs of the first mosaic's station through the
 # sphere and back (eval/object_metrics.h, SphereResampling), as the paper
-# maps a regular grid to an image and back. All reconstruction settings:
+# maps a regular grid to an image and back, and the free-form objects'
+# textures from those mosaics: the model with its objects rendered against
+# the truth from the stations' photographs (eval/figures.h,
+# ScoreObjectTextures), their mean PSNR and SSIM. All reconstruction settings:
 # the corridor is simulated once; the photographs' orientations are not
 # refined (a photograph's own round trip does not depend on them).
 envrecon_sweep: 1
@@ -17,5 +20,5 @@ zip:
     sphere.phi_step: [1, 2, 4]
 set:
   texture.refine_orientations: false
-metrics: [sphere.radius_over_image, sphere.round_trip_psnr_db, sphere.round_trip_rms]
+metrics: [sphere.radius_over_image, sphere.round_trip_psnr_db, sphere.round_trip_rms, sphere.objects_texture_psnr_db, sphere.objects_texture_ssim]
 time_limit_s: 900

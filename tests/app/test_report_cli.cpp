@@ -106,6 +106,28 @@ TEST(Reports, RunAndReportWriteHtmlReportsWhosePicturesAllLoadInChromium) {
   for (const auto& v : m["objects"]["fig17"])
     EXPECT_GT(v["psnr_all_pixels_db"].get<double>(), v["planes_only_psnr_db"].get<double>()) << v.dump();
   EXPECT_NE(md.find("### The paper's Fig. 17 for the extinguisher"), std::string::npos);
+  // envrecon evaluate of the same two folders scores the objects' textures
+  // as the run's report did: the same views, the same figures within 0.1 dB
+  // (the run scales the model's brightness by its textures in memory,
+  // evaluate by their files' 8-bit texels), and their means (the sweeps'
+  // sphere.objects_texture_psnr_db) from them.
+  const test::CliResult ev = RunCli("evaluate " + run.string() + " " + (run / "recon").string() + " -o " + (tmp / "eval").string());
+  ASSERT_EQ(ev.code, 0) << ev.out;
+  EXPECT_NE(ev.out.find("free-form objects' textures: PSNR"), std::string::npos) << ev.out;
+  const nlohmann::json em = ReadJsonFile(tmp / "eval" / "metrics.json");
+  ASSERT_TRUE(em.contains("objects") && em["objects"].contains("textures")) << em.dump();
+  ASSERT_EQ(em["objects"]["textures"].size(), m["objects"]["textures"].size());
+  double mean = 0;
+  for (size_t k = 0; k < em["objects"]["textures"].size(); ++k) {
+    const auto &a = em["objects"]["textures"][k], &b = m["objects"]["textures"][k];
+    EXPECT_EQ(a["object"], b["object"]);
+    EXPECT_EQ(a["view"], b["view"]);
+    EXPECT_EQ(a["pixels"], b["pixels"]);
+    EXPECT_NEAR(a["psnr_db"].get<double>(), b["psnr_db"].get<double>(), 0.1) << a.dump() << " against " << b.dump();
+    mean += a["psnr_db"].get<double>() / static_cast<double>(em["objects"]["textures"].size());
+  }
+  EXPECT_NEAR(em["sphere"]["objects_texture_psnr_db"].get<double>(), mean, 1e-9);
+  EXPECT_NEAR(em["sphere"]["objects_texture_psnr_db"].get<double>(), m["sphere"]["objects_texture_psnr_db"].get<double>(), 0.1);
   ExpectLoadsInChromium(run / "report.html", tmp / "chromium_run");
 
   // envrecon report with the dataset: scored, with the stations' views and Fig. 17.
