@@ -25,13 +25,13 @@ void Geometry(Reconstruction& r, const ReconOptions& o, const Normals* normals) 
     const VoxelCloud voxels = ReduceToVoxels(cloud, o.segment.voxel_m);
     const Normals vn = ComputeNormals(voxels.cloud, o.normals, threads);
     r.normals.normal.resize(cloud.size());
-    r.normals.eigenvalues.resize(cloud.size());
+    if (!vn.eigenvalues.empty()) r.normals.eigenvalues.resize(cloud.size());
     r.normals.flatness.resize(cloud.size());
     r.normals.valid.resize(cloud.size());
     for (size_t i = 0; i < cloud.size(); ++i) {
       const int32_t v = voxels.voxel_of[i];
       r.normals.normal[i] = vn.normal[v];
-      r.normals.eigenvalues[i] = vn.eigenvalues[v];
+      if (!vn.eigenvalues.empty()) r.normals.eigenvalues[i] = vn.eigenvalues[v];
       r.normals.flatness[i] = vn.flatness[v];
       r.normals.valid[i] = vn.valid[v];
     }
@@ -250,7 +250,8 @@ Reconstruction Reconstruct(const std::filesystem::path& input, const ReconOption
   const auto t = Clock::now();
   Cloud cloud;
   if (Is3dtkDirectory(input)) cloud = CloudFrom3dtk(Read3dtkDirectory(input, {.frames = options.frames_3dtk}));
-  else if (std::filesystem::is_directory(input)) return ReconstructDataset(ReadDataset(input), input, options);
+  else if (std::filesystem::is_directory(input))  // the truth is the scoring's, never the reconstruction's
+    return ReconstructDataset(ReadDataset(input, {.ground_truth = false}), input, options);
   else cloud = ReadCloudFile(input);
   const double assemble_s = Since(t);
   Reconstruction r = ReconstructCloud(std::move(cloud), options);

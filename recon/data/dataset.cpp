@@ -488,12 +488,12 @@ Rig ReadRigJson(const fs::path& path) {
   return RigFromJson(j.Has("rig") ? j["rig"] : j);
 }
 
-Dataset ReadDataset(const fs::path& dir) {
+Dataset ReadDataset(const fs::path& dir, const DatasetReadOptions& options) {
   if (!fs::is_directory(dir)) throw InputError(dir.string() + ": not a dataset directory");
-  return ReadDatasetFrom([&](const std::string& rel) { return ReadWholeFile(dir / rel); }, dir.string());
+  return ReadDatasetFrom([&](const std::string& rel) { return ReadWholeFile(dir / rel); }, dir.string(), options);
 }
 
-Dataset ReadDatasetFrom(const DatasetFileSource& read, const std::string& where) {
+Dataset ReadDatasetFrom(const DatasetFileSource& read, const std::string& where, const DatasetReadOptions& options) {
   auto name = [&](const std::string& rel) { return (fs::path(where) / rel).string(); };
   auto parse_json = [&](const std::string& rel) { return ParseJson(read(rel), name(rel)); };
   const std::string manifest_name = name(kManifest);
@@ -546,7 +546,7 @@ Dataset ReadDatasetFrom(const DatasetFileSource& read, const std::string& where)
     if (it == ds.stations.end()) ij["station"].Fail("no station '" + station + "'");
     it->shots.push_back(std::move(c));
   }
-  if (m.Has("ground_truth")) {
+  if (options.ground_truth && m.Has("ground_truth")) {
     JsonIn g = m["ground_truth"];
     GroundTruth gt;
     gt.scene_file = g["scene"].Str();

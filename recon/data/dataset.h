@@ -135,15 +135,24 @@ Rig RigFromJson(const JsonIn& rig);
 // came without one (import 3dtk).
 Rig ReadRigJson(const std::filesystem::path& path);
 
+struct DatasetReadOptions {
+  // Read the ground truth (ground_truth/: per beam the surface hit, its
+  // noise-free range and the mixed flag: 9 bytes a beam, over four times
+  // the scans' own). Off, the dataset comes without it (Dataset::truth
+  // empty) and its files are neither read nor checked: what reconstruction
+  // does, which never looks at the truth.
+  bool ground_truth = true;
+};
+
 // Reads and checks a dataset: a missing, truncated or inconsistent part
 // raises InputError naming the file and the line or field.
-Dataset ReadDataset(const std::filesystem::path& dir);
+Dataset ReadDataset(const std::filesystem::path& dir, const DatasetReadOptions& options = {});
 
 // The same, reading each part by its path relative to the dataset through
 // `read` (which throws InputError when a part is missing); `where` prefixes
 // the file names in messages. ReadDataset is this over a directory.
 using DatasetFileSource = std::function<std::string(const std::string& relative_path)>;
-Dataset ReadDatasetFrom(const DatasetFileSource& read, const std::string& where);
+Dataset ReadDatasetFrom(const DatasetFileSource& read, const std::string& where, const DatasetReadOptions& options = {});
 
 // Throws InputError (naming `where`) if the dataset's parts disagree:
 // beam counts, line indices, truth sizes, surface and plane ids.

@@ -182,6 +182,34 @@ TEST(Dataset, WithoutTruthReadsBackWithoutTruth) {
   EXPECT_FALSE(ReadDataset(tmp.path()).truth.has_value());
 }
 
+// Read without its ground truth (as reconstruction reads it), a dataset
+// with truth comes back as the same scans, stations and rig, without the
+// truth; its truth files are not read at all, so one that is missing stops
+// the full read but not this one.
+TEST(Dataset, ReadWithoutTheGroundTruthIsTheSameScansWithoutIt) {
+  TempDir tmp;
+  const Dataset in = RandomDataset(5, true);
+  WriteWithScene(in, tmp.path());
+  const Dataset full = ReadDataset(tmp.path()), bare = ReadDataset(tmp.path(), {.ground_truth = false});
+  ASSERT_TRUE(full.truth.has_value());
+  EXPECT_FALSE(bare.truth.has_value());
+  ASSERT_EQ(bare.stations.size(), full.stations.size());
+  for (size_t s = 0; s < full.stations.size(); ++s) {
+    EXPECT_EQ(bare.stations[s].name, full.stations[s].name);
+    ExpectPoseEq(bare.stations[s].world_from_robot, full.stations[s].world_from_robot);
+    ASSERT_EQ(bare.stations[s].lines.size(), full.stations[s].lines.size());
+    for (size_t l = 0; l < full.stations[s].lines.size(); ++l) {
+      EXPECT_EQ(bare.stations[s].lines[l].raw, full.stations[s].lines[l].raw);
+      EXPECT_EQ(bare.stations[s].lines[l].tilt_measured_start_rad, full.stations[s].lines[l].tilt_measured_start_rad);
+    }
+    EXPECT_EQ(bare.stations[s].shots.size(), full.stations[s].shots.size());
+  }
+  EXPECT_EQ(bare.rig.scanner.Beams(), full.rig.scanner.Beams());
+  std::filesystem::remove(tmp / "ground_truth/st_1.truth");
+  EXPECT_THROW(ReadDataset(tmp.path()), InputError);
+  EXPECT_FALSE(ReadDataset(tmp.path(), {.ground_truth = false}).truth.has_value());
+}
+
 // Writes a valid dataset, lets `corrupt` damage it, expects an error naming `where`.
 void ExpectRejected(const std::function<void(const std::filesystem::path&)>& corrupt, const std::string& where,
                     const std::string& what) {
