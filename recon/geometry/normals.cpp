@@ -118,7 +118,7 @@ void Store(const NeighbourFit& r, const Eigen::Vector3d& view_dir, double max_in
   Eigen::Vector3d n = f.normal;
   if (n.dot(view_dir) < 0) n = -n;  // face the sensor
   out.normal[i] = n.cast<float>();
-  out.eigenvalues[i] = f.lambda.cast<float>();
+  if (!out.eigenvalues.empty()) out.eigenvalues[i] = f.lambda.cast<float>();
   out.flatness[i] = f.lambda[1] > 0 ? static_cast<float>(f.lambda[0] / f.lambda[1]) : 1.0f;
   out.valid[i] = 1;
 }
@@ -288,7 +288,7 @@ void OrganisedRange(const Cloud& cloud, const NormalOptions& o, size_t begin, si
       continue;
     }
     out.normal[i] = out.normal[best];
-    out.eigenvalues[i] = out.eigenvalues[best];
+    if (!out.eigenvalues.empty()) out.eigenvalues[i] = out.eigenvalues[best];
     out.flatness[i] = out.flatness[best];
     out.valid[i] = 1;
   }
@@ -341,7 +341,7 @@ Normals ComputeNormals(const Cloud& cloud, const NormalOptions& o, int threads) 
   Normals out;
   const size_t n = cloud.size();
   out.normal.assign(n, Eigen::Vector3f::Zero());
-  out.eigenvalues.assign(n, Eigen::Vector3f::Zero());
+  if (o.eigenvalues) out.eigenvalues.assign(n, Eigen::Vector3f::Zero());
   out.flatness.assign(n, 1.0f);
   out.valid.assign(n, 0);
   if (cloud.organised()) {

@@ -65,12 +65,18 @@ struct NormalOptions {
   // (a depth camera's noise there reaches decimetres; drivers commonly drop
   // them as veil points). 90: all kept.
   double max_incidence_rad = 90.0 * std::numbers::pi / 180.0;
+  // Keep each point's three eigenvalues (Normals::eigenvalues), 12 bytes a
+  // point that the pipeline itself never reads (it uses the flatness):
+  // off, that vector stays empty.
+  bool eigenvalues = false;
   void Check() const;              // throws OptionError
 };
 
 struct Normals {
   std::vector<Eigen::Vector3f> normal;       // unit, turned toward the point's viewpoint
-  std::vector<Eigen::Vector3f> eigenvalues;  // lambda3 <= lambda2 <= lambda1 (smallest first)
+  // lambda3 <= lambda2 <= lambda1 (smallest first); empty unless
+  // NormalOptions::eigenvalues.
+  std::vector<Eigen::Vector3f> eigenvalues;
   // Flatness lambda3 / lambda2: the paper's sigma3 << sigma2 (0 on a plane;
   // unlike lambda3 / (l1 + l2 + l3) it does not hide a neighbourhood that is
   // thin in one direction).

@@ -84,6 +84,46 @@ TEST(Normals, OnANoiseFreeRoomTheyAreTheWallNormalsFacingTheSensor) {
   }
 }
 
+// The eigenvalues are kept only when asked for; then the three ascend, the
+// flatness is their ratio lambda3 / lambda2, and the smallest is the range
+// noise along the normal: with 5 mm of noise its median lies between 0.2
+// and 1 times 25 mm2 (the noise's component along the normal is sigma cos
+// of the incidence, and the box that fits flattest is kept), and far above
+// a noise-free scan's (1 mm quantisation only). The normals themselves are
+// the same either way.
+TEST(Normals, EigenvaluesAreKeptOnlyWhenAskedForAndAreTheNoiseOnAPlane) {
+  auto median_smallest = [](double noise_m) {
+    const Scanned s = Scan(kBoxRoom, noise_m);
+    const Normals plain = ComputeNormals(s.cloud, NormalOptions{}, 2);
+    EXPECT_TRUE(plain.eigenvalues.empty());
+    NormalOptions o;
+    o.eigenvalues = true;
+    const Normals with = ComputeNormals(s.cloud, o, 2);
+    EXPECT_EQ(with.eigenvalues.size(), s.cloud.size());
+    std::vector<double> smallest;
+    for (size_t i = 0; i < s.cloud.size() && i < with.eigenvalues.size(); ++i) {
+      EXPECT_EQ(with.valid[i], plain.valid[i]);
+      if (!with.valid[i]) continue;
+      EXPECT_EQ(with.normal[i], plain.normal[i]);
+      const Eigen::Vector3f& l = with.eigenvalues[i];
+      EXPECT_LE(l[0], l[1]);
+      EXPECT_LE(l[1], l[2]);
+      if (l[1] > 0) {
+        EXPECT_NEAR(with.flatness[i], l[0] / l[1], 1e-6f * std::max(1.0f, with.flatness[i]));
+      }
+      smallest.push_back(l[0]);
+    }
+    EXPECT_GT(smallest.size(), 0.8 * s.cloud.size());
+    if (smallest.empty()) return 0.0;
+    std::nth_element(smallest.begin(), smallest.begin() + static_cast<long>(smallest.size() / 2), smallest.end());
+    return smallest[smallest.size() / 2];
+  };
+  const double noisy = median_smallest(0.005), clean = median_smallest(0.0);
+  EXPECT_GT(noisy, 0.2 * 25e-6);
+  EXPECT_LT(noisy, 1.0 * 25e-6);
+  EXPECT_GT(noisy, 20 * clean);
+}
+
 TEST(Normals, UnorganisedCloudsUseTheKdTreeAndAgree) {
   Scanned s = Scan(kBoxRoom, 0.0, 200);
   Cloud flat;
