@@ -127,37 +127,55 @@ nlohmann::json ParseJson(const std::string& text, const std::string& file) {
   }
 }
 
-void WriteFileAtomic(const std::filesystem::path& path, const std::string& contents) {
-  const std::filesystem::path tmp = path.string() + ".tmp";
-  int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  if (fd < 0) throw InputError(tmp.string() + ": cannot create: " + std::strerror(errno));
+AtomicFileWriter::AtomicFileWriter(const std::filesystem::path& path) : path_(path), tmp_(path.string() + ".tmp") {
+  fd_ = ::open(tmp_.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd_ < 0) throw InputError(tmp_.string() + ": cannot create: " + std::strerror(errno));
+}
+
+AtomicFileWriter::~AtomicFileWriter() {
+  if (fd_ < 0) return;  // committed (or never opened)
+  ::close(fd_);
+  std::error_code ec;
+  std::filesystem::remove(tmp_, ec);  // nothing left behind on any failure
+}
+
+void AtomicFileWriter::Write(const char* data, size_t bytes) {
+  if (fd_ < 0) throw InputError(tmp_.string() + ": written after it was committed");
   size_t done = 0;
-  while (done < contents.size()) {
-    ssize_t n = ::write(fd, contents.data() + done, contents.size() - done);
+  while (done < bytes) {
+    const ssize_t n = ::write(fd_, data + done, bytes - done);
     if (n < 0) {
       if (errno == EINTR) continue;
-      int err = errno;
-      ::close(fd);
-      std::error_code ec;
-      std::filesystem::remove(tmp, ec);
-      throw InputError(tmp.string() + ": write failed: " + std::strerror(err));
+      throw InputError(tmp_.string() + ": write failed: " + std::strerror(errno));
     }
     done += static_cast<size_t>(n);
   }
-  const bool synced = ::fsync(fd) == 0;
-  const bool closed = ::close(fd) == 0;
+}
+
+void AtomicFileWriter::Commit() {
+  if (fd_ < 0) throw InputError(tmp_.string() + ": committed twice");
+  const bool synced = ::fsync(fd_) == 0;
+  const int sync_err = errno;
+  const bool closed = ::close(fd_) == 0;
+  const int err = synced ? errno : sync_err;
+  fd_ = -1;
   std::error_code ec;
   if (!synced || !closed) {
-    const int err = errno;
-    std::filesystem::remove(tmp, ec);  // nothing left behind on any failure
-    throw InputError(tmp.string() + ": fsync/close failed: " + std::strerror(err));
+    std::filesystem::remove(tmp_, ec);
+    throw InputError(tmp_.string() + ": fsync/close failed: " + std::strerror(err));
   }
-  std::filesystem::rename(tmp, path, ec);
+  std::filesystem::rename(tmp_, path_, ec);
   if (ec) {
     const std::string why = ec.message();
-    std::filesystem::remove(tmp, ec);
-    throw InputError(path.string() + ": cannot replace: " + why);
+    std::filesystem::remove(tmp_, ec);
+    throw InputError(path_.string() + ": cannot replace: " + why);
   }
+}
+
+void WriteFileAtomic(const std::filesystem::path& path, const std::string& contents) {
+  AtomicFileWriter w(path);
+  w.Write(contents);
+  w.Commit();
 }
 
 }  // namespace envrecon

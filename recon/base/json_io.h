@@ -51,4 +51,23 @@ std::string ReadWholeFile(const std::filesystem::path& path);
 // Writes a file atomically: a temporary beside it, fsync, rename.
 void WriteFileAtomic(const std::filesystem::path& path, const std::string& contents);
 
+// The same for a file written piece by piece (a large one need not be held
+// in memory whole): Write appends to the temporary PATH.tmp, Commit syncs it
+// and renames it into place. Destroyed without Commit (an exception on the
+// way), the temporary is removed and the file as it was is left alone.
+class AtomicFileWriter {
+ public:
+  explicit AtomicFileWriter(const std::filesystem::path& path);
+  ~AtomicFileWriter();
+  AtomicFileWriter(const AtomicFileWriter&) = delete;
+  AtomicFileWriter& operator=(const AtomicFileWriter&) = delete;
+  void Write(const char* data, size_t bytes);
+  void Write(const std::string& s) { Write(s.data(), s.size()); }
+  void Commit();
+
+ private:
+  std::filesystem::path path_, tmp_;
+  int fd_ = -1;
+};
+
 }  // namespace envrecon

@@ -1,10 +1,12 @@
 #include "recon/io/ply.h"
 
+#include <algorithm>
 #include <bit>
 #include <charconv>
 #include <cmath>
 #include <cstring>
 #include <fstream>
+#include <stdexcept>
 
 #include "recon/base/error.h"
 #include "recon/base/json_io.h"
@@ -261,20 +263,28 @@ PlyPoints ReadPly(const std::filesystem::path& path) { return ParsePly(ReadWhole
 
 void WriteLabelsPly(const std::filesystem::path& path, const std::vector<Eigen::Vector3d>& points,
                     const std::vector<int32_t>& plane) {
-  std::string out = "ply\nformat binary_little_endian 1.0\ncomment envrecon labels: plane id per point, -1 discarded\n"
-                    "element vertex " + std::to_string(points.size()) +
-                    "\nproperty float x\nproperty float y\nproperty float z\nproperty int plane\nend_header\n";
-  const size_t head = out.size();
-  out.resize(head + points.size() * 16);
-  char* p = out.data() + head;
+  if (plane.size() != points.size()) throw std::invalid_argument("WriteLabelsPly: points and labels differ in length");
+  AtomicFileWriter out(path);
+  out.Write("ply\nformat binary_little_endian 1.0\ncomment envrecon labels: plane id per point, -1 discarded\n"
+            "element vertex " + std::to_string(points.size()) +
+            "\nproperty float x\nproperty float y\nproperty float z\nproperty int plane\nend_header\n");
+  // In pieces of 64k vertices (1 MB): a file of 50 MB for 3 million points
+  // need not be held in memory beside the points.
   static_assert(std::endian::native == std::endian::little, "the writer assumes a little-endian host");
-  for (size_t i = 0; i < points.size(); ++i) {
-    const float xyz[3] = {static_cast<float>(points[i].x()), static_cast<float>(points[i].y()), static_cast<float>(points[i].z())};
-    std::memcpy(p, xyz, 12);
-    std::memcpy(p + 12, &plane[i], 4);
-    p += 16;
+  constexpr size_t kPiece = size_t{1} << 16;
+  std::vector<char> buf(std::min(points.size(), kPiece) * 16);
+  for (size_t b = 0; b < points.size(); b += kPiece) {
+    const size_t e = std::min(points.size(), b + kPiece);
+    char* p = buf.data();
+    for (size_t i = b; i < e; ++i) {
+      const float xyz[3] = {static_cast<float>(points[i].x()), static_cast<float>(points[i].y()), static_cast<float>(points[i].z())};
+      std::memcpy(p, xyz, 12);
+      std::memcpy(p + 12, &plane[i], 4);
+      p += 16;
+    }
+    out.Write(buf.data(), (e - b) * 16);
   }
-  WriteFileAtomic(path, out);
+  out.Commit();
 }
 
 }  // namespace envrecon

@@ -2,8 +2,11 @@
 
 #include <algorithm>
 #include <cstring>
+#include <filesystem>
+#include <stdexcept>
 
 #include "recon/base/error.h"
+#include "recon/base/json_io.h"
 #include "recon/io/ply.h"
 #include "tests/support/test_support.h"
 
@@ -20,6 +23,53 @@ TEST(Ply, LabelsRoundTrip) {
   for (size_t i = 0; i < 3; ++i) EXPECT_LT((back.points[i] - pts[i]).norm(), 1e-6);
   EXPECT_EQ(back.plane, label);
   EXPECT_TRUE(back.scan.empty());
+}
+
+// Written in pieces of 65,536 vertices: 150,001 points (two whole pieces
+// and one of 18,929) read back exactly (float coordinates), each label
+// where it was; the file its header plus 16 bytes a vertex.
+TEST(Ply, LabelsOfManyPointsAreWrittenInPiecesAndReadBackWhole) {
+  test::TempDir tmp;
+  std::vector<Eigen::Vector3d> pts(150001);
+  std::vector<int32_t> label(pts.size());
+  for (size_t i = 0; i < pts.size(); ++i) {
+    pts[i] = Eigen::Vector3d(0.25 * static_cast<double>(i % 1000), -0.5 * static_cast<double>(i / 1000), 0.125 * static_cast<double>(i % 7));
+    label[i] = static_cast<int32_t>(i % 13) - 1;
+  }
+  WriteLabelsPly(tmp / "many.ply", pts, label);
+  const PlyPoints back = ReadPly(tmp / "many.ply");
+  ASSERT_EQ(back.points.size(), pts.size());
+  for (size_t i = 0; i < pts.size(); ++i) ASSERT_EQ(back.points[i], pts[i]) << i;  // all exact in float
+  EXPECT_EQ(back.plane, label);
+  EXPECT_FALSE(std::filesystem::exists(tmp / "many.ply.tmp"));
+  EXPECT_THROW(WriteLabelsPly(tmp / "bad.ply", pts, std::vector<int32_t>(3)), std::invalid_argument);
+  EXPECT_FALSE(std::filesystem::exists(tmp / "bad.ply"));
+}
+
+// A file written piece by piece replaces the old one only when committed:
+// abandoned (an exception on the way), the old file stays as it was and
+// no temporary is left beside it.
+TEST(AtomicFileWriter, ReplacesOnlyWhenCommitted) {
+  test::TempDir tmp;
+  const std::filesystem::path p = tmp / "f.txt";
+  WriteFileAtomic(p, "old");
+  try {
+    AtomicFileWriter w(p);
+    w.Write("new, half written");
+    throw std::runtime_error("stopped on the way");
+  } catch (const std::runtime_error&) {
+  }
+  EXPECT_EQ(test::ReadFile(p), "old");
+  EXPECT_FALSE(std::filesystem::exists(tmp / "f.txt.tmp"));
+  {
+    AtomicFileWriter w(p);
+    w.Write("new, ");
+    w.Write(std::string("whole"));
+    w.Commit();
+    EXPECT_THROW(w.Write("more"), InputError);
+  }
+  EXPECT_EQ(test::ReadFile(p), "new, whole");
+  EXPECT_THROW(AtomicFileWriter(tmp / "no_such_folder" / "f.txt"), InputError);
 }
 
 TEST(Ply, AsciiAndBigEndianWithGridAndOtherElements) {
