@@ -752,22 +752,36 @@ void JoinResidualPlanes(const Cloud& cloud, const Neighbours& nb, const SegmentO
       }, 2);
     size_t best = r;
     long long best_count = 0;
+    const long long size_r = static_cast<long long>(members[r].size());
     for (size_t p = 0; p < planes.size(); ++p) {
       if (p == r || into[p] != static_cast<int32_t>(p) || !beside[p]) continue;
-      long long count = 0;
-      for (int32_t m : members[r])
-        count += std::abs(planes[p].plane.Distance(cloud.points[m])) <= o.grow_distance_m;
+      // Counted until it can no longer beat the best so far (the first of
+      // equal counts wins, as when every count was whole).
+      long long count = 0, missed = 0;
+      for (size_t k = 0; k < members[r].size() && size_r - missed > best_count; ++k) {
+        if (std::abs(planes[p].plane.Distance(cloud.points[members[r][k]])) <= o.grow_distance_m) ++count;
+        else ++missed;
+      }
       if (count > best_count) best_count = count, best = p;
     }
     if (best == r) continue;
     // ... or the other way round: a plane grown on the strip took in a
     // few points of the wall and the glass at its creases and tilted.
-    long long back = 0;
-    for (int32_t m : members[best])
-      back += std::abs(planes[r].plane.Distance(cloud.points[m])) <= o.grow_distance_m;
-    if (best_count < static_cast<long long>(0.9 * static_cast<double>(members[r].size())) &&
-        back < static_cast<long long>(0.9 * static_cast<double>(members[best].size())))
-      continue;
+    // Counted only where the first test failed, and only until its answer
+    // is known (the other plane may be a wall of millions of points, and
+    // the strips on it hundreds: counted whole each time, this was most of
+    // the grouping of a 40 M point sweep).
+    if (best_count < static_cast<long long>(0.9 * static_cast<double>(members[r].size()))) {
+      const std::vector<int32_t>& other = members[best];
+      const long long need = static_cast<long long>(0.9 * static_cast<double>(other.size()));
+      const long long may_miss = static_cast<long long>(other.size()) - need;  // more misses than this: back < need
+      long long back = 0, missed = 0;
+      for (size_t k = 0; k < other.size() && back < need && missed <= may_miss; ++k) {
+        if (std::abs(planes[r].plane.Distance(cloud.points[other[k]])) <= o.grow_distance_m) ++back;
+        else ++missed;
+      }
+      if (back < need) continue;
+    }
     PlaneSums sums = planes[best].sums;
     sums.Merge(planes[r].sums);
     const Eigen::Vector3d view = (planes[best].view_sum + planes[r].view_sum) / static_cast<double>(sums.n);
