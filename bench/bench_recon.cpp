@@ -99,6 +99,23 @@ void BM_Assemble(benchmark::State& state) {
 }
 BENCHMARK(BM_Assemble)->Unit(benchmark::kMillisecond);
 
+// Issue 20: the dataset's scan lines read at least as fast as a binary PLY
+// of the same sweep (20 ms): ReadDataset of the sweep written once (its
+// text scan file, manifest and, for /1, the ground truth), then the cloud
+// assembled, as `envrecon reconstruct DATASET` starts (without the truth,
+// /0) and as `envrecon evaluate` does (with it, /1).
+void BM_ReadDataset(benchmark::State& state) {
+  const std::filesystem::path dir = std::filesystem::temp_directory_path() / "envrecon_bench_dataset";
+  std::filesystem::remove_all(dir);
+  WriteDataset(Sweep(), dir);
+  const DatasetReadOptions o{.ground_truth = state.range(0) != 0};
+  size_t points = 0;
+  for (auto _ : state) points = AssembleCloud(ReadDataset(dir, o)).size();
+  state.counters["points"] = static_cast<double>(points);
+  std::filesystem::remove_all(dir);
+}
+BENCHMARK(BM_ReadDataset)->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->UseRealTime();
+
 void BM_Normals(benchmark::State& state) {
   const Cloud& cloud = SweepCloud();
   for (auto _ : state) benchmark::DoNotOptimize(ComputeNormals(cloud, NormalOptions{}, static_cast<int>(state.range(0))).normal.data());
