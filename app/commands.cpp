@@ -246,11 +246,9 @@ int RunEvaluate(const std::string& dataset, const std::string& recon_dir, const 
     std::printf("textures: PSNR %.2f dB, SSIM %.3f over %lld texels of textured true planes\n", e.texture->psnr_db,
                 e.texture->ssim, e.texture->texels);
   if (!e.object_textures.empty()) {
-    double p = 0, q = 0;
-    for (const eval::ObjectView& v : e.object_textures) p += v.psnr_db, q += v.ssim;
-    const double n = static_cast<double>(e.object_textures.size());
-    std::printf("free-form objects' textures: PSNR %.2f dB, SSIM %.3f, the mean over %zu views from the stations' photographs\n", p / n,
-                q / n, e.object_textures.size());
+    const eval::ObjectTextureMeans m = eval::MeanOfObjectViews(e.object_textures);
+    std::printf("free-form objects' textures: PSNR %.2f dB, SSIM %.3f, the mean over %zu views from the stations' photographs\n",
+                m.psnr_db, m.ssim, e.object_textures.size());
   }
   const eval::HooverScore& h = e.planes;
   std::printf("wrote %s: %d of %d true planes correct (T = %.1f), %d over, %d under, %d missed, %d noise\n",

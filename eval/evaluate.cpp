@@ -301,12 +301,19 @@ json ToJson(const std::vector<ObjectView>& views) {
   return a;
 }
 
+ObjectTextureMeans MeanOfObjectViews(const std::vector<ObjectView>& views) {
+  ObjectTextureMeans m;
+  if (views.empty()) return m;
+  for (const ObjectView& v : views) m.psnr_db += v.psnr_db, m.ssim += v.ssim;
+  m.psnr_db /= static_cast<double>(views.size()), m.ssim /= static_cast<double>(views.size());
+  return m;
+}
+
 void AddObjectTextureMeans(const std::vector<ObjectView>& views, json& sphere) {
   if (views.empty()) return;
-  double p = 0, q = 0;
-  for (const ObjectView& v : views) p += v.psnr_db, q += v.ssim;
-  sphere["objects_texture_psnr_db"] = p / static_cast<double>(views.size());
-  sphere["objects_texture_ssim"] = q / static_cast<double>(views.size());
+  const ObjectTextureMeans m = MeanOfObjectViews(views);
+  sphere["objects_texture_psnr_db"] = m.psnr_db;
+  sphere["objects_texture_ssim"] = m.ssim;
 }
 
 Evaluation EvaluateFolders(const std::filesystem::path& dataset, const std::filesystem::path& recon_dir, bool allow_partial) {

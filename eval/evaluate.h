@@ -149,7 +149,12 @@ nlohmann::json ToJson(const MosaicScore& score, bool rotation_model);
 nlohmann::json ToJson(const TextureScore& score);
 nlohmann::json ToJson(const Evaluation& evaluation);  // {"planes", "poses", ...}: the parts present
 nlohmann::json ToJson(const std::vector<ObjectView>& views);  // one object per view, every figure
-// metrics.json's sphere.objects_texture_psnr_db and _ssim: the views' means (nothing without views).
+// The views' mean PSNR and SSIM (zeros without views) ...
+struct ObjectTextureMeans {
+  double psnr_db = 0, ssim = 0;
+};
+ObjectTextureMeans MeanOfObjectViews(const std::vector<ObjectView>& views);
+// ... as metrics.json's sphere.objects_texture_psnr_db and _ssim (nothing without views).
 void AddObjectTextureMeans(const std::vector<ObjectView>& views, nlohmann::json& sphere);
 
 }  // namespace envrecon::eval

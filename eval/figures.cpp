@@ -593,6 +593,14 @@ ObjectView ScoreObjectView(const sim::Webcam& model, const sim::Webcam& planes_o
   return v;
 }
 
+// Whether any plane of the model is textured, and the colour of the planes
+// without a texture then: black (as a texel no photograph saw) where the
+// model is textured, grey where nothing is.
+bool Textured(const ReconFolder& r) {
+  return std::any_of(r.planes.begin(), r.planes.end(), [](const PlaneRecord& p) { return p.texture.has_value(); });
+}
+Eigen::Vector3d UntexturedColour(const ReconFolder& r) { return Textured(r) ? Eigen::Vector3d::Zero() : Eigen::Vector3d(0.75, 0.75, 0.75); }
+
 // Each true free-form object from each station's photograph whose optical
 // axis points nearest it: scored into `views`; with `crops`, the first six
 // as pictures (the truth beside the model). `largest` the object seen by the
@@ -721,10 +729,7 @@ void ObjectFigures(const FigureInputs& in, const sim::Scene& model, const sim::S
 std::vector<ObjectView> ScoreObjectTextures(const Dataset& dataset, const ReconFolder& recon, const sim::Scene& truth, double gain) {
   std::vector<ObjectView> views;
   if (!dataset.rig.camera || recon.objects.empty()) return views;
-  // As the report's model: a plane without a texture is black where the
-  // model is textured, grey where nothing is.
-  const bool textured = std::any_of(recon.planes.begin(), recon.planes.end(), [](const PlaneRecord& p) { return p.texture.has_value(); });
-  const Eigen::Vector3d untextured = textured ? Eigen::Vector3d::Zero() : Eigen::Vector3d(0.75, 0.75, 0.75);
+  const Eigen::Vector3d untextured = UntexturedColour(recon);  // as the report's model
   const sim::Scene model = ModelScene(recon, untextured), planes_only = ModelScene(recon, untextured, false);
   Renderers gl;
   const PinholeCamera& cam = dataset.rig.camera->camera;
@@ -745,9 +750,9 @@ ReportFigures WriteReportFigures(const FigureInputs& in, const fs::path& dir, co
   const Eigen::AlignedBox3d box = Extent(r.points);
   const double cut = CutHeight(r, box);
   const double gain = in.evaluation && in.evaluation->texture ? in.evaluation->texture->scale : 1.0;
-  const bool textured = std::any_of(r.planes.begin(), r.planes.end(), [](const PlaneRecord& p) { return p.texture.has_value(); });
+  const bool textured = Textured(r);
   // Textured: a plane without a texture is as black as a texel no photograph saw.
-  const sim::Scene model = ModelScene(r, textured ? Eigen::Vector3d::Zero() : Eigen::Vector3d(0.75, 0.75, 0.75));
+  const sim::Scene model = ModelScene(r, UntexturedColour(r));
   const sim::Scene model_cut = CutModel(model, cut);
   std::optional<sim::Scene> truth_cut;
   if (in.truth) truth_cut = CutTruth(*in.truth, cut);
@@ -774,7 +779,7 @@ ReportFigures WriteReportFigures(const FigureInputs& in, const fs::path& dir, co
   add("table_i.png", TableIChart(r.stats.table_i), "The paper's Table I as a chart: this run beside the paper's numbers.");
 
   if (in.truth && in.dataset && !r.objects.empty()) {
-    const sim::Scene planes_only = ModelScene(r, textured ? Eigen::Vector3d::Zero() : Eigen::Vector3d(0.75, 0.75, 0.75), false);
+    const sim::Scene planes_only = ModelScene(r, UntexturedColour(r), false);
     ObjectFigures(in, model, planes_only, gain, gl, dir, prefix, out);
   }
   // The paper's Fig. 17 (with the truth and the stations): the largest textured wall seen from frontal to lateral.
