@@ -65,7 +65,8 @@ HooverScore ScoreDatasetPlanes(const Dataset& ds, const ReconFolder& folder) {
   Dataset truly_posed = ds;
   for (size_t s = 0; s < ds.stations.size(); ++s) truly_posed.stations[s].world_from_robot = ds.truth->stations[s].world_from_robot;
   const Cloud cloud = AssembleCloud(truly_posed);
-  return ScoreReconstruction(*ds.truth, TruthSurfaces(ds), TruthPoints(truly_posed, cloud), folder, &cloud.viewpoint);
+  const std::vector<Eigen::Vector3d> viewpoints = cloud.ViewpointPerPoint();
+  return ScoreReconstruction(*ds.truth, TruthSurfaces(ds), TruthPoints(truly_posed, cloud), folder, &viewpoints);
 }
 
 PoseError PoseDifference(const Eigen::Isometry3d& estimate, const Eigen::Isometry3d& truth) {

@@ -30,8 +30,9 @@ int main(int argc, char** argv) {
       return 1;
     }
     // The truth of each point, where the simulator knows it.
+    const std::vector<Eigen::Vector3d> viewpoints = r.cloud.ViewpointPerPoint();
     const envrecon::eval::HooverScore h = envrecon::eval::ScoreReconstruction(
-        *ds.truth, envrecon::TruthSurfaces(ds), envrecon::TruthPoints(ds, r.cloud), r, &r.cloud.viewpoint);
+        *ds.truth, envrecon::TruthSurfaces(ds), envrecon::TruthPoints(ds, r.cloud), r, &viewpoints);
     std::printf("%s: %zu stations, %zu points, %lld planes found; %d of %d true planes correct, normal error %.3f deg, "
                 "offset %.1f mm, dimension %.1f mm\n",
                 scene.name.c_str(), ds.stations.size(), r.cloud.size(), r.segmentation.stats.final_planes, h.correct,

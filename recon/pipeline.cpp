@@ -51,12 +51,12 @@ void Geometry(Reconstruction& r, const ReconOptions& o, const Normals* normals) 
     return;
   }
   t = Clock::now();
-  if (o.regions.ray_fit_iterations > 0 && cloud.viewpoint_measured && cloud.viewpoint.size() == cloud.size()) {
+  if (o.regions.ray_fit_iterations > 0 && cloud.viewpoint_measured && cloud.HasViewpoints()) {
     std::vector<std::vector<int32_t>> members(r.segmentation.planes.size());
     for (size_t i = 0; i < cloud.size(); ++i)
       if (r.segmentation.label[i] >= 0) members[r.segmentation.label[i]].push_back(static_cast<int32_t>(i));
     for (size_t p = 0; p < members.size(); ++p)
-      r.segmentation.planes[p] = FitPlaneAlongRays(r.segmentation.planes[p], cloud.points, cloud.viewpoint, members[p],
+      r.segmentation.planes[p] = FitPlaneAlongRays(r.segmentation.planes[p], cloud, members[p],
                                                    o.regions.ray_fit_bearing_per_range, o.regions.ray_fit_iterations);
   }
   r.regions = ExtractRegions(cloud, r.segmentation.label, r.segmentation.planes, o.regions, threads);

@@ -10,6 +10,13 @@ double CorrectedRange(const ScannerInfo& scanner, double measured_m) {
   return std::max(scanner.range_correction.Correct(measured_m), 1e-3);
 }
 
+std::vector<Eigen::Vector3d> Cloud::ViewpointPerPoint() const {
+  std::vector<Eigen::Vector3d> out;
+  out.reserve(viewpoint_of.size());
+  for (size_t i = 0; i < viewpoint_of.size(); ++i) out.push_back(Viewpoint(i));
+  return out;
+}
+
 Cloud AssembleCloud(const Dataset& ds) {
   Cloud cloud;
   const ScannerInfo& sc = ds.rig.scanner;
@@ -22,10 +29,14 @@ Cloud AssembleCloud(const Dataset& ds) {
     dir[j] = BeamDirectionInScanner(sc.BeamAngle(j));
     frac[j] = sc.BeamTimeOffset(j) / duration;
   }
+  // The returns counted first, so the per-point arrays are allocated once at
+  // their final size (no-return beams take no room).
   size_t total = 0;
-  for (const Station& st : ds.stations) total += st.lines.size() * static_cast<size_t>(beams);
+  for (const Station& st : ds.stations)
+    for (const ScanLine& line : st.lines)
+      for (int j = 0; j < beams; ++j) total += DecodeRange(line.raw[j], sc.units).valid;
   cloud.points.reserve(total);
-  cloud.viewpoint.reserve(total);
+  cloud.viewpoint_of.reserve(total);
   cloud.viewpoint_measured = true;
   cloud.grid_id.reserve(total);
   cloud.row.reserve(total);
@@ -43,6 +54,9 @@ Cloud AssembleCloud(const Dataset& ds) {
       const bool moving = line.tilt_measured_end_rad != line.tilt_measured_start_rad;
       Eigen::Isometry3d world_from_scanner =
           st.world_from_robot * RobotFromScanner(ds.rig.tilt, line.tilt_measured_start_rad);
+      // One viewpoint for the line, added with its first return; one per
+      // return while the tilt moves.
+      bool line_viewpoint = false;
       for (int j = 0; j < beams; ++j) {
         const DecodedRange r = DecodeRange(line.raw[j], sc.units);
         if (!r.valid) continue;
@@ -51,9 +65,13 @@ Cloud AssembleCloud(const Dataset& ds) {
                               frac[j] * (line.tilt_measured_end_rad - line.tilt_measured_start_rad);
           world_from_scanner = st.world_from_robot * RobotFromScanner(ds.rig.tilt, tilt);
         }
+        if (moving || !line_viewpoint) {
+          cloud.viewpoints.push_back(world_from_scanner.translation());
+          line_viewpoint = true;
+        }
         const int32_t idx = static_cast<int32_t>(cloud.points.size());
         cloud.points.push_back(world_from_scanner * (CorrectedRange(sc, r.range_m) * dir[j]));
-        cloud.viewpoint.push_back(world_from_scanner.translation());
+        cloud.viewpoint_of.push_back(static_cast<int32_t>(cloud.viewpoints.size() - 1));
         cloud.grid_id.push_back(static_cast<int32_t>(s));
         cloud.row.push_back(static_cast<int32_t>(k));
         cloud.col.push_back(j);
@@ -93,7 +111,7 @@ std::vector<Eigen::Vector3d> TruthPoints(const Dataset& ds, const Cloud& cloud) 
         const DecodedRange r = DecodeRange(ds.stations[s].lines[k].raw[j], units);
         if (!r.valid) continue;
         const double truth = ds.truth->stations[s].lines[k].range_m[j];
-        const Eigen::Vector3d& o = cloud.viewpoint[i];
+        const Eigen::Vector3d& o = cloud.Viewpoint(i);
         out.push_back(o + (cloud.points[i] - o) * (truth / CorrectedRange(ds.rig.scanner, r.range_m)));
         ++i;
       }

@@ -21,8 +21,14 @@ struct Grid {
 
 struct Cloud {
   std::vector<Eigen::Vector3d> points;     // world frame
-  std::vector<Eigen::Vector3d> viewpoint;  // sensor origin each point was seen from (empty if unknown)
-  // Whether `viewpoint` is the real sensor origin (a dataset, a PCD's
+  // The sensor origin each point was seen from: each distinct origin once in
+  // `viewpoints` (one per scan line of a dataset, one per beam where the
+  // tilt moved during the line, one for a whole PCD), and per point its
+  // index there in `viewpoint_of` (4 bytes a point instead of 24). Both
+  // empty if unknown; use Viewpoint(i) and HasViewpoints().
+  std::vector<Eigen::Vector3d> viewpoints;
+  std::vector<int32_t> viewpoint_of;
+  // Whether the viewpoints are the real sensor origin (a dataset, a PCD's
   // VIEWPOINT) rather than a stand-in (PLY and XYZ files carry none): only
   // then are rays known, along which a range sensor's noise lies.
   bool viewpoint_measured = false;
@@ -34,6 +40,20 @@ struct Cloud {
   size_t non_finite_skipped = 0;
   size_t size() const { return points.size(); }
   bool organised() const { return !grids.empty(); }
+  // Every point has a viewpoint (an empty cloud trivially).
+  bool HasViewpoints() const { return viewpoint_of.size() == points.size(); }
+  const Eigen::Vector3d& Viewpoint(size_t i) const { return viewpoints[static_cast<size_t>(viewpoint_of[i])]; }
+  // Point i's viewpoint, the origin where the cloud has none.
+  Eigen::Vector3d ViewpointOrOrigin(size_t i) const {
+    return viewpoint_of.empty() ? Eigen::Vector3d::Zero() : Eigen::Vector3d(Viewpoint(i));
+  }
+  // Every point seen from `origin`.
+  void SetOneViewpoint(const Eigen::Vector3d& origin) {
+    viewpoints.assign(1, origin);
+    viewpoint_of.assign(points.size(), 0);
+  }
+  // One viewpoint per point, as a plain array (for callers that want one).
+  std::vector<Eigen::Vector3d> ViewpointPerPoint() const;
 };
 
 // A measured range through the scanner's range calibration (none: as measured).

@@ -137,7 +137,7 @@ double LocalStep(const Cloud& cloud, const Grid& g, size_t i, const Eigen::Vecto
     if (r < 0 || r >= g.rows || c < 0 || c >= g.cols) continue;
     const int32_t j = g.At(r, c);
     if (j < 0) continue;
-    const Eigen::Vector3d v = (cloud.points[j] - cloud.viewpoint[j]).normalized();
+    const Eigen::Vector3d v = (cloud.points[j] - cloud.Viewpoint(j)).normalized();
     // The chord between unit vectors: the angle to 1e-4 (relative) below 2 deg.
     return (u - v).norm() / span;
   }
@@ -163,7 +163,7 @@ double BoxStep(const Grid& g, const NormalOptions& o, double range) {
 // fitted row than the box's own cells), at most row_subsample.
 int EvaluateEvery(const Cloud& cloud, const Grid& g, const NormalOptions& o, size_t i) {
   if (o.row_subsample <= 1 || !(g.row_step_rad > 0)) return 1;
-  const double step = BoxStep(g, o, (cloud.viewpoint[i] - cloud.points[i]).norm());
+  const double step = BoxStep(g, o, (cloud.Viewpoint(i) - cloud.points[i]).norm());
   return std::clamp(static_cast<int>(std::floor(step / g.row_step_rad + 1e-9)), 1, o.row_subsample);
 }
 
@@ -171,7 +171,7 @@ void OrganisedPoint(const Cloud& cloud, const NormalOptions& o, size_t i, Normal
   {
     const Grid& g = cloud.grids[cloud.grid_id[i]];
     const Eigen::Vector3d& c = cloud.points[i];
-    const Eigen::Vector3d view = cloud.viewpoint[i] - c;
+    const Eigen::Vector3d view = cloud.Viewpoint(i) - c;
     const double range = view.norm();
     // The strides come from the local angular spacing of the grid.
     const double step = BoxStep(g, o, range);
@@ -306,7 +306,7 @@ void UnorganisedRange(const Cloud& cloud, const KdTree& tree, const NormalOption
     int count = 0;
     for (size_t k = 0; k < found; ++k)
       if (dist2[k] <= r2) d[count++] = cloud.points[idx[k]] - c;
-    const Eigen::Vector3d view = cloud.viewpoint.empty() ? Eigen::Vector3d(-c) : Eigen::Vector3d(cloud.viewpoint[i] - c);
+    const Eigen::Vector3d view = cloud.viewpoint_of.empty() ? Eigen::Vector3d(-c) : Eigen::Vector3d(cloud.Viewpoint(i) - c);
     Store(FitNeighbours(d.data(), count, o), view, o.max_incidence_rad, out, i);
   }
 }
@@ -344,7 +344,10 @@ Normals ComputeNormals(const Cloud& cloud, const NormalOptions& o, int threads) 
   if (o.eigenvalues) out.eigenvalues.assign(n, Eigen::Vector3f::Zero());
   out.flatness.assign(n, 1.0f);
   out.valid.assign(n, 0);
+  if (!cloud.viewpoint_of.empty() && !cloud.HasViewpoints())
+    throw InputError("normals: " + std::to_string(cloud.viewpoint_of.size()) + " viewpoints for " + std::to_string(n) + " points");
   if (cloud.organised()) {
+    if (!cloud.HasViewpoints()) throw InputError("normals: an organised cloud needs its points' viewpoints");
     // Evaluated rows first; the rows between then copy from them.
     std::vector<uint8_t> fitted(n, 0);
     ParallelFor(n, threads, kChunk, [&](size_t b, size_t e, int) { OrganisedRange(cloud, o, b, e, true, fitted, out); });

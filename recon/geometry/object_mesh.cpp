@@ -106,7 +106,7 @@ std::vector<ObjectMesh> MeshObjects(const Cloud& cloud, const ObjectClusters& ob
   for (size_t k = 0; k < objects.objects.size(); ++k) {
     const FreeFormObject& obj = objects.objects[k];
     ObjectMesh& mesh = out[k];
-    if (cloud.viewpoint.size() != cloud.size()) {
+    if (!cloud.HasViewpoints()) {
       mesh.skipped = "the cloud has no viewpoints (the directions to triangulate are from the sensor)";
       continue;
     }
@@ -121,7 +121,7 @@ std::vector<ObjectMesh> MeshObjects(const Cloud& cloud, const ObjectClusters& ob
     for (const auto& [grid, pts] : order) {
       if (pts.size() < 3) continue;
       Eigen::Vector3d centre = Eigen::Vector3d::Zero();
-      for (int32_t i : pts) centre += cloud.viewpoint[i];
+      for (int32_t i : pts) centre += cloud.Viewpoint(i);
       centre /= static_cast<double>(pts.size());
       const StationMesh sm = Triangulate(cloud, pts, centre, o, mesh);
       any_collinear = any_collinear || sm.collinear;

@@ -49,8 +49,7 @@ ObjectClusters ClusterObjects(const Cloud& cloud, const std::vector<int32_t>& la
   for (size_t i = 0; i < n; ++i) out.stats.free_returns += label[i] < 0 && cloud.points[i].allFinite();
   auto free_at = [&](int32_t i) { return i >= 0 && label[i] < 0 && cloud.points[i].allFinite(); };
   auto near = [&](int32_t i, int32_t j) {
-    const Eigen::Vector3d& vi = cloud.viewpoint.empty() ? Eigen::Vector3d::Zero() : cloud.viewpoint[i];
-    const double range = (cloud.points[i] - vi).norm();
+    const double range = (cloud.points[i] - cloud.ViewpointOrOrigin(i)).norm();
     return (cloud.points[i] - cloud.points[j]).norm() < std::max(o.max_gap_m, o.gap_per_range * range);
   };
   // On each grid: the eight neighbours.

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <stdexcept>
 
 namespace envrecon {
 
@@ -63,9 +64,12 @@ Eigen::Vector3d OntoPlane(const Plane& plane, const Eigen::Vector3d& p, const Ei
   return p - plane.Distance(p) * plane.normal;
 }
 
-Plane FitPlaneAlongRays(const Plane& start, const std::vector<Eigen::Vector3d>& points,
-                        const std::vector<Eigen::Vector3d>& viewpoints, const std::vector<int32_t>& members,
-                        double bearing_per_range, int iterations, double min_cos) {
+namespace {
+
+// FitPlaneAlongRays for any store of viewpoints: `view(i)` is point i's.
+template <class ViewOf>
+Plane FitAlongRays(const Plane& start, const std::vector<Eigen::Vector3d>& points, const ViewOf& view,
+                   const std::vector<int32_t>& members, double bearing_per_range, int iterations, double min_cos) {
   Plane plane = start;
   // Work about the centroid so d stays small and well conditioned.
   const Eigen::Vector3d c0 = start.centroid;
@@ -87,7 +91,7 @@ Plane FitPlaneAlongRays(const Plane& start, const std::vector<Eigen::Vector3d>& 
   rays.reserve(members.size() / std::max<size_t>(1, stride) + 1);
   for (size_t m = 0; m < members.size(); m += std::max<size_t>(1, stride)) {
     const int32_t i = members[m];
-    const Eigen::Vector3d v = points[i] - viewpoints[i];
+    const Eigen::Vector3d v = points[i] - view(i);
     const double range = v.norm();
     if (!(range > 0)) continue;
     const double kappa = range * bearing_per_range;
@@ -133,6 +137,22 @@ Plane FitPlaneAlongRays(const Plane& start, const std::vector<Eigen::Vector3d>& 
   plane.d = d + n.dot(c0);
   if (start.normal.dot(n) < 0) plane.normal = -n, plane.d = -plane.d;
   return plane;
+}
+
+}  // namespace
+
+Plane FitPlaneAlongRays(const Plane& start, const std::vector<Eigen::Vector3d>& points,
+                        const std::vector<Eigen::Vector3d>& viewpoints, const std::vector<int32_t>& members,
+                        double bearing_per_range, int iterations, double min_cos) {
+  return FitAlongRays(start, points, [&](int32_t i) -> const Eigen::Vector3d& { return viewpoints[i]; }, members,
+                      bearing_per_range, iterations, min_cos);
+}
+
+Plane FitPlaneAlongRays(const Plane& start, const Cloud& cloud, const std::vector<int32_t>& members,
+                        double bearing_per_range, int iterations, double min_cos) {
+  if (!cloud.HasViewpoints()) throw std::invalid_argument("FitPlaneAlongRays: the cloud has no viewpoints");
+  return FitAlongRays(start, cloud.points, [&](int32_t i) -> const Eigen::Vector3d& { return cloud.Viewpoint(i); },
+                      members, bearing_per_range, iterations, min_cos);
 }
 
 }  // namespace envrecon

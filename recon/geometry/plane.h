@@ -5,6 +5,8 @@
 #include <cstdint>
 #include <vector>
 
+#include "recon/data/cloud.h"
+
 namespace envrecon {
 
 struct Plane {
@@ -57,6 +59,9 @@ Eigen::Vector3d OntoPlane(const Plane& plane, const Eigen::Vector3d& p, const Ei
 // unchanged when fewer than 3 points take part.
 Plane FitPlaneAlongRays(const Plane& start, const std::vector<Eigen::Vector3d>& points,
                         const std::vector<Eigen::Vector3d>& viewpoints, const std::vector<int32_t>& members,
+                        double bearing_per_range, int iterations = 6, double min_cos = 0.05);
+// The same with each point's viewpoint from the cloud (which must have them).
+Plane FitPlaneAlongRays(const Plane& start, const Cloud& cloud, const std::vector<int32_t>& members,
                         double bearing_per_range, int iterations = 6, double min_cos = 0.05);
 
 }  // namespace envrecon

@@ -122,8 +122,8 @@ void MeshPolygon(const Ring& outer, const std::vector<Ring>& holes, std::vector<
 // The sampling distance the sensor gives on the plane at a point: range x
 // angular step, stretched by 1 / |cos incidence| (capped) along the surface.
 double SensorSpacing(const Cloud& cloud, int32_t i, const Eigen::Vector3d& normal, double step, double max_stretch) {
-  if (cloud.viewpoint.empty()) return 0.0;
-  const Eigen::Vector3d ray = cloud.points[i] - cloud.viewpoint[i];
+  if (cloud.viewpoint_of.empty()) return 0.0;
+  const Eigen::Vector3d ray = cloud.points[i] - cloud.Viewpoint(i);
   const double r = ray.norm();
   if (r <= 0) return 0.0;
   const double c = std::abs(normal.dot(ray / r));
@@ -178,9 +178,9 @@ std::vector<PlaneRegions> ExtractRegions(const Cloud& cloud, const std::vector<i
     // one point per cell (the first met).
     std::unordered_map<int64_t, std::pair<Eigen::Vector2d, int32_t>> cells;
     cells.reserve(members[p].size() / 2 + 16);
-    const bool rays = cloud.viewpoint_measured && cloud.viewpoint.size() == cloud.size();
+    const bool rays = cloud.viewpoint_measured && cloud.HasViewpoints();
     for (int32_t i : members[p]) {
-      const Eigen::Vector3d q = OntoPlane(plane, cloud.points[i], rays ? &cloud.viewpoint[i] : nullptr) - plane.centroid;
+      const Eigen::Vector3d q = OntoPlane(plane, cloud.points[i], rays ? &cloud.Viewpoint(i) : nullptr) - plane.centroid;
       const Eigen::Vector2d xy(q.dot(u), q.dot(v));
       const int64_t a = static_cast<int64_t>(std::floor(xy.x() / o.cell_m)), b = static_cast<int64_t>(std::floor(xy.y() / o.cell_m));
       cells.emplace((a << 32) ^ (b & 0xFFFFFFFFll), std::make_pair(xy, i));

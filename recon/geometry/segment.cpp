@@ -82,7 +82,7 @@ struct Region {
   Eigen::Vector3d View() const { return view_sum / static_cast<double>(std::max<long long>(1, sums.n)); }
 };
 
-Eigen::Vector3d ViewOf(const Cloud& c, size_t i) { return c.viewpoint.empty() ? Eigen::Vector3d::Zero() : c.viewpoint[i]; }
+Eigen::Vector3d ViewOf(const Cloud& c, size_t i) { return c.ViewpointOrOrigin(i); }
 
 // The points' bow from `plane` along the in-plane direction e: across a
 // cylinder of radius R they lie u^2 / (2R) off it. A quadratic fit of their
@@ -1017,7 +1017,7 @@ VoxelCloud ReduceToVoxels(const Cloud& cloud, double voxel_m) {
   for (size_t k = 0; k < n; ++k)
     if (k == 0 || keys[k].first != keys[k - 1].first) first.push_back({keys[k].second, k});
   std::sort(first.begin(), first.end());
-  const bool views = !cloud.viewpoint.empty();
+  const bool views = !cloud.viewpoint_of.empty();
   out.cloud.viewpoint_measured = cloud.viewpoint_measured;
   for (size_t v = 0; v < first.size(); ++v) {
     Eigen::Vector3d sum = Eigen::Vector3d::Zero(), view = Eigen::Vector3d::Zero();
@@ -1025,12 +1025,15 @@ VoxelCloud ReduceToVoxels(const Cloud& cloud, double voxel_m) {
     for (size_t k = first[v].second; k < n && keys[k].first == keys[first[v].second].first; ++k) {
       const int32_t i = keys[k].second;
       sum += cloud.points[i];
-      if (views) view += cloud.viewpoint[i];
+      if (views) view += cloud.Viewpoint(i);
       out.voxel_of[i] = static_cast<int32_t>(v);
       ++count;
     }
     out.cloud.points.push_back(sum / count);
-    if (views) out.cloud.viewpoint.push_back(view / count);
+    if (views) {
+      out.cloud.viewpoint_of.push_back(static_cast<int32_t>(out.cloud.viewpoints.size()));
+      out.cloud.viewpoints.push_back(view / count);
+    }
     out.count.push_back(count);
     const uint64_t key = keys[first[v].second].first;
     out.cell.emplace_back(static_cast<int>(key >> 42), static_cast<int>((key >> 21) & (kAxis - 1)),

@@ -270,7 +270,7 @@ Cloud ParsePcd(std::string_view bytes, const std::string& file) {
     cell[i] = static_cast<int32_t>(cloud.points.size());
     cloud.points.push_back(all[i]);
   }
-  cloud.viewpoint.assign(cloud.size(), vp);
+  cloud.SetOneViewpoint(vp);
   cloud.viewpoint_measured = true;  // the file's VIEWPOINT (the format's default: the origin)
   if (height > 1) OrganiseCloud(cloud, static_cast<int>(height), static_cast<int>(width), cell, vp);
   else cloud.grid_id.assign(cloud.size(), -1);
@@ -291,7 +291,7 @@ Cloud ParseXyz(std::string_view text, const std::string& file) {
   }
   if (cloud.points.empty())
     throw InputError(file + ": no points" + (cloud.non_finite_skipped ? " (" + std::to_string(cloud.non_finite_skipped) + " not finite)" : ""));
-  cloud.viewpoint.assign(cloud.size(), Eigen::Vector3d::Zero());
+  cloud.SetOneViewpoint(Eigen::Vector3d::Zero());
   cloud.grid_id.assign(cloud.size(), -1);
   return cloud;
 }
@@ -320,7 +320,7 @@ Cloud ReadCloudFile(const std::filesystem::path& path) {
     if (!ply.scan.empty()) ply.scan.resize(kept), ply.beam.resize(kept);
     if (ply.points.empty()) throw InputError(path.string() + ": no finite points");
     cloud.points = std::move(ply.points);
-    cloud.viewpoint.assign(cloud.size(), Eigen::Vector3d::Zero());
+    cloud.SetOneViewpoint(Eigen::Vector3d::Zero());
     cloud.grid_id.assign(cloud.size(), -1);
     if (!ply.scan.empty()) {
       int rows = 0, cols = 0;

@@ -248,11 +248,13 @@ Cloud CloudFrom3dtk(const std::vector<Scan3dtk>& scans) {
   size_t total = 0;
   for (const Scan3dtk& s : scans) total += s.points.size();
   cloud.points.reserve(total);
-  cloud.viewpoint.reserve(total);
+  cloud.viewpoint_of.reserve(total);
   for (const Scan3dtk& s : scans) {
+    const auto v = static_cast<int32_t>(cloud.viewpoints.size());
+    cloud.viewpoints.push_back(s.world_from_scan.translation());
     for (const Eigen::Vector3d& p : s.points) {
       cloud.points.push_back(s.world_from_scan * p);
-      cloud.viewpoint.push_back(s.world_from_scan.translation());
+      cloud.viewpoint_of.push_back(v);
     }
     cloud.non_finite_skipped += s.non_finite_skipped;
   }

@@ -28,9 +28,9 @@ Cloud ScanGrid(int rows, int cols, double el0, double az0, double step, Range ra
       if (!(d > 0)) continue;
       g.cell[static_cast<size_t>(r) * cols + k] = static_cast<int32_t>(c.points.size());
       c.points.push_back(d * Eigen::Vector3d(std::cos(el) * std::cos(az), std::cos(el) * std::sin(az), std::sin(el)));
-      c.viewpoint.push_back(Eigen::Vector3d::Zero());
       c.grid_id.push_back(0), c.row.push_back(r), c.col.push_back(k);
     }
+  c.SetOneViewpoint(Eigen::Vector3d::Zero());
   c.grids.push_back(std::move(g));
   c.viewpoint_measured = true;
   return c;
@@ -93,8 +93,9 @@ TEST(ObjectMesh, PointsAroundTheSpheresPoleAreMeshed) {
     for (int k = 0; k < 30; ++k) {
       g.cell[r * 30 + k] = static_cast<int32_t>(c.points.size());
       c.points.emplace_back(-0.15 + 0.01 * k, -0.15 + 0.01 * r, 2.5);
-      c.viewpoint.push_back(Eigen::Vector3d::Zero()), c.grid_id.push_back(0), c.row.push_back(r), c.col.push_back(k);
+      c.grid_id.push_back(0), c.row.push_back(r), c.col.push_back(k);
     }
+  c.SetOneViewpoint(Eigen::Vector3d::Zero());
   c.grids.push_back(g);
   const ObjectMesh m = MeshObjects(c, AllOneObject(c), ObjectMeshOptions{})[0];
   EXPECT_TRUE(m.skipped.empty()) << m.skipped;
@@ -109,7 +110,7 @@ TEST(ObjectMesh, CollinearDirectionsAndMissingViewpointsAreSkippedWithTheirReaso
   EXPECT_TRUE(m.triangles.empty());
   EXPECT_NE(m.skipped.find("collinear"), std::string::npos) << m.skipped;
   Cloud blind = ScanGrid(10, 10, 0, 0, 0.005, [](double, double) { return 2.0; });
-  blind.viewpoint.clear();
+  blind.viewpoints.clear(), blind.viewpoint_of.clear();
   const ObjectMesh b = MeshObjects(blind, AllOneObject(blind), ObjectMeshOptions{})[0];
   EXPECT_TRUE(b.triangles.empty());
   EXPECT_NE(b.skipped.find("viewpoint"), std::string::npos) << b.skipped;

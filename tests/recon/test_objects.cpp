@@ -143,7 +143,7 @@ TEST(Objects, IsolatedReturnsAndPlanesGiveNoObject) {
       cloud.grid_id.push_back(0), cloud.row.push_back(r), cloud.col.push_back(c);
       label.push_back(lone ? -1 : 0);
     }
-  cloud.viewpoint.assign(cloud.size(), Eigen::Vector3d(0, 0, -1));
+  cloud.SetOneViewpoint(Eigen::Vector3d(0, 0, -1));
   cloud.grids.push_back(g);
   const ObjectClusters c = ClusterObjects(cloud, label, ObjectOptions{});
   EXPECT_TRUE(c.objects.empty());

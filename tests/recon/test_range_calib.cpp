@@ -197,8 +197,8 @@ TEST(RangeCalibration, TheDatasetCarriesItAndAssemblyAppliesIt) {
   ASSERT_EQ(corrected.size(), plain.size());
   ASSERT_GT(plain.size(), 100u);
   for (size_t i = 0; i < plain.size(); i += 37) {
-    const double r = (plain.points[i] - plain.viewpoint[i]).norm();
-    EXPECT_NEAR((corrected.points[i] - corrected.viewpoint[i]).norm(), r * 0.99, 1e-9);
+    const double r = (plain.points[i] - plain.Viewpoint(i)).norm();
+    EXPECT_NEAR((corrected.points[i] - corrected.Viewpoint(i)).norm(), r * 0.99, 1e-9);
   }
 }
 

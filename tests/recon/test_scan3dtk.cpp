@@ -151,6 +151,41 @@ Dataset MadeUpDataset(const Rig& rig) {
   return ds;
 }
 
+// The assembled cloud keeps one viewpoint per line taken at rest and one per
+// return of a line taken while the tilt moved; each point lies its corrected
+// range from its viewpoint, and a resting line's returns share theirs.
+TEST(Cloud, ViewpointsAreOnePerRestingLineAndOnePerReturnWhileTheTiltMoves) {
+  const Rig rig = OffsetRig();
+  const Dataset ds = MadeUpDataset(rig);
+  const Cloud cloud = AssembleCloud(ds);
+  ASSERT_TRUE(cloud.HasViewpoints());
+  size_t expected = 0, i = 0;
+  double worst = 0;
+  for (const Station& st : ds.stations)
+    for (const ScanLine& line : st.lines) {
+      const bool moving = line.tilt_measured_end_rad != line.tilt_measured_start_rad;
+      int32_t first = -1;
+      for (const uint16_t w : line.raw) {
+        const DecodedRange r = DecodeRange(w, rig.scanner.units);
+        if (!r.valid) continue;
+        expected += moving || first < 0;
+        if (first < 0) first = cloud.viewpoint_of[i];
+        if (!moving) {
+          EXPECT_EQ(cloud.viewpoint_of[i], first) << i;
+        }
+        worst = std::max(worst, std::abs((cloud.points[i] - cloud.Viewpoint(i)).norm() - CorrectedRange(rig.scanner, r.range_m)));
+        ++i;
+      }
+    }
+  EXPECT_EQ(i, cloud.size());
+  EXPECT_EQ(cloud.viewpoints.size(), expected);
+  EXPECT_LT(cloud.viewpoints.size(), cloud.size() / 2);  // the made-up lines: 1 in 3 moves
+  EXPECT_LT(worst, 1e-9);
+  const std::vector<Eigen::Vector3d> per_point = cloud.ViewpointPerPoint();
+  ASSERT_EQ(per_point.size(), cloud.size());
+  for (size_t k = 0; k < cloud.size(); k += 97) EXPECT_EQ(per_point[k], cloud.Viewpoint(k));
+}
+
 TEST(Scan3dtk, DatasetToScansAndBackToTheScanGridIsExact) {
   const Rig rig = OffsetRig();
   const Dataset ds = MadeUpDataset(rig);

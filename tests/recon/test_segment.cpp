@@ -128,7 +128,7 @@ TEST(Normals, UnorganisedCloudsUseTheKdTreeAndAgree) {
   Scanned s = Scan(kBoxRoom, 0.0, 200);
   Cloud flat;
   flat.points = s.cloud.points;
-  flat.viewpoint = s.cloud.viewpoint;
+  flat.viewpoints = s.cloud.viewpoints, flat.viewpoint_of = s.cloud.viewpoint_of;
   const Normals n = ComputeNormals(flat, NormalOptions{}, 2);
   long good = 0, valid = 0;
   const std::vector<Eigen::Vector3d> truth_normal = {{0, 0, 1}, {0, 0, -1}, {0, -1, 0}, {0, 1, 0}, {-1, 0, 0}};
@@ -442,7 +442,7 @@ TEST(Hoover, HandMadeLabelSetsScoreAsDefined) {
 TEST(Voxels, ReduceToVoxelsAveragesEachCellInOrderOfFirstPoint) {
   Cloud c;
   c.points = {{0.01, 0.01, 0.01}, {0.25, 0.05, 0.05}, {0.03, 0.05, 0.09}, {0.29, 0.01, 0.01}};
-  c.viewpoint.assign(4, Eigen::Vector3d(0, 0, 1));
+  c.SetOneViewpoint(Eigen::Vector3d(0, 0, 1));
   c.grid_id.assign(4, -1);
   const VoxelCloud v = ReduceToVoxels(c, 0.1);
   ASSERT_EQ(v.cloud.size(), 2u);
@@ -458,7 +458,7 @@ TEST(Voxels, ReduceToVoxelsAveragesEachCellInOrderOfFirstPoint) {
 // 5 cm voxels of a cloud seen from (1, 0, 1), and a segmentation of them
 // into the planes x = 0 (label 0) and z = 0 (label 1), every voxel unlabelled.
 VoxelCloud VoxelsOf(Cloud& c) {
-  c.viewpoint.assign(c.size(), Eigen::Vector3d(1, 0, 1));
+  c.SetOneViewpoint(Eigen::Vector3d(1, 0, 1));
   c.grid_id.assign(c.size(), -1);
   return ReduceToVoxels(c, 0.05);
 }
