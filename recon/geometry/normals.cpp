@@ -56,8 +56,11 @@ Fit Solve(const Moments& m) {
   if (p > 1e-12 * std::max(q, 1e-300)) {
     const Eigen::Matrix3d b = (cov - q * Eigen::Matrix3d::Identity()) / p;
     const double phi = std::acos(std::clamp(b.determinant() / 2.0, -1.0, 1.0)) / 3.0;
-    const double l2 = q + 2.0 * p * std::cos(phi);
-    const double l0 = q + 2.0 * p * std::cos(phi + 2.0 * std::numbers::pi / 3.0);
+    // cos(phi + 2 pi / 3) = -(cos phi + sqrt(3) sin phi) / 2, with sin phi >= 0
+    // for phi in [0, pi / 3]: one cosine instead of two.
+    const double cos_phi = std::cos(phi), sin_phi = std::sqrt(std::max(0.0, 1.0 - cos_phi * cos_phi));
+    const double l2 = q + 2.0 * p * cos_phi;
+    const double l0 = q - p * (cos_phi + std::numbers::sqrt3 * sin_phi);
     const double l1 = 3.0 * q - l2 - l0;
     const Eigen::Matrix3d a = cov - l0 * Eigen::Matrix3d::Identity();
     const Eigen::Vector3d c01 = a.row(0).cross(a.row(1)), c02 = a.row(0).cross(a.row(2)), c12 = a.row(1).cross(a.row(2));

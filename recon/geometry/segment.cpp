@@ -9,6 +9,7 @@
 #include <numeric>
 #include <random>
 #include <climits>
+#include <cstddef>
 #include <limits>
 #include <stdexcept>
 #include <string>
@@ -54,6 +55,18 @@ class Neighbours {
     }
     const Grid& g = cloud_.grids[cloud_.grid_id[i]];
     const int r0 = cloud_.row[i], c0 = cloud_.col[i];
+    if (r0 >= reach && r0 < g.rows - reach && c0 >= reach && c0 < g.cols - reach) {
+      // Inside the grid: no bounds to test (the same cells in the same order).
+      const int32_t* centre = g.cell.data() + static_cast<size_t>(r0) * g.cols + c0;
+      for (int dr = -reach; dr <= reach; ++dr) {
+        const int32_t* row = centre + static_cast<ptrdiff_t>(dr) * g.cols;
+        for (int dc = -reach; dc <= reach; ++dc) {
+          const int32_t j = row[dc];
+          if (j >= 0 && (dr != 0 || dc != 0)) f(j);
+        }
+      }
+      return;
+    }
     for (int dr = -reach; dr <= reach; ++dr) {
       const int r = r0 + dr;
       if (r < 0 || r >= g.rows) continue;
