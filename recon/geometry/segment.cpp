@@ -1,6 +1,7 @@
 #include "recon/geometry/segment.h"
 
 #include <Eigen/Eigenvalues>
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <array>
 #include <chrono>
@@ -740,14 +741,28 @@ std::vector<Region> Occupation(const Cloud& cloud, const std::vector<Region>& me
   return planes;
 }
 
-// A plane found among the discarded points joins the plane beside it that
-// all but a few of its points (90%) lie within grow_distance_m of, if the
-// two still fit one plane: a noisy strip's RANSAC plane may be tilted
-// beyond the merge angle while its points lie on the other's plane. (Not
-// by vicinity: two door jambs on opposite walls 2 cm apart would merge
-// through such a piece between them.)
+// A strip: a plane no wider across than three times its thickness (its
+// middle eigenvalue under nine times its smallest). Its points lie nearly
+// on a line, and its least-squares plane turns freely about it: a few scan
+// lines crossing a door jamb seen at grazing incidence fit planes tilted
+// by tens of degrees about their line, whatever the density.
+bool IsStrip(const Region& r) {
+  const Plane fit = FitPlane(r.sums, r.View());
+  return fit.eigenvalues[1] < 9.0 * fit.eigenvalues[0];
+}
+
+// A plane found among the discarded points, or a strip, joins the plane
+// beside it that all but a few of its points (90%) lie within
+// grow_distance_m of, if the two still fit one plane: a noisy strip's
+// RANSAC or least-squares plane may be tilted beyond the merge angle while
+// its points lie on the other's plane. (Not by vicinity: two door jambs on
+// opposite walls 2 cm apart would merge through such a piece between them.)
 void JoinResidualPlanes(const Cloud& cloud, const Neighbours& nb, const SegmentOptions& o, std::vector<int32_t>& label,
                         std::vector<Region>& planes) {
+  std::vector<uint8_t> joins(planes.size(), 0);
+  bool any = false;
+  for (size_t r = 0; r < planes.size(); ++r) any |= (joins[r] = planes[r].from_points || IsStrip(planes[r])) != 0;
+  if (!any) return;
   std::vector<std::vector<int32_t>> members = MembersOf(label, planes.size());
   std::vector<int32_t> into(planes.size());
   std::iota(into.begin(), into.end(), 0);
@@ -755,14 +770,26 @@ void JoinResidualPlanes(const Cloud& cloud, const Neighbours& nb, const SegmentO
     while (into[p] != p) p = into[p];
     return p;
   };
+  // Each plane's bounding box.
+  std::vector<Eigen::AlignedBox3d> box(planes.size());
+  for (size_t p = 0; p < planes.size(); ++p)
+    for (int32_t m : members[p]) box[p].extend(cloud.points[m]);
   for (size_t r = 0; r < planes.size(); ++r) {
-    if (!planes[r].from_points) continue;
-    // Only a plane beside it (its points within two cells on a grid).
+    if (!joins[r]) continue;
+    // Only a plane beside it: its points within two cells on a grid, or
+    // its bounding box within grow_distance_m of this one's. (The second
+    // for a strip seen from one station on a face whose plane was grown on
+    // the other station's grid: a door jamb at grazing incidence, crossed
+    // by a few scan lines that fit planes turned about their line.)
     std::vector<uint8_t> beside(planes.size(), 0);
     for (int32_t m : members[r])
       nb.ForEach(static_cast<size_t>(m), [&](int32_t j) {
         if (label[j] >= 0) beside[root(label[j])] = 1;
       }, 2);
+    const Eigen::AlignedBox3d reach(box[r].min() - Eigen::Vector3d::Constant(o.grow_distance_m),
+                                    box[r].max() + Eigen::Vector3d::Constant(o.grow_distance_m));
+    for (size_t p = 0; p < planes.size(); ++p)
+      if (p != r && into[p] == static_cast<int32_t>(p) && reach.intersects(box[p])) beside[p] = 1;
     size_t best = r;
     long long best_count = 0;
     const long long size_r = static_cast<long long>(members[r].size());
@@ -807,6 +834,7 @@ void JoinResidualPlanes(const Cloud& cloud, const Neighbours& nb, const SegmentO
     // what failed to grow all of it.
     planes[best].from_points = true;
     for (int32_t m : members[r]) members[best].push_back(m);
+    box[best].extend(box[r]);
     members[r].clear();
     into[r] = static_cast<int32_t>(best);
   }
@@ -963,8 +991,8 @@ Segmentation SegmentPlanes(const Cloud& cloud, const Normals& nr, const SegmentO
   t = Clock::now();
   if (o.residual_iterations > 0) {
     out.stats.residual_planes = ResidualPlanes(cloud, nb, o, out.label, planes, out.stats.curved_regions);
-    if (out.stats.residual_planes > 0) JoinResidualPlanes(cloud, nb, o, out.label, planes);
   }
+  JoinResidualPlanes(cloud, nb, o, out.label, planes);
   out.stats.residual_s = Since(t);
 
   // Final: the discarded points near a plane join it, boundaries settle,

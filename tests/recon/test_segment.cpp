@@ -382,6 +382,83 @@ TEST(Segment, ACylinderNarrowerThanTheNormalBoxesIsNone) {
   ExpectOnlyThePlane(s);
 }
 
+// A wall seen whole from one station, and a strip of it (three scan lines
+// 3.5 mm apart, 3 mm of noise: as wide as it is thick) from another: the
+// strip's own plane turns freely about its line, and no cell of the first
+// station's grid is beside it. It is a piece of the wall all the same, and
+// joins it.
+TEST(Segment, AStripSeenFromTheOtherStationJoinsThePlaneItLiesOn) {
+  Cloud c;
+  std::mt19937 rng(5);
+  std::normal_distribution<double> noise(0.0, 0.003);
+  auto add_grid = [&](int rows, int cols, const Eigen::Vector3d& origin, double row_m, double col_m,
+                      const Eigen::Vector3d& eye) {
+    Grid g;
+    g.rows = rows, g.cols = cols;
+    g.cell.assign(static_cast<size_t>(rows) * cols, -1);
+    const double range = (origin - eye).norm();
+    g.row_step_rad = row_m / range, g.col_step_rad = col_m / range;
+    const auto v = static_cast<int32_t>(c.viewpoints.size());
+    c.viewpoints.push_back(eye);
+    for (int r = 0; r < rows; ++r)
+      for (int k = 0; k < cols; ++k) {
+        g.cell[static_cast<size_t>(r) * cols + k] = static_cast<int32_t>(c.points.size());
+        c.points.push_back(origin + Eigen::Vector3d(k * col_m, r * row_m, noise(rng)));
+        c.viewpoint_of.push_back(v);
+        c.grid_id.push_back(static_cast<int32_t>(c.grids.size())), c.row.push_back(r), c.col.push_back(k);
+      }
+    c.grids.push_back(std::move(g));
+  };
+  add_grid(100, 100, {0, 0, 0}, 0.01, 0.01, {0.5, 0.5, 1.0});
+  const size_t wall = c.size();
+  add_grid(3, 80, {0.1, 0.4, 0}, 0.0035, 0.01, {0.5, -1.0, 0.6});
+  c.viewpoint_measured = true;
+  const Segmentation s = SegmentPlanes(c, ComputeNormals(c, NormalOptions{}), SegmentOptions{});
+  ASSERT_TRUE(s.success) << s.message;
+  ASSERT_EQ(s.planes.size(), 1u);
+  EXPECT_GT(std::abs(s.planes[0].normal.z()), std::cos(0.5 * kDeg));
+  size_t on_wall = 0;
+  for (size_t i = wall; i < c.size(); ++i) on_wall += s.label[i] == 0;
+  EXPECT_GE(on_wall, (c.size() - wall) * 9 / 10) << on_wall << " of " << c.size() - wall;
+}
+
+// One station's grid: a wall, and past a gap of half a metre three more
+// scan lines 3.5 mm apart on the same plane, with 2.5 mm of noise: a strip
+// as wide as it is thick. Its normals (given here, all alike) grow it as a
+// region of its own, whose least-squares plane turns freely about its line
+// (tilted beyond the merge angle). It lies on the wall, and joins it.
+TEST(Segment, AGrownStripJoinsThePlaneItLiesOn) {
+  Cloud c;
+  std::mt19937 rng(9);
+  std::normal_distribution<double> noise(0.0, 0.0025);
+  Grid g;
+  g.rows = 100, g.cols = 100;
+  g.cell.assign(100 * 100, -1);
+  g.row_step_rad = g.col_step_rad = 0.01;
+  Normals n;
+  for (int r = 0; r < 100; ++r)
+    for (int k = 0; k < 100; ++k) {
+      const bool strip = r >= 97;
+      g.cell[static_cast<size_t>(r) * 100 + k] = static_cast<int32_t>(c.points.size());
+      c.points.emplace_back(0.01 * k, strip ? 1.5 + 0.0035 * (r - 97) : 0.01 * r, noise(rng));
+      c.grid_id.push_back(0), c.row.push_back(r), c.col.push_back(k);
+      n.normal.push_back(strip ? Eigen::Vector3f(0, std::sin(0.7f), std::cos(0.7f)) : Eigen::Vector3f::UnitZ());
+      n.flatness.push_back(0.01f);
+      n.valid.push_back(1);
+    }
+  c.grids.push_back(std::move(g));
+  c.SetOneViewpoint({0.5, 0.5, 1.0});
+  c.viewpoint_measured = true;
+  const Segmentation s = SegmentPlanes(c, n, SegmentOptions{});
+  ASSERT_TRUE(s.success) << s.message;
+  EXPECT_EQ(s.stats.vicinity_planes, 2);  // the strip did not merge by vicinity
+  ASSERT_EQ(s.planes.size(), 1u);
+  EXPECT_GT(std::abs(s.planes[0].normal.z()), std::cos(0.5 * kDeg));
+  size_t on_wall = 0;
+  for (size_t i = 9700; i < c.size(); ++i) on_wall += s.label[i] == 0;
+  EXPECT_GE(on_wall, 270u) << on_wall << " of 300";
+}
+
 TEST(Segment, EmptyAndTinyCloudsFailHonestly) {
   Cloud empty;
   const Normals n = ComputeNormals(empty, NormalOptions{});
