@@ -751,8 +751,8 @@ bool IsStrip(const Region& r) {
   return fit.eigenvalues[1] < 9.0 * fit.eigenvalues[0];
 }
 
-// A plane found among the discarded points, or a strip, joins the plane
-// beside it that all but a few of its points (90%) lie within
+// A plane found among the discarded points, or a strip, joins the largest
+// plane beside it that all but a few of its points (90%) lie within
 // grow_distance_m of, if the two still fit one plane: a noisy strip's
 // RANSAC or least-squares plane may be tilted beyond the merge angle while
 // its points lie on the other's plane. (Not by vicinity: two door jambs on
@@ -770,6 +770,7 @@ void JoinResidualPlanes(const Cloud& cloud, const Neighbours& nb, const SegmentO
     while (into[p] != p) p = into[p];
     return p;
   };
+  std::vector<Eigen::Vector3d> own;
   // Each plane's bounding box.
   std::vector<Eigen::AlignedBox3d> box(planes.size());
   for (size_t p = 0; p < planes.size(); ++p)
@@ -793,16 +794,44 @@ void JoinResidualPlanes(const Cloud& cloud, const Neighbours& nb, const SegmentO
     size_t best = r;
     long long best_count = 0;
     const long long size_r = static_cast<long long>(members[r].size());
-    for (size_t p = 0; p < planes.size(); ++p) {
-      if (p == r || into[p] != static_cast<int32_t>(p) || !beside[p]) continue;
-      // Counted until it can no longer beat the best so far (the first of
-      // equal counts wins, as when every count was whole).
+    // The corners of this plane's box: a plane that they all lie farther
+    // than grow_distance_m from, on one side, has none of its points near.
+    std::array<Eigen::Vector3d, 8> corner;
+    for (int k = 0; k < 8; ++k)
+      corner[k] = Eigen::Vector3d(k & 1 ? box[r].max().x() : box[r].min().x(), k & 2 ? box[r].max().y() : box[r].min().y(),
+                                  k & 4 ? box[r].max().z() : box[r].min().z());
+    auto misses_box = [&](const Plane& plane) {
+      double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+      for (const Eigen::Vector3d& x : corner) {
+        const double d = plane.Distance(x);
+        lo = std::min(lo, d), hi = std::max(hi, d);
+      }
+      return lo > o.grow_distance_m || hi < -o.grow_distance_m;
+    };
+    // Its points in one array, read once per candidate in order: strided
+    // over the plane's extent, so a candidate that fits only part of it
+    // misses early and is given up.
+    own.clear();
+    const size_t spread = std::min<size_t>(997, members[r].size());
+    for (size_t start = 0; start < spread; ++start)
+      for (size_t k = start; k < members[r].size(); k += spread) own.push_back(cloud.points[members[r][k]]);
+    // The largest plane beside it that 90% of its points lie near; where
+    // none, the one most of them lie near (for the test the other way
+    // round). Each count stops once its answer is known.
+    const long long need = static_cast<long long>(0.9 * static_cast<double>(size_r));
+    std::vector<size_t> candidates;
+    for (size_t p = 0; p < planes.size(); ++p)
+      if (p != r && into[p] == static_cast<int32_t>(p) && beside[p] && !misses_box(planes[p].plane)) candidates.push_back(p);
+    std::stable_sort(candidates.begin(), candidates.end(),
+                     [&](size_t a, size_t b) { return members[a].size() > members[b].size(); });
+    for (size_t p : candidates) {
       long long count = 0, missed = 0;
-      for (size_t k = 0; k < members[r].size() && size_r - missed > best_count; ++k) {
-        if (std::abs(planes[p].plane.Distance(cloud.points[members[r][k]])) <= o.grow_distance_m) ++count;
+      for (size_t k = 0; k < own.size() && count < need && (size_r - missed > best_count || size_r - missed >= need); ++k) {
+        if (std::abs(planes[p].plane.Distance(own[k])) <= o.grow_distance_m) ++count;
         else ++missed;
       }
-      if (count > best_count) best_count = count, best = p;
+      if (count > best_count || count >= need) best_count = count, best = p;
+      if (count >= need) break;
     }
     if (best == r) continue;
     // ... or the other way round: a plane grown on the strip took in a
@@ -811,16 +840,16 @@ void JoinResidualPlanes(const Cloud& cloud, const Neighbours& nb, const SegmentO
     // is known (the other plane may be a wall of millions of points, and
     // the strips on it hundreds: counted whole each time, this was most of
     // the grouping of a 40 M point sweep).
-    if (best_count < static_cast<long long>(0.9 * static_cast<double>(members[r].size()))) {
+    if (best_count < need) {
       const std::vector<int32_t>& other = members[best];
-      const long long need = static_cast<long long>(0.9 * static_cast<double>(other.size()));
-      const long long may_miss = static_cast<long long>(other.size()) - need;  // more misses than this: back < need
+      const long long need_back = static_cast<long long>(0.9 * static_cast<double>(other.size()));
+      const long long may_miss = static_cast<long long>(other.size()) - need_back;  // more misses than this: back < need_back
       long long back = 0, missed = 0;
-      for (size_t k = 0; k < other.size() && back < need && missed <= may_miss; ++k) {
+      for (size_t k = 0; k < other.size() && back < need_back && missed <= may_miss; ++k) {
         if (std::abs(planes[r].plane.Distance(cloud.points[other[k]])) <= o.grow_distance_m) ++back;
         else ++missed;
       }
-      if (back < need) continue;
+      if (back < need_back) continue;
     }
     PlaneSums sums = planes[best].sums;
     sums.Merge(planes[r].sums);
