@@ -91,6 +91,19 @@ TEST(Normals, OnANoiseFreeRoomTheyAreTheWallNormalsFacingTheSensor) {
 // of the incidence, and the box that fits flattest is kept), and far above
 // a noise-free scan's (1 mm quantisation only). The normals themselves are
 // the same either way.
+// A cloud built by hand with its grid but without its viewpoints (or with
+// too few) is refused with the reason, not read past its end.
+TEST(Normals, AnOrganisedCloudWithoutItsViewpointsIsAnError) {
+  Scanned s = Scan(kBoxRoom, 0.005, 60);
+  Cloud blind = s.cloud;
+  blind.viewpoints.clear(), blind.viewpoint_of.clear();
+  test::ExpectInputError([&] { ComputeNormals(blind, NormalOptions{}); }, "an organised cloud needs its points' viewpoints");
+  Cloud short_of = s.cloud;
+  short_of.viewpoint_of.pop_back();
+  test::ExpectInputError([&] { ComputeNormals(short_of, NormalOptions{}); },
+                         std::to_string(short_of.size() - 1) + " viewpoints for " + std::to_string(short_of.size()) + " points");
+}
+
 TEST(Normals, EigenvaluesAreKeptOnlyWhenAskedForAndAreTheNoiseOnAPlane) {
   auto median_smallest = [](double noise_m) {
     const Scanned s = Scan(kBoxRoom, noise_m);
