@@ -796,25 +796,18 @@ void JoinResidualPlanes(const Cloud& cloud, const Neighbours& nb, const SegmentO
     const long long size_r = static_cast<long long>(members[r].size());
     // The corners of this plane's box: a plane that they all lie farther
     // than grow_distance_m from, on one side, has none of its points near.
-    std::array<Eigen::Vector3d, 8> corner;
-    for (int k = 0; k < 8; ++k)
-      corner[k] = Eigen::Vector3d(k & 1 ? box[r].max().x() : box[r].min().x(), k & 2 ? box[r].max().y() : box[r].min().y(),
-                                  k & 4 ? box[r].max().z() : box[r].min().z());
     auto misses_box = [&](const Plane& plane) {
       double lo = std::numeric_limits<double>::infinity(), hi = -lo;
-      for (const Eigen::Vector3d& x : corner) {
-        const double d = plane.Distance(x);
+      for (int k = 0; k < 8; ++k) {
+        const double d = plane.Distance(box[r].corner(static_cast<Eigen::AlignedBox3d::CornerType>(k)));
         lo = std::min(lo, d), hi = std::max(hi, d);
       }
       return lo > o.grow_distance_m || hi < -o.grow_distance_m;
     };
-    // Its points in one array, read once per candidate in order: strided
-    // over the plane's extent, so a candidate that fits only part of it
-    // misses early and is given up.
+    // Its points in one array, read in order once per candidate (which of
+    // them a count stops at changes no choice below).
     own.clear();
-    const size_t spread = std::min<size_t>(997, members[r].size());
-    for (size_t start = 0; start < spread; ++start)
-      for (size_t k = start; k < members[r].size(); k += spread) own.push_back(cloud.points[members[r][k]]);
+    for (int32_t m : members[r]) own.push_back(cloud.points[m]);
     // The largest plane beside it that 90% of its points lie near; where
     // none, the one most of them lie near (for the test the other way
     // round). Each count stops once its answer is known.
