@@ -304,6 +304,9 @@ std::vector<Command> Scene(CLI::App& app) {
   generate->add_option("--doors", a->spec.doors, "door recesses")->capture_default_str();
   generate->add_option("--pillars", a->spec.pillars, "pillars standing out of the walls")->capture_default_str();
   generate->add_option("--clutter", a->spec.clutter, "free-form objects along the walls")->capture_default_str();
+  generate->add_option("--round", a->spec.round,
+                       "round objects near the walls: standing cylinders and spheres, 0.1-0.3 m in radius")
+      ->capture_default_str();
   generate->add_option("--door-width", a->spec.door_width_m, "door width, m")->capture_default_str();
   generate->add_option("--door-height", a->spec.door_height_m, "door height, m")->capture_default_str();
   generate->add_option("--recess-depth", a->spec.recess_depth_m, "door recess depth, m")->capture_default_str();

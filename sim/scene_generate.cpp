@@ -46,7 +46,10 @@ void CorridorSpec::Check() const {
   if (!(station_spacing_m >= 0)) throw OptionError("--station-spacing must be >= 0");
   if (door_height_m >= height_m) throw OptionError("--door-height must be below --height");
   if (station_spacing_m + 1.0 > length_m) throw OptionError("--length must exceed --station-spacing by at least 1 m");
-  if (doors < 0 || pillars < 0 || clutter < 0) throw OptionError("--doors, --pillars and --clutter must be >= 0");
+  if (doors < 0 || pillars < 0 || clutter < 0 || round < 0)
+    throw OptionError("--doors, --pillars, --clutter and --round must be >= 0");
+  if (round > 0 && (width_m < 1.4 || height_m < 2.0))
+    throw OptionError("--round needs a corridor at least 1.4 m wide and 2 m high");
   // Openings need wall room: each door or pillar takes its width plus 0.3 m on a wall.
   const double need = doors * (door_width_m + 0.3) + pillars * 0.7;
   if (need > 2 * (length_m - 1.0)) throw OptionError("too many doors and pillars for a corridor this long");
@@ -185,6 +188,33 @@ Scene GenerateCorridor(const CorridorSpec& s, uint64_t seed) {
       const double z = 0.3 + 1.2 * u01(rng);
       b.Add(name, plastic, CapsuleShape{{x, y, z}, {x, y, z + 0.2 + (size - 0.5)}, r});
     }
+  }
+  // Round objects near the walls, drawn after everything else so that a
+  // seed's other objects do not depend on --round.
+  for (int i = 0; i < s.round; ++i) {
+    const bool sphere = u01(rng) < 0.5;
+    const int side = u01(rng) < 0.5 ? 1 : -1;
+    const double r = 0.1 + 0.2 * u01(rng);
+    const double gap = 0.01 + 0.09 * u01(rng);
+    // A cylinder rises above the scanner (its top disc, a plane, out of
+    // view); a sphere's lowest point is 0-1.5 m off the floor.
+    const double lift = u01(rng);
+    double x = 0;
+    bool placed = false;
+    for (int tries = 0; tries < 50 && !placed; ++tries) {
+      x = x0 + 0.5 + r + u01(rng) * (x1 - x0 - 1.0 - 2 * r);
+      placed = true;
+      for (const Opening& o : taken)
+        if (o.side == side && x - r < o.x1 + 0.05 && x + r > o.x0 - 0.05) placed = false;
+    }
+    if (!placed) continue;
+    taken.push_back({x - r, x + r, side});
+    const double y = side * (w - r - gap);
+    const std::string name = "round_" + std::to_string(i);
+    if (sphere)
+      b.Add(name, plastic, SphereShape{{x, y, r + 1.5 * lift}, r});
+    else
+      b.Add(name, plastic, CylinderShape{{x, y, 0}, V::UnitZ(), r, 1.5 + lift * (h - 1.6)});
   }
   b.scene.stations.push_back({"s0", MakePose({0.5, 0, 0}, 0)});
   if (s.station_spacing_m > 0) b.scene.stations.push_back({"s1", MakePose({0.5 + s.station_spacing_m, 0, 0}, 0)});

@@ -15,6 +15,8 @@ struct CorridorSpec {
   int pillars = 0;           // boxes standing out of the walls
   int clutter = 0;           // free-form objects along the walls: cylinders, spheres, capsules and
                              // the meshes of sim/furniture.h (chairs, plant pots, rounded boxes)
+  int round = 0;             // round objects near the walls: standing vertical cylinders and
+                             // spheres, 0.1-0.3 m in radius, 1-10 cm off the wall
   double door_width_m = 0.9;
   double door_height_m = 2.1;
   double recess_depth_m = 0.2;

@@ -21,6 +21,8 @@
 #include "recon/calib/planar_calib.h"
 #include "recon/calib/tsai.h"
 #include "hw/lms2xx.h"
+#include "sim/scene_generate.h"
+#include "sim/scene_io.h"
 #include "sim/simulate.h"
 #include "sim/target.h"
 #include "tests/support/cli.h"
@@ -139,11 +141,16 @@ TEST(Cli, HelpExplainsEveryCommandAndSetting) {
 
 TEST(Cli, SceneGenerateWritesAScenethatSimulates) {
   TempDir tmp;
-  Result r = RunCli("scene generate --seed 3 --doors 2 --pillars 1 --clutter 2 -o " + (tmp / "c.yaml").string());
+  Result r = RunCli("scene generate --seed 3 --doors 2 --pillars 1 --clutter 2 --round 2 -o " + (tmp / "c.yaml").string());
   ASSERT_EQ(r.code, 0) << r.out;
+  EXPECT_EQ(sim::LoadScene((tmp / "c.yaml").string()).objects.size(),
+            sim::GenerateCorridor({.doors = 2, .pillars = 1, .clutter = 2, .round = 2}, 3).objects.size());
   r = RunCli("scene check " + (tmp / "c.yaml").string());
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_NE(r.out.find("plane"), std::string::npos);
+  r = RunCli("scene generate --seed 3 --round -1 -o " + (tmp / "bad.yaml").string());
+  EXPECT_EQ(r.code, 2) << r.out;
+  EXPECT_NE(r.out.find("--round"), std::string::npos) << r.out;
   r = RunCli("simulate " + (tmp / "c.yaml").string() + " -o " + (tmp / "ds").string() + " --set tilt.steps=20 --set camera.enabled=false -q");
   ASSERT_EQ(r.code, 0) << r.out;
   EXPECT_EQ(ReadDataset(tmp / "ds").stations.size(), 2u);

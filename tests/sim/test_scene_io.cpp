@@ -1,5 +1,9 @@
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
+#include <variant>
+
 #include "recon/base/error.h"
 #include "sim/furniture.h"
 #include "sim/scene_generate.h"
@@ -163,6 +167,54 @@ TEST(SceneGenerate, SameSeedSameSceneAndItReadsBack) {
   EXPECT_EQ(free_form, 5);
   EXPECT_EQ(back.stations.size(), 2u);
   spec.doors = 100;
+  EXPECT_THROW(GenerateCorridor(spec, 1), OptionError);
+}
+
+// --round: cylinders standing on the floor up past the scanner (no cap in
+// view) and spheres, 0.1-0.3 m in radius, 1-10 cm off the wall, on neither
+// the clutter nor each other; everything else the same as without them.
+TEST(SceneGenerate, RoundObjectsStandNearTheWallsAndChangeNothingElse) {
+  CorridorSpec spec;
+  spec.pillars = 1, spec.clutter = 3;
+  const Scene bare = GenerateCorridor(spec, 4);
+  spec.round = 8;
+  const Scene with = GenerateCorridor(spec, 4);
+  ASSERT_EQ(with.objects.size(), bare.objects.size() + 8);
+  for (size_t k = 0; k < bare.objects.size(); ++k) EXPECT_EQ(with.objects[k].name, bare.objects[k].name);
+  const double w = 0.5 * spec.width_m;
+  int cylinders = 0, spheres = 0;
+  std::vector<std::pair<double, double>> spans;  // along x, per wall side sign
+  for (size_t k = bare.objects.size(); k < with.objects.size(); ++k) {
+    const Object& ob = with.objects[k];
+    EXPECT_EQ(ob.name.rfind("round_", 0), 0u);
+    Eigen::Vector3d c;
+    double r = 0;
+    if (const auto* cy = std::get_if<CylinderShape>(&ob.shape)) {
+      ++cylinders, c = cy->base, r = cy->radius;
+      EXPECT_EQ(cy->base.z(), 0.0);
+      EXPECT_EQ(cy->axis, Eigen::Vector3d::UnitZ());
+      EXPECT_GE(cy->height, 1.5);
+      EXPECT_LE(cy->height, spec.height_m - 0.1 + 1e-12);
+    } else if (const auto* sp = std::get_if<SphereShape>(&ob.shape)) {
+      ++spheres, c = sp->center, r = sp->radius;
+      EXPECT_GE(c.z() - r, -1e-12);
+      EXPECT_LE(c.z() - r, 1.5 + 1e-12);
+    } else {
+      ADD_FAILURE() << ob.name << " is neither a cylinder nor a sphere";
+      continue;
+    }
+    EXPECT_GE(r, 0.1);
+    EXPECT_LE(r, 0.3);
+    const double gap = w - (std::abs(c.y()) + r);
+    EXPECT_GE(gap, 0.01 - 1e-12) << ob.name;
+    EXPECT_LE(gap, 0.10 + 1e-12) << ob.name;
+    spans.push_back({std::copysign(1.0, c.y()) * 100 + c.x() - r, std::copysign(1.0, c.y()) * 100 + c.x() + r});
+  }
+  EXPECT_GT(cylinders, 0);
+  EXPECT_GT(spheres, 0);
+  std::sort(spans.begin(), spans.end());
+  for (size_t k = 1; k < spans.size(); ++k) EXPECT_LT(spans[k - 1].second, spans[k].first) << "round objects overlap";
+  spec.width_m = 1.2;
   EXPECT_THROW(GenerateCorridor(spec, 1), OptionError);
 }
 
