@@ -211,6 +211,7 @@ std::vector<ConfigKey> BuildKeys() {
   k.push_back(Integer("segment.min_region_points", "smallest initial plane", M(segment.min_region_points)));
   k.push_back(Scaled("segment.max_region_curvature", "a region whose normals turn faster than this (1/m) is curved, not a plane", M(segment.max_region_curvature), 1.0));
   k.push_back(Scaled("segment.min_curved_turn_deg", "... along an axis across which the normals turn at least this much, deg (0: every axis; along the others the points' bow decides)", M(segment.min_curved_turn_rad), kDeg));
+  k.push_back(Scaled("segment.max_plane_incidence_deg", "a plane whose points the rays met at a median incidence beyond this is dropped (a silhouette's returns spread along their rays), deg (90: off)", M(segment.max_plane_incidence_rad), kDeg));
   k.push_back(Scaled("segment.merge_angle_deg", "vicinity: planes within this angle merge, deg", M(segment.merge_angle_rad), kDeg));
   k.push_back(Scaled("segment.merge_offset_m", "vicinity: ... and this offset, m", M(segment.merge_offset_m), 1.0));
   k.push_back(Scaled("segment.merge_max_rms_m", "vicinity: a merged plane's rms must stay below, m", M(segment.merge_max_rms_m), 1.0));

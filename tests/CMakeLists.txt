@@ -28,7 +28,7 @@ envrecon_test(test_sim
   DEPS envrecon_sim)
 envrecon_test(test_hw SOURCES hw/test_lms2xx_frame.cpp hw/test_lms2xx.cpp hw/test_cola.cpp hw/test_tmcl_ptu.cpp hw/test_drivers.cpp hw/test_rig_file.cpp
   DEPS envrecon_hw envrecon_emu envrecon_sim)
-envrecon_test(test_eval SOURCES eval/test_foreign_clouds.cpp eval/test_evaluate.cpp eval/test_sweep.cpp eval/test_figures.cpp eval/test_object_metrics.cpp DEPS envrecon_eval envrecon_recon envrecon_sim)
+envrecon_test(test_eval SOURCES eval/test_foreign_clouds.cpp eval/test_evaluate.cpp eval/test_sweep.cpp eval/test_figures.cpp eval/test_object_metrics.cpp eval/test_round_objects.cpp DEPS envrecon_eval envrecon_recon envrecon_sim)
 envrecon_test(test_app SOURCES app/test_cli.cpp app/test_acquire.cpp app/test_sweep_cli.cpp app/test_report_cli.cpp DEPS envrecon_app opencv_core)
 add_dependencies(test_app envrecon)
 

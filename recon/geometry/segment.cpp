@@ -175,6 +175,27 @@ double PointCurvature(const Cloud& cloud, const std::vector<int32_t>& all_member
   return worst;
 }
 
+// The slope of the normals' component along the in-plane direction e
+// against the position u along it (u measured from `origin`), over the
+// members with |u - u0| <= half (every member where half is 0), and the
+// variance of those u times their count ({slope, 0} where they do not
+// spread). With half < 0 it returns {mean u, count} instead.
+std::pair<double, double> NormalSlope(const Cloud& cloud, const Normals& nr, const std::vector<int32_t>& members,
+                                      const Eigen::Vector3d& origin, const Eigen::Vector3d& e, double u0, double half) {
+  double su = 0, suu = 0, sa = 0, sua = 0, n = 0;
+  for (int32_t i : members) {
+    const double u = (cloud.points[i] - origin).dot(e);
+    if (half > 0 && std::abs(u - u0) > half) continue;
+    const double a = nr.normal[i].cast<double>().dot(e);
+    su += u, suu += u * u, sa += a, sua += u * a, n += 1;
+  }
+  if (half < 0) return {n > 0 ? su / n : 0.0, n};
+  if (n < 3) return {0.0, 0.0};
+  const double var = suu - su * su / n;
+  if (!(var > 0)) return {0.0, 0.0};
+  return {(sua - su * sa / n) / var, var};
+}
+
 // How fast the point normals turn across a region (1/m): the slope of each
 // in-plane normal component against position along that direction, the
 // larger of the two in-plane axes. About 1 / radius on a cylinder, 0 on a
@@ -204,15 +225,20 @@ double RegionCurvature(const Cloud& cloud, const Normals& nr, const std::vector<
   const Eigen::Vector3f pn = plane.normal.cast<float>();
   // A slope is well estimated from a few thousand points: large planes are
   // sampled evenly.
-  constexpr size_t kSample = 8192;
+  constexpr size_t kSample = 4096;
   const size_t stride = std::max<size_t>(1, all_members.size() / kSample);
   std::vector<int32_t> members;
   for (size_t k = 0; k < all_members.size(); k += stride) {
     const int32_t i = all_members[k];
     if (nr.flatness[i] <= flat && std::abs(nr.normal[i].dot(pn)) >= cos_max) members.push_back(i);
   }
-  if (members.size() < 10)
+  // Where few are (a quarter of the sample: under 1 cm of noise a cylinder's
+  // boxes 0.2 m in radius are rarely flat), all count.
+  const size_t sampled = (all_members.size() + stride - 1) / stride;
+  if (members.size() < std::max<size_t>(10, sampled / 4)) {
+    members.clear();
     for (size_t k = 0; k < all_members.size(); k += stride) members.push_back(all_members[k]);
+  }
   // Points far off the plane for its spread (beyond 3 robust standard
   // deviations of the distances, 1.4826 MAD) are not part of a smooth bow:
   // at a crease between an unorganised cloud's planes the voxel centroids
@@ -241,25 +267,29 @@ double RegionCurvature(const Cloud& cloud, const Normals& nr, const std::vector<
   double worst = 0;
   for (int axis : {1, 2}) {
     const Eigen::Vector3d e = eig.eigenvectors().col(axis);
-    double su = 0, suu = 0, sa = 0, sua = 0;
-    for (int32_t i : members) {
-      const double u = (cloud.points[i] - plane.centroid).dot(e);
-      const double a = nr.normal[i].cast<double>().dot(e);
-      su += u, suu += u * u, sa += a, sua += u * a;
-    }
-    const double n = static_cast<double>(members.size());
-    const double var = suu - su * su / n;
+    const auto [signed_slope, var] = NormalSlope(cloud, nr, members, plane.centroid, e, 0.0, 0.0);
     if (!(var > 0)) continue;
-    const double slope = std::abs((sua - su * sa / n) / var);
+    const double n = static_cast<double>(members.size());
+    const double width = std::sqrt(12.0 * var / n);  // of a uniform strip with that variance
+    const double slope = std::abs(signed_slope);
     // The points themselves (Bow): their bow from the plane across u.
     const auto [c, se_c] = Bow(cloud, members, plane, e);
-    if (slope * std::sqrt(12.0 * var / n) >= min_turn) {
-      // The normals turn, but where the points are flat (a bow under half
-      // of what that turn means, beyond three standard errors) the turn
-      // is the boxes at a narrow plane's creases (a door jamb 20 cm deep
-      // whose neighbourhoods reach the wall on one side and the door on
-      // the other), not a curved surface.
-      if (se_c >= 0 && c + 3.0 * se_c < 0.25 * slope) continue;
+    if (slope * width >= min_turn) {
+      // The normals turn, but where the points are flat (a bow under a
+      // quarter of what that turn means, beyond three standard errors)
+      // the turn may be the boxes at a narrow plane's creases (a door
+      // jamb 20 cm deep whose neighbourhoods reach the wall on one side
+      // and the door on the other), not a curved surface. Where the
+      // noise hides the bow (a cylinder 0.2-0.3 m in radius under 1 cm of
+      // range noise: the growth kept, at the strip's edges, the points
+      // the noise put near the plane), the normals decide: a crease turns
+      // them at the strip's edges only, a curved surface evenly, so the
+      // middle half of the strip turns as fast as the whole.
+      if (se_c >= 0 && c + 3.0 * se_c < 0.25 * slope) {
+        const double mean_u = NormalSlope(cloud, nr, members, plane.centroid, e, 0.0, -1.0).first;
+        const auto [middle, middle_var] = NormalSlope(cloud, nr, members, plane.centroid, e, mean_u, 0.25 * width);
+        if (!(middle_var > 0) || middle * signed_slope < 0.75 * slope * slope || c - 3.0 * se_c <= 0) continue;
+      }
       worst = std::max(worst, slope);
       continue;
     }
@@ -696,6 +726,8 @@ void SegmentOptions::Check() const {
   pos(max_region_curvature, "segment.max_region_curvature");
   if (!(min_curved_turn_rad >= 0) || !(min_curved_turn_rad < std::numbers::pi / 2))
     throw OptionError("segment.min_curved_turn_deg must be in [0, 90)");
+  if (!(max_plane_incidence_rad > 0) || !(max_plane_incidence_rad <= std::numbers::pi / 2))
+    throw OptionError("segment.max_plane_incidence_deg must be in (0, 90]");
   pos(merge_angle_rad, "segment.merge_angle_deg");
   pos(merge_offset_m, "segment.merge_offset_m");
   pos(merge_max_rms_m, "segment.merge_max_rms_m");
@@ -751,7 +783,8 @@ bool IsStrip(const Region& r) {
   return fit.eigenvalues[1] < 9.0 * fit.eigenvalues[0];
 }
 
-// A plane found among the discarded points, or a strip, joins the largest
+// A plane found among the discarded points, a strip or a plane seen
+// edge-on joins the largest
 // plane beside it that all but a few of its points (90%) lie within
 // grow_distance_m of, if the two still fit one plane: a noisy strip's
 // RANSAC or least-squares plane may be tilted beyond the merge angle while
@@ -761,7 +794,18 @@ void JoinResidualPlanes(const Cloud& cloud, const Neighbours& nb, const SegmentO
                         std::vector<Region>& planes) {
   std::vector<uint8_t> joins(planes.size(), 0);
   bool any = false;
-  for (size_t r = 0; r < planes.size(); ++r) any |= (joins[r] = planes[r].from_points || IsStrip(planes[r])) != 0;
+  // A plane seen edge-on from its mean viewpoint (SeenEdgeOn's test at its
+  // centroid) joins too: the returns of a far jamb a few columns wide, the
+  // noise spread along their rays, fit a plane through the sensor that
+  // DropCurvedPlanes would drop, while they lie on the jamb's plane.
+  const bool rays = cloud.viewpoint_measured && cloud.HasViewpoints() && cloud.viewpoints.size() >= 2 &&
+                    o.max_plane_incidence_rad < std::numbers::pi / 2;
+  auto edge_on = [&](const Region& r) {
+    const Eigen::Vector3d ray = r.plane.centroid - r.View();
+    return rays && std::abs(ray.dot(r.plane.normal)) < std::cos(o.max_plane_incidence_rad) * ray.norm();
+  };
+  for (size_t r = 0; r < planes.size(); ++r)
+    any |= (joins[r] = planes[r].from_points || IsStrip(planes[r]) || edge_on(planes[r])) != 0;
   if (!any) return;
   std::vector<std::vector<int32_t>> members = MembersOf(label, planes.size());
   std::vector<int32_t> into(planes.size());
@@ -875,9 +919,10 @@ void JoinResidualPlanes(const Cloud& cloud, const Neighbours& nb, const SegmentO
 }
 
 // Final stage, first step: discarded points beside a plane and close to it
-// join it, spreading breadth first from the planes' points.
+// join it, spreading breadth first from the planes' points. Only points
+// labelled `open` may join (-1: the discarded ones).
 void SpreadIntoDiscarded(const Cloud& cloud, const Neighbours& nb, const std::vector<Region>& planes, const SegmentOptions& o,
-                         std::vector<int32_t>& label) {
+                         std::vector<int32_t>& label, int32_t open = -1) {
   const size_t n = cloud.size();
   std::vector<int32_t> frontier;
   if (cloud.organised()) {
@@ -886,7 +931,7 @@ void SpreadIntoDiscarded(const Cloud& cloud, const Neighbours& nb, const std::ve
     // scanning them all, at a fraction of the cost).
     std::vector<uint8_t> in(n, 0);
     for (size_t i = 0; i < n; ++i)
-      if (label[i] == -1)
+      if (label[i] == open)
         nb.ForEach(i, [&](int32_t j) {
           if (label[j] >= 0) in[j] = 1;
         });
@@ -900,37 +945,189 @@ void SpreadIntoDiscarded(const Cloud& cloud, const Neighbours& nb, const std::ve
     const int32_t from = frontier[q];
     const Plane& plane = planes[label[from]].plane;
     nb.ForEach(static_cast<size_t>(from), [&](int32_t j) {
-      if (label[j] != -1 || std::abs(plane.Distance(cloud.points[j])) > o.reassign_distance_m) return;
+      if (label[j] != open || std::abs(plane.Distance(cloud.points[j])) > o.reassign_distance_m) return;
       label[j] = label[from];
       frontier.push_back(j);
     });
   }
 }
 
+// Whether the plane's points were seen edge-on: the median of
+// |cos(incidence)| over them (an even sample of at most 1024) under
+// cos(max_incidence). Only where the cloud has the sensor's own origins,
+// line by line (a dataset, 3DTK scans, a bag: more than one viewpoint), not
+// one origin a file gives all its points (a PCD's VIEWPOINT, which writers
+// leave at the origin whatever the points' frame: a floor through it would
+// look edge-on).
+bool SeenEdgeOn(const Cloud& cloud, const std::vector<int32_t>& members, const Plane& plane, double max_incidence_rad) {
+  if (max_incidence_rad >= std::numbers::pi / 2 || !cloud.viewpoint_measured || !cloud.HasViewpoints() ||
+      cloud.viewpoints.size() < 2 || members.empty())
+    return false;
+  const size_t stride = std::max<size_t>(1, members.size() / 1024);
+  std::vector<double> cosine;
+  cosine.reserve(members.size() / stride + 1);
+  for (size_t k = 0; k < members.size(); k += stride) {
+    const Eigen::Vector3d ray = cloud.points[members[k]] - cloud.Viewpoint(static_cast<size_t>(members[k]));
+    const double range = ray.norm();
+    if (range > 0) cosine.push_back(std::abs(ray.dot(plane.normal)) / range);
+  }
+  if (cosine.empty()) return false;
+  std::nth_element(cosine.begin(), cosine.begin() + cosine.size() / 2, cosine.end());
+  return cosine[cosine.size() / 2] < std::cos(max_incidence_rad);
+}
+
+// The pieces of a plane: its points on a grid of `cell` squares laid on
+// the plane (coarser where the plane is so large that the grid would pass
+// 4 M cells), the occupied cells linked to their eight neighbours, read
+// from an even sample of at most 4096 of its points (the pieces that
+// matter are hundreds of points at least, a few cells, and a curvature is
+// well measured on a few thousand). Per piece its sampled members (every
+// `stride`-th); PieceOf tells any point's.
+struct PlanePieces {
+  Eigen::Vector3d u, v, origin;
+  double cell = 0;
+  int64_t a0 = 0, b0 = 0, wa = 0, wb = 0;  // the grid's first cell and size
+  size_t stride = 1;
+  std::vector<int32_t> grid;                // per cell: its piece, -1 empty
+  std::vector<std::vector<int32_t>> sampled;  // per piece
+  // The piece point p falls in (-1: a cell no sampled point fell in).
+  int32_t PieceOf(const Eigen::Vector3d& p) const {
+    const Eigen::Vector3d q = p - origin;
+    const int64_t a = static_cast<int64_t>(std::floor(u.dot(q) / cell)) - a0,
+                  b = static_cast<int64_t>(std::floor(v.dot(q) / cell)) - b0;
+    return a < 0 || b < 0 || a >= wa || b >= wb ? -1 : grid[static_cast<size_t>(a * wb + b)];
+  }
+};
+
+PlanePieces FindPlanePieces(const Cloud& cloud, const std::vector<int32_t>& members, const Plane& plane, double cell) {
+  PlanePieces pp;
+  pp.u = plane.normal.unitOrthogonal(), pp.v = plane.normal.cross(pp.u), pp.origin = plane.centroid;
+  pp.stride = std::max<size_t>(1, members.size() / 4096);
+  // In-plane coordinates of the sample, and their extent.
+  std::vector<Eigen::Vector2d> at;
+  at.reserve(members.size() / pp.stride + 1);
+  Eigen::Vector2d lo = Eigen::Vector2d::Constant(std::numeric_limits<double>::infinity()), hi = -lo;
+  for (size_t k = 0; k < members.size(); k += pp.stride) {
+    const Eigen::Vector3d q = cloud.points[members[k]] - pp.origin;
+    at.emplace_back(pp.u.dot(q), pp.v.dot(q));
+    lo = lo.cwiseMin(at.back()), hi = hi.cwiseMax(at.back());
+  }
+  pp.cell = cell;
+  if (at.empty()) return pp;
+  constexpr double kMaxCells = 4.0e6;
+  while (((hi - lo) / pp.cell + Eigen::Vector2d::Constant(2)).prod() > kMaxCells) pp.cell *= 2;
+  pp.a0 = static_cast<int64_t>(std::floor(lo.x() / pp.cell)), pp.b0 = static_cast<int64_t>(std::floor(lo.y() / pp.cell));
+  pp.wa = static_cast<int64_t>(std::floor(hi.x() / pp.cell)) - pp.a0 + 1;
+  pp.wb = static_cast<int64_t>(std::floor(hi.y() / pp.cell)) - pp.b0 + 1;
+  constexpr int32_t kOccupied = -2;
+  pp.grid.assign(static_cast<size_t>(pp.wa * pp.wb), -1);
+  std::vector<int32_t> cell_of(at.size());
+  for (size_t k = 0; k < at.size(); ++k) {
+    const int64_t a = std::clamp<int64_t>(static_cast<int64_t>(std::floor(at[k].x() / pp.cell)) - pp.a0, 0, pp.wa - 1),
+                  b = std::clamp<int64_t>(static_cast<int64_t>(std::floor(at[k].y() / pp.cell)) - pp.b0, 0, pp.wb - 1);
+    cell_of[k] = static_cast<int32_t>(a * pp.wb + b);
+    pp.grid[static_cast<size_t>(cell_of[k])] = kOccupied;
+  }
+  // Connected components of the occupied cells (breadth first).
+  std::vector<int32_t> queue;
+  int32_t count = 0;
+  for (int32_t c0 : cell_of) {
+    if (pp.grid[static_cast<size_t>(c0)] != kOccupied) continue;
+    pp.grid[static_cast<size_t>(c0)] = count;
+    queue.assign(1, c0);
+    for (size_t q = 0; q < queue.size(); ++q) {
+      const int64_t a = queue[q] / pp.wb, b = queue[q] % pp.wb;
+      for (int64_t na = std::max<int64_t>(0, a - 1); na <= std::min(pp.wa - 1, a + 1); ++na)
+        for (int64_t nb = std::max<int64_t>(0, b - 1); nb <= std::min(pp.wb - 1, b + 1); ++nb) {
+          const size_t c = static_cast<size_t>(na * pp.wb + nb);
+          if (pp.grid[c] == kOccupied) pp.grid[c] = count, queue.push_back(static_cast<int32_t>(c));
+        }
+    }
+    ++count;
+  }
+  pp.sampled.resize(static_cast<size_t>(count));
+  if (count > 1)
+    for (size_t k = 0; k < at.size(); ++k)
+      pp.sampled[static_cast<size_t>(pp.grid[static_cast<size_t>(cell_of[k])])].push_back(members[k * pp.stride]);
+  return pp;
+}
+
+// The label DropCurvedPlanes gives the points of a plane seen edge-on.
+constexpr int32_t kEdgeOn = -3;
+
 // A curved surface can pass as a plane until here: facets too narrow to
 // show their curvature (a strip along a cylinder's axis) merge by vicinity,
 // and only the points joined since make the turn of the normals
-// measurable. Such a plane is dropped, its points discarded; returns how many.
+// measurable. Such a plane is dropped, its points discarded, and so is a
+// curved piece of a plane (FindPlanePieces); returns how many. A plane seen
+// edge-on (SeenEdgeOn) is dropped too, counted in `edge_on`, its points
+// labelled kEdgeOn.
 long long DropCurvedPlanes(const Cloud& cloud, const Normals& nr, const SegmentOptions& o, std::vector<int32_t>& label,
-                           std::vector<Region>& planes) {
+                           std::vector<Region>& planes, long long& edge_on) {
   const std::vector<std::vector<int32_t>> members = MembersOf(label, planes.size());
   std::vector<int32_t> remap(planes.size(), -1);
   std::vector<Region> flat;
   long long dropped = 0;
+  auto curvature_of = [&](const Region& r, const std::vector<int32_t>& idx) {
+    return r.from_points ? PointCurvature(cloud, idx, r.plane)
+                         : RegionCurvature(cloud, nr, idx, r.plane, static_cast<float>(o.seed_max_flatness),
+                                           o.min_curved_turn_rad, 0.5 * o.max_region_curvature);
+  };
   for (size_t m = 0; m < planes.size(); ++m) {
-    const double curvature =
-        planes[m].from_points
-            ? PointCurvature(cloud, members[m], planes[m].plane)
-            : RegionCurvature(cloud, nr, members[m], planes[m].plane, static_cast<float>(o.seed_max_flatness),
-                              o.min_curved_turn_rad, 0.5 * o.max_region_curvature);
-    if (curvature > o.max_region_curvature) {
+    if (curvature_of(planes[m], members[m]) > o.max_region_curvature) {
       ++dropped;
       continue;
+    }
+    if (SeenEdgeOn(cloud, members[m], planes[m].plane, o.max_plane_incidence_rad)) {
+      for (int32_t i : members[m]) label[i] = kEdgeOn;
+      ++edge_on;
+      continue;
+    }
+    // Each piece of the plane (its points linked on a grid of
+    // occupation_cell_m squares) must be flat as well: a plane measured
+    // whole may span a door jamb and, two metres off in its plane, the
+    // facets of a cylinder that joined it; across both, a curvature fit
+    // sees the gap between them, not the cylinder's bow. A curved piece
+    // goes back to the discarded points.
+    const PlanePieces pp = FindPlanePieces(cloud, members[m], planes[m].plane, o.occupation_cell_m);
+    if (pp.sampled.size() > 1) {
+      // Only pieces large enough to show their curvature (three times the
+      // points a plane needs: a box's face of 120 points, its normals tilted
+      // at both edges, is not to be told from a bend) and 100 of the sample
+      // (a fortieth of a large plane: a slope from a few points is noise),
+      // measured on an even sample of at most 1024 of each (a curved
+      // piece's turn stands out tenfold at that).
+      std::vector<uint8_t> curved(pp.sampled.size(), 0);
+      bool cut = false;
+      std::vector<int32_t> part;
+      for (size_t k = 0; k < pp.sampled.size(); ++k) {
+        const std::vector<int32_t>& all = pp.sampled[k];
+        if (static_cast<double>(all.size() * pp.stride) < 3.0 * o.min_plane_points || all.size() < 100) continue;
+        part.clear();
+        for (size_t j = 0, step = std::max<size_t>(1, all.size() / 1024); j < all.size(); j += step) part.push_back(all[j]);
+        if (curvature_of(planes[m], part) <= o.max_region_curvature) continue;
+        curved[k] = 1, cut = true;
+        ++dropped;
+      }
+      if (cut) {
+        // Its points go back to the discarded; what is left must be a plane on its own.
+        std::vector<int32_t> left;
+        for (int32_t i : members[m]) {
+          const int32_t k = pp.PieceOf(cloud.points[i]);
+          if (k >= 0 && curved[static_cast<size_t>(k)]) label[i] = -1;
+          else left.push_back(i);
+        }
+        if (static_cast<int>(left.size()) < o.min_plane_points || curvature_of(planes[m], left) > o.max_region_curvature) {
+          for (int32_t i : left) label[i] = -1;
+          continue;
+        }
+      }
     }
     remap[m] = static_cast<int32_t>(flat.size());
     flat.push_back(std::move(planes[m]));
   }
-  for (auto& l : label) l = l >= 0 ? remap[l] : -1;
+  for (auto& l : label)
+    if (l >= 0) l = remap[l];
   planes = std::move(flat);
   return dropped;
 }
@@ -1022,7 +1219,16 @@ Segmentation SegmentPlanes(const Cloud& cloud, const Normals& nr, const SegmentO
   t = Clock::now();
   if (o.reassign_distance_m > 0) SpreadIntoDiscarded(cloud, nb, planes, o, out.label);
   if (o.boundary_passes > 0 && planes.size() > 1) SettleBoundaries(cloud, nb, planes, o, out.label);
-  out.stats.curved_regions += DropCurvedPlanes(cloud, nr, o, out.label, planes);
+  out.stats.curved_regions += DropCurvedPlanes(cloud, nr, o, out.label, planes, out.stats.edge_on_planes);
+  // The points of a plane seen edge-on may be another plane's, taken by
+  // the fan at a silhouette or where the scan lines crowd in front of the
+  // scanner: they may join the plane beside them (they alone: the
+  // others have had their turn).
+  if (out.stats.edge_on_planes > 0) {
+    if (o.reassign_distance_m > 0) SpreadIntoDiscarded(cloud, nb, planes, o, out.label, kEdgeOn);
+    for (auto& l : out.label)
+      if (l == kEdgeOn) l = -1;
+  }
   FinalPlanes(cloud, o, planes, out);
   out.stats.final_planes = static_cast<long long>(out.planes.size());
   out.stats.final_discarded = std::count(out.label.begin(), out.label.end(), -1);

@@ -36,6 +36,14 @@ struct SegmentOptions {
   // narrower than the normal boxes, whose normals they smooth flat); along
   // an axis they do turn on, the points must bow as well.
   double min_curved_turn_rad = 6.0 * std::numbers::pi / 180.0;
+  // A plane its own points were seen edge-on (the median angle between
+  // their rays and the plane's normal beyond this) is dropped: no surface
+  // returns echoes there (the simulator's laser.max_incidence_deg is 86),
+  // but the range noise at a silhouette (a cylinder's side seen grazing, a
+  // seat at the scanner's height) spreads the returns along their rays,
+  // into a fan through the sensor that fits a plane. Only where the cloud's
+  // viewpoints are measured (a dataset, a PCD's VIEWPOINT); 90: off.
+  double max_plane_incidence_rad = 86.0 * std::numbers::pi / 180.0;
   // Stage 2, vicinity: planes this alike merge (least-squares refit after).
   double merge_angle_rad = 3.0 * std::numbers::pi / 180.0;
   double merge_offset_m = 0.04;
@@ -76,6 +84,7 @@ struct SegmentStats {
   long long points = 0;
   long long initial_planes = 0, initial_discarded = 0;
   long long curved_regions = 0;        // regions grown on curved surfaces, dropped
+  long long edge_on_planes = 0;        // planes seen edge-on (SegmentOptions::max_plane_incidence_rad), dropped
   long long vicinity_planes = 0;
   long long occupation_planes = 0;
   long long residual_planes = 0;       // then found among the discarded points (before the final merges)

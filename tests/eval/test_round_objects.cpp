@@ -1,0 +1,85 @@
+// Round objects stay free-form (issue 20, deliverable 6): corridors made by
+// `scene generate --round 6` (standing cylinders and spheres 0.1-0.3 m in
+// radius, 1-10 cm off the walls), scanned in mm mode (5 mm noise) and in cm
+// mode (1 cm quantisation, 1 cm noise). At most 5% of the objects' returns
+// go onto planes, and no plane is lost to them: every true plane the same
+// corridor without them gives is still found, where the objects leave it
+// at least half its returns (a cylinder standing in front of a door jamb
+// hides all but a sliver of it). Found: a plane that overlaps it by half
+// both ways (Hoover et al.'s correct detection at tolerance 0.5). At their
+// usual 0.8, seeds 1-4 lose none either; seeds 6 and 7 (docs/benchmarks.md)
+// lose a door jamb in cm mode, seed 7 one in mm mode as well: 77-80% of the
+// plane's points are the jamb's, the rest the crease of a door panel the
+// objects hide but for a strip beside it. Seeds 1-4 here, 1-8 there.
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <map>
+#include <set>
+
+#include "eval/segmentation_metrics.h"
+#include "recon/pipeline.h"
+#include "sim/calibration.h"
+#include "sim/scene_generate.h"
+#include "sim/simulate.h"
+
+namespace envrecon {
+namespace {
+
+struct Scored {
+  eval::HooverScore h;
+  std::map<int, long long> returns;  // per true plane
+  std::set<int> found;               // the true planes detected at tolerance 0.5
+};
+
+Scored ScanAndScore(const sim::Scene& scene, bool cm) {
+  sim::SimOptions o;
+  o.camera.enabled = false;
+  if (cm) o.laser.units = RangeUnits::kCentimetre, o.laser.noise_sigma_m = 0.01;
+  Dataset ds = sim::Simulate(scene, o, 5).dataset;
+  // As `envrecon simulate` makes it: the scanner's range calibrated first (sim/calibration.h).
+  ds.rig.scanner.range_correction = sim::CalibrateAndScoreSimulatedRange(o.laser, 5).correction;
+  const Cloud cloud = AssembleCloud(ds);
+  ReconOptions ro;
+  ro.threads = 2;
+  const Reconstruction r = ReconstructCloud(cloud, ro);
+  EXPECT_TRUE(r.success);
+  Scored s;
+  const std::vector<int32_t> truth = TruthSurfaces(ds);
+  s.h = eval::ScoreSegmentation(*ds.truth, truth, cloud.points, r.segmentation.label, r.segmentation.planes);
+  for (int32_t t : truth)
+    if (t >= 0 && ds.truth->surfaces[t].plane_id >= 0) ++s.returns[ds.truth->surfaces[t].plane_id];
+  const eval::HooverScore half =
+      eval::ScoreSegmentation(*ds.truth, truth, cloud.points, r.segmentation.label, r.segmentation.planes, 0.5);
+  for (const eval::PlaneMatch& m : half.matches) s.found.insert(m.true_plane);
+  return s;
+}
+
+TEST(RoundObjects, CylindersAndSpheresByTheWallsStayOffThePlanesAndTakeNoPlaneAway) {
+  for (uint64_t seed : {1u, 2u, 3u, 4u}) {
+    sim::CorridorSpec bare;
+    sim::CorridorSpec round = bare;
+    round.round = 6;
+    const sim::Scene with = sim::GenerateCorridor(round, seed), without = sim::GenerateCorridor(bare, seed);
+    int objects = 0;
+    for (const sim::Object& ob : with.objects) objects += ob.name.rfind("round_", 0) == 0;
+    ASSERT_EQ(objects, 6) << "seed " << seed;
+    for (bool cm : {false, true}) {
+      const std::string what = "seed " + std::to_string(seed) + (cm ? ", cm mode" : ", mm mode");
+      const Scored a = ScanAndScore(with, cm), b = ScanAndScore(without, cm);
+      ASSERT_GT(a.h.free_form, 20000) << what;
+      const double on_planes = static_cast<double>(a.h.free_form_on_planes) / static_cast<double>(a.h.free_form);
+      std::printf("%s: %lld free-form returns, %.2f%% on planes; %d planes correct (%d without the objects), %d noise\n", what.c_str(),
+                  a.h.free_form, 100 * on_planes, a.h.correct, b.h.correct, a.h.noise);
+      EXPECT_LE(on_planes, 0.05) << what;
+      for (int p : b.found) {
+        const auto it = a.returns.find(p);
+        if (it == a.returns.end() || 2 * it->second < b.returns.at(p)) continue;  // hidden by the objects
+        EXPECT_TRUE(a.found.count(p)) << what << ": true plane " << p << " (" << it->second << " returns) lost";
+      }
+    }
+  }
+}
+
+}  // namespace
+}  // namespace envrecon
