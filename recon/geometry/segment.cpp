@@ -232,8 +232,8 @@ double RegionCurvature(const Cloud& cloud, const Normals& nr, const std::vector<
     const int32_t i = all_members[k];
     if (nr.flatness[i] <= flat && std::abs(nr.normal[i].dot(pn)) >= cos_max) members.push_back(i);
   }
-  // Where few are (a quarter of the sample: under 1 cm of noise a cylinder's
-  // boxes 0.2 m in radius are rarely flat), all count.
+  // Where few are (under a quarter of the sample: under 1 cm of range
+  // noise, few boxes on a cylinder of 0.2 m radius are that flat), all count.
   const size_t sampled = (all_members.size() + stride - 1) / stride;
   if (members.size() < std::max<size_t>(10, sampled / 4)) {
     members.clear();
@@ -283,8 +283,10 @@ double RegionCurvature(const Cloud& cloud, const Normals& nr, const std::vector<
       // noise hides the bow (a cylinder 0.2-0.3 m in radius under 1 cm of
       // range noise: the growth kept, at the strip's edges, the points
       // the noise put near the plane), the normals decide: a crease turns
-      // them at the strip's edges only, a curved surface evenly, so the
-      // middle half of the strip turns as fast as the whole.
+      // them at the strip's edges only, a curved surface evenly, so there
+      // the middle half of the strip turns at least 0.75 times as fast as
+      // the whole, and the points bow at all (beyond three standard
+      // errors: a jamb's lie flat).
       if (se_c >= 0 && c + 3.0 * se_c < 0.25 * slope) {
         const double mean_u = NormalSlope(cloud, nr, members, plane.centroid, e, 0.0, -1.0).first;
         const auto [middle, middle_var] = NormalSlope(cloud, nr, members, plane.centroid, e, mean_u, 0.25 * width);
