@@ -145,9 +145,10 @@ TEST(ObjectMetrics, FurnitureInTheCorridorMeetsTheFScoreFloors) {
   EXPECT_GE(CheckFloors(x, scores), 3);  // the extinguisher's body, the pot and the box
 }
 
-// (Seed 13's corridor fails: a cylinder of 0.12 m radius standing by the
-// wall has two thirds of its returns taken by two false planes, so its mesh
-// covers a third of it; that is the grouping's, issue 20's deliverable 6.)
+// (Seed 13's corridor fails: its chair has 779 of its 1,093 returns on
+// three false planes, the backrest with the rear legs and the front legs
+// with the seat's edge, so its mesh covers a quarter of it (F at 2 cm
+// 0.28); that is the grouping's, as in FurnitureInTheCorridor above.)
 TEST(ObjectMetrics, GeneratedCorridorsClutterMeetsTheFScoreFloors) {
   for (uint64_t seed : {11u, 12u}) {
     sim::CorridorSpec spec;
