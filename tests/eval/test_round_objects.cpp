@@ -7,10 +7,10 @@
 // at least half its returns (a cylinder standing in front of a door jamb
 // hides all but a sliver of it). Found: a plane that overlaps it by half
 // both ways (Hoover et al.'s correct detection at tolerance 0.5). At their
-// usual 0.8, seeds 1-4 lose none either; seeds 6 and 7 (docs/benchmarks.md)
-// lose a door jamb in cm mode, seed 7 one in mm mode as well: 77-80% of the
-// plane's points are the jamb's, the rest the crease of a door panel the
-// objects hide but for a strip beside it. Seeds 1-4 here, 1-8 there.
+// usual 0.8, seeds 1-6 lose none either; seed 7 (docs/benchmarks.md) loses
+// a door jamb in each mode: 77-80% of the plane's points are the jamb's,
+// the rest the crease of a door panel the objects hide but for a strip
+// beside it. Seeds 1-4 here (5-8 pass as well), 1-8 there.
 #include <gtest/gtest.h>
 
 #include <cstdio>
