@@ -36,13 +36,15 @@ struct SegmentOptions {
   // narrower than the normal boxes, whose normals they smooth flat); along
   // an axis they do turn on, the points must bow as well.
   double min_curved_turn_rad = 6.0 * std::numbers::pi / 180.0;
-  // A plane its own points were seen edge-on (the median angle between
-  // their rays and the plane's normal beyond this) is dropped: no surface
+  // A plane whose own points were seen edge-on (the median angle between
+  // their rays and the plane's normal beyond this) is not a surface: none
   // returns echoes there (the simulator's laser.max_incidence_deg is 86),
   // but the range noise at a silhouette (a cylinder's side seen grazing, a
-  // seat at the scanner's height) spreads the returns along their rays,
-  // into a fan through the sensor that fits a plane. Only where the cloud's
-  // viewpoints are measured (a dataset, a PCD's VIEWPOINT); 90: off.
+  // far jamb a few columns wide) spreads the returns along their rays, into
+  // a fan through the sensor that fits a plane. Such a plane joins the
+  // plane it lies on, or else is dropped and its points may join the plane
+  // beside them. Only where the cloud has the sensor's origins line by line
+  // (a dataset, 3DTK scans, a bag), not a PCD's one VIEWPOINT; 90: off.
   double max_plane_incidence_rad = 86.0 * std::numbers::pi / 180.0;
   // Stage 2, vicinity: planes this alike merge (least-squares refit after).
   double merge_angle_rad = 3.0 * std::numbers::pi / 180.0;
