@@ -175,13 +175,16 @@ double PointCurvature(const Cloud& cloud, const std::vector<int32_t>& all_member
   return worst;
 }
 
-// The slope of the normals' component along the in-plane direction e
-// against the position u along it (u measured from `origin`), over the
-// members with |u - u0| <= half (every member where half is 0), and the
-// variance of those u times their count ({slope, 0} where they do not
-// spread). With half < 0 it returns {mean u, count} instead.
-std::pair<double, double> NormalSlope(const Cloud& cloud, const Normals& nr, const std::vector<int32_t>& members,
-                                      const Eigen::Vector3d& origin, const Eigen::Vector3d& e, double u0, double half) {
+// The least-squares slope of the normals' component along the in-plane
+// direction e against the position u along it (u measured from
+// `origin`), over the members with |u - u0| <= half (every member where
+// half is 0); with the variance of those u times their count and their
+// mean u. Slope and variance 0 where fewer than 3 or they do not spread.
+struct NormalSlopeFit {
+  double slope = 0, var = 0, mean_u = 0;
+};
+NormalSlopeFit NormalSlope(const Cloud& cloud, const Normals& nr, const std::vector<int32_t>& members,
+                           const Eigen::Vector3d& origin, const Eigen::Vector3d& e, double u0 = 0.0, double half = 0.0) {
   double su = 0, suu = 0, sa = 0, sua = 0, n = 0;
   for (int32_t i : members) {
     const double u = (cloud.points[i] - origin).dot(e);
@@ -189,11 +192,11 @@ std::pair<double, double> NormalSlope(const Cloud& cloud, const Normals& nr, con
     const double a = nr.normal[i].cast<double>().dot(e);
     su += u, suu += u * u, sa += a, sua += u * a, n += 1;
   }
-  if (half < 0) return {n > 0 ? su / n : 0.0, n};
-  if (n < 3) return {0.0, 0.0};
-  const double var = suu - su * su / n;
-  if (!(var > 0)) return {0.0, 0.0};
-  return {(sua - su * sa / n) / var, var};
+  NormalSlopeFit f;
+  if (n > 0) f.mean_u = su / n;
+  const double var = n < 3 ? 0.0 : suu - su * su / n;
+  if (var > 0) f.var = var, f.slope = (sua - su * sa / n) / var;
+  return f;
 }
 
 // How fast the point normals turn across a region (1/m): the slope of each
@@ -267,7 +270,8 @@ double RegionCurvature(const Cloud& cloud, const Normals& nr, const std::vector<
   double worst = 0;
   for (int axis : {1, 2}) {
     const Eigen::Vector3d e = eig.eigenvectors().col(axis);
-    const auto [signed_slope, var] = NormalSlope(cloud, nr, members, plane.centroid, e, 0.0, 0.0);
+    const NormalSlopeFit whole = NormalSlope(cloud, nr, members, plane.centroid, e);
+    const double signed_slope = whole.slope, var = whole.var;
     if (!(var > 0)) continue;
     const double n = static_cast<double>(members.size());
     const double width = std::sqrt(12.0 * var / n);  // of a uniform strip with that variance
@@ -288,9 +292,8 @@ double RegionCurvature(const Cloud& cloud, const Normals& nr, const std::vector<
       // the whole, and the points bow at all (beyond three standard
       // errors: a jamb's lie flat).
       if (se_c >= 0 && c + 3.0 * se_c < 0.25 * slope) {
-        const double mean_u = NormalSlope(cloud, nr, members, plane.centroid, e, 0.0, -1.0).first;
-        const auto [middle, middle_var] = NormalSlope(cloud, nr, members, plane.centroid, e, mean_u, 0.25 * width);
-        if (!(middle_var > 0) || middle * signed_slope < 0.75 * slope * slope || c - 3.0 * se_c <= 0) continue;
+        const NormalSlopeFit middle = NormalSlope(cloud, nr, members, plane.centroid, e, whole.mean_u, 0.25 * width);
+        if (!(middle.var > 0) || middle.slope * signed_slope < 0.75 * slope * slope || c - 3.0 * se_c <= 0) continue;
       }
       worst = std::max(worst, slope);
       continue;
@@ -785,6 +788,16 @@ bool IsStrip(const Region& r) {
   return fit.eigenvalues[1] < 9.0 * fit.eigenvalues[0];
 }
 
+// Whether the cloud's rays are known well enough for the edge-on test:
+// the sensor's own origins, line by line (a dataset, 3DTK scans, a bag:
+// more than one viewpoint), not one origin a file gives all its points (a
+// PCD's VIEWPOINT, which writers leave at the origin whatever the points'
+// frame: a floor through it would look edge-on); and the test on.
+bool EdgeOnTestApplies(const Cloud& cloud, double max_incidence_rad) {
+  return max_incidence_rad < std::numbers::pi / 2 && cloud.viewpoint_measured && cloud.HasViewpoints() &&
+         cloud.viewpoints.size() >= 2;
+}
+
 // A plane found among the discarded points, a strip or a plane seen
 // edge-on joins the largest
 // plane beside it that all but a few of its points (90%) lie within
@@ -800,8 +813,7 @@ void JoinResidualPlanes(const Cloud& cloud, const Neighbours& nb, const SegmentO
   // centroid) joins too: the returns of a far jamb a few columns wide, the
   // noise spread along their rays, fit a plane through the sensor that
   // DropCurvedPlanes would drop, while they lie on the jamb's plane.
-  const bool rays = cloud.viewpoint_measured && cloud.HasViewpoints() && cloud.viewpoints.size() >= 2 &&
-                    o.max_plane_incidence_rad < std::numbers::pi / 2;
+  const bool rays = EdgeOnTestApplies(cloud, o.max_plane_incidence_rad);
   auto edge_on = [&](const Region& r) {
     const Eigen::Vector3d ray = r.plane.centroid - r.View();
     return rays && std::abs(ray.dot(r.plane.normal)) < std::cos(o.max_plane_incidence_rad) * ray.norm();
@@ -956,15 +968,9 @@ void SpreadIntoDiscarded(const Cloud& cloud, const Neighbours& nb, const std::ve
 
 // Whether the plane's points were seen edge-on: the median of
 // |cos(incidence)| over them (an even sample of at most 1024) under
-// cos(max_incidence). Only where the cloud has the sensor's own origins,
-// line by line (a dataset, 3DTK scans, a bag: more than one viewpoint), not
-// one origin a file gives all its points (a PCD's VIEWPOINT, which writers
-// leave at the origin whatever the points' frame: a floor through it would
-// look edge-on).
+// cos(max_incidence); false where EdgeOnTestApplies does not.
 bool SeenEdgeOn(const Cloud& cloud, const std::vector<int32_t>& members, const Plane& plane, double max_incidence_rad) {
-  if (max_incidence_rad >= std::numbers::pi / 2 || !cloud.viewpoint_measured || !cloud.HasViewpoints() ||
-      cloud.viewpoints.size() < 2 || members.empty())
-    return false;
+  if (!EdgeOnTestApplies(cloud, max_incidence_rad) || members.empty()) return false;
   const size_t stride = std::max<size_t>(1, members.size() / 1024);
   std::vector<double> cosine;
   cosine.reserve(members.size() / stride + 1);
