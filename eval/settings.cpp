@@ -199,6 +199,9 @@ std::vector<ConfigKey> BuildKeys() {
   k.push_back(Integer("normals.refine_iterations", "crease refit: at most this many refits (0: off)", M(normals.refine_iterations)));
   k.push_back(Scaled("normals.shift_rms_m", "box fit worse than this rms (m): also try shifted and thin boxes, keep the flattest (0: off)", M(normals.shift_rms_m), 1.0));
   k.push_back(Boolean("normals.half_boxes", "where no box fits and the centred one was cut short, also try them at half the strides: true or false", M(normals.half_boxes)));
+  k.push_back(Boolean("normals.inside_boxes", "move a box that would reach past the grid's border inside it: true or false", M(normals.inside_boxes)));
+  k.push_back(Scaled("normals.range_noise_m", "range noise, 1 sigma along the rays (m): negative, estimated from the cloud; 0, not used", M(normals.range_noise_m), 1.0));
+  k.push_back(Scaled("normals.noise_sigmas", "where this many noise sigmas exceed shift_rms_m, a box that flat is taken as a plane: no refit, no shifted boxes", M(normals.noise_sigmas), 1.0));
   k.push_back(Integer("normals.row_subsample", "evaluate every n-th row of grids twice as dense along rows (1: all)", M(normals.row_subsample)));
   k.push_back(Scaled("normals.copy_max_m", "rows between take an evaluated neighbour's normal within this distance, m", M(normals.copy_max_m), 1.0));
   k.push_back(Scaled("normals.max_incidence_deg", "surfaces seen at more than this incidence get no normal, deg (90: all)", M(normals.max_incidence_rad), kDeg));

@@ -90,11 +90,27 @@ struct NeighbourFit {
   int points = 0;  // the neighbours given
 };
 
-NeighbourFit FitNeighbours(const Eigen::Vector3d* d, int count, const NormalOptions& o) {
+// The range noise as the boxes are judged by it (NormalOptions::range_noise_m):
+// sigma^2, and (noise_sigmas sigma)^2 where that exceeds shift_rms_m (else
+// 0: the crease tests alone judge), with the point's ray u.
+struct Noise {
+  double sigma2 = 0, judge2 = 0;
+  Eigen::Vector3d u = Eigen::Vector3d::Zero();
+  // The noise's share of a fit's lambda3 across its plane, at noise_sigmas.
+  double Floor(const Fit& f) const {
+    const double c = f.normal.dot(u);
+    return judge2 * c * c;
+  }
+};
+
+NeighbourFit FitNeighbours(const Eigen::Vector3d* d, int count, const NormalOptions& o, const Noise& noise = {}) {
   Moments m;
   for (int k = 0; k < count; ++k) m.Add(d[k]);
   Fit f = Solve(m);
-  for (int it = 0; it < o.refine_iterations && f.ok && f.lambda[1] > 0 && f.lambda[0] > o.refine_flatness * f.lambda[1]; ++it) {
+  // A box as flat as its range noise straddles no crease: it is not refitted.
+  for (int it = 0; it < o.refine_iterations && f.ok && f.lambda[1] > 0 && f.lambda[0] > o.refine_flatness * f.lambda[1] &&
+                   f.lambda[0] > noise.Floor(f);
+       ++it) {
     const double gate = std::max(o.refine_min_gate_m, o.refine_sigmas * std::sqrt(f.lambda[0]));
     Moments kept;
     for (int k = 0; k < count; ++k)
@@ -112,7 +128,10 @@ NeighbourFit FitNeighbours(const Eigen::Vector3d* d, int count, const NormalOpti
   return r;
 }
 
-void Store(const NeighbourFit& r, const Eigen::Vector3d& view_dir, double max_incidence_rad, Normals& out, size_t i) {
+// The flatness is the box's beyond its range noise where the noise judges
+// (sigma2 > 0): lambda3 less sigma^2 (n . u)^2.
+void Store(const NeighbourFit& r, const Eigen::Vector3d& view_dir, double max_incidence_rad, Normals& out, size_t i,
+           double sigma2 = 0) {
   if (!r.ok || std::abs(r.fit.normal.dot(view_dir)) < std::cos(max_incidence_rad) * view_dir.norm()) {
     out.valid[i] = 0;
     return;
@@ -122,7 +141,9 @@ void Store(const NeighbourFit& r, const Eigen::Vector3d& view_dir, double max_in
   if (n.dot(view_dir) < 0) n = -n;  // face the sensor
   out.normal[i] = n.cast<float>();
   if (!out.eigenvalues.empty()) out.eigenvalues[i] = f.lambda.cast<float>();
-  out.flatness[i] = f.lambda[1] > 0 ? static_cast<float>(f.lambda[0] / f.lambda[1]) : 1.0f;
+  const double c = sigma2 > 0 ? n.dot(view_dir) / view_dir.norm() : 0.0;
+  const double beyond_noise = std::max(0.0, f.lambda[0] - sigma2 * c * c);
+  out.flatness[i] = f.lambda[1] > 0 ? static_cast<float>(beyond_noise / f.lambda[1]) : 1.0f;
   out.valid[i] = 1;
 }
 
@@ -170,7 +191,7 @@ int EvaluateEvery(const Cloud& cloud, const Grid& g, const NormalOptions& o, siz
   return std::clamp(static_cast<int>(std::floor(step / g.row_step_rad + 1e-9)), 1, o.row_subsample);
 }
 
-void OrganisedPoint(const Cloud& cloud, const NormalOptions& o, size_t i, Normals& out) {
+NeighbourFit OrganisedFit(const Cloud& cloud, const NormalOptions& o, size_t i, const Noise& judge) {
   {
     const Grid& g = cloud.grids[cloud.grid_id[i]];
     const Eigen::Vector3d& c = cloud.points[i];
@@ -189,6 +210,11 @@ void OrganisedPoint(const Cloud& cloud, const NormalOptions& o, size_t i, Normal
     const int r0 = cloud.row[i], c0 = cloud.col[i];
     const int h = o.half_window;
     const double shift2 = o.shift_rms_m * o.shift_rms_m;
+    Noise noise = judge;
+    noise.u = u;
+    // A plane within the noise: lambda3 at most shift_rms_m^2, or at most
+    // the range noise's share where that judges.
+    auto within = [&](const NeighbourFit& f) { return f.fit.lambda[0] <= std::max(shift2, noise.Floor(f.fit)); };
     // The best box of lattice strides (rs, cs), its reach scaled by `scale`
     // for the depth-edge gate; `cut` tells whether the centred box lacked
     // cells (the grid's border, cells without a return, the depth-edge gate).
@@ -212,11 +238,26 @@ void OrganisedPoint(const Cloud& cloud, const NormalOptions& o, size_t i, Normal
             if (q.squaredNorm() <= g2) d[count++] = q;
           }
         }
-        return FitNeighbours(d, count, o);
+        return FitNeighbours(d, count, o, noise);
       };
-      NeighbourFit best = window(-h, h, -h, h);
-      cut = best.points < (2 * h + 1) * (2 * h + 1);
-      if (o.shift_rms_m > 0 && (!best.ok || best.fit.lambda[0] > shift2)) {
+      // The centred box, moved inside the grid where it would reach past its
+      // border (NormalOptions::inside_boxes): the lattice steps to the
+      // border below and above the point, and the box's first cell.
+      auto inside = [&](int at, int stride, int size) {
+        const int below = at / stride, above = (size - 1 - at) / stride;
+        if (!o.inside_boxes || (below >= h && above >= h) || below + above < 2 * h) return -h;
+        return below < h ? -below : -(2 * h - above);
+      };
+      const int r_lo = inside(r0, box_rs, g.rows), c_lo = inside(c0, box_cs, g.cols);
+      NeighbourFit best;
+      bool moved = r_lo != -h || c_lo != -h;
+      if (moved) {
+        best = window(r_lo, r_lo + 2 * h, c_lo, c_lo + 2 * h);
+        moved = best.ok && within(best);  // else the centred box and those below decide
+      }
+      if (!moved) best = window(-h, h, -h, h);
+      cut = !moved && best.points < (2 * h + 1) * (2 * h + 1);
+      if (o.shift_rms_m > 0 && (!best.ok || !within(best))) {
         // Not a plane within the noise: the box may straddle a crease or lie
         // across a surface narrower than itself (a door jamb a few beams
         // wide). Try boxes with the point on their edge, and thin ones two
@@ -231,9 +272,9 @@ void OrganisedPoint(const Cloud& cloud, const NormalOptions& o, size_t i, Normal
           const NeighbourFit f = window(w[0], w[1], w[2], w[3]);
           // The plane must pass through the point itself (the origin of the
           // offsets): a box on the neighbouring surface fits that surface.
-          const bool through = std::abs(f.fit.normal.dot(f.fit.mean)) <= o.shift_rms_m;
+          const bool through = std::abs(f.fit.normal.dot(f.fit.mean)) <= std::max(o.shift_rms_m, std::sqrt(noise.Floor(f.fit)));
           if (f.ok && through && (!best.ok || f.fit.lambda[0] < best.fit.lambda[0])) best = f;
-          if (best.ok && best.fit.lambda[0] <= shift2) break;  // a plane within the noise: good enough
+          if (best.ok && within(best)) break;  // a plane within the noise: good enough
         }
       }
       return best;
@@ -248,23 +289,27 @@ void OrganisedPoint(const Cloud& cloud, const NormalOptions& o, size_t i, Normal
     // tried at every crease inside the grid, the smaller boxes changed the
     // crease normals of a tilting-SICK sweep enough to send one of the
     // registration tests' starts into a wrong alignment.)
-    if (o.half_boxes && cut && o.shift_rms_m > 0 && (!best.ok || best.fit.lambda[0] > shift2) && (rs > 1 || cs > 1)) {
+    if (o.half_boxes && cut && o.shift_rms_m > 0 && (!best.ok || !within(best)) && (rs > 1 || cs > 1)) {
       bool small_cut = false;
       const NeighbourFit small = best_box(std::max(1, rs / 2), std::max(1, cs / 2), 0.5, small_cut);
-      if (small.ok && small.fit.lambda[0] <= shift2) best = small;
+      if (small.ok && within(small)) best = small;
     }
-    Store(best, view, o.max_incidence_rad, out, i);
+    return best;
   }
 }
 
-void OrganisedRange(const Cloud& cloud, const NormalOptions& o, size_t begin, size_t end, bool evaluated,
+void OrganisedPoint(const Cloud& cloud, const NormalOptions& o, size_t i, const Noise& judge, Normals& out) {
+  Store(OrganisedFit(cloud, o, i, judge), cloud.Viewpoint(i) - cloud.points[i], o.max_incidence_rad, out, i, judge.sigma2);
+}
+
+void OrganisedRange(const Cloud& cloud, const NormalOptions& o, const Noise& judge, size_t begin, size_t end, bool evaluated,
                     std::vector<uint8_t>& fitted, Normals& out) {
   for (size_t i = begin; i < end; ++i) {
     const Grid& g = cloud.grids[cloud.grid_id[i]];
     const int r = cloud.row[i];
     if (evaluated) {
       if (r % EvaluateEvery(cloud, g, o, i) != 0) continue;
-      OrganisedPoint(cloud, o, i, out);
+      OrganisedPoint(cloud, o, i, judge, out);
       fitted[i] = 1;
       continue;
     }
@@ -287,7 +332,7 @@ void OrganisedRange(const Cloud& cloud, const NormalOptions& o, size_t begin, si
       }
     }
     if (best < 0) {
-      OrganisedPoint(cloud, o, i, out);
+      OrganisedPoint(cloud, o, i, judge, out);
       continue;
     }
     out.normal[i] = out.normal[best];
@@ -317,6 +362,28 @@ void UnorganisedRange(const Cloud& cloud, const KdTree& tree, const NormalOption
 
 }  // namespace
 
+double EstimateRangeNoise(const Cloud& cloud, const NormalOptions& o) {
+  if (!cloud.organised() || !cloud.HasViewpoints()) return 0.0;
+  NormalOptions plain = o;
+  plain.refine_iterations = 0, plain.shift_rms_m = 0, plain.half_boxes = false, plain.inside_boxes = false;
+  constexpr size_t kSample = 1024;
+  const size_t n = cloud.size(), every = std::max<size_t>(1, n / kSample);
+  std::vector<double> v;
+  v.reserve(kSample + 1);
+  for (size_t i = every / 2; i < n; i += every) {
+    const NeighbourFit f = OrganisedFit(cloud, plain, i, Noise{});
+    const int k = f.points;
+    if (!f.ok || k < 8) continue;
+    const double c = f.fit.normal.dot((cloud.points[i] - cloud.Viewpoint(i)).normalized());
+    if (c * c < 0.25) continue;  // beyond 60 deg
+    v.push_back(f.fit.lambda[0] * k / (k - 3) / (c * c));
+  }
+  if (v.size() < 100) return 0.0;
+  const auto mid = v.begin() + static_cast<ptrdiff_t>(v.size() / 2);
+  std::nth_element(v.begin(), mid, v.end());
+  return std::sqrt(*mid / 0.97);
+}
+
 void NormalOptions::Check() const {
   if (half_window < 1 || half_window > 10) throw OptionError("normals.half_window must be in [1, 10]");
   if (!(min_half_extent_m >= 0)) throw OptionError("normals.min_half_extent_m must be >= 0");
@@ -331,6 +398,8 @@ void NormalOptions::Check() const {
   if (row_subsample < 1 || row_subsample > 16 || !(copy_max_m >= 0))
     throw OptionError("normals.row_subsample must be in [1, 16] and normals.copy_max_m >= 0");
   if (!(shift_rms_m >= 0)) throw OptionError("normals.shift_rms_m must be >= 0");
+  if (!(range_noise_m < 1) || !(noise_sigmas >= 0))
+    throw OptionError("normals.range_noise_m must be under 1 m (negative: estimated) and normals.noise_sigmas >= 0");
   if (knn < 3 || knn > 1000) throw OptionError("normals.knn must be in [3, 1000]");
   if (!(knn_max_radius_m > 0)) throw OptionError("normals.knn_max_radius_m must be positive");
 }
@@ -351,10 +420,17 @@ Normals ComputeNormals(const Cloud& cloud, const NormalOptions& o, int threads) 
     throw InputError("normals: " + std::to_string(cloud.viewpoint_of.size()) + " viewpoints for " + std::to_string(n) + " points");
   if (cloud.organised()) {
     if (!cloud.HasViewpoints()) throw InputError("normals: an organised cloud needs its points' viewpoints");
+    out.range_noise_m = o.range_noise_m >= 0 ? o.range_noise_m : EstimateRangeNoise(cloud, o);
+    Noise judge;
+    if (o.noise_sigmas * out.range_noise_m > o.shift_rms_m) {
+      judge.sigma2 = out.range_noise_m * out.range_noise_m;
+      judge.judge2 = o.noise_sigmas * o.noise_sigmas * judge.sigma2;
+      out.noise_judged = true;
+    }
     // Evaluated rows first; the rows between then copy from them.
     std::vector<uint8_t> fitted(n, 0);
-    ParallelFor(n, threads, kChunk, [&](size_t b, size_t e, int) { OrganisedRange(cloud, o, b, e, true, fitted, out); });
-    ParallelFor(n, threads, kChunk, [&](size_t b, size_t e, int) { OrganisedRange(cloud, o, b, e, false, fitted, out); });
+    ParallelFor(n, threads, kChunk, [&](size_t b, size_t e, int) { OrganisedRange(cloud, o, judge, b, e, true, fitted, out); });
+    ParallelFor(n, threads, kChunk, [&](size_t b, size_t e, int) { OrganisedRange(cloud, o, judge, b, e, false, fitted, out); });
   } else {
     PointsAdaptor adaptor{cloud.points};
     KdTree tree(3, adaptor, nanoflann::KDTreeSingleIndexAdaptorParams(16));

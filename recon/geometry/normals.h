@@ -49,6 +49,29 @@ struct NormalOptions {
   // strides: a sliver of a surface a few pixels wide at a depth image's
   // border has no box of the full size on it.
   bool half_boxes = true;
+  // Where the centred box would reach past the grid's border (the first and
+  // last rows of a sweep; near a tilting scanner's axis, where the rows
+  // converge and one lattice step spans a hundred rows or more), the box is
+  // moved inside the grid, the point off its centre, and kept if it fits a
+  // plane within the noise; else the centred box, cut short, and the boxes
+  // above decide. A cut box has as few as a third of its cells: on the
+  // reference corridor's side walls at normal incidence, a quarter of the
+  // normals within 3 deg of the tilt axis were 8 deg or more off their wall.
+  bool inside_boxes = true;
+  // The range noise (1 sigma along the rays, m) of an organised cloud:
+  // negative, estimated from the cloud (EstimateRangeNoise); 0, not known.
+  // Where noise_sigmas times it exceeds shift_rms_m (a scanner noisier than
+  // the crease tests above were made for: an LMS200 in cm mode, 1 cm of
+  // noise on 1 cm steps), the noise takes over from those tests: a box as
+  // flat as noise_sigmas sigma |n . u| (n its normal, u the ray) straddles
+  // no crease, so it is neither refitted without its far side nor replaced
+  // by the flattest of the shifted boxes (both only fit the noise: at
+  // normal incidence under 1 cm of noise they turned a third of the normals
+  // 8 deg or more off their plane), and the flatness is that of the box
+  // beyond its noise, (lambda3 - sigma^2 (n . u)^2) / lambda2 (else the
+  // noise alone makes a plane's boxes too thick for the growth).
+  double range_noise_m = -1;
+  double noise_sigmas = 1.0;
   // Organised grids sampled more densely along their rows than the normal
   // box needs (the tilt rows of a stepper sweep: 0.09 deg against 0.5 deg
   // beams, and near the sensor a box widened to min_half_extent_m) are
@@ -82,7 +105,22 @@ struct Normals {
   // thin in one direction).
   std::vector<float> flatness;
   std::vector<uint8_t> valid;                // 0 where too few neighbours
+  // The range noise the boxes were judged by (organised clouds: given or
+  // estimated, NormalOptions::range_noise_m; 0 unknown), and whether it took
+  // over from the crease tests (it exceeded shift_rms_m / noise_sigmas).
+  double range_noise_m = 0;
+  bool noise_judged = false;
 };
+
+// The range noise of an organised cloud (1 sigma along the rays, m), from
+// the cloud itself: over some 1024 points sampled evenly, each one's plain
+// centred box (no refit, no shifted boxes) facing the sensor within 60 deg,
+// the median of lambda3 N / (N - 3) / (n . u)^2 (the variance across the
+// box's plane, unbiased for its three parameters, back along the ray), over
+// 0.97 (a chi-square's median against its mean at some 20 degrees of
+// freedom). The median leaves the boxes across creases and edges out. 0
+// where fewer than 100 boxes qualify or the cloud is not organised.
+double EstimateRangeNoise(const Cloud& cloud, const NormalOptions& options);
 
 Normals ComputeNormals(const Cloud& cloud, const NormalOptions& options, int threads = 1);
 

@@ -147,6 +147,35 @@ double PointCurvature(const Cloud& cloud, const std::vector<int32_t>& all_member
   }
   const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(scatter);
   const Eigen::Vector3d e1 = eig.eigenvectors().col(2), e2 = plane.normal.cross(e1).normalized();
+  // A few points far out in the plane (returns of another surface that
+  // joined it a metre or two off) weigh on the quadric like thousands and
+  // flatten it (a cylinder's facet of 8,000 returns, 1 / r = 5.4 /m, with
+  // 100 floor and wall returns 0.3-2.3 m off measured 0.17 /m): points
+  // beyond three robust deviations (1.4826 MAD) of either in-plane
+  // coordinate from its median are left out. On a plane's own points,
+  // spread evenly over it, the gate lies beyond its border.
+  {
+    std::vector<double> us, vs;
+    us.reserve(members.size()), vs.reserve(members.size());
+    for (int32_t i : members) {
+      const Eigen::Vector3d q = cloud.points[i] - plane.centroid;
+      us.push_back(q.dot(e1)), vs.push_back(q.dot(e2));
+    }
+    auto median_and_gate = [](std::vector<double> x) {
+      const auto mid = x.begin() + static_cast<ptrdiff_t>(x.size() / 2);
+      std::nth_element(x.begin(), mid, x.end());
+      const double med = *mid;
+      for (double& t : x) t = std::abs(t - med);
+      std::nth_element(x.begin(), mid, x.end());
+      return std::pair{med, 3.0 * 1.4826 * *mid};
+    };
+    const auto [mu, gu] = median_and_gate(us);
+    const auto [mv, gv] = median_and_gate(vs);
+    std::vector<int32_t> kept;
+    for (size_t k = 0; k < members.size(); ++k)
+      if (std::abs(us[k] - mu) <= gu && std::abs(vs[k] - mv) <= gv) kept.push_back(members[k]);
+    if (kept.size() >= 12) members.swap(kept);
+  }
   using Vector6d = Eigen::Matrix<double, 6, 1>;
   using Matrix6d = Eigen::Matrix<double, 6, 6>;
   Matrix6d xtx = Matrix6d::Zero();

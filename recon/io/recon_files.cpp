@@ -279,6 +279,8 @@ json StatsJson(const Reconstruction& r, double write_s) {
     stats["objects"]["skipped"] = skipped;  // objects with no mesh, and why
   }
   stats["input"] = {{"points", r.cloud.size()}, {"non_finite_skipped", r.cloud.non_finite_skipped}};
+  // The range noise the normals were judged by (NormalOptions::range_noise_m), and whether it took over from the crease tests.
+  stats["normals"] = {{"range_noise_m", r.normals.range_noise_m}, {"noise_judged", r.normals.noise_judged}};
   if (!r.partial_stations.empty()) {
     json partial = json::array();
     for (const auto& [name, lines] : r.partial_stations) partial.push_back({{"station", name}, {"lines", lines}});

@@ -6,11 +6,12 @@
 // corridor without them gives is still found, where the objects leave it
 // at least half its returns (a cylinder standing in front of a door jamb
 // hides all but a sliver of it). Found: a plane that overlaps it by half
-// both ways (Hoover et al.'s correct detection at tolerance 0.5). At their
-// usual 0.8, seeds 1-6 lose none either; seed 7 (docs/benchmarks.md) loses
-// a door jamb in each mode: 77-80% of the plane's points are the jamb's,
-// the rest the crease of a door panel the objects hide but for a strip
-// beside it. Seeds 1-4 here (5-8 pass as well), 1-8 there.
+// both ways (Hoover et al.'s correct detection at tolerance 0.5). Seeds 1-4
+// here; of seeds 5-8, run the same way, seed 7 loses a door jamb in cm mode
+// (docs/benchmarks.md, session 20): the objects hide the door panel beside
+// it but for a strip, whose crease normals the noise-judged boxes no longer
+// refit, and the jamb's plane is then dropped as curved (at Hoover's usual 0.8
+// it was lost in both modes before: 77-80% of its plane was the jamb).
 #include <gtest/gtest.h>
 
 #include <cstdio>
@@ -32,13 +33,13 @@ struct Scored {
   std::set<int> found;               // the true planes detected at tolerance 0.5
 };
 
-Scored ScanAndScore(const sim::Scene& scene, bool cm) {
+Scored ScanAndScore(const sim::Scene& scene, bool cm, uint64_t sim_seed = 5) {
   sim::SimOptions o;
   o.camera.enabled = false;
   if (cm) o.laser.units = RangeUnits::kCentimetre, o.laser.noise_sigma_m = 0.01;
-  Dataset ds = sim::Simulate(scene, o, 5).dataset;
+  Dataset ds = sim::Simulate(scene, o, sim_seed).dataset;
   // As `envrecon simulate` makes it: the scanner's range calibrated first (sim/calibration.h).
-  ds.rig.scanner.range_correction = sim::CalibrateAndScoreSimulatedRange(o.laser, 5).correction;
+  ds.rig.scanner.range_correction = sim::CalibrateAndScoreSimulatedRange(o.laser, sim_seed).correction;
   const Cloud cloud = AssembleCloud(ds);
   ReconOptions ro;
   ro.threads = 2;
@@ -79,6 +80,21 @@ TEST(RoundObjects, CylindersAndSpheresByTheWallsStayOffThePlanesAndTakeNoPlaneAw
       }
     }
   }
+}
+
+// Seed 8 in cm mode as `envrecon simulate` draws it (simulation seed 1): a
+// facet of a cylinder 0.19 m in radius, 8,000 returns, is found among the
+// discarded points with some 100 returns of the floor and a wall 0.3-2.3 m
+// off in its plane, whose weight flattened the points' quadric (0.17 /m
+// for 5.4 /m): 16.5% of the free-form returns were on planes until the
+// quadric left such points out.
+TEST(RoundObjects, ACylindersFacetWithFarReturnsInItsPlaneIsStillCurved) {
+  sim::CorridorSpec round;
+  round.round = 6;
+  const Scored a = ScanAndScore(sim::GenerateCorridor(round, 8), true, 1);
+  ASSERT_GT(a.h.free_form, 20000);
+  std::printf("%lld free-form returns, %lld on planes\n", a.h.free_form, a.h.free_form_on_planes);
+  EXPECT_LE(static_cast<double>(a.h.free_form_on_planes) / static_cast<double>(a.h.free_form), 0.05);
 }
 
 }  // namespace

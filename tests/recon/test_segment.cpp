@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <numbers>
 #include <random>
 
@@ -29,9 +30,11 @@ struct Scanned {
   std::vector<int32_t> truth;
 };
 
-Scanned Scan(const std::string& yaml, double noise_m, int steps = 400, uint64_t seed = 1) {
+Scanned Scan(const std::string& yaml, double noise_m, int steps = 400, uint64_t seed = 1,
+             RangeUnits units = RangeUnits::kMillimetre) {
   sim::SimOptions o;
   o.laser.noise_sigma_m = noise_m;
+  o.laser.units = units;
   o.laser.systematic_amplitude_m = 0;
   o.tilt.steps = steps;
   o.tilt.step_rad = 90.0 * kDeg / steps;
@@ -91,6 +94,77 @@ TEST(Normals, OnANoiseFreeRoomTheyAreTheWallNormalsFacingTheSensor) {
 // of the incidence, and the box that fits flattest is kept), and far above
 // a noise-free scan's (1 mm quantisation only). The normals themselves are
 // the same either way.
+// The range noise estimated from the cloud (EstimateRangeNoise) is the
+// simulated one: the noise and the range words' quantisation step q
+// together, sqrt(sigma^2 + q^2 / 12), within 5%. It judges the boxes
+// (Normals::noise_judged) only where it exceeds shift_rms_m (6 mm): not
+// under an LMS200's 5 mm, but in cm mode. A noise given is used as given.
+TEST(Normals, TheRangeNoiseIsEstimatedFromTheCloudAndJudgesTheBoxesWhereItExceedsTheCreaseTests) {
+  struct Case {
+    double sigma_m;
+    RangeUnits units;
+    bool judged;
+  };
+  for (const Case& c : {Case{0.005, RangeUnits::kMillimetre, false}, Case{0.01, RangeUnits::kCentimetre, true},
+                        Case{0.02, RangeUnits::kMillimetre, true}}) {
+    const Scanned s = Scan(kBoxRoom, c.sigma_m, 400, 3, c.units);
+    const double q = c.units == RangeUnits::kCentimetre ? 0.01 : 0.001;
+    const double expected = std::sqrt(c.sigma_m * c.sigma_m + q * q / 12.0);
+    const double estimate = EstimateRangeNoise(s.cloud, NormalOptions{});
+    std::printf("range noise %.2f mm (%s): estimated %.3f mm, expected %.3f mm\n", 1e3 * c.sigma_m,
+                ToString(c.units).c_str(), 1e3 * estimate, 1e3 * expected);
+    EXPECT_NEAR(estimate, expected, 0.05 * expected) << c.sigma_m;
+    const Normals n = ComputeNormals(s.cloud, NormalOptions{}, 2);
+    EXPECT_NEAR(n.range_noise_m, expected, 0.05 * expected);
+    EXPECT_EQ(n.noise_judged, c.judged) << c.sigma_m;
+  }
+  const Scanned s = Scan(kBoxRoom, 0.01, 100, 3, RangeUnits::kCentimetre);
+  NormalOptions given;
+  given.range_noise_m = 0.004;
+  const Normals n = ComputeNormals(s.cloud, given, 2);
+  EXPECT_EQ(n.range_noise_m, 0.004);
+  EXPECT_FALSE(n.noise_judged);
+  given.range_noise_m = 0;
+  EXPECT_FALSE(ComputeNormals(s.cloud, given, 2).noise_judged);
+  // No organised grid: nothing to estimate it from.
+  Cloud loose = s.cloud;
+  loose.grids.clear(), loose.grid_id.assign(loose.size(), -1), loose.row.clear(), loose.col.clear();
+  EXPECT_EQ(EstimateRangeNoise(loose, NormalOptions{}), 0.0);
+}
+
+// A sweep of the box room in cm mode (1 cm steps, 1 cm of noise) at the
+// reference rig's 0.09 deg tilt steps: the share of the walls' returns
+// whose normal lies more than 8 deg (the growth's angle) off their wall,
+// and the same near the tilt axis (beams within 10 deg of it, the side
+// walls at normal incidence), where the rows converge. There the boxes
+// reached past the sweep's first and last rows and were cut to a third,
+// and under noise the refits and the flattest shifted box fitted the
+// noise: with the boxes moved inside the grid and judged by the noise, at
+// most half as many normals are that far off as without.
+TEST(Normals, UnderCentimetreNoiseTheNormalsNearTheTiltAxisStayOnTheirWall) {
+  const Scanned s = Scan(kBoxRoom, 0.01, 1000, 5, RangeUnits::kCentimetre);
+  const std::vector<Eigen::Vector3d> truth_normal = {{0, 0, 1}, {0, 0, -1}, {0, -1, 0}, {0, 1, 0}, {-1, 0, 0}};
+  auto off = [&](const NormalOptions& o, bool near_axis) {
+    const Normals n = ComputeNormals(s.cloud, o, 2);
+    long all = 0, far = 0;
+    for (size_t i = 0; i < s.cloud.size(); ++i) {
+      if (s.truth[i] < 0) continue;
+      const Eigen::Vector3d ray = (s.cloud.points[i] - s.cloud.Viewpoint(i)).normalized();
+      if (near_axis && std::abs(ray.y()) < std::cos(10 * kDeg)) continue;
+      ++all;
+      far += !n.valid[i] || std::abs(n.normal[i].cast<double>().dot(truth_normal[s.truth[i]])) < std::cos(8 * kDeg);
+    }
+    return static_cast<double>(far) / static_cast<double>(std::max(1L, all));
+  };
+  NormalOptions before;
+  before.inside_boxes = false, before.range_noise_m = 0;
+  for (bool near_axis : {false, true}) {
+    const double now = off(NormalOptions{}, near_axis), then = off(before, near_axis);
+    std::printf("near the axis %d: %.4f of the normals 8 deg off (%.4f without)\n", near_axis, now, then);
+    EXPECT_LT(now, 0.5 * then) << near_axis;
+  }
+}
+
 // A cloud built by hand with its grid but without its viewpoints (or with
 // too few) is refused with the reason, not read past its end.
 TEST(Normals, AnOrganisedCloudWithoutItsViewpointsIsAnError) {
