@@ -151,9 +151,11 @@ double PointCurvature(const Cloud& cloud, const std::vector<int32_t>& all_member
   // joined it a metre or two off) weigh on the quadric like thousands and
   // flatten it (a cylinder's facet of 8,000 returns, 1 / r = 5.4 /m, with
   // 100 floor and wall returns 0.3-2.3 m off measured 0.17 /m): points
-  // beyond three robust deviations (1.4826 MAD) of either in-plane
+  // beyond five robust deviations (1.4826 MAD) of either in-plane
   // coordinate from its median are left out. On a plane's own points,
-  // spread evenly over it, the gate lies beyond its border.
+  // spread evenly over it, the gate lies far beyond its border; three
+  // deviations cut the tails of a curved patch's own points too, and the
+  // patch, narrower, then passed for flat more often.
   {
     std::vector<double> us, vs;
     us.reserve(members.size()), vs.reserve(members.size());
@@ -167,7 +169,7 @@ double PointCurvature(const Cloud& cloud, const std::vector<int32_t>& all_member
       const double med = *mid;
       for (double& t : x) t = std::abs(t - med);
       std::nth_element(x.begin(), mid, x.end());
-      return std::pair{med, 3.0 * 1.4826 * *mid};
+      return std::pair{med, 5.0 * 1.4826 * *mid};
     };
     const auto [mu, gu] = median_and_gate(us);
     const auto [mv, gv] = median_and_gate(vs);
