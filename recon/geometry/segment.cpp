@@ -938,12 +938,17 @@ void JoinResidualPlanes(const Cloud& cloud, const Neighbours& nb, const SegmentO
     const Eigen::Vector3d view = (planes[best].view_sum + planes[r].view_sum) / static_cast<double>(sums.n);
     const Plane fit = FitPlane(sums, view);
     if (fit.rms_m > o.merge_max_rms_m) continue;
+    const bool dominated = planes[r].sums.n > planes[best].sums.n;
     planes[best].sums = sums;
     planes[best].view_sum += planes[r].view_sum;
     planes[best].plane = fit;
-    // Its curvature is then measured on the points: the normals are
-    // what failed to grow all of it.
-    planes[best].from_points = true;
+    // Where the piece is larger than the plane it joins, the plane's
+    // curvature is then measured on the points: the normals are what
+    // failed to grow most of it. Where the plane grew the larger part, its
+    // normals still speak for it: a door jamb that grew to 7,000 returns
+    // and took in 2,400 more of its crease with the door panel measured
+    // 0.67 /m on the points (the crease), 0 on the normals.
+    if (dominated) planes[best].from_points = true;
     for (int32_t m : members[r]) members[best].push_back(m);
     box[best].extend(box[r]);
     members[r].clear();

@@ -6,12 +6,14 @@
 // corridor without them gives is still found, where the objects leave it
 // at least half its returns (a cylinder standing in front of a door jamb
 // hides all but a sliver of it). Found: a plane that overlaps it by half
-// both ways (Hoover et al.'s correct detection at tolerance 0.5). Seeds 1-4
-// here; of seeds 5-8, run the same way, seed 7 loses a door jamb in cm mode
-// (docs/benchmarks.md, session 20): the objects hide the door panel beside
-// it but for a strip, whose crease normals the noise-judged boxes no longer
-// refit, and the jamb's plane is then dropped as curved (at Hoover's usual 0.8
-// it was lost in both modes before: 77-80% of its plane was the jamb).
+// both ways (Hoover et al.'s correct detection at tolerance 0.5). At their
+// usual 0.8, seed 7 (docs/benchmarks.md) loses a door jamb in each mode:
+// 75-80% of the plane's points are the jamb's, the rest the crease of a
+// door panel the objects hide but for a strip beside it; at 0.5 it is
+// found (in cm mode it was lost while every plane that took in a piece
+// found among the discarded points, however small, had its curvature
+// measured on its points, which see the crease as a bend).
+// Seeds 1-4 and 7 here (5, 6 and 8 pass as well), 1-8 there.
 #include <gtest/gtest.h>
 
 #include <cstdio>
@@ -57,7 +59,7 @@ Scored ScanAndScore(const sim::Scene& scene, bool cm, uint64_t sim_seed = 5) {
 }
 
 TEST(RoundObjects, CylindersAndSpheresByTheWallsStayOffThePlanesAndTakeNoPlaneAway) {
-  for (uint64_t seed : {1u, 2u, 3u, 4u}) {
+  for (uint64_t seed : {1u, 2u, 3u, 4u, 7u}) {
     sim::CorridorSpec bare;
     sim::CorridorSpec round = bare;
     round.round = 6;
