@@ -23,6 +23,12 @@ if(CCACHE_PROGRAM)
   set(CMAKE_CXX_COMPILER_LAUNCHER "${CCACHE_PROGRAM}")
 endif()
 
+# Link only the libraries a binary uses: Debian's GCC does this by default,
+# its clang does not, and the sanitizer build's executables then loaded 295
+# shared libraries (OpenCV's videoio pulls in GStreamer, FFmpeg and GDAL) and
+# took 0.67 s to print their version, against 54 and 0.02 s in Release.
+add_link_options(LINKER:--as-needed)
+
 include(GNUInstallDirs)
 # Where the modules (recon/base/module.h) are installed, relative to the prefix.
 set(ENVRECON_MODULE_DIR ${CMAKE_INSTALL_LIBDIR}/envrecon)

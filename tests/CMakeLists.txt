@@ -14,8 +14,13 @@ function(envrecon_test name)
     ENVRECON_TEST_DATA="${ENVRECON_TEST_DATA}"
     ENVRECON_BINARY="$<TARGET_FILE:envrecon>")
   # Mesa's own allocations outlive its contexts: tests/lsan.supp says why.
+  # intercept_tls_get_addr=0: clang 14's LeakSanitizer crashes at exit
+  # ("Tracer caught signal 11") in a process whose libraries with dynamic
+  # thread-local storage came by dlopen (OpenImageIO's, with the image
+  # module, since the sanitizer build links --as-needed); scripts/test sets
+  # it for everything else the tests start.
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600
-                       ENVIRONMENT "LSAN_OPTIONS=suppressions=${PROJECT_SOURCE_DIR}/tests/lsan.supp" ${ARG_PROPERTIES})
+                       ENVIRONMENT "LSAN_OPTIONS=suppressions=${PROJECT_SOURCE_DIR}/tests/lsan.supp:intercept_tls_get_addr=0" ${ARG_PROPERTIES})
 endfunction()
 
 envrecon_test(test_recon
@@ -29,7 +34,12 @@ envrecon_test(test_sim
 envrecon_test(test_hw SOURCES hw/test_lms2xx_frame.cpp hw/test_lms2xx.cpp hw/test_cola.cpp hw/test_tmcl_ptu.cpp hw/test_drivers.cpp hw/test_rig_file.cpp
   DEPS envrecon_hw envrecon_emu envrecon_sim)
 envrecon_test(test_eval SOURCES eval/test_foreign_clouds.cpp eval/test_evaluate.cpp eval/test_sweep.cpp eval/test_figures.cpp eval/test_object_metrics.cpp eval/test_round_objects.cpp DEPS envrecon_eval envrecon_recon envrecon_sim)
-envrecon_test(test_app SOURCES app/test_cli.cpp app/test_acquire.cpp app/test_sweep_cli.cpp app/test_report_cli.cpp DEPS envrecon_app opencv_core)
+# COST: ctest -j starts the costliest tests first. A clean clone (CI) has
+# no timings of its own yet, and without these the end-to-end tests (the
+# report's, 290 s under the sanitizers; the emulated acquisition's, 110 s)
+# started last, on one core, while the other had nothing left to run.
+envrecon_test(test_app SOURCES app/test_cli.cpp app/test_acquire.cpp app/test_sweep_cli.cpp app/test_report_cli.cpp DEPS envrecon_app opencv_core
+  PROPERTIES COST 50)
 add_dependencies(test_app envrecon)
 
 # The SLURM backend against a real one-node cluster (Debian's slurm-wlm and
@@ -59,5 +69,5 @@ foreach(scale 1 4)
   add_test(NAME Soak.ThreeSweepsThroughTheEmulatorsAt${scale}xTheFaultRatesEqualSimulate
            COMMAND Python3::Interpreter ${PROJECT_SOURCE_DIR}/scripts/soak --lines 30 --runs 3 --scale ${scale}
                    --no-clean --replug-s 1 --envrecon $<TARGET_FILE:envrecon>)
-  set_tests_properties(Soak.ThreeSweepsThroughTheEmulatorsAt${scale}xTheFaultRatesEqualSimulate PROPERTIES TIMEOUT 600)
+  set_tests_properties(Soak.ThreeSweepsThroughTheEmulatorsAt${scale}xTheFaultRatesEqualSimulate PROPERTIES TIMEOUT 600 COST 40)
 endforeach()

@@ -13,7 +13,11 @@
 // found (in cm mode it was lost while every plane that took in a piece
 // found among the discarded points, however small, had its curvature
 // measured on its points, which see the crease as a bend).
-// Seeds 1-4 and 7 here (5, 6 and 8 pass as well), 1-8 there.
+// Seeds 1-4 and 7 here (5, 6 and 8 pass as well), 1-8 there. Under
+// AddressSanitizer (scripts/test's second build, 27x slower here: 160 s
+// for the five seeds) seed 7 alone, the one that found the join's bug: the
+// sanitizers look for memory and undefined-behaviour errors, the Release
+// run asserts every seed.
 #include <gtest/gtest.h>
 
 #include <cstdio>
@@ -26,8 +30,22 @@
 #include "sim/scene_generate.h"
 #include "sim/simulate.h"
 
+#if defined(__SANITIZE_ADDRESS__)
+#define ENVRECON_ASAN 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define ENVRECON_ASAN 1
+#endif
+#endif
+
 namespace envrecon {
 namespace {
+
+#if defined(ENVRECON_ASAN)
+constexpr uint64_t kSeeds[] = {7};
+#else
+constexpr uint64_t kSeeds[] = {1, 2, 3, 4, 7};
+#endif
 
 struct Scored {
   eval::HooverScore h;
@@ -59,7 +77,7 @@ Scored ScanAndScore(const sim::Scene& scene, bool cm, uint64_t sim_seed = 5) {
 }
 
 TEST(RoundObjects, CylindersAndSpheresByTheWallsStayOffThePlanesAndTakeNoPlaneAway) {
-  for (uint64_t seed : {1u, 2u, 3u, 4u, 7u}) {
+  for (uint64_t seed : kSeeds) {
     sim::CorridorSpec bare;
     sim::CorridorSpec round = bare;
     round.round = 6;
