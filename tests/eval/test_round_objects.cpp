@@ -29,14 +29,7 @@
 #include "sim/calibration.h"
 #include "sim/scene_generate.h"
 #include "sim/simulate.h"
-
-#if defined(__SANITIZE_ADDRESS__)
-#define ENVRECON_ASAN 1
-#elif defined(__has_feature)
-#if __has_feature(address_sanitizer)
-#define ENVRECON_ASAN 1
-#endif
-#endif
+#include "tests/support/sanitizer.h"
 
 namespace envrecon {
 namespace {

@@ -5,17 +5,10 @@
 #include <cstring>
 
 #include "recon/base/memory.h"
+#include "tests/support/sanitizer.h"
 
 #if defined(__GLIBC__)
 #include <malloc.h>
-#endif
-
-#if defined(__SANITIZE_ADDRESS__)
-#define ENVRECON_ASAN 1
-#elif defined(__has_feature)
-#if __has_feature(address_sanitizer)
-#define ENVRECON_ASAN 1
-#endif
 #endif
 
 namespace envrecon {
