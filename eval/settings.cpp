@@ -212,6 +212,7 @@ std::vector<ConfigKey> BuildKeys() {
   k.push_back(Scaled("segment.grow_angle_deg", "normal agreement to join a region, deg", M(segment.grow_angle_rad), kDeg));
   k.push_back(Scaled("segment.grow_distance_m", "distance to the region's plane to join it, m", M(segment.grow_distance_m), 1.0));
   k.push_back(Integer("segment.min_region_points", "smallest initial plane", M(segment.min_region_points)));
+  k.push_back(Boolean("segment.refit_within_grow_angle", "refit a growing region only where the fit stays within the growth angle of its plane: true or false", M(segment.refit_within_grow_angle)));
   k.push_back(Scaled("segment.max_region_curvature", "a region whose normals turn faster than this (1/m) is curved, not a plane", M(segment.max_region_curvature), 1.0));
   k.push_back(Scaled("segment.min_curved_turn_deg", "... along an axis across which the normals turn at least this much, deg (0: every axis; along the others the points' bow decides)", M(segment.min_curved_turn_rad), kDeg));
   k.push_back(Scaled("segment.max_plane_incidence_deg", "a plane whose points the rays met at a median incidence beyond this is dropped (a silhouette's returns spread along their rays), deg (90: off)", M(segment.max_plane_incidence_rad), kDeg));

@@ -351,6 +351,7 @@ std::vector<Region> GrowRegions(const Cloud& cloud, const Normals& nr, const Nei
           static_cast<int32_t>(i));
   const float cos_grow = static_cast<float>(std::cos(o.grow_angle_rad));
   const double max_normal_se = std::tan(o.grow_angle_rad / 4);
+  const double min_refit_cos = o.refit_within_grow_angle ? std::cos(o.grow_angle_rad) : -1.0;
   // Points that may join a region (a valid, flat enough normal), in one array.
   std::vector<uint8_t> eligible(n);
   for (size_t i = 0; i < n; ++i) eligible[i] = nr.valid[i] && nr.flatness[i] <= o.grow_max_flatness;
@@ -389,9 +390,22 @@ std::vector<Region> GrowRegions(const Cloud& cloud, const Normals& nr, const Nei
             // line turns freely about it (the growth would stall in a
             // wrong plane). The normal's standard error is about
             // sqrt(lambda3 / (lambda2 n)).
+            // Nor where the fit turns farther than the growth angle from
+            // the plane (SegmentOptions::refit_within_grow_angle): its
+            // points joined with normals within that angle of it, so such a
+            // fit describes their noise, not their surface. A range
+            // sensor's noise lies along its rays, and where the
+            // samples are spread less than that noise one way (a tilting
+            // SICK swept at 50,000 steps has rows 0.0018 deg apart: the
+            // first points are three columns of a few rows each), the
+            // noise alone makes the second spread, the smallest lies
+            // across both the columns and the ray, and the fit is a plane
+            // containing the ray, with a small standard error. Refitted to
+            // it, 1.75 M regions of that sweep stopped at their eighth
+            // point and 36% of its points were discarded after the growth.
             const Plane fit = FitPlane(r.sums, r.View());
             const double se = std::sqrt(fit.eigenvalues[0] / (fit.eigenvalues[1] * static_cast<double>(fit.count)));
-            if (se <= max_normal_se) {
+            if (se <= max_normal_se && std::abs(fit.normal.dot(r.plane.normal)) >= min_refit_cos) {
               r.plane = fit;
             } else {
               r.plane.centroid = fit.centroid;

@@ -23,6 +23,10 @@ struct SegmentOptions {
   double grow_angle_rad = 8.0 * std::numbers::pi / 180.0;
   double grow_distance_m = 0.025;
   int min_region_points = 30;          // smaller regions go back to the discarded
+  // A growing region is refitted to its points only where the fit stays
+  // within grow_angle_rad of its plane (its points joined with normals
+  // within that angle). false: wherever the fit's standard error allows.
+  bool refit_within_grow_angle = true;
   // A curved surface grows into facets that are flat locally, but their point
   // normals turn steadily across them (by 1 / radius per metre). A region
   // whose normals turn faster than this (1/m) is not a plane: a radius below

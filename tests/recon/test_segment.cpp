@@ -249,6 +249,45 @@ TEST(Segment, ABoxRoomBecomesItsFivePlanesWithTheRightParameters) {
   EXPECT_LE(st.final_discarded, st.initial_discarded);
 }
 
+// Rows far denser than the range noise (issue 20, deliverable 5): the box
+// room swept at 0.0018 deg tilt steps (the 50,000-step sweep's), 3000 of
+// them, 1 deg beams over 100 deg. A region's first points are then a few
+// rows of three columns, 0.1 mm apart one way and spread 5 mm along the
+// rays by the noise: their least-squares plane contains the ray, with a
+// small standard error. Refitted to it, the regions stopped at their eighth
+// point: 99.97% of this sweep was discarded after the growth (the search
+// among the discarded points then found the walls from their points), 36%
+// of the corridor's at 50,000 steps. Refitted only within the growth
+// angle, the walls grow whole: 0.14% discarded.
+TEST(Segment, RowsDenserThanTheRangeNoiseStillGrowWholeWalls) {
+  sim::SimOptions so;
+  so.laser.noise_sigma_m = 0.005, so.laser.systematic_amplitude_m = 0;
+  so.laser.fov_rad = 100 * kDeg, so.laser.resolution_rad = 1.0 * kDeg;
+  so.tilt.steps = 3000, so.tilt.step_rad = 0.0018 * kDeg, so.tilt.start_rad = -4 * kDeg;
+  so.camera.enabled = false;
+  const Dataset ds = sim::Simulate(test::SceneFromYaml(kBoxRoom), so, 2).dataset;
+  const Cloud cloud = AssembleCloud(ds);
+  const std::vector<int32_t> truth = TruthSurfaces(ds);
+  auto run = [&](bool within) {
+    ReconOptions o;
+    o.segment.refit_within_grow_angle = within;
+    const Reconstruction r = ReconstructCloud(cloud, o);
+    EXPECT_TRUE(r.segmentation.success);
+    const double initial = static_cast<double>(r.segmentation.stats.initial_discarded) / static_cast<double>(cloud.size());
+    const eval::HooverScore h = eval::ScoreSegmentation(*ds.truth, truth, cloud.points, r.segmentation.label, r.segmentation.planes);
+    std::printf("refit within the growth angle %d: %zu points, %.2f%% discarded after the growth, %lld initial planes, "
+                "%d of %d planes correct, %d noise\n", within, cloud.size(), 100 * initial, r.segmentation.stats.initial_planes,
+                h.correct, h.true_regions, h.noise);
+    return std::make_pair(initial, h);
+  };
+  const auto [now, h] = run(true);
+  const auto [then, h_then] = run(false);
+  EXPECT_LT(now, 0.03);
+  EXPECT_GT(then, 0.2);
+  EXPECT_EQ(h.correct, h.true_regions);
+  EXPECT_EQ(h.noise, 0);
+}
+
 // The planes' regions are shared among the workers: the same regions, ring
 // for ring, on 1, 2 and 3 threads. Each of the five is a part of its wall
 // (the floor and ceiling 6 x 4 m, the side walls 6 x 2.5 m, the front 4 x
@@ -340,7 +379,8 @@ OfficeView ViewOfTheOffice(const Eigen::Vector3d& eye, const Eigen::Vector3d& ta
 // centred boxes reach onto the north wall and the glass; boxes at half the
 // strides find the sliver's own plane, and across its few centimetres the
 // crease-tilted normals turn by less than a curved surface's would. Without
-// the half boxes it is lost. Where every turn counts as curvature, the
+// the half boxes (and the growth's refits allowed to turn beyond its angle)
+// it is lost. Where every turn counts as curvature, the
 // plane grown on it is dropped, and the search among the discarded points
 // finds it again from its points alone; without that search it is lost.
 TEST(Segment, ASliverCutByTheImageBorderIsStillAPlane) {
@@ -362,6 +402,11 @@ TEST(Segment, ASliverCutByTheImageBorderIsStillAPlane) {
   ReconOptions full_boxes_only, any_turn_curved;
   full_boxes_only.normals.half_boxes = false;
   any_turn_curved.segment.min_curved_turn_rad = 0;
+  // Since the growth refits a region only within its growth angle
+  // (SegmentOptions::refit_within_grow_angle), the full boxes alone find it
+  // too; with the refits allowed to turn farther, they do not.
+  EXPECT_TRUE(found(full_boxes_only));
+  full_boxes_only.segment.refit_within_grow_angle = false;
   EXPECT_FALSE(found(full_boxes_only));
   EXPECT_TRUE(found(any_turn_curved));
   any_turn_curved.segment.residual_iterations = 0;
