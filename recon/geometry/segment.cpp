@@ -401,8 +401,9 @@ std::vector<Region> GrowRegions(const Cloud& cloud, const Normals& nr, const Nei
             // noise alone makes the second spread, the smallest lies
             // across both the columns and the ray, and the fit is a plane
             // containing the ray, with a small standard error. Refitted to
-            // it, 1.75 M regions of that sweep stopped at their eighth
-            // point and 36% of its points were discarded after the growth.
+            // it, the regions of that sweep stopped at their eighth point
+            // (1.75 M initial planes where 3 points make one) and 36% of
+            // its points were discarded after the growth.
             const Plane fit = FitPlane(r.sums, r.View());
             const double se = std::sqrt(fit.eigenvalues[0] / (fit.eigenvalues[1] * static_cast<double>(fit.count)));
             if (se <= max_normal_se && std::abs(fit.normal.dot(r.plane.normal)) >= min_refit_cos) {
