@@ -281,7 +281,7 @@ TEST(Segment, RowsDenserThanTheRangeNoiseStillGrowWholeWalls) {
     return std::make_pair(initial, h);
   };
   const auto [now, h] = run(true);
-  const auto [then, h_then] = run(false);
+  const double then = run(false).first;
   EXPECT_LT(now, 0.03);
   EXPECT_GT(then, 0.2);
   EXPECT_EQ(h.correct, h.true_regions);
