@@ -6,6 +6,7 @@
 #include <CGAL/Projection_on_sphere_traits_3.h>
 #include <CGAL/Triangulation_vertex_base_with_info_2.h>
 
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <map>
@@ -24,10 +25,100 @@ using Fb = CGAL::Triangulation_on_sphere_face_base_2<Traits>;
 using Tds = CGAL::Triangulation_data_structure_2<Vb, Fb>;
 using Dtos = CGAL::Delaunay_triangulation_on_sphere_2<Traits, Tds>;
 
-int64_t CellKey(const Eigen::Vector3d& p, double size) {
-  const auto c = [&](double v) { return static_cast<int64_t>(std::floor(v / size)) & 0x1FFFFF; };
-  return (c(p.x()) << 42) | (c(p.y()) << 21) | c(p.z());
-}
+// One station's kept triangles seen from its sphere's centre, for asking
+// whether they cover a point: each triangle in the gnomonic projection
+// (the paper's eq. 15-16: central projection onto the tangent plane at the
+// object's mean direction maps a planar triangle to a triangle), binned on
+// a grid of that plane.
+class CoverIndex {
+ public:
+  CoverIndex(const Cloud& cloud, const std::vector<Eigen::Vector3i>& triangles, const Eigen::Vector3d& centre) : c_(centre) {
+    Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+    for (const Eigen::Vector3i& t : triangles)
+      for (int k = 0; k < 3; ++k) mean += (cloud.points[t[k]] - c_).normalized();
+    if (!(mean.norm() > 1e-9)) return;
+    w_ = mean.normalized();
+    u_ = w_.unitOrthogonal(), v_ = w_.cross(u_);
+    Eigen::AlignedBox2d box;
+    for (const Eigen::Vector3i& t : triangles) {
+      Tri tri;
+      bool front = true;
+      for (int k = 0; k < 3; ++k) {
+        const Eigen::Vector3d d = cloud.points[t[k]] - c_;
+        // A triangle reaching 60 deg or more off the mean direction is not
+        // indexed (the projection stretches without bound): it covers nothing.
+        if (!(w_.dot(d) > 0.5 * d.norm())) front = false;
+        else tri.g[k] = Project(d);
+      }
+      if (!front) continue;
+      const Eigen::Vector3d& a = cloud.points[t[0]];
+      tri.n = (cloud.points[t[1]] - a).cross(cloud.points[t[2]] - a);
+      if (!(tri.n.norm() > 0)) continue;
+      tri.n.normalize();
+      tri.nd = tri.n.dot(a - c_);
+      for (int k = 0; k < 3; ++k) box.extend(tri.g[k]);
+      tris_.push_back(tri);
+    }
+    if (tris_.empty()) return;
+    lo_ = box.min();
+    const Eigen::Vector2d size = box.sizes().cwiseMax(1e-9);
+    n_ = std::clamp(static_cast<int>(std::sqrt(static_cast<double>(tris_.size()) / 2.0)), 1, 256);
+    cell_ = size / n_;
+    cells_.assign(static_cast<size_t>(n_) * n_, {});
+    for (int32_t i = 0; i < static_cast<int32_t>(tris_.size()); ++i) {
+      Eigen::AlignedBox2d b;
+      for (int k = 0; k < 3; ++k) b.extend(tris_[i].g[k]);
+      const Eigen::Vector2i c0 = Cell(b.min()), c1 = Cell(b.max());
+      for (int y = c0.y(); y <= c1.y(); ++y)
+        for (int x = c0.x(); x <= c1.x(); ++x) cells_[static_cast<size_t>(y) * n_ + x].push_back(i);
+    }
+  }
+
+  // Whether a triangle of this mesh lies on the ray from the centre through
+  // `x` within `depth` of it.
+  bool Covers(const Eigen::Vector3d& x, double depth) const {
+    if (tris_.empty()) return false;
+    const Eigen::Vector3d d = x - c_;
+    const double r = d.norm();
+    if (!(w_.dot(d) > 0.5 * r)) return false;
+    const Eigen::Vector2d g = Project(d);
+    if ((g - lo_).minCoeff() < 0 || (g - lo_ - cell_ * n_).maxCoeff() > 0) return false;
+    const Eigen::Vector2i c = Cell(g);
+    for (int32_t i : cells_[static_cast<size_t>(c.y()) * n_ + c.x()]) {
+      const Tri& t = tris_[i];
+      if (!Inside(t, g)) continue;
+      const double nr = t.n.dot(d) / r;  // the ray's cosine to the triangle's normal
+      if (std::abs(nr) < 1e-9) continue;
+      if (std::abs(t.nd / nr - r) <= depth) return true;
+    }
+    return false;
+  }
+
+ private:
+  struct Tri {
+    Eigen::Vector2d g[3];
+    Eigen::Vector3d n;
+    double nd = 0;  // n . (a - centre)
+  };
+  Eigen::Vector2d Project(const Eigen::Vector3d& d) const { return Eigen::Vector2d(u_.dot(d), v_.dot(d)) / w_.dot(d); }
+  Eigen::Vector2i Cell(const Eigen::Vector2d& g) const {
+    const Eigen::Vector2d f = (g - lo_).cwiseQuotient(cell_);
+    return Eigen::Vector2i(std::clamp(static_cast<int>(f.x()), 0, n_ - 1), std::clamp(static_cast<int>(f.y()), 0, n_ - 1));
+  }
+  static bool Inside(const Tri& t, const Eigen::Vector2d& p) {
+    auto side = [&](int a, int b) {
+      const Eigen::Vector2d e = t.g[b] - t.g[a], q = p - t.g[a];
+      return e.x() * q.y() - e.y() * q.x();
+    };
+    const double s0 = side(0, 1), s1 = side(1, 2), s2 = side(2, 0);
+    return (s0 >= 0 && s1 >= 0 && s2 >= 0) || (s0 <= 0 && s1 <= 0 && s2 <= 0);
+  }
+  Eigen::Vector3d c_, w_ = Eigen::Vector3d::UnitX(), u_, v_;
+  std::vector<Tri> tris_;
+  Eigen::Vector2d lo_ = Eigen::Vector2d::Zero(), cell_ = Eigen::Vector2d::Ones();
+  int n_ = 1;
+  std::vector<std::vector<int32_t>> cells_;
+};
 
 // The triangles of one station's points (cloud indices), on the sphere about `centre`.
 struct StationMesh {
@@ -94,6 +185,7 @@ void ObjectMeshOptions::Check() const {
   if (!(max_depth_step > 0 && max_depth_step <= 10)) throw OptionError("object_mesh.max_depth_step must be in (0, 10]");
   if (!(max_incidence_rad > 0 && max_incidence_rad <= 1.5707963267948966))
     throw OptionError("object_mesh.max_incidence_deg must be in (0, 90]");
+  if (!(cover_depth_m >= 0 && cover_depth_m <= 10)) throw OptionError("object_mesh.cover_depth_m must be in [0, 10]");
 }
 
 std::vector<ObjectMesh> MeshObjects(const Cloud& cloud, const ObjectClusters& objects, const ObjectMeshOptions& o) {
@@ -115,7 +207,7 @@ std::vector<ObjectMesh> MeshObjects(const Cloud& cloud, const ObjectClusters& ob
     for (int32_t i : obj.points) by_grid[cloud.grid_id.empty() ? -1 : cloud.grid_id[i]].push_back(i);
     std::vector<std::pair<int, std::vector<int32_t>>> order(by_grid.begin(), by_grid.end());
     std::stable_sort(order.begin(), order.end(), [](const auto& a, const auto& b) { return a.second.size() > b.second.size(); });
-    std::unordered_map<int64_t, std::vector<int32_t>> taken;  // vertices of the meshes kept so far, by cell
+    std::vector<CoverIndex> earlier;  // the meshes kept so far, one per station
     std::unordered_map<int32_t, int32_t> vertex_of;
     bool any_collinear = false;
     for (const auto& [grid, pts] : order) {
@@ -125,21 +217,14 @@ std::vector<ObjectMesh> MeshObjects(const Cloud& cloud, const ObjectClusters& ob
       centre /= static_cast<double>(pts.size());
       const StationMesh sm = Triangulate(cloud, pts, centre, o, mesh);
       any_collinear = any_collinear || sm.collinear;
-      // Covered: a vertex of an earlier station's mesh within the gap of the triangle's centroid.
-      const double cell = o.max_edge_m;
+      // Covered: an earlier station's mesh lies along that station's ray
+      // through the triangle's centroid, at about its depth.
       auto covered = [&](const Eigen::Vector3d& x) {
-        for (int dx = -1; dx <= 1; ++dx)
-          for (int dy = -1; dy <= 1; ++dy)
-            for (int dz = -1; dz <= 1; ++dz) {
-              const auto it = taken.find(CellKey(x + cell * Eigen::Vector3d(dx, dy, dz), cell));
-              if (it == taken.end()) continue;
-              for (int32_t j : it->second)
-                if ((cloud.points[j] - x).squaredNorm() < cell * cell) return true;
-            }
+        for (const CoverIndex& c : earlier)
+          if (c.Covers(x, o.cover_depth_m)) return true;
         return false;
       };
-      std::vector<int32_t> added;
-      size_t kept = 0;
+      std::vector<Eigen::Vector3i> kept_triangles;
       for (const Eigen::Vector3i& t : sm.triangles) {
         if (!mesh.stations.empty() && covered((cloud.points[t[0]] + cloud.points[t[1]] + cloud.points[t[2]]) / 3.0)) {
           ++mesh.dropped_covered;
@@ -148,15 +233,17 @@ std::vector<ObjectMesh> MeshObjects(const Cloud& cloud, const ObjectClusters& ob
         Eigen::Vector3i local;
         for (int c = 0; c < 3; ++c) {
           auto [it, fresh] = vertex_of.try_emplace(t[c], static_cast<int32_t>(mesh.vertices.size()));
-          if (fresh) mesh.vertices.push_back(t[c]), added.push_back(t[c]);
+          if (fresh) mesh.vertices.push_back(t[c]);
           local[c] = it->second;
         }
         mesh.triangles.push_back(local);
         mesh.triangle_station.push_back(grid);
-        ++kept;
+        kept_triangles.push_back(t);
       }
-      if (kept) mesh.stations.push_back(grid);
-      for (int32_t i : added) taken[CellKey(cloud.points[i], cell)].push_back(i);
+      if (!kept_triangles.empty()) {
+        mesh.stations.push_back(grid);
+        earlier.emplace_back(cloud, kept_triangles, centre);
+      }
     }
     if (mesh.triangles.empty()) {
       mesh.vertices.clear();

@@ -15,8 +15,11 @@
 // made from its own points; the station with the most returns on the
 // object (the finest sampling, so usually the nearest and most frontal)
 // gives its whole mesh, and each other station adds its triangles only
-// where no earlier mesh has a vertex within the gap (the parts the first
-// did not see), so no surface is covered twice.
+// where no earlier mesh covers them: along the earlier station's ray
+// through the triangle's centroid no earlier triangle lies within
+// `cover_depth_m` of the centroid. So the parts the first station did not
+// see (beyond its silhouette, in its holes, behind its surface) come from
+// the others, and no surface is covered twice.
 #pragma once
 
 #include <Eigen/Core>
@@ -38,6 +41,10 @@ struct ObjectMeshOptions {
   // degenerate ones; range noise tilts the small triangles between
   // neighbouring scan lines at random, so a tighter cut makes holes).
   double max_incidence_rad = 1.5707963267948966;
+  // A later station's triangle is covered by an earlier mesh that lies on
+  // the earlier station's ray through its centroid within this depth (the
+  // two stations' range noise apart: 5 mm a side in mm mode, 1 cm in cm mode).
+  double cover_depth_m = 0.03;
   void Check() const;                // throws OptionError
 };
 

@@ -84,6 +84,78 @@ TEST(ObjectMesh, TwoSurfacesOneBehindTheOtherAreNotJoined) {
   }
 }
 
+// A standing cylinder (radius 0.1 m, axis at (2, 0), z in [-0.3, 0.3])
+// swept from `origin` on a grid of directions about the one to its axis,
+// `step` rad apart; the points appended to `c` as grid `grid`.
+void SweepCylinder(Cloud& c, int grid, const Eigen::Vector3d& origin, double step) {
+  const Eigen::Vector2d axis(2, 0);
+  const double radius = 0.1;
+  const Eigen::Vector2d to = axis - origin.head<2>();
+  const double az0 = std::atan2(to.y(), to.x()), dist = to.norm();
+  const int n = static_cast<int>(0.4 / dist / step);
+  envrecon::Grid g;
+  g.rows = g.cols = 2 * n + 1, g.row_step_rad = g.col_step_rad = step;
+  g.cell.assign(static_cast<size_t>(g.rows) * g.cols, -1);
+  c.viewpoints.push_back(origin);
+  for (int r = -n; r <= n; ++r)
+    for (int k = -n; k <= n; ++k) {
+      const double el = r * step, az = az0 + k * step;
+      const Eigen::Vector3d d(std::cos(el) * std::cos(az), std::cos(el) * std::sin(az), std::sin(el));
+      // |o + t d - axis|^2 = radius^2 in the horizontal plane: the nearer root.
+      const Eigen::Vector2d o = origin.head<2>() - axis, dh = d.head<2>();
+      const double a = dh.squaredNorm(), b = o.dot(dh), disc = b * b - a * (o.squaredNorm() - radius * radius);
+      if (disc <= 0) continue;
+      const double t = (-b - std::sqrt(disc)) / a;
+      const Eigen::Vector3d p = origin + t * d;
+      if (std::abs(p.z()) > 0.3) continue;
+      g.cell[static_cast<size_t>(r + n) * g.cols + (k + n)] = static_cast<int32_t>(c.points.size());
+      c.points.push_back(p);
+      c.grid_id.push_back(grid), c.row.push_back(r + n), c.col.push_back(k + n);
+      c.viewpoint_of.push_back(static_cast<int32_t>(c.viewpoints.size() - 1));
+    }
+  c.grids.push_back(std::move(g));
+}
+
+// Two stations see a cylinder from 60 deg apart: the denser one gives its
+// whole mesh; the other adds its triangles only beyond the first one's
+// silhouette (the side the first did not see), not over the shared side.
+TEST(ObjectMesh, ASecondStationAddsOnlyWhatTheFirstDidNotSee) {
+  Cloud c;
+  c.viewpoint_measured = true;
+  SweepCylinder(c, 0, Eigen::Vector3d(0, 0, 0), 0.002);                                        // sees angles 90-270 deg about the axis
+  const double a1 = 240 * 3.14159265358979 / 180;
+  SweepCylinder(c, 1, Eigen::Vector3d(2 + 2 * std::cos(a1), 2 * std::sin(a1), 0), 0.003);  // sees 150-330 deg
+  ASSERT_TRUE(c.HasViewpoints());
+  const ObjectMesh m = MeshObjects(c, AllOneObject(c), ObjectMeshOptions{})[0];
+  ASSERT_TRUE(m.skipped.empty()) << m.skipped;
+  EXPECT_EQ(m.stations, (std::vector<int>{0, 1}));
+  EXPECT_GT(m.dropped_covered, 0);
+  // Each triangle's angle about the axis, by station.
+  int second = 0, second_beyond = 0;
+  double first_max = 0, second_min = 360;
+  for (size_t t = 0; t < m.triangles.size(); ++t) {
+    Eigen::Vector3d x = Eigen::Vector3d::Zero();
+    for (int k = 0; k < 3; ++k) x += c.points[m.vertices[m.triangles[t][k]]] / 3.0;
+    const double deg = std::fmod(std::atan2(x.y(), x.x() - 2) * 180 / 3.14159265358979 + 360, 360);
+    if (m.triangle_station[t] == 0) {
+      first_max = std::max(first_max, deg);
+      continue;
+    }
+    ++second;
+    second_beyond += deg > 262;
+    second_min = std::min(second_min, deg);
+    // (Along the rims the second adds the strip beyond the first one's last row.)
+    if (std::abs(x.z()) < 0.29) {
+      EXPECT_GT(deg, 255) << "a second station's triangle over the first one's side at z " << x.z();
+    }
+  }
+  EXPECT_GT(first_max, 262);  // the first reaches nearly to its silhouette at 270 deg
+  EXPECT_LT(second_min, 272);  // the second begins there: no gap between them
+  // The second fills 270-330 deg: most of its triangles there.
+  EXPECT_GT(second, 200);
+  EXPECT_GT(second_beyond, second * 9 / 10);
+}
+
 TEST(ObjectMesh, PointsAroundTheSpheresPoleAreMeshed) {
   // A ceiling patch straight above the station: directions all round the zenith.
   Cloud c;
