@@ -34,6 +34,10 @@ struct Material {
   double reflectivity = 0.5;               // diffuse remission at the laser wavelength, (0, 1]
   Eigen::Vector3d color{0.8, 0.8, 0.8};    // linear RGB in [0, 1]
   std::optional<TextureMap> texture;
+  // Drawn by the webcam from the front only (triangles counter-clockwise
+  // seen from their outside): an open shell, such as a reconstructed
+  // object's mesh of the side a station saw, is not seen from behind.
+  bool front_only = false;
 };
 
 struct PolygonShape { std::vector<Eigen::Vector3d> vertices; };   // planar, simple, in order

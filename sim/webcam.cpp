@@ -19,7 +19,7 @@
   X(OSMesaCreateContextAttribs) X(OSMesaMakeCurrent) X(OSMesaDestroyContext) \
   X(OSMesaGetProcAddress) X(glGenTextures) X(glBindTexture) X(glTexParameteri) \
   X(glTexImage2D) X(glViewport) X(glClearColor) X(glClear) X(glEnable) \
-  X(glDisable) X(glTexEnvi) X(glMatrixMode) X(glLoadIdentity) X(glFrustum) \
+  X(glDisable) X(glCullFace) X(glFrontFace) X(glTexEnvi) X(glMatrixMode) X(glLoadIdentity) X(glFrustum) \
   X(glLoadMatrixd) X(glColor3d) X(glBegin) X(glTexCoord2f) X(glVertex3f) X(glEnd) \
   X(glFinish)
 
@@ -140,6 +140,7 @@ struct Webcam::Impl {
   std::vector<Batch> batches;
   std::vector<GLuint> textures;               // per material, 0 if none
   std::vector<Eigen::Vector3d> colours;
+  std::vector<bool> front_only;               // per material
   std::vector<Eigen::Vector2f> map;           // per image pixel: its canvas position (pixels, 1x)
   ~Impl() {
     if (ctx) Mesa().OSMesaDestroyContext(ctx);
@@ -185,8 +186,10 @@ Webcam::Webcam(const Scene& scene, const PinholeCamera& camera, int supersample)
   const SceneTextures textures(scene);
   m.textures.assign(scene.materials.size(), 0);
   m.colours.resize(scene.materials.size());
+  m.front_only.resize(scene.materials.size());
   for (size_t k = 0; k < scene.materials.size(); ++k) {
     m.colours[k] = scene.materials[k].color;
+    m.front_only[k] = scene.materials[k].front_only;
     const ImageF& img = textures.Image(static_cast<int>(k));
     if (img.empty()) continue;
     std::vector<float> rgb(static_cast<size_t>(img.width) * img.height * 3);
@@ -252,7 +255,11 @@ ImageF Webcam::Render(const Eigen::Isometry3d& world_from_camera, double gain) c
   gl.glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
   gl.glEnable(GL_DEPTH_TEST);
   gl.glDisable(GL_LIGHTING);
-  gl.glDisable(GL_CULL_FACE);
+  // The view below is a rotation of the optical frame (y and z both
+  // flipped), so counter-clockwise seen from the camera stays
+  // counter-clockwise in the window: OpenGL's front faces.
+  gl.glFrontFace(GL_CCW);
+  gl.glCullFace(GL_BACK);
   gl.glTexEnvi(GL_TEXTURE_ENV, GL_TEXTURE_ENV_MODE, GL_MODULATE);
   // OpenGL's eye looks down -z with y up: x_gl = x, y_gl = -y, z_gl = -z of
   // the optical frame. The frustum spans the canvas; its bottom row is y_cv max.
@@ -270,6 +277,8 @@ ImageF Webcam::Render(const Eigen::Isometry3d& world_from_camera, double gain) c
     const GLuint tex = m.textures[b.material];
     if (tex) gl.glEnable(GL_TEXTURE_2D), gl.glBindTexture(GL_TEXTURE_2D, tex);
     else gl.glDisable(GL_TEXTURE_2D);
+    if (m.front_only[b.material]) gl.glEnable(GL_CULL_FACE);
+    else gl.glDisable(GL_CULL_FACE);
     const Eigen::Vector3d& c = m.colours[b.material];
     gl.glColor3d(c.x(), c.y(), c.z());
     gl.glBegin(GL_TRIANGLES);

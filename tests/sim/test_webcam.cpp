@@ -164,6 +164,46 @@ TEST(Webcam, AMeshIsTexturedByItsCornersTextureCoordinates) {
   EXPECT_NEAR(out.at(40, 32, 2), 20 / 255.0, 2 / 255.0);
 }
 
+// A front-only material's triangles are drawn where they are
+// counter-clockwise seen from the camera and not from behind; a two-sided
+// one from both sides.
+TEST(Webcam, FrontOnlyTrianglesAreNotSeenFromBehind) {
+  sim::Scene scene;
+  sim::Material m;
+  m.name = "white", m.color = Eigen::Vector3d::Ones();
+  scene.materials.push_back(m);
+  m.name = "white_front", m.front_only = true;
+  scene.materials.push_back(m);
+  // The wall x = 2 seen from the origin (+y is image left, +z up): the
+  // corners top left, bottom left, bottom right are counter-clockwise.
+  sim::MeshShape ccw;
+  ccw.vertices = {{2, 1, 1}, {2, 1, -1}, {2, -1, -1}, {2, -1, 1}};
+  ccw.triangles = {{0, 1, 2}, {0, 2, 3}};
+  sim::MeshShape cw = ccw;
+  for (Eigen::Vector3i& t : cw.triangles) std::swap(t[1], t[2]);
+  PinholeCamera cam;
+  cam.width = 64, cam.height = 64, cam.fx = cam.fy = 32, cam.cx = cam.cy = 31.5;
+  Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
+  pose.linear() << 0, 0, 1, -1, 0, 0, 0, -1, 0;  // optical z along +x, image x along -y, image y along -z
+  auto centre = [&](const sim::MeshShape& q, int material) {
+    sim::Scene s = scene;
+    s.objects.push_back({"quad", material, q, 0});
+    return sim::Webcam(s, cam, 1).Render(pose).at(32, 32, 0);
+  };
+  EXPECT_NEAR(centre(ccw, 1), 1.0, 1e-3);  // its front
+  EXPECT_NEAR(centre(cw, 1), 0.0, 1e-3);   // its back: not drawn
+  EXPECT_NEAR(centre(ccw, 0), 1.0, 1e-3);  // two-sided: both
+  EXPECT_NEAR(centre(cw, 0), 1.0, 1e-3);
+  // Behind the camera's back of a front-only quad, what it hides shows.
+  sim::Scene s = scene;
+  sim::MeshShape far = ccw;
+  for (Eigen::Vector3d& v : far.vertices) v.x() = 3;
+  s.materials.push_back({"grey", 0.5, {0.5, 0.5, 0.5}, std::nullopt, false});
+  s.objects.push_back({"far", 2, far, 0});
+  s.objects.push_back({"quad", 1, cw, 0});
+  EXPECT_NEAR(sim::Webcam(s, cam, 1).Render(pose).at(32, 32, 0), 0.5, 1e-3);
+}
+
 TEST(Webcam, ExposeAddsSeededNoiseOfTheGivenSigmaAndQuantises) {
   ImageF flat(200, 100, 3, 0.5f);
   const Image8 a = sim::Expose(flat, {3.0 / 255}, 7), b = sim::Expose(flat, {3.0 / 255}, 7), c = sim::Expose(flat, {3.0 / 255}, 8);
