@@ -247,8 +247,9 @@ int RunEvaluate(const std::string& dataset, const std::string& recon_dir, const 
                 e.texture->ssim, e.texture->texels);
   if (!e.object_textures.empty()) {
     const eval::ObjectTextureMeans m = eval::MeanOfObjectViews(e.object_textures);
-    std::printf("free-form objects' textures: PSNR %.2f dB, SSIM %.3f, the mean over %zu views from the stations' photographs\n",
-                m.psnr_db, m.ssim, e.object_textures.size());
+    std::printf("free-form objects' textures: PSNR %.2f dB, SSIM %.3f, the mean over the %d of %zu views from the stations' photographs "
+                "that show the model's objects\n",
+                m.psnr_db, m.ssim, m.views, e.object_textures.size());
   }
   const eval::HooverScore& h = e.planes;
   std::printf("wrote %s: %d of %d true planes correct (T = %.1f), %d over, %d under, %d missed, %d noise\n",

@@ -305,8 +305,10 @@ json ToJson(const std::vector<ObjectView>& views) {
 ObjectTextureMeans MeanOfObjectViews(const std::vector<ObjectView>& views) {
   ObjectTextureMeans m;
   if (views.empty()) return m;
-  for (const ObjectView& v : views) m.psnr_db += v.psnr_db, m.ssim += v.ssim;
-  m.psnr_db /= static_cast<double>(views.size()), m.ssim /= static_cast<double>(views.size());
+  // Over the views the model's objects cover: elsewhere there is no texture to score.
+  for (const ObjectView& v : views)
+    if (v.coverage > 0) m.psnr_db += v.psnr_db, m.ssim += v.ssim, ++m.views;
+  if (m.views) m.psnr_db /= static_cast<double>(m.views), m.ssim /= static_cast<double>(m.views);
   return m;
 }
 
@@ -315,6 +317,7 @@ void AddObjectTextureMeans(const std::vector<ObjectView>& views, json& sphere) {
   const ObjectTextureMeans m = MeanOfObjectViews(views);
   sphere["objects_texture_psnr_db"] = m.psnr_db;
   sphere["objects_texture_ssim"] = m.ssim;
+  sphere["objects_texture_views"] = m.views;
 }
 
 Evaluation EvaluateFolders(const std::filesystem::path& dataset, const std::filesystem::path& recon_dir, bool allow_partial) {

@@ -149,9 +149,10 @@ nlohmann::json ToJson(const MosaicScore& score, bool rotation_model);
 nlohmann::json ToJson(const TextureScore& score);
 nlohmann::json ToJson(const Evaluation& evaluation);  // {"planes", "poses", ...}: the parts present
 nlohmann::json ToJson(const std::vector<ObjectView>& views);  // one object per view, every figure
-// The views' mean PSNR and SSIM (zeros without views) ...
+// The mean PSNR and SSIM of the views the model's objects cover (zeros without any) ...
 struct ObjectTextureMeans {
   double psnr_db = 0, ssim = 0;
+  int views = 0;  // the views the means are over: those the model's objects cover
 };
 ObjectTextureMeans MeanOfObjectViews(const std::vector<ObjectView>& views);
 // ... as metrics.json's sphere.objects_texture_psnr_db and _ssim (nothing without views).

@@ -374,28 +374,29 @@ ViewAgreement Agreement(const ImageF& model, double gain, const ImageF& truth) {
 }
 
 // Agreement over a mask of pixels (the object's, in the truth): PSNR of the
-// mean squared error and SSIM averaged over them; `covered_only` leaves out
-// the pixels the model has no texture at (black), for the texture's own score.
-ViewAgreement MaskedAgreement(const ImageF& model, double gain, const ImageF& truth, const cv::Mat& object, bool covered_only) {
+// mean squared error and SSIM averaged over them. With `model_objects`
+// (the mask of where the model shows one of its objects) only the pixels
+// the model's objects cover count, for the texture's own score.
+ViewAgreement MaskedAgreement(const ImageF& model, double gain, const ImageF& truth, const cv::Mat& object, const cv::Mat* model_objects) {
   ViewAgreement a;
   cv::Mat m(model.height, model.width, CV_32FC3), t(model.height, model.width, CV_32FC3), mask(model.height, model.width, CV_8U);
-  cv::Mat covered(model.height, model.width, CV_8U), inner = object.clone();
-  for (int y = 0; y < model.height; ++y)
-    for (int x = 0; x < model.width; ++x)
-      covered.at<uint8_t>(y, x) = model.at(x, y, 0) + model.at(x, y, 1) + model.at(x, y, 2) > 1e-5f ? 255 : 0;
+  cv::Mat covered, inner = object.clone();
+  const bool covered_only = model_objects != nullptr;
   if (covered_only) {
     // The texture's own score: the object's interior (2 pixels in from its
-    // true outline) where the model's texture covers a whole neighbourhood
-    // (1 pixel in from its own), so the outlines, which the F-score scores,
-    // do not count twice.
+    // true outline) where the model's objects cover a whole neighbourhood
+    // (1 pixel in from their own outlines), so the outlines, which the
+    // F-score scores, do not count twice. Where the model shows a wall or
+    // nothing instead, its object is incomplete (the F-score's and the
+    // all-pixels score's matter), not badly textured.
     cv::erode(object, inner, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(5, 5)));
-    cv::erode(covered, covered, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(3, 3)));
+    cv::erode(*model_objects, covered, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(3, 3)));
   }
   long long in_object = 0, used = 0;
   for (int y = 0; y < model.height; ++y)
     for (int x = 0; x < model.width; ++x) {
       const bool obj = inner.at<uint8_t>(y, x) != 0;
-      const bool ok = obj && (covered.at<uint8_t>(y, x) || !covered_only);
+      const bool ok = obj && (!covered_only || covered.at<uint8_t>(y, x));
       mask.at<uint8_t>(y, x) = ok ? 255 : 0;
       in_object += obj, used += ok;
       for (int k = 0; k < 3; ++k) {
@@ -419,6 +420,18 @@ sim::Scene ObjectMaskScene(const sim::Scene& truth, size_t object) {
   white.name = "mask_white", white.color = Eigen::Vector3d::Ones();
   s.materials.push_back(white);
   s.objects[object].material = static_cast<int>(s.materials.size()) - 1;
+  return s;
+}
+
+// The model with its objects white and everything else black, untextured
+// (the objects' materials are the front-only ones): its render is where
+// the model shows an object.
+sim::Scene ModelObjectsMaskScene(const sim::Scene& model) {
+  sim::Scene s = model;
+  for (sim::Material& m : s.materials) {
+    m.texture.reset();
+    m.color = m.front_only ? Eigen::Vector3d::Ones() : Eigen::Vector3d::Zero();
+  }
   return s;
 }
 
@@ -544,17 +557,27 @@ sim::Scene ModelScene(const ReconFolder& recon, const Eigen::Vector3d& untexture
   // it: a material per object loaded (and gave the renderer) the station's
   // whole mosaic once per object, 5.6 GB at the peak of a run on a
   // corridor with 10 pieces of clutter.
+  // The objects' meshes are the sides their stations saw, counter-clockwise
+  // seen from them: drawn from the front only, so a view from behind sees
+  // what the model has there (nothing of the object), not the shell's inside.
   std::map<std::string, int> mosaic_material;
+  int untextured_object = -1;
   for (const ModelObject& mo : recon.objects) {
     if (mo.triangles.empty()) continue;
-    int material = 0;
+    if (untextured_object < 0) {
+      sim::Material m = grey;
+      m.name = "untextured_object", m.front_only = true;
+      untextured_object = static_cast<int>(s.materials.size());
+      s.materials.push_back(m);
+    }
+    int material = untextured_object;
     sim::MeshShape mesh;
     mesh.vertices = mo.vertices, mesh.triangles = mo.triangles;
     if (!mo.corner_st.empty() && !mo.url.empty()) {
       auto [it, added] = mosaic_material.try_emplace(mo.url, static_cast<int>(s.materials.size()));
       if (added) {
         sim::Material m;
-        m.name = "sphere:" + mo.url, m.color = Eigen::Vector3d::Ones();
+        m.name = "sphere:" + mo.url, m.color = Eigen::Vector3d::Ones(), m.front_only = true;
         sim::TextureMap t;
         t.image = fs::absolute(recon.dir / mo.url).string();
         m.texture = t;
@@ -572,8 +595,8 @@ sim::Scene ModelScene(const ReconFolder& recon, const Eigen::Vector3d& untexture
 
 namespace {
 
-ObjectView ScoreObjectView(const sim::Webcam& model, const sim::Webcam& planes_only, const sim::Webcam& truth, const sim::Webcam& mask,
-                           const Eigen::Isometry3d& pose, double gain, ImageF* model_img = nullptr, ImageF* planes_img = nullptr,
+ObjectView ScoreObjectView(const sim::Webcam& model, const sim::Webcam& model_objects, const sim::Webcam& planes_only, const sim::Webcam& truth,
+                           const sim::Webcam& mask, const Eigen::Isometry3d& pose, double gain, ImageF* model_img = nullptr, ImageF* planes_img = nullptr,
                            ImageF* truth_img = nullptr) {
   ObjectView v;
   const cv::Mat obj = MaskOf(mask.Render(pose));
@@ -585,8 +608,9 @@ ObjectView ScoreObjectView(const sim::Webcam& model, const sim::Webcam& planes_o
   if (planes_img) *planes_img = pi;
   if (truth_img) *truth_img = ti;
   if (v.pixels == 0) return v;
-  const ViewAgreement tex = MaskedAgreement(mi, gain, ti, obj, true), all = MaskedAgreement(mi, gain, ti, obj, false),
-                      flat = MaskedAgreement(pi, gain, ti, obj, false);
+  const cv::Mat covered = MaskOf(model_objects.Render(pose));
+  const ViewAgreement tex = MaskedAgreement(mi, gain, ti, obj, &covered), all = MaskedAgreement(mi, gain, ti, obj, nullptr),
+                      flat = MaskedAgreement(pi, gain, ti, obj, nullptr);
   v.coverage = tex.coverage, v.psnr_db = tex.psnr_db, v.ssim = tex.ssim;
   v.psnr_all_db = all.psnr_db, v.ssim_all = all.ssim;
   v.planes_only_psnr_db = flat.psnr_db, v.planes_only_ssim = flat.ssim;
@@ -606,7 +630,8 @@ Eigen::Vector3d UntexturedColour(const ReconFolder& r) { return Textured(r) ? Ei
 // as pictures (the truth beside the model). `largest` the object seen by the
 // most pixels (truth.objects.size() for none), `eyes` the sum of the
 // photographs' centres used, `n_eyes` their number.
-void StationObjectViews(const Dataset& ds, const sim::Scene& truth, const sim::Webcam& mw, const sim::Webcam& pw, const sim::Webcam& tw,
+void StationObjectViews(const Dataset& ds, const sim::Scene& truth, const sim::Webcam& mw, const sim::Webcam& ow, const sim::Webcam& pw,
+                        const sim::Webcam& tw,
                         double gain, std::vector<ObjectView>& views, std::vector<cv::Mat>* crops, size_t& largest, Eigen::Vector3d& eyes,
                         int& n_eyes) {
   const PinholeCamera& cam = ds.rig.camera->camera;
@@ -632,7 +657,7 @@ void StationObjectViews(const Dataset& ds, const sim::Scene& truth, const sim::W
       if (best < 0.5) continue;
       ImageF mi, ti;
       const bool picture = crops && crops->size() < 6;
-      ObjectView v = ScoreObjectView(mw, pw, tw, mask, pose, gain, picture ? &mi : nullptr, nullptr, picture ? &ti : nullptr);
+      ObjectView v = ScoreObjectView(mw, ow, pw, tw, mask, pose, gain, picture ? &mi : nullptr, nullptr, picture ? &ti : nullptr);
       if (v.pixels < 100) continue;  // too small to score
       if (picture) {  // the object's box in the view, with a margin: the truth beside the model
         const cv::Rect box = cv::boundingRect(MaskOf(mask.Render(pose)));
@@ -661,13 +686,15 @@ void ObjectFigures(const FigureInputs& in, const sim::Scene& model, const sim::S
   if (!ds.rig.camera) return;
   const PinholeCamera& cam = ds.rig.camera->camera;
   const sim::Webcam& mw = gl.Get(model, cam, 1);
+  const sim::Scene model_objects = ModelObjectsMaskScene(model);
+  const sim::Webcam& ow = gl.Get(model_objects, cam, 1);
   const sim::Webcam& pw = gl.Get(planes_only, cam, 1);
   const sim::Webcam& tw = gl.Get(truth, cam, 1);
   size_t largest = truth.objects.size();
   std::vector<cv::Mat> crops;
   Eigen::Vector3d eyes = Eigen::Vector3d::Zero();
   int n_eyes = 0;
-  StationObjectViews(ds, truth, mw, pw, tw, gain, out.object_views, &crops, largest, eyes, n_eyes);
+  StationObjectViews(ds, truth, mw, ow, pw, tw, gain, out.object_views, &crops, largest, eyes, n_eyes);
   if (!crops.empty()) {
     int width = 0;
     for (const cv::Mat& c : crops) width = std::max(width, c.cols);
@@ -705,7 +732,7 @@ void ObjectFigures(const FigureInputs& in, const sim::Scene& model, const sim::S
     const Eigen::Vector3d dir_a = Eigen::AngleAxisd(a * kDeg, Eigen::Vector3d::UnitZ()) * n;
     const Eigen::Isometry3d pose = LookAt(centre + dist * dir_a, centre, Eigen::Vector3d::UnitZ());
     ImageF mi, pi, ti;
-    ObjectView v = ScoreObjectView(mw, pw, tw, mask, pose, gain, &mi, &pi, &ti);
+    ObjectView v = ScoreObjectView(mw, ow, pw, tw, mask, pose, gain, &mi, &pi, &ti);
     v.object = truth.objects[largest].name, v.view = name, v.angle_deg = a;
     out.fig17_objects.push_back(v);
     char cp[96], cm[96];
@@ -736,7 +763,9 @@ std::vector<ObjectView> ScoreObjectTextures(const Dataset& dataset, const ReconF
   size_t largest = 0;
   Eigen::Vector3d eyes;
   int n_eyes = 0;
-  StationObjectViews(dataset, truth, gl.Get(model, cam, 1), gl.Get(planes_only, cam, 1), gl.Get(truth, cam, 1), gain, views, nullptr, largest,
+  const sim::Scene model_objects = ModelObjectsMaskScene(model);
+  StationObjectViews(dataset, truth, gl.Get(model, cam, 1), gl.Get(model_objects, cam, 1), gl.Get(planes_only, cam, 1), gl.Get(truth, cam, 1),
+                     gain, views, nullptr, largest,
                      eyes, n_eyes);
   return views;
 }
@@ -952,15 +981,28 @@ std::string FiguresMarkdown(const ReportFigures& f, double psnr_floor_db, double
     md += "### The free-form objects' textures\n\n";
     md += "Each true free-form object rendered from the model (its mesh textured from the spherical mosaic) and from the true scene, "
           "through the webcam from each station's photograph that sees it best; the texture's PSNR and SSIM over the object's interior "
-          "(2 pixels in from its true outline) where the model's texture covers it (1 pixel in from its own outline; floors: PSNR at "
-          "least 28 dB, SSIM at least 0.85), and over all its pixels (uncovered ones black) against the planes-only model.\n\n| object | view | pixels | covered | PSNR | SSIM | all pixels: with objects | planes only |\n"
+          "(2 pixels in from its true outline) where one of the model's objects covers it (1 pixel in from their own outlines; the objects' "
+          "meshes are drawn from their front only, the side their station saw; floors: PSNR at least 28 dB, SSIM at least 0.85), and "
+          "over all its pixels (uncovered ones black) against the planes-only model.\n\n| object | view | pixels | covered | PSNR | SSIM | all pixels: with objects | planes only |\n"
           "|---|---|---:|---:|---:|---:|---:|---:|\n";
+    int uncovered = 0;
     for (const ObjectView& v : f.object_views) {
-      std::snprintf(b, sizeof b, "| %s | %s | %lld | %.0f%% | %s%.2f dB%s | %s%.3f%s | %.2f dB | %.2f dB |\n", v.object.c_str(), v.view.c_str(),
-                    v.pixels, 100 * v.coverage, v.psnr_db < 28 ? "**" : "", v.psnr_db, v.psnr_db < 28 ? " (under the floor)**" : "",
-                    v.ssim < 0.85 ? "**" : "", v.ssim, v.ssim < 0.85 ? " (under the floor)**" : "", v.psnr_all_db, v.planes_only_psnr_db);
+      if (v.coverage <= 0) {  // nothing of the model's objects there: no texture to score
+        ++uncovered;
+        std::snprintf(b, sizeof b, "| %s | %s | %lld | 0%% | none of the model's objects in view | | %.2f dB | %.2f dB |\n", v.object.c_str(),
+                      v.view.c_str(), v.pixels, v.psnr_all_db, v.planes_only_psnr_db);
+      } else {
+        std::snprintf(b, sizeof b, "| %s | %s | %lld | %.0f%% | %s%.2f dB%s | %s%.3f%s | %.2f dB | %.2f dB |\n", v.object.c_str(), v.view.c_str(),
+                      v.pixels, 100 * v.coverage, v.psnr_db < 28 ? "**" : "", v.psnr_db, v.psnr_db < 28 ? " (under the floor)**" : "",
+                      v.ssim < 0.85 ? "**" : "", v.ssim, v.ssim < 0.85 ? " (under the floor)**" : "", v.psnr_all_db, v.planes_only_psnr_db);
+      }
       md += b;
     }
+    if (uncovered)
+      md += "\n" + std::to_string(uncovered) +
+            " of these views show none of the model's objects where the true object is (the scanner did not reach it from the "
+            "stations, or only its other side, which the model's one-sided meshes do not show from here): their loss is in the "
+            "all-pixels scores and the F-scores, not the texture's.\n";
     md += "\n";
   }
   if (!f.fig17_objects.empty()) {

@@ -118,15 +118,19 @@ TEST(Reports, RunAndReportWriteHtmlReportsWhosePicturesAllLoadInChromium) {
   ASSERT_TRUE(em.contains("objects") && em["objects"].contains("textures")) << em.dump();
   ASSERT_EQ(em["objects"]["textures"].size(), m["objects"]["textures"].size());
   double mean = 0;
+  int covered = 0;
+  for (const auto& a : em["objects"]["textures"]) covered += a["coverage"].get<double>() > 0;
+  ASSERT_GT(covered, 0);
   for (size_t k = 0; k < em["objects"]["textures"].size(); ++k) {
     const auto &a = em["objects"]["textures"][k], &b = m["objects"]["textures"][k];
     EXPECT_EQ(a["object"], b["object"]);
     EXPECT_EQ(a["view"], b["view"]);
     EXPECT_EQ(a["pixels"], b["pixels"]);
     EXPECT_NEAR(a["psnr_db"].get<double>(), b["psnr_db"].get<double>(), 0.1) << a.dump() << " against " << b.dump();
-    mean += a["psnr_db"].get<double>() / static_cast<double>(em["objects"]["textures"].size());
+    if (a["coverage"].get<double>() > 0) mean += a["psnr_db"].get<double>() / covered;
   }
   EXPECT_NEAR(em["sphere"]["objects_texture_psnr_db"].get<double>(), mean, 1e-9);
+  EXPECT_EQ(em["sphere"]["objects_texture_views"].get<int>(), covered);
   EXPECT_NEAR(em["sphere"]["objects_texture_psnr_db"].get<double>(), m["sphere"]["objects_texture_psnr_db"].get<double>(), 0.1);
   ExpectLoadsInChromium(run / "report.html", tmp / "chromium_run");
 
