@@ -297,7 +297,7 @@ json ToJson(const std::vector<ObjectView>& views) {
   json a = json::array();
   for (const ObjectView& v : views)
     a.push_back({{"object", v.object}, {"view", v.view}, {"angle_deg", v.angle_deg}, {"pixels", v.pixels}, {"coverage", v.coverage},
-                 {"psnr_db", v.psnr_db}, {"ssim", v.ssim}, {"psnr_all_pixels_db", v.psnr_all_db}, {"ssim_all_pixels", v.ssim_all},
+                 {"scored_pixels", v.scored_pixels}, {"scored", v.Scored()}, {"psnr_db", v.psnr_db}, {"ssim", v.ssim}, {"psnr_all_pixels_db", v.psnr_all_db}, {"ssim_all_pixels", v.ssim_all},
                  {"planes_only_psnr_db", v.planes_only_psnr_db}, {"planes_only_ssim", v.planes_only_ssim}});
   return a;
 }
@@ -305,9 +305,9 @@ json ToJson(const std::vector<ObjectView>& views) {
 ObjectTextureMeans MeanOfObjectViews(const std::vector<ObjectView>& views) {
   ObjectTextureMeans m;
   if (views.empty()) return m;
-  // Over the views the model's objects cover: elsewhere there is no texture to score.
+  // Over the views the model's objects cover (ObjectView::Scored): elsewhere there is no texture to score.
   for (const ObjectView& v : views)
-    if (v.coverage > 0) m.psnr_db += v.psnr_db, m.ssim += v.ssim, ++m.views;
+    if (v.Scored()) m.psnr_db += v.psnr_db, m.ssim += v.ssim, ++m.views;
   if (m.views) m.psnr_db /= static_cast<double>(m.views), m.ssim /= static_cast<double>(m.views);
   return m;
 }

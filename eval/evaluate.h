@@ -100,8 +100,11 @@ struct ObjectView {
   std::string object, view;
   double angle_deg = 0;       // from the frontal view (Fig. 17's) or the optical axis (a station's)
   long long pixels = 0;       // the object's, in the true render
-  double coverage = 0;        // of those, the share the model's texture covers
-  double psnr_db = 0, ssim = 0;            // the texture: over the covered pixels
+  double coverage = 0;        // of its interior, the share the model's objects cover at the true surface's depth
+  long long scored_pixels = 0;  // those pixels: the texture is scored where there are at least kMinScoredPixels
+  static constexpr long long kMinScoredPixels = 100;
+  bool Scored() const { return scored_pixels >= kMinScoredPixels; }
+  double psnr_db = 0, ssim = 0;            // the texture: over the covered pixels (0 unless Scored())
   double psnr_all_db = 0, ssim_all = 0;    // over all the object's pixels (uncovered ones black)
   double planes_only_psnr_db = 0, planes_only_ssim = 0;  // the planes-only model over all of them
 };
@@ -149,7 +152,7 @@ nlohmann::json ToJson(const MosaicScore& score, bool rotation_model);
 nlohmann::json ToJson(const TextureScore& score);
 nlohmann::json ToJson(const Evaluation& evaluation);  // {"planes", "poses", ...}: the parts present
 nlohmann::json ToJson(const std::vector<ObjectView>& views);  // one object per view, every figure
-// The mean PSNR and SSIM of the views the model's objects cover (zeros without any) ...
+// The mean PSNR and SSIM of the views scored (ObjectView::Scored; zeros without any) ...
 struct ObjectTextureMeans {
   double psnr_db = 0, ssim = 0;
   int views = 0;  // the views the means are over: those the model's objects cover

@@ -406,6 +406,7 @@ ViewAgreement MaskedAgreement(const ImageF& model, double gain, const ImageF& tr
       }
     }
   a.coverage = in_object ? double(used) / double(in_object) : 0.0;
+  a.pixels = used;
   if (used == 0) return a;
   PsnrSsim(m, t, mask, a);
   return a;
@@ -595,6 +596,12 @@ sim::Scene ModelScene(const ReconFolder& recon, const Eigen::Vector3d& untexture
 
 namespace {
 
+// How far (along the optical axis) the model's object may lie from the
+// true surface where its texture is scored: the range noise of two
+// stations (5 mm a side in mm mode, 1 cm in cm mode) with margin, less than
+// any object's depth front to back.
+constexpr double kSurfaceDepthM = 0.03;
+
 ObjectView ScoreObjectView(const sim::Webcam& model, const sim::Webcam& model_objects, const sim::Webcam& planes_only, const sim::Webcam& truth,
                            const sim::Webcam& mask, const Eigen::Isometry3d& pose, double gain, ImageF* model_img = nullptr, ImageF* planes_img = nullptr,
                            ImageF* truth_img = nullptr) {
@@ -608,10 +615,19 @@ ObjectView ScoreObjectView(const sim::Webcam& model, const sim::Webcam& model_ob
   if (planes_img) *planes_img = pi;
   if (truth_img) *truth_img = ti;
   if (v.pixels == 0) return v;
-  const cv::Mat covered = MaskOf(model_objects.Render(pose));
+  // Covered: the model shows one of its objects there, at the true
+  // surface's depth (within kSurfaceDepthM): where it shows an object's far
+  // side through a gap, or a surface in front of the true one, the geometry
+  // is wrong there, which the F-score and the all-pixels score count.
+  cv::Mat covered = MaskOf(model_objects.Render(pose));
+  const ImageF md = model.RenderDepth(pose), td = truth.RenderDepth(pose);
+  for (int y = 0; y < covered.rows; ++y)
+    for (int x = 0; x < covered.cols; ++x)
+      if (covered.at<uint8_t>(y, x) && !(std::abs(md.at(x, y, 0) - td.at(x, y, 0)) <= kSurfaceDepthM)) covered.at<uint8_t>(y, x) = 0;
   const ViewAgreement tex = MaskedAgreement(mi, gain, ti, obj, &covered), all = MaskedAgreement(mi, gain, ti, obj, nullptr),
                       flat = MaskedAgreement(pi, gain, ti, obj, nullptr);
-  v.coverage = tex.coverage, v.psnr_db = tex.psnr_db, v.ssim = tex.ssim;
+  v.coverage = tex.coverage, v.scored_pixels = tex.pixels;
+  if (v.Scored()) v.psnr_db = tex.psnr_db, v.ssim = tex.ssim;
   v.psnr_all_db = all.psnr_db, v.ssim_all = all.ssim;
   v.planes_only_psnr_db = flat.psnr_db, v.planes_only_ssim = flat.ssim;
   return v;
@@ -668,7 +684,8 @@ void StationObjectViews(const Dataset& ds, const sim::Scene& truth, const sim::W
         cv::resize(t, t, cv::Size(), zoom, zoom, cv::INTER_NEAREST);
         cv::resize(m, m, cv::Size(), zoom, zoom, cv::INTER_NEAREST);
         char cap[160];
-        std::snprintf(cap, sizeof cap, "model: %.1f dB", v.psnr_db);
+        if (v.Scored()) std::snprintf(cap, sizeof cap, "model: %.1f dB", v.psnr_db);
+        else std::snprintf(cap, sizeof cap, "model: not scored");
         crops->push_back(SideBySide(t, truth.objects[k].name + " from " + st.name, m, cap));
       }
       v.object = truth.objects[k].name, v.view = st.name, v.angle_deg = std::acos(std::clamp(best, -1.0, 1.0)) / kDeg;
@@ -768,6 +785,16 @@ std::vector<ObjectView> ScoreObjectTextures(const Dataset& dataset, const ReconF
                      gain, views, nullptr, largest,
                      eyes, n_eyes);
   return views;
+}
+
+ObjectView ScoreObjectViewOf(const sim::Scene& model, const sim::Scene& planes_only, const sim::Scene& truth, size_t object,
+                             const PinholeCamera& camera, const Eigen::Isometry3d& pose, double gain) {
+  if (object >= truth.objects.size()) throw InputError("ScoreObjectViewOf: no object " + std::to_string(object) + " in the true scene");
+  const sim::Scene objects = ModelObjectsMaskScene(model), mask_scene = ObjectMaskScene(truth, object);
+  const sim::Webcam mw(model, camera, 1), ow(objects, camera, 1), pw(planes_only, camera, 1), tw(truth, camera, 1), mask(mask_scene, camera, 1);
+  ObjectView v = ScoreObjectView(mw, ow, pw, tw, mask, pose, gain);
+  v.object = truth.objects[object].name;
+  return v;
 }
 
 ReportFigures WriteReportFigures(const FigureInputs& in, const fs::path& dir, const std::string& prefix) {
@@ -981,16 +1008,16 @@ std::string FiguresMarkdown(const ReportFigures& f, double psnr_floor_db, double
     md += "### The free-form objects' textures\n\n";
     md += "Each true free-form object rendered from the model (its mesh textured from the spherical mosaic) and from the true scene, "
           "through the webcam from each station's photograph that sees it best; the texture's PSNR and SSIM over the object's interior "
-          "(2 pixels in from its true outline) where one of the model's objects covers it (1 pixel in from their own outlines; the objects' "
-          "meshes are drawn from their front only, the side their station saw; floors: PSNR at least 28 dB, SSIM at least 0.85), and "
-          "over all its pixels (uncovered ones black) against the planes-only model.\n\n| object | view | pixels | covered | PSNR | SSIM | all pixels: with objects | planes only |\n"
+          "(2 pixels in from its true outline) where one of the model's objects covers it at the true surface's depth (within 3 cm; "
+          "1 pixel in from their own outlines; the objects' meshes are drawn from their front only, the side their station saw; "
+          "floors: PSNR at least 28 dB, SSIM at least 0.85), and over all its pixels (uncovered ones black) against the planes-only model.\n\n| object | view | pixels | covered | PSNR | SSIM | all pixels: with objects | planes only |\n"
           "|---|---|---:|---:|---:|---:|---:|---:|\n";
     int uncovered = 0;
     for (const ObjectView& v : f.object_views) {
-      if (v.coverage <= 0) {  // nothing of the model's objects there: no texture to score
+      if (!v.Scored()) {  // (almost) nothing of the model's objects there: no texture to score
         ++uncovered;
-        std::snprintf(b, sizeof b, "| %s | %s | %lld | 0%% | none of the model's objects in view | | %.2f dB | %.2f dB |\n", v.object.c_str(),
-                      v.view.c_str(), v.pixels, v.psnr_all_db, v.planes_only_psnr_db);
+        std::snprintf(b, sizeof b, "| %s | %s | %lld | %.0f%% | not scored: %lld pixels | | %.2f dB | %.2f dB |\n", v.object.c_str(),
+                      v.view.c_str(), v.pixels, 100 * v.coverage, v.scored_pixels, v.psnr_all_db, v.planes_only_psnr_db);
       } else {
         std::snprintf(b, sizeof b, "| %s | %s | %lld | %.0f%% | %s%.2f dB%s | %s%.3f%s | %.2f dB | %.2f dB |\n", v.object.c_str(), v.view.c_str(),
                       v.pixels, 100 * v.coverage, v.psnr_db < 28 ? "**" : "", v.psnr_db, v.psnr_db < 28 ? " (under the floor)**" : "",
@@ -1000,9 +1027,10 @@ std::string FiguresMarkdown(const ReportFigures& f, double psnr_floor_db, double
     }
     if (uncovered)
       md += "\n" + std::to_string(uncovered) +
-            " of these views show none of the model's objects where the true object is (the scanner did not reach it from the "
-            "stations, or only its other side, which the model's one-sided meshes do not show from here): their loss is in the "
-            "all-pixels scores and the F-scores, not the texture's.\n";
+            " of these views show fewer than " + std::to_string(ObjectView::kMinScoredPixels) +
+            " pixels of the model's objects at the true object's surface (the scanner did not reach it from the stations, or "
+            "only its other side, which the model's one-sided meshes do not show from here): their loss is in the all-pixels "
+            "scores and the F-scores, not the texture's.\n";
     md += "\n";
   }
   if (!f.fig17_objects.empty()) {

@@ -43,6 +43,7 @@ struct ViewAgreement {
   double angle_deg = 0;    // between the view's axis and the wall's normal
   double coverage = 0;     // fraction of the image the model covers with texture
   double psnr_db = 0, ssim = 0;  // over the covered pixels
+  long long pixels = 0;    // the pixels scored
 };
 
 struct ReportFigures {
@@ -69,6 +70,15 @@ ReportFigures WriteReportFigures(const FigureInputs& in, const std::filesystem::
 // the textures' brightness scale against the truth's (TextureScore::scale,
 // 1 where unknown). Empty without a camera or free-form objects.
 std::vector<ObjectView> ScoreObjectTextures(const Dataset& dataset, const ReconFolder& recon, const sim::Scene& truth, double gain = 1.0);
+
+// One view of the true scene's object `object` (an index into truth.objects)
+// scored against `model` (whose objects' materials are front_only, as
+// ModelScene makes them) and `planes_only`, as ScoreObjectTextures scores
+// each: the texture over the object's interior where the model shows one of
+// its objects at the true surface's depth (within 3 cm), and over all its
+// pixels.
+ObjectView ScoreObjectViewOf(const sim::Scene& model, const sim::Scene& planes_only, const sim::Scene& truth, size_t object,
+                             const PinholeCamera& camera, const Eigen::Isometry3d& pose, double gain = 1.0);
 
 // The paper's Fig. 8: the largest free-form object's points and its
 // image on the sphere: the station's spherical mosaic around the object,

@@ -21,7 +21,7 @@
   X(glTexImage2D) X(glViewport) X(glClearColor) X(glClear) X(glEnable) \
   X(glDisable) X(glCullFace) X(glFrontFace) X(glTexEnvi) X(glMatrixMode) X(glLoadIdentity) X(glFrustum) \
   X(glLoadMatrixd) X(glColor3d) X(glBegin) X(glTexCoord2f) X(glVertex3f) X(glEnd) \
-  X(glFinish)
+  X(glFinish) X(glReadPixels)
 
 namespace envrecon::sim {
 namespace {
@@ -245,7 +245,7 @@ Webcam::Webcam(const Scene& scene, const PinholeCamera& camera, int supersample)
 
 Webcam::~Webcam() = default;
 
-ImageF Webcam::Render(const Eigen::Isometry3d& world_from_camera, double gain) const {
+void Webcam::Draw(const Eigen::Isometry3d& world_from_camera) const {
   const Impl& m = *impl_;
   m.MakeCurrent();
   const MesaApi& gl = Mesa();  // once, not per vertex
@@ -263,7 +263,7 @@ ImageF Webcam::Render(const Eigen::Isometry3d& world_from_camera, double gain) c
   gl.glTexEnvi(GL_TEXTURE_ENV, GL_TEXTURE_ENV_MODE, GL_MODULATE);
   // OpenGL's eye looks down -z with y up: x_gl = x, y_gl = -y, z_gl = -z of
   // the optical frame. The frustum spans the canvas; its bottom row is y_cv max.
-  const double near = 0.02, far = 200.0;
+  const double near = kNear, far = kFar;
   const double x1 = m.x0 + m.canvas_w * m.step, y1 = m.y0 + m.canvas_h * m.step;
   gl.glMatrixMode(GL_PROJECTION);
   gl.glLoadIdentity();
@@ -289,6 +289,12 @@ ImageF Webcam::Render(const Eigen::Isometry3d& world_from_camera, double gain) c
     gl.glEnd();
   }
   gl.glFinish();
+}
+
+ImageF Webcam::Render(const Eigen::Isometry3d& world_from_camera, double gain) const {
+  Draw(world_from_camera);
+  const Impl& m = *impl_;
+  const int W = m.canvas_w * m.ss, H = m.canvas_h * m.ss;
   // Average the supersampled canvas down (rows top first), then resample
   // through the distortion.
   std::vector<float> canvas(static_cast<size_t>(m.canvas_w) * m.canvas_h * 3, 0.0f);
@@ -317,6 +323,38 @@ ImageF Webcam::Render(const Eigen::Isometry3d& world_from_camera, double gain) c
         const float b = at(qx, qy + 1) + ax * (at(qx + 1, qy + 1) - at(qx, qy + 1));
         out.at(x, y, k) = g * (a + ay * (b - a));
       }
+    }
+  return out;
+}
+
+ImageF Webcam::RenderDepth(const Eigen::Isometry3d& world_from_camera) const {
+  Draw(world_from_camera);
+  const Impl& m = *impl_;
+  const MesaApi& gl = Mesa();
+  const int W = m.canvas_w * m.ss, H = m.canvas_h * m.ss;
+  std::vector<float> window(static_cast<size_t>(W) * H);
+  gl.glReadPixels(0, 0, W, H, GL_DEPTH_COMPONENT, GL_FLOAT, window.data());
+  // Per canvas pixel the nearest surface among its samples, as the depth
+  // along the optical axis: glFrustum's window depth w in [0, 1] is
+  // 2 f n / ((f + n) - (2 w - 1)(f - n)); 1 is the cleared background.
+  std::vector<float> canvas(static_cast<size_t>(m.canvas_w) * m.canvas_h, 0.0f);
+  for (int r = 0; r < m.canvas_h; ++r)
+    for (int c = 0; c < m.canvas_w; ++c) {
+      float w = 1.0f;
+      for (int i = 0; i < m.ss; ++i)
+        for (int j = 0; j < m.ss; ++j) w = std::min(w, window[static_cast<size_t>(H - 1 - (r * m.ss + i)) * W + c * m.ss + j]);
+      if (w >= 1.0f) continue;
+      canvas[static_cast<size_t>(r) * m.canvas_w + c] =
+          static_cast<float>(2 * kFar * kNear / ((kFar + kNear) - (2.0 * w - 1.0) * (kFar - kNear)));
+    }
+  // Through the distortion: the nearest canvas pixel (depths do not blend).
+  ImageF out(camera_.width, camera_.height, 1);
+  for (int y = 0; y < camera_.height; ++y)
+    for (int x = 0; x < camera_.width; ++x) {
+      const Eigen::Vector2f q = m.map[static_cast<size_t>(y) * camera_.width + x];
+      const int cx = std::clamp(static_cast<int>(std::lround(q.x())), 0, m.canvas_w - 1);
+      const int cy = std::clamp(static_cast<int>(std::lround(q.y())), 0, m.canvas_h - 1);
+      out.at(x, y, 0) = canvas[static_cast<size_t>(cy) * m.canvas_w + cx];
     }
   return out;
 }

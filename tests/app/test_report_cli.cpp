@@ -119,7 +119,7 @@ TEST(Reports, RunAndReportWriteHtmlReportsWhosePicturesAllLoadInChromium) {
   ASSERT_EQ(em["objects"]["textures"].size(), m["objects"]["textures"].size());
   double mean = 0;
   int covered = 0;
-  for (const auto& a : em["objects"]["textures"]) covered += a["coverage"].get<double>() > 0;
+  for (const auto& a : em["objects"]["textures"]) covered += a["scored"].get<bool>();
   ASSERT_GT(covered, 0);
   for (size_t k = 0; k < em["objects"]["textures"].size(); ++k) {
     const auto &a = em["objects"]["textures"][k], &b = m["objects"]["textures"][k];
@@ -127,7 +127,8 @@ TEST(Reports, RunAndReportWriteHtmlReportsWhosePicturesAllLoadInChromium) {
     EXPECT_EQ(a["view"], b["view"]);
     EXPECT_EQ(a["pixels"], b["pixels"]);
     EXPECT_NEAR(a["psnr_db"].get<double>(), b["psnr_db"].get<double>(), 0.1) << a.dump() << " against " << b.dump();
-    if (a["coverage"].get<double>() > 0) mean += a["psnr_db"].get<double>() / covered;
+    EXPECT_EQ(a["scored"].get<bool>(), a["scored_pixels"].get<long long>() >= 100) << a.dump();
+    if (a["scored"].get<bool>()) mean += a["psnr_db"].get<double>() / covered;
   }
   EXPECT_NEAR(em["sphere"]["objects_texture_psnr_db"].get<double>(), mean, 1e-9);
   EXPECT_EQ(em["sphere"]["objects_texture_views"].get<int>(), covered);

@@ -84,6 +84,85 @@ TEST(Figures, TheModelSceneShowsEachPlanesTextureAndItsFlatColourWithoutOne) {
   EXPECT_NEAR(img.at(4, 20, 0) + img.at(4, 20, 1) + img.at(4, 20, 2), 0.0, 1e-6);
 }
 
+// Half of the ball of radius r about c (the half towards -x, or the other),
+// its triangles counter-clockwise seen from outside.
+sim::MeshShape HalfBall(const Eigen::Vector3d& c, double r, bool front) {
+  constexpr double kPi = 3.14159265358979323846;
+  sim::MeshShape m;
+  const int nt = 16, np = 32;
+  for (int i = 0; i <= nt; ++i)
+    for (int j = 0; j < np; ++j) {
+      const double t = (front ? 0.0 : kPi / 2) + kPi / 2 * i / nt, ph = 2 * kPi * j / np;
+      m.vertices.push_back(c + r * Eigen::Vector3d(-std::cos(t), std::sin(t) * std::cos(ph), std::sin(t) * std::sin(ph)));
+    }
+  for (int i = 0; i < nt; ++i)
+    for (int j = 0; j < np; ++j) {
+      const int a = i * np + j, b = i * np + (j + 1) % np, d = (i + 1) * np + j, e = (i + 1) * np + (j + 1) % np;
+      for (Eigen::Vector3i t : {Eigen::Vector3i(a, b, e), Eigen::Vector3i(a, e, d)}) {
+        const Eigen::Vector3d &p = m.vertices[t[0]], &q = m.vertices[t[1]], &w = m.vertices[t[2]];
+        if ((q - p).cross(w - p).norm() < 1e-12) continue;  // at the pole
+        if ((q - p).cross(w - p).dot((p + q + w) / 3.0 - c) < 0) std::swap(t[1], t[2]);
+        m.triangles.push_back(t);
+      }
+    }
+  return m;
+}
+
+// An object's texture is scored where the model shows one of its objects
+// at the true surface: a red ball 2 m ahead of the camera before a wall, and
+// models of it (front-only meshes, as ModelScene makes them): its front half
+// in red scores the texture near perfect; in blue, badly; its front half
+// 10 cm too far, or only its back half (seen from behind), has no texture
+// scored however it looks, and only the all-pixels score sees the loss.
+TEST(Figures, AnObjectsTextureIsScoredWhereTheModelShowsItAtTheTrueSurface) {
+  const Eigen::Vector3d c(2, 0, 0);
+  sim::Scene truth;
+  truth.materials.push_back({"wall", 0.5, {0.6, 0.6, 0.6}, std::nullopt, false});
+  truth.materials.push_back({"red", 0.5, {0.8, 0.1, 0.1}, std::nullopt, false});
+  truth.objects.push_back({"wall", 0, sim::PolygonShape{{{3, -2, -2}, {3, 2, -2}, {3, 2, 2}, {3, -2, 2}}}, 0});
+  truth.objects.push_back({"ball", 1, sim::SphereShape{c, 0.3}, 0});
+  sim::Scene planes_only;
+  planes_only.materials = {truth.materials[0]};
+  planes_only.objects = {truth.objects[0]};
+  auto model = [&](const sim::MeshShape& mesh, const Eigen::Vector3d& colour) {
+    sim::Scene m = planes_only;
+    m.materials.push_back({"object", 0.5, colour, std::nullopt, true});
+    m.objects.push_back({"object0", 1, mesh, 0});
+    return m;
+  };
+  PinholeCamera cam;
+  cam.width = cam.height = 128, cam.fx = cam.fy = 200, cam.cx = cam.cy = 63.5;
+  Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
+  pose.linear() << 0, 0, 1, -1, 0, 0, 0, -1, 0;  // optical z along +x
+  const Eigen::Vector3d red(0.8, 0.1, 0.1), blue(0.1, 0.1, 0.8);
+  sim::MeshShape far = HalfBall(c, 0.3, true);
+  for (Eigen::Vector3d& v : far.vertices) v.x() += 0.1;
+
+  const eval::ObjectView right = eval::ScoreObjectViewOf(model(HalfBall(c, 0.3, true), red), planes_only, truth, 1, cam, pose);
+  EXPECT_EQ(right.object, "ball");
+  EXPECT_GT(right.pixels, 2000);  // pi (200 * 0.3 / 2)^2 = 2800
+  EXPECT_TRUE(right.Scored());
+  EXPECT_GT(right.coverage, 0.95);
+  EXPECT_GT(right.psnr_db, 40.0);
+  EXPECT_GT(right.ssim, 0.98);
+  EXPECT_GT(right.psnr_all_db, right.planes_only_psnr_db + 10);
+
+  const eval::ObjectView wrong = eval::ScoreObjectViewOf(model(HalfBall(c, 0.3, true), blue), planes_only, truth, 1, cam, pose);
+  EXPECT_TRUE(wrong.Scored());
+  EXPECT_GT(wrong.coverage, 0.95);
+  EXPECT_LT(wrong.psnr_db, 12.0);
+
+  for (const auto& [what, mesh] : {std::pair{"10 cm too far", far}, {"only its back half", HalfBall(c, 0.3, false)}}) {
+    const eval::ObjectView v = eval::ScoreObjectViewOf(model(mesh, red), planes_only, truth, 1, cam, pose);
+    EXPECT_FALSE(v.Scored()) << what;
+    EXPECT_LT(v.coverage, 0.01) << what;
+    EXPECT_EQ(v.psnr_db, 0.0) << what;
+  }
+  // Seen from behind, the back half shows nothing: the all-pixels score is the planes-only model's.
+  const eval::ObjectView back = eval::ScoreObjectViewOf(model(HalfBall(c, 0.3, false), red), planes_only, truth, 1, cam, pose);
+  EXPECT_NEAR(back.psnr_all_db, back.planes_only_psnr_db, 1e-6);
+}
+
 TEST(Figures, TheSectionMarksEachViewUnderItsFloorAndTheHtmlKeepsTheTables) {
   ReportFigures f;
   f.pictures = {{"report/a.png", "Picture A."}};

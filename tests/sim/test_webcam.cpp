@@ -204,6 +204,35 @@ TEST(Webcam, FrontOnlyTrianglesAreNotSeenFromBehind) {
   EXPECT_NEAR(sim::Webcam(s, cam, 1).Render(pose).at(32, 32, 0), 0.5, 1e-3);
 }
 
+// The depth render is each pixel's distance along the optical axis to the
+// nearest surface: the wall x = 2 straight ahead is at 2 m at every pixel
+// it covers, a nearer quad in front of part of it at its own distance, and
+// nothing is 0.
+TEST(Webcam, DepthIsTheNearestSurfaceAlongTheOpticalAxis) {
+  sim::Scene scene;
+  scene.materials.push_back({"grey", 0.5, {0.5, 0.5, 0.5}, std::nullopt, false});
+  sim::MeshShape wall;  // y, z in [-1, 1] at x = 2: columns and rows 16-47 of the 64 x 64 view
+  wall.vertices = {{2, 1, 1}, {2, 1, -1}, {2, -1, -1}, {2, -1, 1}};
+  wall.triangles = {{0, 1, 2}, {0, 2, 3}};
+  sim::MeshShape near = wall;  // y in [0, 0.5], z in [-0.5, 0.5] at x = 1: columns 16-31, rows 16-47 of the view
+  near.vertices = {{1, 0.5, 0.5}, {1, 0.5, -0.5}, {1, 0, -0.5}, {1, 0, 0.5}};
+  scene.objects.push_back({"wall", 0, wall, 0});
+  scene.objects.push_back({"near", 0, near, 0});
+  PinholeCamera cam;
+  cam.width = 64, cam.height = 64, cam.fx = cam.fy = 32, cam.cx = cam.cy = 31.5;
+  cam.k1 = -0.05;  // resampled through the distortion as the colours are
+  Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
+  pose.linear() << 0, 0, 1, -1, 0, 0, 0, -1, 0;  // optical z along +x, image x along -y, image y along -z
+  for (int ss : {1, 2}) {
+    const ImageF d = sim::Webcam(scene, cam, ss).RenderDepth(pose);
+    ASSERT_EQ(d.channels, 1);
+    EXPECT_NEAR(d.at(40, 32, 0), 2.0, 1e-3) << ss;  // the wall, off the optical axis: still 2 m along it
+    EXPECT_NEAR(d.at(40, 20, 0), 2.0, 1e-3) << ss;
+    EXPECT_NEAR(d.at(26, 32, 0), 1.0, 1e-3) << ss;  // the nearer quad hides the wall
+    EXPECT_EQ(d.at(2, 2, 0), 0.0f) << ss;           // nothing
+  }
+}
+
 TEST(Webcam, ExposeAddsSeededNoiseOfTheGivenSigmaAndQuantises) {
   ImageF flat(200, 100, 3, 0.5f);
   const Image8 a = sim::Expose(flat, {3.0 / 255}, 7), b = sim::Expose(flat, {3.0 / 255}, 7), c = sim::Expose(flat, {3.0 / 255}, 8);
