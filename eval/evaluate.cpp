@@ -197,7 +197,7 @@ Evaluation Evaluate(const Dataset& ds, const ReconFolder& folder, const std::vec
   }
   // The free-form objects' textures, rendered against the truth.
   if (o.object_textures && scene && ds.rig.camera && !folder.objects.empty())
-    e.object_textures = ScoreObjectTextures(ds, folder, *scene, e.texture ? e.texture->scale : 1.0);
+    e.object_textures = ScoreObjectTextures(ds, folder, *scene, e.texture ? e.texture->scale : 1.0, &images);
   return e;
 }
 
@@ -295,10 +295,13 @@ json ToJson(const Evaluation& e) {
 
 json ToJson(const std::vector<ObjectView>& views) {
   json a = json::array();
-  for (const ObjectView& v : views)
+  for (const ObjectView& v : views) {
     a.push_back({{"object", v.object}, {"view", v.view}, {"angle_deg", v.angle_deg}, {"pixels", v.pixels}, {"coverage", v.coverage},
-                 {"scored_pixels", v.scored_pixels}, {"scored", v.Scored()}, {"psnr_db", v.psnr_db}, {"ssim", v.ssim}, {"psnr_all_pixels_db", v.psnr_all_db}, {"ssim_all_pixels", v.ssim_all},
-                 {"planes_only_psnr_db", v.planes_only_psnr_db}, {"planes_only_ssim", v.planes_only_ssim}});
+                 {"scored_pixels", v.scored_pixels}, {"scored", v.Scored()}, {"psnr_db", v.psnr_db}, {"ssim", v.ssim},
+                 {"psnr_all_pixels_db", v.psnr_all_db}, {"ssim_all_pixels", v.ssim_all}, {"planes_only_psnr_db", v.planes_only_psnr_db},
+                 {"planes_only_ssim", v.planes_only_ssim}});
+    if (std::isfinite(v.photo_psnr_db)) a.back()["photo_psnr_db"] = v.photo_psnr_db, a.back()["photo_ssim"] = v.photo_ssim;
+  }
   return a;
 }
 

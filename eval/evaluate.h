@@ -10,6 +10,7 @@
 
 #include <Eigen/Geometry>
 #include <nlohmann/json.hpp>
+#include <limits>
 #include <optional>
 #include <string>
 #include <vector>
@@ -107,6 +108,11 @@ struct ObjectView {
   double psnr_db = 0, ssim = 0;            // the texture: over the covered pixels (0 unless Scored())
   double psnr_all_db = 0, ssim_all = 0;    // over all the object's pixels (uncovered ones black)
   double planes_only_psnr_db = 0, planes_only_ssim = 0;  // the planes-only model over all of them
+  // The photograph the view is the pose of, against the truth over the
+  // texture's pixels after its own least-squares brightness scale: what a
+  // texture taken from it can reach there (its sensor noise, its
+  // antialiasing); NaN where the photographs were not at hand.
+  double photo_psnr_db = std::numeric_limits<double>::quiet_NaN(), photo_ssim = std::numeric_limits<double>::quiet_NaN();
 };
 
 // Everything `envrecon evaluate` measures.

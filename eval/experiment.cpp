@@ -80,7 +80,7 @@ ExperimentResult RunExperiment(const sim::Scene& scene, const ExperimentOptions&
   // The pictures: the model and the truth rendered, the cloud, the contours, Table I, Fig. 17.
   const auto t_fig = std::chrono::steady_clock::now();
   FigureInputs fi;
-  fi.dataset = &ds, fi.recon = &folder, fi.truth = &scene, fi.evaluation = &x.evaluation;
+  fi.dataset = &ds, fi.recon = &folder, fi.truth = &scene, fi.evaluation = &x.evaluation, fi.photos = &from_memory;
   x.figures = WriteReportFigures(fi, dir / "report", "report/");
   if (auto fig8 = WriteSphereFigure(x.reconstruction, dir / "report", "report/")) x.figures.pictures.push_back(*fig8);
   x.figures_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_fig).count();

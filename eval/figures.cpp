@@ -604,7 +604,7 @@ constexpr double kSurfaceDepthM = 0.03;
 
 ObjectView ScoreObjectView(const sim::Webcam& model, const sim::Webcam& model_objects, const sim::Webcam& planes_only, const sim::Webcam& truth,
                            const sim::Webcam& mask, const Eigen::Isometry3d& pose, double gain, ImageF* model_img = nullptr, ImageF* planes_img = nullptr,
-                           ImageF* truth_img = nullptr) {
+                           ImageF* truth_img = nullptr, const ImageF* photo = nullptr) {
   ObjectView v;
   const cv::Mat obj = MaskOf(mask.Render(pose));
   v.pixels = cv::countNonZero(obj);
@@ -628,6 +628,16 @@ ObjectView ScoreObjectView(const sim::Webcam& model, const sim::Webcam& model_ob
                       flat = MaskedAgreement(pi, gain, ti, obj, nullptr);
   v.coverage = tex.coverage, v.scored_pixels = tex.pixels;
   if (v.Scored()) v.psnr_db = tex.psnr_db, v.ssim = tex.ssim;
+  if (v.Scored() && photo && photo->width == ti.width && photo->height == ti.height) {
+    // The photograph's own brightness scale: least squares over the same pixels.
+    double pt = 0, pp = 0;
+    for (int y = 0; y < covered.rows; ++y)
+      for (int x = 0; x < covered.cols; ++x)
+        if (covered.at<uint8_t>(y, x) && obj.at<uint8_t>(y, x))
+          for (int k = 0; k < 3; ++k) pt += double(photo->at(x, y, k)) * ti.at(x, y, k), pp += double(photo->at(x, y, k)) * photo->at(x, y, k);
+    const ViewAgreement own = MaskedAgreement(*photo, pp > 0 ? pt / pp : 1.0, ti, obj, &covered);
+    v.photo_psnr_db = own.psnr_db, v.photo_ssim = own.ssim;
+  }
   v.psnr_all_db = all.psnr_db, v.ssim_all = all.ssim;
   v.planes_only_psnr_db = flat.psnr_db, v.planes_only_ssim = flat.ssim;
   return v;
@@ -647,7 +657,7 @@ Eigen::Vector3d UntexturedColour(const ReconFolder& r) { return Textured(r) ? Ei
 // most pixels (truth.objects.size() for none), `eyes` the sum of the
 // photographs' centres used, `n_eyes` their number.
 void StationObjectViews(const Dataset& ds, const sim::Scene& truth, const sim::Webcam& mw, const sim::Webcam& ow, const sim::Webcam& pw,
-                        const sim::Webcam& tw,
+                        const sim::Webcam& tw, const ImageSource* photos,
                         double gain, std::vector<ObjectView>& views, std::vector<cv::Mat>* crops, size_t& largest, Eigen::Vector3d& eyes,
                         int& n_eyes) {
   const PinholeCamera& cam = ds.rig.camera->camera;
@@ -664,16 +674,20 @@ void StationObjectViews(const Dataset& ds, const sim::Scene& truth, const sim::W
     for (const Station& st : ds.stations) {
       // The station's photograph whose optical axis points nearest the object.
       double best = -2;
+      const CameraShot* best_shot = nullptr;
       Eigen::Isometry3d pose = Eigen::Isometry3d::Identity();
       for (const CameraShot& shot : st.shots) {
         const Eigen::Isometry3d p = WorldFromCamera(ds.rig, st, shot);
         const double c = p.linear().col(2).dot((centre - p.translation()).normalized());
-        if (c > best) best = c, pose = p;
+        if (c > best) best = c, pose = p, best_shot = &shot;
       }
       if (best < 0.5) continue;
       ImageF mi, ti;
       const bool picture = crops && crops->size() < 6;
-      ObjectView v = ScoreObjectView(mw, ow, pw, tw, mask, pose, gain, picture ? &mi : nullptr, nullptr, picture ? &ti : nullptr);
+      ImageF photo;
+      if (photos && best_shot) photo = ToImageF((*photos)(best_shot->file));
+      ObjectView v = ScoreObjectView(mw, ow, pw, tw, mask, pose, gain, picture ? &mi : nullptr, nullptr, picture ? &ti : nullptr,
+                                     photo.empty() ? nullptr : &photo);
       if (v.pixels < 100) continue;  // too small to score
       if (picture) {  // the object's box in the view, with a margin: the truth beside the model
         const cv::Rect box = cv::boundingRect(MaskOf(mask.Render(pose)));
@@ -711,7 +725,7 @@ void ObjectFigures(const FigureInputs& in, const sim::Scene& model, const sim::S
   std::vector<cv::Mat> crops;
   Eigen::Vector3d eyes = Eigen::Vector3d::Zero();
   int n_eyes = 0;
-  StationObjectViews(ds, truth, mw, ow, pw, tw, gain, out.object_views, &crops, largest, eyes, n_eyes);
+  StationObjectViews(ds, truth, mw, ow, pw, tw, in.photos, gain, out.object_views, &crops, largest, eyes, n_eyes);
   if (!crops.empty()) {
     int width = 0;
     for (const cv::Mat& c : crops) width = std::max(width, c.cols);
@@ -770,7 +784,8 @@ void ObjectFigures(const FigureInputs& in, const sim::Scene& model, const sim::S
 
 }  // namespace
 
-std::vector<ObjectView> ScoreObjectTextures(const Dataset& dataset, const ReconFolder& recon, const sim::Scene& truth, double gain) {
+std::vector<ObjectView> ScoreObjectTextures(const Dataset& dataset, const ReconFolder& recon, const sim::Scene& truth, double gain,
+                                            const ImageSource* photos) {
   std::vector<ObjectView> views;
   if (!dataset.rig.camera || recon.objects.empty()) return views;
   const Eigen::Vector3d untextured = UntexturedColour(recon);  // as the report's model
@@ -782,7 +797,7 @@ std::vector<ObjectView> ScoreObjectTextures(const Dataset& dataset, const ReconF
   int n_eyes = 0;
   const sim::Scene model_objects = ModelObjectsMaskScene(model);
   StationObjectViews(dataset, truth, gl.Get(model, cam, 1), gl.Get(model_objects, cam, 1), gl.Get(planes_only, cam, 1), gl.Get(truth, cam, 1),
-                     gain, views, nullptr, largest,
+                     photos, gain, views, nullptr, largest,
                      eyes, n_eyes);
   return views;
 }
@@ -1010,18 +1025,24 @@ std::string FiguresMarkdown(const ReportFigures& f, double psnr_floor_db, double
           "through the webcam from each station's photograph that sees it best; the texture's PSNR and SSIM over the object's interior "
           "(2 pixels in from its true outline) where one of the model's objects covers it at the true surface's depth (within 3 cm; "
           "1 pixel in from their own outlines; the objects' meshes are drawn from their front only, the side their station saw; "
-          "floors: PSNR at least 28 dB, SSIM at least 0.85), and over all its pixels (uncovered ones black) against the planes-only model.\n\n| object | view | pixels | covered | PSNR | SSIM | all pixels: with objects | planes only |\n"
-          "|---|---|---:|---:|---:|---:|---:|---:|\n";
+          "floors: PSNR at least 28 dB, SSIM at least 0.85), and over all its pixels (uncovered ones black) against the planes-only model. "
+          "The photograph's own: the photograph the view is the pose of, against the truth over the same pixels after its own best "
+          "brightness scale (one photograph's sensor noise and antialiasing against the truth's render; the texture, blended from "
+          "several, can do better).\n\n"
+          "| object | view | pixels | covered | PSNR | SSIM | the photograph's own: PSNR, SSIM | all pixels: with objects | planes only |\n"
+          "|---|---|---:|---:|---:|---:|---:|---:|---:|\n";
     int uncovered = 0;
     for (const ObjectView& v : f.object_views) {
       if (!v.Scored()) {  // (almost) nothing of the model's objects there: no texture to score
         ++uncovered;
-        std::snprintf(b, sizeof b, "| %s | %s | %lld | %.0f%% | not scored: %lld pixels | | %.2f dB | %.2f dB |\n", v.object.c_str(),
+        std::snprintf(b, sizeof b, "| %s | %s | %lld | %.0f%% | not scored: %lld pixels | | | %.2f dB | %.2f dB |\n", v.object.c_str(),
                       v.view.c_str(), v.pixels, 100 * v.coverage, v.scored_pixels, v.psnr_all_db, v.planes_only_psnr_db);
       } else {
-        std::snprintf(b, sizeof b, "| %s | %s | %lld | %.0f%% | %s%.2f dB%s | %s%.3f%s | %.2f dB | %.2f dB |\n", v.object.c_str(), v.view.c_str(),
+        char own[64] = "";
+        if (std::isfinite(v.photo_psnr_db)) std::snprintf(own, sizeof own, "%.2f dB, %.3f", v.photo_psnr_db, v.photo_ssim);
+        std::snprintf(b, sizeof b, "| %s | %s | %lld | %.0f%% | %s%.2f dB%s | %s%.3f%s | %s | %.2f dB | %.2f dB |\n", v.object.c_str(), v.view.c_str(),
                       v.pixels, 100 * v.coverage, v.psnr_db < 28 ? "**" : "", v.psnr_db, v.psnr_db < 28 ? " (under the floor)**" : "",
-                      v.ssim < 0.85 ? "**" : "", v.ssim, v.ssim < 0.85 ? " (under the floor)**" : "", v.psnr_all_db, v.planes_only_psnr_db);
+                      v.ssim < 0.85 ? "**" : "", v.ssim, v.ssim < 0.85 ? " (under the floor)**" : "", own, v.psnr_all_db, v.planes_only_psnr_db);
       }
       md += b;
     }

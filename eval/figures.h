@@ -35,6 +35,7 @@ struct FigureInputs {
   const ReconFolder* recon = nullptr;  // required; its textures are read from recon->dir
   const sim::Scene* truth = nullptr;   // the true scene, where known
   const Evaluation* evaluation = nullptr;  // the texture brightness scale and the plane scores, where scored
+  const ImageSource* photos = nullptr;     // the dataset's photographs by file, where at hand (their own agreement with the truth)
   int width = 960;                     // of the rendered views
 };
 
@@ -69,7 +70,10 @@ ReportFigures WriteReportFigures(const FigureInputs& in, const std::filesystem::
 // spherical mosaics, `recon`'s files) rendered against the truth; `gain`
 // the textures' brightness scale against the truth's (TextureScore::scale,
 // 1 where unknown). Empty without a camera or free-form objects.
-std::vector<ObjectView> ScoreObjectTextures(const Dataset& dataset, const ReconFolder& recon, const sim::Scene& truth, double gain = 1.0);
+// With `photos`, each view also scores the photograph it is made from
+// against the truth over the same pixels (ObjectView::photo_psnr_db).
+std::vector<ObjectView> ScoreObjectTextures(const Dataset& dataset, const ReconFolder& recon, const sim::Scene& truth, double gain = 1.0,
+                                            const ImageSource* photos = nullptr);
 
 // One view of the true scene's object `object` (an index into truth.objects)
 // scored against `model` (whose objects' materials are front_only, as

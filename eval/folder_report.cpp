@@ -59,6 +59,8 @@ FolderReportResult WriteFolderReport(const fs::path& recon_dir, const fs::path& 
   fi.dataset = ds ? &*ds : nullptr;
   fi.truth = truth ? &*truth : nullptr;
   fi.evaluation = ev ? &*ev : nullptr;
+  const ImageSource photos = [&](const std::string& f) { return ReadImage8(dataset_dir / f); };
+  if (ds) fi.photos = &photos;
   const ReportFigures figs = WriteReportFigures(fi, out / "report", "report/");
 
   const SegmentStats& ts = folder.stats.table_i;

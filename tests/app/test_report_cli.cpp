@@ -127,6 +127,12 @@ TEST(Reports, RunAndReportWriteHtmlReportsWhosePicturesAllLoadInChromium) {
     EXPECT_EQ(a["view"], b["view"]);
     EXPECT_EQ(a["pixels"], b["pixels"]);
     EXPECT_NEAR(a["psnr_db"].get<double>(), b["psnr_db"].get<double>(), 0.1) << a.dump() << " against " << b.dump();
+    // The photograph's own agreement with the truth there: the same photograph, from memory or its file.
+    if (a["scored"].get<bool>()) {
+      ASSERT_TRUE(a.contains("photo_psnr_db") && b.contains("photo_psnr_db")) << a.dump();
+      EXPECT_NEAR(a["photo_psnr_db"].get<double>(), b["photo_psnr_db"].get<double>(), 1e-6);
+      EXPECT_GT(a["photo_psnr_db"].get<double>(), 30.0) << a.dump();  // a flat red: only the sensor noise
+    }
     EXPECT_EQ(a["scored"].get<bool>(), a["scored_pixels"].get<long long>() >= 100) << a.dump();
     if (a["scored"].get<bool>()) mean += a["psnr_db"].get<double>() / covered;
   }
