@@ -95,10 +95,12 @@ TEST(Reports, RunAndReportWriteHtmlReportsWhosePicturesAllLoadInChromium) {
     EXPECT_TRUE(fs::exists(run / f)) << f;
   ASSERT_TRUE(m["objects"].contains("textures"));
   // (This run is coarse, for speed: 250 tilt steps, no refinement of the
-  // photographs' orientations. The floors, PSNR 28 dB and SSIM 0.85, are
-  // the reference run's: results/cartif_corridor.)
+  // photographs' orientations; the floors, PSNR 28 dB and SSIM 0.85, hold
+  // even so: 50.7, 50.9 and 54.0 dB when this was written.)
   for (const auto& v : m["objects"]["textures"]) {
-    EXPECT_GE(v["psnr_db"].get<double>(), 20.0) << v.dump();
+    EXPECT_TRUE(v["scored"].get<bool>()) << v.dump();
+    EXPECT_GE(v["psnr_db"].get<double>(), 28.0) << v.dump();
+    EXPECT_GE(v["ssim"].get<double>(), 0.85) << v.dump();
     EXPECT_GE(v["coverage"].get<double>(), 0.6) << v.dump();
     EXPECT_GT(v["psnr_all_pixels_db"].get<double>(), v["planes_only_psnr_db"].get<double>()) << v.dump();
   }
