@@ -376,7 +376,9 @@ ViewAgreement Agreement(const ImageF& model, double gain, const ImageF& truth) {
 // Agreement over a mask of pixels (the object's, in the truth): PSNR of the
 // mean squared error and SSIM averaged over them. With `model_objects`
 // (the mask of where the model shows one of its objects) only the pixels
-// the model's objects cover count, for the texture's own score.
+// the model's objects cover count, for the texture's own score. A `gain`
+// below 0: the model's brightness scale fitted by least squares over the
+// pixels scored.
 ViewAgreement MaskedAgreement(const ImageF& model, double gain, const ImageF& truth, const cv::Mat& object, const cv::Mat* model_objects) {
   ViewAgreement a;
   cv::Mat m(model.height, model.width, CV_32FC3), t(model.height, model.width, CV_32FC3), mask(model.height, model.width, CV_8U);
@@ -393,12 +395,20 @@ ViewAgreement MaskedAgreement(const ImageF& model, double gain, const ImageF& tr
     cv::erode(*model_objects, covered, cv::getStructuringElement(cv::MORPH_RECT, cv::Size(3, 3)));
   }
   long long in_object = 0, used = 0;
+  double mt = 0, mm = 0;  // for the fitted scale
   for (int y = 0; y < model.height; ++y)
     for (int x = 0; x < model.width; ++x) {
       const bool obj = inner.at<uint8_t>(y, x) != 0;
       const bool ok = obj && (!covered_only || covered.at<uint8_t>(y, x));
       mask.at<uint8_t>(y, x) = ok ? 255 : 0;
       in_object += obj, used += ok;
+      if (ok && gain < 0)
+        for (int k = 0; k < 3; ++k) mt += double(model.at(x, y, k)) * truth.at(x, y, k), mm += double(model.at(x, y, k)) * model.at(x, y, k);
+    }
+  if (gain < 0) gain = mm > 0 ? mt / mm : 1.0;
+  for (int y = 0; y < model.height; ++y)
+    for (int x = 0; x < model.width; ++x) {
+      const bool ok = mask.at<uint8_t>(y, x) != 0;
       for (int k = 0; k < 3; ++k) {
         const float tv = std::clamp(truth.at(x, y, k), 0.0f, 1.0f);
         t.at<cv::Vec3f>(y, x)[k] = 255.0f * tv;
@@ -610,7 +620,8 @@ ObjectView ScoreObjectView(const sim::Webcam& model, const sim::Webcam& model_ob
   v.pixels = cv::countNonZero(obj);
   const bool pictures = model_img || planes_img || truth_img;
   if (v.pixels == 0 && !pictures) return v;
-  const ImageF mi = model.Render(pose), pi = planes_only.Render(pose), ti = truth.Render(pose);
+  ImageF md, td;  // the model's and the truth's depths, from the same draws
+  const ImageF mi = model.Render(pose, 1.0, &md), pi = planes_only.Render(pose), ti = truth.Render(pose, 1.0, &td);
   if (model_img) *model_img = mi;
   if (planes_img) *planes_img = pi;
   if (truth_img) *truth_img = ti;
@@ -620,7 +631,6 @@ ObjectView ScoreObjectView(const sim::Webcam& model, const sim::Webcam& model_ob
   // side through a gap, or a surface in front of the true one, the geometry
   // is wrong there, which the F-score and the all-pixels score count.
   cv::Mat covered = MaskOf(model_objects.Render(pose));
-  const ImageF md = model.RenderDepth(pose), td = truth.RenderDepth(pose);
   for (int y = 0; y < covered.rows; ++y)
     for (int x = 0; x < covered.cols; ++x)
       if (covered.at<uint8_t>(y, x) && !(std::abs(md.at(x, y, 0) - td.at(x, y, 0)) <= kSurfaceDepthM)) covered.at<uint8_t>(y, x) = 0;
@@ -629,13 +639,7 @@ ObjectView ScoreObjectView(const sim::Webcam& model, const sim::Webcam& model_ob
   v.coverage = tex.coverage, v.scored_pixels = tex.pixels;
   if (v.Scored()) v.psnr_db = tex.psnr_db, v.ssim = tex.ssim;
   if (v.Scored() && photo && photo->width == ti.width && photo->height == ti.height) {
-    // The photograph's own brightness scale: least squares over the same pixels.
-    double pt = 0, pp = 0;
-    for (int y = 0; y < covered.rows; ++y)
-      for (int x = 0; x < covered.cols; ++x)
-        if (covered.at<uint8_t>(y, x) && obj.at<uint8_t>(y, x))
-          for (int k = 0; k < 3; ++k) pt += double(photo->at(x, y, k)) * ti.at(x, y, k), pp += double(photo->at(x, y, k)) * photo->at(x, y, k);
-    const ViewAgreement own = MaskedAgreement(*photo, pp > 0 ? pt / pp : 1.0, ti, obj, &covered);
+    const ViewAgreement own = MaskedAgreement(*photo, -1.0, ti, obj, &covered);  // its own brightness scale, fitted
     v.photo_psnr_db = own.psnr_db, v.photo_ssim = own.ssim;
   }
   v.psnr_all_db = all.psnr_db, v.ssim_all = all.ssim;

@@ -291,8 +291,9 @@ void Webcam::Draw(const Eigen::Isometry3d& world_from_camera) const {
   gl.glFinish();
 }
 
-ImageF Webcam::Render(const Eigen::Isometry3d& world_from_camera, double gain) const {
+ImageF Webcam::Render(const Eigen::Isometry3d& world_from_camera, double gain, ImageF* depth) const {
   Draw(world_from_camera);
+  if (depth) *depth = ReadDepth();
   const Impl& m = *impl_;
   const int W = m.canvas_w * m.ss, H = m.canvas_h * m.ss;
   // Average the supersampled canvas down (rows top first), then resample
@@ -329,6 +330,10 @@ ImageF Webcam::Render(const Eigen::Isometry3d& world_from_camera, double gain) c
 
 ImageF Webcam::RenderDepth(const Eigen::Isometry3d& world_from_camera) const {
   Draw(world_from_camera);
+  return ReadDepth();
+}
+
+ImageF Webcam::ReadDepth() const {
   const Impl& m = *impl_;
   const MesaApi& gl = Mesa();
   const int W = m.canvas_w * m.ss, H = m.canvas_h * m.ss;

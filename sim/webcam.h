@@ -33,7 +33,8 @@ class Webcam {
   Webcam& operator=(const Webcam&) = delete;
   // gain x albedo as the camera at `world_from_camera` (optical frame: x
   // right, y down, z forward) sees it, RGB float, noise-free.
-  ImageF Render(const Eigen::Isometry3d& world_from_camera, double gain = 1.0) const;
+  // With `depth`, the same draw's depth too (as RenderDepth's).
+  ImageF Render(const Eigen::Isometry3d& world_from_camera, double gain = 1.0, ImageF* depth = nullptr) const;
   // The same view's depth along the optical axis (m, camera frame z) of the
   // nearest surface at each pixel, one channel; 0 where nothing is.
   ImageF RenderDepth(const Eigen::Isometry3d& world_from_camera) const;
@@ -42,6 +43,7 @@ class Webcam {
  private:
   static constexpr double kNear = 0.02, kFar = 200.0;  // the frustum's clipping planes, m
   void Draw(const Eigen::Isometry3d& world_from_camera) const;  // the scene into the context's buffers
+  ImageF ReadDepth() const;                                      // the last draw's depth, as RenderDepth gives it
   struct Impl;
   PinholeCamera camera_;
   std::unique_ptr<Impl> impl_;

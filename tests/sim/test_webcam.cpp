@@ -230,6 +230,10 @@ TEST(Webcam, DepthIsTheNearestSurfaceAlongTheOpticalAxis) {
     EXPECT_NEAR(d.at(40, 20, 0), 2.0, 1e-3) << ss;
     EXPECT_NEAR(d.at(26, 32, 0), 1.0, 1e-3) << ss;  // the nearer quad hides the wall
     EXPECT_EQ(d.at(2, 2, 0), 0.0f) << ss;           // nothing
+    // A colour render's depth, from the same draw, is the same.
+    ImageF same;
+    sim::Webcam(scene, cam, ss).Render(pose, 1.0, &same);
+    EXPECT_EQ(same.data, d.data) << ss;
   }
 }
 
