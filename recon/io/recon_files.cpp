@@ -116,40 +116,99 @@ std::string SphereTextureFile(const Reconstruction& r, size_t k) {
   return "textures/sphere_" + std::to_string(r.sphere_station.at(k)) + (name.empty() ? "" : "_" + name) + ".png";
 }
 
+namespace {
+
+// How much nearer than a mesh's corner a scan point along the camera's ray
+// makes the corner hidden from that station's photographs: an object's own
+// surface within a depth cell (half a degree) stays within this, an
+// occluder in front of it (a chair's rail before a bin) does not.
+constexpr double kOccluderDepthM = 0.05;
+
+// A triangle's texture coordinates in a mosaic: false where a corner lies
+// off it (a part no photograph took).
+bool CornerSt(const SphereMosaic& sphere, const std::array<Eigen::Vector3d, 3>& corners, std::array<Eigen::Vector2d, 3>& st) {
+  for (int c = 0; c < 3; ++c) st[c] = sphere.St(corners[c]);
+  // Across the seam of a mosaic that closes the circle: the corners on one side.
+  const double lo = std::min({st[0].x(), st[1].x(), st[2].x()}), hi = std::max({st[0].x(), st[1].x(), st[2].x()});
+  if (sphere.FullCircle() && hi - lo > 0.5)
+    for (auto& c : st)
+      if (c.x() < 0.5) c.x() += 1.0;
+  bool inside = true;
+  for (const auto& c : st) inside = inside && c.y() >= 0 && c.y() <= 1 && (sphere.FullCircle() || (c.x() >= 0 && c.x() <= 1));
+  return inside;
+}
+
+// Whether a mosaic's photographs show a triangle: every corner seen, and
+// no more than one hidden behind a nearer scan point.
+bool ShowsTriangle(const SphereMosaic& sphere, const std::array<Eigen::Vector3d, 3>& corners) {
+  int hidden = 0;
+  for (const auto& c : corners) {
+    if (!sphere.Seen(c)) return false;
+    hidden += sphere.Occluded(c, kOccluderDepthM);
+  }
+  return hidden <= 1;
+}
+
+}  // namespace
+
 std::vector<ModelObject> ObjectModels(const Reconstruction& r) {
   std::vector<ModelObject> out;
   for (size_t k = 0; k < r.object_meshes.size(); ++k) {
     const ObjectMesh& mesh = r.object_meshes[k];
     if (mesh.triangles.empty()) continue;
-    // One part per station the triangles came from, its mosaic its
-    // texture; the triangles with a corner off that mosaic (a part no
-    // photograph took) in a part of their own, untextured.
-    for (int grid : mesh.stations) {
-      const SphereMosaic* sphere = nullptr;
-      std::string url;
+    // Each triangle takes its texture from its own station's mosaic where
+    // that station's photographs show it; where they do not (a nearer
+    // object hides it from the camera, which is not where the scanner is,
+    // or no photograph took it), from another station's mosaic that does;
+    // failing both, from its own station's where the corners lie on it,
+    // else it is left untextured. One part per mosaic, in the order of
+    // the mesh's stations.
+    std::vector<int> sphere_of_grid(mesh.stations.size(), -1);
+    for (size_t g = 0; g < mesh.stations.size(); ++g)
       for (size_t s = 0; s < r.spheres.size(); ++s)
-        if (r.sphere_station[s] == grid) sphere = &r.spheres[s], url = SphereTextureFile(r, s);
-      const std::string base = "object" + std::to_string(k) + (mesh.stations.size() > 1 ? "_station" + std::to_string(grid) : "");
-      ModelObject textured, plain;
-      textured.name = base, textured.url = url;
-      plain.name = sphere ? base + "_untextured" : base;
-      std::unordered_map<int32_t, int> local_t, local_p;
-      for (size_t t = 0; t < mesh.triangles.size(); ++t) {
-        if (mesh.triangle_station[t] != grid) continue;
-        std::array<Eigen::Vector2d, 3> st;
-        bool inside = sphere != nullptr;
-        if (sphere) {
-          for (int c = 0; c < 3; ++c) st[c] = sphere->St(r.cloud.points[mesh.vertices[mesh.triangles[t][c]]]);
-          // Across the seam of a mosaic that closes the circle: the corners on one side.
-          const double lo = std::min({st[0].x(), st[1].x(), st[2].x()}), hi = std::max({st[0].x(), st[1].x(), st[2].x()});
-          if (sphere->FullCircle() && hi - lo > 0.5)
-            for (auto& c : st)
-              if (c.x() < 0.5) c.x() += 1.0;
-          for (const auto& c : st)
-            inside = inside && c.y() >= 0 && c.y() <= 1 && (sphere->FullCircle() || (c.x() >= 0 && c.x() <= 1));
+        if (r.sphere_station[s] == mesh.stations[g]) sphere_of_grid[g] = static_cast<int>(s);
+    std::vector<int> order;  // spheres: the mesh's stations' first, then the others
+    for (int s : sphere_of_grid)
+      if (s >= 0) order.push_back(s);
+    for (size_t s = 0; s < r.spheres.size(); ++s)
+      if (std::find(order.begin(), order.end(), static_cast<int>(s)) == order.end()) order.push_back(static_cast<int>(s));
+    std::vector<int> chosen(mesh.triangles.size(), -1);
+    std::vector<std::array<Eigen::Vector2d, 3>> st(mesh.triangles.size());
+    for (size_t t = 0; t < mesh.triangles.size(); ++t) {
+      std::array<Eigen::Vector3d, 3> corners;
+      for (int c = 0; c < 3; ++c) corners[c] = r.cloud.points[mesh.vertices[mesh.triangles[t][c]]];
+      int own = -1;
+      for (size_t g = 0; g < mesh.stations.size(); ++g)
+        if (mesh.stations[g] == mesh.triangle_station[t]) own = sphere_of_grid[g];
+      std::array<Eigen::Vector2d, 3> c_st;
+      if (own >= 0 && CornerSt(r.spheres[own], corners, c_st) && ShowsTriangle(r.spheres[own], corners)) {
+        chosen[t] = own, st[t] = c_st;
+        continue;
+      }
+      for (int s : order)
+        if (s != own && CornerSt(r.spheres[s], corners, c_st) && ShowsTriangle(r.spheres[s], corners)) {
+          chosen[t] = s, st[t] = c_st;
+          break;
         }
-        ModelObject& o = inside ? textured : plain;
-        auto& local = inside ? local_t : local_p;
+      if (chosen[t] < 0 && own >= 0 && CornerSt(r.spheres[own], corners, c_st)) chosen[t] = own, st[t] = c_st;
+    }
+    std::vector<int> parts;  // the spheres used, in `order`
+    for (int s : order)
+      if (std::find(chosen.begin(), chosen.end(), s) != chosen.end()) parts.push_back(s);
+    const bool untextured = std::find(chosen.begin(), chosen.end(), -1) != chosen.end();
+    if (untextured) parts.push_back(-1);
+    const std::string base = "object" + std::to_string(k);
+    for (int s : parts) {
+      ModelObject o;
+      if (s >= 0) {
+        o.url = SphereTextureFile(r, s);
+        o.name = parts.size() > 1 ? base + "_station" + std::to_string(r.sphere_station[s]) : base;
+      } else {
+        o.name = parts.size() > 1 ? base + "_untextured" : base;
+      }
+      std::unordered_map<int32_t, int> local;
+      for (size_t t = 0; t < mesh.triangles.size(); ++t) {
+        if (chosen[t] != s) continue;
         Eigen::Vector3i tri;
         for (int c = 0; c < 3; ++c) {
           const int32_t point = mesh.vertices[mesh.triangles[t][c]];
@@ -158,11 +217,10 @@ std::vector<ModelObject> ObjectModels(const Reconstruction& r) {
           tri[c] = it->second;
         }
         o.triangles.push_back(tri);
-        if (inside)
-          for (const auto& c : st) o.corner_st.push_back(c);
+        if (s >= 0)
+          for (const auto& c : st[t]) o.corner_st.push_back(c);
       }
-      if (!textured.triangles.empty()) out.push_back(std::move(textured));
-      if (!plain.triangles.empty()) out.push_back(std::move(plain));
+      out.push_back(std::move(o));
     }
   }
   return out;

@@ -99,6 +99,26 @@ bool SphereMosaic::Sample(const Eigen::Vector3d& d, Eigen::Vector3f& out) const 
   return true;
 }
 
+bool SphereMosaic::Occluded(const Eigen::Vector3d& x, double tolerance) const {
+  if (depth.empty()) return false;
+  const double r = (x - world_from_sphere.translation()).norm();
+  const Eigen::Vector2d g = GridOf(x);
+  if (!(g.y() >= 0) || !(g.x() >= 0)) return false;
+  const int i = static_cast<int>(g.x()) / depth_factor, j = static_cast<int>(g.y()) / depth_factor;
+  if (j >= depth.height) return false;
+  if (i >= depth.width) return FullCircle() && depth.at(i % depth.width, j) < r - tolerance;
+  return depth.at(i, j) < r - tolerance;
+}
+
+bool SphereMosaic::Seen(const Eigen::Vector3d& x) const {
+  const Eigen::Vector2d g = GridOf(x);
+  if (!(g.y() >= 0) || !(g.x() >= 0)) return false;
+  const int i = static_cast<int>(g.x()), j = static_cast<int>(g.y());
+  if (j >= mask.height) return false;
+  if (i >= mask.width) return FullCircle() && mask.at(i % mask.width, j);
+  return mask.at(i, j) != 0;
+}
+
 Image8 SphereMosaic::Rgba() const { return ToRgba8(rgb, mask); }
 
 SphereMosaic StitchSphere(const std::vector<TextureView>& views, const std::vector<int>& station_views,
@@ -236,6 +256,9 @@ SphereMosaic StitchSphere(const std::vector<TextureView>& views, const std::vect
       float& d = depth[static_cast<size_t>(cj) * dw + ci];
       d = std::min(d, static_cast<float>(r));
     }
+    m.depth = ImageF(dw, dh, 1);
+    m.depth.data = depth;
+    m.depth_factor = factor;
     std::vector<float> filled = depth;
     for (int pass = 0; pass < 8; ++pass) {
       bool any = false;

@@ -63,6 +63,11 @@ struct SphereMosaic {
   double dtheta = 0, dphi = 0;        // rad per column and per row
   ImageF rgb;                         // 3 channels, linear, gain-compensated
   Image8 mask;                        // 255 where a photograph saw the direction
+  // The scan's least range from the centre in cells of depth_factor x
+  // depth_factor grid pixels (about half a degree), infinity where no
+  // point fell; empty without scene points.
+  ImageF depth;
+  int depth_factor = 1;
   double seconds = 0;
 
   // The unit direction (world frame) of grid coordinates (i, j) (pixel
@@ -77,6 +82,12 @@ struct SphereMosaic {
   // The mosaic's colour in a world direction (bilinear; across the seam
   // where it closes the circle); false where a photograph did not see it.
   bool Sample(const Eigen::Vector3d& world_direction, Eigen::Vector3f& out) const;
+  // Whether the photographs cannot see a world point: a scan point in its
+  // depth cell lies more than `tolerance_m` nearer
+  // the centre (an occluder between the camera and it). False without depth.
+  bool Occluded(const Eigen::Vector3d& world_point, double tolerance_m) const;
+  // Whether a world point's direction is inside the grid and a photograph saw it.
+  bool Seen(const Eigen::Vector3d& world_point) const;
 };
 
 // (theta, phi) of a direction in the sphere's frame (x forward, y left, z up).

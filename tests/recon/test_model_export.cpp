@@ -6,6 +6,7 @@
 
 #include <cmath>
 #include <cstring>
+#include <limits>
 #include <numbers>
 #include <nlohmann/json.hpp>
 
@@ -169,6 +170,73 @@ TEST(ModelExport, ObjectsCarryTheirCornersTextureCoordinatesOnTheSphere) {
   const auto& prim = j["meshes"][0]["primitives"][0];
   EXPECT_EQ(j["accessors"][prim["attributes"]["TEXCOORD_0"].get<int>()]["count"], 3);
   EXPECT_EQ(j["samplers"][j["textures"][0]["sampler"].get<int>()]["wrapS"], 10497);  // REPEAT
+}
+
+// A triangle its own station's camera cannot see (the scan has a nearer
+// point along that camera's ray: an object in front, which the camera,
+// not where the scanner is, sees instead) takes its texture from another
+// station's mosaic that sees it; one that both see keeps its own station's;
+// one that no other sees either keeps its own station's.
+TEST(ModelExport, AnObjectHiddenFromItsStationsCameraIsTexturedFromAnotherStation) {
+  auto sphere = [](const std::string& name, const Eigen::Vector3d& centre) {
+    SphereMosaic m;
+    m.station = name;
+    m.world_from_sphere.translation() = centre;
+    m.rgb = ImageF(360, 180, 3, 0.5f);
+    m.mask = Image8(360, 180, 1, 255);
+    m.theta_max = std::numbers::pi, m.dtheta = 2 * std::numbers::pi / 360, m.phi_max = std::numbers::pi / 2, m.dphi = std::numbers::pi / 180;
+    m.depth = ImageF(360, 180, 1, std::numeric_limits<float>::infinity());
+    return m;
+  };
+  Reconstruction r;
+  // Two triangles 3 m ahead of station 0 (at the origin), seen from station 1 at (5, 3, 0) too.
+  r.cloud.points = {{3, 0.05, 0}, {3, -0.05, 0}, {3, 0, 0.1}, {3, 0.55, 0}, {3, 0.45, 0}, {3, 0.5, 0.1}};
+  ObjectMesh& mesh = r.object_meshes.emplace_back();
+  mesh.vertices = {0, 1, 2, 3, 4, 5};
+  mesh.triangles = {{0, 1, 2}, {3, 4, 5}};
+  mesh.triangle_station = {0, 0};
+  mesh.stations = {0};
+  r.spheres = {sphere("s0", Eigen::Vector3d::Zero()), sphere("s1", Eigen::Vector3d(5, 3, 0))};
+  r.sphere_station = {0, 1};
+  // Station 0's scan has a point 1 m ahead along its ray to the first triangle's corners.
+  for (int c = 0; c < 3; ++c) {
+    const Eigen::Vector2d g = r.spheres[0].GridOf(r.cloud.points[c]);
+    r.spheres[0].depth.at(static_cast<int>(g.x()), static_cast<int>(g.y())) = 1.0f;
+  }
+  ASSERT_TRUE(r.spheres[0].Occluded(r.cloud.points[0], 0.05));
+  ASSERT_FALSE(r.spheres[0].Occluded(r.cloud.points[3], 0.05));
+  std::vector<ModelObject> objects = ObjectModels(r);
+  ASSERT_EQ(objects.size(), 2u);
+  EXPECT_EQ(objects[0].name, "object0_station0");
+  EXPECT_EQ(objects[0].url, SphereTextureFile(r, 0));
+  EXPECT_EQ(objects[1].name, "object0_station1");
+  EXPECT_EQ(objects[1].url, SphereTextureFile(r, 1));
+  ASSERT_EQ(objects[0].triangles.size(), 1u);
+  ASSERT_EQ(objects[1].triangles.size(), 1u);
+  EXPECT_NEAR(objects[0].vertices[0].y(), 0.55, 1e-12);  // the second triangle stays with its station
+  EXPECT_NEAR(objects[1].vertices[0].y(), 0.05, 1e-12);  // the first, hidden from it, moves
+  ASSERT_EQ(objects[1].corner_st.size(), 3u);
+  for (int c = 0; c < 3; ++c) EXPECT_NEAR((objects[1].corner_st[c] - r.spheres[1].St(r.cloud.points[c])).norm(), 0.0, 1e-12);
+  // Hidden from station 1 as well: it keeps its own station's texture.
+  for (int c = 0; c < 3; ++c) {
+    const Eigen::Vector2d g = r.spheres[1].GridOf(r.cloud.points[c]);
+    r.spheres[1].depth.at(static_cast<int>(g.x()), static_cast<int>(g.y())) = 1.0f;
+  }
+  objects = ObjectModels(r);
+  ASSERT_EQ(objects.size(), 1u);
+  EXPECT_EQ(objects[0].name, "object0");
+  EXPECT_EQ(objects[0].triangles.size(), 2u);
+  // No photograph of station 0 took the first triangle, station 1's did: station 1's.
+  r.spheres[1].depth = ImageF();
+  for (int c = 0; c < 3; ++c) {
+    const Eigen::Vector2d g = r.spheres[0].GridOf(r.cloud.points[c]);
+    r.spheres[0].depth.at(static_cast<int>(g.x()), static_cast<int>(g.y())) = std::numeric_limits<float>::infinity();
+    r.spheres[0].mask.at(static_cast<int>(g.x()), static_cast<int>(g.y())) = 0;
+  }
+  objects = ObjectModels(r);
+  ASSERT_EQ(objects.size(), 2u);
+  EXPECT_EQ(objects[1].url, SphereTextureFile(r, 1));
+  EXPECT_NEAR(objects[1].vertices[0].y(), 0.05, 1e-12);
 }
 
 }  // namespace

@@ -168,5 +168,40 @@ TEST(SphereMosaic, TheScansDepthRemovesTheParallaxOfACameraOffItsAxes) {
   EXPECT_GT(e_inf, 2 * e_depth);
 }
 
+// The scan's depth per direction tells what the camera cannot see: a point
+// of the world behind a post is hidden, the post itself and the world
+// beside it are not; and where no photograph looked, nothing is seen.
+TEST(SphereMosaic, ItKnowsWhatTheScanHidesFromTheCamera) {
+  const Eigen::Vector3d centre(0, 0, 1);
+  const Shots s = Photograph(centre, Eigen::Vector3d::Zero(), 0);
+  std::vector<Eigen::Vector3d> scan;
+  for (int a = 0; a < 720; ++a)
+    for (int b = -160; b <= 160; ++b) {
+      const double theta = a * kPi / 360, phi = b * kPi / 360;
+      // A post 0.7 m away, 4 deg wide, before a world 3 m away.
+      const double r = std::abs(std::remainder(theta - 0.3, 2 * kPi)) < 0.035 && std::abs(phi) < 0.3 ? 0.7 : 3.0;
+      scan.push_back(centre + r * SphereDirection(theta, phi));
+    }
+  SphereMosaicOptions o;
+  o.threads = 2;
+  const SphereMosaic m = StitchSphere(s.views, s.all, {}, Eigen::Vector3d::UnitX(), o, scan);
+  ASSERT_FALSE(m.depth.empty());
+  EXPECT_NEAR(m.depth_factor * std::max(m.dtheta, m.dphi), 0.5 * kPi / 180, 0.2 * kPi / 180);
+  const auto at = [&](double theta, double phi, double r) -> Eigen::Vector3d { return centre + r * SphereDirection(theta, phi); };
+  EXPECT_TRUE(m.Occluded(at(0.3, 0.0, 3.0), 0.05));   // behind the post
+  EXPECT_TRUE(m.Occluded(at(0.3, 0.0, 0.8), 0.05));   // 10 cm behind it
+  EXPECT_FALSE(m.Occluded(at(0.3, 0.0, 0.72), 0.05)); // on it, within the tolerance
+  EXPECT_FALSE(m.Occluded(at(0.3, 0.0, 0.7), 0.05));
+  EXPECT_FALSE(m.Occluded(at(1.0, 0.0, 3.0), 0.05));  // the world beside it
+  EXPECT_FALSE(m.Occluded(at(0.3, 0.5, 3.0), 0.05));  // above it
+  EXPECT_TRUE(m.Seen(at(1.0, 0.0, 3.0)));
+  // The photographs reach 0.5 + 0.48 rad up (tilt and half the vertical field): not the zenith.
+  EXPECT_FALSE(m.Seen(at(1.0, 1.5, 3.0)));
+  // Without the scan, nothing is known to be hidden.
+  const SphereMosaic flat = StitchSphere(s.views, s.all, {}, Eigen::Vector3d::UnitX(), o);
+  EXPECT_TRUE(flat.depth.empty());
+  EXPECT_FALSE(flat.Occluded(at(0.3, 0.0, 3.0), 0.05));
+}
+
 }  // namespace
 }  // namespace envrecon
