@@ -123,8 +123,37 @@ class CoverIndex {
 // The triangles of one station's points (cloud indices), on the sphere about `centre`.
 struct StationMesh {
   std::vector<Eigen::Vector3i> triangles;  // cloud indices
+  // Per triangle: the surface's unit normal there, averaged over the
+  // triangles around its corners (range noise tilts each small triangle at
+  // random).
+  std::vector<Eigen::Vector3d> normal;
+  Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+  int grid = -1;
   bool collinear = false;
 };
+
+void SmoothNormals(const Cloud& cloud, StationMesh& m) {
+  std::unordered_map<int32_t, Eigen::Vector3d> at;  // area-weighted, per corner
+  for (const Eigen::Vector3i& t : m.triangles) {
+    const Eigen::Vector3d n = (cloud.points[t[1]] - cloud.points[t[0]]).cross(cloud.points[t[2]] - cloud.points[t[0]]);
+    for (int c = 0; c < 3; ++c) at.try_emplace(t[c], Eigen::Vector3d::Zero()).first->second += n;
+  }
+  m.normal.resize(m.triangles.size());
+  for (size_t k = 0; k < m.triangles.size(); ++k) {
+    const Eigen::Vector3i& t = m.triangles[k];
+    const Eigen::Vector3d n = at[t[0]] + at[t[1]] + at[t[2]];
+    m.normal[k] = n.norm() > 0 ? Eigen::Vector3d(n.normalized()) : Eigen::Vector3d::Zero();
+  }
+}
+
+// How finely a station at `centre` samples a surface at `x` with normal
+// `n`: the cosine between its line of sight and the normal over the range
+// (a scan's spacing on the surface is the angular step times range / cosine,
+// and its range noise, along the line of sight, leaves the surface by as much).
+double Sampling(const Eigen::Vector3d& centre, const Eigen::Vector3d& x, const Eigen::Vector3d& n) {
+  const Eigen::Vector3d ray = centre - x;
+  return ray.norm() > 0 ? std::abs(n.dot(ray)) / ray.squaredNorm() : 0.0;
+}
 
 StationMesh Triangulate(const Cloud& cloud, const std::vector<int32_t>& pts, const Eigen::Vector3d& centre,
                         const ObjectMeshOptions& o, ObjectMesh& stats) {
@@ -186,6 +215,7 @@ void ObjectMeshOptions::Check() const {
   if (!(max_incidence_rad > 0 && max_incidence_rad <= 1.5707963267948966))
     throw OptionError("object_mesh.max_incidence_deg must be in (0, 90]");
   if (!(cover_depth_m >= 0 && cover_depth_m <= 10)) throw OptionError("object_mesh.cover_depth_m must be in [0, 10]");
+  if (!(finer_sampling >= 1 && finer_sampling <= 1e6)) throw OptionError("object_mesh.finer_sampling must be in [1, 1e6]");
 }
 
 std::vector<ObjectMesh> MeshObjects(const Cloud& cloud, const ObjectClusters& objects, const ObjectMeshOptions& o) {
@@ -207,26 +237,48 @@ std::vector<ObjectMesh> MeshObjects(const Cloud& cloud, const ObjectClusters& ob
     for (int32_t i : obj.points) by_grid[cloud.grid_id.empty() ? -1 : cloud.grid_id[i]].push_back(i);
     std::vector<std::pair<int, std::vector<int32_t>>> order(by_grid.begin(), by_grid.end());
     std::stable_sort(order.begin(), order.end(), [](const auto& a, const auto& b) { return a.second.size() > b.second.size(); });
-    std::vector<CoverIndex> earlier;  // the meshes kept so far, one per station
-    std::unordered_map<int32_t, int32_t> vertex_of;
     bool any_collinear = false;
+    std::vector<StationMesh> meshes;
     for (const auto& [grid, pts] : order) {
       if (pts.size() < 3) continue;
       Eigen::Vector3d centre = Eigen::Vector3d::Zero();
       for (int32_t i : pts) centre += cloud.Viewpoint(i);
       centre /= static_cast<double>(pts.size());
-      const StationMesh sm = Triangulate(cloud, pts, centre, o, mesh);
+      StationMesh sm = Triangulate(cloud, pts, centre, o, mesh);
       any_collinear = any_collinear || sm.collinear;
-      // Covered: an earlier station's mesh lies along that station's ray
-      // through the triangle's centroid, at about its depth.
-      auto covered = [&](const Eigen::Vector3d& x) {
-        for (const CoverIndex& c : earlier)
-          if (c.Covers(x, o.cover_depth_m)) return true;
-        return false;
-      };
-      std::vector<Eigen::Vector3i> kept_triangles;
-      for (const Eigen::Vector3i& t : sm.triangles) {
-        if (!mesh.stations.empty() && covered((cloud.points[t[0]] + cloud.points[t[1]] + cloud.points[t[2]]) / 3.0)) {
+      if (sm.triangles.empty()) continue;
+      sm.centre = centre, sm.grid = grid;
+      SmoothNormals(cloud, sm);
+      meshes.push_back(std::move(sm));
+    }
+    std::vector<CoverIndex> index;
+    if (meshes.size() > 1)
+      for (const StationMesh& sm : meshes) index.emplace_back(cloud, sm.triangles, sm.centre);
+    // A triangle is left out where another station's mesh covers it (lies
+    // along that station's ray through its centroid, at about its depth)
+    // and that station samples the spot finer (cosine over range) by the
+    // factor object_mesh.finer_sampling, or about as finely and comes first
+    // (the station with the most returns on the object): so each part of
+    // the surface is kept from the station that sees it best, whose camera
+    // sees it best too. Both stations' view of the spot is judged with the
+    // one normal (the triangle's), so the two meshes agree on where the one
+    // ends and the other begins.
+    std::unordered_map<int32_t, int32_t> vertex_of;
+    for (size_t s = 0; s < meshes.size(); ++s) {
+      const StationMesh& sm = meshes[s];
+      bool kept_any = false;
+      for (size_t ti = 0; ti < sm.triangles.size(); ++ti) {
+        const Eigen::Vector3i& t = sm.triangles[ti];
+        const Eigen::Vector3d x = (cloud.points[t[0]] + cloud.points[t[1]] + cloud.points[t[2]]) / 3.0;
+        bool covered = false;
+        const double own = Sampling(sm.centre, x, sm.normal[ti]);
+        for (size_t q = 0; q < index.size() && !covered; ++q) {
+          if (q == s) continue;
+          const double other = Sampling(meshes[q].centre, x, sm.normal[ti]);
+          if (!(other > own * o.finer_sampling || (q < s && other * o.finer_sampling >= own))) continue;
+          covered = index[q].Covers(x, o.cover_depth_m);
+        }
+        if (covered) {
           ++mesh.dropped_covered;
           continue;
         }
@@ -237,13 +289,10 @@ std::vector<ObjectMesh> MeshObjects(const Cloud& cloud, const ObjectClusters& ob
           local[c] = it->second;
         }
         mesh.triangles.push_back(local);
-        mesh.triangle_station.push_back(grid);
-        kept_triangles.push_back(t);
+        mesh.triangle_station.push_back(sm.grid);
+        kept_any = true;
       }
-      if (!kept_triangles.empty()) {
-        mesh.stations.push_back(grid);
-        earlier.emplace_back(cloud, kept_triangles, centre);
-      }
+      if (kept_any) mesh.stations.push_back(sm.grid);
     }
     if (mesh.triangles.empty()) {
       mesh.vertices.clear();

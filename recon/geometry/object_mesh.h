@@ -41,10 +41,15 @@ struct ObjectMeshOptions {
   // degenerate ones; range noise tilts the small triangles between
   // neighbouring scan lines at random, so a tighter cut makes holes).
   double max_incidence_rad = 1.5707963267948966;
-  // A later station's triangle is covered by an earlier mesh that lies on
-  // the earlier station's ray through its centroid within this depth (the
-  // two stations' range noise apart: 5 mm a side in mm mode, 1 cm in cm mode).
+  // A station's triangle is covered by another station's mesh that lies on
+  // that station's ray through its centroid within this depth (the two
+  // stations' range noise apart: 5 mm a side in mm mode, 1 cm in cm mode).
   double cover_depth_m = 0.03;
+  // Where two stations' meshes cover the same part of a surface, the one
+  // that samples it finer by this factor (in the cosine between the line
+  // of sight and the surface's normal over the range) keeps it; within
+  // this factor, the station with the most returns on the object.
+  double finer_sampling = 1.5;
   void Check() const;                // throws OptionError
 };
 

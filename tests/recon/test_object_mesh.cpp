@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 
 #include "recon/base/error.h"
 #include "recon/geometry/object_mesh.h"
@@ -116,10 +117,14 @@ void SweepCylinder(Cloud& c, int grid, const Eigen::Vector3d& origin, double ste
   c.grids.push_back(std::move(g));
 }
 
-// Two stations see a cylinder from 60 deg apart: the denser one gives its
-// whole mesh; the other adds its triangles only beyond the first one's
-// silhouette (the side the first did not see), not over the shared side.
-TEST(ObjectMesh, ASecondStationAddsOnlyWhatTheFirstDidNotSee) {
+// Two stations see a cylinder from 60 deg apart, both 2 m from its axis:
+// each part of it is kept from the station that samples it finer (cosine
+// over range) by object_mesh.finer_sampling (1.5), else from the one with
+// the most returns (station 0). At 227.5 deg about the axis station 1
+// sees the surface with a cosine of 0.97, station 0 with 0.65, 1.5 times
+// less: station 0 keeps what lies before, station 1 what lies beyond,
+// with no gap between.
+TEST(ObjectMesh, EachPartOfASurfaceIsKeptFromTheStationThatSeesItBest) {
   Cloud c;
   c.viewpoint_measured = true;
   SweepCylinder(c, 0, Eigen::Vector3d(0, 0, 0), 0.002);                                        // sees angles 90-270 deg about the axis
@@ -131,29 +136,31 @@ TEST(ObjectMesh, ASecondStationAddsOnlyWhatTheFirstDidNotSee) {
   EXPECT_EQ(m.stations, (std::vector<int>{0, 1}));
   EXPECT_GT(m.dropped_covered, 0);
   // Each triangle's angle about the axis, by station.
-  int second = 0, second_beyond = 0;
+  int first = 0, second = 0, misplaced = 0;
   double first_max = 0, second_min = 360;
   for (size_t t = 0; t < m.triangles.size(); ++t) {
     Eigen::Vector3d x = Eigen::Vector3d::Zero();
     for (int k = 0; k < 3; ++k) x += c.points[m.vertices[m.triangles[t][k]]] / 3.0;
     const double deg = std::fmod(std::atan2(x.y(), x.x() - 2) * 180 / 3.14159265358979 + 360, 360);
+    // (Along the rims each adds the strip beyond the other's last row.)
+    const bool rim = std::abs(x.z()) > 0.29;
     if (m.triangle_station[t] == 0) {
-      first_max = std::max(first_max, deg);
-      continue;
-    }
-    ++second;
-    second_beyond += deg > 262;
-    second_min = std::min(second_min, deg);
-    // (Along the rims the second adds the strip beyond the first one's last row.)
-    if (std::abs(x.z()) < 0.29) {
-      EXPECT_GT(deg, 255) << "a second station's triangle over the first one's side at z " << x.z();
+      ++first;
+      if (!rim) first_max = std::max(first_max, deg), misplaced += deg > 231;
+    } else {
+      ++second;
+      if (!rim) second_min = std::min(second_min, deg), misplaced += deg < 224;
     }
   }
-  EXPECT_GT(first_max, 262);  // the first reaches nearly to its silhouette at 270 deg
-  EXPECT_LT(second_min, 272);  // the second begins there: no gap between them
-  // The second fills 270-330 deg: most of its triangles there.
+  EXPECT_EQ(misplaced, 0);
+  EXPECT_GT(first_max, 224);
+  EXPECT_LT(first_max, 231);
+  EXPECT_GT(second_min, 224);
+  EXPECT_LT(second_min, first_max + 3);  // no gap between them (a triangle is 4-6 mm wide, 2.3-3.4 deg)
+  // Station 0 keeps 90-227 deg, station 1 227-330 deg: both a good part.
+  EXPECT_GT(first, 1000);
   EXPECT_GT(second, 200);
-  EXPECT_GT(second_beyond, second * 9 / 10);
+  std::printf("first %d to %.1f deg, second %d from %.1f deg\n", first, first_max, second, second_min);
 }
 
 TEST(ObjectMesh, PointsAroundTheSpheresPoleAreMeshed) {
