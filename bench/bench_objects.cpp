@@ -49,7 +49,8 @@ void BM_SphereMosaic(benchmark::State& state) {
 }
 BENCHMARK(BM_SphereMosaic)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
 
-// Clustering, the meshes on the sphere and every corner's texture coordinate, one core.
+// The planes that are objects' flat parts, clustering, the meshes on the
+// sphere and every corner's texture coordinate, one core.
 void BM_ObjectsClusterMeshTexture(benchmark::State& state) {
   const Station& s = One();
   Reconstruction r;
@@ -59,6 +60,7 @@ void BM_ObjectsClusterMeshTexture(benchmark::State& state) {
   r.sphere_station = {0};
   long long corners = 0;
   for (auto _ : state) {
+    benchmark::DoNotOptimize(ObjectPartPlanes(r.cloud, r.segmentation.label, r.segmentation.planes, r.segmentation.area_m2, ObjectOptions{}).size());
     r.objects = ClusterObjects(r.cloud, r.segmentation.label, ObjectOptions{});
     r.object_meshes = MeshObjects(r.cloud, r.objects, ObjectMeshOptions{});
     const std::vector<ModelObject> models = ObjectModels(r);

@@ -176,7 +176,11 @@ std::string ExperimentReport(const sim::Scene& scene, const ExperimentOptions& o
          std::to_string(rec.objects.objects.size()) + " objects of " + std::to_string(os.in_objects) + " returns, in `recon/objects.json`; of the " +
          std::to_string(os.free_returns) + " returns on no plane " + std::to_string(os.left_out) + " were left out (isolated returns, mixed pixels) and " +
          std::to_string(os.in_small_clusters) + " were in " + std::to_string(os.small_clusters) + " clusters of fewer than " +
-         std::to_string(o.recon.objects.min_returns) + " returns.\n\n";
+         std::to_string(o.recon.objects.min_returns) + " returns" +
+         (os.part_planes > 0 ? "; " + std::to_string(os.part_planes) + " small planes (" + std::to_string(os.in_part_planes) +
+                                   " returns) were the objects' flat parts and went to them"
+                             : std::string()) +
+         ".\n\n";
     r += ObjectScoreMarkdown(x.object_scores);
   }
   r += PlaneScoreMarkdown(score, &gt);

@@ -240,6 +240,8 @@ std::vector<ConfigKey> BuildKeys() {
   k.push_back(Scaled("regions.ray_fit_bearing_per_range", "... noise model: sigma_bearing / sigma_range, 1/m (0: range noise only)", M(regions.ray_fit_bearing_per_range), 1.0));
   k.push_back(Integer("objects.min_returns", "free-form objects: the fewest returns of one", M(objects.min_returns)));
   k.push_back(Scaled("objects.max_gap_m", "free-form objects: scan-grid neighbours join when nearer than this, m ...", M(objects.max_gap_m), 1.0));
+  k.push_back(Scaled("objects.max_part_area_m2", "a plane of at most this area whose points cluster with an object's is the object's flat part, m2 (0: none)", M(objects.max_part_area_m2), 1.0));
+  k.push_back(Scaled("objects.max_part_extent_m", "... and at most this long in its longest direction, m", M(objects.max_part_extent_m), 1.0));
   k.push_back(Scaled("objects.gap_per_range", "... or this fraction of their range", M(objects.gap_per_range), 1.0));
   k.push_back(Integer("objects.min_neighbours", "free-form objects: near free grid neighbours a return needs to join (fewer: noise, mixed pixels)", M(objects.min_neighbours)));
   k.push_back(Scaled("objects.voxel_m", "free-form objects of unorganised clouds: voxels of this size, m", M(objects.voxel_m), 1.0));

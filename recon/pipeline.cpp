@@ -51,6 +51,13 @@ void Geometry(Reconstruction& r, const ReconOptions& o, const Normals* normals) 
     return;
   }
   t = Clock::now();
+  // Small planes on the objects' flat parts (a chair's seat) are the objects'.
+  const std::vector<int> parts = ObjectPartPlanes(cloud, r.segmentation.label, r.segmentation.planes, r.segmentation.area_m2, o.objects);
+  const long long discarded_before = r.segmentation.stats.final_discarded;
+  RemovePlanes(r.segmentation, parts);
+  const long long in_parts = r.segmentation.stats.final_discarded - discarded_before;
+  const double parts_s = Since(t);
+  t = Clock::now();
   if (o.regions.ray_fit_iterations > 0 && cloud.viewpoint_measured && cloud.HasViewpoints()) {
     std::vector<std::vector<int32_t>> members(r.segmentation.planes.size());
     for (size_t i = 0; i < cloud.size(); ++i)
@@ -63,7 +70,8 @@ void Geometry(Reconstruction& r, const ReconOptions& o, const Normals* normals) 
   r.times.regions_s = Since(t);
   t = Clock::now();
   r.objects = ClusterObjects(cloud, r.segmentation.label, o.objects);
-  r.times.objects_s = Since(t);
+  r.objects.stats.part_planes = static_cast<long long>(parts.size()), r.objects.stats.in_part_planes = in_parts;
+  r.times.objects_s = Since(t) + parts_s;
   t = Clock::now();
   r.object_meshes = MeshObjects(cloud, r.objects, o.object_mesh);
   r.times.object_mesh_s = Since(t);

@@ -1,5 +1,6 @@
 #include "recon/geometry/objects.h"
 
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
 #include <numeric>
@@ -37,6 +38,8 @@ void ObjectOptions::Check() const {
   if (!(gap_per_range >= 0 && gap_per_range <= 1)) throw OptionError("objects.gap_per_range must be in [0, 1]");
   if (min_neighbours < 0 || min_neighbours > 8) throw OptionError("objects.min_neighbours must be in [0, 8]");
   if (!(voxel_m > 0 && voxel_m <= 10)) throw OptionError("objects.voxel_m must be in (0, 10]");
+  if (!(max_part_area_m2 >= 0 && max_part_area_m2 <= 1e6)) throw OptionError("objects.max_part_area_m2 must be in [0, 1e6]");
+  if (!(max_part_extent_m >= 0 && max_part_extent_m <= 1e6)) throw OptionError("objects.max_part_extent_m must be in [0, 1e6]");
 }
 
 ObjectClusters ClusterObjects(const Cloud& cloud, const std::vector<int32_t>& label, const ObjectOptions& o) {
@@ -177,6 +180,78 @@ ObjectClusters ClusterObjects(const Cloud& cloud, const std::vector<int32_t>& la
     out.objects.push_back(std::move(c));
   }
   std::stable_sort(out.objects.begin(), out.objects.end(), [](const auto& a, const auto& b) { return a.points.size() > b.points.size(); });
+  return out;
+}
+
+std::vector<int> ObjectPartPlanes(const Cloud& cloud, const std::vector<int32_t>& label, const std::vector<Plane>& planes,
+                                  const std::vector<double>& area_m2, const ObjectOptions& o) {
+  o.Check();
+  if (label.size() != cloud.size()) throw InputError("objects: " + std::to_string(label.size()) + " labels for " + std::to_string(cloud.size()) + " points");
+  std::vector<int> out;
+  if (!(o.max_part_area_m2 > 0) || !(o.max_part_extent_m > 0) || planes.empty()) return out;
+  // Small enough by area, then by extent.
+  std::vector<char> small(planes.size(), 0);
+  bool any = false;
+  for (size_t p = 0; p < planes.size(); ++p)
+    small[p] = p < area_m2.size() && area_m2[p] <= o.max_part_area_m2, any = any || small[p];
+  if (!any) return out;
+  std::vector<std::vector<int32_t>> members(planes.size());
+  for (size_t i = 0; i < label.size(); ++i)
+    if (label[i] >= 0 && static_cast<size_t>(label[i]) < planes.size() && small[label[i]]) members[label[i]].push_back(static_cast<int32_t>(i));
+  for (size_t p = 0; p < planes.size(); ++p) {
+    if (!small[p]) continue;
+    const std::vector<int32_t>& m = members[p];
+    if (m.size() < 3) {
+      small[p] = 0;
+      continue;
+    }
+    // The longest in-plane direction: the principal axis of the points' in-plane coordinates.
+    const Eigen::Vector3d n = planes[p].normal.normalized(), u = n.unitOrthogonal(), v = n.cross(u);
+    Eigen::Vector2d mean = Eigen::Vector2d::Zero();
+    std::vector<Eigen::Vector2d> q;
+    q.reserve(m.size());
+    for (int32_t i : m) q.emplace_back(u.dot(cloud.points[i]), v.dot(cloud.points[i])), mean += q.back();
+    mean /= static_cast<double>(q.size());
+    Eigen::Matrix2d cov = Eigen::Matrix2d::Zero();
+    for (const Eigen::Vector2d& x : q) cov += (x - mean) * (x - mean).transpose();
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es(cov);
+    const Eigen::Vector2d axis = es.eigenvectors().col(1);
+    std::vector<double> t;
+    t.reserve(q.size());
+    for (const Eigen::Vector2d& x : q) t.push_back(axis.dot(x - mean));
+    const size_t lo = t.size() / 50, hi = t.size() - 1 - t.size() / 50;
+    std::nth_element(t.begin(), t.begin() + lo, t.end());
+    const double a = t[lo];
+    std::nth_element(t.begin(), t.begin() + hi, t.end());
+    if (t[hi] - a > o.max_part_extent_m) small[p] = 0;
+  }
+  // Off the planes, clustered: a part joins returns that were on no plane.
+  std::vector<int32_t> off = label;
+  for (int32_t& l : off)
+    if (l >= 0 && static_cast<size_t>(l) < planes.size() && small[l]) l = -1;
+  const ObjectClusters clusters = ClusterObjects(cloud, off, o);
+  std::vector<int32_t> object_of(cloud.size(), -1);
+  std::vector<long long> free_in(clusters.objects.size(), 0);
+  for (size_t k = 0; k < clusters.objects.size(); ++k)
+    for (int32_t i : clusters.objects[k].points) {
+      object_of[i] = static_cast<int32_t>(k);
+      free_in[k] += label[i] < 0;
+    }
+  for (size_t p = 0; p < planes.size(); ++p) {
+    if (!small[p]) continue;
+    std::unordered_map<int32_t, long long> votes;
+    for (int32_t i : members[p])
+      if (object_of[i] >= 0) ++votes[object_of[i]];
+    int32_t best = -1;
+    long long most = 0;
+    for (const auto& [k, c] : votes)
+      if (c > most || (c == most && k < best)) most = c, best = k;
+    // The object's own returns (on no plane) at least min_returns and a
+    // quarter of the plane's: a wall's small piece that touches a few
+    // stray returns, or small planes that only join one another, stay.
+    if (best >= 0 && free_in[best] >= std::max<long long>(o.min_returns, static_cast<long long>(members[p].size()) / 4))
+      out.push_back(static_cast<int>(p));
+  }
   return out;
 }
 

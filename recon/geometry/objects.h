@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "recon/data/cloud.h"
+#include "recon/geometry/plane.h"
 
 namespace envrecon {
 
@@ -24,6 +25,13 @@ struct ObjectOptions {
   double gap_per_range = 0.02;    // ... or this fraction of their range (a farther scan is sparser)
   int min_neighbours = 2;         // free grid neighbours a return needs to join anything
   double voxel_m = 0.05;          // unorganised clouds: voxels of this size, 26-connected
+  // A plane found on an object's flat part (a chair's seat, a box's face, a
+  // facet of a pot) is the object's: a plane of at most this area and this
+  // extent in its longest direction whose points cluster with at least
+  // min_returns returns on no plane, and a quarter as many as the plane
+  // has (ObjectPartPlanes). 0: none is.
+  double max_part_area_m2 = 0.35;
+  double max_part_extent_m = 1.2;
   void Check() const;             // throws OptionError
 };
 
@@ -40,6 +48,8 @@ struct ObjectStats {
   long long small_clusters = 0;   // clusters under min_returns
   long long in_small_clusters = 0;
   long long in_objects = 0;
+  long long part_planes = 0;      // planes given to the objects as their flat parts
+  long long in_part_planes = 0;   // ... and their returns
 };
 
 struct ObjectClusters {
@@ -49,5 +59,15 @@ struct ObjectClusters {
 
 // `label` per point, -1 on no plane.
 ObjectClusters ClusterObjects(const Cloud& cloud, const std::vector<int32_t>& label, const ObjectOptions& options);
+
+// The planes of `planes` (with their points' `label`s and covered areas)
+// that are flat parts of free-form objects: at most max_part_area_m2 and
+// max_part_extent_m (between the 2nd and 98th percentiles of its points
+// along its longest in-plane direction), and with their points taken off
+// the planes, clustered (ClusterObjects) with at least min_returns returns
+// that were on no plane and a quarter as many as the plane has. A small
+// plane alone (a panel on a wall) stays a plane. Ascending ids.
+std::vector<int> ObjectPartPlanes(const Cloud& cloud, const std::vector<int32_t>& label, const std::vector<Plane>& planes,
+                                  const std::vector<double>& area_m2, const ObjectOptions& options);
 
 }  // namespace envrecon

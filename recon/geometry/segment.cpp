@@ -1558,4 +1558,37 @@ Segmentation CarryToPoints(const Cloud& cloud, const VoxelCloud& voxels, const S
   return out;
 }
 
+void RemovePlanes(Segmentation& seg, std::vector<int> ids) {
+  std::sort(ids.begin(), ids.end());
+  ids.erase(std::unique(ids.begin(), ids.end()), ids.end());
+  if (ids.empty()) return;
+  if (ids.front() < 0 || static_cast<size_t>(ids.back()) >= seg.planes.size())
+    throw InputError("removing planes: no plane " + std::to_string(ids.front() < 0 ? ids.front() : ids.back()) + " among " +
+                     std::to_string(seg.planes.size()));
+  std::vector<int32_t> new_id(seg.planes.size(), -1);
+  std::vector<Plane> planes;
+  std::vector<double> area;
+  size_t next = 0;
+  for (size_t p = 0; p < seg.planes.size(); ++p) {
+    if (next < ids.size() && ids[next] == static_cast<int>(p)) {
+      ++next;
+      continue;
+    }
+    new_id[p] = static_cast<int32_t>(planes.size());
+    planes.push_back(seg.planes[p]);
+    if (p < seg.area_m2.size()) area.push_back(seg.area_m2[p]);
+  }
+  long long freed = 0;
+  for (int32_t& l : seg.label)
+    if (l >= 0 && static_cast<size_t>(l) < new_id.size()) {
+      const int32_t n = new_id[l];
+      freed += n < 0;
+      l = n;
+    }
+  seg.planes = std::move(planes);
+  seg.area_m2 = std::move(area);
+  seg.stats.final_planes = static_cast<long long>(seg.planes.size());
+  seg.stats.final_discarded += freed;
+}
+
 }  // namespace envrecon

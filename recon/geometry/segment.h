@@ -110,6 +110,12 @@ struct Segmentation {
 
 Segmentation SegmentPlanes(const Cloud& cloud, const Normals& normals, const SegmentOptions& options);
 
+// The planes `ids` (ascending or not, each once) taken out of a
+// segmentation: their points discarded (label -1), the other planes
+// renumbered in their order, their areas with them, the final counts of
+// the stats updated. InputError for an id that names no plane.
+void RemovePlanes(Segmentation& segmentation, std::vector<int> ids);
+
 // An unorganised cloud reduced to the centroids of its occupied voxels (in
 // order of first occurrence), each with the mean viewpoint of its points.
 struct VoxelCloud {

@@ -323,7 +323,8 @@ json StatsJson(const Reconstruction& r, double write_s) {
                   {"write", write_s}}}};
   const ObjectStats& os = r.objects.stats;
   stats["objects"] = {{"objects", r.objects.objects.size()}, {"free_returns", os.free_returns}, {"in_objects", os.in_objects},
-                      {"left_out", os.left_out}, {"small_clusters", os.small_clusters}, {"in_small_clusters", os.in_small_clusters}};
+                      {"left_out", os.left_out}, {"small_clusters", os.small_clusters}, {"in_small_clusters", os.in_small_clusters},
+                      {"part_planes", os.part_planes}, {"in_part_planes", os.in_part_planes}};
   {
     json skipped = json::array();
     long long meshed = 0, triangles = 0;

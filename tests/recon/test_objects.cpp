@@ -5,9 +5,14 @@
 // are left out.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cmath>
 #include <map>
 #include <optional>
+#include <set>
+#include <string>
 
+#include "recon/base/error.h"
 #include "recon/geometry/objects.h"
 #include "recon/pipeline.h"
 #include "sim/scene_generate.h"
@@ -23,7 +28,7 @@ struct Scanned {
   std::vector<int32_t> truth;  // per point: its true surface
 };
 
-Scanned Scan(size_t stations, std::optional<sim::Scene> given = std::nullopt) {
+Scanned Scan(size_t stations, std::optional<sim::Scene> given = std::nullopt, ReconOptions ro = {}) {
   {
     Scanned x;
     sim::Scene scene = given ? *given : sim::ParseScene(sim::EmbeddedCartifCorridor(), "cartif_corridor.yaml", ".");
@@ -32,7 +37,6 @@ Scanned Scan(size_t stations, std::optional<sim::Scene> given = std::nullopt) {
     o.camera.enabled = false;
     x.ds = sim::Simulate(scene, o, 1).dataset;
     x.truth = TruthSurfaces(x.ds);
-    ReconOptions ro;
     ro.threads = 2;
     x.r = ReconstructCloud(AssembleCloud(x.ds), ro);
     return x;
@@ -155,6 +159,117 @@ TEST(Objects, IsolatedReturnsAndPlanesGiveNoObject) {
   ObjectOptions bad;
   bad.min_returns = 0;
   EXPECT_THROW(ClusterObjects(cloud, label, bad), OptionError);
+}
+
+// A small plane that is an object's flat part (a seat above a curved
+// back) goes to the object; the same plane alone before the wall, or
+// larger than the options allow, stays a plane; removing it renumbers the
+// others.
+TEST(Objects, ASmallPlaneOnAnObjectIsTheObjectsFlatPart) {
+  auto scene = [](double free_z) {
+    std::pair<Cloud, std::vector<int32_t>> out;
+    Cloud& cloud = out.first;
+    std::vector<int32_t>& label = out.second;
+    Grid g;
+    g.rows = g.cols = 60;
+    g.row_step_rad = g.col_step_rad = 0.01;
+    for (int r = 0; r < 60; ++r)
+      for (int c = 0; c < 60; ++c) {
+        g.cell.push_back(static_cast<int32_t>(cloud.points.size()));
+        const bool seat = r >= 20 && r < 30 && c >= 20 && c < 40, back = r >= 30 && r < 40 && c >= 20 && c < 40;
+        const double z = seat ? 2.0 : back ? free_z + 0.1 * std::pow((c - 30) / 10.0, 2) : 3.0;
+        cloud.points.emplace_back(0.02 * c - 0.6, 0.02 * r - 0.6, z);
+        cloud.grid_id.push_back(0), cloud.row.push_back(r), cloud.col.push_back(c);
+        label.push_back(seat ? 1 : back ? -1 : 0);
+      }
+    cloud.SetOneViewpoint(Eigen::Vector3d::Zero());
+    cloud.grids.push_back(g);
+    return out;
+  };
+  std::vector<Plane> planes(2);
+  planes[0].normal = planes[1].normal = Eigen::Vector3d::UnitZ();
+  planes[0].d = -3, planes[1].d = -2;
+  const std::vector<double> area = {1.3, 0.08};
+  const auto [cloud, label] = scene(2.0);
+  EXPECT_EQ(ObjectPartPlanes(cloud, label, planes, area, ObjectOptions{}), (std::vector<int>{1}));
+  // Alone: the curved part half a metre behind it.
+  const auto [apart, apart_label] = scene(2.5);
+  EXPECT_TRUE(ObjectPartPlanes(apart, apart_label, planes, area, ObjectOptions{}).empty());
+  // Too large for the options: its area, its extent (0.4 m).
+  ObjectOptions o;
+  o.max_part_area_m2 = 0.05;
+  EXPECT_TRUE(ObjectPartPlanes(cloud, label, planes, area, o).empty());
+  o = ObjectOptions{};
+  o.max_part_extent_m = 0.3;
+  EXPECT_TRUE(ObjectPartPlanes(cloud, label, planes, area, o).empty());
+  o.max_part_extent_m = 0.45;
+  EXPECT_EQ(ObjectPartPlanes(cloud, label, planes, area, o), (std::vector<int>{1}));
+  o.max_part_area_m2 = 0;  // none
+  EXPECT_TRUE(ObjectPartPlanes(cloud, label, planes, area, o).empty());
+  EXPECT_THROW(ObjectPartPlanes(cloud, {0, 1}, planes, area, ObjectOptions{}), InputError);
+  // Removed: its points discarded, the wall keeps id 0; the wall removed instead, the seat is 0.
+  Segmentation seg;
+  seg.label = label, seg.planes = planes, seg.area_m2 = area;
+  seg.stats.final_planes = 2, seg.stats.final_discarded = 200;
+  Segmentation wall_gone = seg;
+  RemovePlanes(seg, {1});
+  EXPECT_EQ(seg.planes.size(), 1u);
+  EXPECT_EQ(seg.area_m2, (std::vector<double>{1.3}));
+  EXPECT_EQ(seg.stats.final_planes, 1);
+  EXPECT_EQ(seg.stats.final_discarded, 400);
+  EXPECT_EQ(std::count(seg.label.begin(), seg.label.end(), -1), 400);
+  EXPECT_EQ(std::count(seg.label.begin(), seg.label.end(), 0), 3200);
+  RemovePlanes(wall_gone, {0});
+  EXPECT_DOUBLE_EQ(wall_gone.planes[0].d, -2);
+  EXPECT_EQ(std::count(wall_gone.label.begin(), wall_gone.label.end(), 0), 200);
+  EXPECT_THROW(RemovePlanes(wall_gone, {3}), InputError);
+}
+
+// On a generated corridor with chairs, the chairs' seats and backs are the
+// chairs' (before, 39% of a chair's returns were on planes of its own),
+// and no true plane is lost.
+TEST(Objects, AGeneratedCorridorsChairsKeepTheirSeats) {
+  sim::CorridorSpec spec;
+  spec.clutter = 6, spec.pillars = 2;
+  const sim::Scene scene = sim::GenerateCorridor(spec, 8);
+  std::set<std::string> chairs;  // the objects in the chair's material
+  for (const sim::Object& o : scene.objects)
+    if (scene.materials.at(o.material).name.find("chair") != std::string::npos) chairs.insert(o.name);
+  ASSERT_FALSE(chairs.empty());
+  // Per free-form surface of ≥ 500 returns: its returns, and those on planes.
+  auto on_planes = [&](const Scanned& s) {
+    std::map<std::string, std::pair<long long, long long>> of;
+    for (size_t i = 0; i < s.truth.size(); ++i)
+      if (s.truth[i] >= 0 && !s.ds.truth->surfaces[s.truth[i]].planar) {
+        auto& n = of[s.ds.truth->surfaces[s.truth[i]].name];
+        ++n.first;
+        n.second += s.r.segmentation.label[i] >= 0;
+      }
+    std::erase_if(of, [](const auto& e) { return e.second.first < 500; });
+    return of;
+  };
+  const Scanned s = Scan(2, scene);
+  ASSERT_TRUE(s.r.success);
+  int scored_chairs = 0, scored = 0;
+  for (const auto& [name, n] : on_planes(s)) {
+    ++scored;
+    // (The floor takes a box's or a pot's lowest rows: up to 9%.)
+    const bool chair = chairs.count(name) > 0;
+    EXPECT_LE(double(n.second) / double(n.first), chair ? 0.05 : 0.12) << name << ": " << n.second << " of " << n.first << " returns on planes";
+    scored_chairs += chair;
+  }
+  EXPECT_GE(scored, 4);
+  EXPECT_GE(scored_chairs, 1);
+  EXPECT_GE(s.r.objects.stats.part_planes, 1);
+  // Without it (objects.max_part_area_m2 0) the seat and back are planes of their own.
+  ReconOptions none;
+  none.objects.max_part_area_m2 = 0;
+  const Scanned flat = Scan(2, scene, none);
+  double worst_chair = 0;
+  for (const auto& [name, n] : on_planes(flat))
+    if (chairs.count(name)) worst_chair = std::max(worst_chair, double(n.second) / double(n.first));
+  EXPECT_GT(worst_chair, 0.2);
+  EXPECT_EQ(flat.r.objects.stats.part_planes, 0);
 }
 
 }  // namespace
