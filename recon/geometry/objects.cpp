@@ -197,7 +197,8 @@ std::vector<int> ObjectPartPlanes(const Cloud& cloud, const std::vector<int32_t>
   if (!any) return out;
   std::vector<std::vector<int32_t>> members(planes.size());
   for (size_t i = 0; i < label.size(); ++i)
-    if (label[i] >= 0 && static_cast<size_t>(label[i]) < planes.size() && small[label[i]]) members[label[i]].push_back(static_cast<int32_t>(i));
+    if (label[i] >= 0 && static_cast<size_t>(label[i]) < planes.size() && small[label[i]] && cloud.points[i].allFinite())
+      members[label[i]].push_back(static_cast<int32_t>(i));
   for (size_t p = 0; p < planes.size(); ++p) {
     if (!small[p]) continue;
     const std::vector<int32_t>& m = members[p];
@@ -205,6 +206,8 @@ std::vector<int> ObjectPartPlanes(const Cloud& cloud, const std::vector<int32_t>
       small[p] = 0;
       continue;
     }
+    if (!planes[p].normal.allFinite() || !(planes[p].normal.norm() > 1e-9))
+      throw InputError("objects: plane " + std::to_string(p) + " has no normal");
     // The longest in-plane direction: the principal axis of the points' in-plane coordinates.
     const Eigen::Vector3d n = planes[p].normal.normalized(), u = n.unitOrthogonal(), v = n.cross(u);
     Eigen::Vector2d mean = Eigen::Vector2d::Zero();

@@ -207,6 +207,9 @@ TEST(Objects, ASmallPlaneOnAnObjectIsTheObjectsFlatPart) {
   o.max_part_area_m2 = 0;  // none
   EXPECT_TRUE(ObjectPartPlanes(cloud, label, planes, area, o).empty());
   EXPECT_THROW(ObjectPartPlanes(cloud, {0, 1}, planes, area, ObjectOptions{}), InputError);
+  std::vector<Plane> no_normal = planes;
+  no_normal[1].normal = Eigen::Vector3d(std::nan(""), 0, 0);
+  EXPECT_THROW(ObjectPartPlanes(cloud, label, no_normal, area, ObjectOptions{}), InputError);
   // Removed: its points discarded, the wall keeps id 0; the wall removed instead, the seat is 0.
   Segmentation seg;
   seg.label = label, seg.planes = planes, seg.area_m2 = area;
