@@ -192,8 +192,10 @@ std::vector<int> ObjectPartPlanes(const Cloud& cloud, const std::vector<int32_t>
   // Small enough by area, then by extent.
   std::vector<char> small(planes.size(), 0);
   bool any = false;
-  for (size_t p = 0; p < planes.size(); ++p)
-    small[p] = p < area_m2.size() && area_m2[p] <= o.max_part_area_m2, any = any || small[p];
+  for (size_t p = 0; p < planes.size(); ++p) {
+    small[p] = p < area_m2.size() && area_m2[p] <= o.max_part_area_m2;
+    any = any || small[p];
+  }
   if (!any) return out;
   std::vector<std::vector<int32_t>> members(planes.size());
   for (size_t i = 0; i < label.size(); ++i)
