@@ -242,9 +242,18 @@ int RunEvaluate(const std::string& dataset, const std::string& recon_dir, const 
   fs::create_directories(out);
   WriteFileAtomic(out / "metrics.json", eval::ToJson(e).dump(2) + "\n");
   if (quiet) return 0;
-  if (e.texture)
+  if (e.texture && e.texture->texels == 0) std::printf("textures: the scene has no textured true planes the model's textures cover: not scored\n");
+  else if (e.texture)
     std::printf("textures: PSNR %.2f dB, SSIM %.3f over %lld texels of textured true planes\n", e.texture->psnr_db,
                 e.texture->ssim, e.texture->texels);
+  if (!e.object_meshes.empty()) {
+    int floored = 0, met = 0;
+    for (const ObjectMeshScore& s : e.object_meshes)
+      if (s.Floored()) ++floored, met += s.MeetsFloors();
+    std::printf("free-form objects' meshes: %zu true objects reached; of the %d seen by 500 or more returns from one station, %d have "
+                "F at least 0.75 at 1 cm and 0.90 at 2 cm (metrics.json objects.meshes)\n",
+                e.object_meshes.size(), floored, met);
+  }
   if (!e.object_textures.empty()) {
     const eval::ObjectTextureMeans m = eval::MeanOfObjectViews(e.object_textures);
     std::printf("free-form objects' textures: PSNR %.2f dB, SSIM %.3f, the mean over the %d of %zu views from the stations' photographs "

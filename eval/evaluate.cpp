@@ -195,6 +195,12 @@ Evaluation Evaluate(const Dataset& ds, const ReconFolder& folder, const std::vec
       }
     }
   }
+  // The free-form objects' meshes against the true surfaces.
+  if (o.object_meshes && scene && !folder.objects.empty()) {
+    ObjectMeshScoreOptions so;
+    so.seed = o.seed;
+    e.object_meshes = ScoreObjectMeshes(*scene, ds, folder, so);
+  }
   // The free-form objects' textures, rendered against the truth.
   if (o.object_textures && scene && ds.rig.camera && !folder.objects.empty())
     e.object_textures = ScoreObjectTextures(ds, folder, *scene, e.texture ? e.texture->scale : 1.0, &images);
@@ -286,6 +292,7 @@ json ToJson(const Evaluation& e) {
     m["sphere"] = {{"radius_px", e.sphere->radius_px}, {"radius_over_image", e.sphere->radius_over_image},
                    {"theta_step", e.sphere->theta_step}, {"phi_step", e.sphere->phi_step},
                    {"round_trip_psnr_db", e.sphere->psnr_db}, {"round_trip_rms", e.sphere->rms}, {"round_trip_pixels", e.sphere->pixels}};
+  if (!e.object_meshes.empty()) m["objects"]["meshes"] = ToJson(e.object_meshes);
   if (!e.object_textures.empty()) {
     m["objects"]["textures"] = ToJson(e.object_textures);
     AddObjectTextureMeans(e.object_textures, m["sphere"]);
@@ -336,7 +343,7 @@ Evaluation EvaluateFolders(const std::filesystem::path& dataset, const std::file
   const std::vector<PlaneTexture> textures = ReadTextures(folder);
   // The true scene: for the planes' textures, and for the free-form objects'.
   std::optional<sim::Scene> scene;
-  if (!textures.empty() || (!folder.objects.empty() && ds.rig.camera)) scene = sim::LoadScene(dataset / ds.truth->scene_file);
+  if (!textures.empty() || !folder.objects.empty()) scene = sim::LoadScene(dataset / ds.truth->scene_file);
   return Evaluate(ds, folder, textures, scene ? &*scene : nullptr, [&](const std::string& f) { return ReadImage8(dataset / f); });
 }
 

@@ -93,6 +93,7 @@ struct EvaluateOptions {
   uint64_t seed = 1;             // the mosaic scoring's corner errors
   double mosaic_start_error_px = 3.0;
   bool object_textures = true;   // render the model's free-form objects against the truth (envrecon run takes them from its figures)
+  bool object_meshes = true;     // score the objects' meshes from object_meshes.json (envrecon run scores them in memory)
   void Check() const;            // throws OptionError
 };
 
@@ -132,6 +133,10 @@ struct Evaluation {
   // objects and the scene is given; metrics.json's objects.textures and
   // their means sphere.objects_texture_psnr_db and _ssim.
   std::vector<ObjectView> object_textures;
+  // The free-form objects' meshes against the true surfaces
+  // (ScoreObjectMeshes on the folder, eval/object_metrics.h), where the
+  // model has objects and the scene is given: metrics.json's objects.meshes.
+  std::vector<ObjectMeshScore> object_meshes;
 };
 
 // `folder` read back from the reconstruction's output; `textures` its

@@ -58,6 +58,7 @@ ExperimentResult RunExperiment(const sim::Scene& scene, const ExperimentOptions&
   EvaluateOptions eo;
   eo.seed = o.seed;
   eo.object_textures = false;  // the report's figures score them (and picture them) below
+  eo.object_meshes = false;    // scored below from the reconstruction in memory
   x.evaluation = Evaluate(ds, folder, textures, &scene, from_memory, eo);
 
   x.metrics = ToJson(x.evaluation);

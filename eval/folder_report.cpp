@@ -102,13 +102,11 @@ FolderReportResult WriteFolderReport(const fs::path& recon_dir, const fs::path& 
     r += "\n\n";
   }
   if (ev) {
+    r += ObjectScoreMarkdown(ev->object_meshes);
     r += PlaneScoreMarkdown(ev->planes, &*ds->truth);
     if (ev->texture) {
       const TextureScore& t = *ev->texture;
-      r += "## Textures against the true textures\n\n| | this reconstruction | floor |\n|---|---|---|\n";
-      r += "| PSNR, textured planes | " + Fixed(t.psnr_db, 2) + " dB over " + std::to_string(t.texels) + " texels | " +
-           Floor(t.psnr_db >= 28, "at least 28 dB") + " |\n";
-      r += "| SSIM, the same | " + Fixed(t.ssim, 3) + " | " + Floor(t.ssim >= 0.85, "at least 0.85") + " |\n\n";
+      r += "## Textures against the true textures\n\n" + TextureFloorMarkdown(t, "this reconstruction");
       r += "| plane | texels | PSNR (dB) | SSIM |\n|---|---|---|---|\n";
       for (const auto& p : t.planes)
         r += "| " + std::to_string(p.plane) + " | " + std::to_string(p.texels) + " | " +

@@ -1,6 +1,8 @@
 #include "eval/object_metrics.h"
 
 #include <algorithm>
+#include <array>
+#include <cctype>
 #include <cmath>
 #include <map>
 #include <optional>
@@ -36,31 +38,59 @@ double F(double p, double r) { return p + r > 0 ? 2 * p * r / (p + r) : 0.0; }
 
 }  // namespace
 
-std::vector<ObjectMeshScore> ScoreObjectMeshes(const sim::Scene& scene, const Dataset& ds, const Reconstruction& r,
-                                               const ObjectMeshScoreOptions& o) {
-  if (!ds.truth) throw InputError("scoring the objects needs the dataset's ground truth");
+namespace {
+
+// A free-form object's mesh on the cloud: each triangle's corners as indices of returns.
+struct MeshOnCloud {
+  int object = -1;
+  std::vector<std::array<int32_t, 3>> triangles;
+};
+
+// SplitMix64 (Steele, Lea and Flood, "Fast splittable pseudorandom number
+// generators", OOPSLA 2014): a triangle's samples drawn from its own seed,
+// so the scores do not depend on the order the triangles come in.
+struct SplitMix64 {
+  uint64_t state;
+  uint64_t Next() {
+    uint64_t z = (state += 0x9e3779b97f4a7c15ULL);
+    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ULL;
+    z = (z ^ (z >> 27)) * 0x94d049bb133111ebULL;
+    return z ^ (z >> 31);
+  }
+  double Uniform() { return static_cast<double>(Next() >> 11) * 0x1.0p-53; }
+};
+
+SplitMix64 TriangleRng(uint64_t seed, std::array<int32_t, 3> t) {
+  std::sort(t.begin(), t.end());
+  SplitMix64 g{seed};
+  for (int32_t v : t) g.state ^= static_cast<uint64_t>(static_cast<uint32_t>(v)), g.Next();
+  return g;
+}
+
+std::vector<ObjectMeshScore> ScoreMeshes(const sim::Scene& scene, const std::vector<int32_t>& truth,
+                                         const std::vector<Eigen::Vector3d>& true_points, const std::vector<Eigen::Vector3d>& points,
+                                         const std::vector<int32_t>& label, const std::vector<int32_t>& grid_id,
+                                         const std::vector<MeshOnCloud>& meshes, const ObjectMeshScoreOptions& o) {
   if (!(o.sample_spacing_m > 0)) throw OptionError("the objects' sample spacing must be positive");
-  const std::vector<int32_t> truth = TruthSurfaces(ds);
-  if (truth.size() != r.cloud.size())
-    throw InputError("scoring the objects: the reconstruction has " + std::to_string(r.cloud.size()) + " points, the dataset's truth " +
-                     std::to_string(truth.size()));
   const std::vector<sim::Surface> surfaces = sim::SceneSurfaces(scene);
-  const std::vector<Eigen::Vector3d> true_points = TruthPoints(ds, r.cloud);
   auto free_form = [&](int32_t s) { return s >= 0 && static_cast<size_t>(s) < surfaces.size() && !surfaces[s].planar; };
   // The true free-form surfaces reached, with their returns per station.
   std::map<int, std::map<int, long long>> per_station;
   std::map<int, long long> on_planes;
-  const std::vector<int32_t>& label = r.segmentation.label;
   for (size_t i = 0; i < truth.size(); ++i)
     if (free_form(truth[i])) {
-      ++per_station[truth[i]][r.cloud.grid_id.empty() ? -1 : r.cloud.grid_id[i]];
+      ++per_station[truth[i]][grid_id.empty() ? -1 : grid_id[i]];
       if (i < label.size() && label[i] >= 0) ++on_planes[truth[i]];
     }
-  // Each reconstructed object's true surface: where most of its returns are.
-  std::vector<int> object_surface(r.objects.objects.size(), -1);
-  for (size_t k = 0; k < r.objects.objects.size(); ++k) {
+  // Each object's true surface: where most of its mesh's vertices are.
+  std::vector<int> object_surface(meshes.size(), -1);
+  for (size_t k = 0; k < meshes.size(); ++k) {
+    std::vector<int32_t> vertices;
+    for (const auto& t : meshes[k].triangles) vertices.insert(vertices.end(), t.begin(), t.end());
+    std::sort(vertices.begin(), vertices.end());
+    vertices.erase(std::unique(vertices.begin(), vertices.end()), vertices.end());
     std::map<int, long long> votes;
-    for (int32_t i : r.objects.objects[k].points) ++votes[truth[i]];
+    for (int32_t i : vertices) ++votes[truth[i]];
     long long best = 0;
     for (const auto& [s, n] : votes)
       if (n > best) best = n, object_surface[k] = s;
@@ -70,16 +100,13 @@ std::vector<ObjectMeshScore> ScoreObjectMeshes(const sim::Scene& scene, const Da
   // a free-form surface (an object of two parts, the extinguisher's body and
   // top, is scored part by part); else its object's (a triangle on a wall
   // counts against its object's accuracy).
-  std::vector<std::vector<int>> triangle_surface(r.object_meshes.size());
-  for (size_t k = 0; k < r.object_meshes.size() && k < r.objects.objects.size(); ++k) {
-    const ObjectMesh& m = r.object_meshes[k];
-    for (const Eigen::Vector3i& t : m.triangles) {
-      const int a = truth[m.vertices[t[0]]], b = truth[m.vertices[t[1]]], c = truth[m.vertices[t[2]]];
+  std::vector<std::vector<int>> triangle_surface(meshes.size());
+  for (size_t k = 0; k < meshes.size(); ++k)
+    for (const auto& t : meshes[k].triangles) {
+      const int a = truth[t[0]], b = truth[t[1]], c = truth[t[2]];
       const int major = (a == b || a == c) ? a : (b == c ? b : -1);
       triangle_surface[k].push_back(free_form(major) ? major : object_surface[k]);
     }
-  }
-  std::mt19937_64 rng(o.seed);
   std::vector<ObjectMeshScore> out;
   for (const auto& [surface, stations] : per_station) {
     ObjectMeshScore sc;
@@ -96,27 +123,26 @@ std::vector<ObjectMeshScore> ScoreObjectMeshes(const sim::Scene& scene, const Da
     // The meshes of the objects on this surface: samples on them, and their triangles.
     std::vector<double> accuracy;
     std::vector<std::array<Eigen::Vector3d, 3>> triangles;
-    for (size_t k = 0; k < triangle_surface.size(); ++k) {
-      const ObjectMesh& m = r.object_meshes[k];
+    for (size_t k = 0; k < meshes.size(); ++k) {
       bool any = false;
-      for (size_t ti = 0; ti < m.triangles.size(); ++ti) {
+      for (size_t ti = 0; ti < meshes[k].triangles.size(); ++ti) {
         if (triangle_surface[k][ti] != surface) continue;
         any = true;
-        const Eigen::Vector3i& t = m.triangles[ti];
-        const std::array<Eigen::Vector3d, 3> v = {r.cloud.points[m.vertices[t[0]]], r.cloud.points[m.vertices[t[1]]],
-                                                  r.cloud.points[m.vertices[t[2]]]};
+        const std::array<int32_t, 3>& t = meshes[k].triangles[ti];
+        const std::array<Eigen::Vector3d, 3> v = {points[t[0]], points[t[1]], points[t[2]]};
         triangles.push_back(v);
+        SplitMix64 rng = TriangleRng(o.seed, t);
         const double area = 0.5 * (v[1] - v[0]).cross(v[2] - v[0]).norm();
         const double expected = area / (o.sample_spacing_m * o.sample_spacing_m);
         long long n = static_cast<long long>(expected);
-        if (std::uniform_real_distribution<double>(0, 1)(rng) < expected - static_cast<double>(n)) ++n;
+        if (rng.Uniform() < expected - static_cast<double>(n)) ++n;
         for (long long s = 0; s < n; ++s) {
-          double a = std::uniform_real_distribution<double>(0, 1)(rng), b = std::uniform_real_distribution<double>(0, 1)(rng);
+          double a = rng.Uniform(), b = rng.Uniform();
           if (a + b > 1) a = 1 - a, b = 1 - b;
           accuracy.push_back(distance(v[0] + a * (v[1] - v[0]) + b * (v[2] - v[0])));
         }
       }
-      if (any) sc.objects.push_back(static_cast<int>(k));
+      if (any) sc.objects.push_back(meshes[k].object);
     }
     sc.triangles = static_cast<long long>(triangles.size());
     std::vector<double> completeness;
@@ -144,6 +170,7 @@ std::vector<ObjectMeshScore> ScoreObjectMeshes(const sim::Scene& scene, const Da
       for (size_t i = 0; i < truth.size(); ++i)
         if (truth[i] == surface) completeness.push_back(std::numeric_limits<double>::infinity());
     }
+    std::sort(sc.objects.begin(), sc.objects.end());
     sc.accuracy_mean_m = Mean(accuracy), sc.accuracy_median_m = Median(accuracy);
     sc.completeness_mean_m = triangles.empty() ? 0.0 : Mean(completeness), sc.completeness_median_m = triangles.empty() ? 0.0 : Median(completeness);
     sc.precision_1cm = Within(accuracy, 0.01), sc.recall_1cm = Within(completeness, 0.01), sc.f_1cm = F(sc.precision_1cm, sc.recall_1cm);
@@ -151,6 +178,82 @@ std::vector<ObjectMeshScore> ScoreObjectMeshes(const sim::Scene& scene, const Da
     out.push_back(std::move(sc));
   }
   return out;
+}
+
+// The object a part of object_meshes.json belongs to: k of object{k}, object{k}_...; -1 for another name.
+int PartObject(const std::string& name) {
+  if (name.rfind("object", 0) != 0) return -1;
+  size_t i = 6;
+  int k = 0;
+  while (i < name.size() && std::isdigit(static_cast<unsigned char>(name[i])) && k < 100000000) k = 10 * k + (name[i++] - '0');
+  if (i == 6 || (i < name.size() && name[i] != '_')) return -1;
+  return k;
+}
+
+}  // namespace
+
+std::vector<ObjectMeshScore> ScoreObjectMeshes(const sim::Scene& scene, const Dataset& ds, const Reconstruction& r,
+                                               const ObjectMeshScoreOptions& o) {
+  if (!ds.truth) throw InputError("scoring the objects needs the dataset's ground truth");
+  const std::vector<int32_t> truth = TruthSurfaces(ds);
+  if (truth.size() != r.cloud.size())
+    throw InputError("scoring the objects: the reconstruction has " + std::to_string(r.cloud.size()) + " points, the dataset's truth " +
+                     std::to_string(truth.size()));
+  std::vector<MeshOnCloud> meshes(std::min(r.object_meshes.size(), r.objects.objects.size()));
+  for (size_t k = 0; k < meshes.size(); ++k) {
+    const ObjectMesh& m = r.object_meshes[k];
+    meshes[k].object = static_cast<int>(k);
+    for (const Eigen::Vector3i& t : m.triangles) meshes[k].triangles.push_back({m.vertices[t[0]], m.vertices[t[1]], m.vertices[t[2]]});
+  }
+  return ScoreMeshes(scene, truth, TruthPoints(ds, r.cloud), r.cloud.points, r.segmentation.label, r.cloud.grid_id, meshes, o);
+}
+
+std::vector<ObjectMeshScore> ScoreObjectMeshes(const sim::Scene& scene, const Dataset& ds, const ReconFolder& folder,
+                                               const ObjectMeshScoreOptions& o) {
+  if (!ds.truth) throw InputError("scoring the objects needs the dataset's ground truth");
+  const std::string where = (folder.dir / "object_meshes.json").string();
+  // The cloud the model was built on: the dataset posed as registration.json says, where written.
+  Dataset posed = ds;
+  if (!folder.stations.empty()) {
+    if (folder.stations.size() != ds.stations.size())
+      throw InputError((folder.dir / "registration.json").string() + ": " + std::to_string(folder.stations.size()) +
+                       " stations, the dataset " + std::to_string(ds.stations.size()));
+    for (size_t s = 0; s < ds.stations.size(); ++s) posed.stations[s].world_from_robot = folder.stations[s].registered;
+  }
+  const Cloud cloud = AssembleCloud(posed);
+  const std::vector<int32_t> truth = TruthSurfaces(ds);
+  if (truth.size() != cloud.size() || folder.points.size() != cloud.size() || folder.labels.size() != cloud.size())
+    throw InputError((folder.dir / "labels.ply").string() + ": " + std::to_string(folder.points.size()) + " points, the dataset " +
+                     std::to_string(cloud.size()) + " returns: the reconstruction is not of this dataset");
+  // Each part's vertices are returns: found as the nearest return, within 0.1 mm (the file keeps 10 um).
+  constexpr double kMatchM = 1e-4;
+  PointsAdaptor adaptor{cloud.points};
+  KdTree tree(3, adaptor, nanoflann::KDTreeSingleIndexAdaptorParams(16));
+  tree.buildIndex();
+  std::map<int, size_t> mesh_of;  // object -> index in meshes
+  std::vector<MeshOnCloud> meshes;
+  int next_unnamed = 0;
+  for (const ModelObject& part : folder.objects) {
+    const int k = PartObject(part.name);
+    if (k >= next_unnamed) next_unnamed = k + 1;
+  }
+  for (const ModelObject& part : folder.objects) {
+    int k = PartObject(part.name);
+    if (k < 0) k = next_unnamed++;
+    auto [it, fresh] = mesh_of.try_emplace(k, meshes.size());
+    if (fresh) meshes.push_back({k, {}});
+    std::vector<int32_t> point_of(part.vertices.size());
+    for (size_t v = 0; v < part.vertices.size(); ++v) {
+      uint32_t idx = 0;
+      double d2 = 0;
+      if (!part.vertices[v].allFinite() || tree.knnSearch(part.vertices[v].data(), 1, &idx, &d2) != 1 || d2 > kMatchM * kMatchM)
+        throw InputError(where + ": part " + part.name + ", vertex " + std::to_string(v) +
+                         " is no return of the dataset's cloud (a mesh's vertices are its measured points): the reconstruction is not of this dataset");
+      point_of[v] = static_cast<int32_t>(idx);
+    }
+    for (const Eigen::Vector3i& t : part.triangles) meshes[it->second].triangles.push_back({point_of[t[0]], point_of[t[1]], point_of[t[2]]});
+  }
+  return ScoreMeshes(scene, truth, TruthPoints(ds, cloud), cloud.points, folder.labels, cloud.grid_id, meshes, o);
 }
 
 nlohmann::json ToJson(const std::vector<ObjectMeshScore>& scores) {

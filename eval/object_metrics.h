@@ -23,6 +23,7 @@
 #include <vector>
 
 #include "recon/data/dataset.h"
+#include "recon/io/recon_files.h"
 #include "recon/pipeline.h"
 #include "recon/texture/sphere_mosaic.h"
 #include "sim/scene.h"
@@ -41,11 +42,17 @@ struct ObjectMeshScore {
   double completeness_mean_m = 0, completeness_median_m = 0;  // truth to reconstruction
   double precision_1cm = 0, recall_1cm = 0, f_1cm = 0;
   double precision_2cm = 0, recall_2cm = 0, f_2cm = 0;
+  // Issue 19's floors: for a surface one station saw with at least 500
+  // returns, F at 1 cm at least 0.75 and at 2 cm at least 0.90.
+  static constexpr long long kFlooredReturns = 500;
+  static constexpr double kFloorF1cm = 0.75, kFloorF2cm = 0.90;
+  bool Floored() const { return most_from_one_station >= kFlooredReturns; }
+  bool MeetsFloors() const { return f_1cm >= kFloorF1cm && f_2cm >= kFloorF2cm; }
 };
 
 struct ObjectMeshScoreOptions {
   double sample_spacing_m = 0.003;  // the reconstruction's samples: one per this squared
-  uint64_t seed = 1;
+  uint64_t seed = 1;                // with each triangle's corners, the seed of its samples (the same in any order)
 };
 
 // One score per true free-form surface that any return reached (a surface
@@ -53,6 +60,17 @@ struct ObjectMeshScoreOptions {
 // `dataset` (its cloud in AssembleCloud's order), `scene` its truth.
 std::vector<ObjectMeshScore> ScoreObjectMeshes(const sim::Scene& scene, const Dataset& dataset,
                                                const Reconstruction& reconstruction,
+                                               const ObjectMeshScoreOptions& options = {});
+
+// ... of a reconstruction read back from its folder, as `envrecon
+// evaluate` scores it: object_meshes.json's parts (an object's parts are
+// the ones named object{k}, object{k}_station{g} and object{k}_untextured),
+// whose vertices are returns of the dataset's cloud posed as the model was
+// built (registration.json's poses where written), and labels.ply's planes.
+// The same scores as the reconstruction's in memory. InputError naming the
+// file where the folder is not of this dataset: labels.ply's points not the
+// dataset's count, a mesh vertex farther than 0.1 mm from every return.
+std::vector<ObjectMeshScore> ScoreObjectMeshes(const sim::Scene& scene, const Dataset& dataset, const ReconFolder& folder,
                                                const ObjectMeshScoreOptions& options = {});
 
 nlohmann::json ToJson(const std::vector<ObjectMeshScore>& scores);

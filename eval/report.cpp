@@ -43,14 +43,25 @@ std::string ObjectScoreMarkdown(const std::vector<ObjectMeshScore>& scores) {
   r += "| true object | returns (most from one station) | on planes | triangles | accuracy, mm | completeness, mm | F at 1 cm | F at 2 cm |\n";
   r += "| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |\n";
   for (const ObjectMeshScore& s : scores) {
-    const bool floored = s.most_from_one_station >= 500;
+    const bool floored = s.Floored();
     r += "| " + s.name + " | " + std::to_string(s.returns) + " (" + std::to_string(s.most_from_one_station) + ") | " +
          Fixed(s.returns > 0 ? 100.0 * static_cast<double>(s.on_planes) / static_cast<double>(s.returns) : 0.0, 1) + "% | " +
          std::to_string(s.triangles) + " | " + Fixed(s.accuracy_median_m * 1000, 1) + " | " + Fixed(s.completeness_median_m * 1000, 1) +
-         " | " + Under(Fixed(s.f_1cm, 3), floored && s.f_1cm < 0.75, "0.75") + " | " + Under(Fixed(s.f_2cm, 3), floored && s.f_2cm < 0.90, "0.90") +
+         " | " + Under(Fixed(s.f_1cm, 3), floored && s.f_1cm < ObjectMeshScore::kFloorF1cm, "0.75") + " | " +
+         Under(Fixed(s.f_2cm, 3), floored && s.f_2cm < ObjectMeshScore::kFloorF2cm, "0.90") +
          " |\n";
   }
   return r + "\n";
+}
+
+std::string TextureFloorMarkdown(const TextureScore& t, const std::string& column) {
+  std::string r = "| | " + column + " | floor |\n|---|---|---|\n";
+  if (t.texels == 0)
+    return r + "| PSNR and SSIM, textured walls, floor and ceiling | none in the scene: its planes are plain colours (each plane scored below) | "
+               "at least 28 dB and 0.85 (nothing to score) |\n\n";
+  r += "| PSNR, textured walls, floor and ceiling | " + Fixed(t.psnr_db, 2) + " dB over " + std::to_string(t.texels) + " texels | " +
+       Floor(t.psnr_db >= 28, "at least 28 dB") + " |\n";
+  return r + "| SSIM, the same | " + Fixed(t.ssim, 3) + " | " + Floor(t.ssim >= 0.85, "at least 0.85") + " |\n\n";
 }
 
 std::string Floor(bool met, const std::string& floor) { return floor + (met ? " (met)" : " (**NOT MET**)"); }
@@ -246,9 +257,7 @@ std::string ExperimentReport(const sim::Scene& scene, const ExperimentOptions& o
          " s; textures at " + Fixed(o.recon.texture.pixels_per_m, 0) + " texels/m, gain-compensated over " +
          std::to_string(tr.overlap_pairs) + " overlapping pairs and blended (eq. 14) in " + Fixed(tr.seconds, 2) +
          " s. One brightness scale for the whole model: " + Fixed(tex_score->scale, 3) + ".\n\n";
-    r += "| | this run | floor |\n|---|---|---|\n";
-    r += "| PSNR, textured walls, floor and ceiling | " + Fixed(tex_score->psnr_db, 2) + " dB over " + std::to_string(tex_score->texels) + " texels | " + Floor(tex_score->psnr_db >= 28, "at least 28 dB") + " |\n";
-    r += "| SSIM, the same | " + Fixed(tex_score->ssim, 3) + " | " + Floor(tex_score->ssim >= 0.85, "at least 0.85") + " |\n\n";
+    r += TextureFloorMarkdown(*tex_score, "this run");
     if (metrics.contains("view_orientations")) {
       const json& vo = metrics["view_orientations"];
       r += "Before texturing, the photographs' orientations were refined by aligning neighbouring photographs (the camera-turn "

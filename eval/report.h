@@ -19,6 +19,9 @@ std::string Fixed(double v, int digits);
 std::string ObjectScoreMarkdown(const std::vector<ObjectMeshScore>& scores);
 std::string Floor(bool met, const std::string& floor);
 std::string Under(const std::string& value, bool under, const std::string& floor);
+// The textured planes' PSNR and SSIM against their floors (28 dB, 0.85) as a
+// table with this `column`; a scene without textured true planes says so.
+std::string TextureFloorMarkdown(const TextureScore& score, const std::string& column);
 
 // The paper's Table I beside this reconstruction's (a section of report.md).
 std::string TableIMarkdown(const SegmentStats& stats);

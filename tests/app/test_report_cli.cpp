@@ -141,6 +141,20 @@ TEST(Reports, RunAndReportWriteHtmlReportsWhosePicturesAllLoadInChromium) {
   EXPECT_NEAR(em["sphere"]["objects_texture_psnr_db"].get<double>(), mean, 1e-9);
   EXPECT_EQ(em["sphere"]["objects_texture_views"].get<int>(), covered);
   EXPECT_NEAR(em["sphere"]["objects_texture_psnr_db"].get<double>(), m["sphere"]["objects_texture_psnr_db"].get<double>(), 0.1);
+  // ... and the objects' meshes, read back from object_meshes.json on the
+  // cloud posed as registration.json says, as the run scored them in memory.
+  EXPECT_NE(ev.out.find("free-form objects' meshes:"), std::string::npos) << ev.out;
+  ASSERT_TRUE(em["objects"].contains("meshes")) << em.dump();
+  ASSERT_EQ(em["objects"]["meshes"].size(), m["objects"]["meshes"].size());
+  ASSERT_GE(em["objects"]["meshes"].size(), 2u);  // the extinguisher's body and top
+  for (size_t k = 0; k < em["objects"]["meshes"].size(); ++k) {
+    const auto &a = em["objects"]["meshes"][k], &b = m["objects"]["meshes"][k];
+    EXPECT_EQ(a["name"], b["name"]);
+    EXPECT_EQ(a["triangles"], b["triangles"]);
+    EXPECT_GT(a["triangles"].get<long long>(), 0) << a.dump();
+    for (const char* f : {"f_score_1cm", "f_score_2cm", "accuracy_median_m", "completeness_median_m"})
+      EXPECT_NEAR(a[f].get<double>(), b[f].get<double>(), 1e-9) << f << ": " << a.dump() << " against " << b.dump();
+  }
   ExpectLoadsInChromium(run / "report.html", tmp / "chromium_run");
 
   // envrecon report with the dataset: scored, with the stations' views and Fig. 17.

@@ -18,6 +18,7 @@
 #include "sim/scene_generate.h"
 #include "sim/scene_io.h"
 #include "sim/simulate.h"
+#include "tests/support/test_support.h"
 
 namespace envrecon {
 namespace {
@@ -161,6 +162,44 @@ TEST(ObjectMetrics, GeneratedCorridorsClutterMeetsTheFScoreFloors) {
                   s.name.c_str(), s.returns, s.most_from_one_station, s.on_planes, s.f_1cm, s.f_2cm);
     EXPECT_GE(CheckFloors(x, scores), 3) << "seed " << seed;
   }
+}
+
+// `envrecon evaluate` scores a reconstruction's folder: its objects' meshes
+// read back from object_meshes.json give the scores the reconstruction in
+// memory gives, and a folder that is not of the dataset is refused.
+TEST(ObjectMetrics, TheMeshesReadBackFromTheFolderScoreAsInMemory) {
+  sim::Scene scene = sim::ParseScene(sim::EmbeddedCartifCorridor(), "cartif_corridor.yaml", ".");
+  scene.objects.push_back({"bin", 0, sim::ConeShape{{6.0, 0.75, 0}, {0, 0, 1}, 0.15, 0.2, 0.45}, 0});
+  const Scanned x = Scan(std::move(scene));
+  ASSERT_TRUE(x.r.success);
+  const test::TempDir dir;
+  WriteReconstruction(x.r, dir.path());
+  ReconFolder folder = ReadReconstruction(dir.path());
+  ASSERT_FALSE(folder.objects.empty());
+  const std::vector<ObjectMeshScore> a = ScoreObjectMeshes(x.scene, x.ds, x.r), b = ScoreObjectMeshes(x.scene, x.ds, folder);
+  ASSERT_EQ(a.size(), b.size());
+  ASSERT_GE(a.size(), 3u);  // the extinguisher's body and top, the bin
+  long long triangles = 0;
+  for (size_t i = 0; i < a.size(); ++i) {
+    EXPECT_EQ(a[i].name, b[i].name);
+    EXPECT_EQ(a[i].returns, b[i].returns);
+    EXPECT_EQ(a[i].on_planes, b[i].on_planes);
+    EXPECT_EQ(a[i].objects, b[i].objects);
+    EXPECT_EQ(a[i].triangles, b[i].triangles);
+    EXPECT_NEAR(a[i].accuracy_median_m, b[i].accuracy_median_m, 1e-12);
+    EXPECT_NEAR(a[i].completeness_median_m, b[i].completeness_median_m, 1e-12);
+    EXPECT_NEAR(a[i].f_1cm, b[i].f_1cm, 1e-12);
+    EXPECT_NEAR(a[i].f_2cm, b[i].f_2cm, 1e-12);
+    triangles += a[i].triangles;
+  }
+  EXPECT_GT(triangles, 2000);
+  // A mesh moved by 1 cm is no longer on the dataset's returns; a cloud of another size is another dataset's.
+  ReconFolder moved = folder;
+  moved.objects[0].vertices[0].x() += 0.01;
+  test::ExpectInputError([&] { ScoreObjectMeshes(x.scene, x.ds, moved); }, "object_meshes.json: part " + folder.objects[0].name + ", vertex 0");
+  ReconFolder shorter = folder;
+  shorter.points.pop_back(), shorter.labels.pop_back();
+  test::ExpectInputError([&] { ScoreObjectMeshes(x.scene, x.ds, shorter); }, "labels.ply");
 }
 
 TEST(ObjectMetrics, ASurfaceNoMeshCoversScoresZero) {
