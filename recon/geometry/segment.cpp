@@ -785,6 +785,7 @@ void SegmentOptions::Check() const {
   pos(occupation_cell_m, "segment.occupation_cell_m");
   if (!(min_area_m2 >= 0)) throw OptionError("segment.min_area_m2 must be >= 0");
   if (!(reassign_distance_m >= 0)) throw OptionError("segment.reassign_distance_m must be >= 0");
+  if (!(spread_max_step >= 0) || !std::isfinite(spread_max_step)) throw OptionError("segment.spread_max_step must be finite and >= 0");
   if (min_region_points < 3 || min_plane_points < 3) throw OptionError("segment.min_*_points must be at least 3");
   if (knn < 3 || knn > 100) throw OptionError("segment.knn must be in [3, 100]");
   if (!(voxel_m >= 0) || !std::isfinite(voxel_m)) throw OptionError("segment.voxel_m must be >= 0");
@@ -1006,11 +1007,35 @@ void SpreadIntoDiscarded(const Cloud& cloud, const Neighbours& nb, const std::ve
     for (size_t i = 0; i < n; ++i)
       if (label[i] >= 0) frontier.push_back(static_cast<int32_t>(i));
   }
+  // On a grid whose angular steps are known, a step to a neighbour cell
+  // that is far longer than the plane's own spacing there is a jump across
+  // a depth discontinuity: a post in front of a wall, a plant pot before a
+  // pillar's face that its plane, extended, passes through. The points
+  // there lie on the plane's extension, not on its surface, and do not
+  // join. The spacing of the plane's samples at a point: range times the
+  // grid's diagonal step over the cosine of the incidence (at most 86 deg,
+  // where the echoes end), spread_max_step times that allowed; and never
+  // less than twice the reassignment distance (the range noise moves the
+  // points too).
+  const bool gapped = o.spread_max_step > 0 && cloud.organised() && cloud.HasViewpoints();
+  const double min_cos = std::cos(86.0 * std::numbers::pi / 180.0);
+  auto max_step2 = [&](int32_t from, const Plane& plane) {
+    const Grid& g = cloud.grids[static_cast<size_t>(cloud.grid_id[from])];
+    const double step = std::hypot(g.row_step_rad, g.col_step_rad);
+    if (!(step > 0)) return std::numeric_limits<double>::infinity();
+    const Eigen::Vector3d ray = cloud.points[from] - cloud.Viewpoint(static_cast<size_t>(from));
+    const double range = ray.norm();
+    const double cosine = range > 0 ? std::abs(ray.dot(plane.normal)) / range : 1.0;
+    const double s = std::max(o.spread_max_step * range * step / std::max(cosine, min_cos), 2.0 * o.reassign_distance_m);
+    return s * s;
+  };
   for (size_t q = 0; q < frontier.size(); ++q) {
     const int32_t from = frontier[q];
     const Plane& plane = planes[label[from]].plane;
+    const double reach2 = gapped ? max_step2(from, plane) : std::numeric_limits<double>::infinity();
     nb.ForEach(static_cast<size_t>(from), [&](int32_t j) {
       if (label[j] != open || std::abs(plane.Distance(cloud.points[j])) > o.reassign_distance_m) return;
+      if ((cloud.points[j] - cloud.points[from]).squaredNorm() > reach2) return;
       label[j] = label[from];
       frontier.push_back(j);
     });

@@ -61,6 +61,13 @@ struct SegmentOptions {
   // Final: discarded points joined to a neighbouring plane they lie this
   // close to, spreading outwards from the planes (breadth first).
   double reassign_distance_m = 0.03;
+  // ... across a step to a neighbouring cell of the scan grid at most this
+  // many times the plane's sample spacing there (range x the grid's
+  // diagonal step / cos(incidence)): a longer step jumps a depth
+  // discontinuity onto another surface that merely crosses the plane's
+  // extension (a plant pot before a pillar's face). Grids with known
+  // angular steps only; 0: any step.
+  double spread_max_step = 2.0;
   // Unorganised clouds are grouped on the centroids of voxels this large
   // (uniform density, a growth graph that spans the surfaces rather than
   // strings along dense scan lines), the labels then carried back to the

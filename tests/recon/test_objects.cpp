@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cstdio>
 #include <cmath>
 #include <map>
 #include <optional>
@@ -273,6 +274,43 @@ TEST(Objects, AGeneratedCorridorsChairsKeepTheirSeats) {
     if (chairs.count(name)) worst_chair = std::max(worst_chair, double(n.second) / double(n.first));
   EXPECT_GT(worst_chair, 0.2);
   EXPECT_EQ(flat.r.objects.stats.part_planes, 0);
+}
+
+// On a generated corridor (seed 4) a plant pot stands between two pillars
+// whose faces toward the corridor fit one plane, 3 cm apart. That plane,
+// extended, cuts through the pot, and its final spreading into the
+// discarded points reached the pot over a chain of stray returns in the gap
+// and took a vertical strip of it (631 of its 3,210 returns when found).
+// A step far longer than the plane's own sample spacing is a jump across a
+// depth edge, and the spreading stops there (segment.spread_max_step).
+TEST(Objects, APotBeforeAPillarKeepsTheStripThePillarsPlaneCutsThroughIt) {
+  sim::CorridorSpec spec;
+  spec.clutter = 6, spec.pillars = 2;
+  const sim::Scene scene = sim::GenerateCorridor(spec, 4);
+  auto pot_on_planes = [&](const Scanned& s) {
+    long long returns = 0, on_planes = 0;
+    for (size_t i = 0; i < s.truth.size(); ++i)
+      if (s.truth[i] >= 0 && s.ds.truth->surfaces[s.truth[i]].name == "clutter_0") ++returns, on_planes += s.r.segmentation.label[i] >= 0;
+    return std::pair{returns, on_planes};
+  };
+  const auto pot = std::find_if(scene.objects.begin(), scene.objects.end(), [](const sim::Object& o) { return o.name == "clutter_0"; });
+  ASSERT_NE(pot, scene.objects.end());
+  ASSERT_NE(scene.materials.at(pot->material).name.find("pot"), std::string::npos);
+  const Scanned s = Scan(2, scene);
+  ASSERT_TRUE(s.r.success);
+  const auto [returns, on_planes] = pot_on_planes(s);
+  ASSERT_GT(returns, 2000);
+  // (The floor takes its lowest rows.)
+  EXPECT_LE(double(on_planes) / double(returns), 0.05) << on_planes << " of " << returns;
+  ReconOptions any_step;
+  any_step.segment.spread_max_step = 0;
+  const Scanned jumped = Scan(2, scene, any_step);
+  const auto [returns_jumped, on_planes_jumped] = pot_on_planes(jumped);
+  EXPECT_EQ(returns_jumped, returns);
+  std::printf("the pot: %lld of %lld returns on planes; with any step %lld\n", on_planes, returns, on_planes_jumped);
+  EXPECT_GT(double(on_planes_jumped) / double(returns_jumped), 0.12) << on_planes_jumped << " of " << returns_jumped;
+  // The planes are the same ones: the rule takes nothing from them but the strip.
+  EXPECT_EQ(s.r.segmentation.planes.size(), jumped.r.segmentation.planes.size());
 }
 
 }  // namespace
