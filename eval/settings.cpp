@@ -222,6 +222,7 @@ std::vector<ConfigKey> BuildKeys() {
   k.push_back(Integer("segment.min_plane_points", "occupation: fewest points of a plane", M(segment.min_plane_points)));
   k.push_back(Scaled("segment.occupation_cell_m", "occupation: cell of the covered-area grid, m", M(segment.occupation_cell_m), 1.0));
   k.push_back(Scaled("segment.min_area_m2", "occupation: least covered area of a plane, m^2", M(segment.min_area_m2), 1.0));
+  k.push_back(Scaled("segment.min_width_m", "final: least width of a plane across its longest direction, m (0: any)", M(segment.min_width_m), 1.0));
   k.push_back(Scaled("segment.reassign_distance_m", "final: discarded points this close to a neighbouring plane join it, m", M(segment.reassign_distance_m), 1.0));
   k.push_back(Scaled("segment.spread_max_step", "final: ... reached through grid steps at most this many times the plane's sample spacing (a longer one jumps a depth edge; 0: any)", M(segment.spread_max_step), 1.0));
   k.push_back(Integer("segment.boundary_passes", "final: passes moving points beside another plane to the closer plane (0: off)", M(segment.boundary_passes)));

@@ -500,6 +500,78 @@ double CoveredArea(const Cloud& cloud, const std::vector<int32_t>& idx, const Pl
   return static_cast<double>(occupied) * cell * cell;
 }
 
+// CoveredArea of every plane at once, the same cells and the same numbers,
+// without lists of each plane's points (at 40 M points those lists cost
+// more than the areas): one pass over the labels counts each plane's points
+// and bounds its cells, a second marks them in a bitmap per plane. A plane
+// with fewer than `min_points` points gets area 0. Its points per plane in
+// `count` (where given).
+std::vector<double> CoveredAreas(const Cloud& cloud, const std::vector<int32_t>& label, const std::vector<Plane>& planes, double cell,
+                                 long long min_points, std::vector<long long>* count_out = nullptr) {
+  const size_t np = planes.size();
+  std::vector<Eigen::Vector3d> u(np), v(np), centroid(np);
+  for (size_t k = 0; k < np; ++k) {
+    u[k] = planes[k].normal.unitOrthogonal(), v[k] = planes[k].normal.cross(u[k]), centroid[k] = planes[k].centroid;
+  }
+  // floor(x / cell), as CoveredArea's: x / cell in double, then its floor
+  // by truncation and a correction below zero (no libm call where the
+  // target has no rounding instruction: two per point, four passes).
+  auto floor_of = [](double x) {
+    const int64_t t = static_cast<int64_t>(x);
+    return t - static_cast<int64_t>(x < static_cast<double>(t));
+  };
+  auto cell_of = [&](size_t i, int32_t l, int64_t& a, int64_t& b) {
+    const Eigen::Vector3d q = cloud.points[i] - centroid[l];
+    a = floor_of(u[l].dot(q) / cell), b = floor_of(v[l].dot(q) / cell);
+  };
+  std::vector<long long> count(np, 0);
+  std::vector<int64_t> a_lo(np, INT64_MAX), a_hi(np, INT64_MIN), b_lo(np, INT64_MAX), b_hi(np, INT64_MIN);
+  for (size_t i = 0; i < label.size(); ++i) {
+    const int32_t l = label[i];
+    if (l < 0) continue;
+    int64_t a, b;
+    cell_of(i, l, a, b);
+    ++count[l];
+    a_lo[l] = std::min(a_lo[l], a), a_hi[l] = std::max(a_hi[l], a), b_lo[l] = std::min(b_lo[l], b), b_hi[l] = std::max(b_hi[l], b);
+  }
+  // A bitmap over each plane's bounding box of cells where that is at most
+  // 64 M cells (CoveredArea's limit); else the plane's cells sorted.
+  std::vector<std::vector<uint8_t>> seen(np);
+  std::vector<std::vector<std::pair<int64_t, int64_t>>> listed(np);
+  std::vector<uint64_t> wb(np, 0);
+  std::vector<size_t> occupied(np, 0);
+  for (size_t k = 0; k < np; ++k) {
+    if (count[k] == 0 || count[k] < min_points) continue;
+    const uint64_t wa = static_cast<uint64_t>(a_hi[k] - a_lo[k]) + 1;
+    wb[k] = static_cast<uint64_t>(b_hi[k] - b_lo[k]) + 1;
+    if (wa * wb[k] <= (uint64_t{1} << 26)) seen[k].assign(wa * wb[k], 0);
+    else listed[k].reserve(static_cast<size_t>(count[k]));
+  }
+  for (size_t i = 0; i < label.size(); ++i) {
+    const int32_t l = label[i];
+    if (l < 0 || count[l] < min_points) continue;
+    int64_t a, b;
+    cell_of(i, l, a, b);
+    if (!seen[l].empty()) {
+      uint8_t& c = seen[l][static_cast<uint64_t>(a - a_lo[l]) * wb[l] + static_cast<uint64_t>(b - b_lo[l])];
+      occupied[l] += !c;
+      c = 1;
+    } else {
+      listed[l].emplace_back(a, b);
+    }
+  }
+  std::vector<double> area(np, 0.0);
+  for (size_t k = 0; k < np; ++k) {
+    if (!listed[k].empty()) {
+      std::sort(listed[k].begin(), listed[k].end());
+      occupied[k] = static_cast<size_t>(std::unique(listed[k].begin(), listed[k].end()) - listed[k].begin());
+    }
+    area[k] = static_cast<double>(occupied[k]) * cell * cell;
+  }
+  if (count_out) *count_out = std::move(count);
+  return area;
+}
+
 // Final, boundaries: where two planes meet, the growth of the one that got
 // there first has taken points of the other (near a crease both fit within
 // the growth distance). A point beside another plane's points that lies
@@ -785,6 +857,7 @@ void SegmentOptions::Check() const {
   pos(occupation_cell_m, "segment.occupation_cell_m");
   if (!(min_area_m2 >= 0)) throw OptionError("segment.min_area_m2 must be >= 0");
   if (!(reassign_distance_m >= 0)) throw OptionError("segment.reassign_distance_m must be >= 0");
+  if (!(min_width_m >= 0) || !std::isfinite(min_width_m)) throw OptionError("segment.min_width_m must be finite and >= 0");
   if (!(spread_max_step >= 0) || !std::isfinite(spread_max_step)) throw OptionError("segment.spread_max_step must be finite and >= 0");
   if (min_region_points < 3 || min_plane_points < 3) throw OptionError("segment.min_*_points must be at least 3");
   if (knn < 3 || knn > 100) throw OptionError("segment.knn must be in [3, 100]");
@@ -811,13 +884,15 @@ std::vector<std::vector<int32_t>> MembersOf(const std::vector<int32_t>& label, s
 // area, go back to the discarded; the labels follow.
 std::vector<Region> Occupation(const Cloud& cloud, const std::vector<Region>& merged, const SegmentOptions& o,
                                std::vector<int32_t>& label) {
-  const std::vector<std::vector<int32_t>> members = MembersOf(label, merged.size());
+  std::vector<Plane> fitted;
+  for (const Region& r : merged) fitted.push_back(r.plane);
+  std::vector<long long> count;
+  const std::vector<double> areas = CoveredAreas(cloud, label, fitted, o.occupation_cell_m, o.min_plane_points, &count);
   std::vector<int32_t> keep(merged.size(), -1);
   std::vector<Region> planes;
   for (size_t m = 0; m < merged.size(); ++m) {
-    if (static_cast<int>(members[m].size()) < o.min_plane_points) continue;
-    const double area = CoveredArea(cloud, members[m], merged[m].plane, o.occupation_cell_m);
-    if (area < o.min_area_m2) continue;
+    if (count[m] < o.min_plane_points) continue;
+    if (areas[m] < o.min_area_m2) continue;
     keep[m] = static_cast<int32_t>(planes.size());
     planes.push_back(merged[m]);
   }
@@ -1245,11 +1320,8 @@ void FinalPlanes(const Cloud& cloud, const SegmentOptions& o, std::vector<Region
   for (size_t k = 0; k < order.size(); ++k) rank[order[k]] = static_cast<int32_t>(k);
   for (auto& l : out.label)
     if (l >= 0) l = rank[l];
-  const std::vector<std::vector<int32_t>> members = MembersOf(out.label, planes.size());
-  for (int32_t k : order) {
-    out.planes.push_back(FitPlane(sums[k], views[k] / static_cast<double>(std::max<long long>(1, sums[k].n))));
-    out.area_m2.push_back(CoveredArea(cloud, members[out.planes.size() - 1], out.planes.back(), o.occupation_cell_m));
-  }
+  for (int32_t k : order) out.planes.push_back(FitPlane(sums[k], views[k] / static_cast<double>(std::max<long long>(1, sums[k].n))));
+  out.area_m2 = CoveredAreas(cloud, out.label, out.planes, o.occupation_cell_m, 0);
 }
 
 }  // namespace
@@ -1314,6 +1386,8 @@ Segmentation SegmentPlanes(const Cloud& cloud, const Normals& nr, const SegmentO
       if (l == kEdgeOn) l = -1;
   }
   FinalPlanes(cloud, o, planes, out);
+  // Occupation's limits once more, and the least width: the final moves may leave slivers.
+  DropUnoccupiedPlanes(out, o);
   out.stats.final_planes = static_cast<long long>(out.planes.size());
   out.stats.final_discarded = std::count(out.label.begin(), out.label.end(), -1);
   out.stats.final_s = Since(t);
@@ -1581,6 +1655,20 @@ Segmentation CarryToPoints(const Cloud& cloud, const VoxelCloud& voxels, const S
   out.stats.final_discarded = std::count(out.label.begin(), out.label.end(), -1);
   out.stats.final_s += Since(t);
   return out;
+}
+
+void DropUnoccupiedPlanes(Segmentation& seg, const SegmentOptions& o) {
+  std::vector<long long> count(seg.planes.size(), 0);
+  for (int32_t l : seg.label)
+    if (l >= 0 && static_cast<size_t>(l) < count.size()) ++count[l];
+  std::vector<int> small;
+  for (size_t p = 0; p < seg.planes.size(); ++p) {
+    // Its width across the plane: of a uniform strip w wide, the middle eigenvalue of the scatter is w^2 / 12.
+    const double width = std::sqrt(12.0 * std::max(0.0, seg.planes[p].eigenvalues[1]));
+    if (count[p] < o.min_plane_points || (p < seg.area_m2.size() && seg.area_m2[p] < o.min_area_m2) || width < o.min_width_m)
+      small.push_back(static_cast<int>(p));
+  }
+  if (!small.empty()) RemovePlanes(seg, small);
 }
 
 void RemovePlanes(Segmentation& seg, std::vector<int> ids) {

@@ -58,6 +58,10 @@ struct SegmentOptions {
   int min_plane_points = 100;
   double occupation_cell_m = 0.1;
   double min_area_m2 = 0.05;
+  // ... and, once the final stage has moved its points, this width across
+  // its longest direction (sqrt(12) times the root of the points' middle
+  // eigenvalue: a uniform strip's width); 0: any.
+  double min_width_m = 0.04;
   // Final: discarded points joined to a neighbouring plane they lie this
   // close to, spreading outwards from the planes (breadth first).
   double reassign_distance_m = 0.03;
@@ -122,6 +126,16 @@ Segmentation SegmentPlanes(const Cloud& cloud, const Normals& normals, const Seg
 // renumbered in their order, their areas with them, the final counts of
 // the stats updated. InputError for an id that names no plane.
 void RemovePlanes(Segmentation& segmentation, std::vector<int> ids);
+
+// The final stage moves points between planes: a plane it leaves under
+// occupation's limits (min_plane_points, min_area_m2 on seg.area_m2) is
+// dropped as occupation would have dropped it, and so is a plane narrower
+// than min_width_m (sqrt(12) times the root of its points' middle
+// eigenvalue: a sliver 2.7 cm wide along the crease of a wall and the
+// floor, tilted halfway between them, 400 returns at 50,000 tilt steps,
+// which points and cells cannot tell from a plane there). SegmentPlanes'
+// last step; RemovePlanes' renumbering.
+void DropUnoccupiedPlanes(Segmentation& segmentation, const SegmentOptions& options);
 
 // An unorganised cloud reduced to the centroids of its occupied voxels (in
 // order of first occurrence), each with the mean viewpoint of its points.

@@ -591,6 +591,55 @@ TEST(Segment, AGrownStripJoinsThePlaneItLiesOn) {
   EXPECT_GE(on_wall, 270u) << on_wall << " of 300";
 }
 
+// After the final stage a plane under occupation's limits, or narrower than
+// segment.min_width_m, is dropped: hand-made planes whose widths, counts and
+// areas are known.
+TEST(Segment, ThePlanesTheFinalStageLeavesTooSmallOrTooNarrowAreDropped) {
+  Segmentation seg;
+  std::vector<Eigen::Vector3d> points;
+  // `area`: the covered area occupation measures (10 cm cells; a strip counts every cell it crosses).
+  auto add = [&](int label, double width, double length, int n, double z, double area) {
+    std::vector<int> idx;
+    for (int k = 0; k < n; ++k) {
+      // A uniform lattice over width x length at height z (a floor-like piece).
+      const int cols = std::max(1, static_cast<int>(std::lround(std::sqrt(n * width / length))));
+      const int rows = (n + cols - 1) / cols;
+      const double x = (k % cols + 0.5) * width / cols, y = (k / cols + 0.5) * length / rows;
+      idx.push_back(static_cast<int>(points.size()));
+      points.emplace_back(x, y, z);
+      seg.label.push_back(label);
+    }
+    seg.planes.push_back(FitPlane(points, idx, Eigen::Vector3d(0, 0, 10)));
+    seg.area_m2.push_back(area);
+  };
+  add(0, 1.0, 2.0, 2000, 0.0, 2.0);     // a floor: kept
+  add(1, 0.027, 0.44, 400, 1.0, 0.11);  // a sliver 2.7 cm wide across 11 cells (the 50,000-step corridor's): dropped
+  add(2, 0.2, 0.2, 400, 2.0, 0.04);     // 0.04 m2: dropped by the area
+  add(3, 0.3, 0.5, 60, 3.0, 0.15);      // 60 points: dropped by the count
+  add(4, 0.06, 1.0, 400, 4.0, 0.2);     // a jamb 6 cm wide: kept
+  for (size_t p = 0; p < seg.planes.size(); ++p) seg.planes[p].count = std::count(seg.label.begin(), seg.label.end(), static_cast<int32_t>(p));
+  // The widths as the rule measures them: sqrt(12 lambda2) of a uniform lattice.
+  EXPECT_NEAR(std::sqrt(12 * seg.planes[1].eigenvalues[1]), 0.027, 0.003);
+  EXPECT_NEAR(std::sqrt(12 * seg.planes[4].eigenvalues[1]), 0.06, 0.003);
+  seg.stats.final_planes = 5;
+  SegmentOptions o;
+  Segmentation kept_all = seg;
+  SegmentOptions any_width = o;
+  any_width.min_width_m = 0;
+  DropUnoccupiedPlanes(kept_all, any_width);
+  EXPECT_EQ(kept_all.planes.size(), 3u);  // the area and the count still drop theirs
+  DropUnoccupiedPlanes(seg, o);
+  ASSERT_EQ(seg.planes.size(), 2u);
+  EXPECT_NEAR(seg.planes[0].d, 0.0, 1e-9);
+  EXPECT_NEAR(std::abs(seg.planes[1].d), 4.0, 1e-9);  // the jamb, renumbered 1
+  EXPECT_EQ(std::count(seg.label.begin(), seg.label.end(), 1), 400);
+  EXPECT_EQ(std::count(seg.label.begin(), seg.label.end(), -1), 860);
+  EXPECT_EQ(seg.stats.final_planes, 2);
+  SegmentOptions bad = o;
+  bad.min_width_m = -1;
+  EXPECT_THROW(bad.Check(), OptionError);
+}
+
 TEST(Segment, EmptyAndTinyCloudsFailHonestly) {
   Cloud empty;
   const Normals n = ComputeNormals(empty, NormalOptions{});
