@@ -226,6 +226,7 @@ std::vector<ConfigKey> BuildKeys() {
   k.push_back(Scaled("segment.reassign_distance_m", "final: discarded points this close to a neighbouring plane join it, m", M(segment.reassign_distance_m), 1.0));
   k.push_back(Scaled("segment.spread_max_step", "final: ... reached through grid steps at most this many times the plane's sample spacing (a longer one jumps a depth edge; 0: any)", M(segment.spread_max_step), 1.0));
   k.push_back(Integer("segment.boundary_passes", "final: passes moving points beside another plane to the closer plane (0: off)", M(segment.boundary_passes)));
+  k.push_back(Scaled("segment.boundary_refit_max_area_m2", "final: ... between the passes the planes covering at most this area are refitted to their points, m^2 (0: none)", M(segment.boundary_refit_max_area_m2), 1.0));
   k.push_back(Integer("segment.residual_iterations", "after occupation: at most this many RANSAC hypotheses per plane sought among the discarded points (0: no such search)", M(segment.residual_iterations)));
   k.push_back(Integer("segment.residual_failures", "... a piece of discarded points given up after this many failed planes in a row", M(segment.residual_failures)));
   k.push_back(Scaled("segment.residual_link_m", "... pieces: discarded points linked through the growth graph within this distance, m", M(segment.residual_link_m), 1.0));

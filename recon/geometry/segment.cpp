@@ -582,6 +582,36 @@ std::vector<double> CoveredAreas(const Cloud& cloud, const std::vector<int32_t>&
 void SettleBoundaries(const Cloud& cloud, const Neighbours& nb, const std::vector<Region>& planes,
                       const SegmentOptions& o, std::vector<int32_t>& label) {
   const size_t n = cloud.size();
+  // The small planes as their points now give them, refitted after every
+  // pass: one fitted across a crease (a door's panel and some of its jamb)
+  // is tilted toward the other face, and its points there stay closer to
+  // it than to their own plane until it turns back. Large planes are not:
+  // their fits hardly move, and refitted to the noisier points the final
+  // stage spread into them they turn (cm-mode scans).
+  std::vector<Plane> fit(planes.size());
+  for (size_t k = 0; k < planes.size(); ++k) fit[k] = planes[k].plane;
+  std::vector<uint8_t> refitted(planes.size(), 0);
+  bool refit = false;
+  std::vector<PlaneSums> sums(planes.size());
+  if (o.boundary_refit_max_area_m2 > 0) {
+    const std::vector<double> area = CoveredAreas(cloud, label, fit, o.occupation_cell_m, 0);
+    for (size_t k = 0; k < planes.size(); ++k) refit |= (refitted[k] = area[k] <= o.boundary_refit_max_area_m2) != 0;
+  }
+  auto refit_all = [&](const std::vector<uint8_t>* changed) {
+    for (size_t k = 0; k < planes.size(); ++k)
+      if (refitted[k] && (!changed || (*changed)[k]) && sums[k].n >= 3) fit[k] = FitPlane(sums[k], planes[k].View());
+  };
+  if (refit) {
+    for (size_t i = 0; i < n; ++i)
+      if (label[i] >= 0 && refitted[label[i]]) sums[label[i]].Add(cloud.points[i]);
+    refit_all(nullptr);
+  }
+  auto remove = [&](PlaneSums& ps, const Eigen::Vector3d& p) {
+    const Eigen::Vector3d q = p - ps.origin;
+    ps.s -= q;
+    ps.ss.noalias() -= q * q.transpose();
+    --ps.n;
+  };
   std::vector<int32_t> pending, next, moved;
   std::vector<int32_t> to;
   std::vector<uint8_t> queued(n, 0);
@@ -620,16 +650,28 @@ void SettleBoundaries(const Cloud& cloud, const Neighbours& nb, const std::vecto
       if (a < 0) continue;
       const Eigen::Vector3d& p = cloud.points[i];
       int32_t best = a;
-      double best_d = std::abs(planes[a].plane.Distance(p));
+      double best_d = std::abs(fit[a].Distance(p));
       nb.ForEach(static_cast<size_t>(i), [&](int32_t j) {
         const int32_t b = label[j];
         if (b < 0 || b == best) return;
-        const double d = std::abs(planes[b].plane.Distance(p));
+        const double d = std::abs(fit[b].Distance(p));
         if (d < best_d && d <= o.reassign_distance_m) best = b, best_d = d;
       });
       if (best != a) moved.push_back(i), to.push_back(best);
     }
-    for (size_t k = 0; k < moved.size(); ++k) label[moved[k]] = to[k];
+    if (refit) {
+      std::vector<uint8_t> changed(planes.size(), 0);
+      for (size_t k = 0; k < moved.size(); ++k) {
+        const Eigen::Vector3d& p = cloud.points[moved[k]];
+        const int32_t from = label[moved[k]];
+        if (refitted[from]) remove(sums[from], p), changed[from] = 1;
+        if (refitted[to[k]]) sums[to[k]].Add(p), changed[to[k]] = 1;
+      }
+      for (size_t k = 0; k < moved.size(); ++k) label[moved[k]] = to[k];
+      refit_all(&changed);
+    } else {
+      for (size_t k = 0; k < moved.size(); ++k) label[moved[k]] = to[k];
+    }
     next.clear();
     for (int32_t i : moved)
       nb.ForEach(static_cast<size_t>(i), [&](int32_t j) {
@@ -863,6 +905,8 @@ void SegmentOptions::Check() const {
   if (knn < 3 || knn > 100) throw OptionError("segment.knn must be in [3, 100]");
   if (!(voxel_m >= 0) || !std::isfinite(voxel_m)) throw OptionError("segment.voxel_m must be >= 0");
   if (boundary_passes < 0 || boundary_passes > 100) throw OptionError("segment.boundary_passes must be in [0, 100]");
+  if (!(boundary_refit_max_area_m2 >= 0) || !std::isfinite(boundary_refit_max_area_m2))
+    throw OptionError("segment.boundary_refit_max_area_m2 must be finite and >= 0");
   if (residual_iterations < 0 || residual_iterations > 100000)
     throw OptionError("segment.residual_iterations must be in [0, 100000]");
   if (residual_failures < 1 || residual_failures > 100) throw OptionError("segment.residual_failures must be in [1, 100]");

@@ -83,6 +83,11 @@ struct SegmentOptions {
   // once more on the points carried back, one voxel per pass, where a point
   // lies off its plane by more than twice the plane's rms.
   int boundary_passes = 4;
+  // ... and between the passes, the planes covering at most this area
+  // (occupation's cells) are refitted to their points: a small plane fitted
+  // across a crease (a door's panel and part of its jamb) is tilted toward
+  // the other face and holds its points there until it turns back. 0: none.
+  double boundary_refit_max_area_m2 = 0.5;
   // After occupation, planes among the discarded points found from the
   // points alone (RANSAC on pieces linked through the growth graph, points
   // within residual_link_m of each other): at most this many hypotheses per

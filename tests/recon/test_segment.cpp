@@ -288,6 +288,37 @@ TEST(Segment, RowsDenserThanTheRangeNoiseStillGrowWholeWalls) {
   EXPECT_EQ(h.noise, 0);
 }
 
+// The reference corridor from both stations at 1 deg beams over 100 deg:
+// the second door's far jamb shares a crease with the door's panel behind
+// it, and a plane grown on the panel took in part of the jamb there and
+// tilted 11 deg toward it, holding those points (the jamb kept 79.7% of
+// its returns, under Hoover's 80%: missed). Refitted between the boundary
+// passes, the panel's plane turns back and lets them go.
+TEST(Segment, ASmallPlaneTiltedAcrossACreaseLetsTheOtherFacesPointsGo) {
+  sim::SimOptions so;
+  so.laser.fov_rad = 100 * kDeg, so.laser.resolution_rad = 1.0 * kDeg;
+  so.tilt.steps = 1000, so.tilt.step_rad = 0.09 * kDeg, so.tilt.settle_s = 0;
+  so.camera.enabled = false;
+  const Dataset ds = sim::Simulate(sim::ParseScene(sim::EmbeddedCartifCorridor(), "cartif_corridor.yaml", "."), so, 1).dataset;
+  const Cloud cloud = AssembleCloud(ds);
+  const std::vector<int32_t> truth = TruthSurfaces(ds);
+  auto score = [&](double refit_area) {
+    ReconOptions o;
+    o.segment.boundary_refit_max_area_m2 = refit_area;
+    const Reconstruction r = ReconstructCloud(cloud, o);
+    EXPECT_TRUE(r.segmentation.success);
+    const eval::HooverScore h = eval::ScoreSegmentation(*ds.truth, truth, cloud.points, r.segmentation.label, r.segmentation.planes);
+    std::printf("refit up to %.2f m2: %d of %d planes correct, %d over, %d missed, %d noise\n", refit_area, h.correct, h.true_regions,
+                h.over, h.missed, h.noise);
+    return h;
+  };
+  const eval::HooverScore now = score(SegmentOptions{}.boundary_refit_max_area_m2), before = score(0);
+  EXPECT_EQ(now.correct, now.true_regions);
+  EXPECT_EQ(now.over, 0);
+  EXPECT_LE(now.noise, 1);
+  EXPECT_LT(before.correct, before.true_regions);
+}
+
 // The planes' regions are shared among the workers: the same regions, ring
 // for ring, on 1, 2 and 3 threads. Each of the five is a part of its wall
 // (the floor and ceiling 6 x 4 m, the side walls 6 x 2.5 m, the front 4 x
