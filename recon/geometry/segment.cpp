@@ -93,6 +93,9 @@ struct Region {
   bool from_points = false;
   Eigen::Vector3d view_sum = Eigen::Vector3d::Zero();
   Plane plane;
+  // Its covered area (occupation's cells) when it passed occupation or was
+  // found among the discarded points, the sum where planes joined; -1 unknown.
+  double area_m2 = -1;
   Eigen::Vector3d View() const { return view_sum / static_cast<double>(std::max<long long>(1, sums.n)); }
 };
 
@@ -524,16 +527,23 @@ std::vector<double> CoveredAreas(const Cloud& cloud, const std::vector<int32_t>&
     const Eigen::Vector3d q = cloud.points[i] - centroid[l];
     a = floor_of(u[l].dot(q) / cell), b = floor_of(v[l].dot(q) / cell);
   };
+  // The first pass bounds the in-plane coordinates themselves (the cells'
+  // bounds follow: floor(x / cell) is monotonic in x), without a division.
   std::vector<long long> count(np, 0);
-  std::vector<int64_t> a_lo(np, INT64_MAX), a_hi(np, INT64_MIN), b_lo(np, INT64_MAX), b_hi(np, INT64_MIN);
+  const double inf = std::numeric_limits<double>::infinity();
+  std::vector<double> u_lo(np, inf), u_hi(np, -inf), v_lo(np, inf), v_hi(np, -inf);
   for (size_t i = 0; i < label.size(); ++i) {
     const int32_t l = label[i];
     if (l < 0) continue;
-    int64_t a, b;
-    cell_of(i, l, a, b);
+    const Eigen::Vector3d q = cloud.points[i] - centroid[l];
+    const double x = u[l].dot(q), y = v[l].dot(q);
     ++count[l];
-    a_lo[l] = std::min(a_lo[l], a), a_hi[l] = std::max(a_hi[l], a), b_lo[l] = std::min(b_lo[l], b), b_hi[l] = std::max(b_hi[l], b);
+    u_lo[l] = std::min(u_lo[l], x), u_hi[l] = std::max(u_hi[l], x), v_lo[l] = std::min(v_lo[l], y), v_hi[l] = std::max(v_hi[l], y);
   }
+  std::vector<int64_t> a_lo(np, 0), a_hi(np, 0), b_lo(np, 0), b_hi(np, 0);
+  for (size_t k = 0; k < np; ++k)
+    if (count[k] > 0)
+      a_lo[k] = floor_of(u_lo[k] / cell), a_hi[k] = floor_of(u_hi[k] / cell), b_lo[k] = floor_of(v_lo[k] / cell), b_hi[k] = floor_of(v_hi[k] / cell);
   // A bitmap over each plane's bounding box of cells where that is at most
   // 64 M cells (CoveredArea's limit); else the plane's cells sorted.
   std::vector<std::vector<uint8_t>> seen(np);
@@ -582,8 +592,8 @@ std::vector<double> CoveredAreas(const Cloud& cloud, const std::vector<int32_t>&
 void SettleBoundaries(const Cloud& cloud, const Neighbours& nb, const std::vector<Region>& planes,
                       const SegmentOptions& o, std::vector<int32_t>& label) {
   const size_t n = cloud.size();
-  // The small planes as their points now give them, refitted after every
-  // pass: one fitted across a crease (a door's panel and some of its jamb)
+  // The small planes (at most boundary_refit_max_area_m2) as their points
+  // now give them, refitted after every pass: one fitted across a crease (a door's panel and some of its jamb)
   // is tilted toward the other face, and its points there stay closer to
   // it than to their own plane until it turns back. Large planes are not:
   // their fits hardly move, and refitted to the noisier points the final
@@ -594,7 +604,16 @@ void SettleBoundaries(const Cloud& cloud, const Neighbours& nb, const std::vecto
   bool refit = false;
   std::vector<PlaneSums> sums(planes.size());
   if (o.boundary_refit_max_area_m2 > 0) {
-    const std::vector<double> area = CoveredAreas(cloud, label, fit, o.occupation_cell_m, 0);
+    // Their areas as occupation measured them (the final spreading adds a
+    // rim), measured here only where unknown.
+    std::vector<double> area(planes.size());
+    bool unknown = false;
+    for (size_t k = 0; k < planes.size(); ++k) area[k] = planes[k].area_m2, unknown |= area[k] < 0;
+    if (unknown) {
+      const std::vector<double> measured = CoveredAreas(cloud, label, fit, o.occupation_cell_m, 0);
+      for (size_t k = 0; k < planes.size(); ++k)
+        if (area[k] < 0) area[k] = measured[k];
+    }
     for (size_t k = 0; k < planes.size(); ++k) refit |= (refitted[k] = area[k] <= o.boundary_refit_max_area_m2) != 0;
   }
   auto refit_all = [&](const std::vector<uint8_t>* changed) {
@@ -854,8 +873,8 @@ int ResidualPlanes(const Cloud& cloud, const Neighbours& nb, const SegmentOption
       bool ok = static_cast<int>(part.size()) >= o.min_plane_points;
       if (ok) {
         r.plane = best;
-        ok = FitPlane(r.sums, r.View()).rms_m <= o.merge_max_rms_m &&
-             CoveredArea(cloud, part, r.plane, o.occupation_cell_m) >= o.min_area_m2;
+        ok = FitPlane(r.sums, r.View()).rms_m <= o.merge_max_rms_m;
+        if (ok) r.area_m2 = CoveredArea(cloud, part, r.plane, o.occupation_cell_m), ok = r.area_m2 >= o.min_area_m2;
       }
       if (ok) {
         ok = PointCurvature(cloud, part, r.plane) <= o.max_region_curvature;
@@ -924,6 +943,25 @@ std::vector<std::vector<int32_t>> MembersOf(const std::vector<int32_t>& label, s
   return members;
 }
 
+// The planes' covered areas (and point counts): through lists of each
+// plane's points on clouds of a few million points (the lists are cheaper
+// there: each plane's cells are counted with its own data at hand), in two
+// passes over the labels above that (the lists cost more than the areas at
+// 40 M points). The same areas either way.
+std::vector<double> PlaneAreas(const Cloud& cloud, const std::vector<int32_t>& label, const std::vector<Plane>& planes, double cell,
+                               long long min_points, std::vector<long long>& count) {
+  constexpr size_t kListsUpTo = 4'000'000;
+  if (label.size() > kListsUpTo) return CoveredAreas(cloud, label, planes, cell, min_points, &count);
+  const std::vector<std::vector<int32_t>> members = MembersOf(label, planes.size());
+  std::vector<double> area(planes.size(), 0.0);
+  count.assign(planes.size(), 0);
+  for (size_t k = 0; k < planes.size(); ++k) {
+    count[k] = static_cast<long long>(members[k].size());
+    if (count[k] > 0 && count[k] >= min_points) area[k] = CoveredArea(cloud, members[k], planes[k], cell);
+  }
+  return area;
+}
+
 // Stage 3, occupation: planes with too few points, or covering too little
 // area, go back to the discarded; the labels follow.
 std::vector<Region> Occupation(const Cloud& cloud, const std::vector<Region>& merged, const SegmentOptions& o,
@@ -931,7 +969,7 @@ std::vector<Region> Occupation(const Cloud& cloud, const std::vector<Region>& me
   std::vector<Plane> fitted;
   for (const Region& r : merged) fitted.push_back(r.plane);
   std::vector<long long> count;
-  const std::vector<double> areas = CoveredAreas(cloud, label, fitted, o.occupation_cell_m, o.min_plane_points, &count);
+  const std::vector<double> areas = PlaneAreas(cloud, label, fitted, o.occupation_cell_m, o.min_plane_points, count);
   std::vector<int32_t> keep(merged.size(), -1);
   std::vector<Region> planes;
   for (size_t m = 0; m < merged.size(); ++m) {
@@ -939,6 +977,7 @@ std::vector<Region> Occupation(const Cloud& cloud, const std::vector<Region>& me
     if (areas[m] < o.min_area_m2) continue;
     keep[m] = static_cast<int32_t>(planes.size());
     planes.push_back(merged[m]);
+    planes.back().area_m2 = areas[m];
   }
   for (auto& l : label) l = l >= 0 ? keep[l] : -1;
   return planes;
@@ -1077,6 +1116,7 @@ void JoinResidualPlanes(const Cloud& cloud, const Neighbours& nb, const SegmentO
     planes[best].sums = sums;
     planes[best].view_sum += planes[r].view_sum;
     planes[best].plane = fit;
+    planes[best].area_m2 = planes[best].area_m2 >= 0 && planes[r].area_m2 >= 0 ? planes[best].area_m2 + planes[r].area_m2 : -1;
     // Where the piece is larger than the plane it joins, the plane's
     // curvature is then measured on the points: the normals are what
     // failed to grow most of it. Where the plane grew the larger part, its
@@ -1365,7 +1405,8 @@ void FinalPlanes(const Cloud& cloud, const SegmentOptions& o, std::vector<Region
   for (auto& l : out.label)
     if (l >= 0) l = rank[l];
   for (int32_t k : order) out.planes.push_back(FitPlane(sums[k], views[k] / static_cast<double>(std::max<long long>(1, sums[k].n))));
-  out.area_m2 = CoveredAreas(cloud, out.label, out.planes, o.occupation_cell_m, 0);
+  std::vector<long long> count;
+  out.area_m2 = PlaneAreas(cloud, out.label, out.planes, o.occupation_cell_m, 0, count);
 }
 
 }  // namespace
