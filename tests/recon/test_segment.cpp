@@ -293,7 +293,8 @@ TEST(Segment, RowsDenserThanTheRangeNoiseStillGrowWholeWalls) {
 // it, and a plane grown on the panel took in part of the jamb there and
 // tilted 11 deg toward it, holding those points (the jamb kept 79.7% of
 // its returns, under Hoover's 80%: missed). Refitted between the boundary
-// passes, the panel's plane turns back and lets them go.
+// passes (segment.boundary_refit_max_area_m2 0.5), the panel's plane turns
+// back and lets them go.
 TEST(Segment, ASmallPlaneTiltedAcrossACreaseLetsTheOtherFacesPointsGo) {
   sim::SimOptions so;
   so.laser.fov_rad = 100 * kDeg, so.laser.resolution_rad = 1.0 * kDeg;
@@ -312,11 +313,13 @@ TEST(Segment, ASmallPlaneTiltedAcrossACreaseLetsTheOtherFacesPointsGo) {
                 h.over, h.missed, h.noise);
     return h;
   };
-  const eval::HooverScore now = score(SegmentOptions{}.boundary_refit_max_area_m2), before = score(0);
-  EXPECT_EQ(now.correct, now.true_regions);
-  EXPECT_EQ(now.over, 0);
-  EXPECT_LE(now.noise, 1);
-  EXPECT_LT(before.correct, before.true_regions);
+  // (Off by default: segment.h says why.)
+  EXPECT_EQ(SegmentOptions{}.boundary_refit_max_area_m2, 0.0);
+  const eval::HooverScore refitted = score(0.5), plain = score(0);
+  EXPECT_EQ(refitted.correct, refitted.true_regions);
+  EXPECT_EQ(refitted.over, 0);
+  EXPECT_LE(refitted.noise, 1);
+  EXPECT_LT(plain.correct, plain.true_regions);
 }
 
 // The planes' regions are shared among the workers: the same regions, ring
