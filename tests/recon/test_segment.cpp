@@ -46,6 +46,15 @@ Scanned Scan(const std::string& yaml, double noise_m, int steps = 400, uint64_t 
   return s;
 }
 
+// A scene swept with the options given, as the pipeline sees it.
+Scanned Sweep(const sim::Scene& scene, const sim::SimOptions& o, uint64_t seed) {
+  Scanned s;
+  s.ds = sim::Simulate(scene, o, seed).dataset;
+  s.cloud = AssembleCloud(s.ds);
+  s.truth = TruthSurfaces(s.ds);
+  return s;
+}
+
 const std::string kBoxRoom =
     "envrecon_scene: 1\nname: room\nmaterials:\n  - {name: m, reflectivity: 0.6}\nobjects:\n"
     "  - {type: polygon, name: floor, material: m, vertices: [[-1, -2, 0], [5, -2, 0], [5, 2, 0], [-1, 2, 0]]}\n"
@@ -265,9 +274,10 @@ TEST(Segment, RowsDenserThanTheRangeNoiseStillGrowWholeWalls) {
   so.laser.fov_rad = 100 * kDeg, so.laser.resolution_rad = 1.0 * kDeg;
   so.tilt.steps = 3000, so.tilt.step_rad = 0.0018 * kDeg, so.tilt.start_rad = -4 * kDeg;
   so.camera.enabled = false;
-  const Dataset ds = sim::Simulate(test::SceneFromYaml(kBoxRoom), so, 2).dataset;
-  const Cloud cloud = AssembleCloud(ds);
-  const std::vector<int32_t> truth = TruthSurfaces(ds);
+  const Scanned s = Sweep(test::SceneFromYaml(kBoxRoom), so, 2);
+  const Dataset& ds = s.ds;
+  const Cloud& cloud = s.cloud;
+  const std::vector<int32_t>& truth = s.truth;
   auto run = [&](bool within) {
     ReconOptions o;
     o.segment.refit_within_grow_angle = within;
@@ -300,15 +310,13 @@ TEST(Segment, ASmallPlaneTiltedAcrossACreaseLetsTheOtherFacesPointsGo) {
   so.laser.fov_rad = 100 * kDeg, so.laser.resolution_rad = 1.0 * kDeg;
   so.tilt.steps = 1000, so.tilt.step_rad = 0.09 * kDeg, so.tilt.settle_s = 0;
   so.camera.enabled = false;
-  const Dataset ds = sim::Simulate(sim::ParseScene(sim::EmbeddedCartifCorridor(), "cartif_corridor.yaml", "."), so, 1).dataset;
-  const Cloud cloud = AssembleCloud(ds);
-  const std::vector<int32_t> truth = TruthSurfaces(ds);
+  const Scanned s = Sweep(sim::ParseScene(sim::EmbeddedCartifCorridor(), "cartif_corridor.yaml", "."), so, 1);
   auto score = [&](double refit_area) {
     ReconOptions o;
     o.segment.boundary_refit_max_area_m2 = refit_area;
-    const Reconstruction r = ReconstructCloud(cloud, o);
+    const Reconstruction r = ReconstructCloud(s.cloud, o);
     EXPECT_TRUE(r.segmentation.success);
-    const eval::HooverScore h = eval::ScoreSegmentation(*ds.truth, truth, cloud.points, r.segmentation.label, r.segmentation.planes);
+    const eval::HooverScore h = eval::ScoreSegmentation(*s.ds.truth, s.truth, s.cloud.points, r.segmentation.label, r.segmentation.planes);
     std::printf("refit up to %.2f m2: %d of %d planes correct, %d over, %d missed, %d noise\n", refit_area, h.correct, h.true_regions,
                 h.over, h.missed, h.noise);
     return h;
