@@ -518,7 +518,7 @@ std::vector<double> CoveredAreas(const Cloud& cloud, const std::vector<int32_t>&
   }
   // floor(x / cell), as CoveredArea's: x / cell in double, then its floor
   // by truncation and a correction below zero (no libm call where the
-  // target has no rounding instruction: two per point, four passes).
+  // target has no rounding instruction).
   auto floor_of = [](double x) {
     const int64_t t = static_cast<int64_t>(x);
     return t - static_cast<int64_t>(x < static_cast<double>(t));
@@ -592,12 +592,13 @@ std::vector<double> CoveredAreas(const Cloud& cloud, const std::vector<int32_t>&
 void SettleBoundaries(const Cloud& cloud, const Neighbours& nb, const std::vector<Region>& planes,
                       const SegmentOptions& o, std::vector<int32_t>& label) {
   const size_t n = cloud.size();
-  // The small planes (at most boundary_refit_max_area_m2) as their points
-  // now give them, refitted after every pass: one fitted across a crease (a door's panel and some of its jamb)
-  // is tilted toward the other face, and its points there stay closer to
-  // it than to their own plane until it turns back. Large planes are not:
-  // their fits hardly move, and refitted to the noisier points the final
-  // stage spread into them they turn (cm-mode scans).
+  // With boundary_refit_max_area_m2, the planes covering at most that area
+  // as their points now give them, refitted after every pass: one fitted
+  // across a crease (a door's panel and some of its jamb) is tilted toward
+  // the other face, and its points there stay closer to it than to their
+  // own plane until it turns back. Large planes are not: their fits hardly
+  // move, and refitted to the noisier points the final stage spread into
+  // them they turn (cm-mode scans).
   std::vector<Plane> fit(planes.size());
   for (size_t k = 0; k < planes.size(); ++k) fit[k] = planes[k].plane;
   std::vector<uint8_t> refitted(planes.size(), 0);
