@@ -670,12 +670,17 @@ void SettleBoundaries(const Cloud& cloud, const Neighbours& nb, const std::vecto
       if (a < 0) continue;
       const Eigen::Vector3d& p = cloud.points[i];
       int32_t best = a;
-      double best_d = std::abs(fit[a].Distance(p));
+      // Between two refitted planes the point goes by their refits; where
+      // either is not refitted, by the fits the planes came with (a large
+      // wall does not take a jamb's crease because the jamb's refit turned).
+      double chosen = std::numeric_limits<double>::infinity();
       nb.ForEach(static_cast<size_t>(i), [&](int32_t j) {
         const int32_t b = label[j];
-        if (b < 0 || b == best) return;
-        const double d = std::abs(fit[b].Distance(p));
-        if (d < best_d && d <= o.reassign_distance_m) best = b, best_d = d;
+        if (b < 0 || b == a || b == best) return;
+        const bool both = refitted[a] && refitted[b];
+        const double da = std::abs((both ? fit[a] : planes[a].plane).Distance(p));
+        const double db = std::abs((both ? fit[b] : planes[b].plane).Distance(p));
+        if (db < da && db <= o.reassign_distance_m && db < chosen) best = b, chosen = db;
       });
       if (best != a) moved.push_back(i), to.push_back(best);
     }

@@ -86,12 +86,10 @@ struct SegmentOptions {
   // ... and between the passes, the planes covering at most this area
   // (occupation's cells) are refitted to their points: a small plane fitted
   // across a crease (a door's panel and part of its jamb) is tilted toward
-  // the other face and holds its points there until it turns back. 0: none
-  // (the default: at 0.5 the reference corridor at 1 deg beams finds its
-  // far jamb and 25 test scans lose 8 of 50 noise planes, but the
-  // reference run's left wall loses 4 dB of texture where its outline
-  // takes in a jamb's crease: docs/benchmarks.md).
-  double boundary_refit_max_area_m2 = 0;
+  // the other face and holds its points there until it turns back. A point
+  // moves by the refits only between two refitted planes (else a jamb's
+  // refit hands its crease to the wall beside it). 0: none.
+  double boundary_refit_max_area_m2 = 0.5;
   // After occupation, planes among the discarded points found from the
   // points alone (RANSAC on pieces linked through the growth graph, points
   // within residual_link_m of each other): at most this many hypotheses per

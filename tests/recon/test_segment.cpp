@@ -303,7 +303,7 @@ TEST(Segment, RowsDenserThanTheRangeNoiseStillGrowWholeWalls) {
 // it, and a plane grown on the panel took in part of the jamb there and
 // tilted 11 deg toward it, holding those points (the jamb kept 79.7% of
 // its returns, under Hoover's 80%: missed). Refitted between the boundary
-// passes (segment.boundary_refit_max_area_m2 0.5), the panel's plane turns
+// passes (segment.boundary_refit_max_area_m2), the panel's plane turns
 // back and lets them go.
 TEST(Segment, ASmallPlaneTiltedAcrossACreaseLetsTheOtherFacesPointsGo) {
   sim::SimOptions so;
@@ -321,9 +321,7 @@ TEST(Segment, ASmallPlaneTiltedAcrossACreaseLetsTheOtherFacesPointsGo) {
                 h.over, h.missed, h.noise);
     return h;
   };
-  // (Off by default: segment.h says why.)
-  EXPECT_EQ(SegmentOptions{}.boundary_refit_max_area_m2, 0.0);
-  const eval::HooverScore refitted = score(0.5), plain = score(0);
+  const eval::HooverScore refitted = score(SegmentOptions{}.boundary_refit_max_area_m2), plain = score(0);
   EXPECT_EQ(refitted.correct, refitted.true_regions);
   EXPECT_EQ(refitted.over, 0);
   EXPECT_LE(refitted.noise, 1);
