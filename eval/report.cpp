@@ -57,8 +57,8 @@ std::string ObjectScoreMarkdown(const std::vector<ObjectMeshScore>& scores) {
 std::string TextureFloorMarkdown(const TextureScore& t, const std::string& column) {
   std::string r = "| | " + column + " | floor |\n|---|---|---|\n";
   if (t.texels == 0)
-    return r + "| PSNR and SSIM, textured walls, floor and ceiling | none in the scene: its planes are plain colours (each plane scored below) | "
-               "at least 28 dB and 0.85 (nothing to score) |\n\n";
+    return r + "| PSNR and SSIM, textured walls, floor and ceiling | no textured true plane under the model's textures (a scene of plain "
+               "colours has none; each plane is scored below) | at least 28 dB and 0.85 (nothing to score) |\n\n";
   r += "| PSNR, textured walls, floor and ceiling | " + Fixed(t.psnr_db, 2) + " dB over " + std::to_string(t.texels) + " texels | " +
        Floor(t.psnr_db >= 28, "at least 28 dB") + " |\n";
   return r + "| SSIM, the same | " + Fixed(t.ssim, 3) + " | " + Floor(t.ssim >= 0.85, "at least 0.85") + " |\n\n";

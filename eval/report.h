@@ -20,7 +20,8 @@ std::string ObjectScoreMarkdown(const std::vector<ObjectMeshScore>& scores);
 std::string Floor(bool met, const std::string& floor);
 std::string Under(const std::string& value, bool under, const std::string& floor);
 // The textured planes' PSNR and SSIM against their floors (28 dB, 0.85) as a
-// table with this `column`; a scene without textured true planes says so.
+// table with this `column`; where no textured true plane lies under the
+// model's textures (a scene of plain colours) it says there is nothing to score.
 std::string TextureFloorMarkdown(const TextureScore& score, const std::string& column);
 
 // The paper's Table I beside this reconstruction's (a section of report.md).
