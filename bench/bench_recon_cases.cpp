@@ -77,6 +77,7 @@ void BM_Reconstruct(benchmark::State& state, const std::string& name, int thread
   ReconOptions o;
   o.threads = threads;
   double normals = 0, grouping = 0, regions = 0, objects = 0;
+  double grow = 0, vicinity = 0, occupation = 0, residual = 0, final_stage = 0;
   long long planes = 0;
   for (auto _ : state) {
     state.PauseTiming();
@@ -85,6 +86,8 @@ void BM_Reconstruct(benchmark::State& state, const std::string& name, int thread
     const Reconstruction r = ReconstructCloud(std::move(copy), o);
     normals += r.times.normals_s, grouping += r.times.segment_s, regions += r.times.regions_s, objects += r.times.objects_s;
     planes = r.segmentation.stats.final_planes;
+    const SegmentStats& st = r.segmentation.stats;
+    grow += st.grow_s, vicinity += st.vicinity_s, occupation += st.occupation_s, residual += st.residual_s, final_stage += st.final_s;
     benchmark::DoNotOptimize(r.segmentation.label.data());
   }
   const double n = static_cast<double>(state.iterations());
@@ -93,6 +96,12 @@ void BM_Reconstruct(benchmark::State& state, const std::string& name, int thread
   state.counters["normals_ms"] = 1000 * normals / n;
   state.counters["grouping_ms"] = 1000 * grouping / n;
   state.counters["regions_ms"] = 1000 * regions / n;
+  // The grouping's own stages (SegmentStats), where its time goes.
+  state.counters["grow_ms"] = 1000 * grow / n;
+  state.counters["vicinity_ms"] = 1000 * vicinity / n;
+  state.counters["occupation_ms"] = 1000 * occupation / n;
+  state.counters["residual_ms"] = 1000 * residual / n;
+  state.counters["final_ms"] = 1000 * final_stage / n;
   state.counters["objects_ms"] = 1000 * objects / n;
   state.counters["ns_per_point"] = 1e9 * (normals + grouping + regions) / n / std::max<double>(1, static_cast<double>(cloud.size()));
 }

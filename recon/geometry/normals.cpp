@@ -302,44 +302,83 @@ void OrganisedPoint(const Cloud& cloud, const NormalOptions& o, size_t i, const 
   Store(OrganisedFit(cloud, o, i, judge), cloud.Viewpoint(i) - cloud.points[i], o.max_incidence_rad, out, i, judge.sigma2);
 }
 
-void OrganisedRange(const Cloud& cloud, const NormalOptions& o, const Noise& judge, size_t begin, size_t end, bool evaluated,
-                    std::vector<uint8_t>& fitted, Normals& out) {
-  for (size_t i = begin; i < end; ++i) {
-    const Grid& g = cloud.grids[cloud.grid_id[i]];
-    const int r = cloud.row[i];
-    if (evaluated) {
-      if (r % EvaluateEvery(cloud, g, o, i) != 0) continue;
-      OrganisedPoint(cloud, o, i, judge, out);
-      fitted[i] = 1;
-      continue;
-    }
-    if (fitted[i]) continue;
-    // Between fitted rows: the nearer of the nearest fitted neighbours above
-    // and below in this column.
-    int32_t best = -1;
-    double best_d = o.copy_max_m;
-    for (int dir : {-1, 1}) {
-      for (int k = 1; k <= o.row_subsample; ++k) {
-        const int rr = r + dir * k;
-        if (rr < 0 || rr >= g.rows) break;
-        const int32_t j = g.At(rr, cloud.col[i]);
-        if (j < 0 || !fitted[j]) continue;
-        if (out.valid[j]) {
-          const double dist = (cloud.points[j] - cloud.points[i]).norm();
-          if (dist <= best_d) best_d = dist, best = j;
-        }
-        break;
-      }
-    }
-    if (best < 0) {
-      OrganisedPoint(cloud, o, i, judge, out);
-      continue;
-    }
-    out.normal[i] = out.normal[best];
-    if (!out.eigenvalues.empty()) out.eigenvalues[i] = out.eigenvalues[best];
-    out.flatness[i] = out.flatness[best];
-    out.valid[i] = 1;
+// The first pass: the points of every EvaluateEvery-th row fitted.
+void FitEvaluatedRows(const Cloud& cloud, const NormalOptions& o, const Noise& judge, size_t begin, size_t end,
+                      std::vector<uint8_t>& fitted, Normals& out) {
+  // Beyond the range where min_half_extent_m widens the box, its step (and
+  // so EvaluateEvery) is the grid's own: known per grid without a square root.
+  struct Far {
+    double range2 = 0;
+    int every = 1;
+  };
+  std::vector<Far> far(cloud.grids.size());
+  for (size_t k = 0; k < far.size(); ++k) {
+    const Grid& g = cloud.grids[k];
+    const double widest = std::max(g.row_step_rad, g.col_step_rad);
+    const double range = widest > 0 ? o.min_half_extent_m / (o.half_window * widest) : HUGE_VAL;
+    far[k].range2 = std::max(range, 1e-3) * std::max(range, 1e-3) * (1 + 1e-9);
+    far[k].every = o.row_subsample <= 1 || !(g.row_step_rad > 0)
+                       ? 1
+                       : std::clamp(static_cast<int>(std::floor(widest / g.row_step_rad + 1e-9)), 1, o.row_subsample);
   }
+  for (size_t i = begin; i < end; ++i) {
+    const int32_t gi = cloud.grid_id[i];
+    const Far& f = far[static_cast<size_t>(gi)];
+    const int every = (cloud.Viewpoint(i) - cloud.points[i]).squaredNorm() >= f.range2
+                          ? f.every
+                          : EvaluateEvery(cloud, cloud.grids[static_cast<size_t>(gi)], o, i);
+    if (cloud.row[i] % every != 0) continue;
+    OrganisedPoint(cloud, o, i, judge, out);
+    fitted[i] = 1;
+  }
+}
+
+// The second pass, over columns [c_begin, c_end) of grid g: each point
+// between fitted rows takes the normal of the nearer of the nearest fitted
+// points above and below it in its column (within row_subsample rows and
+// copy_max_m), else its own fit. One sweep down the columns finds the
+// fitted points above, one up those below.
+void CopyBetweenFittedRows(const Cloud& cloud, const Grid& g, const NormalOptions& o, const Noise& judge, int c_begin,
+                           int c_end, const std::vector<uint8_t>& fitted, Normals& out) {
+  const int w = c_end - c_begin;
+  std::vector<int32_t> above(static_cast<size_t>(g.rows) * static_cast<size_t>(w), -1);
+  std::vector<int32_t> last(static_cast<size_t>(w), -1);
+  constexpr int kNever = -(1 << 30);
+  std::vector<int> last_row(static_cast<size_t>(w), kNever);
+  for (int r = 0; r < g.rows; ++r)
+    for (int k = 0; k < w; ++k) {
+      const int32_t j = g.At(r, c_begin + k);
+      if (j < 0) continue;
+      if (fitted[j]) last[k] = j, last_row[k] = r;
+      else if (r - last_row[k] <= o.row_subsample) above[static_cast<size_t>(r) * w + k] = last[k];
+    }
+  std::fill(last.begin(), last.end(), -1);
+  std::fill(last_row.begin(), last_row.end(), -kNever);
+  for (int r = g.rows - 1; r >= 0; --r)
+    for (int k = 0; k < w; ++k) {
+      const int32_t i = g.At(r, c_begin + k);
+      if (i < 0) continue;
+      if (fitted[i]) {
+        last[k] = i, last_row[k] = r;
+        continue;
+      }
+      // Above first, then below (a tie goes below).
+      int32_t best = -1;
+      double best_d = o.copy_max_m;
+      for (const int32_t j : {above[static_cast<size_t>(r) * w + k], last_row[k] - r <= o.row_subsample ? last[k] : -1}) {
+        if (j < 0 || !out.valid[j]) continue;
+        const double dist = (cloud.points[j] - cloud.points[i]).norm();
+        if (dist <= best_d) best_d = dist, best = j;
+      }
+      if (best < 0) {
+        OrganisedPoint(cloud, o, static_cast<size_t>(i), judge, out);
+        continue;
+      }
+      out.normal[i] = out.normal[best];
+      if (!out.eigenvalues.empty()) out.eigenvalues[i] = out.eigenvalues[best];
+      out.flatness[i] = out.flatness[best];
+      out.valid[i] = 1;
+    }
 }
 
 void UnorganisedRange(const Cloud& cloud, const KdTree& tree, const NormalOptions& o, size_t begin, size_t end,
@@ -427,10 +466,15 @@ Normals ComputeNormals(const Cloud& cloud, const NormalOptions& o, int threads) 
       judge.judge2 = o.noise_sigmas * o.noise_sigmas * judge.sigma2;
       out.noise_judged = true;
     }
-    // Evaluated rows first; the rows between then copy from them.
+    // Evaluated rows first; the rows between then copy from them, in blocks
+    // of kColumns columns.
     std::vector<uint8_t> fitted(n, 0);
-    ParallelFor(n, threads, kChunk, [&](size_t b, size_t e, int) { OrganisedRange(cloud, o, judge, b, e, true, fitted, out); });
-    ParallelFor(n, threads, kChunk, [&](size_t b, size_t e, int) { OrganisedRange(cloud, o, judge, b, e, false, fitted, out); });
+    ParallelFor(n, threads, kChunk, [&](size_t b, size_t e, int) { FitEvaluatedRows(cloud, o, judge, b, e, fitted, out); });
+    constexpr size_t kColumns = 16;
+    for (const Grid& g : cloud.grids)
+      ParallelFor(static_cast<size_t>(g.cols), threads, kColumns, [&](size_t b, size_t e, int) {
+        CopyBetweenFittedRows(cloud, g, o, judge, static_cast<int>(b), static_cast<int>(e), fitted, out);
+      });
   } else {
     PointsAdaptor adaptor{cloud.points};
     KdTree tree(3, adaptor, nanoflann::KDTreeSingleIndexAdaptorParams(16));
