@@ -103,9 +103,14 @@ struct Noise {
   }
 };
 
-NeighbourFit FitNeighbours(const Eigen::Vector3d* d, int count, const NormalOptions& o, const Noise& noise = {}) {
+// `sums`: the moments of d[0, count) where the caller summed them while
+// gathering (the same sums in the same order).
+NeighbourFit FitNeighbours(const Eigen::Vector3d* d, int count, const NormalOptions& o, const Noise& noise = {},
+                           const Moments* sums = nullptr) {
   Moments m;
-  for (int k = 0; k < count; ++k) m.Add(d[k]);
+  if (sums) m = *sums;
+  else
+    for (int k = 0; k < count; ++k) m.Add(d[k]);
   Fit f = Solve(m);
   // A box as flat as its range noise straddles no crease: it is not refitted.
   for (int it = 0; it < o.refine_iterations && f.ok && f.lambda[1] > 0 && f.lambda[0] > o.refine_flatness * f.lambda[1] &&
@@ -225,20 +230,23 @@ NeighbourFit OrganisedFit(const Cloud& cloud, const NormalOptions& o, size_t i, 
       auto window = [&](int r_lo, int r_hi, int c_lo, int c_hi) {
         const int reach = std::max({-r_lo, r_hi, -c_lo, c_hi});
         const double g2 = gate * gate * scale * scale * reach * reach / (o.half_window * o.half_window);
+        // The moments are summed as the cells are gathered.
         int count = 0;
+        Moments m;
         for (int dr = r_lo; dr <= r_hi; ++dr) {
           const int r = r0 + dr * box_rs;
           if (r < 0 || r >= g.rows) continue;
+          const int32_t* row = g.cell.data() + static_cast<size_t>(r) * static_cast<size_t>(g.cols);
           for (int dc = c_lo; dc <= c_hi; ++dc) {
             const int cc = c0 + dc * box_cs;
             if (cc < 0 || cc >= g.cols) continue;
-            const int32_t j = g.At(r, cc);
+            const int32_t j = row[cc];
             if (j < 0) continue;
             const Eigen::Vector3d q = cloud.points[j] - c;
-            if (q.squaredNorm() <= g2) d[count++] = q;
+            if (q.squaredNorm() <= g2) d[count++] = q, m.Add(q);
           }
         }
-        return FitNeighbours(d, count, o, noise);
+        return FitNeighbours(d, count, o, noise, &m);
       };
       // The centred box, moved inside the grid where it would reach past its
       // border (NormalOptions::inside_boxes): the lattice steps to the
