@@ -81,6 +81,9 @@ std::string TableIMarkdown(const SegmentStats& ts) {
   r += "| simplification | vicinity | 18 planes | " + std::to_string(ts.vicinity_planes) + " planes |\n";
   r += "| | occupation | 15 planes | " + std::to_string(ts.occupation_planes) + " planes |\n";
   r += "| | found among the discarded points (ours) | | " + std::to_string(ts.residual_planes) + " planes |\n";
+  r += "| | dropped (ours): regions grown on curved surfaces | | " + std::to_string(ts.curved_regions) + " |\n";
+  r += "| | ... planes seen edge-on | | " + std::to_string(ts.edge_on_planes) + " |\n";
+  r += "| | ... planes the final moves left too small or too narrow | | " + std::to_string(ts.unoccupied_final_planes) + " |\n";
   r += "| final result | located planes | 14 | " + std::to_string(ts.final_planes) + " |\n";
   r += "| | discarded points | 4120 (25.4%) | " + std::to_string(ts.final_discarded) + " (" + Pct(double(ts.final_discarded), pts) + ") |\n\n";
   return r;

@@ -1748,7 +1748,7 @@ Segmentation CarryToPoints(const Cloud& cloud, const VoxelCloud& voxels, const S
   return out;
 }
 
-void DropUnoccupiedPlanes(Segmentation& seg, const SegmentOptions& o) {
+long long DropUnoccupiedPlanes(Segmentation& seg, const SegmentOptions& o) {
   std::vector<long long> count(seg.planes.size(), 0);
   for (int32_t l : seg.label)
     if (l >= 0 && static_cast<size_t>(l) < count.size()) ++count[l];
@@ -1760,6 +1760,8 @@ void DropUnoccupiedPlanes(Segmentation& seg, const SegmentOptions& o) {
       small.push_back(static_cast<int>(p));
   }
   if (!small.empty()) RemovePlanes(seg, small);
+  seg.stats.unoccupied_final_planes += static_cast<long long>(small.size());
+  return static_cast<long long>(small.size());
 }
 
 void RemovePlanes(Segmentation& seg, std::vector<int> ids) {

@@ -113,6 +113,9 @@ struct SegmentStats {
   long long occupation_planes = 0;
   long long residual_planes = 0;       // then found among the discarded points (before the final merges)
   long long final_planes = 0, final_discarded = 0;
+  // Planes the final moves left under occupation's limits or narrower than
+  // min_width_m, dropped (DropUnoccupiedPlanes).
+  long long unoccupied_final_planes = 0;
   double grow_s = 0, vicinity_s = 0, occupation_s = 0, residual_s = 0, final_s = 0;
 };
 
@@ -141,8 +144,9 @@ void RemovePlanes(Segmentation& segmentation, std::vector<int> ids);
 // eigenvalue: a sliver 2.7 cm wide along the crease of a wall and the
 // floor, tilted halfway between them, 400 returns at 50,000 tilt steps,
 // which points and cells cannot tell from a plane there). SegmentPlanes'
-// last step; RemovePlanes' renumbering.
-void DropUnoccupiedPlanes(Segmentation& segmentation, const SegmentOptions& options);
+// last step; RemovePlanes' renumbering. Returns how many it dropped, and
+// adds them to the stats' unoccupied_final_planes.
+long long DropUnoccupiedPlanes(Segmentation& segmentation, const SegmentOptions& options);
 
 // An unorganised cloud reduced to the centroids of its occupied voxels (in
 // order of first occurrence), each with the mean viewpoint of its points.

@@ -397,6 +397,9 @@ nlohmann::json TableIToJson(const SegmentStats& s) {
           {"vicinity_planes", s.vicinity_planes},
           {"occupation_planes", s.occupation_planes},
           {"residual_planes", s.residual_planes},
+          {"curved_regions", s.curved_regions},
+          {"edge_on_planes", s.edge_on_planes},
+          {"unoccupied_final_planes", s.unoccupied_final_planes},
           {"final_planes", s.final_planes},
           {"final_discarded", s.final_discarded},
           {"final_discarded_fraction", s.final_discarded / n}};
@@ -498,6 +501,10 @@ StatsRecord ParseStatsJson(const std::string& text, const std::string& file) {
   c.vicinity_planes = t["vicinity_planes"].Int(0, kMaxCount);
   c.occupation_planes = t["occupation_planes"].Int(0, kMaxCount);
   c.residual_planes = t["residual_planes"].Int(0, kMaxCount);
+  // The dropped planes' counts (absent from stats.json written before them: 0).
+  if (t.Has("curved_regions")) c.curved_regions = t["curved_regions"].Int(0, kMaxCount);
+  if (t.Has("edge_on_planes")) c.edge_on_planes = t["edge_on_planes"].Int(0, kMaxCount);
+  if (t.Has("unoccupied_final_planes")) c.unoccupied_final_planes = t["unoccupied_final_planes"].Int(0, kMaxCount);
   c.final_planes = t["final_planes"].Int(0, kMaxCount);
   c.final_discarded = t["final_discarded"].Int(0, c.points);
   const JsonIn times = in["times_s"];

@@ -8,6 +8,7 @@
 
 #include "eval/evaluate.h"
 #include "eval/experiment.h"
+#include "eval/report.h"
 #include "recon/base/json_io.h"
 #include "recon/io/recon_files.h"
 #include "recon/pipeline.h"
@@ -42,6 +43,22 @@ Dataset TwoStations() {
   ds.stations[1].world_from_robot = Pose({4.3, 0.4, 0}, 2 * kDeg, Eigen::Vector3d::UnitZ());
   ds.stations[1].pose_source = PoseSource::kOdometry;
   return ds;
+}
+
+// Table I in the report: each stage's count, and the planes dropped on the way.
+TEST(Evaluate, TableIShowsEveryStagesCountAndThePlanesDropped) {
+  SegmentStats s;
+  s.points = 1000, s.initial_planes = 9, s.initial_discarded = 250, s.vicinity_planes = 7, s.occupation_planes = 5;
+  s.residual_planes = 2, s.curved_regions = 11, s.edge_on_planes = 3, s.unoccupied_final_planes = 4;
+  s.final_planes = 6, s.final_discarded = 120;
+  const std::string t = eval::TableIMarkdown(s);
+  EXPECT_NE(t.find("| | initial planes | 56 | 9 |"), std::string::npos) << t;
+  EXPECT_NE(t.find("| | discarded points | 6510 (40%) | 250 (25.0%) |"), std::string::npos) << t;
+  EXPECT_NE(t.find("| | found among the discarded points (ours) | | 2 planes |"), std::string::npos) << t;
+  EXPECT_NE(t.find("| | dropped (ours): regions grown on curved surfaces | | 11 |"), std::string::npos) << t;
+  EXPECT_NE(t.find("| | ... planes seen edge-on | | 3 |"), std::string::npos) << t;
+  EXPECT_NE(t.find("| | ... planes the final moves left too small or too narrow | | 4 |"), std::string::npos) << t;
+  EXPECT_NE(t.find("| final result | located planes | 14 | 6 |"), std::string::npos) << t;
 }
 
 TEST(Evaluate, PoseErrorsAreTheDistanceAndTheAngleBetween) {

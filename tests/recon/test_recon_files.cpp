@@ -83,6 +83,9 @@ TEST(ReconFiles, AReconstructionReadsBackAsItWasComputed) {
   EXPECT_EQ(f.stats.table_i.initial_planes, s.initial_planes);
   EXPECT_EQ(f.stats.table_i.final_planes, s.final_planes);
   EXPECT_EQ(f.stats.table_i.final_discarded, s.final_discarded);
+  EXPECT_EQ(f.stats.table_i.curved_regions, s.curved_regions);
+  EXPECT_EQ(f.stats.table_i.edge_on_planes, s.edge_on_planes);
+  EXPECT_EQ(f.stats.table_i.unoccupied_final_planes, s.unoccupied_final_planes);
   EXPECT_DOUBLE_EQ(f.stats.times_s.at("write"), write_s);
   EXPECT_DOUBLE_EQ(f.stats.times_s.at("normals"), r.times.normals_s);
   // Views and stations.
@@ -136,6 +139,18 @@ TEST(ReconFiles, MalformedFilesAreRefusedNamingTheFileAndTheField) {
                        "s.json");
       },
       "table_i.initial_discarded");
+  // The dropped planes' counts: read where written, 0 in a file from before them, refused negative.
+  const std::string table = R"({"table_i": {"scene_points": 5, "initial_planes": 1, "initial_discarded": 2, "vicinity_planes": 1,
+                        "occupation_planes": 1, "residual_planes": 0, "final_planes": 1, "final_discarded": 2)";
+  const StatsRecord old_file = ParseStatsJson(table + R"(}, "times_s": {}})", "s.json");
+  EXPECT_EQ(old_file.table_i.curved_regions + old_file.table_i.edge_on_planes + old_file.table_i.unoccupied_final_planes, 0);
+  const StatsRecord counted = ParseStatsJson(
+      table + R"(, "curved_regions": 4, "edge_on_planes": 1, "unoccupied_final_planes": 3}, "times_s": {}})", "s.json");
+  EXPECT_EQ(counted.table_i.curved_regions, 4);
+  EXPECT_EQ(counted.table_i.edge_on_planes, 1);
+  EXPECT_EQ(counted.table_i.unoccupied_final_planes, 3);
+  test::ExpectInputError([&] { ParseStatsJson(table + R"(, "unoccupied_final_planes": -1}, "times_s": {}})", "s.json"); },
+                         "table_i.unoccupied_final_planes");
   const std::string pose = R"({"translation_m": [0, 0, 0], "rotation_xyzw": [0, 0, 0, 1]})";
   test::ExpectInputError(
       [&] {

@@ -666,9 +666,11 @@ TEST(Segment, ThePlanesTheFinalStageLeavesTooSmallOrTooNarrowAreDropped) {
   Segmentation kept_all = seg;
   SegmentOptions any_width = o;
   any_width.min_width_m = 0;
-  DropUnoccupiedPlanes(kept_all, any_width);
+  EXPECT_EQ(DropUnoccupiedPlanes(kept_all, any_width), 2);
   EXPECT_EQ(kept_all.planes.size(), 3u);  // the area and the count still drop theirs
-  DropUnoccupiedPlanes(seg, o);
+  EXPECT_EQ(kept_all.stats.unoccupied_final_planes, 2);
+  EXPECT_EQ(DropUnoccupiedPlanes(seg, o), 3);
+  EXPECT_EQ(seg.stats.unoccupied_final_planes, 3);
   ASSERT_EQ(seg.planes.size(), 2u);
   EXPECT_NEAR(seg.planes[0].d, 0.0, 1e-9);
   EXPECT_NEAR(std::abs(seg.planes[1].d), 4.0, 1e-9);  // the jamb, renumbered 1
