@@ -341,39 +341,45 @@ void FitEvaluatedRows(const Cloud& cloud, const NormalOptions& o, const Noise& j
   }
 }
 
-// The second pass, over columns [c_begin, c_end) of grid g: each point
+// The second pass, over rows [r_begin, r_end) of grid g: each point
 // between fitted rows takes the normal of the nearer of the nearest fitted
 // points above and below it in its column (within row_subsample rows and
-// copy_max_m), else its own fit. One sweep down the columns finds the
-// fitted points above, one up those below.
-void CopyBetweenFittedRows(const Cloud& cloud, const Grid& g, const NormalOptions& o, const Noise& judge, int c_begin,
-                           int c_end, const std::vector<uint8_t>& fitted, Normals& out) {
-  const int w = c_end - c_begin;
-  std::vector<int32_t> above(static_cast<size_t>(g.rows) * static_cast<size_t>(w), -1);
-  std::vector<int32_t> last(static_cast<size_t>(w), -1);
+// copy_max_m), else its own fit. One sweep down the rows finds the fitted
+// points above, one up those below (each starting row_subsample rows
+// outside the block, so a block sees what the whole grid's sweep would);
+// row by row, the memory is read in order.
+void CopyBetweenFittedRows(const Cloud& cloud, const Grid& g, const NormalOptions& o, const Noise& judge, int r_begin,
+                           int r_end, const std::vector<uint8_t>& fitted, Normals& out) {
+  const size_t w = static_cast<size_t>(g.cols);
+  std::vector<int32_t> above(static_cast<size_t>(r_end - r_begin) * w, -1);
+  std::vector<int32_t> last(w, -1);
   constexpr int kNever = -(1 << 30);
-  std::vector<int> last_row(static_cast<size_t>(w), kNever);
-  for (int r = 0; r < g.rows; ++r)
-    for (int k = 0; k < w; ++k) {
-      const int32_t j = g.At(r, c_begin + k);
+  std::vector<int> last_row(w, kNever);
+  for (int r = std::max(0, r_begin - o.row_subsample); r < r_end; ++r) {
+    const int32_t* row = g.cell.data() + static_cast<size_t>(r) * w;
+    for (size_t k = 0; k < w; ++k) {
+      const int32_t j = row[k];
       if (j < 0) continue;
       if (fitted[j]) last[k] = j, last_row[k] = r;
-      else if (r - last_row[k] <= o.row_subsample) above[static_cast<size_t>(r) * w + k] = last[k];
+      else if (r >= r_begin && r - last_row[k] <= o.row_subsample) above[static_cast<size_t>(r - r_begin) * w + k] = last[k];
     }
+  }
   std::fill(last.begin(), last.end(), -1);
   std::fill(last_row.begin(), last_row.end(), -kNever);
-  for (int r = g.rows - 1; r >= 0; --r)
-    for (int k = 0; k < w; ++k) {
-      const int32_t i = g.At(r, c_begin + k);
+  for (int r = std::min(g.rows, r_end + o.row_subsample) - 1; r >= r_begin; --r) {
+    const int32_t* row = g.cell.data() + static_cast<size_t>(r) * w;
+    for (size_t k = 0; k < w; ++k) {
+      const int32_t i = row[k];
       if (i < 0) continue;
       if (fitted[i]) {
         last[k] = i, last_row[k] = r;
         continue;
       }
+      if (r >= r_end) continue;
       // Above first, then below (a tie goes below).
       int32_t best = -1;
       double best_d = o.copy_max_m;
-      for (const int32_t j : {above[static_cast<size_t>(r) * w + k], last_row[k] - r <= o.row_subsample ? last[k] : -1}) {
+      for (const int32_t j : {above[static_cast<size_t>(r - r_begin) * w + k], last_row[k] - r <= o.row_subsample ? last[k] : -1}) {
         if (j < 0 || !out.valid[j]) continue;
         const double dist = (cloud.points[j] - cloud.points[i]).norm();
         if (dist <= best_d) best_d = dist, best = j;
@@ -387,6 +393,7 @@ void CopyBetweenFittedRows(const Cloud& cloud, const Grid& g, const NormalOption
       out.flatness[i] = out.flatness[best];
       out.valid[i] = 1;
     }
+  }
 }
 
 void UnorganisedRange(const Cloud& cloud, const KdTree& tree, const NormalOptions& o, size_t begin, size_t end,
@@ -475,12 +482,12 @@ Normals ComputeNormals(const Cloud& cloud, const NormalOptions& o, int threads) 
       out.noise_judged = true;
     }
     // Evaluated rows first; the rows between then copy from them, in blocks
-    // of kColumns columns.
+    // of kRows rows.
     std::vector<uint8_t> fitted(n, 0);
     ParallelFor(n, threads, kChunk, [&](size_t b, size_t e, int) { FitEvaluatedRows(cloud, o, judge, b, e, fitted, out); });
-    constexpr size_t kColumns = 16;
+    constexpr size_t kRows = 64;
     for (const Grid& g : cloud.grids)
-      ParallelFor(static_cast<size_t>(g.cols), threads, kColumns, [&](size_t b, size_t e, int) {
+      ParallelFor(static_cast<size_t>(g.rows), threads, kRows, [&](size_t b, size_t e, int) {
         CopyBetweenFittedRows(cloud, g, o, judge, static_cast<int>(b), static_cast<int>(e), fitted, out);
       });
   } else {
