@@ -62,9 +62,13 @@ void Geometry(Reconstruction& r, const ReconOptions& o, const Normals* normals) 
     std::vector<std::vector<int32_t>> members(r.segmentation.planes.size());
     for (size_t i = 0; i < cloud.size(); ++i)
       if (r.segmentation.label[i] >= 0) members[r.segmentation.label[i]].push_back(static_cast<int32_t>(i));
-    for (size_t p = 0; p < members.size(); ++p)
-      r.segmentation.planes[p] = FitPlaneAlongRays(r.segmentation.planes[p], cloud, members[p],
-                                                   o.regions.ray_fit_bearing_per_range, o.regions.ray_fit_iterations);
+    // Each plane's fit is its own: the planes in turn over the threads (the
+    // ids go by size, so turn by turn they share the work about evenly).
+    ParallelFor(members.size(), threads, 1, [&](size_t b, size_t e, int) {
+      for (size_t p = b; p < e; ++p)
+        r.segmentation.planes[p] = FitPlaneAlongRays(r.segmentation.planes[p], cloud, members[p],
+                                                     o.regions.ray_fit_bearing_per_range, o.regions.ray_fit_iterations);
+    });
   }
   r.regions = ExtractRegions(cloud, r.segmentation.label, r.segmentation.planes, o.regions, threads);
   r.times.regions_s = Since(t);
