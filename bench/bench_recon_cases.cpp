@@ -8,6 +8,8 @@
 //   generated_mm     a generated corridor (seed 7: 3 doors, 2 pillars, 4 pieces of clutter), s0
 //   generated_cm     the same in cm mode
 //   unorganised      corridor_mm without its scan grid (as a PLY without scan and beam gives it)
+//   corridor_ply     corridor_mm read back from a binary PLY with scan and beam, in the world frame
+//                    (as another tool writes a sweep: no viewpoint; EstimateGridViewpoint finds it)
 //   dataset_3m       the corridor from both stations at 0.25 deg beams (100 deg field of view) and
 //                    4000 tilt steps of 0.0225 deg: 3.2 M points
 #include <benchmark/benchmark.h>
@@ -53,6 +55,8 @@ sim::Scene Generated() {
   return sim::GenerateCorridor(s, 7);
 }
 
+const std::filesystem::path& SweepPly();
+
 const Cloud& Case(const std::string& name) {
   static std::map<std::string, Cloud> made;
   auto it = made.find(name);
@@ -66,6 +70,8 @@ const Cloud& Case(const std::string& name) {
     c = Case("corridor_mm");
     c.grids.clear(), c.grid_id.clear(), c.row.clear(), c.col.clear();
     c.grid_id.assign(c.size(), -1);
+  } else if (name == "corridor_ply") {
+    c = ReadCloudFile(SweepPly());
   } else if (name == "dataset_3m") {
     c = Simulated(Corridor(), false, 2, 0.25, 4000);
   }
@@ -155,7 +161,7 @@ void BM_WriteReconstruction(benchmark::State& state) {
 const bool kRegistered = [] {
   benchmark::RegisterBenchmark("BM_ReadPly/sweep_binary", BM_ReadPly)->Unit(benchmark::kMillisecond)->UseRealTime();
   benchmark::RegisterBenchmark("BM_WriteReconstruction/corridor_mm", BM_WriteReconstruction)->Unit(benchmark::kMillisecond)->UseRealTime();
-  for (const char* name : {"corridor_mm", "corridor_cm", "generated_mm", "generated_cm", "unorganised", "dataset_3m"})
+  for (const char* name : {"corridor_mm", "corridor_cm", "generated_mm", "generated_cm", "unorganised", "corridor_ply", "dataset_3m"})
     for (int threads : {1, 2})
       benchmark::RegisterBenchmark(("BM_Reconstruct/" + std::string(name) + "/threads:" + std::to_string(threads)).c_str(),
                                    [name, threads](benchmark::State& s) { BM_Reconstruct(s, name, threads); })

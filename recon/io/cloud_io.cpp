@@ -5,6 +5,7 @@
 #include <charconv>
 #include <cmath>
 #include <cstring>
+#include <Eigen/Eigenvalues>
 
 #include "recon/base/error.h"
 #include "recon/base/json_io.h"
@@ -60,6 +61,60 @@ double MedianAngle(const Cloud& c, const Grid& g, const Eigen::Vector3d& vp, int
 }
 
 }  // namespace
+
+std::optional<Eigen::Vector3d> EstimateGridViewpoint(const std::vector<Eigen::Vector3d>& points, int rows, int cols,
+                                                     const std::vector<int32_t>& cell, const Eigen::Vector3d& prior) {
+  if (rows < 1 || cols < 1 || cell.size() != static_cast<size_t>(rows) * static_cast<size_t>(cols)) return std::nullopt;
+  // Each row's and column's sums (about the first point seen, for precision).
+  struct Line {
+    Eigen::Vector3d origin = Eigen::Vector3d::Zero(), s = Eigen::Vector3d::Zero();
+    Eigen::Matrix3d ss = Eigen::Matrix3d::Zero();
+    long long n = 0;
+    void Add(const Eigen::Vector3d& p) {
+      if (n == 0) origin = p;
+      const Eigen::Vector3d q = p - origin;
+      s += q, ss.noalias() += q * q.transpose(), ++n;
+    }
+  };
+  // Some 128 rows and 128 columns, evenly, each from the rows taken: a
+  // plane is well measured on a few hundred points, and the file is read
+  // at 20 bytes a point.
+  const int every_row = std::max(1, rows / 128), every_col = std::max(1, cols / 128);
+  std::vector<Line> lines(static_cast<size_t>(rows) + static_cast<size_t>(cols));
+  for (int r = 0; r < rows; r += every_row)
+    for (int c = 0; c < cols; ++c) {
+      const int32_t i = cell[static_cast<size_t>(r) * static_cast<size_t>(cols) + static_cast<size_t>(c)];
+      if (i < 0 || static_cast<size_t>(i) >= points.size() || !points[static_cast<size_t>(i)].allFinite()) continue;
+      lines[static_cast<size_t>(r)].Add(points[static_cast<size_t>(i)]);
+      if (c % every_col == 0) lines[static_cast<size_t>(rows + c)].Add(points[static_cast<size_t>(i)]);
+    }
+  std::vector<std::pair<Eigen::Vector3d, double>> planes;  // unit normal n, offset d: n . x = d
+  for (const Line& l : lines) {
+    if (l.n < 20) continue;
+    const Eigen::Vector3d mean = l.s / static_cast<double>(l.n);
+    const Eigen::Matrix3d cov = l.ss / static_cast<double>(l.n) - mean * mean.transpose();
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(cov);
+    const Eigen::Vector3d lambda = eig.eigenvalues();  // ascending
+    if (!(lambda[2] > 0) || lambda[1] < 1e-3 * lambda[2] || lambda[0] > 1e-4 * lambda[1]) continue;
+    const Eigen::Vector3d n = eig.eigenvectors().col(0);
+    planes.emplace_back(n, n.dot(mean + l.origin));
+  }
+  if (planes.size() < 8) return std::nullopt;
+  // Least squares, a little toward `prior` (it decides only along what the
+  // planes leave free).
+  Eigen::Matrix3d a = Eigen::Matrix3d::Zero();
+  Eigen::Vector3d b = Eigen::Vector3d::Zero();
+  for (const auto& [n, d] : planes) a.noalias() += n * n.transpose(), b += n * d;
+  const double eps = 1e-6 * a.trace();
+  const Eigen::Vector3d x = (a + eps * Eigen::Matrix3d::Identity()).ldlt().solve(b + eps * prior);
+  if (!x.allFinite()) return std::nullopt;
+  std::vector<double> off;
+  off.reserve(planes.size());
+  for (const auto& [n, d] : planes) off.push_back(std::abs(n.dot(x) - d));
+  std::nth_element(off.begin(), off.begin() + static_cast<ptrdiff_t>(off.size() / 2), off.end());
+  if (!(off[off.size() / 2] <= 0.1)) return std::nullopt;
+  return x;
+}
 
 std::string LzfDecompress(std::string_view in, size_t expected, const std::string& file, long long offset) {
   std::string out;
@@ -337,7 +392,11 @@ Cloud ReadCloudFile(const std::filesystem::path& path) {
         if (c >= 0) throw InputError(path.string() + ": vertex " + std::to_string(i) + " repeats a (scan, beam) cell");
         c = static_cast<int32_t>(i);
       }
-      OrganiseCloud(cloud, rows, cols, cell, Eigen::Vector3d::Zero());
+      // A PLY has no viewpoint: the grid's own, where its lines tell it (a
+      // sweep written in a world frame, its sensor off the origin), else the origin.
+      const Eigen::Vector3d vp = EstimateGridViewpoint(cloud.points, rows, cols, cell, Eigen::Vector3d::Zero()).value_or(Eigen::Vector3d::Zero());
+      cloud.SetOneViewpoint(vp);
+      OrganiseCloud(cloud, rows, cols, cell, vp);
     }
   } else {
     throw InputError(path.string() + ": unknown point-cloud extension '" + ext + "' (expected .ply, .pcd or .xyz)");

@@ -8,6 +8,7 @@
 #pragma once
 
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <string_view>
 
@@ -16,6 +17,20 @@
 namespace envrecon {
 
 Cloud ParsePcd(std::string_view bytes, const std::string& file);
+
+// Where a scan grid was seen from, from the grid alone (for files that
+// carry no viewpoint). The returns of one scan line of a line scanner
+// (tilting or spinning) lie in one plane through its optical centre,
+// whatever they hit, and so do the rays of a camera's image row or column:
+// the point nearest, in least squares, to the planes of every grid row and
+// column whose returns are coplanar (across under 1e-4 of their spread, and
+// spread in two directions) is the centre. Where those planes leave a line
+// free (a tilting scanner's scan planes all contain its tilt axis) the
+// point of it nearest `prior`. nullopt where fewer than 8 lines are coplanar
+// or their planes pass farther than 0.1 m from the point (median): not a
+// scanner's grid. `cell`: rows x cols point indices, -1 absent.
+std::optional<Eigen::Vector3d> EstimateGridViewpoint(const std::vector<Eigen::Vector3d>& points, int rows, int cols,
+                                                     const std::vector<int32_t>& cell, const Eigen::Vector3d& prior);
 Cloud ParseXyz(std::string_view text, const std::string& file);
 // By extension: .ply, .pcd, .xyz (or .txt).
 Cloud ReadCloudFile(const std::filesystem::path& path);

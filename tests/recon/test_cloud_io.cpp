@@ -97,6 +97,79 @@ TEST(CloudIo, AnOrganisedPcdReconstructsToTheRoomsPlanes) {
                           << " discarded " << h.discarded << " of " << h.returns;
 }
 
+// A sweep's grid as a binary PLY (float x y z, int scan beam), each point
+// less `shift`.
+std::string SweepPly(const Cloud& c, const Eigen::Vector3d& shift) {
+  std::string out = "ply\nformat binary_little_endian 1.0\nelement vertex " + std::to_string(c.size()) +
+                    "\nproperty float x\nproperty float y\nproperty float z\nproperty int scan\nproperty int beam\nend_header\n";
+  for (size_t i = 0; i < c.size(); ++i) {
+    const Eigen::Vector3f p = (c.points[i] - shift).cast<float>();
+    const int32_t rc[2] = {c.row[i], c.col[i]};
+    out.append(reinterpret_cast<const char*>(p.data()), 12);
+    out.append(reinterpret_cast<const char*>(rc), 8);
+  }
+  return out;
+}
+
+// A PLY carries no viewpoint. A sweep written in a world frame, its sensor
+// 1.5 m off the origin and 0.3 m above the floor the origin lies on, is seen
+// from where its own scan lines meet, not from the origin (from which the
+// floor lies edge-on): within 3 cm of the mean of the scan lines' origins
+// (9 mm measured; the scanner sits 6 cm above its tilt axis, so the scan
+// planes do not all meet in one point), and in its own frame at the origin;
+// the room's planes come out alike.
+TEST(CloudIo, APlySweepIsSeenFromWhereItsScanLinesMeet) {
+  const std::string yaml =
+      "envrecon_scene: 1\nname: room\nmaterials:\n  - {name: m, reflectivity: 0.6}\nobjects:\n"
+      "  - {type: polygon, name: floor, material: m, vertices: [[-1, -2, 0], [6, -2, 0], [6, 2, 0], [-1, 2, 0]]}\n"
+      "  - {type: polygon, name: left, material: m, vertices: [[-1, 2, 0], [6, 2, 0], [6, 2, 2.5], [-1, 2, 2.5]]}\n"
+      "  - {type: polygon, name: front, material: m, vertices: [[6, -2, 0], [6, -2, 2.5], [6, 2, 2.5], [6, 2, 0]]}\n"
+      "stations:\n  - {name: s0, position: [1.5, 0.4, 0]}\n";
+  sim::SimOptions o;
+  o.tilt.steps = 300;
+  o.tilt.step_rad = 0.3 * std::numbers::pi / 180;
+  o.camera.enabled = false;
+  const Dataset ds = sim::Simulate(test::SceneFromYaml(yaml), o, 3).dataset;
+  const Cloud truth = AssembleCloud(ds);
+  Eigen::Vector3d sensor = Eigen::Vector3d::Zero();
+  for (size_t i = 0; i < truth.size(); ++i) sensor += truth.Viewpoint(i);
+  sensor /= static_cast<double>(truth.size());
+  ASSERT_GT(sensor.norm(), 1.0);
+  test::TempDir tmp;
+  for (const Eigen::Vector3d& shift : {Eigen::Vector3d::Zero().eval(), sensor}) {
+    test::WriteFile(tmp / "sweep.ply", SweepPly(truth, shift));
+    const Cloud c = ReadCloudFile(tmp / "sweep.ply");
+    ASSERT_TRUE(c.organised());
+    ASSERT_EQ(c.viewpoints.size(), 1u);
+    EXPECT_LT((c.viewpoints[0] - (sensor - shift)).norm(), 0.03) << c.viewpoints[0].transpose() << " against " << (sensor - shift).transpose();
+    const Reconstruction r = ReconstructCloud(c, ReconOptions{});
+    std::vector<Eigen::Vector3d> moved = truth.points;
+    for (Eigen::Vector3d& p : moved) p -= shift;
+    const eval::HooverScore h = eval::ScoreSegmentation(*ds.truth, TruthSurfaces(ds), moved, r.segmentation.label, r.segmentation.planes);
+    EXPECT_EQ(h.correct, 3) << "shifted by " << shift.transpose() << ": over " << h.over << " under " << h.under << " missed "
+                            << h.missed << " noise " << h.noise;
+  }
+}
+
+// Grids that are not a scanner's give no viewpoint: rows that are parallel
+// slices at different heights (their planes never meet), every line of one
+// flat wall (each a straight line: no plane), too few points.
+TEST(CloudIo, AGridThatIsNotAScannersGivesNoViewpoint) {
+  const int rows = 40, cols = 60;
+  std::vector<Eigen::Vector3d> slices, wall;
+  std::vector<int32_t> cell(rows * cols);
+  for (int r = 0; r < rows; ++r)
+    for (int c = 0; c < cols; ++c) {
+      cell[r * cols + c] = r * cols + c;
+      slices.emplace_back(std::cos(c * 0.1) * (2 + r % 3), std::sin(c * 0.1) * (2 + c % 5), 0.05 * r);
+      wall.emplace_back(3.0, 0.05 * c, 0.05 * r);
+    }
+  EXPECT_FALSE(EstimateGridViewpoint(slices, rows, cols, cell, Eigen::Vector3d::Zero()).has_value());
+  EXPECT_FALSE(EstimateGridViewpoint(wall, rows, cols, cell, Eigen::Vector3d::Zero()).has_value());
+  EXPECT_FALSE(EstimateGridViewpoint(wall, 2, 2, std::vector<int32_t>{0, 1, 2, 3}, Eigen::Vector3d::Zero()).has_value());
+  EXPECT_FALSE(EstimateGridViewpoint(wall, rows, cols, std::vector<int32_t>(5, 0), Eigen::Vector3d::Zero()).has_value());
+}
+
 void ExpectCloudError(const std::string& text, const std::string& where) {
   test::ExpectInputError([&] { ParsePcd(text, "bad.pcd"); }, where);
 }
