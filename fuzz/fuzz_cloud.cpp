@@ -15,7 +15,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   try {
     switch (data[0] % 6) {
       case 0: envrecon::ParsePcd(text, "fuzz.pcd"); break;
-      case 1: envrecon::ParsePly(text, "fuzz.ply"); break;
+      case 1: envrecon::ParsePlyCloud(text, "fuzz.ply"); break;  // ParsePly, the grid, its viewpoint
       case 2: envrecon::ParseXyz(text, "fuzz.xyz"); break;
       case 3: envrecon::Parse3dtkPoints(text, "scan000.3d"); break;
       case 4: envrecon::Parse3dtkPose(text, "scan000.pose"); break;

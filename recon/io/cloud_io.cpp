@@ -351,6 +351,53 @@ Cloud ParseXyz(std::string_view text, const std::string& file) {
   return cloud;
 }
 
+Cloud ParsePlyCloud(std::string_view bytes, const std::string& file) {
+  Cloud cloud;
+  PlyPoints ply = ParsePly(bytes, file);
+  // A vertex that is not finite is left out and counted (on a grid: an absent cell).
+  size_t kept = 0;
+  for (size_t i = 0; i < ply.points.size(); ++i) {
+    if (!ply.points[i].allFinite()) continue;
+    ply.points[kept] = ply.points[i];
+    if (!ply.scan.empty()) ply.scan[kept] = ply.scan[i], ply.beam[kept] = ply.beam[i];
+    ++kept;
+  }
+  cloud.non_finite_skipped = ply.points.size() - kept;
+  ply.points.resize(kept);
+  if (!ply.scan.empty()) ply.scan.resize(kept), ply.beam.resize(kept);
+  if (ply.points.empty()) throw InputError(file + ": no finite points");
+  cloud.points = std::move(ply.points);
+  cloud.SetOneViewpoint(Eigen::Vector3d::Zero());
+  cloud.grid_id.assign(cloud.size(), -1);
+  if (!ply.scan.empty()) {
+    int rows = 0, cols = 0;
+    for (size_t i = 0; i < cloud.size(); ++i) {
+      if (ply.scan[i] < 0 || ply.beam[i] < 0 || ply.scan[i] > (1 << 20) || ply.beam[i] > (1 << 20))
+        throw InputError(file + ": vertex " + std::to_string(i) + ": scan and beam must be in [0, 2^20]");
+      rows = std::max(rows, ply.scan[i] + 1);
+      cols = std::max(cols, ply.beam[i] + 1);
+    }
+    // At most 2^28 cells, and at most 1024 a point (a sweep of mostly open
+    // sky still has a return in every thousandth; a few vertices cannot ask for gigabytes).
+    const long long cells = static_cast<long long>(rows) * cols;
+    if (cells > (1ll << 28) || cells > 1024ll * static_cast<long long>(cloud.size()) + (1ll << 20))
+      throw InputError(file + ": scan x beam grid too large (" + std::to_string(rows) + " x " + std::to_string(cols) + " for " +
+                       std::to_string(cloud.size()) + " points)");
+    std::vector<int32_t> cell(static_cast<size_t>(rows) * cols, -1);
+    for (size_t i = 0; i < cloud.size(); ++i) {
+      int32_t& c = cell[static_cast<size_t>(ply.scan[i]) * cols + ply.beam[i]];
+      if (c >= 0) throw InputError(file + ": vertex " + std::to_string(i) + " repeats a (scan, beam) cell");
+      c = static_cast<int32_t>(i);
+    }
+    // A PLY has no viewpoint: the grid's own, where its lines tell it (a
+    // sweep written in a world frame, its sensor off the origin), else the origin.
+    const Eigen::Vector3d vp = EstimateGridViewpoint(cloud.points, rows, cols, cell, Eigen::Vector3d::Zero()).value_or(Eigen::Vector3d::Zero());
+    cloud.SetOneViewpoint(vp);
+    OrganiseCloud(cloud, rows, cols, cell, vp);
+  }
+  return cloud;
+}
+
 Cloud ReadCloudFile(const std::filesystem::path& path) {
   std::string ext = path.extension().string();
   std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
@@ -361,43 +408,7 @@ Cloud ReadCloudFile(const std::filesystem::path& path) {
   } else if (ext == ".xyz" || ext == ".txt") {
     cloud = ParseXyz(bytes, path.string());
   } else if (ext == ".ply") {
-    PlyPoints ply = ParsePly(bytes, path.string());
-    // A vertex that is not finite is left out and counted (on a grid: an absent cell).
-    size_t kept = 0;
-    for (size_t i = 0; i < ply.points.size(); ++i) {
-      if (!ply.points[i].allFinite()) continue;
-      ply.points[kept] = ply.points[i];
-      if (!ply.scan.empty()) ply.scan[kept] = ply.scan[i], ply.beam[kept] = ply.beam[i];
-      ++kept;
-    }
-    cloud.non_finite_skipped = ply.points.size() - kept;
-    ply.points.resize(kept);
-    if (!ply.scan.empty()) ply.scan.resize(kept), ply.beam.resize(kept);
-    if (ply.points.empty()) throw InputError(path.string() + ": no finite points");
-    cloud.points = std::move(ply.points);
-    cloud.SetOneViewpoint(Eigen::Vector3d::Zero());
-    cloud.grid_id.assign(cloud.size(), -1);
-    if (!ply.scan.empty()) {
-      int rows = 0, cols = 0;
-      for (size_t i = 0; i < cloud.size(); ++i) {
-        if (ply.scan[i] < 0 || ply.beam[i] < 0 || ply.scan[i] > (1 << 20) || ply.beam[i] > (1 << 20))
-          throw InputError(path.string() + ": vertex " + std::to_string(i) + ": scan and beam must be in [0, 2^20]");
-        rows = std::max(rows, ply.scan[i] + 1);
-        cols = std::max(cols, ply.beam[i] + 1);
-      }
-      if (static_cast<long long>(rows) * cols > (1ll << 28)) throw InputError(path.string() + ": scan x beam grid too large");
-      std::vector<int32_t> cell(static_cast<size_t>(rows) * cols, -1);
-      for (size_t i = 0; i < cloud.size(); ++i) {
-        int32_t& c = cell[static_cast<size_t>(ply.scan[i]) * cols + ply.beam[i]];
-        if (c >= 0) throw InputError(path.string() + ": vertex " + std::to_string(i) + " repeats a (scan, beam) cell");
-        c = static_cast<int32_t>(i);
-      }
-      // A PLY has no viewpoint: the grid's own, where its lines tell it (a
-      // sweep written in a world frame, its sensor off the origin), else the origin.
-      const Eigen::Vector3d vp = EstimateGridViewpoint(cloud.points, rows, cols, cell, Eigen::Vector3d::Zero()).value_or(Eigen::Vector3d::Zero());
-      cloud.SetOneViewpoint(vp);
-      OrganiseCloud(cloud, rows, cols, cell, vp);
-    }
+    cloud = ParsePlyCloud(bytes, path.string());
   } else {
     throw InputError(path.string() + ": unknown point-cloud extension '" + ext + "' (expected .ply, .pcd or .xyz)");
   }

@@ -32,6 +32,10 @@ Cloud ParsePcd(std::string_view bytes, const std::string& file);
 std::optional<Eigen::Vector3d> EstimateGridViewpoint(const std::vector<Eigen::Vector3d>& points, int rows, int cols,
                                                      const std::vector<int32_t>& cell, const Eigen::Vector3d& prior);
 Cloud ParseXyz(std::string_view text, const std::string& file);
+// A PLY's vertices as a cloud: non-finite ones left out and counted, a
+// grid from int `scan` and `beam` where it has them (each cell once), its
+// viewpoint from EstimateGridViewpoint (else the origin).
+Cloud ParsePlyCloud(std::string_view bytes, const std::string& file);
 // By extension: .ply, .pcd, .xyz (or .txt).
 Cloud ReadCloudFile(const std::filesystem::path& path);
 

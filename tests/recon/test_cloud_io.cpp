@@ -170,6 +170,17 @@ TEST(CloudIo, AGridThatIsNotAScannersGivesNoViewpoint) {
   EXPECT_FALSE(EstimateGridViewpoint(wall, rows, cols, std::vector<int32_t>(5, 0), Eigen::Vector3d::Zero()).has_value());
 }
 
+// Two vertices cannot ask for a grid of ten million cells (40 MB): refused,
+// naming the file and the grid; the same two in a small grid read.
+TEST(CloudIo, APlyGridFarLargerThanItsPointsIsRefused) {
+  const std::string head =
+      "ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\nproperty float z\n"
+      "property int scan\nproperty int beam\nend_header\n0 0 1 0 0\n";
+  test::ExpectInputError([&] { ParsePlyCloud(head + "0 1 1 99999 99\n", "big.ply"); }, "big.ply: scan x beam grid too large (100000 x 100 for 2 points)");
+  const Cloud small = ParsePlyCloud(head + "0 1 1 1 1\n", "small.ply");
+  EXPECT_EQ(small.size(), 2u);
+}
+
 void ExpectCloudError(const std::string& text, const std::string& where) {
   test::ExpectInputError([&] { ParsePcd(text, "bad.pcd"); }, where);
 }
