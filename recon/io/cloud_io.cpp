@@ -80,13 +80,14 @@ std::optional<Eigen::Vector3d> EstimateGridViewpoint(const std::vector<Eigen::Ve
   // plane is well measured on a few hundred points, and the file is read
   // at 20 bytes a point.
   const int every_row = std::max(1, rows / 128), every_col = std::max(1, cols / 128);
-  std::vector<Line> lines(static_cast<size_t>(rows) + static_cast<size_t>(cols));
+  const size_t taken_rows = static_cast<size_t>((rows + every_row - 1) / every_row);
+  std::vector<Line> lines(taken_rows + static_cast<size_t>((cols + every_col - 1) / every_col));
   for (int r = 0; r < rows; r += every_row)
     for (int c = 0; c < cols; ++c) {
       const int32_t i = cell[static_cast<size_t>(r) * static_cast<size_t>(cols) + static_cast<size_t>(c)];
       if (i < 0 || static_cast<size_t>(i) >= points.size() || !points[static_cast<size_t>(i)].allFinite()) continue;
-      lines[static_cast<size_t>(r)].Add(points[static_cast<size_t>(i)]);
-      if (c % every_col == 0) lines[static_cast<size_t>(rows + c)].Add(points[static_cast<size_t>(i)]);
+      lines[static_cast<size_t>(r / every_row)].Add(points[static_cast<size_t>(i)]);
+      if (c % every_col == 0) lines[taken_rows + static_cast<size_t>(c / every_col)].Add(points[static_cast<size_t>(i)]);
     }
   std::vector<std::pair<Eigen::Vector3d, double>> planes;  // unit normal n, offset d: n . x = d
   for (const Line& l : lines) {
