@@ -31,13 +31,16 @@ struct Room {
   Cloud cloud;
 };
 
-Room ScanRoom() {
+// A floor, a left wall and a front wall at x = `front`, swept from `station`.
+Room ScanRoom(double front = 5, const std::string& station = "[0, 0, 0]") {
+  const std::string f = std::to_string(front);
   const std::string yaml =
       "envrecon_scene: 1\nname: room\nmaterials:\n  - {name: m, reflectivity: 0.6}\nobjects:\n"
-      "  - {type: polygon, name: floor, material: m, vertices: [[-1, -2, 0], [5, -2, 0], [5, 2, 0], [-1, 2, 0]]}\n"
-      "  - {type: polygon, name: left, material: m, vertices: [[-1, 2, 0], [5, 2, 0], [5, 2, 2.5], [-1, 2, 2.5]]}\n"
-      "  - {type: polygon, name: front, material: m, vertices: [[5, -2, 0], [5, -2, 2.5], [5, 2, 2.5], [5, 2, 0]]}\n"
-      "stations:\n  - {name: s0, position: [0, 0, 0]}\n";
+      "  - {type: polygon, name: floor, material: m, vertices: [[-1, -2, 0], [" + f + ", -2, 0], [" + f + ", 2, 0], [-1, 2, 0]]}\n"
+      "  - {type: polygon, name: left, material: m, vertices: [[-1, 2, 0], [" + f + ", 2, 0], [" + f + ", 2, 2.5], [-1, 2, 2.5]]}\n"
+      "  - {type: polygon, name: front, material: m, vertices: [[" + f + ", -2, 0], [" + f + ", -2, 2.5], [" + f + ", 2, 2.5], [" + f +
+      ", 2, 0]]}\n"
+      "stations:\n  - {name: s0, position: " + station + "}\n";
   sim::SimOptions o;
   o.tilt.steps = 300;
   o.tilt.step_rad = 0.3 * std::numbers::pi / 180;
@@ -119,18 +122,9 @@ std::string SweepPly(const Cloud& c, const Eigen::Vector3d& shift) {
 // planes do not all meet in one point), and in its own frame at the origin;
 // the room's planes come out alike.
 TEST(CloudIo, APlySweepIsSeenFromWhereItsScanLinesMeet) {
-  const std::string yaml =
-      "envrecon_scene: 1\nname: room\nmaterials:\n  - {name: m, reflectivity: 0.6}\nobjects:\n"
-      "  - {type: polygon, name: floor, material: m, vertices: [[-1, -2, 0], [6, -2, 0], [6, 2, 0], [-1, 2, 0]]}\n"
-      "  - {type: polygon, name: left, material: m, vertices: [[-1, 2, 0], [6, 2, 0], [6, 2, 2.5], [-1, 2, 2.5]]}\n"
-      "  - {type: polygon, name: front, material: m, vertices: [[6, -2, 0], [6, -2, 2.5], [6, 2, 2.5], [6, 2, 0]]}\n"
-      "stations:\n  - {name: s0, position: [1.5, 0.4, 0]}\n";
-  sim::SimOptions o;
-  o.tilt.steps = 300;
-  o.tilt.step_rad = 0.3 * std::numbers::pi / 180;
-  o.camera.enabled = false;
-  const Dataset ds = sim::Simulate(test::SceneFromYaml(yaml), o, 3).dataset;
-  const Cloud truth = AssembleCloud(ds);
+  const Room room = ScanRoom(6, "[1.5, 0.4, 0]");
+  const Dataset& ds = room.ds;
+  const Cloud& truth = room.cloud;
   Eigen::Vector3d sensor = Eigen::Vector3d::Zero();
   for (size_t i = 0; i < truth.size(); ++i) sensor += truth.Viewpoint(i);
   sensor /= static_cast<double>(truth.size());
