@@ -115,7 +115,7 @@ std::string SweepPly(const Cloud& c, const Eigen::Vector3d& shift) {
 }
 
 // A PLY carries no viewpoint. A sweep written in a world frame, its sensor
-// 1.5 m off the origin and 0.3 m above the floor the origin lies on, is seen
+// 1.5 m off the origin and 0.55 m above the floor the origin lies on, is seen
 // from where its own scan lines meet, not from the origin (from which the
 // floor lies edge-on): within 3 cm of the mean of the scan lines' origins
 // (9 mm measured; the scanner sits 6 cm above its tilt axis, so the scan
