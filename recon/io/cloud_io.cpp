@@ -326,8 +326,13 @@ Cloud ParsePcd(std::string_view bytes, const std::string& file) {
     cell[i] = static_cast<int32_t>(cloud.points.size());
     cloud.points.push_back(all[i]);
   }
+  // An organised cloud whose VIEWPOINT is the format's default (the origin,
+  // which writers leave whatever the frame): where the grid's lines meet
+  // (EstimateGridViewpoint), else the origin; any other VIEWPOINT as given.
+  if (height > 1 && vp.isZero(0.0))
+    vp = EstimateGridViewpoint(cloud.points, static_cast<int>(height), static_cast<int>(width), cell, vp).value_or(vp);
   cloud.SetOneViewpoint(vp);
-  cloud.viewpoint_measured = true;  // the file's VIEWPOINT (the format's default: the origin)
+  cloud.viewpoint_measured = true;  // the file's VIEWPOINT, or its grid's
   if (height > 1) OrganiseCloud(cloud, static_cast<int>(height), static_cast<int>(width), cell, vp);
   else cloud.grid_id.assign(cloud.size(), -1);
   return cloud;

@@ -145,6 +145,28 @@ TEST(CloudIo, APlySweepIsSeenFromWhereItsScanLinesMeet) {
   }
 }
 
+// An organised PCD's VIEWPOINT left at the format's default (the origin,
+// here on the floor 0.55 m under the sensor) is taken from where the grid's
+// lines meet; a VIEWPOINT given otherwise is kept as given.
+TEST(CloudIo, AnOrganisedPcdWithTheDefaultViewpointIsSeenFromItsGrid) {
+  const Room room = ScanRoom();
+  Eigen::Vector3d sensor = Eigen::Vector3d::Zero();
+  for (size_t i = 0; i < room.cloud.size(); ++i) sensor += room.cloud.Viewpoint(i);
+  sensor /= static_cast<double>(room.cloud.size());
+  ASSERT_GT(sensor.z(), 0.4);
+  const Grid& g = room.cloud.grids.at(0);
+  std::vector<Eigen::Vector3d> grid(static_cast<size_t>(g.rows) * g.cols, Eigen::Vector3d::Constant(std::nan("")));
+  for (size_t k = 0; k < grid.size(); ++k)
+    if (g.cell[k] >= 0) grid[k] = room.cloud.points[g.cell[k]];
+  const Cloud found = ParsePcd(test::PcdOfGrid(g.rows, g.cols, grid, "binary"), "default.pcd");
+  ASSERT_EQ(found.viewpoints.size(), 1u);
+  EXPECT_LT((found.viewpoints[0] - sensor).norm(), 0.03) << found.viewpoints[0].transpose();
+  const Eigen::Vector3d given(0.25, -0.5, 1.0);
+  const Cloud kept = ParsePcd(test::PcdOfGrid(g.rows, g.cols, grid, "binary", given), "given.pcd");
+  ASSERT_EQ(kept.viewpoints.size(), 1u);
+  EXPECT_LT((kept.viewpoints[0] - given).norm(), 1e-6);
+}
+
 // Grids that are not a scanner's give no viewpoint: rows that are parallel
 // slices at different heights (their planes never meet), every line of one
 // flat wall (each a straight line: no plane), too few points.
