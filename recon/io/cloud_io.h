@@ -1,7 +1,9 @@
 // Point-cloud files as reconstruction input, so data from other scanners
 // works: PLY (recon/io/ply.h; int `scan` and `beam` give the grid), PCD (ascii,
 // binary, binary_compressed; organised when HEIGHT > 1, NaN points kept as
-// absent cells) and plain XYZ text (x y z per line). Errors name the file and
+// absent cells) and plain XYZ text (x y z per line). A PLY's grid, and an
+// organised PCD whose VIEWPOINT is the format's default, are seen from
+// EstimateGridViewpoint's point (else the origin). Errors name the file and
 // the line or byte where it breaks. Points that are not finite (NaN, inf) are
 // left out and counted in Cloud::non_finite_skipped, in every format: an
 // organised cloud's are absent cells.
