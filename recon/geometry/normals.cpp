@@ -187,12 +187,12 @@ double BoxStep(const Grid& g, const NormalOptions& o, double range) {
   return std::max({g.row_step_rad, g.col_step_rad, o.min_half_extent_m / (o.half_window * std::max(range, 1e-3))});
 }
 
-// Rows are fitted every EvaluateEvery rows: as many rows as one lattice step
-// of the point's box spans (so the rows between are never farther from a
-// fitted row than the box's own cells), at most row_subsample.
-int EvaluateEvery(const Cloud& cloud, const Grid& g, const NormalOptions& o, size_t i) {
+// Rows are fitted every RowsPerFit rows: as many rows as one lattice step
+// of the point's box (`step`, BoxStep's) spans (so the rows between are
+// never farther from a fitted row than the box's own cells), at most
+// row_subsample.
+int RowsPerFit(const Grid& g, const NormalOptions& o, double step) {
   if (o.row_subsample <= 1 || !(g.row_step_rad > 0)) return 1;
-  const double step = BoxStep(g, o, (cloud.Viewpoint(i) - cloud.points[i]).norm());
   return std::clamp(static_cast<int>(std::floor(step / g.row_step_rad + 1e-9)), 1, o.row_subsample);
 }
 
@@ -310,11 +310,11 @@ void OrganisedPoint(const Cloud& cloud, const NormalOptions& o, size_t i, const 
   Store(OrganisedFit(cloud, o, i, judge), cloud.Viewpoint(i) - cloud.points[i], o.max_incidence_rad, out, i, judge.sigma2);
 }
 
-// The first pass: the points of every EvaluateEvery-th row fitted.
+// The first pass: the points of every RowsPerFit-th row fitted.
 void FitEvaluatedRows(const Cloud& cloud, const NormalOptions& o, const Noise& judge, size_t begin, size_t end,
                       std::vector<uint8_t>& fitted, Normals& out) {
   // Beyond the range where min_half_extent_m widens the box, its step (and
-  // so EvaluateEvery) is the grid's own: known per grid without a square root.
+  // so RowsPerFit) is the grid's own: known per grid without a square root.
   struct Far {
     double range2 = 0;
     int every = 1;
@@ -325,16 +325,14 @@ void FitEvaluatedRows(const Cloud& cloud, const NormalOptions& o, const Noise& j
     const double widest = std::max(g.row_step_rad, g.col_step_rad);
     const double range = widest > 0 ? o.min_half_extent_m / (o.half_window * widest) : HUGE_VAL;
     far[k].range2 = std::max(range, 1e-3) * std::max(range, 1e-3) * (1 + 1e-9);
-    far[k].every = o.row_subsample <= 1 || !(g.row_step_rad > 0)
-                       ? 1
-                       : std::clamp(static_cast<int>(std::floor(widest / g.row_step_rad + 1e-9)), 1, o.row_subsample);
+    far[k].every = RowsPerFit(g, o, widest);
   }
   for (size_t i = begin; i < end; ++i) {
     const int32_t gi = cloud.grid_id[i];
     const Far& f = far[static_cast<size_t>(gi)];
-    const int every = (cloud.Viewpoint(i) - cloud.points[i]).squaredNorm() >= f.range2
-                          ? f.every
-                          : EvaluateEvery(cloud, cloud.grids[static_cast<size_t>(gi)], o, i);
+    const double range2 = (cloud.Viewpoint(i) - cloud.points[i]).squaredNorm();
+    const Grid& g = cloud.grids[static_cast<size_t>(gi)];
+    const int every = range2 >= f.range2 ? f.every : RowsPerFit(g, o, BoxStep(g, o, std::sqrt(range2)));
     if (cloud.row[i] % every != 0) continue;
     OrganisedPoint(cloud, o, i, judge, out);
     fitted[i] = 1;

@@ -16,6 +16,13 @@ void PlaneSums::Add(const Eigen::Vector3d& p) {
   ++n;
 }
 
+void PlaneSums::Remove(const Eigen::Vector3d& p) {
+  const Eigen::Vector3d q = p - origin;
+  s -= q;
+  ss.noalias() -= q * q.transpose();
+  --n;
+}
+
 void PlaneSums::Merge(const PlaneSums& o) {
   if (o.n == 0) return;
   if (n == 0) {

@@ -26,6 +26,7 @@ struct PlaneSums {
   long long n = 0;
   Eigen::Vector3d origin = Eigen::Vector3d::Zero();  // sums are taken relative to it
   void Add(const Eigen::Vector3d& p);
+  void Remove(const Eigen::Vector3d& p);  // one that was added (the origin stays)
   void Merge(const PlaneSums& other);
 };
 

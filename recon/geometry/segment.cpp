@@ -626,12 +626,6 @@ void SettleBoundaries(const Cloud& cloud, const Neighbours& nb, const std::vecto
       if (label[i] >= 0 && refitted[label[i]]) sums[label[i]].Add(cloud.points[i]);
     refit_all(nullptr);
   }
-  auto remove = [&](PlaneSums& ps, const Eigen::Vector3d& p) {
-    const Eigen::Vector3d q = p - ps.origin;
-    ps.s -= q;
-    ps.ss.noalias() -= q * q.transpose();
-    --ps.n;
-  };
   std::vector<int32_t> pending, next, moved;
   std::vector<int32_t> to;
   std::vector<uint8_t> queued(n, 0);
@@ -689,7 +683,7 @@ void SettleBoundaries(const Cloud& cloud, const Neighbours& nb, const std::vecto
       for (size_t k = 0; k < moved.size(); ++k) {
         const Eigen::Vector3d& p = cloud.points[moved[k]];
         const int32_t from = label[moved[k]];
-        if (refitted[from]) remove(sums[from], p), changed[from] = 1;
+        if (refitted[from]) sums[from].Remove(p), changed[from] = 1;
         if (refitted[to[k]]) sums[to[k]].Add(p), changed[to[k]] = 1;
       }
       for (size_t k = 0; k < moved.size(); ++k) label[moved[k]] = to[k];

@@ -51,6 +51,23 @@ struct GrazingStrip {
   }
 };
 
+// A point removed from the sums leaves the sums of the others (about the
+// first point's origin), so their fit is the others' plane: z = 1.
+TEST(PlaneSums, APointRemovedLeavesTheOthersSums) {
+  const std::vector<Eigen::Vector3d> p = {{0, 0, 1}, {2, 0, 1}, {0, 3, 1}, {1, 1, 4}, {2, 2, 1}};
+  PlaneSums all, others;
+  for (const Eigen::Vector3d& q : p) all.Add(q);
+  for (size_t k = 0; k < p.size(); ++k)
+    if (k != 3) others.Add(p[k]);
+  all.Remove(p[3]);
+  EXPECT_EQ(all.n, 4);
+  EXPECT_TRUE(all.s.isApprox(others.s, 1e-12));
+  EXPECT_TRUE(all.ss.isApprox(others.ss, 1e-12));
+  const Plane fit = FitPlane(all, Eigen::Vector3d(0, 0, 10));
+  EXPECT_NEAR(std::abs(fit.normal.z()), 1.0, 1e-12);
+  EXPECT_NEAR(fit.d * fit.normal.z(), 1.0, 1e-12);
+}
+
 TEST(PlaneAlongRays, OrthogonalLeastSquaresIsBiasedByRangeNoiseAtGrazingIncidenceTheRayFitIsNot) {
   // 5 cm of range noise: a depth camera's at 4 m and 80 deg (Fankhauser et al. 2015).
   const GrazingStrip s(0.05, 3);
