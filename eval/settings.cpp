@@ -253,6 +253,7 @@ std::vector<ConfigKey> BuildKeys() {
   k.push_back(Scaled("object_mesh.max_edge_per_range", "... and than this fraction of its nearer end's range", M(object_mesh.max_edge_per_range), 1.0));
   k.push_back(Scaled("object_mesh.max_depth_step", "an edge spans a depth step when its ends' ranges differ by this fraction of the nearer", M(object_mesh.max_depth_step), 1.0));
   k.push_back(Scaled("object_mesh.max_incidence_deg", "object triangles seen more obliquely than this are left out, deg", M(object_mesh.max_incidence_rad), kDeg));
+  k.push_back(Scaled("object_mesh.see_through_m", "an object triangle is left out where a return of its station's grid inside it lies beyond it by more than this, m (0: no test)", M(object_mesh.see_through_m), 1.0));
   k.push_back(Scaled("object_mesh.cover_depth_m", "a station's object triangle is covered where another station's mesh lies along that station's ray within this depth, m", M(object_mesh.cover_depth_m), 1.0));
   k.push_back(Scaled("object_mesh.finer_sampling", "where two stations cover a spot, the one sampling it finer (cosine over range) by this factor keeps it, else the one with more returns", M(object_mesh.finer_sampling), 1.0));
   k.push_back(Boolean("sphere.enabled", "each station's photographs stitched on a sphere (the objects' textures): true or false", M(sphere_mosaics)));

@@ -155,6 +155,42 @@ double Sampling(const Eigen::Vector3d& centre, const Eigen::Vector3d& x, const E
   return ray.norm() > 0 ? std::abs(n.dot(ray)) / ray.squaredNorm() : 0.0;
 }
 
+// Whether a beam of grid g passed through the triangle (a, b, c), all
+// returns on g: a return in a cell inside it, or on its border, in the
+// grid's rows and columns (where the scanner's angles map the triangle
+// nearly affinely: its corners are neighbours on the sphere) lies beyond
+// its plane, along the return's own ray, by more than `margin`. A cell
+// without a return tells nothing (no echo is no proof of free space).
+bool SeenThrough(const Cloud& cloud, const Grid& g, int32_t a, int32_t b, int32_t c, double margin) {
+  const int32_t v[3] = {a, b, c};
+  int r_lo = cloud.row[a], r_hi = r_lo, c_lo = cloud.col[a], c_hi = c_lo;
+  for (int32_t i : v) {
+    r_lo = std::min(r_lo, cloud.row[i]), r_hi = std::max(r_hi, cloud.row[i]);
+    c_lo = std::min(c_lo, cloud.col[i]), c_hi = std::max(c_hi, cloud.col[i]);
+  }
+  // Integer grid positions: the side tests are exact.
+  const long long ar = cloud.row[a], ac = cloud.col[a], br = cloud.row[b], bc = cloud.col[b], cr = cloud.row[c], cc = cloud.col[c];
+  auto side = [](long long pr, long long pc, long long qr, long long qc, long long r, long long k) {
+    return (qr - pr) * (k - pc) - (qc - pc) * (r - pr);
+  };
+  const Eigen::Vector3d& pa = cloud.points[a];
+  const Eigen::Vector3d n = (cloud.points[b] - pa).cross(cloud.points[c] - pa);
+  for (int r = r_lo; r <= r_hi; ++r)
+    for (int k = c_lo; k <= c_hi; ++k) {
+      const int32_t j = g.At(r, k);
+      if (j < 0 || j == a || j == b || j == c) continue;
+      const long long s0 = side(ar, ac, br, bc, r, k), s1 = side(br, bc, cr, cc, r, k), s2 = side(cr, cc, ar, ac, r, k);
+      if (!((s0 >= 0 && s1 >= 0 && s2 >= 0) || (s0 <= 0 && s1 <= 0 && s2 <= 0))) continue;
+      const Eigen::Vector3d& from = cloud.Viewpoint(static_cast<size_t>(j));
+      const Eigen::Vector3d ray = cloud.points[j] - from;
+      const double den = n.dot(ray);
+      if (!(std::abs(den) > 1e-12 * n.norm() * ray.norm())) continue;  // the ray along the triangle's plane
+      const double s = n.dot(pa - from) / den;  // the plane at s times the return's range
+      if (s > 0 && (1.0 - s) * ray.norm() > margin) return true;
+    }
+  return false;
+}
+
 StationMesh Triangulate(const Cloud& cloud, const std::vector<int32_t>& pts, const Eigen::Vector3d& centre,
                         const ObjectMeshOptions& o, ObjectMesh& stats) {
   StationMesh out;
@@ -175,6 +211,14 @@ StationMesh Triangulate(const Cloud& cloud, const std::vector<int32_t>& pts, con
     return out;
   }
   const double cos_max = std::cos(o.max_incidence_rad);
+  // The station's grid, where all its points are on one (a station's points are).
+  const Grid* grid = nullptr;
+  if (o.see_through_m > 0 && cloud.organised() && !pts.empty() && cloud.grid_id[pts[0]] >= 0) {
+    const int32_t gi = cloud.grid_id[pts[0]];
+    grid = &cloud.grids[static_cast<size_t>(gi)];
+    for (int32_t i : pts)
+      if (cloud.grid_id[i] != gi) grid = nullptr;
+  }
   for (auto f = dt.solid_faces_begin(); f != dt.solid_faces_end(); ++f) {
     const int32_t a = f->vertex(0)->info(), b = f->vertex(1)->info(), c = f->vertex(2)->info();
     const Eigen::Vector3d& pa = cloud.points[a], &pb = cloud.points[b], &pc = cloud.points[c];
@@ -199,6 +243,10 @@ StationMesh Triangulate(const Cloud& cloud, const std::vector<int32_t>& pts, con
       ++stats.dropped_oblique;
       continue;
     }
+    if (grid && SeenThrough(cloud, *grid, a, b, c, o.see_through_m)) {
+      ++stats.dropped_see_through;
+      continue;
+    }
     // Counter-clockwise seen from the station: the normal towards it.
     if (n.dot(ray) > 0) out.triangles.emplace_back(a, c, b);
     else out.triangles.emplace_back(a, b, c);
@@ -215,6 +263,7 @@ void ObjectMeshOptions::Check() const {
   if (!(max_incidence_rad > 0 && max_incidence_rad <= 1.5707963267948966))
     throw OptionError("object_mesh.max_incidence_deg must be in (0, 90]");
   if (!(cover_depth_m >= 0 && cover_depth_m <= 10)) throw OptionError("object_mesh.cover_depth_m must be in [0, 10]");
+  if (!(see_through_m >= 0 && see_through_m <= 10)) throw OptionError("object_mesh.see_through_m must be in [0, 10]");
   if (!(finer_sampling >= 1 && finer_sampling <= 1e6)) throw OptionError("object_mesh.finer_sampling must be in [1, 1e6]");
 }
 

@@ -9,7 +9,12 @@
 // A triangle is left out where it spans a gap in the scan (an edge longer
 // than the scan's spacing allows) or a depth discontinuity (an edge whose
 // ends' ranges differ by more than a share of their range, or a triangle
-// seen edge-on: two surfaces, the nearer one's border and the farther one).
+// seen edge-on: two surfaces, the nearer one's border and the farther one),
+// and on a scan grid where a beam passed through it (a return inside it
+// farther away: the free-space or visibility constraint of range-image
+// fusion, Curless and Levoy, "A volumetric method for building complex
+// models from range images", SIGGRAPH 1996, sec. 3: the space between the
+// sensor and a measured surface is empty).
 //
 // An object seen from several stations: each station's triangulation is
 // made from its own points; the station with the most returns on the
@@ -41,6 +46,12 @@ struct ObjectMeshOptions {
   // degenerate ones; range noise tilts the small triangles between
   // neighbouring scan lines at random, so a tighter cut makes holes).
   double max_incidence_rad = 1.5707963267948966;
+  // A triangle is left out where a beam of its station passed through it:
+  // a return inside it on the scan grid (between its corners' rows and
+  // columns) lies beyond it, along its own ray, by more than this (the
+  // beam saw through the gap the triangle would close: between a chair's
+  // legs, past a pot's rim). 0: no such test.
+  double see_through_m = 0.05;
   // A station's triangle is covered by another station's mesh that lies on
   // that station's ray through its centroid within this depth (the two
   // stations' range noise apart: 5 mm a side in mm mode, 1 cm in cm mode).
@@ -58,7 +69,7 @@ struct ObjectMesh {
   std::vector<Eigen::Vector3i> triangles; // into `vertices`, counter-clockwise seen from the station
   std::vector<int> triangle_station;      // per triangle: the grid (station) it was made from (-1: unorganised)
   std::vector<int> stations;              // the grids that gave triangles, in the order they were taken
-  long long dropped_gap = 0, dropped_depth = 0, dropped_oblique = 0, dropped_covered = 0;
+  long long dropped_gap = 0, dropped_depth = 0, dropped_oblique = 0, dropped_covered = 0, dropped_see_through = 0;
   std::string skipped;                    // why the object has no mesh (empty: it has one)
 };
 

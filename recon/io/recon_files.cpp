@@ -295,7 +295,7 @@ json ObjectsJson(const Reconstruction& r) {
       const ObjectMesh& m = r.object_meshes[k];
       json mesh = {{"vertices", m.vertices.size()}, {"triangles", m.triangles.size()}, {"stations", m.stations},
                    {"dropped", {{"gap", m.dropped_gap}, {"depth_step", m.dropped_depth}, {"oblique", m.dropped_oblique},
-                                {"seen_from_a_better_station", m.dropped_covered}}}};
+                                {"seen_through", m.dropped_see_through}, {"seen_from_a_better_station", m.dropped_covered}}}};
       if (!m.skipped.empty()) mesh["skipped"] = m.skipped;
       objects.back()["mesh"] = mesh;
     }

@@ -85,6 +85,62 @@ TEST(ObjectMesh, TwoSurfacesOneBehindTheOtherAreNotJoined) {
   }
 }
 
+// Two posts 2 m ahead, 4 columns wide each, with 2 columns between them
+// through which the beams reach a wall `behind` m farther (0: no echo
+// there). Only the posts are the object; the triangles across the gap
+// would be no longer than its edges allow (3 steps of 5 mrad at 2 m).
+struct Posts {
+  Cloud cloud;
+  ObjectClusters object;
+  bool OnLeft(int32_t i) const { return cloud.col[i] < 4; }
+};
+Posts TwoPosts(double behind) {
+  Posts p;
+  p.cloud = ScanGrid(20, 10, -0.05, -0.025, 0.005, [&](double, double az) {
+    const int k = static_cast<int>(std::lround((az + 0.025) / 0.005));
+    if (k == 4 || k == 5) return behind > 0 ? 2.0 + behind : -1.0;
+    return 2.0 / std::cos(az);  // a flat front at x = 2
+  });
+  p.object.objects.emplace_back();
+  for (size_t i = 0; i < p.cloud.size(); ++i)
+    if (p.cloud.col[i] != 4 && p.cloud.col[i] != 5) p.object.objects[0].points.push_back(static_cast<int32_t>(i));
+  return p;
+}
+
+int TrianglesAcross(const Posts& p, const ObjectMesh& m) {
+  int across = 0;
+  for (const Eigen::Vector3i& t : m.triangles) {
+    const int left = p.OnLeft(m.vertices[t[0]]) + p.OnLeft(m.vertices[t[1]]) + p.OnLeft(m.vertices[t[2]]);
+    across += left == 1 || left == 2;
+  }
+  return across;
+}
+
+TEST(ObjectMesh, ATriangleABeamPassedThroughIsLeftOut) {
+  const Posts seen = TwoPosts(0.3);
+  ObjectMeshOptions o;
+  const ObjectMesh m = MeshObjects(seen.cloud, seen.object, o)[0];
+  ASSERT_TRUE(m.skipped.empty()) << m.skipped;
+  // Both posts are meshed, nothing joins them: the wall's returns in the
+  // gap lie 0.3 m beyond every triangle across it.
+  EXPECT_EQ(TrianglesAcross(seen, m), 0);
+  EXPECT_GT(m.dropped_see_through, 0);
+  EXPECT_GT(m.triangles.size(), 2u * 2 * 19 * 3 * 9 / 10);  // about 2 a cell of each post's 19 x 3
+  // Without the test, the same triangles close the gap.
+  o.see_through_m = 0;
+  const ObjectMesh closed = MeshObjects(seen.cloud, seen.object, o)[0];
+  EXPECT_GT(TrianglesAcross(seen, closed), 19);
+  EXPECT_EQ(closed.dropped_see_through, 0);
+  // No echo in the gap is no proof of free space: the gap is closed.
+  const Posts unseen = TwoPosts(0);
+  EXPECT_GT(TrianglesAcross(unseen, MeshObjects(unseen.cloud, unseen.object, ObjectMeshOptions{})[0]), 19);
+  // A return in the gap within see_through_m of the triangles (a dent of 3 cm) does not open it.
+  const Posts dent = TwoPosts(0.03);
+  EXPECT_GT(TrianglesAcross(dent, MeshObjects(dent.cloud, dent.object, ObjectMeshOptions{})[0]), 19);
+  o.see_through_m = -1;
+  EXPECT_THROW(MeshObjects(seen.cloud, seen.object, o), OptionError);
+}
+
 // A standing cylinder (radius 0.1 m, axis at (2, 0), z in [-0.3, 0.3])
 // swept from `origin` on a grid of directions about the one to its axis,
 // `step` rad apart; the points appended to `c` as grid `grid`.
