@@ -125,7 +125,7 @@ int RunReconstruct(const CommonArgs& args) {
   const Reconstruction r = Reconstruct(args.input, options.recon);
   if (!r.success) throw InputError("reconstruction failed: " + r.message);
   PrepareOutputDir(args.out);
-  WriteReconstruction(r, args.out);
+  WriteReconstruction(r, args.out, options.recon.threads);
   WriteFileAtomic(args.out / "run.json", RunJsonText(Provenance("reconstruct", args, options, kReconstruction)));
   for (const auto& [name, lines] : r.partial_stations)
     std::fprintf(stderr, "envrecon: station %s is incomplete (%zu lines): reconstructed as it is (--allow-partial)\n", name.c_str(), lines);

@@ -9,6 +9,7 @@
 //   generated_cm     the same in cm mode
 //   unorganised      corridor_mm without its scan grid (as a PLY without scan and beam gives it)
 //   corridor_ply     corridor_mm read back from a binary PLY with scan and beam, in the world frame
+//   generated_ply    generated_mm the same way
 //                    (as another tool writes a sweep: no viewpoint; EstimateGridViewpoint finds it)
 //   dataset_3m       the corridor from both stations at 0.25 deg beams (100 deg field of view) and
 //                    4000 tilt steps of 0.0225 deg: 3.2 M points
@@ -55,7 +56,7 @@ sim::Scene Generated() {
   return sim::GenerateCorridor(s, 7);
 }
 
-const std::filesystem::path& SweepPly();
+const std::filesystem::path& SweepPly(const std::string& of = "corridor_mm");
 
 const Cloud& Case(const std::string& name) {
   static std::map<std::string, Cloud> made;
@@ -72,6 +73,8 @@ const Cloud& Case(const std::string& name) {
     c.grid_id.assign(c.size(), -1);
   } else if (name == "corridor_ply") {
     c = ReadCloudFile(SweepPly());
+  } else if (name == "generated_ply") {
+    c = ReadCloudFile(SweepPly("generated_mm"));
   } else if (name == "dataset_3m") {
     c = Simulated(Corridor(), false, 2, 0.25, 4000);
   }
@@ -113,25 +116,28 @@ void BM_Reconstruct(benchmark::State& state, const std::string& name, int thread
 }
 
 // A sweep as another tool writes it: binary little-endian PLY, float x y z,
-// int scan and beam (the grid position), in a temporary file.
-const std::filesystem::path& SweepPly() {
-  static const std::filesystem::path path = [] {
-    const Cloud& c = Case("corridor_mm");
-    const std::filesystem::path p = std::filesystem::temp_directory_path() / "envrecon_bench_sweep.ply";
-    std::string out = "ply\nformat binary_little_endian 1.0\nelement vertex " + std::to_string(c.size()) +
-                      "\nproperty float x\nproperty float y\nproperty float z\nproperty int scan\nproperty int beam\nend_header\n";
-    const size_t head = out.size();
-    out.resize(head + 20 * c.size());
-    for (size_t i = 0; i < c.size(); ++i) {
-      const float xyz[3] = {static_cast<float>(c.points[i].x()), static_cast<float>(c.points[i].y()), static_cast<float>(c.points[i].z())};
-      const int32_t rc[2] = {c.row[i], c.col[i]};
-      std::memcpy(&out[head + 20 * i], xyz, 12);
-      std::memcpy(&out[head + 20 * i + 12], rc, 8);
-    }
-    std::ofstream(p, std::ios::binary) << out;
-    return p;
-  }();
-  return path;
+// int scan and beam (the grid position), in a temporary file
+// (envrecon_bench_sweep.ply for corridor_mm, envrecon_bench_sweep_CASE.ply
+// for another case: also for timing `envrecon reconstruct` on it).
+const std::filesystem::path& SweepPly(const std::string& of) {
+  static std::map<std::string, std::filesystem::path> written;
+  auto it = written.find(of);
+  if (it != written.end()) return it->second;
+  const Cloud& c = Case(of);
+  const std::filesystem::path p =
+      std::filesystem::temp_directory_path() / (of == "corridor_mm" ? "envrecon_bench_sweep.ply" : "envrecon_bench_sweep_" + of + ".ply");
+  std::string out = "ply\nformat binary_little_endian 1.0\nelement vertex " + std::to_string(c.size()) +
+                    "\nproperty float x\nproperty float y\nproperty float z\nproperty int scan\nproperty int beam\nend_header\n";
+  const size_t head = out.size();
+  out.resize(head + 20 * c.size());
+  for (size_t i = 0; i < c.size(); ++i) {
+    const float xyz[3] = {static_cast<float>(c.points[i].x()), static_cast<float>(c.points[i].y()), static_cast<float>(c.points[i].z())};
+    const int32_t rc[2] = {c.row[i], c.col[i]};
+    std::memcpy(&out[head + 20 * i], xyz, 12);
+    std::memcpy(&out[head + 20 * i + 12], rc, 8);
+  }
+  std::ofstream(p, std::ios::binary) << out;
+  return written.emplace(of, p).first->second;
 }
 
 // Issue 20's I/O floors: reading such a PLY and building the grid at most 20 ms.
@@ -161,7 +167,7 @@ void BM_WriteReconstruction(benchmark::State& state) {
 const bool kRegistered = [] {
   benchmark::RegisterBenchmark("BM_ReadPly/sweep_binary", BM_ReadPly)->Unit(benchmark::kMillisecond)->UseRealTime();
   benchmark::RegisterBenchmark("BM_WriteReconstruction/corridor_mm", BM_WriteReconstruction)->Unit(benchmark::kMillisecond)->UseRealTime();
-  for (const char* name : {"corridor_mm", "corridor_cm", "generated_mm", "generated_cm", "unorganised", "corridor_ply", "dataset_3m"})
+  for (const char* name : {"corridor_mm", "corridor_cm", "generated_mm", "generated_cm", "unorganised", "corridor_ply", "generated_ply", "dataset_3m"})
     for (int threads : {1, 2})
       benchmark::RegisterBenchmark(("BM_Reconstruct/" + std::string(name) + "/threads:" + std::to_string(threads)).c_str(),
                                    [name, threads](benchmark::State& s) { BM_Reconstruct(s, name, threads); })

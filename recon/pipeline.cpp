@@ -70,15 +70,28 @@ void Geometry(Reconstruction& r, const ReconOptions& o, const Normals* normals) 
                                                      o.regions.ray_fit_bearing_per_range, o.regions.ray_fit_iterations);
     });
   }
-  r.regions = ExtractRegions(cloud, r.segmentation.label, r.segmentation.planes, o.regions, threads);
+  // The regions read the labels and the planes, the objects the labels
+  // alone, and neither writes what the other reads: the objects are
+  // clustered and meshed as one more of the regions' tasks, so with two
+  // threads or more they take a worker while the others draw the planes'
+  // regions (the same results as one after the other; each part's time is
+  // its own, so with threads they overlap).
+  auto objects_part = [&] {
+    auto t0 = Clock::now();
+    r.objects = ClusterObjects(cloud, r.segmentation.label, o.objects);
+    r.objects.stats.part_planes = static_cast<long long>(parts.size()), r.objects.stats.in_part_planes = in_parts;
+    r.times.objects_s = Since(t0) + parts_s;
+    t0 = Clock::now();
+    r.object_meshes = MeshObjects(cloud, r.objects, o.object_mesh);
+    r.times.object_mesh_s = Since(t0);
+  };
+  // regions_s: from the ray fits to the last region (with threads, the
+  // objects' parts within it).
+  const bool beside = threads >= 2;
+  r.regions = ExtractRegions(cloud, r.segmentation.label, r.segmentation.planes, o.regions, threads,
+                             beside ? std::function<void()>(objects_part) : std::function<void()>());
   r.times.regions_s = Since(t);
-  t = Clock::now();
-  r.objects = ClusterObjects(cloud, r.segmentation.label, o.objects);
-  r.objects.stats.part_planes = static_cast<long long>(parts.size()), r.objects.stats.in_part_planes = in_parts;
-  r.times.objects_s = Since(t) + parts_s;
-  t = Clock::now();
-  r.object_meshes = MeshObjects(cloud, r.objects, o.object_mesh);
-  r.times.object_mesh_s = Since(t);
+  if (!beside) objects_part();
   r.success = true;
   r.message = "ok";
 }

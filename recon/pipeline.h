@@ -80,6 +80,8 @@ struct ViewPose {
 };
 
 // The time of each step, seconds (the grouping's stages: segmentation.stats).
+// With two threads or more the objects (objects_s, object_mesh_s) are found
+// beside the regions, within regions_s's span.
 struct ReconTimes {
   double assemble_s = 0, register_s = 0, normals_s = 0, segment_s = 0, regions_s = 0, objects_s = 0, object_mesh_s = 0;
   double read_images_s = 0, view_refine_s = 0, texture_s = 0, sphere_s = 0;

@@ -8,6 +8,7 @@
 #include <CGAL/Triangulation_vertex_base_with_info_2.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <map>
 #include <numeric>
@@ -147,7 +148,8 @@ void PlaneBasis(const Eigen::Vector3d& n, Eigen::Vector3d& u, Eigen::Vector3d& v
 }
 
 std::vector<PlaneRegions> ExtractRegions(const Cloud& cloud, const std::vector<int32_t>& label,
-                                         const std::vector<Plane>& planes, const RegionOptions& o, int threads) {
+                                         const std::vector<Plane>& planes, const RegionOptions& o, int threads,
+                                         const std::function<void()>& beside) {
   o.Check();
   std::vector<std::vector<int32_t>> members(planes.size());
   for (size_t i = 0; i < label.size(); ++i)
@@ -156,20 +158,15 @@ std::vector<PlaneRegions> ExtractRegions(const Cloud& cloud, const std::vector<i
   // The coarsest angular step of the sensor grids (0 for unorganised clouds).
   double step = 0;
   for (const Grid& g : cloud.grids) step = std::max({step, g.row_step_rad, g.col_step_rad});
-  // A plane's regions depend on its own points alone: the planes are shared
-  // among the workers, largest first, each to the least loaded (by points),
-  // so the assignment and every result are the same whatever the timing.
-  const int workers = std::max(1, std::min<int>(ThreadCount(threads), static_cast<int>(planes.size())));
+  // A plane's regions depend on its own points alone: each worker takes
+  // the largest plane left (after `beside`, the first task), so the
+  // results are the same whatever the workers and their timing.
   std::vector<size_t> order(planes.size());
   std::iota(order.begin(), order.end(), size_t{0});
   std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) { return members[a].size() > members[b].size(); });
-  std::vector<std::vector<size_t>> share(static_cast<size_t>(workers));
-  std::vector<size_t> load(static_cast<size_t>(workers), 0);
-  for (size_t p : order) {
-    const size_t w = static_cast<size_t>(std::min_element(load.begin(), load.end()) - load.begin());
-    share[w].push_back(p);
-    load[w] += members[p].size() + 1;
-  }
+  const size_t tasks = order.size() + (beside ? 1 : 0);
+  const int workers = std::max(1, std::min<int>(ThreadCount(threads), static_cast<int>(tasks)));
+  std::atomic<size_t> next{0};
   auto one_plane = [&](size_t p) {
     const Plane& plane = planes[p];
     Eigen::Vector3d u, v;
@@ -316,9 +313,11 @@ std::vector<PlaneRegions> ExtractRegions(const Cloud& cloud, const std::vector<i
       out[p].regions.push_back(std::move(region));
     }
   };
-  ParallelFor(static_cast<size_t>(workers), workers, 1, [&](size_t b, size_t e, int) {
-    for (size_t w = b; w < e; ++w)
-      for (size_t p : share[w]) one_plane(p);
+  ParallelFor(static_cast<size_t>(workers), workers, 1, [&](size_t, size_t, int) {
+    for (size_t k = next++; k < tasks; k = next++) {
+      if (beside && k == 0) beside();
+      else one_plane(order[k - (beside ? 1 : 0)]);
+    }
   });
   return out;
 }

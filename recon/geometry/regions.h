@@ -5,6 +5,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <functional>
 #include <vector>
 
 #include "recon/data/cloud.h"
@@ -53,10 +54,14 @@ struct PlaneRegions {
 };
 
 // One entry per plane: the regions of the points labelled with it. The
-// planes are shared among `threads` workers (0: every core); the result does
-// not depend on their number.
+// planes are shared among `threads` workers (0: every core), each taking
+// the largest plane left when it is free; `beside`, where given, is work of
+// the caller's that one worker takes first (the pipeline's objects, which
+// need no region). Each plane's regions depend on its own points alone, so
+// the result does not depend on the workers' number or timing.
 std::vector<PlaneRegions> ExtractRegions(const Cloud& cloud, const std::vector<int32_t>& label,
-                                         const std::vector<Plane>& planes, const RegionOptions& options, int threads = 1);
+                                         const std::vector<Plane>& planes, const RegionOptions& options, int threads = 1,
+                                         const std::function<void()>& beside = {});
 
 // The region's mesh (mesh_vertices, mesh_triangles) from its outer ring and
 // holes on the plane of `normal`: the triangulation ExtractRegions makes,

@@ -6,10 +6,12 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <functional>
 #include <numbers>
 
 #include "recon/base/error.h"
 #include "recon/base/json_io.h"
+#include "recon/base/parallel.h"
 #include "recon/io/gltf.h"
 #include "recon/io/image_io.h"
 #include "recon/io/ply.h"
@@ -40,23 +42,27 @@ json Ring(const std::vector<Eigen::Vector3d>& ring) {
 // The model files: model.wrl (VRML 2.0), model.obj with model.mtl and
 // model.glb (glTF 2.0, textures embedded), with each textured plane's
 // texture in textures/plane_K.png.
-void WriteModel(const Reconstruction& r, const fs::path& dir) {
-  std::vector<ModelTexture> textures(r.regions.size());
+// The model's textures (`images`) and then its files (`models`: the glTF
+// embeds the texture files written), each one a task for
+// WriteReconstruction's threads.
+void ModelTasks(const Reconstruction& r, const fs::path& dir, const std::vector<ModelObject>& objects,
+                std::vector<ModelTexture>& textures, std::vector<std::function<void()>>& images,
+                std::vector<std::function<void()>>& models) {
+  textures.assign(r.regions.size(), {});
+  if (r.textures || !r.spheres.empty()) fs::create_directories(dir / "textures");
   if (r.textures) {
-    fs::create_directories(dir / "textures");
     for (const PlaneTexture& t : r.textures->planes) {
       if (t.texels_seen == 0) continue;
       const std::string url = "textures/plane_" + std::to_string(t.plane) + ".png";
-      WriteImage(dir / url, t.Rgba());
       textures[t.plane] = {&t, url};
+      images.push_back([&t, path = dir / url] { WriteImage(path, t.Rgba()); });
     }
   }
-  if (!r.spheres.empty()) fs::create_directories(dir / "textures");
-  for (size_t k = 0; k < r.spheres.size(); ++k) WriteImage(dir / SphereTextureFile(r, k), r.spheres[k].Rgba());
-  const std::vector<ModelObject> objects = ObjectModels(r);
-  WriteVrml(dir / "model.wrl", r.regions, textures, objects);
-  WriteObj(dir / "model.obj", r.regions, textures, objects);
-  WriteGlb(dir / "model.glb", r.regions, textures, objects);
+  for (size_t k = 0; k < r.spheres.size(); ++k)
+    images.push_back([&r, k, path = dir / SphereTextureFile(r, k)] { WriteImage(path, r.spheres[k].Rgba()); });
+  models.push_back([&, path = dir / "model.obj"] { WriteObj(path, r.regions, textures, objects); });
+  models.push_back([&, path = dir / "model.wrl"] { WriteVrml(path, r.regions, textures, objects); });
+  models.push_back([&, path = dir / "model.glb"] { WriteGlb(path, r.regions, textures, objects); });
 }
 
 }  // namespace
@@ -426,15 +432,27 @@ void PrepareOutputDir(const fs::path& dir) {
   fs::create_directories(dir);
 }
 
-double WriteReconstruction(const Reconstruction& r, const fs::path& dir) {
+double WriteReconstruction(const Reconstruction& r, const fs::path& dir, int threads) {
   if (!r.success || r.segmentation.label.size() != r.cloud.size() || r.regions.size() != r.segmentation.planes.size())
     throw InputError(dir.string() + ": cannot write a reconstruction that did not run to its end (" + r.message + ")");
   const auto t = std::chrono::steady_clock::now();
-  WriteLabelsPly(dir / "labels.ply", r.cloud.points, r.segmentation.label);
-  WriteModel(r, dir);
-  WriteFileAtomic(dir / "planes.json", PlanesJson(r).dump(1) + "\n");
-  WriteFileAtomic(dir / "objects.json", ObjectsJson(r).dump(1) + "\n");
-  WriteFileAtomic(dir / "object_meshes.json", ObjectMeshesJson(ObjectModels(r)).dump() + "\n");
+  // Every file is its own: they are written over the threads, each a task
+  // (the same bytes whatever the threads; the first failure is rethrown),
+  // the models after the textures they embed.
+  const std::vector<ModelObject> objects = ObjectModels(r);
+  std::vector<ModelTexture> textures;
+  std::vector<std::function<void()>> tasks, models;
+  tasks.push_back([&] { WriteFileAtomic(dir / "object_meshes.json", ObjectMeshesJson(objects).dump() + "\n"); });
+  tasks.push_back([&] { WriteLabelsPly(dir / "labels.ply", r.cloud.points, r.segmentation.label); });
+  tasks.push_back([&] {
+    WriteFileAtomic(dir / "planes.json", PlanesJson(r).dump(1) + "\n");
+    WriteFileAtomic(dir / "objects.json", ObjectsJson(r).dump(1) + "\n");
+  });
+  ModelTasks(r, dir, objects, textures, tasks, models);
+  for (const std::vector<std::function<void()>>* phase : {&tasks, &models})
+    ParallelFor(phase->size(), ThreadCount(threads), 1, [&](size_t b, size_t e, int) {
+      for (size_t k = b; k < e; ++k) (*phase)[k]();
+    });
   const double write_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
   if (r.view_refine) WriteFileAtomic(dir / "views.json", ViewsJson(r).dump(1) + "\n");
   if (!r.stations.empty()) WriteFileAtomic(dir / "registration.json", RegistrationJson(r).dump(2) + "\n");

@@ -42,9 +42,11 @@ void PrepareOutputDir(const std::filesystem::path& dir);
 // results to write.
 void CheckOutputDir(const std::filesystem::path& dir);
 
-// Writes every file of `r` into `dir` (which must exist); stats.json, last,
-// holds the time it took (times_s.write), which is also returned.
-double WriteReconstruction(const Reconstruction& r, const std::filesystem::path& dir);
+// Writes every file of `r` into `dir` (which must exist), the files over
+// `threads` threads (0: every core; the same bytes with any number);
+// stats.json, last, holds the time it took (times_s.write), which is also
+// returned.
+double WriteReconstruction(const Reconstruction& r, const std::filesystem::path& dir, int threads = 0);
 
 // The free-form objects' meshes for the models: one part per object and
 // station, textured by that station's spherical mosaic where it has one.

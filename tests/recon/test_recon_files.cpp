@@ -218,6 +218,35 @@ TEST(ReconFiles, AFolderWithALabelNoPlaneHasIsRefused) {
   test::ExpectInputError([&] { ReadReconstruction(tmp.path()); }, "planes.json");
 }
 
+TEST(ReconFiles, TheFilesAreTheSameWrittenOnOneThreadOrOnSeveral) {
+  Reconstruction r = CornerReconstruction();
+  ASSERT_TRUE(r.success) << r.message;
+  // Two planes textured (the glTF embeds their PNGs, written before it).
+  TextureResult t;
+  for (int p : {0, 2}) {
+    PlaneTexture tex;
+    tex.plane = p, tex.pixels_per_m = 10;
+    tex.rgb = ImageF(16, 8, 3, 0.25f * static_cast<float>(p + 1));
+    tex.mask = Image8(16, 8, 1, 255);
+    tex.texels_in_regions = tex.texels_seen = 128;
+    t.planes.push_back(tex);
+  }
+  r.textures = t;
+  test::TempDir tmp;
+  std::filesystem::create_directories(tmp / "one"), std::filesystem::create_directories(tmp / "four");
+  WriteReconstruction(r, tmp / "one", 1);
+  WriteReconstruction(r, tmp / "four", 4);
+  for (const char* f : {"labels.ply", "planes.json", "objects.json", "object_meshes.json", "model.wrl", "model.obj", "model.mtl",
+                        "model.glb", "textures/plane_0.png", "textures/plane_2.png"}) {
+    ASSERT_TRUE(std::filesystem::exists(tmp / "four" / f)) << f;
+    EXPECT_EQ(test::ReadFile(tmp / "one" / f), test::ReadFile(tmp / "four" / f)) << f;
+  }
+  // The glTF holds both textures' bytes.
+  const std::string glb = test::ReadFile(tmp / "four" / "model.glb");
+  for (const char* png : {"textures/plane_0.png", "textures/plane_2.png"})
+    EXPECT_NE(glb.find(test::ReadFile(tmp / "four" / png)), std::string::npos) << png;
+}
+
 TEST(ReconFiles, AnOutputFolderIsOursOrRefused) {
   test::TempDir tmp;
   // Someone else's files: refused, and left as they were.

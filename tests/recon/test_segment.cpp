@@ -1,7 +1,9 @@
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <cmath>
 #include <cstdio>
+#include <functional>
 #include <numbers>
 #include <random>
 
@@ -332,13 +334,18 @@ TEST(Segment, ASmallPlaneTiltedAcrossACreaseLetsTheOtherFacesPointsGo) {
 // for ring, on 1, 2 and 3 threads. Each of the five is a part of its wall
 // (the floor and ceiling 6 x 4 m, the side walls 6 x 2.5 m, the front 4 x
 // 2.5 m: at most 24 m2), over 5 m2 of it seen (10-18 m2 here).
+// With a task beside them (the pipeline's objects), that task runs once.
 TEST(Regions, TheSameOnOneTwoAndThreeThreads) {
   const Scanned s = Scan(kBoxRoom, 0.005);
   const Reconstruction r = ReconstructCloud(s.cloud, ReconOptions{});
   ASSERT_EQ(r.segmentation.planes.size(), 5u);
   const std::vector<PlaneRegions> one = ExtractRegions(r.cloud, r.segmentation.label, r.segmentation.planes, RegionOptions{}, 1);
-  for (int threads : {2, 3}) {
-    const std::vector<PlaneRegions> many = ExtractRegions(r.cloud, r.segmentation.label, r.segmentation.planes, RegionOptions{}, threads);
+  for (int threads : {2, 3, -2, -3}) {
+    std::atomic<int> beside_runs{0};
+    const std::function<void()> beside = [&] { ++beside_runs; };
+    const std::vector<PlaneRegions> many = ExtractRegions(r.cloud, r.segmentation.label, r.segmentation.planes, RegionOptions{},
+                                                          std::abs(threads), threads < 0 ? beside : std::function<void()>());
+    EXPECT_EQ(beside_runs.load(), threads < 0 ? 1 : 0);
     ASSERT_EQ(many.size(), one.size());
     for (size_t p = 0; p < one.size(); ++p) {
       EXPECT_EQ(many[p].area_m2, one[p].area_m2) << threads << " threads, plane " << p;
