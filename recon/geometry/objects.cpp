@@ -129,32 +129,56 @@ ObjectClusters ClusterObjects(const Cloud& cloud, const std::vector<int32_t>& la
   // other, on a hash of voxels of the gap's size) are one.
   if (clusters.size() > 1) {
     const double cell = std::max(o.max_gap_m, 0.05);
-    std::unordered_map<int64_t, std::vector<int32_t>> owner;  // voxel -> clusters with points there
+    // Each voxel of the gap's size with its clusters and their points
+    // there; a point within the gap of another lies in its voxel or one of
+    // the 26 around it, so each occupied voxel looks at those once (not each
+    // point), and only the points of two clusters that may join are compared.
+    struct Entry {
+      int32_t cluster;
+      std::vector<int32_t> points;
+    };
+    std::unordered_map<int64_t, std::vector<Entry>> at_voxel;
+    std::vector<Eigen::Matrix<int64_t, 3, 1>> voxel_of;  // per occupied voxel, its integer position
+    const auto key_of = [](const Eigen::Matrix<int64_t, 3, 1>& c) {
+      return ((c.x() & 0x1FFFFF) << 42) | ((c.y() & 0x1FFFFF) << 21) | (c.z() & 0x1FFFFF);
+    };
     for (size_t k = 0; k < clusters.size(); ++k)
       for (int32_t i : clusters[k].points) {
-        auto& v = owner[VoxelKey(cloud.points[i], cell)];
-        if (v.empty() || v.back() != static_cast<int32_t>(k)) v.push_back(static_cast<int32_t>(k));
+        const Eigen::Vector3d& p = cloud.points[i];
+        const Eigen::Matrix<int64_t, 3, 1> c(static_cast<int64_t>(std::floor(p.x() / cell)), static_cast<int64_t>(std::floor(p.y() / cell)),
+                                             static_cast<int64_t>(std::floor(p.z() / cell)));
+        auto [it, fresh] = at_voxel.try_emplace(key_of(c));
+        if (fresh) voxel_of.push_back(c);
+        // A cluster's points come together: its entry in a voxel is the last one.
+        if (it->second.empty() || it->second.back().cluster != static_cast<int32_t>(k)) it->second.push_back({static_cast<int32_t>(k), {}});
+        it->second.back().points.push_back(i);
       }
     UnionFind cuf(clusters.size());
-    const auto grid_of = [&](int32_t i) { return cloud.grid_id.empty() ? -1 : cloud.grid_id[i]; };
+    std::vector<int32_t> grid_of(clusters.size());
     for (size_t k = 0; k < clusters.size(); ++k)
-      for (int32_t i : clusters[k].points)
-        for (int dx = -1; dx <= 1; ++dx)
-          for (int dy = -1; dy <= 1; ++dy)
-            for (int dz = -1; dz <= 1; ++dz) {
-              const auto it = owner.find(VoxelKey(cloud.points[i] + cell * Eigen::Vector3d(dx, dy, dz), cell));
-              if (it == owner.end()) continue;
-              for (int32_t other : it->second) {
-                if (other == static_cast<int32_t>(k) || cuf.Find(other) == cuf.Find(static_cast<int32_t>(k))) continue;
+      grid_of[k] = cloud.grid_id.empty() ? -1 : cloud.grid_id[clusters[k].points.front()];
+    auto touch = [&](const Entry& a, const Entry& b) {
+      for (int32_t i : a.points)
+        for (int32_t j : b.points)
+          if ((cloud.points[j] - cloud.points[i]).squaredNorm() < cell * cell) return true;
+      return false;
+    };
+    for (const Eigen::Matrix<int64_t, 3, 1>& c : voxel_of) {
+      const std::vector<Entry>& here = at_voxel.find(key_of(c))->second;
+      for (int dx = -1; dx <= 1; ++dx)
+        for (int dy = -1; dy <= 1; ++dy)
+          for (int dz = -1; dz <= 1; ++dz) {
+            const auto it = at_voxel.find(key_of(c + Eigen::Matrix<int64_t, 3, 1>(dx, dy, dz)));
+            if (it == at_voxel.end()) continue;
+            for (const Entry& a : here)
+              for (const Entry& b : it->second) {
+                if (a.cluster == b.cluster || cuf.Find(a.cluster) == cuf.Find(b.cluster)) continue;
                 // Clusters of one grid stay apart (the grid already said they do not touch).
-                if (grid_of(clusters[other].points.front()) == grid_of(i) && grid_of(i) >= 0) continue;
-                for (int32_t j : clusters[other].points)
-                  if ((cloud.points[j] - cloud.points[i]).squaredNorm() < cell * cell) {
-                    cuf.Join(static_cast<int32_t>(k), other);
-                    break;
-                  }
+                if (grid_of[a.cluster] == grid_of[b.cluster] && grid_of[a.cluster] >= 0) continue;
+                if (touch(a, b)) cuf.Join(a.cluster, b.cluster);
               }
-            }
+          }
+    }
     std::vector<FreeFormObject> merged;
     std::unordered_map<int32_t, size_t> at;
     for (size_t k = 0; k < clusters.size(); ++k) {
