@@ -39,12 +39,11 @@ json Ring(const std::vector<Eigen::Vector3d>& ring) {
   return pts;
 }
 
-// The model files: model.wrl (VRML 2.0), model.obj with model.mtl and
-// model.glb (glTF 2.0, textures embedded), with each textured plane's
-// texture in textures/plane_K.png.
-// The model's textures (`images`) and then its files (`models`: the glTF
-// embeds the texture files written), each one a task for
-// WriteReconstruction's threads.
+// The model files, each one a task for WriteReconstruction's threads: in
+// `images` each textured plane's texture (textures/plane_K.png) and each
+// spherical mosaic, in `models` (to run after them: the glTF embeds the
+// texture files) model.wrl (VRML 2.0), model.obj with model.mtl and
+// model.glb (glTF 2.0).
 void ModelTasks(const Reconstruction& r, const fs::path& dir, const std::vector<ModelObject>& objects,
                 std::vector<ModelTexture>& textures, std::vector<std::function<void()>>& images,
                 std::vector<std::function<void()>>& models) {
