@@ -245,6 +245,13 @@ TEST(ReconFiles, TheFilesAreTheSameWrittenOnOneThreadOrOnSeveral) {
   const std::string glb = test::ReadFile(tmp / "four" / "model.glb");
   for (const char* png : {"textures/plane_0.png", "textures/plane_2.png"})
     EXPECT_NE(glb.find(test::ReadFile(tmp / "four" / png)), std::string::npos) << png;
+  // A file that cannot be written fails the whole write, on any number of
+  // threads, naming it (a folder stands where labels.ply would go).
+  for (int threads : {1, 4}) {
+    const std::filesystem::path dir = tmp / ("blocked" + std::to_string(threads));
+    std::filesystem::create_directories(dir / "labels.ply.tmp");
+    test::ExpectInputError([&] { WriteReconstruction(r, dir, threads); }, "labels.ply");
+  }
 }
 
 TEST(ReconFiles, AnOutputFolderIsOursOrRefused) {
