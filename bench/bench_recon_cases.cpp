@@ -9,8 +9,8 @@
 //   generated_cm     the same in cm mode
 //   unorganised      corridor_mm without its scan grid (as a PLY without scan and beam gives it)
 //   corridor_ply     corridor_mm read back from a binary PLY with scan and beam, in the world frame
-//   generated_ply    generated_mm the same way
 //                    (as another tool writes a sweep: no viewpoint; EstimateGridViewpoint finds it)
+//   generated_ply    generated_mm the same way
 //   dataset_3m       the corridor from both stations at 0.25 deg beams (100 deg field of view) and
 //                    4000 tilt steps of 0.0225 deg: 3.2 M points
 #include <benchmark/benchmark.h>
