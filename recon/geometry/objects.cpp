@@ -25,10 +25,16 @@ struct UnionFind {
   }
 };
 
-int64_t VoxelKey(const Eigen::Vector3d& p, double size) {
-  const auto c = [&](double v) { return static_cast<int64_t>(std::floor(v / size)) & 0x1FFFFF; };
-  return (c(p.x()) << 42) | (c(p.y()) << 21) | c(p.z());
+using Voxel = Eigen::Matrix<int64_t, 3, 1>;  // a voxel's integer position
+
+Voxel VoxelOf(const Eigen::Vector3d& p, double size) {
+  return Voxel(static_cast<int64_t>(std::floor(p.x() / size)), static_cast<int64_t>(std::floor(p.y() / size)),
+               static_cast<int64_t>(std::floor(p.z() / size)));
 }
+
+// 21 bits a coordinate (they wrap every 2^21 voxels).
+int64_t VoxelKey(const Voxel& c) { return ((c.x() & 0x1FFFFF) << 42) | ((c.y() & 0x1FFFFF) << 21) | (c.z() & 0x1FFFFF); }
+int64_t VoxelKey(const Eigen::Vector3d& p, double size) { return VoxelKey(VoxelOf(p, size)); }
 
 }  // namespace
 
@@ -138,17 +144,12 @@ ObjectClusters ClusterObjects(const Cloud& cloud, const std::vector<int32_t>& la
       std::vector<int32_t> points;
     };
     std::unordered_map<int64_t, std::vector<Entry>> at_voxel;
-    std::vector<Eigen::Matrix<int64_t, 3, 1>> voxel_of;  // per occupied voxel, its integer position
-    const auto key_of = [](const Eigen::Matrix<int64_t, 3, 1>& c) {
-      return ((c.x() & 0x1FFFFF) << 42) | ((c.y() & 0x1FFFFF) << 21) | (c.z() & 0x1FFFFF);
-    };
+    std::vector<Voxel> occupied;
     for (size_t k = 0; k < clusters.size(); ++k)
       for (int32_t i : clusters[k].points) {
-        const Eigen::Vector3d& p = cloud.points[i];
-        const Eigen::Matrix<int64_t, 3, 1> c(static_cast<int64_t>(std::floor(p.x() / cell)), static_cast<int64_t>(std::floor(p.y() / cell)),
-                                             static_cast<int64_t>(std::floor(p.z() / cell)));
-        auto [it, fresh] = at_voxel.try_emplace(key_of(c));
-        if (fresh) voxel_of.push_back(c);
+        const Voxel c = VoxelOf(cloud.points[i], cell);
+        auto [it, fresh] = at_voxel.try_emplace(VoxelKey(c));
+        if (fresh) occupied.push_back(c);
         // A cluster's points come together: its entry in a voxel is the last one.
         if (it->second.empty() || it->second.back().cluster != static_cast<int32_t>(k)) it->second.push_back({static_cast<int32_t>(k), {}});
         it->second.back().points.push_back(i);
@@ -163,12 +164,12 @@ ObjectClusters ClusterObjects(const Cloud& cloud, const std::vector<int32_t>& la
           if ((cloud.points[j] - cloud.points[i]).squaredNorm() < cell * cell) return true;
       return false;
     };
-    for (const Eigen::Matrix<int64_t, 3, 1>& c : voxel_of) {
-      const std::vector<Entry>& here = at_voxel.find(key_of(c))->second;
+    for (const Voxel& c : occupied) {
+      const std::vector<Entry>& here = at_voxel.find(VoxelKey(c))->second;
       for (int dx = -1; dx <= 1; ++dx)
         for (int dy = -1; dy <= 1; ++dy)
           for (int dz = -1; dz <= 1; ++dz) {
-            const auto it = at_voxel.find(key_of(c + Eigen::Matrix<int64_t, 3, 1>(dx, dy, dz)));
+            const auto it = at_voxel.find(VoxelKey(Voxel(c + Voxel(dx, dy, dz))));
             if (it == at_voxel.end()) continue;
             for (const Entry& a : here)
               for (const Entry& b : it->second) {

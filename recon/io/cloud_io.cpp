@@ -5,10 +5,11 @@
 #include <charconv>
 #include <cmath>
 #include <cstring>
-#include <Eigen/Eigenvalues>
+#include <Eigen/Cholesky>
 
 #include "recon/base/error.h"
 #include "recon/base/json_io.h"
+#include "recon/geometry/plane.h"
 #include "recon/io/ply.h"
 #include "recon/base/text_io.h"
 
@@ -65,23 +66,13 @@ double MedianAngle(const Cloud& c, const Grid& g, const Eigen::Vector3d& vp, int
 std::optional<Eigen::Vector3d> EstimateGridViewpoint(const std::vector<Eigen::Vector3d>& points, int rows, int cols,
                                                      const std::vector<int32_t>& cell, const Eigen::Vector3d& prior) {
   if (rows < 1 || cols < 1 || cell.size() != static_cast<size_t>(rows) * static_cast<size_t>(cols)) return std::nullopt;
-  // Each row's and column's sums (about the first point seen, for precision).
-  struct Line {
-    Eigen::Vector3d origin = Eigen::Vector3d::Zero(), s = Eigen::Vector3d::Zero();
-    Eigen::Matrix3d ss = Eigen::Matrix3d::Zero();
-    long long n = 0;
-    void Add(const Eigen::Vector3d& p) {
-      if (n == 0) origin = p;
-      const Eigen::Vector3d q = p - origin;
-      s += q, ss.noalias() += q * q.transpose(), ++n;
-    }
-  };
+  // Each row's and column's sums (PlaneSums: about the first point seen).
   // Some 128 rows and 128 columns, evenly, each from the rows taken: a
   // plane is well measured on a few hundred points, and the file is read
   // at 20 bytes a point.
   const int every_row = std::max(1, rows / 128), every_col = std::max(1, cols / 128);
   const size_t taken_rows = static_cast<size_t>((rows + every_row - 1) / every_row);
-  std::vector<Line> lines(taken_rows + static_cast<size_t>((cols + every_col - 1) / every_col));
+  std::vector<PlaneSums> lines(taken_rows + static_cast<size_t>((cols + every_col - 1) / every_col));
   for (int r = 0; r < rows; r += every_row)
     for (int c = 0; c < cols; ++c) {
       const int32_t i = cell[static_cast<size_t>(r) * static_cast<size_t>(cols) + static_cast<size_t>(c)];
@@ -90,15 +81,12 @@ std::optional<Eigen::Vector3d> EstimateGridViewpoint(const std::vector<Eigen::Ve
       if (c % every_col == 0) lines[taken_rows + static_cast<size_t>(c / every_col)].Add(points[static_cast<size_t>(i)]);
     }
   std::vector<std::pair<Eigen::Vector3d, double>> planes;  // unit normal n, offset d: n . x = d
-  for (const Line& l : lines) {
+  for (const PlaneSums& l : lines) {
     if (l.n < 20) continue;
-    const Eigen::Vector3d mean = l.s / static_cast<double>(l.n);
-    const Eigen::Matrix3d cov = l.ss / static_cast<double>(l.n) - mean * mean.transpose();
-    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(cov);
-    const Eigen::Vector3d lambda = eig.eigenvalues();  // ascending
+    const Plane fit = FitPlane(l, prior);  // eigenvalues ascending; the normal's sign does not matter here
+    const Eigen::Vector3d& lambda = fit.eigenvalues;
     if (!(lambda[2] > 0) || lambda[1] < 1e-3 * lambda[2] || lambda[0] > 1e-4 * lambda[1]) continue;
-    const Eigen::Vector3d n = eig.eigenvectors().col(0);
-    planes.emplace_back(n, n.dot(mean + l.origin));
+    planes.emplace_back(fit.normal, fit.d);
   }
   if (planes.size() < 8) return std::nullopt;
   // Least squares, a little toward `prior` (it decides only along what the
