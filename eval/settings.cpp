@@ -204,6 +204,7 @@ std::vector<ConfigKey> BuildKeys() {
   k.push_back(Scaled("normals.noise_sigmas", "where this many noise sigmas exceed shift_rms_m, a box that flat is taken as a plane: no refit, no shifted boxes", M(normals.noise_sigmas), 1.0));
   k.push_back(Integer("normals.row_subsample", "evaluate every n-th row of grids twice as dense along rows (1: all)", M(normals.row_subsample)));
   k.push_back(Scaled("normals.copy_max_m", "rows between take an evaluated neighbour's normal within this distance, m", M(normals.copy_max_m), 1.0));
+  k.push_back(Scaled("normals.column_copy_max_deg", "evaluated rows: fit every 4th column, the others take their neighbours' mean normal where their planes agree within this angle and hold them, deg (0, the default: all fitted; a speed setting)", M(normals.column_copy_max_rad), kDeg));
   k.push_back(Scaled("normals.max_incidence_deg", "surfaces seen at more than this incidence get no normal, deg (90: all)", M(normals.max_incidence_rad), kDeg));
   k.push_back(Integer("normals.knn", "unorganised clouds: neighbours from the k-d tree", M(normals.knn)));
   k.push_back(Scaled("normals.knn_max_radius_m", "unorganised clouds: neighbour radius, m", M(normals.knn_max_radius_m), 1.0));

@@ -196,7 +196,9 @@ int RowsPerFit(const Grid& g, const NormalOptions& o, double step) {
   return std::clamp(static_cast<int>(std::floor(step / g.row_step_rad + 1e-9)), 1, o.row_subsample);
 }
 
-NeighbourFit OrganisedFit(const Cloud& cloud, const NormalOptions& o, size_t i, const Noise& judge) {
+// `plane`, where given, tells whether the centred box was whole and fitted a
+// plane within shift_rms_m (FillColumns fills from such points).
+NeighbourFit OrganisedFit(const Cloud& cloud, const NormalOptions& o, size_t i, const Noise& judge, bool* plane = nullptr) {
   {
     const Grid& g = cloud.grids[cloud.grid_id[i]];
     const Eigen::Vector3d& c = cloud.points[i];
@@ -223,7 +225,7 @@ NeighbourFit OrganisedFit(const Cloud& cloud, const NormalOptions& o, size_t i, 
     // The best box of lattice strides (rs, cs), its reach scaled by `scale`
     // for the depth-edge gate; `cut` tells whether the centred box lacked
     // cells (the grid's border, cells without a return, the depth-edge gate).
-    auto best_box = [&](int box_rs, int box_cs, double scale, bool& cut) {
+    auto best_box = [&](int box_rs, int box_cs, double scale, bool& cut, bool& plain) {
       // The lattice cells (r0 + dr * box_rs, c0 + dc * box_cs) for dr in [r_lo, r_hi],
       // dc in [c_lo, c_hi], within the depth-edge gate (scaled with the reach).
       Eigen::Vector3d d[441];  // (2 * 10 + 1)^2: the largest window (half_window 10)
@@ -265,6 +267,10 @@ NeighbourFit OrganisedFit(const Cloud& cloud, const NormalOptions& o, size_t i, 
       }
       if (!moved) best = window(-h, h, -h, h);
       cut = !moved && best.points < (2 * h + 1) * (2 * h + 1);
+      // A whole centred box (not moved, not cut: two neighbours' boxes cut
+      // by the same edge fit the same cells and agree, though the point
+      // between would fit others) within shift_rms_m (FillColumns).
+      plain = !moved && best.points == (2 * h + 1) * (2 * h + 1) && best.ok && best.fit.lambda[0] <= shift2;
       if (o.shift_rms_m > 0 && (!best.ok || !within(best))) {
         // Not a plane within the noise: the box may straddle a crease or lie
         // across a surface narrower than itself (a door jamb a few beams
@@ -287,8 +293,8 @@ NeighbourFit OrganisedFit(const Cloud& cloud, const NormalOptions& o, size_t i, 
       }
       return best;
     };
-    bool cut = false;
-    NeighbourFit best = best_box(rs, cs, 1.0, cut);
+    bool cut = false, plain = false;
+    NeighbourFit best = best_box(rs, cs, 1.0, cut, plain);
     // Still no plane within the noise where the box was cut short: the
     // surface may be narrower than every box of this size (a sliver at the
     // image's border, a face seen a few pixels wide between missing
@@ -298,17 +304,27 @@ NeighbourFit OrganisedFit(const Cloud& cloud, const NormalOptions& o, size_t i, 
     // crease normals of a tilting-SICK sweep enough to send one of the
     // registration tests' starts into a wrong alignment.)
     if (o.half_boxes && cut && o.shift_rms_m > 0 && (!best.ok || !within(best)) && (rs > 1 || cs > 1)) {
-      bool small_cut = false;
-      const NeighbourFit small = best_box(std::max(1, rs / 2), std::max(1, cs / 2), 0.5, small_cut);
+      bool small_cut = false, small_plain = false;
+      const NeighbourFit small = best_box(std::max(1, rs / 2), std::max(1, cs / 2), 0.5, small_cut, small_plain);
       if (small.ok && within(small)) best = small;
     }
+    if (plane) *plane = plain;
     return best;
   }
 }
 
-void OrganisedPoint(const Cloud& cloud, const NormalOptions& o, size_t i, const Noise& judge, Normals& out) {
-  Store(OrganisedFit(cloud, o, i, judge), cloud.Viewpoint(i) - cloud.points[i], o.max_incidence_rad, out, i, judge.sigma2);
+// Returns OrganisedFit's `plane`.
+bool OrganisedPoint(const Cloud& cloud, const NormalOptions& o, size_t i, const Noise& judge, Normals& out) {
+  bool plane = false;
+  Store(OrganisedFit(cloud, o, i, judge, &plane), cloud.Viewpoint(i) - cloud.points[i], o.max_incidence_rad, out, i,
+        judge.sigma2);
+  return plane;
 }
+
+// A point's state in the passes below: not fitted (a row between), fitted
+// (its box no whole plane: FillColumns' kFittedPlane), or left for
+// FillColumns to fill from the columns 2 (kFill2) or 1 (kFill1) either side.
+constexpr uint8_t kFitted = 1, kFittedPlane = 2, kFill1 = 3, kFill2 = 4;
 
 // The first pass: the points of every RowsPerFit-th row fitted.
 void FitEvaluatedRows(const Cloud& cloud, const NormalOptions& o, const Noise& judge, size_t begin, size_t end,
@@ -334,8 +350,63 @@ void FitEvaluatedRows(const Cloud& cloud, const NormalOptions& o, const Noise& j
     const Grid& g = cloud.grids[static_cast<size_t>(gi)];
     const int every = range2 >= f.range2 ? f.every : RowsPerFit(g, o, BoxStep(g, o, std::sqrt(range2)));
     if (cloud.row[i] % every != 0) continue;
-    OrganisedPoint(cloud, o, i, judge, out);
-    fitted[i] = 1;
+    if (o.column_copy_max_rad > 0 && (cloud.col[i] & 3) != 0) {
+      fitted[i] = cloud.col[i] & 1 ? kFill1 : kFill2;  // FillColumns decides
+      continue;
+    }
+    fitted[i] = OrganisedPoint(cloud, o, i, judge, out) ? kFittedPlane : kFitted;
+  }
+}
+
+// The columns of the fitted rows FitEvaluatedRows left (all but every 4th),
+// those marked `pending`, filled from the columns `off` either side (2,
+// then 1): a point whose two neighbours there both fitted a whole centred
+// box (not cut, not moved) within shift_rms_m (or were so filled), with
+// normals within column_copy_max_rad of each other, and that lies on both
+// planes (within three times the larger of shift_rms_m and the range noise
+// across the plane, `sigma` |n . u|), takes their mean normal and the
+// flatness (and eigenvalues) of the less flat; else its own fit. Inside a
+// plane that saves three boxes in four. Across a crease, a depth edge or a
+// curved surface the neighbours disagree (a cylinder of 0.3 m radius turns
+// its normals by 3 deg between columns 0.5 deg apart at 1 m, by 17 deg at
+// 5 m) or their boxes are cut or not flat enough, and the point fits its
+// own. A box merely within a larger range noise does not count: under an
+// LMS200's cm mode (1 cm of noise) the boxes on a cylinder of 0.2 m radius
+// 7 m off, narrower than the box, all fit one flat face, and filled from
+// them it grew into a plane (a third of its returns on it).
+void FillColumns(const Cloud& cloud, const NormalOptions& o, const Noise& judge, double sigma, size_t begin, size_t end,
+                 std::vector<uint8_t>& fitted, Normals& out, uint8_t pending, int off) {
+  const double cos_max = std::cos(o.column_copy_max_rad);
+  const double shift2 = o.shift_rms_m * o.shift_rms_m, sigma2 = sigma * sigma;
+  const double cos_incidence = std::cos(o.max_incidence_rad);
+  for (size_t i = begin; i < end; ++i) {
+    if (fitted[i] != pending) continue;
+    const Grid& g = cloud.grids[static_cast<size_t>(cloud.grid_id[i])];
+    const int r = cloud.row[i], c = cloud.col[i];
+    const int32_t a = c >= off ? g.At(r, c - off) : -1, b = c + off < g.cols ? g.At(r, c + off) : -1;
+    if (a >= 0 && b >= 0 && fitted[a] == kFittedPlane && fitted[b] == kFittedPlane && out.valid[a] && out.valid[b]) {
+      const Eigen::Vector3d na = out.normal[a].cast<double>(), nb = out.normal[b].cast<double>();
+      if (na.dot(nb) >= cos_max) {
+        const Eigen::Vector3d& p = cloud.points[i];
+        const Eigen::Vector3d view = cloud.Viewpoint(i) - p;
+        const double range = view.norm();
+        auto on = [&](int32_t j, const Eigen::Vector3d& n) {
+          const double dist = n.dot(p - cloud.points[j]), cu = range > 0 ? n.dot(view) / range : 1.0;
+          return dist * dist <= 9.0 * std::max(shift2, sigma2 * cu * cu);
+        };
+        const Eigen::Vector3d n = (na + nb).normalized();
+        if (on(a, na) && on(b, nb) && std::abs(n.dot(view)) >= cos_incidence * range) {
+          out.normal[i] = n.cast<float>();
+          const int32_t worse = out.flatness[a] >= out.flatness[b] ? a : b;
+          if (!out.eigenvalues.empty()) out.eigenvalues[i] = out.eigenvalues[worse];
+          out.flatness[i] = out.flatness[worse];
+          out.valid[i] = 1;
+          fitted[i] = kFittedPlane;
+          continue;
+        }
+      }
+    }
+    fitted[i] = OrganisedPoint(cloud, o, i, judge, out) ? kFittedPlane : kFitted;
   }
 }
 
@@ -447,6 +518,8 @@ void NormalOptions::Check() const {
   if (!(refine_flatness >= 0) || !(refine_min_gate_m >= 0) || !(refine_sigmas > 0) || refine_iterations < 0 ||
       refine_iterations > 10)
     throw OptionError("normals.refine_*: flatness and gate >= 0, sigmas > 0, iterations in [0, 10]");
+  if (!(column_copy_max_rad >= 0 && column_copy_max_rad < std::numbers::pi / 2))
+    throw OptionError("normals.column_copy_max_deg must be in [0, 90)");
   if (row_subsample < 1 || row_subsample > 16 || !(copy_max_m >= 0))
     throw OptionError("normals.row_subsample must be in [1, 16] and normals.copy_max_m >= 0");
   if (!(shift_rms_m >= 0)) throw OptionError("normals.shift_rms_m must be >= 0");
@@ -483,6 +556,11 @@ Normals ComputeNormals(const Cloud& cloud, const NormalOptions& o, int threads) 
     // of kRows rows.
     std::vector<uint8_t> fitted(n, 0);
     ParallelFor(n, threads, kChunk, [&](size_t b, size_t e, int) { FitEvaluatedRows(cloud, o, judge, b, e, fitted, out); });
+    if (o.column_copy_max_rad > 0)
+      for (const auto& [pending, off] : {std::pair{kFill2, 2}, std::pair{kFill1, 1}})
+        ParallelFor(n, threads, kChunk, [&](size_t b, size_t e, int) {
+          FillColumns(cloud, o, judge, out.range_noise_m, b, e, fitted, out, pending, off);
+        });
     constexpr size_t kRows = 64;
     for (const Grid& g : cloud.grids)
       ParallelFor(static_cast<size_t>(g.rows), threads, kRows, [&](size_t b, size_t e, int) {

@@ -222,6 +222,63 @@ TEST(Normals, EigenvaluesAreKeptOnlyWhenAskedForAndAreTheNoiseOnAPlane) {
   EXPECT_GT(noisy, 20 * clean);
 }
 
+// The columns of the fitted rows between every 4th (NormalOptions::
+// column_copy_max_rad, here 4 deg; off by default): on a wall a point between two columns that fitted
+// the wall takes their mean normal, as accurate as its own box (here more:
+// 1.27 against 1.51 deg); on a cylinder of 0.25 m radius 2 m off, whose
+// normals turn by 4 deg from one 0.5 deg column to the next, almost no
+// point does: its normals are those every column fitted gives, bit for
+// bit. The setting is checked.
+TEST(Normals, ColumnsOfAWallTakeTheirNeighboursNormalButACylindersFitTheirOwn) {
+  const std::string yaml =
+      "envrecon_scene: 1\nname: t\nmaterials:\n  - {name: m, reflectivity: 0.6}\nobjects:\n"
+      "  - {type: polygon, name: wall, material: m, vertices: [[3, -3, -1], [3, 3, -1], [3, 3, 2], [3, -3, 2]]}\n"
+      "  - {type: cylinder, name: c, material: m, base: [2, 0, -1], radius: 0.25, height: 3}\n"
+      "stations:\n  - {name: s0, position: [0, 0, 0]}\n";
+  const Scanned s = Scan(yaml, 0.005, 1000);
+  NormalOptions copy;
+  copy.column_copy_max_rad = 4 * kDeg;
+  const Normals copied = ComputeNormals(s.cloud, copy, 2), fitted = ComputeNormals(s.cloud, NormalOptions{}, 2);
+  long wall = 0, wall_changed = 0, cylinder = 0, cylinder_changed = 0;
+  double err_copied = 0, err_fitted = 0, worst_cylinder = 0;
+  for (size_t i = 0; i < s.cloud.size(); ++i) {
+    const Eigen::Vector3d& p = s.cloud.points[i];
+    const bool changed = copied.valid[i] != fitted.valid[i] || copied.normal[i] != fitted.normal[i];
+    if (std::abs(std::hypot(p.x() - 2, p.y()) - 0.25) < 0.03 && p.z() > -0.9 && p.z() < 1.9) {
+      // Its face seen within 60 deg of the rays: at its silhouette the
+      // boxes reach the wall behind.
+      const Eigen::Vector3d radial = Eigen::Vector3d(p.x() - 2, p.y(), 0).normalized();
+      if (radial.dot(-p.normalized()) < 0.5) continue;
+      ++cylinder;
+      cylinder_changed += changed;
+      if (changed && copied.valid[i] && fitted.valid[i])
+        worst_cylinder = std::max(worst_cylinder, std::acos(std::min(1.0, double(copied.normal[i].dot(fitted.normal[i])))));
+    } else if (std::abs(p.x() - 3) < 0.03 && std::abs(p.y()) < 2.8 && p.z() > -0.9 && p.z() < 1.9 && copied.valid[i] &&
+               fitted.valid[i]) {
+      ++wall;
+      wall_changed += changed;
+      err_copied += std::acos(std::min(1.0, std::abs(double(copied.normal[i].x()))));
+      err_fitted += std::acos(std::min(1.0, std::abs(double(fitted.normal[i].x()))));
+    }
+  }
+  ASSERT_GT(cylinder, 5000);
+  ASSERT_GT(wall, 50000);
+  // Where the noise (about 1.4 deg on one box here) makes the two agree
+  // within the 4 deg allowed, a point of the cylinder may take their mean:
+  // rarely, and within about the turn between columns of its own.
+  EXPECT_LT(cylinder_changed, 0.01 * cylinder);
+  EXPECT_LT(worst_cylinder, 6 * kDeg);
+  EXPECT_GT(wall_changed, 0.5 * wall);
+  EXPECT_LT(err_copied, 1.05 * err_fitted);
+  EXPECT_LT(err_copied / wall, 2.0 * kDeg);
+  std::printf("cyl %ld/%ld worst %.2f wall %ld/%ld err %.3f %.3f\n", cylinder_changed, cylinder, worst_cylinder / kDeg, wall_changed, wall, err_copied / wall / kDeg, err_fitted / wall / kDeg);
+  NormalOptions bad;
+  bad.column_copy_max_rad = -0.1;
+  EXPECT_THROW(ComputeNormals(s.cloud, bad), OptionError);
+  bad.column_copy_max_rad = std::numbers::pi / 2;
+  EXPECT_THROW(ComputeNormals(s.cloud, bad), OptionError);
+}
+
 TEST(Normals, UnorganisedCloudsUseTheKdTreeAndAgree) {
   Scanned s = Scan(kBoxRoom, 0.0, 200);
   Cloud flat;
