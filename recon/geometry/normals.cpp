@@ -557,10 +557,12 @@ Normals ComputeNormals(const Cloud& cloud, const NormalOptions& o, int threads) 
     std::vector<uint8_t> fitted(n, 0);
     ParallelFor(n, threads, kChunk, [&](size_t b, size_t e, int) { FitEvaluatedRows(cloud, o, judge, b, e, fitted, out); });
     if (o.column_copy_max_rad > 0)
-      for (const auto& [pending, off] : {std::pair{kFill2, 2}, std::pair{kFill1, 1}})
+      for (const int off : {2, 1}) {
+        const uint8_t pending = off == 2 ? kFill2 : kFill1;
         ParallelFor(n, threads, kChunk, [&](size_t b, size_t e, int) {
           FillColumns(cloud, o, judge, out.range_noise_m, b, e, fitted, out, pending, off);
         });
+      }
     constexpr size_t kRows = 64;
     for (const Grid& g : cloud.grids)
       ParallelFor(static_cast<size_t>(g.rows), threads, kRows, [&](size_t b, size_t e, int) {
