@@ -1472,7 +1472,7 @@ Segmentation SegmentPlanes(const Cloud& cloud, const Normals& nr, const SegmentO
   }
   FinalPlanes(cloud, o, planes, out);
   // Occupation's limits once more, and the least width: the final moves may leave slivers.
-  DropUnoccupiedPlanes(out, o);
+  DropUnoccupiedPlanes(out, o, cloud.points);
   out.stats.final_planes = static_cast<long long>(out.planes.size());
   out.stats.final_discarded = std::count(out.label.begin(), out.label.end(), -1);
   out.stats.final_s = Since(t);
@@ -1742,16 +1742,83 @@ Segmentation CarryToPoints(const Cloud& cloud, const VoxelCloud& voxels, const S
   return out;
 }
 
-long long DropUnoccupiedPlanes(Segmentation& seg, const SegmentOptions& o) {
+// The width of a plane's points across its longest direction, as a uniform
+// strip's: sqrt(12) times the root of their middle eigenvalue, or where
+// less twice the interquartile range of `members` across the minor axis of
+// their core (the half nearest their median, in the plane): a few points
+// far off a strip (another surface's returns that lie on its plane) widen
+// the first and tilt the whole sample's axes, not the core's.
+double PlaneWidth(const Plane& plane, const std::vector<Eigen::Vector3d>& points, const std::vector<int32_t>& members) {
+  const double spread = std::sqrt(12.0 * std::max(0.0, plane.eigenvalues[1]));
+  if (members.size() < 10) return spread;
+  const Eigen::Vector3d e1 = plane.normal.unitOrthogonal(), e2 = plane.normal.cross(e1);
+  std::vector<Eigen::Vector2d> q;
+  q.reserve(members.size());
+  for (int32_t i : members) {
+    const Eigen::Vector3d d = points[i] - plane.centroid;
+    q.emplace_back(d.dot(e1), d.dot(e2));
+  }
+  std::vector<double> w(q.size());
+  auto median = [&w]() {
+    const auto mid = w.begin() + static_cast<ptrdiff_t>(w.size() / 2);
+    std::nth_element(w.begin(), mid, w.end());
+    return *mid;
+  };
+  Eigen::Vector2d centre;
+  for (int a = 0; a < 2; ++a) {
+    for (size_t k = 0; k < q.size(); ++k) w[k] = q[k][a];
+    centre[a] = median();
+  }
+  for (size_t k = 0; k < q.size(); ++k) w[k] = (q[k] - centre).squaredNorm();
+  const double core2 = median();
+  Eigen::Matrix2d scatter = Eigen::Matrix2d::Zero();
+  Eigen::Vector2d sum = Eigen::Vector2d::Zero();
+  double n = 0;
+  for (const Eigen::Vector2d& p : q)
+    if ((p - centre).squaredNorm() <= core2) scatter += p * p.transpose(), sum += p, n += 1;
+  scatter = scatter / n - (sum / n) * (sum / n).transpose();
+  const Eigen::Vector2d minor = Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d>(scatter).eigenvectors().col(0);
+  // Twice the interquartile range (a uniform strip's width): a fifth of
+  // the points off to one side leaves both quartiles on the strip, while
+  // two strips of a plane (two edges of a face, each half its returns) have
+  // one quartile on each.
+  for (size_t k = 0; k < q.size(); ++k) w[k] = q[k].dot(minor);
+  const auto q1 = w.begin() + static_cast<ptrdiff_t>(w.size() / 4), q3 = w.begin() + static_cast<ptrdiff_t>(3 * w.size() / 4);
+  std::nth_element(w.begin(), q3, w.end());
+  const double upper = *q3;
+  std::nth_element(w.begin(), q1, q3);
+  return std::min(spread, 2.0 * (upper - *q1));
+}
+
+long long DropUnoccupiedPlanes(Segmentation& seg, const SegmentOptions& o, const std::vector<Eigen::Vector3d>& points) {
+  if (seg.label.size() != points.size())
+    throw InputError("dropping planes: " + std::to_string(seg.label.size()) + " labels for " + std::to_string(points.size()) +
+                     " points");
   std::vector<long long> count(seg.planes.size(), 0);
   for (int32_t l : seg.label)
     if (l >= 0 && static_cast<size_t>(l) < count.size()) ++count[l];
   std::vector<int> small;
+  std::vector<uint8_t> judged(seg.planes.size(), 0);
   for (size_t p = 0; p < seg.planes.size(); ++p) {
-    // Its width across the plane: of a uniform strip w wide, the middle eigenvalue of the scatter is w^2 / 12.
-    const double width = std::sqrt(12.0 * std::max(0.0, seg.planes[p].eigenvalues[1]));
-    if (count[p] < o.min_plane_points || (p < seg.area_m2.size() && seg.area_m2[p] < o.min_area_m2) || width < o.min_width_m)
+    if (count[p] < o.min_plane_points || (p < seg.area_m2.size() && seg.area_m2[p] < o.min_area_m2))
       small.push_back(static_cast<int>(p));
+    else
+      judged[p] = o.min_width_m > 0;
+  }
+  if (std::find(judged.begin(), judged.end(), 1) != judged.end()) {
+    // Every k-th member of the planes judged by width, some kSample (their
+    // quartiles within a few per cent).
+    constexpr long long kSample = 1024;
+    std::vector<long long> seen(seg.planes.size(), 0);
+    std::vector<std::vector<int32_t>> sample(seg.planes.size());
+    for (size_t i = 0; i < seg.label.size(); ++i) {
+      const int32_t l = seg.label[i];
+      if (l < 0 || static_cast<size_t>(l) >= judged.size() || !judged[l]) continue;
+      const long long every = std::max(1LL, count[l] / kSample);
+      if (seen[l]++ % every == 0) sample[l].push_back(static_cast<int32_t>(i));
+    }
+    for (size_t p = 0; p < seg.planes.size(); ++p)
+      if (judged[p] && PlaneWidth(seg.planes[p], points, sample[p]) < o.min_width_m) small.push_back(static_cast<int>(p));
   }
   if (!small.empty()) RemovePlanes(seg, small);
   seg.stats.unoccupied_final_planes += static_cast<long long>(small.size());

@@ -140,13 +140,21 @@ void RemovePlanes(Segmentation& segmentation, std::vector<int> ids);
 // The final stage moves points between planes: a plane it leaves under
 // occupation's limits (min_plane_points, min_area_m2 on seg.area_m2) is
 // dropped as occupation would have dropped it, and so is a plane narrower
-// than min_width_m (sqrt(12) times the root of its points' middle
-// eigenvalue: a sliver 2.7 cm wide along the crease of a wall and the
+// than min_width_m: a sliver 2.7 cm wide along the crease of a wall and the
 // floor, tilted halfway between them, 400 returns at 50,000 tilt steps,
-// which points and cells cannot tell from a plane there). SegmentPlanes'
-// last step; RemovePlanes' renumbering. Returns how many it dropped, and
-// adds them to the stats' unoccupied_final_planes.
-long long DropUnoccupiedPlanes(Segmentation& segmentation, const SegmentOptions& options);
+// which points and cells cannot tell from a plane there. The width is a
+// uniform strip's: sqrt(12) times the root of its points' middle
+// eigenvalue, or where less twice the interquartile range of some 1024 of
+// its points (`points`: the cloud's, one a label) across the minor axis of
+// their core (the half nearest their median): a strip of a cylinder 2 cm
+// wide seen edge-on, with a fifth as many returns of another object 30 cm
+// off on its plane, spreads 32 cm by the eigenvalue, 2 cm by the quartiles
+// (two strips 10 cm apart, a face's two edges, 10 cm or more by both).
+// SegmentPlanes' last step; RemovePlanes' renumbering. Returns how many it
+// dropped, and adds them to the stats' unoccupied_final_planes; an
+// InputError where the labels and the points differ in number.
+long long DropUnoccupiedPlanes(Segmentation& segmentation, const SegmentOptions& options,
+                               const std::vector<Eigen::Vector3d>& points);
 
 // An unorganised cloud reduced to the centroids of its occupied voxels (in
 // order of first occurrence), each with the mean viewpoint of its points.

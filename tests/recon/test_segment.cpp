@@ -730,10 +730,10 @@ TEST(Segment, ThePlanesTheFinalStageLeavesTooSmallOrTooNarrowAreDropped) {
   Segmentation kept_all = seg;
   SegmentOptions any_width = o;
   any_width.min_width_m = 0;
-  EXPECT_EQ(DropUnoccupiedPlanes(kept_all, any_width), 2);
+  EXPECT_EQ(DropUnoccupiedPlanes(kept_all, any_width, points), 2);
   EXPECT_EQ(kept_all.planes.size(), 3u);  // the area and the count still drop theirs
   EXPECT_EQ(kept_all.stats.unoccupied_final_planes, 2);
-  EXPECT_EQ(DropUnoccupiedPlanes(seg, o), 3);
+  EXPECT_EQ(DropUnoccupiedPlanes(seg, o, points), 3);
   EXPECT_EQ(seg.stats.unoccupied_final_planes, 3);
   ASSERT_EQ(seg.planes.size(), 2u);
   EXPECT_NEAR(seg.planes[0].d, 0.0, 1e-9);
@@ -744,6 +744,51 @@ TEST(Segment, ThePlanesTheFinalStageLeavesTooSmallOrTooNarrowAreDropped) {
   SegmentOptions bad = o;
   bad.min_width_m = -1;
   EXPECT_THROW(bad.Check(), OptionError);
+}
+
+// A plane whose points are a strip 2 cm wide and 1 m long (a cylinder's
+// side seen edge-on: generated seed 8's, 147 returns), with a fifth as many
+// of another object's returns 30 cm off the strip on its plane: the middle
+// eigenvalue spreads it some 30 cm, its points' quartiles 2 cm, and it is
+// dropped as the sliver it is. A wall 6 cm wide with the same few points
+// off it is kept, and so are two strips 2 cm wide 10 cm apart (a face's
+// two edges: round seed 7's, in cm mode) and the strip where no width is
+// asked for. The labels and the points must agree in number.
+TEST(Segment, AStripWithAFewPointsFarOffIsAsNarrowAsTheStrip) {
+  auto plane_of = [](double width, bool two_strips = false) {
+    Segmentation seg;
+    std::vector<Eigen::Vector3d> points;
+    std::mt19937 rng(3);
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    std::vector<int> idx;
+    for (int k = 0; k < 150; ++k) points.emplace_back(u(rng) * width, 0.0, u(rng));  // the strip, x across, z along
+    for (int k = 0; k < (two_strips ? 150 : 32); ++k)                                // the other object, or a second strip
+      points.emplace_back(two_strips ? 0.1 + u(rng) * width : 0.3 + 0.05 * u(rng), 0.0, two_strips ? u(rng) : 0.9 + 0.3 * u(rng));
+    for (size_t k = 0; k < points.size(); ++k) idx.push_back(static_cast<int>(k));
+    seg.label.assign(points.size(), 0);
+    seg.planes.push_back(FitPlane(points, idx, Eigen::Vector3d(0, -5, 0.5)));
+    seg.planes[0].count = static_cast<long long>(points.size());
+    seg.area_m2 = {0.1};
+    seg.stats.final_planes = 1;
+    return std::pair{seg, points};
+  };
+  SegmentOptions o;
+  o.min_plane_points = 100;
+  auto [strip, strip_points] = plane_of(0.02);
+  EXPECT_GT(std::sqrt(12 * strip.planes[0].eigenvalues[1]), 0.2);  // the eigenvalue alone would keep it
+  Segmentation any = strip;
+  SegmentOptions any_width = o;
+  any_width.min_width_m = 0;
+  EXPECT_EQ(DropUnoccupiedPlanes(any, any_width, strip_points), 0);
+  EXPECT_EQ(DropUnoccupiedPlanes(strip, o, strip_points), 1);
+  EXPECT_TRUE(strip.planes.empty());
+  EXPECT_EQ(std::count(strip.label.begin(), strip.label.end(), -1), 182);
+  auto [wall, wall_points] = plane_of(0.06);
+  EXPECT_EQ(DropUnoccupiedPlanes(wall, o, wall_points), 0);
+  auto [edges, edge_points] = plane_of(0.02, true);
+  EXPECT_EQ(DropUnoccupiedPlanes(edges, o, edge_points), 0);
+  wall_points.pop_back();
+  EXPECT_THROW(DropUnoccupiedPlanes(wall, o, wall_points), InputError);
 }
 
 TEST(Segment, EmptyAndTinyCloudsFailHonestly) {
