@@ -86,13 +86,13 @@ struct NormalOptions {
   // then 1) fitted whole boxes within shift_rms_m, their normals within this
   // angle of each other, and that lies on both planes, takes their mean
   // normal (no box of its own); else it is fitted. 0 (the default): every
-  // column fitted. A speed setting, off because of one measured failure:
-  // at 4 deg, normals + grouping of a generated mm-mode sweep took 4.6 ms
-  // less (80.3 -> 75.7 ms, one core) and the 25 comparison scans scored
-  // alike (263 against 264 of 282 planes correct, 47 against 48 noise
-  // planes), but a cylinder of 0.12 m radius 2 cm before a wall, 5 to 9 m
-  // off (narrower than the normal box there), had 176 of its 748 returns
-  // put on planes against 28 (Objects.AGeneratedCorridorsChairsKeepTheirSeats).
+  // column fitted. A speed setting, off by default: at 4 deg, normals +
+  // grouping of a generated mm-mode sweep took 4.6 ms less (80.3 -> 75.7
+  // ms, one core; in cm mode it fills nothing) and the 25 comparison scans
+  // scored alike but for one plane (263 against 264 of 282 correct, 47
+  // against 48 noise planes): round seed 5 in cm mode misses one that the
+  // search among the discarded points finds only under some of its seeds
+  // (under seed 2 it is missed with every column fitted too).
   double column_copy_max_rad = 0;
   int knn = 16;                    // unorganised clouds: nearest neighbours (k-d tree)
   double knn_max_radius_m = 0.15;  // ... within this radius

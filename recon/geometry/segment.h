@@ -144,7 +144,7 @@ void RemovePlanes(Segmentation& segmentation, std::vector<int> ids);
 // floor, tilted halfway between them, 400 returns at 50,000 tilt steps,
 // which points and cells cannot tell from a plane there. The width is a
 // uniform strip's: sqrt(12) times the root of its points' middle
-// eigenvalue, or where less twice the interquartile range of some 1024 of
+// eigenvalue, or where less twice the interquartile range of some 256 of
 // its points (`points`: the cloud's, one a label) across the minor axis of
 // their core (the half nearest their median): a strip of a cylinder 2 cm
 // wide seen edge-on, with a fifth as many returns of another object 30 cm
