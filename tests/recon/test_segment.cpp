@@ -223,12 +223,12 @@ TEST(Normals, EigenvaluesAreKeptOnlyWhenAskedForAndAreTheNoiseOnAPlane) {
 }
 
 // The columns of the fitted rows between every 4th (NormalOptions::
-// column_copy_max_rad, here 4 deg; off by default): on a wall a point between two columns that fitted
-// the wall takes their mean normal, as accurate as its own box (here more:
-// 1.27 against 1.51 deg); on a cylinder of 0.25 m radius 2 m off, whose
-// normals turn by 4 deg from one 0.5 deg column to the next, almost no
-// point does: its normals are those every column fitted gives, bit for
-// bit. The setting is checked.
+// column_copy_max_rad, here 4 deg; off by default): on a wall a point
+// between two columns that fitted the wall takes their mean normal, as
+// accurate as its own box (here more: 1.27 against 1.51 deg); on a
+// cylinder of 0.25 m radius 2 m off, whose normals turn by 4 deg from one
+// 0.5 deg column to the next, almost no point does: its normals are those
+// every column fitted gives, bit for bit. The setting is checked.
 TEST(Normals, ColumnsOfAWallTakeTheirNeighboursNormalButACylindersFitTheirOwn) {
   const std::string yaml =
       "envrecon_scene: 1\nname: t\nmaterials:\n  - {name: m, reflectivity: 0.6}\nobjects:\n"
