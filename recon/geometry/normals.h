@@ -92,7 +92,7 @@ struct NormalOptions {
   // scored alike but for one plane (263 against 264 of 282 correct, 47
   // against 48 noise planes): round seed 5 in cm mode misses one that the
   // search among the discarded points finds only under some of its seeds
-  // (under seed 2 it is missed with every column fitted too).
+  // (with every column fitted, seeds 2 and 3 miss it too).
   double column_copy_max_rad = 0;
   int knn = 16;                    // unorganised clouds: nearest neighbours (k-d tree)
   double knn_max_radius_m = 0.15;  // ... within this radius
