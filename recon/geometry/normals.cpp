@@ -321,6 +321,14 @@ bool OrganisedPoint(const Cloud& cloud, const NormalOptions& o, size_t i, const 
   return plane;
 }
 
+// Point i takes point j's normal, eigenvalues and flatness (a valid one).
+void Take(Normals& out, size_t i, size_t j) {
+  out.normal[i] = out.normal[j];
+  if (!out.eigenvalues.empty()) out.eigenvalues[i] = out.eigenvalues[j];
+  out.flatness[i] = out.flatness[j];
+  out.valid[i] = 1;
+}
+
 // A point's state in the passes below: not fitted (a row between), fitted
 // (its box no whole plane: FillColumns' kFittedPlane), or left for
 // FillColumns to fill from the columns 2 (kFill2) or 1 (kFill1) either side.
@@ -396,11 +404,8 @@ void FillColumns(const Cloud& cloud, const NormalOptions& o, const Noise& judge,
         };
         const Eigen::Vector3d n = (na + nb).normalized();
         if (on(a, na) && on(b, nb) && std::abs(n.dot(view)) >= cos_incidence * range) {
+          Take(out, i, out.flatness[a] >= out.flatness[b] ? a : b);
           out.normal[i] = n.cast<float>();
-          const int32_t worse = out.flatness[a] >= out.flatness[b] ? a : b;
-          if (!out.eigenvalues.empty()) out.eigenvalues[i] = out.eigenvalues[worse];
-          out.flatness[i] = out.flatness[worse];
-          out.valid[i] = 1;
           fitted[i] = kFittedPlane;
           continue;
         }
@@ -457,10 +462,7 @@ void CopyBetweenFittedRows(const Cloud& cloud, const Grid& g, const NormalOption
         OrganisedPoint(cloud, o, static_cast<size_t>(i), judge, out);
         continue;
       }
-      out.normal[i] = out.normal[best];
-      if (!out.eigenvalues.empty()) out.eigenvalues[i] = out.eigenvalues[best];
-      out.flatness[i] = out.flatness[best];
-      out.valid[i] = 1;
+      Take(out, static_cast<size_t>(i), static_cast<size_t>(best));
     }
   }
 }

@@ -1798,14 +1798,14 @@ long long DropUnoccupiedPlanes(Segmentation& seg, const SegmentOptions& o, const
   for (int32_t l : seg.label)
     if (l >= 0 && static_cast<size_t>(l) < count.size()) ++count[l];
   std::vector<int> small;
-  std::vector<uint8_t> judged(seg.planes.size(), 0);
+  std::vector<uint8_t> judged(seg.planes.size(), 0);  // by width: those the count and the area keep
   for (size_t p = 0; p < seg.planes.size(); ++p) {
     if (count[p] < o.min_plane_points || (p < seg.area_m2.size() && seg.area_m2[p] < o.min_area_m2))
       small.push_back(static_cast<int>(p));
     else
-      judged[p] = o.min_width_m > 0;
+      judged[p] = 1;
   }
-  if (std::find(judged.begin(), judged.end(), 1) != judged.end()) {
+  if (o.min_width_m > 0) {
     // Every k-th member of the planes judged by width, some kSample: their
     // quartiles within some 5% of the range (the rule's 4 cm against a
     // sliver's 2-3), for a tenth of the time 1024 took.
