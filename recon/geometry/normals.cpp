@@ -14,15 +14,34 @@ namespace {
 
 // Eq. (3)-(4): sums of the neighbours relative to the centre point c (for
 // precision), then the space variance matrix E[(X - E X)(X - E X)^T].
+// The sums in pairs, two to a SIMD register (x86-64's SSE2: half the
+// additions and multiplications a cell; each sum gets the same operations
+// in the same order as one at a time, so the same bits).
 struct Moments {
-  double sx = 0, sy = 0, sz = 0, xx = 0, xy = 0, xz = 0, yy = 0, yz = 0, zz = 0;  // the 6 unique second moments
+  Eigen::Array2d s_xy = Eigen::Array2d::Zero();          // sum x, sum y
+  Eigen::Array2d ss_xx_yy = Eigen::Array2d::Zero();      // sum x^2, sum y^2
+  Eigen::Array2d ss_xy_xz = Eigen::Array2d::Zero();      // sum xy, sum xz
+  Eigen::Array2d ss_yz_zz = Eigen::Array2d::Zero();      // sum yz, sum z^2
+  double sz = 0;
   int n = 0;
   void Add(const Eigen::Vector3d& d) {
     const double x = d.x(), y = d.y(), z = d.z();
-    sx += x, sy += y, sz += z;
-    xx += x * x, xy += x * y, xz += x * z, yy += y * y, yz += y * z, zz += z * z;
+    const Eigen::Array2d xy(x, y), yz(y, z);
+    s_xy += xy;
+    ss_xx_yy += xy * xy;
+    ss_xy_xz += Eigen::Array2d(x, x) * yz;
+    ss_yz_zz += yz * Eigen::Array2d(z, z);
+    sz += z;
     ++n;
   }
+  double sx() const { return s_xy[0]; }
+  double sy() const { return s_xy[1]; }
+  double xx() const { return ss_xx_yy[0]; }
+  double yy() const { return ss_xx_yy[1]; }
+  double xy() const { return ss_xy_xz[0]; }
+  double xz() const { return ss_xy_xz[1]; }
+  double yz() const { return ss_yz_zz[0]; }
+  double zz() const { return ss_yz_zz[1]; }
 };
 
 struct Fit {
@@ -30,53 +49,111 @@ struct Fit {
   bool ok = false;
 };
 
-Fit Solve(const Moments& m) {
-  Fit f;
-  if (m.n < 3) return f;
-  const double inv = 1.0 / m.n;
-  f.mean = Eigen::Vector3d(m.sx, m.sy, m.sz) * inv;
-  const Eigen::Vector3d& c = f.mean;
-  Eigen::Matrix3d cov;
-  cov(0, 0) = m.xx * inv - c.x() * c.x();
-  cov(1, 1) = m.yy * inv - c.y() * c.y();
-  cov(2, 2) = m.zz * inv - c.z() * c.z();
-  cov(0, 1) = cov(1, 0) = m.xy * inv - c.x() * c.y();
-  cov(0, 2) = cov(2, 0) = m.xz * inv - c.x() * c.z();
-  cov(1, 2) = cov(2, 1) = m.yz * inv - c.y() * c.z();
-  // Eigenvalues in closed form (O. K. Smith, "Eigenvalues of a symmetric
-  // 3 x 3 matrix", Comm. ACM 4(4):168, 1961), the smallest one's eigenvector
-  // as the largest cross product of two rows of cov - lambda I (they are
-  // all orthogonal to it). Where that is ill-conditioned (the two smallest
-  // eigenvalues nearly equal: no plane) Eigen's solver decides.
-  const double q = cov.trace() / 3.0;
-  const double p1 = cov(0, 1) * cov(0, 1) + cov(0, 2) * cov(0, 2) + cov(1, 2) * cov(1, 2);
-  const double p2 = (cov(0, 0) - q) * (cov(0, 0) - q) + (cov(1, 1) - q) * (cov(1, 1) - q) +
-                    (cov(2, 2) - q) * (cov(2, 2) - q) + 2.0 * p1;
-  const double p = std::sqrt(p2 / 6.0);
-  if (p > 1e-12 * std::max(q, 1e-300)) {
-    const Eigen::Matrix3d b = (cov - q * Eigen::Matrix3d::Identity()) / p;
-    const double phi = std::acos(std::clamp(b.determinant() / 2.0, -1.0, 1.0)) / 3.0;
-    // cos(phi + 2 pi / 3) = -(cos phi + sqrt(3) sin phi) / 2, with sin phi >= 0
-    // for phi in [0, pi / 3]: one cosine instead of two.
-    const double cos_phi = std::cos(phi), sin_phi = std::sqrt(std::max(0.0, 1.0 - cos_phi * cos_phi));
-    const double l2 = q + 2.0 * p * cos_phi;
-    const double l0 = q - p * (cos_phi + std::numbers::sqrt3 * sin_phi);
-    const double l1 = 3.0 * q - l2 - l0;
+// The smallest eigenvalue of the symmetric 3 x 3 `cov` with the trace `tr`,
+// the sum `c1` of its principal 2 x 2 minors and the determinant `det`, by
+// Newton's method on its characteristic polynomial
+//   p(l) = det(cov - l I) = det - c1 l + tr l^2 - l^3 = (l0 - l)(l1 - l)(l2 - l)
+// from l = 0 (cov is a covariance: l0 >= 0, up to rounding). Below l0 every
+// factor is positive, so p is positive, decreasing and convex there (p'' =
+// 2 ((l0 - l) + (l1 - l) + (l2 - l)) > 0): the iterates climb to l0 without
+// overshooting it, quadratically where l0 lies well apart from l1 (a
+// plane's box: two to four steps). False where six steps did not settle
+// it to 1e-6 of the trace (l0 near l1: no plane; the caller solves in
+// closed form).
+bool SmallestEigenvalue(double tr, double c1, double det, double& l0) {
+  double l = 0;
+  for (int it = 0; it < 6; ++it) {
+    const double p = det - l * (c1 - l * (tr - l));
+    const double dp = -c1 + l * (2.0 * tr - 3.0 * l);
+    if (!(dp < 0)) return false;
+    const double step = p / dp;
+    l -= step;
+    if (std::abs(step) <= 1e-6 * tr) {
+      l0 = l;
+      return true;
+    }
+  }
+  return false;
+}
+
+}  // namespace
+
+CovarianceEigen SolveCovariance(const Eigen::Matrix3d& cov) {
+  // The smallest eigenvalue by Newton's method (SmallestEigenvalue), the
+  // other two from the quadratic it leaves; where that does not settle, all
+  // three in closed form (O. K. Smith, "Eigenvalues of a symmetric 3 x 3
+  // matrix", Comm. ACM 4(4):168, 1961: an acos and a cos, twice Newton's
+  // cost on a plane's box). The smallest one's eigenvector is the largest
+  // cross product of two rows of cov - lambda I (they are all orthogonal to
+  // it). Where that is ill-conditioned (the two smallest eigenvalues nearly
+  // equal: no plane) Eigen's solver decides.
+  CovarianceEigen e;
+  const double tr = cov.trace();
+  const double c1 = cov(0, 0) * cov(1, 1) + cov(0, 0) * cov(2, 2) + cov(1, 1) * cov(2, 2) - cov(0, 1) * cov(0, 1) -
+                    cov(0, 2) * cov(0, 2) - cov(1, 2) * cov(1, 2);
+  double l0 = 0, l1 = 0, l2 = 0;
+  bool solved = false;
+  if (SmallestEigenvalue(tr, c1, cov.determinant(), l0)) {
+    // l1 + l2 = tr - l0 and l1 l2 = c1 - l0 (l1 + l2); l1 from the product
+    // (no cancellation where l1 << l2).
+    const double sum = tr - l0, product = c1 - l0 * sum;
+    l2 = 0.5 * sum + std::sqrt(std::max(0.0, 0.25 * sum * sum - product));
+    l1 = l2 > 0 ? product / l2 : 0.0;
+    solved = true;
+  } else {
+    const double q = tr / 3.0;
+    const double p1 = cov(0, 1) * cov(0, 1) + cov(0, 2) * cov(0, 2) + cov(1, 2) * cov(1, 2);
+    const double p2 = (cov(0, 0) - q) * (cov(0, 0) - q) + (cov(1, 1) - q) * (cov(1, 1) - q) +
+                      (cov(2, 2) - q) * (cov(2, 2) - q) + 2.0 * p1;
+    const double p = std::sqrt(p2 / 6.0);
+    if (p > 1e-12 * std::max(q, 1e-300)) {
+      const Eigen::Matrix3d b = (cov - q * Eigen::Matrix3d::Identity()) / p;
+      const double phi = std::acos(std::clamp(b.determinant() / 2.0, -1.0, 1.0)) / 3.0;
+      // cos(phi + 2 pi / 3) = -(cos phi + sqrt(3) sin phi) / 2, with sin phi >= 0
+      // for phi in [0, pi / 3]: one cosine instead of two.
+      const double cos_phi = std::cos(phi), sin_phi = std::sqrt(std::max(0.0, 1.0 - cos_phi * cos_phi));
+      l2 = q + 2.0 * p * cos_phi;
+      l0 = q - p * (cos_phi + std::numbers::sqrt3 * sin_phi);
+      l1 = 3.0 * q - l2 - l0;
+      solved = true;
+    }
+  }
+  if (solved && l1 - l0 > 1e-6 * (l2 - l0)) {
     const Eigen::Matrix3d a = cov - l0 * Eigen::Matrix3d::Identity();
     const Eigen::Vector3d c01 = a.row(0).cross(a.row(1)), c02 = a.row(0).cross(a.row(2)), c12 = a.row(1).cross(a.row(2));
     const double n01 = c01.squaredNorm(), n02 = c02.squaredNorm(), n12 = c12.squaredNorm();
     const double best = std::max({n01, n02, n12});
-    if (l1 - l0 > 1e-6 * (l2 - l0) && best > 0) {
-      f.normal = (best == n01 ? c01 : best == n02 ? c02 : c12) / std::sqrt(best);
-      f.lambda = Eigen::Vector3d(l0, l1, l2).cwiseMax(0.0);
-      f.ok = true;
-      return f;
+    if (best > 0) {
+      e.vector = (best == n01 ? c01 : best == n02 ? c02 : c12) / std::sqrt(best);
+      e.values = Eigen::Vector3d(l0, l1, l2).cwiseMax(0.0);
+      return e;
     }
   }
   Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig;
   eig.computeDirect(cov);  // closed form for 3x3; eigenvalues ascending
-  f.normal = eig.eigenvectors().col(0);
-  f.lambda = eig.eigenvalues().cwiseMax(0.0);
+  e.vector = eig.eigenvectors().col(0);
+  e.values = eig.eigenvalues().cwiseMax(0.0);
+  return e;
+}
+
+namespace {
+
+Fit Solve(const Moments& m) {
+  Fit f;
+  if (m.n < 3) return f;
+  const double inv = 1.0 / m.n;
+  f.mean = Eigen::Vector3d(m.sx(), m.sy(), m.sz) * inv;
+  const Eigen::Vector3d& c = f.mean;
+  Eigen::Matrix3d cov;
+  cov(0, 0) = m.xx() * inv - c.x() * c.x();
+  cov(1, 1) = m.yy() * inv - c.y() * c.y();
+  cov(2, 2) = m.zz() * inv - c.z() * c.z();
+  cov(0, 1) = cov(1, 0) = m.xy() * inv - c.x() * c.y();
+  cov(0, 2) = cov(2, 0) = m.xz() * inv - c.x() * c.z();
+  cov(1, 2) = cov(2, 1) = m.yz() * inv - c.y() * c.z();
+  const CovarianceEigen e = SolveCovariance(cov);
+  f.normal = e.vector;
+  f.lambda = e.values;
   f.ok = true;
   return f;
 }
@@ -173,11 +250,26 @@ double LocalStep(const Cloud& cloud, const Grid& g, size_t i, const Eigen::Vecto
   return fallback;
 }
 
+// static_cast<int>(std::lround(x)) for x >= 0: below 2^30 the integer part
+// by truncation, plus one from a fraction of a half (x - t is exact), with
+// no library call (x86-64's baseline has no rounding instruction; lround
+// was a twentieth of the normals' instructions); lround itself beyond.
+int RoundNonNegative(double x) {
+  if (!(x < 0x1p30)) return static_cast<int>(std::lround(x));
+  const int t = static_cast<int>(x);
+  return t + static_cast<int>(x - t >= 0.5);
+}
+
 // Lattice stride that makes one lattice step span `step` radians, given the
 // local angle per cell; at most `max_stride`.
+// (Where the local angle is a rounding error, step / per_cell above 2^31,
+// lround's value wraps in the int and the stride is usually 1, not
+// max_stride: a few points where a tilting SICK's scan lines meet at its
+// axis. Kept as it is: capping it there moved cm-mode results, see
+// docs/benchmarks.md, session 28.)
 int Stride(double step, double per_cell, int max_stride) {
   if (!(per_cell > 0)) return max_stride;
-  return std::clamp(static_cast<int>(std::lround(step / per_cell)), 1, std::max(1, max_stride));
+  return std::clamp(RoundNonNegative(step / per_cell), 1, std::max(1, max_stride));
 }
 
 // The angular step of point i's lattice: equal along both axes (the denser
@@ -193,7 +285,8 @@ double BoxStep(const Grid& g, const NormalOptions& o, double range) {
 // row_subsample.
 int RowsPerFit(const Grid& g, const NormalOptions& o, double step) {
   if (o.row_subsample <= 1 || !(g.row_step_rad > 0)) return 1;
-  return std::clamp(static_cast<int>(std::floor(step / g.row_step_rad + 1e-9)), 1, o.row_subsample);
+  const double rows = step / g.row_step_rad + 1e-9;  // positive: its floor by truncation
+  return rows >= o.row_subsample ? o.row_subsample : std::max(1, static_cast<int>(rows));
 }
 
 // `plane`, where given, tells whether the centred box was whole and fitted a
@@ -207,8 +300,8 @@ NeighbourFit OrganisedFit(const Cloud& cloud, const NormalOptions& o, size_t i, 
     // The strides come from the local angular spacing of the grid.
     const double step = BoxStep(g, o, range);
     const Eigen::Vector3d u = -view / std::max(range, 1e-12);
-    const int nominal_rs = std::max(1, static_cast<int>(std::lround(step / g.row_step_rad)));
-    const int nominal_cs = std::max(1, static_cast<int>(std::lround(step / g.col_step_rad)));
+    const int nominal_rs = std::max(1, RoundNonNegative(step / g.row_step_rad));
+    const int nominal_cs = std::max(1, RoundNonNegative(step / g.col_step_rad));
     const int rs = Stride(step, LocalStep(cloud, g, i, u, 1, 0, nominal_rs * o.half_window, g.row_step_rad),
                           (g.rows - 1) / (2 * o.half_window));
     const int cs = Stride(step, LocalStep(cloud, g, i, u, 0, 1, nominal_cs * o.half_window, g.col_step_rad),
@@ -232,19 +325,21 @@ NeighbourFit OrganisedFit(const Cloud& cloud, const NormalOptions& o, size_t i, 
       auto window = [&](int r_lo, int r_hi, int c_lo, int c_hi) {
         const int reach = std::max({-r_lo, r_hi, -c_lo, c_hi});
         const double g2 = gate * gate * scale * scale * reach * reach / (o.half_window * o.half_window);
-        // The moments are summed as the cells are gathered.
+        // The moments are summed as the cells are gathered, over the
+        // lattice rows and columns inside the grid (r0 + dr box_rs in
+        // [0, rows), c0 + dc box_cs in [0, cols)), row by row.
         int count = 0;
         Moments m;
-        for (int dr = r_lo; dr <= r_hi; ++dr) {
-          const int r = r0 + dr * box_rs;
-          if (r < 0 || r >= g.rows) continue;
-          const int32_t* row = g.cell.data() + static_cast<size_t>(r) * static_cast<size_t>(g.cols);
-          for (int dc = c_lo; dc <= c_hi; ++dc) {
-            const int cc = c0 + dc * box_cs;
-            if (cc < 0 || cc >= g.cols) continue;
-            const int32_t j = row[cc];
+        const int dr_lo = std::max(r_lo, -(r0 / box_rs)), dr_hi = std::min(r_hi, (g.rows - 1 - r0) / box_rs);
+        const int dc_lo = std::max(c_lo, -(c0 / box_cs)), dc_hi = std::min(c_hi, (g.cols - 1 - c0) / box_cs);
+        const Eigen::Vector3d* points = cloud.points.data();
+        for (int dr = dr_lo; dr <= dr_hi && dc_lo <= dc_hi; ++dr) {
+          const int32_t* cell = g.cell.data() + static_cast<size_t>(r0 + dr * box_rs) * static_cast<size_t>(g.cols) +
+                                (c0 + dc_lo * box_cs);
+          for (int dc = dc_lo; dc <= dc_hi; ++dc, cell += box_cs) {
+            const int32_t j = *cell;
             if (j < 0) continue;
-            const Eigen::Vector3d q = cloud.points[j] - c;
+            const Eigen::Vector3d q = points[j] - c;
             if (q.squaredNorm() <= g2) d[count++] = q, m.Add(q);
           }
         }
@@ -334,30 +429,42 @@ void Take(Normals& out, size_t i, size_t j) {
 // FillColumns to fill from the columns 2 (kFill2) or 1 (kFill1) either side.
 constexpr uint8_t kFitted = 1, kFittedPlane = 2, kFill1 = 3, kFill2 = 4;
 
-// The first pass: the points of every RowsPerFit-th row fitted.
-void FitEvaluatedRows(const Cloud& cloud, const NormalOptions& o, const Noise& judge, size_t begin, size_t end,
-                      std::vector<uint8_t>& fitted, Normals& out) {
-  // Beyond the range where min_half_extent_m widens the box, its step (and
-  // so RowsPerFit) is the grid's own: known per grid without a square root.
-  struct Far {
-    double range2 = 0;
-    int every = 1;
-  };
-  std::vector<Far> far(cloud.grids.size());
+// Beyond the range where min_half_extent_m widens the box, its step (and
+// so RowsPerFit) is the grid's own: known per grid without a square root,
+// and so are the rows it fits (no division per point).
+struct FarRows {
+  double range2 = 0;
+  int every = 1;
+  std::vector<uint8_t> fits;  // per row: a multiple of `every`
+};
+
+std::vector<FarRows> FarRowsOf(const Cloud& cloud, const NormalOptions& o) {
+  std::vector<FarRows> far(cloud.grids.size());
   for (size_t k = 0; k < far.size(); ++k) {
     const Grid& g = cloud.grids[k];
     const double widest = std::max(g.row_step_rad, g.col_step_rad);
     const double range = widest > 0 ? o.min_half_extent_m / (o.half_window * widest) : HUGE_VAL;
     far[k].range2 = std::max(range, 1e-3) * std::max(range, 1e-3) * (1 + 1e-9);
     far[k].every = RowsPerFit(g, o, widest);
+    far[k].fits.resize(static_cast<size_t>(g.rows));
+    for (int r = 0; r < g.rows; ++r) far[k].fits[static_cast<size_t>(r)] = r % far[k].every == 0;
   }
+  return far;
+}
+
+// The first pass: the points of every RowsPerFit-th row fitted.
+void FitEvaluatedRows(const Cloud& cloud, const NormalOptions& o, const Noise& judge, const std::vector<FarRows>& far,
+                      size_t begin, size_t end, std::vector<uint8_t>& fitted, Normals& out) {
   for (size_t i = begin; i < end; ++i) {
     const int32_t gi = cloud.grid_id[i];
-    const Far& f = far[static_cast<size_t>(gi)];
+    const FarRows& f = far[static_cast<size_t>(gi)];
     const double range2 = (cloud.Viewpoint(i) - cloud.points[i]).squaredNorm();
-    const Grid& g = cloud.grids[static_cast<size_t>(gi)];
-    const int every = range2 >= f.range2 ? f.every : RowsPerFit(g, o, BoxStep(g, o, std::sqrt(range2)));
-    if (cloud.row[i] % every != 0) continue;
+    if (range2 >= f.range2) {
+      if (!f.fits[static_cast<size_t>(cloud.row[i])]) continue;
+    } else {
+      const Grid& g = cloud.grids[static_cast<size_t>(gi)];
+      if (cloud.row[i] % RowsPerFit(g, o, BoxStep(g, o, std::sqrt(range2))) != 0) continue;
+    }
     if (o.column_copy_max_rad > 0 && (cloud.col[i] & 3) != 0) {
       fitted[i] = cloud.col[i] & 1 ? kFill1 : kFill2;  // FillColumns decides
       continue;
@@ -557,7 +664,8 @@ Normals ComputeNormals(const Cloud& cloud, const NormalOptions& o, int threads) 
     // Evaluated rows first; the rows between then copy from them, in blocks
     // of kRows rows.
     std::vector<uint8_t> fitted(n, 0);
-    ParallelFor(n, threads, kChunk, [&](size_t b, size_t e, int) { FitEvaluatedRows(cloud, o, judge, b, e, fitted, out); });
+    const std::vector<FarRows> far = FarRowsOf(cloud, o);
+    ParallelFor(n, threads, kChunk, [&](size_t b, size_t e, int) { FitEvaluatedRows(cloud, o, judge, far, b, e, fitted, out); });
     if (o.column_copy_max_rad > 0)
       for (const int off : {2, 1}) {
         const uint8_t pending = off == 2 ? kFill2 : kFill1;

@@ -137,4 +137,17 @@ double EstimateRangeNoise(const Cloud& cloud, const NormalOptions& options);
 
 Normals ComputeNormals(const Cloud& cloud, const NormalOptions& options, int threads = 1);
 
+// The eigen-decomposition each normal box takes of its points' covariance
+// (symmetric, positive semi-definite): the eigenvalues ascending (clamped
+// at 0) and the unit eigenvector of the smallest, up to sign. The smallest
+// by Newton's method on the characteristic polynomial from 0 (two to four
+// steps on a plane's box, to some 1e-10 of the trace there), the closed
+// form where that does not settle, Eigen's solver where the two smallest
+// nearly coincide.
+struct CovarianceEigen {
+  Eigen::Vector3d values = Eigen::Vector3d::Zero();
+  Eigen::Vector3d vector = Eigen::Vector3d::UnitZ();
+};
+CovarianceEigen SolveCovariance(const Eigen::Matrix3d& cov);
+
 }  // namespace envrecon

@@ -1,5 +1,7 @@
 #include <gtest/gtest.h>
 
+#include <Eigen/Geometry>
+
 #include <atomic>
 #include <cmath>
 #include <cstdio>
@@ -220,6 +222,37 @@ TEST(Normals, EigenvaluesAreKeptOnlyWhenAskedForAndAreTheNoiseOnAPlane) {
   EXPECT_GT(noisy, 0.2 * 25e-6);
   EXPECT_LT(noisy, 1.0 * 25e-6);
   EXPECT_GT(noisy, 20 * clean);
+}
+
+// The boxes' eigen-solver (SolveCovariance: Newton's method for the
+// smallest eigenvalue, the closed form or Eigen's solver where that does not
+// settle) against covariances built from known eigenvalues in random
+// orientations: a plane's box (the smallest far below the others, at the
+// scale of a 5 cm box: 1e-3 m^2), a crease's (the smallest 2% of the
+// next), a line's, a blob's (all three alike) and a box that is all one
+// point (zero).
+TEST(Normals, TheBoxEigenSolverFindsKnownEigenvaluesAndTheSmallestOnesAxis) {
+  std::mt19937 rng(5);
+  std::normal_distribution<double> gauss(0.0, 1.0);
+  const std::vector<Eigen::Vector3d> spectra = {
+      {2.5e-8, 4e-4, 1e-3}, {1e-5, 5e-4, 1e-3},  {2e-5, 1e-3, 1e-3}, {1e-12, 1e-7, 1e-3},
+      {3e-4, 6e-4, 1e-3},   {1e-3, 1e-3, 1e-3},  {0, 0, 0},          {0, 2e-4, 1e-3}};
+  for (const Eigen::Vector3d& lambda : spectra)
+    for (int k = 0; k < 200; ++k) {
+      const Eigen::Quaterniond q(gauss(rng), gauss(rng), gauss(rng), gauss(rng));
+      const Eigen::Matrix3d r = q.normalized().toRotationMatrix();
+      const Eigen::Matrix3d cov = r * lambda.asDiagonal() * r.transpose();
+      const CovarianceEigen e = SolveCovariance(cov);
+      const double scale = std::max(lambda.sum(), 1e-300);
+      ASSERT_NEAR(e.vector.norm(), 1.0, 1e-12);
+      for (int i = 0; i < 3; ++i) EXPECT_NEAR(e.values[i], lambda[i], 1e-10 * scale) << lambda.transpose() << " " << i;
+      // The smallest one's axis, where the two smallest are apart (else any
+      // axis of their plane is one).
+      if (lambda[1] - lambda[0] > 1e-3 * scale) {
+        EXPECT_GT(std::abs(e.vector.dot(r.col(0))), std::cos(1e-6)) << lambda.transpose();
+      }
+      EXPECT_LT((cov * e.vector - e.values[0] * e.vector).norm(), 1e-9 * scale + 1e-300) << lambda.transpose();
+    }
 }
 
 // The columns of the fitted rows between every 4th (NormalOptions::
