@@ -8,14 +8,6 @@
 
 namespace envrecon {
 
-void PlaneSums::Add(const Eigen::Vector3d& p) {
-  if (n == 0) origin = p;
-  const Eigen::Vector3d q = p - origin;
-  s += q;
-  ss.noalias() += q * q.transpose();
-  ++n;
-}
-
 void PlaneSums::Remove(const Eigen::Vector3d& p) {
   const Eigen::Vector3d q = p - origin;
   s -= q;

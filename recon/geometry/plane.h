@@ -25,7 +25,13 @@ struct PlaneSums {
   Eigen::Matrix3d ss = Eigen::Matrix3d::Zero();
   long long n = 0;
   Eigen::Vector3d origin = Eigen::Vector3d::Zero();  // sums are taken relative to it
-  void Add(const Eigen::Vector3d& p);
+  void Add(const Eigen::Vector3d& p) {  // inline: the growth adds every point it takes
+    if (n == 0) origin = p;
+    const Eigen::Vector3d q = p - origin;
+    s += q;
+    ss.noalias() += q * q.transpose();
+    ++n;
+  }
   void Remove(const Eigen::Vector3d& p);  // one that was added (the origin stays)
   void Merge(const PlaneSums& other);
 };

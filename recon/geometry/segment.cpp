@@ -59,6 +59,13 @@ class Neighbours {
     if (r0 >= reach && r0 < g.rows - reach && c0 >= reach && c0 < g.cols - reach) {
       // Inside the grid: no bounds to test (the same cells in the same order).
       const int32_t* centre = g.cell.data() + static_cast<size_t>(r0) * g.cols + c0;
+      if (reach == 1) {  // the 8 around, unrolled (the growth's hot loop)
+        const int32_t* up = centre - g.cols;
+        const int32_t* down = centre + g.cols;
+        for (const int32_t j : {up[-1], up[0], up[1], centre[-1], centre[1], down[-1], down[0], down[1]})
+          if (j >= 0) f(j);
+        return;
+      }
       for (int dr = -reach; dr <= reach; ++dr) {
         const int32_t* row = centre + static_cast<ptrdiff_t>(dr) * g.cols;
         for (int dc = -reach; dc <= reach; ++dc) {
@@ -375,12 +382,16 @@ std::vector<Region> GrowRegions(const Cloud& cloud, const Normals& nr, const Nei
       r.sums.Add(cloud.points[seed]);
       r.view_sum += ViewOf(cloud, seed);
       long long next_fit = 8;
+      // The plane as the tests below read it (in registers, not through r).
+      Eigen::Vector3d normal = r.plane.normal;
+      Eigen::Vector3f normal_f = normal.cast<float>();
+      double d = r.plane.d;
       for (size_t q = 0; q < queue.size(); ++q) {
         nb.ForEach(static_cast<size_t>(queue[q]), [&](int32_t j) {
           if (label[j] != -1 || !eligible[j]) return;
           const Eigen::Vector3d& p = cloud.points[j];
-          if (std::abs(r.plane.Distance(p)) > o.grow_distance_m) return;
-          if (std::abs(nr.normal[j].dot(r.plane.normal.cast<float>())) < cos_grow) return;
+          if (std::abs(normal.dot(p) - d) > o.grow_distance_m) return;
+          if (std::abs(nr.normal[j].dot(normal_f)) < cos_grow) return;
           label[j] = id;
           queue.push_back(j);
           members.push_back(j);
@@ -416,6 +427,7 @@ std::vector<Region> GrowRegions(const Cloud& cloud, const Normals& nr, const Nei
               r.plane.d = r.plane.normal.dot(fit.centroid);
             }
             next_fit = r.sums.n + r.sums.n / 2;
+            normal = r.plane.normal, normal_f = normal.cast<float>(), d = r.plane.d;
           }
         });
       }
@@ -475,6 +487,14 @@ std::vector<int32_t> MergeByVicinity(std::vector<Region>& regions, const Segment
   return map;
 }
 
+// floor(x) as an integer, by truncation and a correction below zero: the
+// same value as std::floor, without its library call (x86-64's baseline has
+// no rounding instruction). x finite and within int64's range.
+int64_t FloorToInt(double x) {
+  const int64_t t = static_cast<int64_t>(x);
+  return t - static_cast<int64_t>(x < static_cast<double>(t));
+}
+
 // Area covered by a plane's points: occupied cells of a grid laid on the plane.
 double CoveredArea(const Cloud& cloud, const std::vector<int32_t>& idx, const Plane& p, double cell) {
   if (idx.empty()) return 0.0;
@@ -483,7 +503,7 @@ double CoveredArea(const Cloud& cloud, const std::vector<int32_t>& idx, const Pl
   int64_t a_lo = INT64_MAX, a_hi = INT64_MIN, b_lo = INT64_MAX, b_hi = INT64_MIN;
   for (size_t k = 0; k < idx.size(); ++k) {
     const Eigen::Vector3d q = cloud.points[idx[k]] - p.centroid;
-    const int64_t a = static_cast<int64_t>(std::floor(u.dot(q) / cell)), b = static_cast<int64_t>(std::floor(v.dot(q) / cell));
+    const int64_t a = FloorToInt(u.dot(q) / cell), b = FloorToInt(v.dot(q) / cell);
     ab[k] = {a, b};
     a_lo = std::min(a_lo, a), a_hi = std::max(a_hi, a), b_lo = std::min(b_lo, b), b_hi = std::max(b_hi, b);
   }
@@ -516,16 +536,10 @@ std::vector<double> CoveredAreas(const Cloud& cloud, const std::vector<int32_t>&
   for (size_t k = 0; k < np; ++k) {
     u[k] = planes[k].normal.unitOrthogonal(), v[k] = planes[k].normal.cross(u[k]), centroid[k] = planes[k].centroid;
   }
-  // floor(x / cell), as CoveredArea's: x / cell in double, then its floor
-  // by truncation and a correction below zero (no libm call where the
-  // target has no rounding instruction).
-  auto floor_of = [](double x) {
-    const int64_t t = static_cast<int64_t>(x);
-    return t - static_cast<int64_t>(x < static_cast<double>(t));
-  };
+  // floor(x / cell) as CoveredArea's: x / cell in double, then FloorToInt.
   auto cell_of = [&](size_t i, int32_t l, int64_t& a, int64_t& b) {
     const Eigen::Vector3d q = cloud.points[i] - centroid[l];
-    a = floor_of(u[l].dot(q) / cell), b = floor_of(v[l].dot(q) / cell);
+    a = FloorToInt(u[l].dot(q) / cell), b = FloorToInt(v[l].dot(q) / cell);
   };
   // The first pass bounds the in-plane coordinates themselves (the cells'
   // bounds follow: floor(x / cell) is monotonic in x), without a division.
@@ -543,7 +557,7 @@ std::vector<double> CoveredAreas(const Cloud& cloud, const std::vector<int32_t>&
   std::vector<int64_t> a_lo(np, 0), a_hi(np, 0), b_lo(np, 0), b_hi(np, 0);
   for (size_t k = 0; k < np; ++k)
     if (count[k] > 0)
-      a_lo[k] = floor_of(u_lo[k] / cell), a_hi[k] = floor_of(u_hi[k] / cell), b_lo[k] = floor_of(v_lo[k] / cell), b_hi[k] = floor_of(v_hi[k] / cell);
+      a_lo[k] = FloorToInt(u_lo[k] / cell), a_hi[k] = FloorToInt(u_hi[k] / cell), b_lo[k] = FloorToInt(v_lo[k] / cell), b_hi[k] = FloorToInt(v_hi[k] / cell);
   // A bitmap over each plane's bounding box of cells where that is at most
   // 64 M cells (CoveredArea's limit); else the plane's cells sorted.
   std::vector<std::vector<uint8_t>> seen(np);
@@ -635,17 +649,27 @@ void SettleBoundaries(const Cloud& cloud, const Neighbours& nb, const std::vecto
     // ends of an edge between two planes are on the boundary.
     std::vector<uint8_t> edge(n, 0);
     for (const Grid& g : cloud.grids)
-      for (int r = 0; r < g.rows; ++r)
+      for (int r = 0; r < g.rows; ++r) {
+        const int32_t* row = g.cell.data() + static_cast<size_t>(r) * static_cast<size_t>(g.cols);
+        const int32_t* below = r + 1 < g.rows ? row + g.cols : nullptr;
         for (int c = 0; c < g.cols; ++c) {
-          const int32_t i = g.At(r, c);
-          if (i < 0 || label[i] < 0) continue;
-          auto pair = [&](int rr, int cc) {
-            if (rr >= g.rows || cc < 0 || cc >= g.cols) return;
-            const int32_t j = g.At(rr, cc);
-            if (j >= 0 && label[j] >= 0 && label[j] != label[i]) edge[i] = edge[j] = 1;
+          const int32_t i = row[c];
+          if (i < 0) continue;
+          const int32_t a = label[i];
+          if (a < 0) continue;
+          auto pair = [&](int32_t j) {
+            if (j < 0) return;
+            const int32_t b = label[j];
+            if (b >= 0 && b != a) edge[i] = edge[j] = 1;
           };
-          pair(r, c + 1), pair(r + 1, c - 1), pair(r + 1, c), pair(r + 1, c + 1);
+          if (c + 1 < g.cols) pair(row[c + 1]);
+          if (below) {
+            if (c > 0) pair(below[c - 1]);
+            pair(below[c]);
+            if (c + 1 < g.cols) pair(below[c + 1]);
+          }
         }
+      }
     for (size_t i = 0; i < n; ++i)
       if (edge[i]) pending.push_back(static_cast<int32_t>(i));
   } else {
@@ -1236,8 +1260,7 @@ struct PlanePieces {
   // The piece point p falls in (-1: a cell no sampled point fell in).
   int32_t PieceOf(const Eigen::Vector3d& p) const {
     const Eigen::Vector3d q = p - origin;
-    const int64_t a = static_cast<int64_t>(std::floor(u.dot(q) / cell)) - a0,
-                  b = static_cast<int64_t>(std::floor(v.dot(q) / cell)) - b0;
+    const int64_t a = FloorToInt(u.dot(q) / cell) - a0, b = FloorToInt(v.dot(q) / cell) - b0;
     return a < 0 || b < 0 || a >= wa || b >= wb ? -1 : grid[static_cast<size_t>(a * wb + b)];
   }
 };
@@ -1266,8 +1289,8 @@ PlanePieces FindPlanePieces(const Cloud& cloud, const std::vector<int32_t>& memb
   pp.grid.assign(static_cast<size_t>(pp.wa * pp.wb), -1);
   std::vector<int32_t> cell_of(at.size());
   for (size_t k = 0; k < at.size(); ++k) {
-    const int64_t a = std::clamp<int64_t>(static_cast<int64_t>(std::floor(at[k].x() / pp.cell)) - pp.a0, 0, pp.wa - 1),
-                  b = std::clamp<int64_t>(static_cast<int64_t>(std::floor(at[k].y() / pp.cell)) - pp.b0, 0, pp.wb - 1);
+    const int64_t a = std::clamp<int64_t>(FloorToInt(at[k].x() / pp.cell) - pp.a0, 0, pp.wa - 1),
+                  b = std::clamp<int64_t>(FloorToInt(at[k].y() / pp.cell) - pp.b0, 0, pp.wb - 1);
     cell_of[k] = static_cast<int32_t>(a * pp.wb + b);
     pp.grid[static_cast<size_t>(cell_of[k])] = kOccupied;
   }
