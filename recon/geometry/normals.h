@@ -92,7 +92,9 @@ struct NormalOptions {
   // scored alike but for one plane (263 against 264 of 282 correct, 47
   // against 48 noise planes): round seed 5 in cm mode misses one that the
   // search among the discarded points finds only under some of its seeds
-  // (with every column fitted, seeds 2 and 3 miss it too).
+  // (with every column fitted, seeds 2 and 3 miss it too). Since the
+  // eigen-solutions got cheaper (session 28) it measured no gain at all
+  // (docs/benchmarks.md).
   double column_copy_max_rad = 0;
   int knn = 16;                    // unorganised clouds: nearest neighbours (k-d tree)
   double knn_max_radius_m = 0.15;  // ... within this radius
