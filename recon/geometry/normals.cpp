@@ -253,7 +253,8 @@ double LocalStep(const Cloud& cloud, const Grid& g, size_t i, const Eigen::Vecto
 // static_cast<int>(std::lround(x)) for x >= 0: below 2^30 the integer part
 // by truncation, plus one from a fraction of a half (x - t is exact), with
 // no library call (x86-64's baseline has no rounding instruction; lround
-// was a twentieth of the normals' instructions); lround itself beyond.
+// took 6 M of the normals' 372 M instructions on a generated sweep);
+// lround itself beyond.
 int RoundNonNegative(double x) {
   if (!(x < 0x1p30)) return static_cast<int>(std::lround(x));
   const int t = static_cast<int>(x);
