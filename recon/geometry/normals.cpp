@@ -57,7 +57,7 @@ struct Fit {
 // factor is positive, so p is positive, decreasing and convex there (p'' =
 // 2 ((l0 - l) + (l1 - l) + (l2 - l)) > 0): the iterates climb to l0 without
 // overshooting it, quadratically where l0 lies well apart from l1 (a
-// plane's box: two to four steps). False where six steps did not settle
+// plane's box: mostly three to five steps). False where six steps did not settle
 // it to 1e-6 of the trace (l0 near l1: no plane; the caller solves in
 // closed form).
 bool SmallestEigenvalue(double tr, double c1, double det, double& l0) {

@@ -142,7 +142,7 @@ Normals ComputeNormals(const Cloud& cloud, const NormalOptions& options, int thr
 // The eigen-decomposition each normal box takes of its points' covariance
 // (symmetric, positive semi-definite): the eigenvalues ascending (clamped
 // at 0) and the unit eigenvector of the smallest, up to sign. The smallest
-// by Newton's method on the characteristic polynomial from 0 (two to four
+// by Newton's method on the characteristic polynomial from 0 (mostly three to five
 // steps on a plane's box, to some 1e-10 of the trace there), the closed
 // form where that does not settle, Eigen's solver where the two smallest
 // nearly coincide.
