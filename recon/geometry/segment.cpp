@@ -362,12 +362,16 @@ std::vector<Region> GrowRegions(const Cloud& cloud, const Normals& nr, const Nei
   const float cos_grow = static_cast<float>(std::cos(o.grow_angle_rad));
   const double max_normal_se = std::tan(o.grow_angle_rad / 4);
   const double min_refit_cos = o.refit_within_grow_angle ? std::cos(o.grow_angle_rad) : -1.0;
-  // Points that may join a region (a valid, flat enough normal), in one array.
-  std::vector<uint8_t> eligible(n);
-  for (size_t i = 0; i < n; ++i) eligible[i] = nr.valid[i] && nr.flatness[i] <= o.grow_max_flatness;
+  // Points that may still join a region: a valid, flat enough normal and no
+  // label yet (cleared as a point is labelled, so the growth's test reads
+  // this one byte a neighbour, not the label too).
+  std::vector<uint8_t> open(n);
+  for (size_t i = 0; i < n; ++i) open[i] = label[i] == -1 && nr.valid[i] && nr.flatness[i] <= o.grow_max_flatness;
   std::vector<Region> regions;
-  std::vector<int32_t> queue, members;
-  queue.reserve(n / 4), members.reserve(n / 4);
+  // The region's points in the order they joined: its growth's queue
+  // (a point joins as it is queued).
+  std::vector<int32_t> members;
+  members.reserve(n / 4);
   constexpr int32_t kTried = -2;
   for (const auto& bucket : buckets)
     for (int32_t seed : bucket) {
@@ -376,9 +380,8 @@ std::vector<Region> GrowRegions(const Cloud& cloud, const Normals& nr, const Nei
       Region r;
       r.plane.normal = nr.normal[seed].cast<double>();
       r.plane.d = r.plane.normal.dot(cloud.points[seed]);
-      queue.assign(1, seed);
       members.assign(1, seed);
-      label[seed] = id;
+      label[seed] = id, open[seed] = 0;
       r.sums.Add(cloud.points[seed]);
       r.view_sum += ViewOf(cloud, seed);
       long long next_fit = 8;
@@ -386,14 +389,13 @@ std::vector<Region> GrowRegions(const Cloud& cloud, const Normals& nr, const Nei
       Eigen::Vector3d normal = r.plane.normal;
       Eigen::Vector3f normal_f = normal.cast<float>();
       double d = r.plane.d;
-      for (size_t q = 0; q < queue.size(); ++q) {
-        nb.ForEach(static_cast<size_t>(queue[q]), [&](int32_t j) {
-          if (label[j] != -1 || !eligible[j]) return;
+      for (size_t q = 0; q < members.size(); ++q) {
+        nb.ForEach(static_cast<size_t>(members[q]), [&](int32_t j) {
+          if (!open[j]) return;
           const Eigen::Vector3d& p = cloud.points[j];
           if (std::abs(normal.dot(p) - d) > o.grow_distance_m) return;
           if (std::abs(nr.normal[j].dot(normal_f)) < cos_grow) return;
-          label[j] = id;
-          queue.push_back(j);
+          label[j] = id, open[j] = 0;
           members.push_back(j);
           r.sums.Add(p);
           r.view_sum += ViewOf(cloud, j);
