@@ -51,6 +51,15 @@ int RunImages(const CalibrateArgs& args) {
   const std::optional<PinholeCamera> truth = ReadCameraFile(args.images / "true_camera.yaml");
   WriteFileAtomic(args.out, PlanarCameraFile(c.calibration, c.width, c.height, c.images, c.points, "image", truth));
   PrintPlanar(c.calibration, c.images.size(), args, truth);
+  if (!args.quiet) {
+    const ChessboardRefinement& f = c.refinement;
+    if (f.kept)
+      std::printf("corners refined on fronto-parallel views of the board (Datta, Kim and Kanade 2009): %zu of %zu views, reprojection RMS %.4f -> %.4f px\n",
+                  f.views_refined, c.images.size(), f.initial_rms_px, c.calibration.rms_px);
+    else
+      std::printf("corners as found in the photographs: the fronto-parallel refinement (%zu of %zu views) did not fit them better\n", f.views_refined,
+                  c.images.size());
+  }
   return 0;
 }
 

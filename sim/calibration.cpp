@@ -15,23 +15,23 @@ SimulatedCameraCalibration CalibrateSimulatedCamera(const CameraOptions& co, uin
   TargetOptions to;
   to.views = co.calibration_views;
   const TargetViews tv = RenderTarget(to, co.camera, co.noise, co.supersample, seed ^ 0xCA11B8A7Eull);
-  std::vector<std::vector<ControlPoint>> views;
-  for (const Image8& img : tv.images) {
-    const auto corners = FindChessboard(img, to.cols, to.rows);
-    if (!corners) continue;
-    std::vector<ControlPoint> pts;
-    for (size_t k = 0; k < corners->size(); ++k) pts.push_back({tv.corners_in_target[k] * 1000.0, (*corners)[k]});
-    views.push_back(std::move(pts));
+  std::vector<std::string> names;
+  for (size_t v = 0; v < tv.images.size(); ++v) names.push_back("simulated target photograph " + std::to_string(v + 1));
+  ChessboardCalibration cc;
+  try {
+    cc = CalibrateChessboardImages(tv.images, names, to.cols, to.rows, to.square_m * 1000.0);
+  } catch (const InputError& e) {
+    throw InputError(std::string("camera calibration: ") + e.what());
   }
-  if (views.size() < 3)
-    throw InputError("camera calibration: the chessboard was found in " + std::to_string(views.size()) + " of " +
-                     std::to_string(tv.images.size()) + " simulated photographs");
-  const PlanarCalibration r = CalibratePlanar(views, co.camera.width, co.camera.height);
+  const PlanarCalibration& r = cc.calibration;
   const PinholeCamera& c = r.camera;
   const PinholeCamera& t = co.camera;
   SimulatedCameraCalibration out;
-  out.report = {{"method", "planar (Zhang, OpenCV calibrateCamera) on rendered chessboard photographs"},
-                {"views", tv.images.size()}, {"views_used", views.size()}, {"reprojection_rms_px", r.rms_px},
+  out.report = {{"method", "planar (Zhang, OpenCV calibrateCamera) on rendered chessboard photographs, the corners refined on "
+                            "fronto-parallel views (Datta, Kim and Kanade 2009)"},
+                {"views", tv.images.size()}, {"views_used", cc.images.size()}, {"reprojection_rms_px", r.rms_px},
+                {"unrefined_reprojection_rms_px", cc.refinement.initial_rms_px}, {"refinement_rounds", cc.refinement.rounds},
+                {"views_refined", cc.refinement.views_refined}, {"refinement_kept", cc.refinement.kept},
                 {"fx_relative_error", c.fx / t.fx - 1}, {"fy_relative_error", c.fy / t.fy - 1},
                 {"cx_error_px", c.cx - t.cx}, {"cy_error_px", c.cy - t.cy}, {"k1_error", c.k1 - t.k1}, {"k2_error", c.k2 - t.k2},
                 {"calibrated", {{"fx", c.fx}, {"fy", c.fy}, {"cx", c.cx}, {"cy", c.cy}, {"k1", c.k1}, {"k2", c.k2}}},

@@ -40,18 +40,56 @@ PlanarCalibration CalibratePlanar(const std::vector<std::vector<ControlPoint>>& 
 // whole board is not found. Pixel centres at integer coordinates.
 std::optional<std::vector<Eigen::Vector2d>> FindChessboard(const Image8& image, int cols, int rows);
 
+// The corners refined on fronto-parallel views of the board (A. Datta,
+// J.-S. Kim and T. Kanade, "Accurate camera calibration using iterative
+// refinement of control points", ICCV Workshops 2009): each photograph is
+// unwarped through the current calibration (its pose, intrinsics and
+// distortion) into a fronto-parallel image of the board, at least 60
+// pixels a square and never fewer than the photograph gives it; the
+// board's corners are found again there (FindChessboard's detector),
+// where the perspective no longer biases them, taken back into the
+// photograph through the same camera, and the camera is calibrated again;
+// `rounds` times. Found in the photographs themselves, the corners lean
+// toward the board's nearer side (0.016 px on average on the simulated
+// webcam's target photographs), which shortens the perspective the
+// calibration sees: its focal length came out 0.04-0.23% long on six
+// seeds, refined within 0.01% (docs/camera.md). A view whose unwarped
+// board is not found, or is found off its corners by more than a
+// quarter of a square, keeps its corners; the refinement is kept only
+// where it fits its points better than the calibration it started from.
+struct ChessboardRefinement {
+  int rounds = 0;                // rounds run
+  size_t views_refined = 0;      // views whose corners the last round refined
+  double initial_rms_px = 0;     // the calibration on the photographs' own corners ...
+  PinholeCamera initial_camera;  // ... and its camera
+  bool kept = false;             // whether the refined calibration replaced it
+};
+inline constexpr int kChessboardRefineRounds = 1;  // a second round changes the focal length by under 0.01%
+// `views[v]` the control points of `images[v]`'s board (cols x rows corners
+// row by row, squares of square_mm, zw = 0), their pixels refined in place
+// where the refinement is kept; `initial` CalibratePlanar's result on them.
+PlanarCalibration RefineChessboardCalibration(const std::vector<Image8>& images, int cols, int rows, double square_mm,
+                                             std::vector<std::vector<ControlPoint>>& views, const PlanarCalibration& initial,
+                                             int rounds = kChessboardRefineRounds, ChessboardRefinement* info = nullptr);
+
 // Photographs of a chessboard (cols x rows inner corners, squares of
-// square_mm) in a folder (.png, .jpg, .jpeg, .tif, .tiff, in name order):
-// the corners found, then CalibratePlanar. InputError for a folder without
-// photographs, photographs of different sizes, or fewer than 3 where the
+// square_mm): the corners found (FindChessboard), CalibratePlanar, then
+// RefineChessboardCalibration with `refine_rounds` rounds (0: none).
+// InputError for photographs of different sizes or fewer than 3 where the
 // board was found; OptionError for a board under 3 x 3 or a bad square.
 struct ChessboardCalibration {
   PlanarCalibration calibration;
   int width = 0, height = 0;
-  std::vector<std::string> images;   // the photographs used, by file name
+  std::vector<std::string> images;   // the photographs used, by name
   std::vector<size_t> points;        // corners per photograph used
   std::vector<std::string> skipped;  // where the board was not found
+  ChessboardRefinement refinement;
 };
-ChessboardCalibration CalibrateChessboardFolder(const std::filesystem::path& dir, int cols, int rows, double square_mm);
+ChessboardCalibration CalibrateChessboardImages(const std::vector<Image8>& images, const std::vector<std::string>& names, int cols,
+                                                int rows, double square_mm, int refine_rounds = kChessboardRefineRounds);
+// ... of the photographs in a folder (.png, .jpg, .jpeg, .tif, .tiff, in
+// name order); InputError also for a folder without photographs.
+ChessboardCalibration CalibrateChessboardFolder(const std::filesystem::path& dir, int cols, int rows, double square_mm,
+                                                int refine_rounds = kChessboardRefineRounds);
 
 }  // namespace envrecon

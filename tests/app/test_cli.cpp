@@ -735,15 +735,19 @@ TEST(Cli, CalibrateFromRenderedTargetPhotographs) {
   cv::FileStorage fs((tmp / "cam.yaml").string(), cv::FileStorage::READ);
   cv::Mat k;
   fs["camera_matrix"] >> k;
-  EXPECT_NEAR(k.at<double>(0, 0), 500, 500 * 0.003);
-  EXPECT_NEAR(k.at<double>(0, 2), 319.5, 1.0);
-  EXPECT_NEAR(k.at<double>(1, 2), 239.5, 1.0);
-  EXPECT_LT(static_cast<double>(fs["reprojection_rms_px"]), 0.3);
+  // The corners refined on fronto-parallel views (at seed 3: fx +0.006%,
+  // centre (-0.04, -0.01) px, RMS 0.078 -> 0.010 px).
+  EXPECT_NEAR(k.at<double>(0, 0), 500, 500 * 0.0005);
+  EXPECT_NEAR(k.at<double>(0, 2), 319.5, 0.3);
+  EXPECT_NEAR(k.at<double>(1, 2), 239.5, 0.3);
+  EXPECT_LT(static_cast<double>(fs["reprojection_rms_px"]), 0.03);
   EXPECT_EQ(fs["views"].size(), 8u);
   const cv::FileNode err = fs["errors_vs_true_camera"];
   ASSERT_FALSE(err.empty());
-  EXPECT_LT(std::abs(static_cast<double>(err["fx_relative"])), 0.003);
-  EXPECT_LT(std::abs(static_cast<double>(err["cx_px"])), 1.0);
+  EXPECT_LT(std::abs(static_cast<double>(err["fx_relative"])), 0.0005);
+  EXPECT_LT(std::abs(static_cast<double>(err["cx_px"])), 0.3);
+  EXPECT_NE(r.out.find("corners refined on fronto-parallel views of the board"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("8 of 8 views"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("view_99.png: no 9x6 chessboard found"), std::string::npos) << r.out;
   // Nothing to calibrate from: a clear error.
   std::filesystem::create_directories(tmp / "empty");

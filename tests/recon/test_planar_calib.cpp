@@ -123,6 +123,87 @@ TEST(PlanarCalibration, RenderedTargetPhotographsGiveBackTheCamera) {
   }
 }
 
+// The same photographs (the simulator's own calibration seeds), their
+// corners refined on fronto-parallel views of the board (Datta, Kim and
+// Kanade 2009): the corners found in the photographs lean toward the
+// board's nearer side and the focal length comes out 0.06-0.21% long on six
+// seeds; refined, within 0.012% (docs/camera.md). Floors: f within 0.03%,
+// the principal point within 0.15 px, RMS at most 0.03 px, and every view
+// refined.
+TEST(PlanarCalibration, CornersRefinedOnFrontoParallelViewsGiveAnUnbiasedFocalLength) {
+  const sim::CameraOptions co;
+  const PinholeCamera& truth = co.camera;
+  sim::TargetOptions to;
+  for (uint64_t seed : {1u, 2u}) {
+    const sim::TargetViews tv = sim::RenderTarget(to, truth, co.noise, co.supersample, seed ^ 0xCA11B8A7Eull);
+    const std::vector<std::string> names(tv.images.size(), "view");
+    const ChessboardCalibration c = CalibrateChessboardImages(tv.images, names, to.cols, to.rows, to.square_m * 1000);
+    ASSERT_TRUE(c.refinement.kept) << "seed " << seed;
+    EXPECT_EQ(c.refinement.rounds, kChessboardRefineRounds);
+    EXPECT_EQ(c.refinement.views_refined, tv.images.size()) << "seed " << seed;
+    const PinholeCamera& r = c.calibration.camera;
+    const PinholeCamera& plain = c.refinement.initial_camera;
+    EXPECT_NEAR(r.fx / truth.fx, 1.0, 3e-4) << "seed " << seed;
+    EXPECT_NEAR(r.fy / truth.fy, 1.0, 3e-4) << "seed " << seed;
+    EXPECT_NEAR(r.cx, truth.cx, 0.15) << "seed " << seed;
+    EXPECT_NEAR(r.cy, truth.cy, 0.15) << "seed " << seed;
+    EXPECT_NEAR(r.k1, truth.k1, 0.002) << "seed " << seed;
+    EXPECT_LT(c.calibration.rms_px, 0.03) << "seed " << seed;
+    EXPECT_LT(c.calibration.rms_px, c.refinement.initial_rms_px / 3) << "seed " << seed;
+    // The corners as found: the focal length long (the bias the refinement removes).
+    EXPECT_GT(plain.fx / truth.fx - 1, 3e-4) << "seed " << seed;
+    std::printf("seed %d: unrefined fx %+.4f%% cx %+.3f cy %+.3f rms %.4f; refined fx %+.4f%% cx %+.3f cy %+.3f rms %.4f\n", int(seed),
+                100 * (plain.fx / truth.fx - 1), plain.cx - truth.cx, plain.cy - truth.cy, c.refinement.initial_rms_px,
+                100 * (r.fx / truth.fx - 1), r.cx - truth.cx, r.cy - truth.cy, c.calibration.rms_px);
+  }
+}
+
+// Bad input to the refinement: mismatched photographs, views and poses, or
+// a bad round count, an OptionError naming them; a photograph with no board
+// in it (its unwarped image shows none) keeps its corners.
+TEST(PlanarCalibration, TheRefinementRefusesMismatchedInputAndKeepsCornersItCannotRefine) {
+  const sim::CameraOptions co;
+  sim::TargetOptions to;
+  to.views = 4;
+  const sim::TargetViews tv = sim::RenderTarget(to, co.camera, co.noise, co.supersample, 5);
+  std::vector<std::string> names(tv.images.size(), "view");
+  const ChessboardCalibration c = CalibrateChessboardImages(tv.images, names, to.cols, to.rows, to.square_m * 1000, 0);
+  EXPECT_FALSE(c.refinement.kept);
+  EXPECT_EQ(c.refinement.rounds, 0);
+  EXPECT_EQ(c.calibration.rms_px, c.refinement.initial_rms_px);
+  std::vector<std::vector<ControlPoint>> views;
+  for (size_t v = 0; v < tv.images.size(); ++v) {
+    const auto corners = FindChessboard(tv.images[v], to.cols, to.rows);
+    ASSERT_TRUE(corners.has_value());
+    std::vector<ControlPoint> pts;
+    for (size_t k = 0; k < corners->size(); ++k)
+      pts.push_back({Eigen::Vector3d(double(k % to.cols) * 40.0, double(k / to.cols) * 40.0, 0.0), (*corners)[k]});
+    views.push_back(pts);
+  }
+  std::vector<Image8> images = tv.images;
+  EXPECT_THROW(RefineChessboardCalibration({images[0]}, to.cols, to.rows, 40.0, views, c.calibration), OptionError);
+  EXPECT_THROW(RefineChessboardCalibration(images, to.cols, to.rows, 40.0, views, c.calibration, -1), OptionError);
+  // The first photograph blanked: its board is not found unwarped, its corners stay.
+  images[0] = Image8(images[0].width, images[0].height, images[0].channels, 128);
+  const std::vector<ControlPoint> first = views[0];
+  ChessboardRefinement info;
+  RefineChessboardCalibration(images, to.cols, to.rows, 40.0, views, c.calibration, 1, &info);
+  EXPECT_EQ(info.rounds, 1);
+  EXPECT_EQ(info.views_refined, images.size() - 1);
+  ASSERT_EQ(views[0].size(), first.size());
+  for (size_t k = 0; k < first.size(); ++k) EXPECT_EQ(views[0][k].frame, first[k].frame);
+  // Photographs of different sizes: an InputError naming the photograph.
+  std::vector<Image8> mixed = tv.images;
+  mixed[2] = Image8(320, 240, 3, 0);
+  names[2] = "small.png";
+  try {
+    CalibrateChessboardImages(mixed, names, to.cols, to.rows, 40.0);
+    ADD_FAILURE() << "no error";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("small.png: 320 x 240 pixels"), std::string::npos) << e.what();
+  }
+}
+
 TEST(PlanarCalibration, TooFewViewsOrPointsOffThePlaneAreRefused) {
   PinholeCamera cam;
   cam.fx = cam.fy = 800, cam.cx = 320, cam.cy = 240, cam.width = 640, cam.height = 480;
