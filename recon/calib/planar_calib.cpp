@@ -74,9 +74,9 @@ cv::Mat GreyOf(const Image8& image, const char* who) {
   return grey;
 }
 
-std::optional<std::vector<cv::Point2f>> FindBoard(const cv::Mat& grey, int cols, int rows, bool exhaustive = true) {
+std::optional<std::vector<cv::Point2f>> FindBoard(const cv::Mat& grey, int cols, int rows) {
   std::vector<cv::Point2f> corners;
-  if (!cv::findChessboardCornersSB(grey, cv::Size(cols, rows), corners, (exhaustive ? cv::CALIB_CB_EXHAUSTIVE : 0) | cv::CALIB_CB_ACCURACY))
+  if (!cv::findChessboardCornersSB(grey, cv::Size(cols, rows), corners, cv::CALIB_CB_EXHAUSTIVE | cv::CALIB_CB_ACCURACY))
     return std::nullopt;
   if (corners.size() != static_cast<size_t>(cols) * rows) return std::nullopt;
   return corners;
