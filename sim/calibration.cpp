@@ -27,8 +27,8 @@ SimulatedCameraCalibration CalibrateSimulatedCamera(const CameraOptions& co, uin
   const PinholeCamera& c = r.camera;
   const PinholeCamera& t = co.camera;
   SimulatedCameraCalibration out;
-  out.report = {{"method", "planar (Zhang, OpenCV calibrateCamera) on rendered chessboard photographs, the corners refined on "
-                            "fronto-parallel views (Datta, Kim and Kanade 2009)"},
+  out.report = {{"method", std::string("planar (Zhang, OpenCV calibrateCamera) on rendered chessboard photographs") +
+                                (cc.refinement.kept ? ", the corners refined on fronto-parallel views (Datta, Kim and Kanade 2009)" : "")},
                 {"views", tv.images.size()}, {"views_used", cc.images.size()}, {"reprojection_rms_px", r.rms_px},
                 {"unrefined_reprojection_rms_px", cc.refinement.initial_rms_px}, {"refinement_rounds", cc.refinement.rounds},
                 {"views_refined", cc.refinement.views_refined}, {"refinement_kept", cc.refinement.kept},

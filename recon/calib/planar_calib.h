@@ -52,8 +52,8 @@ std::optional<std::vector<Eigen::Vector2d>> FindChessboard(const Image8& image, 
 // `rounds` times. Found in the photographs themselves, the corners lean
 // toward the board's nearer side (0.016 px on average on the simulated
 // webcam's target photographs), which shortens the perspective the
-// calibration sees: its focal length came out 0.04-0.23% long on six
-// seeds, refined within 0.01% (docs/camera.md). A view whose unwarped
+// calibration sees: its focal length came out 0.06-0.21% long on six
+// seeds, refined within 0.012% (docs/camera.md). A view whose unwarped
 // board is not found, or is found off its corners by more than a
 // quarter of a square, keeps its corners; the refinement is kept only
 // where it fits its points better than the calibration it started from.
