@@ -145,9 +145,12 @@ std::optional<std::vector<Eigen::Vector2d>> FindChessboard(const Image8& image, 
   return out;
 }
 
-PlanarCalibration RefineChessboardCalibration(const std::vector<Image8>& images, int cols, int rows, double square_mm,
-                                             std::vector<std::vector<ControlPoint>>& views, const PlanarCalibration& initial, int rounds,
-                                             ChessboardRefinement* info) {
+namespace {
+
+// RefineChessboardCalibration on photographs held elsewhere (no copies).
+PlanarCalibration RefineOnPhotographs(const std::vector<const Image8*>& images, int cols, int rows, double square_mm,
+                                      std::vector<std::vector<ControlPoint>>& views, const PlanarCalibration& initial, int rounds,
+                                      ChessboardRefinement* info) {
   if (images.size() != views.size() || initial.camera_from_target.size() != views.size())
     throw OptionError("chessboard refinement: " + std::to_string(images.size()) + " photographs, " + std::to_string(views.size()) +
                       " views and " + std::to_string(initial.camera_from_target.size()) + " poses");
@@ -159,7 +162,7 @@ PlanarCalibration RefineChessboardCalibration(const std::vector<Image8>& images,
   std::vector<cv::Mat> grey;
   if (rounds > 0) {
     grey.reserve(images.size());
-    for (const Image8& im : images) grey.push_back(GreyOf(im, "chessboard refinement"));
+    for (const Image8* im : images) grey.push_back(GreyOf(*im, "chessboard refinement"));
   }
   for (int round = 0; round < rounds; ++round) {
     refined = views;
@@ -176,14 +179,28 @@ PlanarCalibration RefineChessboardCalibration(const std::vector<Image8>& images,
   return r.kept ? current : initial;
 }
 
-ChessboardCalibration CalibrateChessboardImages(const std::vector<Image8>& images, const std::vector<std::string>& names, int cols,
-                                                int rows, double square_mm, int refine_rounds) {
+void CheckBoard(int cols, int rows, double square_mm) {
   if (cols < 3 || rows < 3) throw OptionError("calibrate: --board needs at least 3x3 inner corners");
   if (!(square_mm > 0) || !std::isfinite(square_mm)) throw OptionError("calibrate: --square-mm must be positive");
+}
+
+}  // namespace
+
+PlanarCalibration RefineChessboardCalibration(const std::vector<Image8>& images, int cols, int rows, double square_mm,
+                                             std::vector<std::vector<ControlPoint>>& views, const PlanarCalibration& initial, int rounds,
+                                             ChessboardRefinement* info) {
+  std::vector<const Image8*> photographs;
+  for (const Image8& im : images) photographs.push_back(&im);
+  return RefineOnPhotographs(photographs, cols, rows, square_mm, views, initial, rounds, info);
+}
+
+ChessboardCalibration CalibrateChessboardImages(const std::vector<Image8>& images, const std::vector<std::string>& names, int cols,
+                                                int rows, double square_mm, int refine_rounds) {
+  CheckBoard(cols, rows, square_mm);
   if (names.size() != images.size()) throw OptionError("calibrate: " + std::to_string(images.size()) + " photographs and " + std::to_string(names.size()) + " names");
   ChessboardCalibration out;
   std::vector<std::vector<ControlPoint>> views;
-  std::vector<Image8> used;
+  std::vector<const Image8*> used;  // the photographs of `views`
   for (size_t i = 0; i < images.size(); ++i) {
     const Image8& img = images[i];
     if (out.width == 0) out.width = img.width, out.height = img.height;
@@ -206,21 +223,20 @@ ChessboardCalibration CalibrateChessboardImages(const std::vector<Image8>& image
     out.points.push_back(pts.size());
     views.push_back(std::move(pts));
     out.images.push_back(names[i]);
-    if (refine_rounds > 0) used.push_back(img);
+    used.push_back(&img);
   }
   if (views.size() < 3)
     throw InputError("the chessboard was found in " + std::to_string(views.size()) + " of " +
                      std::to_string(images.size()) + " photographs; the calibration needs at least 3");
   out.calibration = CalibratePlanar(views, out.width, out.height);
   out.refinement.initial_rms_px = out.calibration.rms_px, out.refinement.initial_camera = out.calibration.camera;
-  if (refine_rounds > 0) out.calibration = RefineChessboardCalibration(used, cols, rows, square_mm, views, out.calibration, refine_rounds, &out.refinement);
+  if (refine_rounds > 0) out.calibration = RefineOnPhotographs(used, cols, rows, square_mm, views, out.calibration, refine_rounds, &out.refinement);
   return out;
 }
 
 ChessboardCalibration CalibrateChessboardFolder(const std::filesystem::path& dir, int cols, int rows, double square_mm, int refine_rounds) {
   namespace fs = std::filesystem;
-  if (cols < 3 || rows < 3) throw OptionError("calibrate: --board needs at least 3x3 inner corners");
-  if (!(square_mm > 0) || !std::isfinite(square_mm)) throw OptionError("calibrate: --square-mm must be positive");
+  CheckBoard(cols, rows, square_mm);  // before reading the photographs
   if (!fs::is_directory(dir)) throw InputError(dir.string() + ": not a directory of photographs");
   std::vector<fs::path> files;
   for (const auto& e : fs::directory_iterator(dir)) {
