@@ -7,6 +7,7 @@
 #include <chrono>
 #include <cmath>
 #include <functional>
+#include <limits>
 #include <numbers>
 
 #include "recon/base/error.h"
@@ -129,6 +130,18 @@ namespace {
 // occluder in front of it (a chair's rail before a bin) does not.
 constexpr double kOccluderDepthM = 0.05;
 
+// How far the mesh may lie off the true surface along its normal, for the
+// choice of the mosaic that textures a triangle: the LMS200's statistical
+// range error, 1 sigma, in mm mode (SICK LMS200 technical description: 5 mm).
+constexpr double kSurfaceUncertaintyM = 0.005;
+
+// Where another station's mosaic places a triangle's texture this many
+// times nearer its true place than its own station's does (TextureError),
+// it textures it (well above 1: the texture stays in one piece, and each
+// station's own photographs keep what they see well; the stations'
+// exposures never agree exactly).
+constexpr double kBetterTexture = 2.0;
+
 // A triangle's texture coordinates in a mosaic: false where a corner lies
 // off it (a part no photograph took).
 bool CornerSt(const SphereMosaic& sphere, const std::array<Eigen::Vector3d, 3>& corners, std::array<Eigen::Vector2d, 3>& st) {
@@ -154,6 +167,45 @@ bool ShowsTriangle(const SphereMosaic& sphere, const std::array<Eigen::Vector3d,
   return hidden <= 1;
 }
 
+// How far off, on the surface, a mosaic's texel for a surface point at
+// `x` with outward normal `n` may lie (m; infinity where the surface faces
+// away): the photographs' footprint there, the mosaic's angular step times
+// the range over the cosine between the line of sight and the normal, and
+// the texture's slide along the surface where the mesh is off the true
+// surface by kSurfaceUncertaintyM along its normal, that times the tangent
+// of the angle (seen edge-on, near the object's outline from that
+// station, the slide is the whole texel and more, and the texels there
+// are half the wall behind).
+double TextureError(const SphereMosaic& sphere, const Eigen::Vector3d& x, const Eigen::Vector3d& n) {
+  const Eigen::Vector3d ray = sphere.world_from_sphere.translation() - x;
+  const double r = ray.norm();
+  const double c = r > 0 ? n.dot(ray) / r : 0.0;
+  if (!(c > 1e-3)) return std::numeric_limits<double>::infinity();
+  const double footprint = r * std::max(sphere.dtheta, sphere.dphi) / c;
+  const double slide = kSurfaceUncertaintyM * std::sqrt(std::max(0.0, 1 - c * c)) / c;
+  return std::hypot(footprint, slide);
+}
+
+// Each triangle's unit normal, smoothed over its corners' neighbours (the
+// range noise tilts the small triangles at random): the sum of the
+// area-weighted normals of the triangles at its corners. The triangles
+// face the station they were made from, which looks at the object from
+// outside, so the normals point out of it.
+std::vector<Eigen::Vector3d> SmoothTriangleNormals(const Cloud& cloud, const ObjectMesh& mesh) {
+  std::vector<Eigen::Vector3d> at(mesh.vertices.size(), Eigen::Vector3d::Zero());
+  for (const Eigen::Vector3i& t : mesh.triangles) {
+    const Eigen::Vector3d& a = cloud.points[mesh.vertices[t[0]]];
+    const Eigen::Vector3d n = (cloud.points[mesh.vertices[t[1]]] - a).cross(cloud.points[mesh.vertices[t[2]]] - a);
+    for (int c = 0; c < 3; ++c) at[t[c]] += n;
+  }
+  std::vector<Eigen::Vector3d> out(mesh.triangles.size());
+  for (size_t k = 0; k < mesh.triangles.size(); ++k) {
+    const Eigen::Vector3d n = at[mesh.triangles[k][0]] + at[mesh.triangles[k][1]] + at[mesh.triangles[k][2]];
+    out[k] = n.norm() > 0 ? Eigen::Vector3d(n.normalized()) : Eigen::Vector3d::Zero();
+  }
+  return out;
+}
+
 }  // namespace
 
 std::vector<ModelObject> ObjectModels(const Reconstruction& r) {
@@ -162,12 +214,14 @@ std::vector<ModelObject> ObjectModels(const Reconstruction& r) {
     const ObjectMesh& mesh = r.object_meshes[k];
     if (mesh.triangles.empty()) continue;
     // Each triangle takes its texture from its own station's mosaic where
-    // that station's photographs show it; where they do not (a nearer
-    // object hides it from the camera, which is not where the scanner is,
-    // or no photograph took it), from another station's mosaic that does;
-    // failing both, from its own station's where the corners lie on it,
-    // else it is left untextured. One part per mosaic, in the order of
-    // the mesh's stations.
+    // that station's photographs show it, unless another station's show it
+    // too and place its texture kBetterTexture times better (TextureError:
+    // its own camera sees it edge-on, near the object's outline from
+    // there); where they do not show it (a nearer object hides it from the
+    // camera, which is not where the scanner is, or no photograph took
+    // it), from another station's mosaic that does; failing both, from its
+    // own station's where the corners lie on it, else it is left
+    // untextured. One part per mosaic, in the order of the mesh's stations.
     std::vector<int> sphere_of_grid(mesh.stations.size(), -1);
     for (size_t g = 0; g < mesh.stations.size(); ++g)
       for (size_t s = 0; s < r.spheres.size(); ++s)
@@ -179,21 +233,30 @@ std::vector<ModelObject> ObjectModels(const Reconstruction& r) {
       if (std::find(order.begin(), order.end(), static_cast<int>(s)) == order.end()) order.push_back(static_cast<int>(s));
     std::vector<int> chosen(mesh.triangles.size(), -1);
     std::vector<std::array<Eigen::Vector2d, 3>> st(mesh.triangles.size());
+    const std::vector<Eigen::Vector3d> normal = SmoothTriangleNormals(r.cloud, mesh);
     for (size_t t = 0; t < mesh.triangles.size(); ++t) {
       std::array<Eigen::Vector3d, 3> corners;
       for (int c = 0; c < 3; ++c) corners[c] = r.cloud.points[mesh.vertices[mesh.triangles[t][c]]];
+      const Eigen::Vector3d x = (corners[0] + corners[1] + corners[2]) / 3.0;
       int own = -1;
       for (size_t g = 0; g < mesh.stations.size(); ++g)
         if (mesh.stations[g] == mesh.triangle_station[t]) own = sphere_of_grid[g];
       std::array<Eigen::Vector2d, 3> c_st;
+      bool own_shows = false;
+      double best = std::numeric_limits<double>::infinity();
       if (own >= 0 && CornerSt(r.spheres[own], corners, c_st) && ShowsTriangle(r.spheres[own], corners)) {
-        chosen[t] = own, st[t] = c_st;
-        continue;
+        chosen[t] = own, st[t] = c_st, own_shows = true;
+        best = TextureError(r.spheres[own], x, normal[t]) / kBetterTexture;
       }
+      // Another station's mosaic that shows it and places its texture
+      // better by kBetterTexture takes it (the own station's camera sees it
+      // edge-on, near the object's outline from there); failing its own,
+      // the first other that shows it.
       for (int s : order)
         if (s != own && CornerSt(r.spheres[s], corners, c_st) && ShowsTriangle(r.spheres[s], corners)) {
-          chosen[t] = s, st[t] = c_st;
-          break;
+          const double e = TextureError(r.spheres[s], x, normal[t]);
+          if (chosen[t] < 0 || e < best) chosen[t] = s, st[t] = c_st, best = e;
+          if (!own_shows) break;
         }
       if (chosen[t] < 0 && own >= 0 && CornerSt(r.spheres[own], corners, c_st)) chosen[t] = own, st[t] = c_st;
     }

@@ -177,17 +177,21 @@ TEST(ModelExport, ObjectsCarryTheirCornersTextureCoordinatesOnTheSphere) {
 // not where the scanner is, sees instead) takes its texture from another
 // station's mosaic that sees it; one that both see keeps its own station's;
 // one that no other sees either keeps its own station's.
+// A whole sphere's mosaic of one degree a texel, every direction seen,
+// nothing in front.
+SphereMosaic WholeSphere(const std::string& name, const Eigen::Vector3d& centre) {
+  SphereMosaic m;
+  m.station = name;
+  m.world_from_sphere.translation() = centre;
+  m.rgb = ImageF(360, 180, 3, 0.5f);
+  m.mask = Image8(360, 180, 1, 255);
+  m.theta_max = std::numbers::pi, m.dtheta = 2 * std::numbers::pi / 360, m.phi_max = std::numbers::pi / 2, m.dphi = std::numbers::pi / 180;
+  m.depth = ImageF(360, 180, 1, std::numeric_limits<float>::infinity());
+  return m;
+}
+
 TEST(ModelExport, AnObjectHiddenFromItsStationsCameraIsTexturedFromAnotherStation) {
-  auto sphere = [](const std::string& name, const Eigen::Vector3d& centre) {
-    SphereMosaic m;
-    m.station = name;
-    m.world_from_sphere.translation() = centre;
-    m.rgb = ImageF(360, 180, 3, 0.5f);
-    m.mask = Image8(360, 180, 1, 255);
-    m.theta_max = std::numbers::pi, m.dtheta = 2 * std::numbers::pi / 360, m.phi_max = std::numbers::pi / 2, m.dphi = std::numbers::pi / 180;
-    m.depth = ImageF(360, 180, 1, std::numeric_limits<float>::infinity());
-    return m;
-  };
+  const auto sphere = WholeSphere;
   Reconstruction r;
   // Two triangles 3 m ahead of station 0 (at the origin), seen from station 1 at (5, 3, 0) too.
   r.cloud.points = {{3, 0.05, 0}, {3, -0.05, 0}, {3, 0, 0.1}, {3, 0.55, 0}, {3, 0.45, 0}, {3, 0.5, 0.1}};
@@ -237,6 +241,54 @@ TEST(ModelExport, AnObjectHiddenFromItsStationsCameraIsTexturedFromAnotherStatio
   ASSERT_EQ(objects.size(), 2u);
   EXPECT_EQ(objects[1].url, SphereTextureFile(r, 1));
   EXPECT_NEAR(objects[1].vertices[0].y(), 0.05, 1e-12);
+}
+
+// A triangle its own station's camera sees edge-on (84 deg from its
+// normal, where the texture slides along the surface by the mesh's
+// distance from it times the tangent, and the mosaic's texels are a tenth
+// as fine) takes its texture from a station that sees it face-on; one that
+// both see about as well (35 and 45 deg, about as near) keeps its own
+// station's, so the texture stays in one piece.
+TEST(ModelExport, ATriangleItsStationSeesEdgeOnIsTexturedFromAStationThatSeesItFaceOn) {
+  Reconstruction r;
+  const Eigen::Vector3d up = Eigen::Vector3d::UnitZ();
+  auto add = [&](const Eigen::Vector3d& centre, const Eigen::Vector3d& normal) {
+    // Counter-clockwise seen from outside (along `normal`), as the meshes make them.
+    const Eigen::Vector3d along = up.cross(normal).normalized();
+    const int32_t first = static_cast<int32_t>(r.cloud.points.size());
+    r.cloud.points.push_back(centre - 0.05 * along);
+    r.cloud.points.push_back(centre + 0.05 * along);
+    r.cloud.points.push_back(centre + 0.1 * up);
+    const Eigen::Vector3d& a = r.cloud.points[first];
+    ASSERT_GT((r.cloud.points[first + 1] - a).cross(r.cloud.points[first + 2] - a).dot(normal), 0.0);
+  };
+  add({3, 0, 0}, Eigen::Vector3d(-0.1, -1, 0).normalized());    // station 0 at 84 deg, station 1 at 6 deg
+  add({3, 0.5, 0}, Eigen::Vector3d(-1, -1, 0).normalized());     // 35 and 45 deg
+  ObjectMesh& mesh = r.object_meshes.emplace_back();
+  mesh.vertices = {0, 1, 2, 3, 4, 5};
+  mesh.triangles = {{0, 1, 2}, {3, 4, 5}};
+  mesh.triangle_station = {0, 0};
+  mesh.stations = {0};
+  r.spheres = {WholeSphere("s0", Eigen::Vector3d::Zero()), WholeSphere("s1", Eigen::Vector3d(3, -2, 0))};
+  r.sphere_station = {0, 1};
+  const std::vector<ModelObject> objects = ObjectModels(r);
+  ASSERT_EQ(objects.size(), 2u);
+  EXPECT_EQ(objects[0].name, "object0_station0");
+  EXPECT_EQ(objects[1].name, "object0_station1");
+  ASSERT_EQ(objects[0].triangles.size(), 1u);
+  ASSERT_EQ(objects[1].triangles.size(), 1u);
+  EXPECT_NEAR(objects[0].vertices[2].y(), 0.5, 1e-12);  // the one both see well stays with its station
+  EXPECT_NEAR(objects[1].vertices[2].y(), 0.0, 1e-12);  // the edge-on one moves
+  ASSERT_EQ(objects[1].corner_st.size(), 3u);
+  for (int c = 0; c < 3; ++c) EXPECT_NEAR((objects[1].corner_st[c] - r.spheres[1].St(r.cloud.points[c])).norm(), 0.0, 1e-12);
+  // Station 1 where it sees the first triangle as station 0 does (as far,
+  // the mirror image of station 0's line of sight in its normal): no
+  // better, so both stay with station 0 (the second faces away from it).
+  const Eigen::Vector3d n = Eigen::Vector3d(-0.1, -1, 0).normalized(), to0 = -Eigen::Vector3d::UnitX();
+  r.spheres[1].world_from_sphere.translation() = Eigen::Vector3d(3, 0, 0) + 3.0 * (2 * to0.dot(n) * n - to0);
+  const std::vector<ModelObject> kept = ObjectModels(r);
+  ASSERT_EQ(kept.size(), 1u);
+  EXPECT_EQ(kept[0].triangles.size(), 2u);
 }
 
 }  // namespace
